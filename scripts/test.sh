@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# The whole test suite, the same locally and in CI (like rapier's run-ci-checks.sh):
+# install what is missing (the software Vulkan driver, rustfmt, clippy), then
+# cargo fmt --check, cargo clippy -D warnings, cargo doc -D warnings, and the tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+SUDO=""
+if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
+
+have_vulkan_icd() {
+  ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json >/dev/null 2>&1
+}
+have_vulkan_loader() {
+  ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'
+}
+if ! have_vulkan_icd || ! have_vulkan_loader; then
+  echo "== installing the software Vulkan driver (Mesa lavapipe)"
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends \
+    mesa-vulkan-drivers libvulkan1
+fi
+for component in rustfmt clippy; do
+  if ! cargo "${component/rustfmt/fmt}" --version >/dev/null 2>&1; then
+    rustup component add "$component"
+  fi
+done
+
+# GPU tests must find an adapter (lavapipe at least); set skip to run without one.
+export ISOLATE_GPU_TESTS="${ISOLATE_GPU_TESTS:-require}"
+# The Vulkan loader complains on stderr when this is unset; give it a private folder.
+if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
+  XDG_RUNTIME_DIR="$(mktemp -d)"
+  export XDG_RUNTIME_DIR
+fi
+
+echo "== cargo fmt --check"
+cargo fmt --check
+echo "== cargo clippy --all-targets -- -D warnings"
+cargo clippy --all-targets -- -D warnings
+echo "== cargo doc --no-deps (warnings are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -q
+echo "== cargo test"
+cargo test

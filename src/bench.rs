@@ -1,0 +1,118 @@
+//! Benchmarks behind `isolate bench`: figures, not pass/fail tests.
+//!
+//! Each benchmark does one warm-up run and then `runs` timed runs, and reports the median
+//! with the minimum and maximum, because the machines this runs on are shared and noisy.
+
+use std::time::Instant;
+
+use glam::Vec2;
+
+use crate::physics::{PhysicsConfig, Push, World};
+use crate::scene::Scene;
+
+/// Figures from `isolate bench physics`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PhysicsBenchReport {
+    /// Scene swept.
+    pub scene: String,
+    /// Bricks in the scene.
+    pub bricks: usize,
+    /// Time step, seconds.
+    pub dt_s: f32,
+    /// Solver iterations.
+    pub solver_iterations: usize,
+    /// Length of the sweep, metres.
+    pub sweep_length_m: f32,
+    /// Sweep speed, metres per second.
+    pub speed_m_per_s: f32,
+    /// Simulated seconds per sweep.
+    pub sim_time_s: f64,
+    /// Steps per sweep.
+    pub steps: u64,
+    /// Timed runs.
+    pub runs: usize,
+    /// Median wall time of one sweep, seconds.
+    pub wall_s: f64,
+    /// Fastest run, seconds.
+    pub wall_s_min: f64,
+    /// Slowest run, seconds.
+    pub wall_s_max: f64,
+    /// Steps per wall second, at the median.
+    pub steps_per_s: f64,
+    /// Simulated seconds per wall second, at the median.
+    pub real_time_factor: f64,
+    /// Bricks the sweep pushed off the table (the same every run: the physics is
+    /// deterministic).
+    pub bricks_removed: usize,
+}
+
+/// The median of a non-empty slice (the mean of the middle two for an even count).
+pub fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// One sweep of 0.36 m along +x through the middle of the scene at 0.05 m/s (7.2 s
+/// simulated), on a freshly settled world each run; only the sweep is timed.
+pub fn bench_physics(scene: &Scene, config: &PhysicsConfig, runs: usize) -> PhysicsBenchReport {
+    let [cx, cy] = scene.workspace.centre_m();
+    let (cx, cy) = (cx as f32, cy as f32);
+    let push = Push::new(Vec2::new(cx - 0.18, cy), Vec2::new(cx + 0.18, cy));
+    let mut walls = Vec::with_capacity(runs);
+    let mut steps = 0;
+    let mut sim_time_s = 0.0;
+    let mut removed = 0;
+    for run in 0..=runs {
+        let (mut world, _) = World::settled(scene, config.clone());
+        let t0 = Instant::now();
+        let outcome = world.sweep(&push);
+        let wall = t0.elapsed().as_secs_f64();
+        if let Ok(outcome) = outcome {
+            steps = outcome.steps;
+            sim_time_s = outcome.sim_time_s as f64;
+            removed = outcome.left.len();
+        }
+        if run > 0 {
+            walls.push(wall);
+        }
+    }
+    let wall_s = median(&walls);
+    PhysicsBenchReport {
+        scene: scene.name.clone(),
+        bricks: scene.bricks.len(),
+        dt_s: config.dt_s,
+        solver_iterations: config.solver_iterations,
+        sweep_length_m: push.length_m(),
+        speed_m_per_s: push.speed_m_per_s,
+        sim_time_s,
+        steps,
+        runs: walls.len(),
+        wall_s,
+        wall_s_min: walls.iter().copied().fold(f64::INFINITY, f64::min),
+        wall_s_max: walls.iter().copied().fold(0.0, f64::max),
+        steps_per_s: steps as f64 / wall_s,
+        real_time_factor: sim_time_s / wall_s,
+        bricks_removed: removed,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_and_even() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!(median(&[]).is_nan());
+    }
+}

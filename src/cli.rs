@@ -1,0 +1,402 @@
+//! The command line: argument definitions and one function per command.
+//!
+//! Exit codes: 0 success; 1 the command ran and found a problem it was asked to look for
+//! (an invalid scene under `scenes validate`); 2 an error (bad arguments, unreadable or
+//! invalid input, a file that cannot be written).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::{Args, Parser, Subcommand};
+
+use crate::physics::{PhysicsConfig, World};
+use crate::scene::generate::{self, Pattern};
+use crate::scene::{Role, Scene, SceneError};
+
+/// Object isolation by pushing, seen through simulated cameras.
+#[derive(Debug, Parser)]
+#[command(name = "isolate", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Settle scenes (by default the paper's ten configurations) and print a table of them.
+    Run(RunArgs),
+    /// Write, validate and generate scene files.
+    #[command(subcommand)]
+    Scenes(ScenesCommand),
+    /// Measure speed; figures, not pass/fail.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+/// Arguments of `isolate run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scene files or folders of them (default: the ten embedded paper configurations).
+    #[arg(long = "scene", value_name = "FILE|DIR")]
+    pub scenes: Vec<PathBuf>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `isolate scenes ...`.
+#[derive(Debug, Subcommand)]
+pub enum ScenesCommand {
+    /// Write the paper's ten configurations (paper-01.json .. paper-10.json) into DIR.
+    Write {
+        /// Target folder (created if missing).
+        dir: PathBuf,
+        /// Seed of the generator.
+        #[arg(long, default_value_t = generate::PAPER_SEED)]
+        seed: u64,
+        /// Overwrite existing files.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Check scene files; report every problem in each. Exit 0 only when all are valid.
+    Validate {
+        /// The files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Generate a random scene and print it (or write it with --out).
+    Random {
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Number of bricks, the object of interest included (2-40).
+        #[arg(long, default_value_t = 18)]
+        bricks: usize,
+        /// Clutter pattern.
+        #[arg(long, value_enum, default_value_t = Pattern::Radial)]
+        pattern: Pattern,
+        /// Write to this file instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an existing --out file.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+/// `isolate bench ...`.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// One 0.36 m sweep at 0.05 m/s through paper-01: wall time, steps/s, real-time factor.
+    Physics {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Timed runs after one warm-up.
+        #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: u64,
+        /// Time step in seconds (default: the program's).
+        #[arg(long)]
+        dt: Option<f32>,
+    },
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Run(args) => cmd_run(&args),
+        Command::Scenes(ScenesCommand::Write { dir, seed, force }) => {
+            cmd_scenes_write(&dir, seed, force)
+        }
+        Command::Scenes(ScenesCommand::Validate { files }) => cmd_scenes_validate(&files),
+        Command::Scenes(ScenesCommand::Random {
+            seed,
+            bricks,
+            pattern,
+            out,
+            force,
+        }) => cmd_scenes_random(seed, bricks, pattern, out.as_deref(), force),
+        Command::Bench(BenchCommand::Physics { json, runs, dt }) => {
+            cmd_bench_physics(json, runs as usize, dt)
+        }
+    }
+}
+
+/// Scenes named on the command line: files, and the `.json` files of folders (sorted).
+/// A bad scene is reported and skipped; it does not stop the others.
+fn load_scenes(paths: &[PathBuf]) -> anyhow::Result<(Vec<Scene>, usize)> {
+    if paths.is_empty() {
+        let mut scenes = Vec::new();
+        for (name, scene) in crate::paper_scenes() {
+            scenes.push(scene.with_context(|| format!("embedded scene {name}"))?);
+        }
+        return Ok((scenes, 0));
+    }
+    let mut files = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut in_dir: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading folder {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|e| e == "json"))
+                .collect();
+            in_dir.sort();
+            if in_dir.is_empty() {
+                bail!("{}: folder holds no .json scene files", p.display());
+            }
+            files.extend(in_dir);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    let mut scenes = Vec::new();
+    let mut bad = 0;
+    for f in &files {
+        match Scene::load(f) {
+            Ok(s) => scenes.push(s),
+            Err(e) => {
+                eprintln!("skipped: {e}");
+                bad += 1;
+            }
+        }
+    }
+    Ok((scenes, bad))
+}
+
+#[derive(serde::Serialize)]
+struct SettledRow {
+    scene: String,
+    bricks: usize,
+    noise: usize,
+    settle_sim_s: f32,
+    settle_steps: u64,
+    all_asleep: bool,
+    wall_ms: f64,
+    stacked: usize,
+    max_level: u32,
+    fell_off: usize,
+    interest_covered: bool,
+    interest_in_world: [f32; 3],
+    max_shift_mm: f32,
+}
+
+fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
+    let (scenes, bad) = load_scenes(&args.scenes)?;
+    if scenes.is_empty() {
+        bail!("no valid scene to run ({bad} skipped)");
+    }
+    let mut rows = Vec::new();
+    for scene in &scenes {
+        let t0 = Instant::now();
+        let (world, report) = World::settled(scene, PhysicsConfig::default());
+        let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let snap = world.snapshot();
+        let levels = snap.levels();
+        let interest = scene.interest_index().and_then(|i| snap.brick(i));
+        // The largest horizontal move from placement to rest, over all bricks still there.
+        let max_shift_mm = snap
+            .bricks
+            .iter()
+            .map(|b| {
+                let placed = &scene.bricks[b.index];
+                let dx = b.p_in_world.x - placed.x_m as f32;
+                let dy = b.p_in_world.y - placed.y_m as f32;
+                dx.hypot(dy) * 1e3
+            })
+            .fold(0.0, f32::max);
+        let interest_covered = interest.is_some_and(|i| {
+            snap.bricks.iter().any(|b| {
+                b.index != i.index
+                    && b.p_in_world.z > i.p_in_world.z + 0.5 * snap.brick_size_m[2]
+                    && (b.p_in_world.truncate() - i.p_in_world.truncate()).length()
+                        < 0.5 * snap.brick_size_m[0]
+            })
+        });
+        rows.push(SettledRow {
+            scene: scene.name.clone(),
+            bricks: scene.bricks.len(),
+            noise: scene.noise_count(),
+            settle_sim_s: report.sim_time_s,
+            settle_steps: report.steps,
+            all_asleep: report.all_asleep,
+            wall_ms,
+            stacked: levels.iter().filter(|&&l| l > 0).count(),
+            max_level: levels.iter().copied().max().unwrap_or(0),
+            fell_off: scene.bricks.len() - snap.bricks.len(),
+            interest_covered,
+            interest_in_world: interest.map_or([f32::NAN; 3], |i| i.p_in_world.to_array()),
+            max_shift_mm,
+        });
+    }
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        let value = serde_json::json!({ "settled": rows, "skipped": bad });
+        writeln!(out, "{}", serde_json::to_string_pretty(&value)?)?;
+    } else {
+        writeln!(
+            out,
+            "Settled scenes (the episode benchmark arrives with the planners)\n"
+        )?;
+        writeln!(
+            out,
+            "{:<14} {:>6} {:>5} {:>9} {:>6} {:>7} {:>8} {:>6} {:>9} {:>9} {:>10}",
+            "scene",
+            "bricks",
+            "noise",
+            "settle s",
+            "steps",
+            "asleep",
+            "wall ms",
+            "stack",
+            "max level",
+            "fell off",
+            "shift mm"
+        )?;
+        for r in &rows {
+            writeln!(
+                out,
+                "{:<14} {:>6} {:>5} {:>9.3} {:>6} {:>7} {:>8.1} {:>6} {:>9} {:>9} {:>10.2}",
+                r.scene,
+                r.bricks,
+                r.noise,
+                r.settle_sim_s,
+                r.settle_steps,
+                if r.all_asleep { "yes" } else { "NO" },
+                r.wall_ms,
+                r.stacked,
+                r.max_level,
+                r.fell_off,
+                r.max_shift_mm
+            )?;
+        }
+        let total_ms: f64 = rows.iter().map(|r| r.wall_ms).sum();
+        writeln!(
+            out,
+            "\n{} scenes settled in {:.0} ms of wall time; {} skipped",
+            rows.len(),
+            total_ms,
+            bad
+        )?;
+    }
+    Ok(if bad > 0 {
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn cmd_scenes_write(dir: &Path, seed: u64, force: bool) -> anyhow::Result<ExitCode> {
+    let mut scenes = Vec::new();
+    for kind in 1..=10 {
+        let scene = generate::paper_config(kind, seed)
+            .with_context(|| format!("generating paper configuration {kind}"))?;
+        let path = dir.join(generate::paper_file_name(kind));
+        if path.exists() && !force {
+            bail!(
+                "{} exists; pass --force to overwrite it (nothing was written)",
+                path.display()
+            );
+        }
+        scenes.push((path, scene));
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for (path, scene) in &scenes {
+        scene.save(path)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_scenes_validate(files: &[PathBuf]) -> anyhow::Result<ExitCode> {
+    let mut bad = 0;
+    for f in files {
+        match Scene::load(f) {
+            Ok(s) => println!(
+                "{}: ok ({} bricks, {} noise)",
+                f.display(),
+                s.bricks.len(),
+                s.noise_count()
+            ),
+            Err(e @ (SceneError::Invalid { .. } | SceneError::Io { .. })) => {
+                bad += 1;
+                eprintln!("{e}");
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
+    if bad > 0 {
+        eprintln!("{bad} of {} scene files are invalid", files.len());
+        Ok(ExitCode::from(1))
+    } else {
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+fn cmd_scenes_random(
+    seed: u64,
+    bricks: usize,
+    pattern: Pattern,
+    out: Option<&Path>,
+    force: bool,
+) -> anyhow::Result<ExitCode> {
+    let scene = generate::random_scene(seed, bricks, pattern)?;
+    match out {
+        None => print!("{}", scene.to_json_string()),
+        Some(path) => {
+            if path.exists() && !force {
+                bail!("{} exists; pass --force to overwrite it", path.display());
+            }
+            scene.save(path)?;
+            let interest = scene.interest_index().map(|i| &scene.bricks[i]);
+            eprintln!(
+                "wrote {} ({} bricks, interest at {:?})",
+                path.display(),
+                scene.bricks.len(),
+                interest.map(|b| (b.x_m, b.y_m))
+            );
+        }
+    }
+    debug_assert!(
+        scene
+            .bricks
+            .iter()
+            .filter(|b| b.role == Role::Interest)
+            .count()
+            == 1
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_bench_physics(json: bool, runs: usize, dt: Option<f32>) -> anyhow::Result<ExitCode> {
+    let mut config = PhysicsConfig::default();
+    if let Some(dt) = dt {
+        if !(dt.is_finite() && dt > 0.0 && dt <= 0.05) {
+            bail!("--dt {dt}: the time step must be in (0, 0.05] seconds");
+        }
+        config.dt_s = dt;
+    }
+    let scene = crate::paper_scenes()
+        .into_iter()
+        .next()
+        .context("no embedded paper scene")?
+        .1?;
+    let r = crate::bench::bench_physics(&scene, &config, runs);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "physics: {} ({} bricks), sweep {:.2} m at {:.2} m/s = {:.1} s simulated, dt {:.5} s, {} iterations",
+            r.scene, r.bricks, r.sweep_length_m, r.speed_m_per_s, r.sim_time_s, r.dt_s, r.solver_iterations
+        );
+        println!(
+            "  median of {} runs: {:.4} s wall [{:.4} .. {:.4}], {:.0} steps/s, real-time factor {:.0}x, {} bricks pushed off",
+            r.runs, r.wall_s, r.wall_s_min, r.wall_s_max, r.steps_per_s, r.real_time_factor, r.bricks_removed
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,43 @@
+//! # isolate
+//!
+//! A simulated robot isolates one object of interest (a green Duplo brick) from clutter
+//! (blue bricks) by pushing, after the method of Shen, Fahmi and Mohd Annuar, "Efficient
+//! Object Isolation in Complex Environment Using Manipulation Primitive".
+//!
+//! The pipeline, one module per stage:
+//! - [`scene`]: the scene model, its JSON format and the seeded generators;
+//! - [`physics`]: the rapier3d world, settling and pushes;
+//! - [`cli`]: the command line;
+//! - [`bench`]: the benchmarks behind `isolate bench`;
+//! - [`fsutil`]: atomic file writes.
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod cli;
+pub mod fsutil;
+pub mod physics;
+pub mod scene;
+
+pub use physics::{Push, PushOutcome, World};
+pub use scene::Scene;
+
+/// The paper's ten configurations as committed in `assets/scenes`, embedded in the binary.
+pub fn paper_scenes() -> Vec<(String, Result<Scene, scene::SceneError>)> {
+    PAPER_FILES
+        .iter()
+        .map(|(name, text)| {
+            let origin = std::path::Path::new("assets/scenes").join(name);
+            (name.to_string(), Scene::from_json_str(text, &origin))
+        })
+        .collect()
+}
+
+macro_rules! paper_files {
+    ($($n:literal),*) => {
+        [$((concat!("paper-", $n, ".json"), include_str!(concat!("../assets/scenes/paper-", $n, ".json")))),*]
+    };
+}
+
+/// File name and text of each committed paper configuration.
+pub const PAPER_FILES: [(&str, &str); 10] =
+    paper_files!("01", "02", "03", "04", "05", "06", "07", "08", "09", "10");

@@ -1,0 +1,170 @@
+//! The command line, run as a user would, each test in a fresh temporary folder.
+
+use crate::util::{data, isolate, root, text};
+
+#[test]
+fn validate_accepts_the_committed_scenes() {
+    let dir = tempfile::tempdir().unwrap();
+    let files: Vec<String> = (1..=10)
+        .map(|k| {
+            root()
+                .join(format!("assets/scenes/paper-{k:02}.json"))
+                .display()
+                .to_string()
+        })
+        .collect();
+    let args: Vec<&str> = std::iter::once("scenes")
+        .chain(std::iter::once("validate"))
+        .chain(files.iter().map(String::as_str))
+        .collect();
+    let out = isolate(dir.path(), &args);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert_eq!(
+        stdout
+            .lines()
+            .filter(|l| l.ends_with("(18 bricks, 17 noise)"))
+            .count(),
+        10
+    );
+}
+
+#[test]
+fn validate_reports_every_bad_file_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = root().join("assets/scenes/paper-01.json");
+    let a = data("bad/outside.json");
+    let b = data("bad/syntax.json");
+    let out = isolate(
+        dir.path(),
+        &[
+            "scenes",
+            "validate",
+            a.to_str().unwrap(),
+            good.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "missing.json",
+        ],
+    );
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{stdout}\n{stderr}");
+    assert!(stderr.contains("outside.json: `bricks[1]`"), "{stderr}");
+    assert!(
+        stderr.contains("syntax.json: line 5, column 33"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("missing.json"), "{stderr}");
+    assert!(
+        stderr.contains("3 of 4 scene files are invalid"),
+        "{stderr}"
+    );
+    assert!(stdout.contains("paper-01.json: ok"), "{stdout}");
+}
+
+#[test]
+fn scenes_write_regenerates_the_committed_files_and_refuses_to_overwrite() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(dir.path(), &["scenes", "write", "gen"]);
+    assert!(out.status.success(), "{:?}", text(&out));
+    for k in 1..=10 {
+        let name = format!("paper-{k:02}.json");
+        let ours = std::fs::read(dir.path().join("gen").join(&name)).unwrap();
+        let committed = std::fs::read(root().join("assets/scenes").join(&name)).unwrap();
+        assert_eq!(ours, committed, "{name}");
+    }
+    let again = isolate(dir.path(), &["scenes", "write", "gen"]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(text(&again).1.contains("--force"), "{:?}", text(&again));
+}
+
+#[test]
+fn run_settles_the_ten_paper_configurations() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(dir.path(), &["run", "--json"]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let rows = v["settled"].as_array().unwrap();
+    assert_eq!(rows.len(), 10);
+    assert!(rows
+        .iter()
+        .all(|r| r["all_asleep"] == true && r["fell_off"] == 0));
+    assert_eq!(rows[9]["interest_covered"], true);
+    assert_eq!(rows[0]["interest_covered"], false);
+}
+
+#[test]
+fn run_skips_a_bad_scene_among_good_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = root().join("assets/scenes/paper-02.json");
+    let bad = data("bad/two-interest.json");
+    let out = isolate(
+        dir.path(),
+        &[
+            "run",
+            "--scene",
+            good.to_str().unwrap(),
+            "--scene",
+            bad.to_str().unwrap(),
+        ],
+    );
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{stdout}{stderr}");
+    assert!(stdout.contains("paper-02"), "{stdout}");
+    assert!(
+        stderr.contains("skipped:") && stderr.contains("two-interest.json"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn random_scene_is_valid_and_seeded() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = isolate(
+        dir.path(),
+        &[
+            "scenes",
+            "random",
+            "--seed",
+            "5",
+            "--bricks",
+            "30",
+            "--pattern",
+            "clusters",
+        ],
+    );
+    let b = isolate(
+        dir.path(),
+        &[
+            "scenes",
+            "random",
+            "--seed",
+            "5",
+            "--bricks",
+            "30",
+            "--pattern",
+            "clusters",
+        ],
+    );
+    assert!(a.status.success());
+    assert_eq!(a.stdout, b.stdout);
+    let bad = isolate(dir.path(), &["scenes", "random", "--bricks", "41"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad).1.contains("2 to 40"), "{:?}", text(&bad));
+}
+
+#[test]
+fn bench_physics_prints_json_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(dir.path(), &["bench", "physics", "--json", "--runs", "1"]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in ["real_time_factor", "steps_per_s", "wall_s"] {
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}: {stdout}");
+    }
+    assert!(
+        (v["sim_time_s"].as_f64().unwrap() - 7.2).abs() < 0.01,
+        "{stdout}"
+    );
+}

@@ -1,0 +1,8 @@
+//! Integration tests, in one binary (like ripgrep's `tests/tests.rs`) to keep link time down.
+
+#![allow(clippy::unwrap_used)]
+
+mod cli;
+mod physics;
+mod scenes;
+mod util;

@@ -1,0 +1,229 @@
+//! The scene format, the committed paper configurations and what each claims.
+
+use isolate::physics::{PhysicsConfig, World};
+use isolate::scene::generate::{self, paper_config, PAPER_SEED};
+use isolate::scene::{Role, Scene, SceneError, SceneProblem};
+
+use crate::util::{data, root};
+
+fn problems(file: &str) -> (String, Vec<SceneProblem>) {
+    let path = data(&format!("bad/{file}"));
+    match Scene::load(&path) {
+        Err(e @ SceneError::Invalid { .. }) => {
+            let msg = e.to_string();
+            let SceneError::Invalid { problems, .. } = e else {
+                unreachable!()
+            };
+            assert!(msg.contains(file), "message must name the file: {msg}");
+            (msg, problems)
+        }
+        other => panic!("{file}: expected invalid, got {other:?}"),
+    }
+}
+
+macro_rules! bad_file {
+    ($name:ident, $file:literal, $pat:pat $(if $guard:expr)?, $needle:literal) => {
+        #[test]
+        fn $name() {
+            let (msg, problems) = problems($file);
+            assert!(
+                problems.iter().any(|p| matches!(p, $pat $(if $guard)?)),
+                "{}: {problems:?}",
+                $file
+            );
+            assert!(msg.contains($needle), "{}: {msg:?} lacks {:?}", $file, $needle);
+        }
+    };
+}
+
+bad_file!(
+    syntax_error_names_line_and_column,
+    "syntax.json",
+    SceneProblem::Syntax {
+        line: 5,
+        column: 33,
+        ..
+    },
+    "line 5, column 33"
+);
+bad_file!(wrong_type, "wrong-type.json",
+    SceneProblem::WrongType { key, .. } if key == "bricks[1].x", "`bricks[1].x`");
+bad_file!(unknown_key, "unknown-key.json",
+    SceneProblem::UnknownKey { key } if key == "bricks[1].colr", "`bricks[1].colr`");
+bad_file!(
+    no_interest,
+    "no-interest.json",
+    SceneProblem::InterestCount { count: 0, .. },
+    "`bricks`"
+);
+bad_file!(
+    two_interest,
+    "two-interest.json",
+    SceneProblem::InterestCount { count: 2, .. },
+    "bricks[1]"
+);
+bad_file!(outside_workspace, "outside.json",
+    SceneProblem::OutsideWorkspace { key, .. } if key == "bricks[1]", "`bricks[1]`");
+bad_file!(
+    non_finite,
+    "non-finite.json",
+    SceneProblem::OutOfRange { line: 1, .. },
+    "line 1, column"
+);
+bad_file!(size_not_positive, "size-not-positive.json",
+    SceneProblem::NotPositive { key, .. } if key == "brick.size[1]", "`brick.size[1]`");
+bad_file!(mass_not_positive, "mass-not-positive.json",
+    SceneProblem::NotPositive { key, .. } if key == "brick.mass", "`brick.mass`");
+bad_file!(workspace_min_not_below_max, "workspace-empty.json",
+    SceneProblem::EmptyRange { key, .. } if key == "workspace.x", "`workspace.x`");
+bad_file!(level_negative, "level-negative.json",
+    SceneProblem::Level { key, .. } if key == "bricks[1].level", "`bricks[1].level`");
+bad_file!(level_fractional, "level-fractional.json",
+    SceneProblem::Level { key, .. } if key == "bricks[1].level", "`bricks[1].level`");
+bad_file!(colour_out_of_range, "colour-range.json",
+    SceneProblem::Colour { key, .. } if key == "bricks[1].colour[1]", "`bricks[1].colour[1]`");
+bad_file!(
+    wrong_format,
+    "format-wrong.json",
+    SceneProblem::Format { .. },
+    "`format`"
+);
+bad_file!(
+    bad_name,
+    "name-bad.json",
+    SceneProblem::Name { .. },
+    "`name`"
+);
+bad_file!(missing_key, "missing-key.json",
+    SceneProblem::Missing { key } if key == "bricks", "`bricks`");
+bad_file!(bad_role, "role-bad.json",
+    SceneProblem::Role { key, .. } if key == "bricks[1].role", "`bricks[1].role`");
+
+#[test]
+fn non_finite_number_in_code_built_scene_is_caught() {
+    let mut s = paper_config(1, PAPER_SEED).unwrap();
+    s.bricks[3].yaw_deg = f64::NAN;
+    let problems = s.validate().unwrap_err();
+    assert!(problems
+        .iter()
+        .any(|p| matches!(p, SceneProblem::NonFinite { key } if key == "bricks[3].yaw")));
+}
+
+#[test]
+fn committed_paper_files_equal_the_generator() {
+    for kind in 1..=10u8 {
+        let path = root()
+            .join("assets/scenes")
+            .join(generate::paper_file_name(kind));
+        let committed = std::fs::read_to_string(&path).unwrap();
+        let generated = paper_config(kind, PAPER_SEED).unwrap().to_json_string();
+        assert_eq!(
+            committed,
+            generated,
+            "{} differs from the generator: run `isolate scenes write assets/scenes --force`",
+            path.display()
+        );
+        let loaded = Scene::load(&path).unwrap();
+        assert_eq!(loaded, paper_config(kind, PAPER_SEED).unwrap());
+    }
+}
+
+fn noise(scene: &Scene) -> impl Iterator<Item = &isolate::scene::Brick> {
+    scene.bricks.iter().filter(|b| b.role == Role::Noise)
+}
+
+#[test]
+fn every_paper_config_has_18_bricks_and_interest_at_centre() {
+    for kind in 1..=10u8 {
+        let s = paper_config(kind, PAPER_SEED).unwrap();
+        assert_eq!(s.bricks.len(), 18);
+        assert_eq!(s.noise_count(), 17);
+        let i = &s.bricks[s.interest_index().unwrap()];
+        assert_eq!((i.x_m, i.y_m, i.level), (0.0, 0.0, 0));
+    }
+}
+
+#[test]
+fn configs_1_to_3_are_radial_with_stacks_of_two() {
+    for kind in 1..=3u8 {
+        let s = paper_config(kind, PAPER_SEED).unwrap();
+        let r: Vec<f64> = noise(&s).map(|b| b.x_m.hypot(b.y_m)).collect();
+        // Density (bricks per square metre) in the inner disc against the outer ring.
+        let inner = r.iter().filter(|&&r| r < 0.07).count() as f64
+            / (std::f64::consts::PI * 0.07f64.powi(2));
+        let outer = r.iter().filter(|&&r| (0.07..0.14).contains(&r)).count() as f64
+            / (std::f64::consts::PI * (0.14f64.powi(2) - 0.07f64.powi(2)));
+        assert!(
+            inner > 2.0 * outer,
+            "config {kind}: inner {inner:.0}/m2, outer {outer:.0}/m2"
+        );
+        let max_level = s.bricks.iter().map(|b| b.level).max().unwrap();
+        assert_eq!(max_level, 1, "config {kind}: stacks of up to 2");
+    }
+}
+
+#[test]
+fn configs_4_to_9_lean_the_way_they_claim() {
+    for kind in 4..=9u8 {
+        let s = paper_config(kind, PAPER_SEED).unwrap();
+        let (pos, neg) = match kind {
+            4 | 5 => (
+                noise(&s).filter(|b| b.x_m > 0.0).count(),
+                noise(&s).filter(|b| b.x_m < 0.0).count(),
+            ),
+            6 | 7 => (
+                noise(&s).filter(|b| b.x_m < 0.0).count(),
+                noise(&s).filter(|b| b.x_m > 0.0).count(),
+            ),
+            _ => (
+                noise(&s).filter(|b| b.y_m < 0.0).count(),
+                noise(&s).filter(|b| b.y_m > 0.0).count(),
+            ),
+        };
+        assert!(
+            pos >= 2 * neg,
+            "config {kind}: {pos} on the claimed side, {neg} opposite"
+        );
+    }
+}
+
+#[test]
+fn config_10_piles_stacks_of_three_over_the_interest() {
+    let s = paper_config(10, PAPER_SEED).unwrap();
+    let on_interest = noise(&s).filter(|b| b.x_m.hypot(b.y_m) < 0.005).count();
+    assert_eq!(
+        on_interest, 2,
+        "the object of interest is the bottom of a stack of 3"
+    );
+    assert_eq!(s.bricks.iter().map(|b| b.level).max(), Some(2));
+    assert!(
+        noise(&s).all(|b| b.x_m.hypot(b.y_m) < 0.09),
+        "concentrated in the middle"
+    );
+    // After settling, a brick rests on the object of interest.
+    let (world, _) = World::settled(&s, PhysicsConfig::default());
+    let snap = world.snapshot();
+    let i = snap.brick(s.interest_index().unwrap()).unwrap();
+    let resting_on = snap.bricks.iter().filter(|b| {
+        b.role == Role::Noise
+            && (b.p_in_world.z - i.p_in_world.z - 0.019).abs() < 0.002
+            && (b.p_in_world.truncate() - i.p_in_world.truncate()).length() < 0.008
+    });
+    assert_eq!(resting_on.count(), 1);
+    assert_eq!(
+        snap.levels().iter().filter(|&&l| l == 2).count(),
+        6,
+        "six stacks of three stay up"
+    );
+}
+
+#[test]
+fn save_then_load_round_trips() {
+    let dir = tempfile::tempdir().unwrap();
+    for kind in [1u8, 10] {
+        let s = paper_config(kind, 7).unwrap();
+        let p = dir.path().join("s.json");
+        s.save(&p).unwrap();
+        assert_eq!(Scene::load(&p).unwrap(), s);
+    }
+}
