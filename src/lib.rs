@@ -8,7 +8,7 @@
 //! - [`scene`]: the scene model, its JSON format and the seeded generators;
 //! - [`physics`]: the rapier3d world, settling and pushes;
 //! - [`cli`]: the command line;
-//! - [`bench`]: the benchmarks behind `isolate bench`;
+//! - [`mod@bench`]: the benchmarks behind `isolate bench`;
 //! - [`fsutil`]: atomic file writes.
 #![warn(missing_docs)]
 
