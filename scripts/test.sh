@@ -12,7 +12,7 @@ have_vulkan_icd() {
   ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json >/dev/null 2>&1
 }
 have_vulkan_loader() {
-  ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'
+  ldconfig -p 2>/dev/null | grep 'libvulkan\.so\.1' >/dev/null
 }
 if ! have_vulkan_icd || ! have_vulkan_loader; then
   echo "== installing the software Vulkan driver (Mesa lavapipe)"
