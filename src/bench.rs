@@ -105,6 +105,69 @@ pub fn bench_physics(scene: &Scene, config: &PhysicsConfig, runs: usize) -> Phys
     }
 }
 
+/// Figures from `isolate bench render`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RenderBenchReport {
+    /// Scene rendered.
+    pub scene: String,
+    /// The adapter used.
+    pub adapter: String,
+    /// Adapter details.
+    pub adapter_info: crate::gpu::AdapterSummary,
+    /// Image size, pixels.
+    pub size_px: u32,
+    /// Timed runs.
+    pub runs: usize,
+    /// View sets per run.
+    pub frames_per_run: usize,
+    /// Median four-view sets (colour + IDs + depth, read back) per second.
+    pub view_sets_per_s: f64,
+    /// Slowest run.
+    pub view_sets_per_s_min: f64,
+    /// Fastest run.
+    pub view_sets_per_s_max: f64,
+    /// Milliseconds per set at the median.
+    pub ms_per_view_set: f64,
+}
+
+/// Renders the settled scene `frames` times per run; one warm-up run.
+pub fn bench_render(
+    ctx: &crate::gpu::GpuContext,
+    scene: &Scene,
+    size_px: u32,
+    runs: usize,
+    frames: usize,
+) -> Result<RenderBenchReport, crate::gpu::GpuError> {
+    let (world, _) = World::settled(scene, PhysicsConfig::default());
+    let snap = world.snapshot();
+    let mut renderer =
+        crate::render::Renderer::new(ctx, size_px, crate::render::Lighting::default())?;
+    let mut rates = Vec::with_capacity(runs);
+    for run in 0..=runs {
+        let t0 = Instant::now();
+        for _ in 0..frames {
+            std::hint::black_box(renderer.render(ctx, &snap)?);
+        }
+        if run > 0 {
+            rates.push(frames as f64 / t0.elapsed().as_secs_f64());
+        }
+    }
+    let rate = median(&rates);
+    let info = ctx.summary();
+    Ok(RenderBenchReport {
+        scene: scene.name.clone(),
+        adapter: info.name.clone(),
+        adapter_info: info,
+        size_px,
+        runs: rates.len(),
+        frames_per_run: frames,
+        view_sets_per_s: rate,
+        view_sets_per_s_min: rates.iter().copied().fold(f64::INFINITY, f64::min),
+        view_sets_per_s_max: rates.iter().copied().fold(0.0, f64::max),
+        ms_per_view_set: 1e3 / rate,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

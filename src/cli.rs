@@ -12,7 +12,9 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
+use crate::gpu::{AdapterChoice, GpuContext};
 use crate::physics::{PhysicsConfig, World};
+use crate::render::{self, Lighting, Renderer};
 use crate::scene::generate::{self, Pattern};
 use crate::scene::{Role, Scene, SceneError};
 
@@ -33,9 +35,43 @@ pub enum Command {
     /// Write, validate and generate scene files.
     #[command(subcommand)]
     Scenes(ScenesCommand),
+    /// Settle a scene and render the four camera views (colour, IDs, depth, cameras.json).
+    Render(RenderArgs),
+    /// Report the GPU adapter, its limits and a timed smoke render, for bug reports.
+    Doctor(AdapterArgs),
     /// Measure speed; figures, not pass/fail.
     #[command(subcommand)]
     Bench(BenchCommand),
+}
+
+/// Adapter choice, on every command that renders.
+#[derive(Debug, Args, Clone, Copy)]
+pub struct AdapterArgs {
+    /// auto: a GPU if there is one, else software; gpu: a GPU only; software: a CPU
+    /// adapter such as lavapipe only. WGPU_BACKEND, WGPU_ADAPTER_NAME and WGPU_POWER_PREF
+    /// are honoured.
+    #[arg(long, value_enum, default_value_t = AdapterChoice::Auto)]
+    pub adapter: AdapterChoice,
+}
+
+/// Arguments of `isolate render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The scene file.
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "render")]
+    pub out: PathBuf,
+    /// Image size in pixels (32-1024).
+    #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+    pub size: u32,
+    /// Overwrite existing files.
+    #[arg(long)]
+    pub force: bool,
+    /// Adapter choice.
+    #[command(flatten)]
+    pub adapter: AdapterArgs,
 }
 
 /// Arguments of `isolate run`.
@@ -104,6 +140,24 @@ pub enum BenchCommand {
         #[arg(long)]
         dt: Option<f32>,
     },
+    /// Four-view sets per second (colour + IDs + depth, readback included) for paper-01.
+    Render {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Timed runs after one warm-up.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: u64,
+        /// View sets per run.
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
+        frames: u64,
+        /// Image size in pixels.
+        #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+        size: u32,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
 }
 
 /// Runs the parsed command line.
@@ -124,6 +178,15 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(BenchCommand::Physics { json, runs, dt }) => {
             cmd_bench_physics(json, runs as usize, dt)
         }
+        Command::Render(args) => cmd_render(&args),
+        Command::Doctor(args) => cmd_doctor(args.adapter),
+        Command::Bench(BenchCommand::Render {
+            json,
+            runs,
+            frames,
+            size,
+            adapter,
+        }) => cmd_bench_render(json, runs as usize, frames as usize, size, adapter.adapter),
     }
 }
 
@@ -396,6 +459,169 @@ fn cmd_bench_physics(json: bool, runs: usize, dt: Option<f32>) -> anyhow::Result
         println!(
             "  median of {} runs: {:.4} s wall [{:.4} .. {:.4}], {:.0} steps/s, real-time factor {:.0}x, {} bricks pushed off",
             r.runs, r.wall_s, r.wall_s_min, r.wall_s_max, r.steps_per_s, r.real_time_factor, r.bricks_removed
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn check_size(size: u32) -> anyhow::Result<()> {
+    if !render::SIZE_RANGE_PX.contains(&size) {
+        bail!("--size {size}: images must be 32 to 1024 pixels");
+    }
+    Ok(())
+}
+
+fn cmd_render(args: &RenderArgs) -> anyhow::Result<ExitCode> {
+    check_size(args.size)?;
+    let scene = Scene::load(&args.scene)?;
+    let names = render::files::file_names(&render::CAMERA_NAMES);
+    if !args.force {
+        let existing: Vec<String> = names
+            .iter()
+            .filter(|n| args.out.join(n).exists())
+            .cloned()
+            .collect();
+        if !existing.is_empty() {
+            bail!(
+                "{} already holds {}; pass --force to overwrite (nothing was written)",
+                args.out.display(),
+                existing.join(", ")
+            );
+        }
+    }
+    let ctx = GpuContext::new(args.adapter.adapter)?;
+    let mut renderer = Renderer::new(&ctx, args.size, Lighting::default())?;
+    let (world, _) = World::settled(&scene, PhysicsConfig::default());
+    let views = renderer.render(&ctx, &world.snapshot())?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let written = render::files::write_view_set(&args.out, &views)?;
+    println!(
+        "rendered {} on {}: {} files in {}",
+        scene.name,
+        ctx.summary().name,
+        written.len(),
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_doctor(choice: AdapterChoice) -> anyhow::Result<ExitCode> {
+    let backends = crate::gpu::backends_from_env();
+    println!("isolate {} doctor", env!("CARGO_PKG_VERSION"));
+    println!("backends searched: {backends:?} (WGPU_BACKEND to change)");
+    for var in [
+        "WGPU_BACKEND",
+        "WGPU_ADAPTER_NAME",
+        "WGPU_POWER_PREF",
+        "VK_ICD_FILENAMES",
+        "VK_DRIVER_FILES",
+        "LP_NUM_THREADS",
+    ] {
+        if let Ok(v) = std::env::var(var) {
+            println!("  {var}={v}");
+        }
+    }
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
+    desc.backends = backends;
+    let instance = wgpu::Instance::new(desc);
+    let adapters = pollster::block_on(instance.enumerate_adapters(backends));
+    println!("adapters found: {}", adapters.len());
+    for a in &adapters {
+        let i = a.get_info();
+        println!(
+            "  - {} ({:?}, {:?}, driver {} {})",
+            i.name, i.device_type, i.backend, i.driver, i.driver_info
+        );
+    }
+    let ctx = match GpuContext::new(choice) {
+        Ok(ctx) => ctx,
+        Err(e) => {
+            println!("verdict: FAIL, no usable adapter for --adapter {choice:?}");
+            return Err(e.into());
+        }
+    };
+    let s = ctx.summary();
+    println!("chosen adapter ({choice:?}): {}", s.name);
+    println!("  driver: {} {}", s.driver, s.driver_info);
+    println!(
+        "  backend: {}, device type: {}, vendor 0x{:04x}, device 0x{:04x}",
+        s.backend, s.device_type, s.vendor, s.device
+    );
+    let l = ctx.device.limits();
+    println!("  limits: max_texture_dimension_2d {}, max_texture_array_layers {}, max_bind_groups {}, max_storage_buffer_binding_size {}, max_compute_workgroup_size {}x{}x{}, max_compute_invocations_per_workgroup {}",
+        l.max_texture_dimension_2d, l.max_texture_array_layers, l.max_bind_groups, l.max_storage_buffer_binding_size,
+        l.max_compute_workgroup_size_x, l.max_compute_workgroup_size_y, l.max_compute_workgroup_size_z, l.max_compute_invocations_per_workgroup);
+    let scene = crate::paper_scenes()
+        .into_iter()
+        .next()
+        .context("no embedded paper scene")?
+        .1?;
+    let (world, _) = World::settled(&scene, PhysicsConfig::default());
+    let snap = world.snapshot();
+    let t0 = Instant::now();
+    let mut renderer = Renderer::new(&ctx, render::DEFAULT_SIZE_PX, Lighting::default())?;
+    let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let mut times = Vec::new();
+    let mut views = None;
+    for _ in 0..20 {
+        let t = Instant::now();
+        views = Some(renderer.render(&ctx, &snap)?);
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let views = views.context("no frame rendered")?;
+    let interest_px = views
+        .views
+        .iter()
+        .map(|v| v.brick_pixels(0))
+        .collect::<Vec<_>>();
+    println!(
+        "smoke render: paper-01, four 128x128 views: setup {:.1} ms, first frame {:.2} ms, median of 20 {:.2} ms; object of interest pixels per camera {:?}",
+        setup_ms, times[0], crate::bench::median(&times), interest_px
+    );
+    let errors = ctx.take_uncaptured_errors();
+    let ok = interest_px.iter().all(|&n| n > 0) && errors.is_empty();
+    if ok {
+        println!("verdict: OK");
+        Ok(ExitCode::SUCCESS)
+    } else {
+        println!(
+            "verdict: FAIL ({} uncaptured GPU errors{})",
+            errors.len(),
+            if interest_px.contains(&0) {
+                ", the object of interest is missing from a view"
+            } else {
+                ""
+            }
+        );
+        for e in errors {
+            println!("  {e}");
+        }
+        Ok(ExitCode::from(1))
+    }
+}
+
+fn cmd_bench_render(
+    json: bool,
+    runs: usize,
+    frames: usize,
+    size: u32,
+    choice: AdapterChoice,
+) -> anyhow::Result<ExitCode> {
+    check_size(size)?;
+    let scene = crate::paper_scenes()
+        .into_iter()
+        .next()
+        .context("no embedded paper scene")?
+        .1?;
+    let ctx = GpuContext::new(choice)?;
+    let r = crate::bench::bench_render(&ctx, &scene, size, runs, frames)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "render: {} at {}x{} on {}: median of {} runs of {} sets: {:.0} four-view sets/s ({:.3} ms a set) [{:.0} .. {:.0}]",
+            r.scene, r.size_px, r.size_px, r.adapter, r.runs, r.frames_per_run, r.view_sets_per_s, r.ms_per_view_set, r.view_sets_per_s_min, r.view_sets_per_s_max
         );
     }
     Ok(ExitCode::SUCCESS)

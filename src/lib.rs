@@ -7,6 +7,8 @@
 //! The pipeline, one module per stage:
 //! - [`scene`]: the scene model, its JSON format and the seeded generators;
 //! - [`physics`]: the rapier3d world, settling and pushes;
+//! - [`gpu`]: the shared GPU context, adapter choice, error scopes and readback;
+//! - [`render`]: the four off-screen cameras (colour, instance IDs, depth);
 //! - [`cli`]: the command line;
 //! - [`mod@bench`]: the benchmarks behind `isolate bench`;
 //! - [`fsutil`]: atomic file writes.
@@ -15,7 +17,9 @@
 pub mod bench;
 pub mod cli;
 pub mod fsutil;
+pub mod gpu;
 pub mod physics;
+pub mod render;
 pub mod scene;
 
 pub use physics::{Push, PushOutcome, World};

@@ -5,6 +5,8 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    // Before any thread exists: keep the Vulkan loader's XDG_RUNTIME_DIR noise off stderr.
+    isolate::gpu::quiet_vulkan_loader();
     let cli = isolate::cli::Cli::parse();
     match isolate::cli::run(cli) {
         Ok(code) => code,

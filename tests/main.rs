@@ -3,6 +3,8 @@
 #![allow(clippy::unwrap_used)]
 
 mod cli;
+mod gpu;
 mod physics;
 mod scenes;
+mod shaders;
 mod util;

@@ -1,0 +1,111 @@
+// The scene: bricks and table, lit by ambient plus one directional light with a shadow map.
+// One pipeline writes three targets per camera: colour (gamma-encoded RGBA8), the
+// instance ID (u32: 0 background, 1 table, 2 + brick index) and depth along the optical
+// axis in metres (0 where nothing was drawn).
+
+struct Frame {
+    clip_from_world: mat4x4<f32>,
+    // Rows of camera_from_world (OpenCV frame: z forward); depth is row 2.
+    camera_from_world: mat4x4<f32>,
+    light_clip_from_world: mat4x4<f32>,
+    // xyz: unit direction from the surface towards the light.
+    to_light_in_world: vec4<f32>,
+    // x: ambient, y: diffuse, z: shadow depth bias, w: unused.
+    light: vec4<f32>,
+};
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(1) @binding(0) var shadow_map: texture_depth_2d;
+@group(1) @binding(1) var shadow_sampler: sampler_comparison;
+
+struct VertexIn {
+    @location(0) p_in_model: vec3<f32>,
+    @location(1) n_in_model: vec3<f32>,
+};
+
+struct InstanceIn {
+    @location(2) world_from_model_0: vec4<f32>,
+    @location(3) world_from_model_1: vec4<f32>,
+    @location(4) world_from_model_2: vec4<f32>,
+    @location(5) world_from_model_3: vec4<f32>,
+    @location(6) colour: vec4<f32>,
+    // The scale inside world_from_model, for transforming normals.
+    @location(7) scale: vec4<f32>,
+    @location(8) instance_id: u32,
+};
+
+struct VertexOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) p_in_world: vec3<f32>,
+    @location(1) n_in_world: vec3<f32>,
+    @location(2) colour: vec3<f32>,
+    @location(3) depth_m: f32,
+    @location(4) @interpolate(flat) instance_id: u32,
+};
+
+fn world_from_model(inst: InstanceIn) -> mat4x4<f32> {
+    return mat4x4<f32>(inst.world_from_model_0, inst.world_from_model_1,
+                       inst.world_from_model_2, inst.world_from_model_3);
+}
+
+@vertex
+fn vs_main(v: VertexIn, inst: InstanceIn) -> VertexOut {
+    let m = world_from_model(inst);
+    let p_in_world = (m * vec4<f32>(v.p_in_model, 1.0)).xyz;
+    // Inverse transpose of rotation * scale is rotation * scale^-1 = m * scale^-2.
+    let s = inst.scale.xyz;
+    let n_in_world = normalize((m * vec4<f32>(v.n_in_model / (s * s), 0.0)).xyz);
+    var out: VertexOut;
+    out.clip = frame.clip_from_world * vec4<f32>(p_in_world, 1.0);
+    out.p_in_world = p_in_world;
+    out.n_in_world = n_in_world;
+    out.colour = inst.colour.rgb;
+    out.depth_m = (frame.camera_from_world * vec4<f32>(p_in_world, 1.0)).z;
+    out.instance_id = inst.instance_id;
+    return out;
+}
+
+@vertex
+fn vs_shadow(v: VertexIn, inst: InstanceIn) -> @builtin(position) vec4<f32> {
+    let p_in_world = world_from_model(inst) * vec4<f32>(v.p_in_model, 1.0);
+    return frame.clip_from_world * p_in_world;
+}
+
+fn shadow_factor(p_in_world: vec3<f32>) -> f32 {
+    let clip = frame.light_clip_from_world * vec4<f32>(p_in_world, 1.0);
+    let ndc = clip.xyz / clip.w;
+    if (ndc.x < -1.0 || ndc.x > 1.0 || ndc.y < -1.0 || ndc.y > 1.0 || ndc.z > 1.0) {
+        return 1.0;
+    }
+    let uv = ndc.xy * vec2<f32>(0.5, -0.5) + vec2<f32>(0.5, 0.5);
+    let texel = 1.0 / vec2<f32>(textureDimensions(shadow_map));
+    let reference = ndc.z - frame.light.z;
+    var lit = 0.0;
+    for (var dy = -1; dy <= 1; dy += 1) {
+        for (var dx = -1; dx <= 1; dx += 1) {
+            let offset = vec2<f32>(f32(dx), f32(dy)) * texel;
+            lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + offset, reference);
+        }
+    }
+    return lit / 9.0;
+}
+
+struct FragmentOut {
+    @location(0) colour: vec4<f32>,
+    @location(1) instance_id: u32,
+    @location(2) depth_m: f32,
+};
+
+@fragment
+fn fs_main(in: VertexOut) -> FragmentOut {
+    let n = normalize(in.n_in_world);
+    let ndl = max(dot(n, frame.to_light_in_world.xyz), 0.0);
+    let shadow = shadow_factor(in.p_in_world);
+    let shade = frame.light.x + frame.light.y * ndl * shadow;
+    let linear = clamp(in.colour * shade, vec3<f32>(0.0), vec3<f32>(1.0));
+    var out: FragmentOut;
+    out.colour = vec4<f32>(pow(linear, vec3<f32>(1.0 / 2.2)), 1.0);
+    out.instance_id = in.instance_id;
+    out.depth_m = in.depth_m;
+    return out;
+}

@@ -1,0 +1,236 @@
+//! The camera rig: a pinhole model with the OpenCV convention, and the four cameras.
+//!
+//! Camera frame (OpenCV): x right, y down in the image, z forward along the optical axis.
+//! Pixel frame: u right, v down, origin at the top-left corner of the top-left pixel, so
+//! pixel (i, j) covers [i, i+1) x [j, j+1) and its centre is (i + 0.5, j + 0.5). A point
+//! `p_in_camera` projects to `u = fx x / z + cx`, `v = fy y / z + cy`.
+
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+
+use crate::scene::Workspace;
+
+/// The planning camera's name.
+pub const TOP: &str = "top";
+/// The camera names in render order.
+pub const CAMERA_NAMES: [&str; 4] = [TOP, "eval-1", "eval-2", "eval-3"];
+
+/// Near and far planes of every camera, metres.
+pub const NEAR_M: f32 = 0.05;
+/// Far plane, metres.
+pub const FAR_M: f32 = 3.0;
+
+/// One camera's intrinsics and pose.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Camera {
+    /// `top`, `eval-1`, `eval-2` or `eval-3`.
+    pub name: String,
+    /// Image width, pixels.
+    pub width_px: u32,
+    /// Image height, pixels.
+    pub height_px: u32,
+    /// Vertical field of view, degrees.
+    pub fov_y_deg: f32,
+    /// Intrinsic matrix K, row-major: `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`, pixels.
+    pub k: [[f32; 3]; 3],
+    /// Pose: the camera frame (OpenCV convention) in the world frame, a row-major 4x4
+    /// rigid transform taking `p_in_camera` to `p_in_world`.
+    pub world_from_camera: [[f32; 4]; 4],
+}
+
+impl Camera {
+    /// A camera at `eye_in_world` looking at `target_in_world`, with world +z as up (or
+    /// `up_hint` when looking straight down).
+    pub fn look_at(
+        name: &str,
+        size_px: u32,
+        fov_y_deg: f32,
+        eye_in_world: Vec3,
+        target_in_world: Vec3,
+        up_hint: Vec3,
+    ) -> Camera {
+        let z = (target_in_world - eye_in_world).normalize();
+        let x = z.cross(up_hint).normalize();
+        let y = z.cross(x);
+        let world_from_camera = Mat4::from_cols(
+            x.extend(0.0),
+            y.extend(0.0),
+            z.extend(0.0),
+            eye_in_world.extend(1.0),
+        );
+        let f = 0.5 * size_px as f32 / (0.5 * fov_y_deg.to_radians()).tan();
+        let c = 0.5 * size_px as f32;
+        Camera {
+            name: name.to_string(),
+            width_px: size_px,
+            height_px: size_px,
+            fov_y_deg,
+            k: [[f, 0.0, c], [0.0, f, c], [0.0, 0.0, 1.0]],
+            world_from_camera: world_from_camera.transpose().to_cols_array_2d(),
+        }
+    }
+
+    /// Pose as a matrix.
+    pub fn world_from_camera(&self) -> Mat4 {
+        Mat4::from_cols_array_2d(&self.world_from_camera).transpose()
+    }
+
+    /// Inverse pose.
+    pub fn camera_from_world(&self) -> Mat4 {
+        self.world_from_camera().inverse()
+    }
+
+    /// K as a matrix.
+    pub fn k_matrix(&self) -> Mat3 {
+        Mat3::from_cols_array_2d(&self.k).transpose()
+    }
+
+    /// Camera position in the world frame.
+    pub fn eye_in_world(&self) -> Vec3 {
+        self.world_from_camera().w_axis.truncate()
+    }
+
+    /// Projects a world point to pixel coordinates; `None` behind the camera.
+    pub fn project(&self, p_in_world: Vec3) -> Option<Vec2> {
+        let p = self.camera_from_world().transform_point3(p_in_world);
+        if p.z <= 0.0 {
+            return None;
+        }
+        let uvw = self.k_matrix() * p;
+        Some(Vec2::new(uvw.x / uvw.z, uvw.y / uvw.z))
+    }
+
+    /// The ray through pixel coordinates `uv_px`: origin and unit direction, world frame.
+    pub fn ray(&self, uv_px: Vec2) -> (Vec3, Vec3) {
+        let d_in_camera = self.k_matrix().inverse() * Vec3::new(uv_px.x, uv_px.y, 1.0);
+        let m = self.world_from_camera();
+        (
+            self.eye_in_world(),
+            m.transform_vector3(d_in_camera).normalize(),
+        )
+    }
+
+    /// Where the ray through `uv_px` meets the horizontal plane `z = z_m`.
+    pub fn unproject_to_plane(&self, uv_px: Vec2, z_m: f32) -> Option<Vec3> {
+        let (o, d) = self.ray(uv_px);
+        if d.z.abs() < 1e-9 {
+            return None;
+        }
+        let t = (z_m - o.z) / d.z;
+        (t > 0.0).then(|| o + t * d)
+    }
+
+    /// `clip_from_world` for wgpu (NDC x, y in -1..1 with y up, depth 0..1), built from K
+    /// so that rasterised pixels agree with [`Camera::project`].
+    pub fn clip_from_world(&self) -> Mat4 {
+        let (w, h) = (self.width_px as f32, self.height_px as f32);
+        let [fx, cx, fy, cy] = [self.k[0][0], self.k[0][2], self.k[1][1], self.k[1][2]];
+        let (n, f) = (NEAR_M, FAR_M);
+        // Rows of clip_from_camera for the OpenCV camera frame.
+        let clip_from_camera = Mat4::from_cols(
+            Vec4::new(2.0 * fx / w, 0.0, 0.0, 0.0),
+            Vec4::new(0.0, -2.0 * fy / h, 0.0, 0.0),
+            Vec4::new(2.0 * cx / w - 1.0, 1.0 - 2.0 * cy / h, f / (f - n), 1.0),
+            Vec4::new(0.0, 0.0, -f * n / (f - n), 0.0),
+        );
+        clip_from_camera * self.camera_from_world()
+    }
+}
+
+/// Vertical field of view of the top camera, degrees.
+pub const TOP_FOV_Y_DEG: f32 = 35.0;
+/// The top camera sees the workspace plus this share of its size around it.
+pub const TOP_MARGIN: f32 = 0.15;
+/// Elevation of the evaluation cameras above the table plane, degrees.
+pub const EVAL_ELEVATION_DEG: f32 = 40.0;
+/// Azimuths of the evaluation cameras, degrees from +x towards +y (120 apart; the robot
+/// is at -y, so none looks from exactly behind it).
+pub const EVAL_AZIMUTHS_DEG: [f32; 3] = [30.0, 150.0, 270.0];
+/// Distance of the evaluation cameras from the workspace centre, metres.
+pub const EVAL_DISTANCE_M: f32 = 0.6;
+/// Vertical field of view of the evaluation cameras, degrees.
+pub const EVAL_FOV_Y_DEG: f32 = 34.0;
+
+/// The four cameras for a workspace at `size_px` x `size_px`.
+pub fn rig(workspace: &Workspace, size_px: u32) -> Vec<Camera> {
+    let [cx, cy] = workspace.centre_m().map(|v| v as f32);
+    let [w, d] = workspace.size_m().map(|v| v as f32);
+    let centre = Vec3::new(cx, cy, 0.0);
+    let half_view_m = 0.5 * w.max(d) * (1.0 + TOP_MARGIN);
+    let height_m = half_view_m / (0.5 * TOP_FOV_Y_DEG.to_radians()).tan();
+    // Looking down with image up = world +y: the camera's y (image down) is world -y.
+    let mut cams = vec![Camera::look_at(
+        TOP,
+        size_px,
+        TOP_FOV_Y_DEG,
+        centre + Vec3::Z * height_m,
+        centre,
+        Vec3::Y,
+    )];
+    let scale = w.max(d) / 0.3;
+    for (i, az) in EVAL_AZIMUTHS_DEG.iter().enumerate() {
+        let (az, el) = (az.to_radians(), EVAL_ELEVATION_DEG.to_radians());
+        let dir = Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+        cams.push(Camera::look_at(
+            CAMERA_NAMES[i + 1],
+            size_px,
+            EVAL_FOV_Y_DEG,
+            centre + dir * EVAL_DISTANCE_M * scale,
+            centre,
+            Vec3::Z,
+        ));
+    }
+    cams
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn top_camera_sees_the_workspace_with_a_margin() {
+        let cams = rig(&Workspace::default(), 128);
+        let top = &cams[0];
+        let c = top.project(Vec3::ZERO).unwrap();
+        assert!((c - Vec2::splat(64.0)).length() < 1e-3);
+        // +x is right, +y is up in the image.
+        let px = top.project(Vec3::new(0.15, 0.0, 0.0)).unwrap();
+        let py = top.project(Vec3::new(0.0, 0.15, 0.0)).unwrap();
+        assert!(px.x > 64.0 + 50.0 && px.x < 128.0 - 3.0, "{px}");
+        assert!(py.y < 64.0 - 50.0 && py.y > 3.0, "{py}");
+    }
+
+    #[test]
+    fn unprojection_inverts_projection() {
+        for cam in rig(&Workspace::default(), 200) {
+            let p = Vec3::new(0.03, -0.07, 0.019);
+            let uv = cam.project(p).unwrap();
+            let back = cam.unproject_to_plane(uv, 0.019).unwrap();
+            assert!(back.distance(p) < 1e-4, "{}: {back} vs {p}", cam.name);
+        }
+    }
+
+    #[test]
+    fn eval_cameras_look_down_at_forty_degrees_from_three_sides() {
+        let cams = rig(&Workspace::default(), 128);
+        for cam in &cams[1..] {
+            let (_, d) = cam.ray(Vec2::splat(64.0));
+            let elevation = (-d.z).asin().to_degrees();
+            assert!((elevation - 40.0).abs() < 0.01, "{}", cam.name);
+            assert!(cam.project(Vec3::new(0.15, 0.15, 0.0)).is_some());
+        }
+    }
+
+    #[test]
+    fn clip_matrix_agrees_with_k() {
+        for cam in rig(&Workspace::default(), 96) {
+            let p = Vec3::new(-0.05, 0.08, 0.01);
+            let clip = cam.clip_from_world() * p.extend(1.0);
+            let ndc = clip.truncate() / clip.w;
+            let u = (ndc.x + 1.0) * 0.5 * 96.0;
+            let v = (1.0 - ndc.y) * 0.5 * 96.0;
+            let uv = cam.project(p).unwrap();
+            assert!((Vec2::new(u, v) - uv).length() < 1e-3, "{}", cam.name);
+            assert!((0.0..=1.0).contains(&ndc.z));
+        }
+    }
+}

@@ -1,0 +1,130 @@
+//! Writing views to disk: colour PNG, 16-bit instance-ID PNG, 16-bit depth PNG in
+//! millimetres, and the cameras as JSON. Every file is written atomically.
+
+use std::path::{Path, PathBuf};
+
+use image::{ImageBuffer, Luma, Rgba};
+
+use super::{Camera, View, ViewSet};
+
+/// A file that could not be encoded or written.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// Encoding an image failed.
+    #[error("{}: encoding failed: {source}", path.display())]
+    Encode {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: image::ImageError,
+    },
+    /// Writing failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// The files `write_view_set` makes for `cameras`, in order.
+pub fn file_names(cameras: &[&str]) -> Vec<String> {
+    let mut names = Vec::new();
+    for c in cameras {
+        names.push(format!("{c}.png"));
+        names.push(format!("{c}-ids.png"));
+        names.push(format!("{c}-depth.png"));
+    }
+    names.push("cameras.json".to_string());
+    names
+}
+
+/// PNG bytes of a view's colour image.
+pub fn colour_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
+    let c = &view.camera;
+    let img: ImageBuffer<Rgba<u8>, _> =
+        ImageBuffer::from_raw(c.width_px, c.height_px, view.colour_rgba8.clone())
+            .ok_or_else(|| size_error(c))?;
+    encode(img)
+}
+
+/// PNG bytes of the ID image, 16-bit grey (IDs above 65535 saturate).
+pub fn ids_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
+    let c = &view.camera;
+    let data: Vec<u16> = view
+        .ids
+        .iter()
+        .map(|&i| i.min(u16::MAX as u32) as u16)
+        .collect();
+    let img: ImageBuffer<Luma<u16>, _> =
+        ImageBuffer::from_raw(c.width_px, c.height_px, data).ok_or_else(|| size_error(c))?;
+    encode(img)
+}
+
+/// PNG bytes of the depth image: 16-bit grey, millimetres, 0 where nothing was drawn.
+pub fn depth_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
+    let c = &view.camera;
+    let data: Vec<u16> = view
+        .depth_m
+        .iter()
+        .map(|&d| (d * 1000.0).round().clamp(0.0, u16::MAX as f32) as u16)
+        .collect();
+    let img: ImageBuffer<Luma<u16>, _> =
+        ImageBuffer::from_raw(c.width_px, c.height_px, data).ok_or_else(|| size_error(c))?;
+    encode(img)
+}
+
+fn size_error(_c: &Camera) -> image::ImageError {
+    image::ImageError::Parameter(image::error::ParameterError::from_kind(
+        image::error::ParameterErrorKind::DimensionMismatch,
+    ))
+}
+
+fn encode<P, C>(img: ImageBuffer<P, C>) -> Result<Vec<u8>, image::ImageError>
+where
+    P: image::Pixel + image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+    C: std::ops::Deref<Target = [P::Subpixel]>,
+{
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )?;
+    Ok(bytes)
+}
+
+/// Writes every view's three PNGs and `cameras.json` into `dir`.
+pub fn write_view_set(dir: &Path, set: &ViewSet) -> Result<Vec<PathBuf>, WriteError> {
+    let mut written = Vec::new();
+    let mut put = |name: String, bytes: Result<Vec<u8>, image::ImageError>| {
+        let path = dir.join(name);
+        let bytes = bytes.map_err(|source| WriteError::Encode {
+            path: path.clone(),
+            source,
+        })?;
+        crate::fsutil::write_atomic(&path, &bytes).map_err(|source| WriteError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        written.push(path);
+        Ok::<(), WriteError>(())
+    };
+    for v in &set.views {
+        let name = &v.camera.name;
+        put(format!("{name}.png"), colour_png(v))?;
+        put(format!("{name}-ids.png"), ids_png(v))?;
+        put(format!("{name}-depth.png"), depth_png(v))?;
+    }
+    let cameras: Vec<&Camera> = set.views.iter().map(|v| &v.camera).collect();
+    let json = serde_json::json!({
+        "convention": "world_from_camera maps OpenCV camera coordinates (x right, y down, z forward) to the world frame (table top z = 0, x right, y away from the robot, z up), row-major; K is in pixels with the origin at the top-left corner of the top-left pixel",
+        "cameras": cameras,
+    });
+    let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
+    put("cameras.json".to_string(), Ok(text.into_bytes()))?;
+    Ok(written)
+}

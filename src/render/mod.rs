@@ -1,0 +1,828 @@
+//! The off-screen renderer: four cameras, each drawing colour, instance IDs and depth.
+//!
+//! State flows world -> [`Snapshot`] -> [`Renderer::render`]; the renderer never touches the
+//! physics. Meshes, pipelines, render targets and the staging buffer are made once in
+//! [`Renderer::new`]; a frame writes the instance buffer (one entry per brick, plus the
+//! table) and the camera uniforms, then records a shadow pass and four camera passes into
+//! one command encoder, copies all twelve images into one buffer, submits once and maps
+//! once.
+
+pub mod camera;
+pub mod files;
+pub mod mesh;
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Mat4, Vec3, Vec4};
+
+use crate::gpu::readback::{map_and_read, Texture2DBufferInfo};
+use crate::gpu::{GpuContext, GpuError};
+use crate::physics::Snapshot;
+use crate::scene::Workspace;
+pub use camera::{Camera, CAMERA_NAMES};
+
+/// Instance ID of pixels where nothing was drawn.
+pub const ID_BACKGROUND: u32 = 0;
+/// Instance ID of the table.
+pub const ID_TABLE: u32 = 1;
+/// Instance ID of brick `i` is `ID_FIRST_BRICK + i`.
+pub const ID_FIRST_BRICK: u32 = 2;
+
+/// Smallest and largest supported image size, pixels.
+pub const SIZE_RANGE_PX: std::ops::RangeInclusive<u32> = 32..=1024;
+/// Default image size, pixels.
+pub const DEFAULT_SIZE_PX: u32 = 128;
+
+const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+const DEPTH_M_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+const Z_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+const SHADOW_SIZE_PX: u32 = 256;
+/// Uniform slots: the light, then the four cameras; each 256 bytes (dynamic offsets).
+const UNIFORM_SLOT_BYTES: u64 = 256;
+const N_VIEWS: usize = 4;
+
+/// Lighting of the scene.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Lighting {
+    /// Unit direction from the scene towards the light, world frame.
+    pub to_light_in_world: Vec3,
+    /// Ambient intensity.
+    pub ambient: f32,
+    /// Directional intensity.
+    pub diffuse: f32,
+    /// Colour of the table top, linear RGB.
+    pub table_colour: [f32; 3],
+    /// Colour of the background, linear RGB.
+    pub background_colour: [f32; 3],
+}
+
+impl Default for Lighting {
+    fn default() -> Self {
+        Self {
+            to_light_in_world: Vec3::new(0.35, -0.45, 1.0).normalize(),
+            ambient: 0.35,
+            diffuse: 0.75,
+            table_colour: [0.62, 0.58, 0.52],
+            background_colour: [0.18, 0.18, 0.2],
+        }
+    }
+}
+
+/// The uniform block of one pass, mirrored in `shaders/scene.wgsl` (`Frame`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct FrameUniform {
+    clip_from_world: [[f32; 4]; 4],
+    camera_from_world: [[f32; 4]; 4],
+    light_clip_from_world: [[f32; 4]; 4],
+    to_light_in_world: [f32; 4],
+    light: [f32; 4],
+}
+
+/// One instance, mirrored in `shaders/scene.wgsl` (`InstanceIn`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct InstanceRaw {
+    world_from_model: [[f32; 4]; 4],
+    colour: [f32; 4],
+    scale: [f32; 4],
+    instance_id: u32,
+    _pad: [u32; 3],
+}
+
+/// One camera's images, without row padding.
+#[derive(Clone, Debug, PartialEq)]
+pub struct View {
+    /// The camera.
+    pub camera: Camera,
+    /// RGBA8, row-major from the top-left, gamma-encoded.
+    pub colour_rgba8: Vec<u8>,
+    /// Instance ID per pixel: 0 background, 1 table, 2 + brick index.
+    pub ids: Vec<u32>,
+    /// Depth along the optical axis in metres; 0 where nothing was drawn.
+    pub depth_m: Vec<f32>,
+}
+
+impl View {
+    /// The instance ID at pixel (x, y).
+    pub fn id_at(&self, x: u32, y: u32) -> u32 {
+        self.ids[(y * self.camera.width_px + x) as usize]
+    }
+
+    /// Pixels showing brick `index`.
+    pub fn brick_pixels(&self, index: usize) -> usize {
+        let id = ID_FIRST_BRICK + index as u32;
+        self.ids.iter().filter(|&&i| i == id).count()
+    }
+}
+
+/// The four views of one frame, in [`CAMERA_NAMES`] order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewSet {
+    /// `top`, `eval-1`, `eval-2`, `eval-3`.
+    pub views: Vec<View>,
+}
+
+impl ViewSet {
+    /// The view of a camera by name.
+    pub fn get(&self, name: &str) -> Option<&View> {
+        self.views.iter().find(|v| v.camera.name == name)
+    }
+}
+
+struct Targets {
+    colour: wgpu::Texture,
+    ids: wgpu::Texture,
+    depth_m: wgpu::Texture,
+    colour_view: wgpu::TextureView,
+    id_view: wgpu::TextureView,
+    depth_m_view: wgpu::TextureView,
+    z_view: wgpu::TextureView,
+    _z: wgpu::Texture,
+}
+
+/// The renderer; one per thread that renders, all sharing one [`GpuContext`].
+pub struct Renderer {
+    size_px: u32,
+    lighting: Lighting,
+    scene_pipeline: wgpu::RenderPipeline,
+    shadow_pipeline: wgpu::RenderPipeline,
+    uniform_buffer: wgpu::Buffer,
+    frame_bind_group: wgpu::BindGroup,
+    shadow_bind_group: wgpu::BindGroup,
+    shadow_view: wgpu::TextureView,
+    vertex_buffer: wgpu::Buffer,
+    index_buffer: wgpu::Buffer,
+    brick_indices: std::ops::Range<u32>,
+    table_indices: std::ops::Range<u32>,
+    table_base_vertex: i32,
+    instance_buffer: wgpu::Buffer,
+    instance_capacity: usize,
+    targets: Targets,
+    layout: Texture2DBufferInfo,
+    readback: wgpu::Buffer,
+}
+
+/// A 2 x 2 atlas of `size_px` views: camera `i` draws into the quadrant at
+/// `atlas_origin_px(i, size_px)`. One render pass for all four cameras costs lavapipe a
+/// quarter of the per-pass overhead of four passes.
+fn atlas_texture(
+    device: &wgpu::Device,
+    label: &str,
+    size_px: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> (wgpu::Texture, wgpu::TextureView) {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: 2 * size_px,
+            height: 2 * size_px,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&wgpu::TextureViewDescriptor {
+        label: Some(label),
+        ..Default::default()
+    });
+    (texture, view)
+}
+
+/// Top-left pixel of camera `index`'s quadrant in the 2 x 2 atlas.
+pub fn atlas_origin_px(index: usize, size_px: u32) -> (u32, u32) {
+    ((index as u32 % 2) * size_px, (index as u32 / 2) * size_px)
+}
+
+fn instance_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("instances"),
+        size: (capacity * std::mem::size_of::<InstanceRaw>()) as u64,
+        usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+fn to_rows(m: Mat4) -> [[f32; 4]; 4] {
+    m.to_cols_array_2d()
+}
+
+impl Renderer {
+    /// Builds pipelines, meshes, targets and the staging buffer for `size_px` images.
+    pub fn new(ctx: &GpuContext, size_px: u32, lighting: Lighting) -> Result<Renderer, GpuError> {
+        if !SIZE_RANGE_PX.contains(&size_px) {
+            return Err(GpuError::BadSize(size_px));
+        }
+        ctx.scoped("creating the renderer", || {
+            Self::build(ctx, size_px, lighting)
+        })
+    }
+
+    fn build(ctx: &GpuContext, size_px: u32, lighting: Lighting) -> Renderer {
+        let device = &ctx.device;
+        let shader = device.create_shader_module(wgpu::include_wgsl!("../../shaders/scene.wgsl"));
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("frame uniforms"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: true,
+                    min_binding_size: wgpu::BufferSize::new(
+                        std::mem::size_of::<FrameUniform>() as u64
+                    ),
+                },
+                count: None,
+            }],
+        });
+        let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow map"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
+            ],
+        });
+        let uniform_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame uniforms"),
+            size: UNIFORM_SLOT_BYTES * (N_VIEWS as u64 + 1),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let frame_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame uniforms"),
+            layout: &frame_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &uniform_buffer,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<FrameUniform>() as u64),
+                }),
+            }],
+        });
+        let shadow_texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("shadow map"),
+            size: wgpu::Extent3d {
+                width: SHADOW_SIZE_PX,
+                height: SHADOW_SIZE_PX,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: Z_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let shadow_view = shadow_texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("shadow map"),
+            ..Default::default()
+        });
+        let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("shadow comparison"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            compare: Some(wgpu::CompareFunction::LessEqual),
+            ..Default::default()
+        });
+        let shadow_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow map"),
+            layout: &shadow_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&shadow_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&shadow_sampler),
+                },
+            ],
+        });
+
+        let vertex_layouts = [
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<mesh::Vertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+            }),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<InstanceRaw>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &wgpu::vertex_attr_array![
+                    2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4,
+                    6 => Float32x4, 7 => Float32x4, 8 => Uint32
+                ],
+            }),
+        ];
+        let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("scene"),
+            bind_group_layouts: &[Some(&frame_layout), Some(&shadow_layout)],
+            immediate_size: 0,
+        });
+        let primitive = wgpu::PrimitiveState {
+            cull_mode: Some(wgpu::Face::Back),
+            ..Default::default()
+        };
+        let scene_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("scene"),
+            layout: Some(&scene_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &vertex_layouts,
+            },
+            primitive,
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: Z_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[
+                    Some(COLOUR_FORMAT.into()),
+                    Some(ID_FORMAT.into()),
+                    Some(DEPTH_M_FORMAT.into()),
+                ],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let shadow_pipeline_layout =
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("shadow"),
+                bind_group_layouts: &[Some(&frame_layout)],
+                immediate_size: 0,
+            });
+        let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("shadow"),
+            layout: Some(&shadow_pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_shadow"),
+                compilation_options: Default::default(),
+                buffers: &vertex_layouts,
+            },
+            primitive,
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: Z_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: wgpu::DepthBiasState {
+                    constant: 2,
+                    slope_scale: 2.0,
+                    clamp: 0.0,
+                },
+            }),
+            multisample: Default::default(),
+            fragment: None,
+            multiview_mask: None,
+            cache: None,
+        });
+
+        let (brick_vertices, brick_index_list) = mesh::brick();
+        let (table_vertices, table_index_list) = mesh::unit_box();
+        let mut vertices = brick_vertices;
+        let table_base_vertex = vertices.len() as i32;
+        vertices.extend(table_vertices);
+        let mut indices = brick_index_list;
+        let brick_indices = 0..indices.len() as u32;
+        indices.extend(table_index_list);
+        let table_indices = brick_indices.end..indices.len() as u32;
+        use wgpu::util::DeviceExt;
+        let vertex_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("meshes: vertices"),
+            contents: bytemuck::cast_slice(&vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("meshes: indices"),
+            contents: bytemuck::cast_slice(&indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        let instance_capacity = 64;
+
+        let attach = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        let (colour, colour_view) = atlas_texture(
+            device,
+            "colour",
+            size_px,
+            COLOUR_FORMAT,
+            attach | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
+        let (ids, id_view) = atlas_texture(device, "instance ids", size_px, ID_FORMAT, attach);
+        let (depth_m, depth_m_view) =
+            atlas_texture(device, "depth (m)", size_px, DEPTH_M_FORMAT, attach);
+        let (z, z_view) = atlas_texture(
+            device,
+            "z buffer",
+            size_px,
+            Z_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let layout = Texture2DBufferInfo::new(2 * size_px, 2 * size_px, 4);
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: layout.buffer_size_padded() * 3,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Renderer {
+            size_px,
+            lighting,
+            scene_pipeline,
+            shadow_pipeline,
+            uniform_buffer,
+            frame_bind_group,
+            shadow_bind_group,
+            shadow_view,
+            vertex_buffer,
+            index_buffer,
+            brick_indices,
+            table_indices,
+            table_base_vertex,
+            instance_buffer: instance_buffer(device, instance_capacity),
+            instance_capacity,
+            targets: Targets {
+                colour,
+                ids,
+                depth_m,
+                colour_view,
+                id_view,
+                depth_m_view,
+                z_view,
+                _z: z,
+            },
+            layout,
+            readback,
+        }
+    }
+
+    /// Image size in pixels (square).
+    pub fn size_px(&self) -> u32 {
+        self.size_px
+    }
+
+    /// The lighting in use.
+    pub fn lighting(&self) -> &Lighting {
+        &self.lighting
+    }
+
+    /// Changes the lighting for the following frames.
+    pub fn set_lighting(&mut self, lighting: Lighting) {
+        self.lighting = lighting;
+    }
+
+    /// The four cameras for a workspace at this renderer's size.
+    pub fn cameras(&self, workspace: &Workspace) -> Vec<Camera> {
+        camera::rig(workspace, self.size_px)
+    }
+
+    /// The light's `clip_from_world`: an orthographic view along the light direction
+    /// covering a disc of `radius_m` around `centre` (depth 0..1 over 0.5..1.5 m).
+    fn light_clip_from_world(&self, centre: Vec3, radius_m: f32) -> Mat4 {
+        let to_light = self.lighting.to_light_in_world.normalize();
+        let eye = centre + to_light;
+        let up = if to_light.cross(Vec3::Y).length() < 1e-3 {
+            Vec3::X
+        } else {
+            Vec3::Y
+        };
+        let light = Camera::look_at("light", 1, 90.0, eye, centre, up);
+        let (near_m, far_m) = (0.5, 1.5);
+        let clip_from_light = Mat4::from_cols(
+            Vec4::new(1.0 / radius_m, 0.0, 0.0, 0.0),
+            Vec4::new(0.0, -1.0 / radius_m, 0.0, 0.0),
+            Vec4::new(0.0, 0.0, 1.0 / (far_m - near_m), 0.0),
+            Vec4::new(0.0, 0.0, -near_m / (far_m - near_m), 1.0),
+        );
+        clip_from_light * light.camera_from_world()
+    }
+
+    fn write_frame(&mut self, ctx: &GpuContext, snapshot: &Snapshot, cameras: &[Camera]) {
+        let ws = snapshot.workspace;
+        let centre = Vec3::new(
+            0.5 * (ws[0][0] + ws[0][1]),
+            0.5 * (ws[1][0] + ws[1][1]),
+            0.0,
+        );
+        let radius =
+            0.5 * (ws[0][1] - ws[0][0]).max(ws[1][1] - ws[1][0]) * std::f32::consts::SQRT_2 + 0.05;
+        let light_clip = self.light_clip_from_world(centre, radius);
+        let l = &self.lighting;
+        let frame = |clip_from_world: Mat4, camera_from_world: Mat4| FrameUniform {
+            clip_from_world: to_rows(clip_from_world),
+            camera_from_world: to_rows(camera_from_world),
+            light_clip_from_world: to_rows(light_clip),
+            to_light_in_world: l.to_light_in_world.normalize().extend(0.0).to_array(),
+            light: [l.ambient, l.diffuse, 0.0015, 0.0],
+        };
+        let mut bytes = vec![0u8; (UNIFORM_SLOT_BYTES as usize) * (N_VIEWS + 1)];
+        let slots = std::iter::once(frame(light_clip, Mat4::IDENTITY)).chain(
+            cameras
+                .iter()
+                .map(|c| frame(c.clip_from_world(), c.camera_from_world())),
+        );
+        for (i, f) in slots.enumerate() {
+            let start = i * UNIFORM_SLOT_BYTES as usize;
+            bytes[start..start + std::mem::size_of::<FrameUniform>()]
+                .copy_from_slice(bytemuck::bytes_of(&f));
+        }
+        ctx.queue.write_buffer(&self.uniform_buffer, 0, &bytes);
+
+        // Instance 0 is the table: the workspace, 2 cm thick, top at z = 0.
+        let table_thickness_m = 0.02;
+        let table_scale = Vec3::new(ws[0][1] - ws[0][0], ws[1][1] - ws[1][0], table_thickness_m);
+        let table_model = Mat4::from_scale_rotation_translation(
+            table_scale,
+            glam::Quat::IDENTITY,
+            centre - Vec3::Z * 0.5 * table_thickness_m,
+        );
+        let mut instances = vec![InstanceRaw {
+            world_from_model: to_rows(table_model),
+            colour: Vec3::from(l.table_colour).extend(1.0).to_array(),
+            scale: table_scale.extend(1.0).to_array(),
+            instance_id: ID_TABLE,
+            _pad: [0; 3],
+        }];
+        let size = Vec3::from(snapshot.brick_size_m);
+        for b in &snapshot.bricks {
+            let model =
+                Mat4::from_scale_rotation_translation(size, b.world_from_brick, b.p_in_world);
+            instances.push(InstanceRaw {
+                world_from_model: to_rows(model),
+                colour: Vec3::from(b.colour).extend(1.0).to_array(),
+                scale: size.extend(1.0).to_array(),
+                instance_id: ID_FIRST_BRICK + b.index as u32,
+                _pad: [0; 3],
+            });
+        }
+        if instances.len() > self.instance_capacity {
+            self.instance_capacity = instances.len().next_power_of_two();
+            self.instance_buffer = instance_buffer(&ctx.device, self.instance_capacity);
+        }
+        ctx.queue
+            .write_buffer(&self.instance_buffer, 0, bytemuck::cast_slice(&instances));
+    }
+
+    fn draw_all(&self, pass: &mut wgpu::RenderPass<'_>, n_bricks: u32, shadow: bool) {
+        pass.set_vertex_buffer(0, self.vertex_buffer.slice(..));
+        pass.set_vertex_buffer(1, self.instance_buffer.slice(..));
+        pass.set_index_buffer(self.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(self.table_indices.clone(), self.table_base_vertex, 0..1);
+        if n_bricks > 0 {
+            // The shadow pass draws brick bodies only: a stud's shadow is under a pixel.
+            let indices = if shadow {
+                0..36
+            } else {
+                self.brick_indices.clone()
+            };
+            pass.draw_indexed(indices, 0, 1..1 + n_bricks);
+        }
+    }
+
+    /// Records the shadow pass and the four camera passes into `encoder`, after writing
+    /// this frame's uniforms and instances. The images stay on the GPU (see
+    /// [`Renderer::colour_texture`]) until [`Renderer::render`] reads them back.
+    pub fn encode(
+        &mut self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        snapshot: &Snapshot,
+        cameras: &[Camera],
+    ) {
+        self.write_frame(ctx, snapshot, cameras);
+        let n_bricks = snapshot.bricks.len() as u32;
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("shadow"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &self.shadow_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.shadow_pipeline);
+            pass.set_bind_group(0, &self.frame_bind_group, &[0]);
+            self.draw_all(&mut pass, n_bricks, true);
+        }
+        let bg = self
+            .lighting
+            .background_colour
+            .map(|c| (c as f64).powf(1.0 / 2.2));
+        let t = &self.targets;
+        let clear_zero = wgpu::Operations {
+            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+            store: wgpu::StoreOp::Store,
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("four cameras"),
+            color_attachments: &[
+                Some(wgpu::RenderPassColorAttachment {
+                    view: &t.colour_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: bg[0],
+                            g: bg[1],
+                            b: bg[2],
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                }),
+                Some(wgpu::RenderPassColorAttachment {
+                    view: &t.id_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: clear_zero,
+                }),
+                Some(wgpu::RenderPassColorAttachment {
+                    view: &t.depth_m_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: clear_zero,
+                }),
+            ],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &t.z_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.scene_pipeline);
+        pass.set_bind_group(1, &self.shadow_bind_group, &[]);
+        let s = self.size_px;
+        for view in 0..N_VIEWS {
+            let (x, y) = atlas_origin_px(view, s);
+            pass.set_viewport(x as f32, y as f32, s as f32, s as f32, 0.0, 1.0);
+            pass.set_scissor_rect(x, y, s, s);
+            let offset = (UNIFORM_SLOT_BYTES * (view as u64 + 1)) as u32;
+            pass.set_bind_group(0, &self.frame_bind_group, &[offset]);
+            self.draw_all(&mut pass, n_bricks, false);
+        }
+    }
+
+    /// The colour images as they lie on the GPU (a 2 x 2 atlas, see [`atlas_origin_px`]),
+    /// for passes that read them in the same submission.
+    pub fn colour_texture(&self) -> &wgpu::Texture {
+        &self.targets.colour
+    }
+
+    fn encode_copies(&self, encoder: &mut wgpu::CommandEncoder) {
+        let t = &self.targets;
+        let per_image = self.layout.buffer_size_padded();
+        for (k, texture) in [&t.colour, &t.ids, &t.depth_m].into_iter().enumerate() {
+            encoder.copy_texture_to_buffer(
+                texture.as_image_copy(),
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &self.readback,
+                    layout: self.layout.layout(per_image * k as u64),
+                },
+                wgpu::Extent3d {
+                    width: 2 * self.size_px,
+                    height: 2 * self.size_px,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+    }
+
+    /// Renders the four views of `snapshot` and reads them back: one encoder, one submit,
+    /// one map.
+    pub fn render(&mut self, ctx: &GpuContext, snapshot: &Snapshot) -> Result<ViewSet, GpuError> {
+        let ws = Workspace {
+            x_m: [
+                snapshot.workspace[0][0] as f64,
+                snapshot.workspace[0][1] as f64,
+            ],
+            y_m: [
+                snapshot.workspace[1][0] as f64,
+                snapshot.workspace[1][1] as f64,
+            ],
+        };
+        let cameras = self.cameras(&ws);
+        self.render_with_cameras(ctx, snapshot, &cameras)
+    }
+
+    /// As [`Renderer::render`], with cameras given by the caller (jittered poses, say).
+    pub fn render_with_cameras(
+        &mut self,
+        ctx: &GpuContext,
+        snapshot: &Snapshot,
+        cameras: &[Camera],
+    ) -> Result<ViewSet, GpuError> {
+        if cameras.len() != N_VIEWS
+            || cameras
+                .iter()
+                .any(|c| c.width_px != self.size_px || c.height_px != self.size_px)
+        {
+            return Err(GpuError::BadSize(cameras.first().map_or(0, |c| c.width_px)));
+        }
+        ctx.scoped("rendering the four views", || {
+            let mut encoder = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("four views"),
+                });
+            self.encode(ctx, &mut encoder, snapshot, cameras);
+            self.encode_copies(&mut encoder);
+            ctx.queue.submit(Some(encoder.finish()));
+        })?;
+        let layout = self.layout;
+        let per_image = layout.buffer_size_padded() as usize;
+        let s = self.size_px as usize;
+        map_and_read(&ctx.device, &self.readback, |bytes| {
+            // The quadrant of camera `view` in atlas `k`, as tight rows of 4-byte texels.
+            let quadrant = |k: usize, view: usize| -> Vec<u8> {
+                let (x0, y0) = atlas_origin_px(view, s as u32);
+                let atlas = &bytes[per_image * k..per_image * (k + 1)];
+                let row_bytes = layout.bytes_per_row_padded as usize;
+                let mut out = Vec::with_capacity(s * s * 4);
+                for y in 0..s {
+                    let start = (y0 as usize + y) * row_bytes + x0 as usize * 4;
+                    out.extend_from_slice(&atlas[start..start + s * 4]);
+                }
+                out
+            };
+            let views = (0..N_VIEWS)
+                .map(|view| View {
+                    camera: cameras[view].clone(),
+                    colour_rgba8: quadrant(0, view),
+                    ids: quadrant(1, view)
+                        .chunks_exact(4)
+                        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                        .collect(),
+                    depth_m: quadrant(2, view)
+                        .chunks_exact(4)
+                        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                        .collect(),
+                })
+                .collect();
+            ViewSet { views }
+        })
+    }
+}
+
+/// A scene colour as a 4-vector (for tests and tools).
+pub fn rgba(c: [f32; 3]) -> Vec4 {
+    Vec3::from(c).extend(1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uniform_and_instance_sizes_match_the_shader() {
+        // Frame: three mat4x4 and two vec4 = 224 bytes, within one 256-byte slot.
+        assert_eq!(std::mem::size_of::<FrameUniform>(), 224);
+        assert!(std::mem::size_of::<FrameUniform>() as u64 <= UNIFORM_SLOT_BYTES);
+        // Instance: mat4 + 2 vec4 + u32 padded to 16.
+        assert_eq!(std::mem::size_of::<InstanceRaw>(), 112);
+    }
+}
