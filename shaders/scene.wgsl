@@ -14,24 +14,24 @@ struct Frame {
     light: vec4<f32>,
 };
 
+struct Instance {
+    world_from_model: mat4x4<f32>,
+    colour: vec4<f32>,
+    // The scale inside world_from_model, for transforming normals.
+    scale: vec4<f32>,
+    instance_id: u32,
+};
+
 @group(0) @binding(0) var<uniform> frame: Frame;
+// One entry per drawn object, read by instance index (lavapipe fetches instance-rate
+// vertex attributes on a slow path; a storage buffer read is a plain load).
+@group(0) @binding(1) var<storage, read> instances: array<Instance>;
 @group(1) @binding(0) var shadow_map: texture_depth_2d;
 @group(1) @binding(1) var shadow_sampler: sampler_comparison;
 
 struct VertexIn {
     @location(0) p_in_model: vec3<f32>,
     @location(1) n_in_model: vec3<f32>,
-};
-
-struct InstanceIn {
-    @location(2) world_from_model_0: vec4<f32>,
-    @location(3) world_from_model_1: vec4<f32>,
-    @location(4) world_from_model_2: vec4<f32>,
-    @location(5) world_from_model_3: vec4<f32>,
-    @location(6) colour: vec4<f32>,
-    // The scale inside world_from_model, for transforming normals.
-    @location(7) scale: vec4<f32>,
-    @location(8) instance_id: u32,
 };
 
 struct VertexOut {
@@ -43,14 +43,10 @@ struct VertexOut {
     @location(4) @interpolate(flat) instance_id: u32,
 };
 
-fn world_from_model(inst: InstanceIn) -> mat4x4<f32> {
-    return mat4x4<f32>(inst.world_from_model_0, inst.world_from_model_1,
-                       inst.world_from_model_2, inst.world_from_model_3);
-}
-
 @vertex
-fn vs_main(v: VertexIn, inst: InstanceIn) -> VertexOut {
-    let m = world_from_model(inst);
+fn vs_main(v: VertexIn, @builtin(instance_index) instance: u32) -> VertexOut {
+    let inst = instances[instance];
+    let m = inst.world_from_model;
     let p_in_world = (m * vec4<f32>(v.p_in_model, 1.0)).xyz;
     // Inverse transpose of rotation * scale is rotation * scale^-1 = m * scale^-2.
     let s = inst.scale.xyz;
@@ -66,8 +62,8 @@ fn vs_main(v: VertexIn, inst: InstanceIn) -> VertexOut {
 }
 
 @vertex
-fn vs_shadow(v: VertexIn, inst: InstanceIn) -> @builtin(position) vec4<f32> {
-    let p_in_world = world_from_model(inst) * vec4<f32>(v.p_in_model, 1.0);
+fn vs_shadow(v: VertexIn, @builtin(instance_index) instance: u32) -> @builtin(position) vec4<f32> {
+    let p_in_world = instances[instance].world_from_model * vec4<f32>(v.p_in_model, 1.0);
     return frame.clip_from_world * p_in_world;
 }
 
@@ -78,16 +74,9 @@ fn shadow_factor(p_in_world: vec3<f32>) -> f32 {
         return 1.0;
     }
     let uv = ndc.xy * vec2<f32>(0.5, -0.5) + vec2<f32>(0.5, 0.5);
-    let texel = 1.0 / vec2<f32>(textureDimensions(shadow_map));
-    let reference = ndc.z - frame.light.z;
-    var lit = 0.0;
-    for (var dy = -1; dy <= 1; dy += 1) {
-        for (var dx = -1; dx <= 1; dx += 1) {
-            let offset = vec2<f32>(f32(dx), f32(dy)) * texel;
-            lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + offset, reference);
-        }
-    }
-    return lit / 9.0;
+    // One comparison tap with linear filtering: the sampler blends the 2 x 2 nearest
+    // comparisons (hardware PCF). A 3 x 3 tap loop cost lavapipe about 1 ms a frame.
+    return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, ndc.z - frame.light.z);
 }
 
 struct FragmentOut {
