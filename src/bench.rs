@@ -168,6 +168,70 @@ pub fn bench_render(
     })
 }
 
+/// Figures from `isolate bench perceive`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PerceiveBenchReport {
+    /// Scene perceived.
+    pub scene: String,
+    /// Adapter used.
+    pub adapter: String,
+    /// Timed runs.
+    pub runs: usize,
+    /// Perceptions per run.
+    pub frames_per_run: usize,
+    /// Median perceptions (top render + segmentation + readback + regions) per second.
+    pub perceptions_per_s: f64,
+    /// Slowest run.
+    pub perceptions_per_s_min: f64,
+    /// Fastest run.
+    pub perceptions_per_s_max: f64,
+    /// Milliseconds per perception at the median.
+    pub ms_per_perception: f64,
+    /// Noise regions found (a check that the work was real).
+    pub noise_regions: usize,
+}
+
+/// Perceives the settled scene `frames` times per run; one warm-up run.
+pub fn bench_perceive(
+    ctx: &crate::gpu::GpuContext,
+    scene: &Scene,
+    runs: usize,
+    frames: usize,
+) -> Result<PerceiveBenchReport, crate::vision::VisionError> {
+    let (world, _) = World::settled(scene, PhysicsConfig::default());
+    let snap = world.snapshot();
+    let mut p = crate::vision::Perceiver::new(
+        ctx,
+        crate::render::DEFAULT_SIZE_PX,
+        crate::render::Lighting::default(),
+        crate::vision::Thresholds::default(),
+    )?;
+    let mut rates = Vec::with_capacity(runs);
+    let mut noise_regions = 0;
+    for run in 0..=runs {
+        let t0 = Instant::now();
+        for _ in 0..frames {
+            let (perception, _) = p.perceive(ctx, &snap)?;
+            noise_regions = perception.noise.len();
+        }
+        if run > 0 {
+            rates.push(frames as f64 / t0.elapsed().as_secs_f64());
+        }
+    }
+    let rate = median(&rates);
+    Ok(PerceiveBenchReport {
+        scene: scene.name.clone(),
+        adapter: ctx.summary().name,
+        runs: rates.len(),
+        frames_per_run: frames,
+        perceptions_per_s: rate,
+        perceptions_per_s_min: rates.iter().copied().fold(f64::INFINITY, f64::min),
+        perceptions_per_s_max: rates.iter().copied().fold(0.0, f64::max),
+        ms_per_perception: 1e3 / rate,
+        noise_regions,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -37,6 +37,8 @@ pub enum Command {
     Scenes(ScenesCommand),
     /// Settle a scene and render the four camera views (colour, IDs, depth, cameras.json).
     Render(RenderArgs),
+    /// Settle a scene, render and segment the top view, and print the regions the planner sees.
+    Perceive(PerceiveArgs),
     /// Report the GPU adapter, its limits and a timed smoke render, for bug reports.
     Doctor(AdapterArgs),
     /// Measure speed; figures, not pass/fail.
@@ -52,6 +54,29 @@ pub struct AdapterArgs {
     /// are honoured.
     #[arg(long, value_enum, default_value_t = AdapterChoice::Auto)]
     pub adapter: AdapterChoice,
+}
+
+/// Arguments of `isolate perceive`.
+#[derive(Debug, Args)]
+pub struct PerceiveArgs {
+    /// The scene file.
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Print one JSON object (`interest`, `noise`, `brick_area_px`).
+    #[arg(long)]
+    pub json: bool,
+    /// Also write labels.png, overlay.png and perception.json into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite existing files in --out.
+    #[arg(long)]
+    pub force: bool,
+    /// Image size in pixels (32-1024).
+    #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+    pub size: u32,
+    /// Adapter choice.
+    #[command(flatten)]
+    pub adapter: AdapterArgs,
 }
 
 /// Arguments of `isolate render`.
@@ -140,6 +165,21 @@ pub enum BenchCommand {
         #[arg(long)]
         dt: Option<f32>,
     },
+    /// Perceptions per second (top render + GPU segmentation + readback + regions), paper-01.
+    Perceive {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Timed runs after one warm-up.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: u64,
+        /// Perceptions per run.
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
+        frames: u64,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
     /// Four-view sets per second (colour + IDs + depth, readback included) for paper-01.
     Render {
         /// Print one JSON object.
@@ -180,6 +220,13 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Render(args) => cmd_render(&args),
         Command::Doctor(args) => cmd_doctor(args.adapter),
+        Command::Perceive(args) => cmd_perceive(&args),
+        Command::Bench(BenchCommand::Perceive {
+            json,
+            runs,
+            frames,
+            adapter,
+        }) => cmd_bench_perceive(json, runs as usize, frames as usize, adapter.adapter),
         Command::Bench(BenchCommand::Render {
             json,
             runs,
@@ -622,6 +669,134 @@ fn cmd_bench_render(
         println!(
             "render: {} at {}x{} on {}: median of {} runs of {} sets: {:.0} four-view sets/s ({:.3} ms a set) [{:.0} .. {:.0}]",
             r.scene, r.size_px, r.size_px, r.adapter, r.runs, r.frames_per_run, r.view_sets_per_s, r.ms_per_view_set, r.view_sets_per_s_min, r.view_sets_per_s_max
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
+    use crate::vision::{draw, Perceiver, Thresholds};
+    check_size(args.size)?;
+    let scene = Scene::load(&args.scene)?;
+    let names = ["labels.png", "overlay.png", "perception.json"];
+    if let Some(out) = &args.out {
+        let existing: Vec<&str> = names
+            .iter()
+            .copied()
+            .filter(|n| out.join(n).exists())
+            .collect();
+        if !existing.is_empty() && !args.force {
+            bail!(
+                "{} already holds {}; pass --force to overwrite (nothing was written)",
+                out.display(),
+                existing.join(", ")
+            );
+        }
+    }
+    let ctx = GpuContext::new(args.adapter.adapter)?;
+    let mut perceiver =
+        Perceiver::new(&ctx, args.size, Lighting::default(), Thresholds::default())?;
+    let (world, _) = World::settled(&scene, PhysicsConfig::default());
+    let snap = world.snapshot();
+    let (perception, labels) = perceiver.perceive(&ctx, &snap)?;
+    let json = serde_json::json!({
+        "scene": scene.name,
+        "interest": perception.interest,
+        "noise": perception.noise,
+        "brick_area_px": perception.brick_area_px,
+        "legend": {"background": draw::legend(crate::vision::Label::Background), "interest": draw::legend(crate::vision::Label::Interest), "noise": draw::legend(crate::vision::Label::Noise)},
+    });
+    if let Some(out) = &args.out {
+        let views = perceiver.renderer_mut().render(&ctx, &snap)?;
+        let top = views.get(render::camera::TOP).context("no top view")?;
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        let png = |img: image::RgbImage| -> anyhow::Result<Vec<u8>> {
+            let mut bytes = Vec::new();
+            img.write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Png,
+            )?;
+            Ok(bytes)
+        };
+        let files = [
+            (names[0], png(draw::labels_image(&labels))?),
+            (
+                names[1],
+                png(draw::overlay(&top.colour_rgba8, args.size, &perception, 4))?,
+            ),
+            (
+                names[2],
+                (serde_json::to_string_pretty(&json)? + "\n").into_bytes(),
+            ),
+        ];
+        for (name, bytes) in files {
+            let path = out.join(name);
+            crate::fsutil::write_atomic(&path, &bytes)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&json)?);
+    } else {
+        println!(
+            "{}: top view {}x{} on {}; one brick top is {:.0} px",
+            scene.name,
+            args.size,
+            args.size,
+            ctx.summary().name,
+            perception.brick_area_px
+        );
+        println!(
+            "{:<9} {:>7} {:>16} {:>18} {:>7} {:>8}",
+            "region", "area px", "centroid px", "centroid m", "bricks", "touches"
+        );
+        let rows = perception
+            .interest
+            .iter()
+            .map(|r| ("interest", r))
+            .chain(perception.noise.iter().map(|r| ("noise", r)));
+        for (kind, r) in rows {
+            println!(
+                "{:<9} {:>7} {:>16} {:>18} {:>7} {:>8}",
+                kind,
+                r.area_px,
+                format!("({:.1}, {:.1})", r.centroid_px[0], r.centroid_px[1]),
+                format!("({:+.4}, {:+.4})", r.centroid_m[0], r.centroid_m[1]),
+                r.bricks_estimate,
+                if r.touches_interest { "yes" } else { "" }
+            );
+        }
+        if perception.interest.is_none() {
+            println!("the object of interest is not visible from the top");
+        }
+        println!(
+            "{} noise regions, about {} noise bricks",
+            perception.noise.len(),
+            perception.noise_bricks_estimate()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_bench_perceive(
+    json: bool,
+    runs: usize,
+    frames: usize,
+    choice: AdapterChoice,
+) -> anyhow::Result<ExitCode> {
+    let scene = crate::paper_scenes()
+        .into_iter()
+        .next()
+        .context("no embedded paper scene")?
+        .1?;
+    let ctx = GpuContext::new(choice)?;
+    let r = crate::bench::bench_perceive(&ctx, &scene, runs, frames)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "perceive: {} at 128x128 on {}: median of {} runs of {}: {:.0} perceptions/s ({:.3} ms each) [{:.0} .. {:.0}]",
+            r.scene, r.adapter, r.runs, r.frames_per_run, r.perceptions_per_s, r.ms_per_perception, r.perceptions_per_s_min, r.perceptions_per_s_max
         );
     }
     Ok(ExitCode::SUCCESS)

@@ -9,6 +9,7 @@
 //! - [`physics`]: the rapier3d world, settling and pushes;
 //! - [`gpu`]: the shared GPU context, adapter choice, error scopes and readback;
 //! - [`render`]: the four off-screen cameras (colour, instance IDs, depth);
+//! - [`vision`]: GPU colour segmentation of the top view and regions for the planner;
 //! - [`cli`]: the command line;
 //! - [`mod@bench`]: the benchmarks behind `isolate bench`;
 //! - [`fsutil`]: atomic file writes.
@@ -21,6 +22,7 @@ pub mod gpu;
 pub mod physics;
 pub mod render;
 pub mod scene;
+pub mod vision;
 
 pub use physics::{Push, PushOutcome, World};
 pub use scene::Scene;

@@ -21,7 +21,7 @@ fn say(line: &str) {
     let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
-fn shared_adapter() -> Option<&'static (wgpu::Instance, wgpu::Adapter)> {
+pub(crate) fn shared_adapter() -> Option<&'static (wgpu::Instance, wgpu::Adapter)> {
     static ADAPTER: OnceLock<Option<(wgpu::Instance, wgpu::Adapter)>> = OnceLock::new();
     ADAPTER
         .get_or_init(|| {
@@ -58,7 +58,7 @@ fn shared_adapter() -> Option<&'static (wgpu::Instance, wgpu::Adapter)> {
 }
 
 /// A fresh device on the shared adapter, or `None` when GPU tests are skipped.
-fn gpu() -> Option<GpuContext> {
+pub(crate) fn gpu() -> Option<GpuContext> {
     let (instance, adapter) = shared_adapter()?;
     Some(GpuContext::from_adapter(instance.clone(), adapter.clone()).expect("device"))
 }

@@ -8,3 +8,4 @@ mod physics;
 mod scenes;
 mod shaders;
 mod util;
+mod vision;

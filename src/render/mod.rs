@@ -638,8 +638,8 @@ impl Renderer {
         }
     }
 
-    /// Records the shadow pass and the four camera passes into `encoder`, after writing
-    /// this frame's uniforms and instances. The images stay on the GPU (see
+    /// Records the shadow pass and one camera pass drawing `cameras` (1 to 4, in atlas
+    /// order) into `encoder`, after writing this frame's uniforms and instances. The images stay on the GPU (see
     /// [`Renderer::colour_texture`]) until [`Renderer::render`] reads them back.
     pub fn encode(
         &mut self,
@@ -724,7 +724,8 @@ impl Renderer {
         pass.set_pipeline(&self.scene_pipeline);
         pass.set_bind_group(1, &self.shadow_bind_group, &[]);
         let s = self.size_px;
-        for view in 0..N_VIEWS {
+        // Only the cameras given: the planner's perception draws the top camera alone.
+        for view in 0..cameras.len().min(N_VIEWS) {
             let (x, y) = atlas_origin_px(view, s);
             pass.set_viewport(x as f32, y as f32, s as f32, s as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, s, s);
@@ -738,6 +739,11 @@ impl Renderer {
     /// for passes that read them in the same submission.
     pub fn colour_texture(&self) -> &wgpu::Texture {
         &self.targets.colour
+    }
+
+    /// A view of the whole colour atlas, for binding in a compute pass.
+    pub fn colour_view(&self) -> &wgpu::TextureView {
+        &self.targets.colour_view
     }
 
     fn encode_copies(&self, encoder: &mut wgpu::CommandEncoder) {

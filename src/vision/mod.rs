@@ -1,0 +1,572 @@
+//! Vision: the paper's step 1, "segmentation into category", and its Fig. 2 boxes
+//! "determine location of object of interest" and "determine the cluster / region to
+//! manipulate". The planner sees the scene only through [`Perception`].
+//!
+//! The top camera's colour image is segmented on the GPU by `shaders/segment.wgsl` in the
+//! same submission as the render ([`Perceiver`]); [`classify_rgb`] is the CPU reference of
+//! the same integer classification. Connected components, their table-plane geometry and
+//! the split of multi-brick regions into per-brick estimates ([`regions`]) run on the CPU.
+
+pub mod draw;
+pub mod regions;
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::gpu::readback::map_and_read;
+use crate::gpu::{GpuContext, GpuError};
+use crate::physics::Snapshot;
+use crate::render::{camera, Camera, Lighting, Renderer};
+use crate::scene::{BrickSpec, Workspace};
+pub use regions::{BrickEstimate, Perception, Region};
+
+/// What a pixel shows, by colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+#[repr(u8)]
+pub enum Label {
+    /// Background or table.
+    Background = 0,
+    /// The object of interest (green).
+    Interest = 1,
+    /// Noise (blue).
+    Noise = 2,
+}
+
+impl Label {
+    /// From the shader's number.
+    pub fn from_u32(v: u32) -> Label {
+        match v {
+            1 => Label::Interest,
+            2 => Label::Noise,
+            _ => Label::Background,
+        }
+    }
+}
+
+/// Colour thresholds of the segmentation. Hues in degrees (a range whose low end is above
+/// its high end wraps through 0), saturation and value in 0..1 of the gamma-encoded image.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Thresholds {
+    /// Hue range of the object of interest, degrees.
+    pub interest_hue_deg: [u32; 2],
+    /// Hue range of noise, degrees.
+    pub noise_hue_deg: [u32; 2],
+    /// Smallest saturation of a coloured brick (the table is greyish).
+    pub saturation_min: f32,
+    /// Smallest value (brightness): darker pixels are background.
+    pub value_min: f32,
+}
+
+impl Default for Thresholds {
+    /// Green is about 128 degrees and blue about 224 after shading; the ranges leave room
+    /// for +-10 degrees of colour jitter and +-30 % brightness, and the saturation floor
+    /// sits between the table (under 0.15) and the shadowed sides of bricks (over 0.5).
+    fn default() -> Self {
+        Self {
+            interest_hue_deg: [75, 170],
+            noise_hue_deg: [185, 265],
+            saturation_min: 0.3,
+            value_min: 0.12,
+        }
+    }
+}
+
+impl Thresholds {
+    fn saturation_min_255(&self) -> i32 {
+        (self.saturation_min.clamp(0.0, 1.0) * 255.0).round() as i32
+    }
+
+    fn value_min_255(&self) -> i32 {
+        (self.value_min.clamp(0.0, 1.0) * 255.0).round() as i32
+    }
+
+    /// Checks that every number is in range.
+    pub fn check(&self) -> Result<(), VisionError> {
+        let hues = self.interest_hue_deg.iter().chain(&self.noise_hue_deg);
+        if hues.clone().any(|&h| h >= 360) {
+            return Err(VisionError::Thresholds(format!(
+                "hues must be 0-359 degrees, found {:?} and {:?}",
+                self.interest_hue_deg, self.noise_hue_deg
+            )));
+        }
+        for (name, v) in [
+            ("saturation_min", self.saturation_min),
+            ("value_min", self.value_min),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(VisionError::Thresholds(format!(
+                    "{name} must be in 0-1, found {v}"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Errors of the vision stage.
+#[derive(Debug, thiserror::Error)]
+pub enum VisionError {
+    /// Thresholds out of range.
+    #[error("invalid segmentation thresholds: {0}")]
+    Thresholds(String),
+    /// The GPU failed.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+}
+
+fn hue_in(h: i32, range: [u32; 2]) -> bool {
+    let (lo, hi) = (range[0] as i32, range[1] as i32);
+    if lo <= hi {
+        h >= lo && h <= hi
+    } else {
+        h >= lo || h <= hi
+    }
+}
+
+/// The CPU reference of `cs_segment`: the same integer arithmetic, the same labels.
+pub fn classify_rgb(rgb: [u8; 3], t: &Thresholds) -> Label {
+    let [r, g, b] = rgb.map(i32::from);
+    let mx = r.max(g).max(b);
+    let mn = r.min(g).min(b);
+    let d = mx - mn;
+    if d == 0 || mx < t.value_min_255() || d * 255 < t.saturation_min_255() * mx {
+        return Label::Background;
+    }
+    let h = if mx == r {
+        let h = (60 * (g - b)) / d;
+        if h < 0 {
+            h + 360
+        } else {
+            h
+        }
+    } else if mx == g {
+        120 + (60 * (b - r)) / d
+    } else {
+        240 + (60 * (r - g)) / d
+    };
+    if hue_in(h, t.interest_hue_deg) {
+        Label::Interest
+    } else if hue_in(h, t.noise_hue_deg) {
+        Label::Noise
+    } else {
+        Label::Background
+    }
+}
+
+/// A label per pixel of a square image, row-major from the top-left.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LabelImage {
+    /// Side in pixels.
+    pub size_px: u32,
+    /// The labels.
+    pub labels: Vec<Label>,
+    /// Pixel count per label (background, interest, noise).
+    pub counts: [u32; 3],
+    /// Sum of pixel x per label.
+    pub sum_x: [u32; 3],
+    /// Sum of pixel y per label.
+    pub sum_y: [u32; 3],
+}
+
+impl LabelImage {
+    /// The label at (x, y).
+    pub fn at(&self, x: u32, y: u32) -> Label {
+        self.labels[(y * self.size_px + x) as usize]
+    }
+
+    fn from_labels(size_px: u32, labels: Vec<Label>) -> LabelImage {
+        let mut counts = [0u32; 3];
+        let mut sum_x = [0u32; 3];
+        let mut sum_y = [0u32; 3];
+        for (i, l) in labels.iter().enumerate() {
+            let k = *l as usize;
+            counts[k] += 1;
+            sum_x[k] += i as u32 % size_px;
+            sum_y[k] += i as u32 / size_px;
+        }
+        LabelImage {
+            size_px,
+            labels,
+            counts,
+            sum_x,
+            sum_y,
+        }
+    }
+}
+
+/// Segments an RGBA8 image on the CPU (the reference for the GPU path).
+pub fn segment_cpu(rgba: &[u8], size_px: u32, t: &Thresholds) -> LabelImage {
+    let labels = rgba
+        .chunks_exact(4)
+        .map(|p| classify_rgb([p[0], p[1], p[2]], t))
+        .collect();
+    LabelImage::from_labels(size_px, labels)
+}
+
+/// Mirrors `Params` in `shaders/segment.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct SegmentParams {
+    interest_hue_lo: u32,
+    interest_hue_hi: u32,
+    noise_hue_lo: u32,
+    noise_hue_hi: u32,
+    saturation_min: u32,
+    value_min: u32,
+    size_px: u32,
+    origin_x: u32,
+    origin_y: u32,
+    _pad: [u32; 3],
+}
+
+/// Renders the top view and segments it on the GPU in one submission; reads back only the
+/// labels and the per-label sums, then finds regions on the CPU.
+pub struct Perceiver {
+    renderer: Renderer,
+    thresholds: Thresholds,
+    pipeline: wgpu::ComputePipeline,
+    bind_group: wgpu::BindGroup,
+    params: wgpu::Buffer,
+    labels: wgpu::Buffer,
+    stats: wgpu::Buffer,
+    readback: wgpu::Buffer,
+    size_px: u32,
+}
+
+const STATS_BYTES: u64 = 9 * 4;
+
+impl Perceiver {
+    /// Builds the renderer and the segmentation pipeline for `size_px` top views.
+    pub fn new(
+        ctx: &GpuContext,
+        size_px: u32,
+        lighting: Lighting,
+        thresholds: Thresholds,
+    ) -> Result<Perceiver, VisionError> {
+        thresholds.check()?;
+        let renderer = Renderer::new(ctx, size_px, lighting)?;
+        let built = ctx.scoped("creating the segmentation pipeline", || {
+            let device = &ctx.device;
+            let module =
+                device.create_shader_module(wgpu::include_wgsl!("../../shaders/segment.wgsl"));
+            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("segment"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: wgpu::BufferSize::new(
+                                std::mem::size_of::<SegmentParams>() as u64,
+                            ),
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 2,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Storage { read_only: false },
+                            has_dynamic_offset: false,
+                            min_binding_size: wgpu::BufferSize::new(4),
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 3,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Storage { read_only: false },
+                            has_dynamic_offset: false,
+                            min_binding_size: wgpu::BufferSize::new(STATS_BYTES),
+                        },
+                        count: None,
+                    },
+                ],
+            });
+            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("segment"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("segment"),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some("cs_segment"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            let params = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("segment params"),
+                size: std::mem::size_of::<SegmentParams>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let label_bytes = (size_px as u64) * (size_px as u64) * 4;
+            let labels = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("labels"),
+                size: label_bytes,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let stats = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("label sums"),
+                size: STATS_BYTES,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let readback = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("labels readback"),
+                size: label_bytes + 256,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("segment"),
+                layout: &layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: params.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(renderer.colour_view()),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: labels.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: stats.as_entire_binding(),
+                    },
+                ],
+            });
+            (pipeline, bind_group, params, labels, stats, readback)
+        })?;
+        let (pipeline, bind_group, params, labels, stats, readback) = built;
+        let mut perceiver = Perceiver {
+            renderer,
+            thresholds,
+            pipeline,
+            bind_group,
+            params,
+            labels,
+            stats,
+            readback,
+            size_px,
+        };
+        perceiver.set_thresholds(ctx, thresholds)?;
+        Ok(perceiver)
+    }
+
+    /// Changes the thresholds for the following frames.
+    pub fn set_thresholds(&mut self, ctx: &GpuContext, t: Thresholds) -> Result<(), VisionError> {
+        t.check()?;
+        // The top camera draws into the atlas quadrant at (0, 0).
+        let (origin_x, origin_y) = crate::render::atlas_origin_px(0, self.size_px);
+        let p = SegmentParams {
+            interest_hue_lo: t.interest_hue_deg[0],
+            interest_hue_hi: t.interest_hue_deg[1],
+            noise_hue_lo: t.noise_hue_deg[0],
+            noise_hue_hi: t.noise_hue_deg[1],
+            saturation_min: t.saturation_min_255() as u32,
+            value_min: t.value_min_255() as u32,
+            size_px: self.size_px,
+            origin_x,
+            origin_y,
+            _pad: [0; 3],
+        };
+        ctx.queue
+            .write_buffer(&self.params, 0, bytemuck::bytes_of(&p));
+        self.thresholds = t;
+        Ok(())
+    }
+
+    /// The thresholds in use.
+    pub fn thresholds(&self) -> &Thresholds {
+        &self.thresholds
+    }
+
+    /// The renderer inside (to draw the evaluation views with the same GPU objects).
+    pub fn renderer_mut(&mut self) -> &mut Renderer {
+        &mut self.renderer
+    }
+
+    /// The top camera for a workspace.
+    pub fn top_camera(&self, workspace: &Workspace) -> Camera {
+        camera::rig(workspace, self.size_px).swap_remove(0)
+    }
+
+    /// Renders the top view of `snapshot`, segments it on the GPU and finds the regions.
+    pub fn perceive(
+        &mut self,
+        ctx: &GpuContext,
+        snapshot: &Snapshot,
+    ) -> Result<(Perception, LabelImage), VisionError> {
+        let ws = Workspace {
+            x_m: [
+                snapshot.workspace[0][0] as f64,
+                snapshot.workspace[0][1] as f64,
+            ],
+            y_m: [
+                snapshot.workspace[1][0] as f64,
+                snapshot.workspace[1][1] as f64,
+            ],
+        };
+        let top = self.top_camera(&ws);
+        let labels = self.segment_gpu(ctx, snapshot, &top)?;
+        let brick = BrickSpec {
+            size_m: snapshot.brick_size_m.map(|s| s as f64),
+            ..BrickSpec::default()
+        };
+        let perception = regions::find_regions(&labels, &top, &ws, &brick);
+        Ok((perception, labels))
+    }
+
+    /// The GPU labels of the top view (render, segment, read back; one submission).
+    pub fn segment_gpu(
+        &mut self,
+        ctx: &GpuContext,
+        snapshot: &Snapshot,
+        top: &Camera,
+    ) -> Result<LabelImage, VisionError> {
+        let size = self.size_px;
+        ctx.scoped("rendering and segmenting the top view", || {
+            let mut encoder = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("perceive"),
+                });
+            encoder.clear_buffer(&self.stats, 0, None);
+            self.renderer
+                .encode(ctx, &mut encoder, snapshot, std::slice::from_ref(top));
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("segment"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &self.bind_group, &[]);
+                // Each invocation labels a run of 8 pixels (RUN_PX in the shader).
+                pass.dispatch_workgroups(size.div_ceil(8 * 8), size.div_ceil(8), 1);
+            }
+            let label_bytes = (size as u64) * (size as u64) * 4;
+            encoder.copy_buffer_to_buffer(&self.labels, 0, &self.readback, 0, label_bytes);
+            encoder.copy_buffer_to_buffer(&self.stats, 0, &self.readback, label_bytes, STATS_BYTES);
+            ctx.queue.submit(Some(encoder.finish()));
+        })?;
+        let n = (size * size) as usize;
+        let image = map_and_read(&ctx.device, &self.readback, |bytes| {
+            let word = |i: usize| {
+                u32::from_le_bytes([
+                    bytes[4 * i],
+                    bytes[4 * i + 1],
+                    bytes[4 * i + 2],
+                    bytes[4 * i + 3],
+                ])
+            };
+            let labels = (0..n).map(|i| Label::from_u32(word(i))).collect();
+            let s: Vec<u32> = (0..9).map(|k| word(n + k)).collect();
+            LabelImage {
+                size_px: size,
+                labels,
+                counts: [s[0], s[3], s[6]],
+                sum_x: [s[1], s[4], s[7]],
+                sum_y: [s[2], s[5], s[8]],
+            }
+        })?;
+        Ok(image)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_colours_classify_as_their_roles() {
+        let t = Thresholds::default();
+        let enc = |c: [f64; 3], shade: f64| {
+            c.map(|v| ((v * shade).min(1.0).powf(1.0 / 2.2) * 255.0).round() as u8)
+        };
+        for shade in [0.35, 0.6, 1.0, 1.1] {
+            assert_eq!(
+                classify_rgb(
+                    enc(crate::scene::Role::Interest.default_colour(), shade),
+                    &t
+                ),
+                Label::Interest,
+                "{shade}"
+            );
+            assert_eq!(
+                classify_rgb(enc(crate::scene::Role::Noise.default_colour(), shade), &t),
+                Label::Noise,
+                "{shade}"
+            );
+            assert_eq!(
+                classify_rgb(enc([0.62, 0.58, 0.52], shade), &t),
+                Label::Background,
+                "{shade}"
+            );
+        }
+        assert_eq!(classify_rgb([0, 0, 0], &t), Label::Background);
+        assert_eq!(classify_rgb([128, 128, 128], &t), Label::Background);
+    }
+
+    #[test]
+    fn wrapping_hue_ranges() {
+        let t = Thresholds {
+            interest_hue_deg: [350, 10],
+            ..Thresholds::default()
+        };
+        assert_eq!(classify_rgb([200, 20, 30], &t), Label::Interest);
+        assert_eq!(classify_rgb([200, 30, 20], &t), Label::Interest);
+    }
+
+    #[test]
+    fn bad_thresholds_are_refused() {
+        let t = Thresholds {
+            noise_hue_deg: [185, 400],
+            ..Thresholds::default()
+        };
+        assert!(t.check().is_err());
+        let t = Thresholds {
+            saturation_min: 1.5,
+            ..Thresholds::default()
+        };
+        assert!(t.check().is_err());
+    }
+
+    #[test]
+    fn params_struct_matches_the_shader() {
+        assert_eq!(std::mem::size_of::<SegmentParams>(), 48);
+    }
+
+    #[test]
+    fn cpu_sums_match_labels() {
+        let rgba = [
+            0u8, 200, 0, 255, 0, 0, 200, 255, 9, 9, 9, 255, 0, 200, 0, 255,
+        ];
+        let l = segment_cpu(&rgba, 2, &Thresholds::default());
+        assert_eq!(l.counts, [1, 2, 1]);
+        assert_eq!(l.sum_x[1], 1);
+        assert_eq!(l.sum_y[1], 1);
+    }
+}

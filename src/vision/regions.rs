@@ -1,0 +1,361 @@
+//! Regions: connected components of the interest and noise labels, their geometry on the
+//! table plane, and per-brick estimates inside regions that hold several bricks (the
+//! paper's Fig. 7 failure, "a cluster of loosely positioned objects as a singular large
+//! object").
+
+use glam::Vec2;
+
+use super::{Label, LabelImage};
+use crate::render::Camera;
+use crate::scene::{BrickSpec, Workspace};
+
+/// Region centroids are unprojected onto the plane at this many brick heights above the
+/// table. The top camera sees a brick's top face and the side faces turned towards it, so
+/// the centroid of its silhouette lies below the top face; on the ten configurations the
+/// worst centroid error of lone bricks is 1.3 mm at 0.6 brick heights, 3.0 mm at the top face.
+pub const SILHOUETTE_HEIGHT: f32 = 0.6;
+
+/// Components smaller than this many pixels are specks, not bricks.
+pub const MIN_REGION_PX: usize = 4;
+
+/// One brick's estimated place inside a region.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct BrickEstimate {
+    /// Centre in the top view, pixels.
+    pub centroid_px: [f32; 2],
+    /// Centre on the table plane (world frame x, y), metres.
+    pub centroid_m: [f32; 2],
+    /// Pixels assigned to this brick.
+    pub area_px: usize,
+}
+
+/// One connected region of a label in the top view.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Region {
+    /// Interest or noise.
+    pub label: Label,
+    /// Pixel count.
+    pub area_px: usize,
+    /// Mean pixel centre (x right, y down), pixels.
+    pub centroid_px: [f32; 2],
+    /// Bounding box `[x_min, y_min, x_max, y_max]`, inclusive, pixels.
+    pub bbox_px: [u32; 4],
+    /// Centroid unprojected onto the plane at brick-top height, world frame, metres.
+    pub centroid_m: [f32; 2],
+    /// Extent of the region on that plane along world x and y, metres.
+    pub extent_m: [f32; 2],
+    /// How many bricks the region is estimated to hold (from its area).
+    pub bricks_estimate: usize,
+    /// Whether it touches the object of interest in the image (8-neighbourhood).
+    pub touches_interest: bool,
+    /// Per-brick estimates: one entry per estimated brick.
+    pub bricks: Vec<BrickEstimate>,
+    /// Its pixels, as indices `y * size + x` into the label image.
+    #[serde(skip)]
+    pub pixels: Vec<u32>,
+}
+
+/// Everything the planner knows: what the top camera showed, segmented.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Perception {
+    /// The object of interest (all its pixels, even when split by an occluder), if seen.
+    pub interest: Option<Region>,
+    /// Noise regions, largest first.
+    pub noise: Vec<Region>,
+    /// The workspace the planner may push in.
+    #[serde(skip)]
+    pub workspace: Workspace,
+    /// Pixel area of one unoccluded brick top in this view.
+    pub brick_area_px: f32,
+}
+
+impl Perception {
+    /// Whether the planner sees no noise left on the table.
+    pub fn is_clear(&self) -> bool {
+        self.noise.is_empty()
+    }
+
+    /// Noise bricks seen, summed over the regions' estimates.
+    pub fn noise_bricks_estimate(&self) -> usize {
+        self.noise.iter().map(|r| r.bricks_estimate).sum()
+    }
+}
+
+/// Pixel area of one brick top seen from `top` at the workspace centre.
+pub fn brick_area_px(top: &Camera, brick: &BrickSpec) -> f32 {
+    let depth_m = top.eye_in_world().z - brick.size_m[2] as f32;
+    let side_px = top.k[0][0] * brick.size_m[0] as f32 / depth_m;
+    let side_py = top.k[1][1] * brick.size_m[1] as f32 / depth_m;
+    side_px * side_py
+}
+
+/// Finds the regions of a label image taken by `top`.
+pub fn find_regions(
+    labels: &LabelImage,
+    top: &Camera,
+    workspace: &Workspace,
+    brick: &BrickSpec,
+) -> Perception {
+    let size = labels.size_px as usize;
+    let plane_z_m = SILHOUETTE_HEIGHT * brick.size_m[2] as f32;
+    let area1 = brick_area_px(top, brick);
+    let interest_mask: Vec<bool> = labels
+        .labels
+        .iter()
+        .map(|&l| l == Label::Interest)
+        .collect();
+    let to_m = |uv: Vec2| -> [f32; 2] {
+        top.unproject_to_plane(uv, plane_z_m)
+            .map_or([f32::NAN; 2], |p| [p.x, p.y])
+    };
+    let mut seen = vec![false; size * size];
+    let mut interest_pixels: Vec<usize> = Vec::new();
+    let mut noise = Vec::new();
+    for start in 0..size * size {
+        let label = labels.labels[start];
+        if seen[start] || label == Label::Background {
+            continue;
+        }
+        // Flood fill, 8-connected.
+        let mut pixels = vec![start];
+        seen[start] = true;
+        let mut head = 0;
+        while head < pixels.len() {
+            let p = pixels[head];
+            head += 1;
+            let (x, y) = ((p % size) as i64, (p / size) as i64);
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < 0 || ny < 0 || nx >= size as i64 || ny >= size as i64 {
+                        continue;
+                    }
+                    let q = ny as usize * size + nx as usize;
+                    if !seen[q] && labels.labels[q] == label {
+                        seen[q] = true;
+                        pixels.push(q);
+                    }
+                }
+            }
+        }
+        match label {
+            Label::Interest => interest_pixels.extend(pixels),
+            Label::Noise if pixels.len() >= MIN_REGION_PX => noise.push(pixels),
+            _ => {}
+        }
+    }
+    let touches = |pixels: &[usize]| {
+        pixels.iter().any(|&p| {
+            let (x, y) = ((p % size) as i64, (p / size) as i64);
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dx| {
+                    let (nx, ny) = (x + dx, y + dy);
+                    nx >= 0
+                        && ny >= 0
+                        && nx < size as i64
+                        && ny < size as i64
+                        && interest_mask[ny as usize * size + nx as usize]
+                })
+            })
+        })
+    };
+    let make = |label: Label, pixels: &[usize], split: bool| -> Region {
+        let n = pixels.len() as f32;
+        let (mut sx, mut sy) = (0.0f32, 0.0f32);
+        let mut bbox = [u32::MAX, u32::MAX, 0, 0];
+        for &p in pixels {
+            let (x, y) = ((p % size) as u32, (p / size) as u32);
+            sx += x as f32 + 0.5;
+            sy += y as f32 + 0.5;
+            bbox = [
+                bbox[0].min(x),
+                bbox[1].min(y),
+                bbox[2].max(x),
+                bbox[3].max(y),
+            ];
+        }
+        let centroid_px = Vec2::new(sx / n, sy / n);
+        let corner_a = to_m(Vec2::new(bbox[0] as f32, bbox[1] as f32));
+        let corner_b = to_m(Vec2::new(bbox[2] as f32 + 1.0, bbox[3] as f32 + 1.0));
+        let bricks_estimate = ((n / area1).round() as usize).max(1);
+        let bricks = if split && bricks_estimate > 1 {
+            split_into_bricks(pixels, size, bricks_estimate)
+                .into_iter()
+                .map(|(c, area_px)| BrickEstimate {
+                    centroid_px: c.to_array(),
+                    centroid_m: to_m(c),
+                    area_px,
+                })
+                .collect()
+        } else {
+            vec![BrickEstimate {
+                centroid_px: centroid_px.to_array(),
+                centroid_m: to_m(centroid_px),
+                area_px: pixels.len(),
+            }]
+        };
+        Region {
+            label,
+            area_px: pixels.len(),
+            centroid_px: centroid_px.to_array(),
+            bbox_px: bbox,
+            centroid_m: to_m(centroid_px),
+            extent_m: [
+                (corner_b[0] - corner_a[0]).abs(),
+                (corner_b[1] - corner_a[1]).abs(),
+            ],
+            bricks_estimate,
+            touches_interest: label == Label::Noise && touches(pixels),
+            bricks,
+            pixels: pixels.iter().map(|&p| p as u32).collect(),
+        }
+    };
+    let interest = (!interest_pixels.is_empty()).then(|| {
+        let mut r = make(Label::Interest, &interest_pixels, false);
+        r.bricks_estimate = 1;
+        r
+    });
+    let mut noise: Vec<Region> = noise.iter().map(|p| make(Label::Noise, p, true)).collect();
+    noise.sort_by(|a, b| b.area_px.cmp(&a.area_px).then(a.bbox_px.cmp(&b.bbox_px)));
+    Perception {
+        interest,
+        noise,
+        workspace: *workspace,
+        brick_area_px: area1,
+    }
+}
+
+/// k-means on pixel centres, seeded by farthest-point sampling (deterministic); returns
+/// each cluster's centroid (pixels) and size.
+fn split_into_bricks(pixels: &[usize], size: usize, k: usize) -> Vec<(Vec2, usize)> {
+    let pts: Vec<Vec2> = pixels
+        .iter()
+        .map(|&p| Vec2::new((p % size) as f32 + 0.5, (p / size) as f32 + 0.5))
+        .collect();
+    let mean = pts.iter().copied().sum::<Vec2>() / pts.len() as f32;
+    let farthest_from = |centres: &[Vec2]| -> Vec2 {
+        let mut best = pts[0];
+        let mut best_d = -1.0;
+        for &p in &pts {
+            let d = centres
+                .iter()
+                .map(|c| p.distance_squared(*c))
+                .fold(f32::INFINITY, f32::min);
+            if d > best_d {
+                best_d = d;
+                best = p;
+            }
+        }
+        best
+    };
+    let mut centres = vec![farthest_from(&[mean])];
+    while centres.len() < k {
+        let next = farthest_from(&centres);
+        centres.push(next);
+    }
+    let mut assign = vec![0usize; pts.len()];
+    for _ in 0..15 {
+        for (i, p) in pts.iter().enumerate() {
+            assign[i] = (0..k)
+                .min_by(|&a, &b| {
+                    p.distance_squared(centres[a])
+                        .total_cmp(&p.distance_squared(centres[b]))
+                })
+                .unwrap_or(0);
+        }
+        let mut sums = vec![Vec2::ZERO; k];
+        let mut counts = vec![0usize; k];
+        for (i, p) in pts.iter().enumerate() {
+            sums[assign[i]] += *p;
+            counts[assign[i]] += 1;
+        }
+        for c in 0..k {
+            if counts[c] > 0 {
+                centres[c] = sums[c] / counts[c] as f32;
+            }
+        }
+    }
+    let mut counts = vec![0usize; k];
+    for a in &assign {
+        counts[*a] += 1;
+    }
+    centres
+        .into_iter()
+        .zip(counts)
+        .filter(|(_, n)| *n > 0)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::camera::rig;
+
+    fn image(size: u32, paint: &[(u32, u32, u32, u32, Label)]) -> LabelImage {
+        let mut labels = vec![Label::Background; (size * size) as usize];
+        for &(x0, y0, x1, y1, l) in paint {
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    labels[(y * size + x) as usize] = l;
+                }
+            }
+        }
+        LabelImage::from_labels(size, labels)
+    }
+
+    #[test]
+    fn a_square_region_has_its_geometry() {
+        let ws = Workspace::default();
+        let top = rig(&ws, 128).swap_remove(0);
+        let img = image(
+            128,
+            &[
+                (60, 60, 68, 68, Label::Interest),
+                (90, 20, 102, 32, Label::Noise),
+            ],
+        );
+        let p = find_regions(&img, &top, &ws, &BrickSpec::default());
+        let i = p.interest.unwrap();
+        assert_eq!(i.area_px, 64);
+        assert_eq!(i.centroid_px, [64.0, 64.0]);
+        assert!(i.centroid_m[0].abs() < 1e-4 && i.centroid_m[1].abs() < 1e-4);
+        assert_eq!(p.noise.len(), 1);
+        let n = &p.noise[0];
+        assert_eq!(n.bbox_px, [90, 20, 101, 31]);
+        assert!(
+            n.centroid_m[0] > 0.0 && n.centroid_m[1] > 0.0,
+            "+x right, +y up"
+        );
+        assert!(!n.touches_interest);
+        assert!((n.extent_m[0] - 12.0 * 0.032 / p.brick_area_px.sqrt()).abs() < 0.002);
+    }
+
+    #[test]
+    fn two_bricks_in_one_region_are_split() {
+        let ws = Workspace::default();
+        let top = rig(&ws, 128).swap_remove(0);
+        let a = brick_area_px(&top, &BrickSpec::default()).sqrt().round() as u32;
+        let img = image(
+            128,
+            &[
+                (20, 20, 20 + 2 * a, 20 + a, Label::Noise),
+                (20 + 2 * a, 20, 22 + 2 * a, 22, Label::Interest),
+            ],
+        );
+        let p = find_regions(&img, &top, &ws, &BrickSpec::default());
+        let n = &p.noise[0];
+        assert_eq!(n.bricks_estimate, 2);
+        assert_eq!(n.bricks.len(), 2);
+        let d = (n.bricks[0].centroid_m[0] - n.bricks[1].centroid_m[0]).abs();
+        assert!((d - 0.032).abs() < 0.004, "split centres {d} m apart");
+        assert!(n.touches_interest);
+    }
+
+    #[test]
+    fn specks_are_ignored() {
+        let ws = Workspace::default();
+        let top = rig(&ws, 128).swap_remove(0);
+        let img = image(128, &[(5, 5, 6, 8, Label::Noise)]);
+        assert!(find_regions(&img, &top, &ws, &BrickSpec::default()).is_clear());
+    }
+}

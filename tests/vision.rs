@@ -1,0 +1,354 @@
+//! Segmentation and regions against ground truth from the ID image and the physics.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use isolate::physics::{PhysicsConfig, Snapshot, World};
+use isolate::render::{Lighting, Renderer, ViewSet, ID_FIRST_BRICK};
+use isolate::scene::generate::{paper_config, PAPER_SEED};
+use isolate::scene::{Role, Scene};
+use isolate::vision::{segment_cpu, Label, LabelImage, Perceiver, Thresholds};
+
+use crate::gpu::gpu;
+
+fn settled(scene: &Scene) -> Snapshot {
+    World::settled(scene, PhysicsConfig::default()).0.snapshot()
+}
+
+/// The true label of each top-view pixel, from the ID image.
+fn truth(views: &ViewSet, snap: &Snapshot) -> Vec<Label> {
+    let top = views.get("top").unwrap();
+    top.ids
+        .iter()
+        .map(|&id| {
+            if id < ID_FIRST_BRICK {
+                return Label::Background;
+            }
+            match snap.brick((id - ID_FIRST_BRICK) as usize).map(|b| b.role) {
+                Some(Role::Interest) => Label::Interest,
+                Some(Role::Noise) => Label::Noise,
+                None => Label::Background,
+            }
+        })
+        .collect()
+}
+
+fn iou(pred: &[Label], truth: &[Label], class: Label) -> f64 {
+    let inter = pred
+        .iter()
+        .zip(truth)
+        .filter(|(p, t)| **p == class && **t == class)
+        .count();
+    let union = pred
+        .iter()
+        .zip(truth)
+        .filter(|(p, t)| **p == class || **t == class)
+        .count();
+    if union == 0 {
+        1.0
+    } else {
+        inter as f64 / union as f64
+    }
+}
+
+fn paper(kind: u8) -> Scene {
+    paper_config(kind, PAPER_SEED).unwrap()
+}
+
+#[test]
+fn gpu_labels_equal_the_cpu_reference_on_the_ten_configurations() {
+    let Some(ctx) = gpu() else { return };
+    let t = Thresholds::default();
+    let mut perceiver = Perceiver::new(&ctx, 128, Lighting::default(), t).unwrap();
+    let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
+    for kind in 1..=10 {
+        let snap = settled(&paper(kind));
+        let views = renderer.render(&ctx, &snap).unwrap();
+        let top = views.get("top").unwrap();
+        let cpu = segment_cpu(&top.colour_rgba8, 128, &t);
+        let gpu = perceiver.segment_gpu(&ctx, &snap, &top.camera).unwrap();
+        assert_eq!(gpu.labels, cpu.labels, "paper-{kind:02}");
+        assert_eq!(
+            (gpu.counts, gpu.sum_x, gpu.sum_y),
+            (cpu.counts, cpu.sum_x, cpu.sum_y),
+            "paper-{kind:02} sums"
+        );
+    }
+}
+
+#[test]
+fn label_iou_is_at_least_0_98_per_class() {
+    let Some(ctx) = gpu() else { return };
+    let mut perceiver =
+        Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
+    let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
+    for kind in 1..=10 {
+        let snap = settled(&paper(kind));
+        let views = renderer.render(&ctx, &snap).unwrap();
+        let (_, labels) = perceiver.perceive(&ctx, &snap).unwrap();
+        let t = truth(&views, &snap);
+        for class in [Label::Interest, Label::Noise, Label::Background] {
+            let v = iou(&labels.labels, &t, class);
+            if class == Label::Interest && kind == 10 {
+                continue; // Hidden at the bottom of a stack: nothing to see.
+            }
+            assert!(v >= 0.98, "paper-{kind:02} {class:?}: IoU {v:.4}");
+        }
+    }
+}
+
+/// Bricks whose top-view pixels touch no other brick's, with their pixel sets.
+fn pixels_by_brick(views: &ViewSet) -> BTreeMap<u32, Vec<usize>> {
+    let top = views.get("top").unwrap();
+    let mut m: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+    for (i, &id) in top.ids.iter().enumerate() {
+        if id >= ID_FIRST_BRICK {
+            m.entry(id).or_default().push(i);
+        }
+    }
+    m
+}
+
+fn neighbours_of(views: &ViewSet, pixels: &[usize]) -> BTreeSet<u32> {
+    let top = views.get("top").unwrap();
+    let size = top.camera.width_px as i64;
+    let own = top.ids[pixels[0]];
+    let mut out = BTreeSet::new();
+    for &p in pixels {
+        let (x, y) = (p as i64 % size, p as i64 / size);
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let (nx, ny) = (x + dx, y + dy);
+                if nx >= 0 && ny >= 0 && nx < size && ny < size {
+                    let id = top.ids[(ny * size + nx) as usize];
+                    if id >= ID_FIRST_BRICK && id != own {
+                        out.insert(id);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn regions_find_every_separate_brick_and_centroids_are_within_3_mm() {
+    let Some(ctx) = gpu() else { return };
+    let mut perceiver =
+        Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
+    let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
+    let (mut touching, mut split_right) = (0, 0);
+    let (mut bricks_in_clusters, mut bricks_located) = (0, 0);
+    let mut worst_mm: f32 = 0.0;
+    for kind in 1..=10 {
+        let scene = paper(kind);
+        let snap = settled(&scene);
+        let views = renderer.render(&ctx, &snap).unwrap();
+        let (perception, _) = perceiver.perceive(&ctx, &snap).unwrap();
+        let by_brick = pixels_by_brick(&views);
+        for (&id, pixels) in &by_brick {
+            let index = (id - ID_FIRST_BRICK) as usize;
+            let b = snap.brick(index).unwrap();
+            let lone = neighbours_of(&views, pixels).is_empty();
+            let on_table = b.p_in_world.z < 0.015;
+            if !lone {
+                continue;
+            }
+            // A separate brick is a region of its own, at its true place if it is on the table.
+            let region = match b.role {
+                Role::Interest => perception.interest.clone(),
+                Role::Noise => perception
+                    .noise
+                    .iter()
+                    .find(|r| {
+                        let c = (r.centroid_px[0] as usize, r.centroid_px[1] as usize);
+                        views.get("top").unwrap().ids[c.1 * 128 + c.0] == id
+                    })
+                    .cloned(),
+            };
+            let region =
+                region.unwrap_or_else(|| panic!("paper-{kind:02}: lone brick {index} not found"));
+            assert_eq!(
+                region.bricks_estimate, 1,
+                "paper-{kind:02} brick {index}: {region:?}"
+            );
+            if on_table {
+                let e = glam::Vec2::from(region.centroid_m).distance(b.p_in_world.truncate()) * 1e3;
+                worst_mm = worst_mm.max(e);
+                assert!(
+                    e <= 3.0,
+                    "paper-{kind:02} brick {index}: centroid off by {e:.2} mm"
+                );
+            }
+        }
+        // Touching bricks: does the region's estimate match the bricks it holds?
+        for r in &perception.noise {
+            let top = views.get("top").unwrap();
+            let mut ids = BTreeSet::new();
+            for &p in &r.pixels {
+                let id = top.ids[p as usize];
+                if id >= ID_FIRST_BRICK
+                    && snap
+                        .brick((id - ID_FIRST_BRICK) as usize)
+                        .is_some_and(|b| b.role == Role::Noise)
+                {
+                    ids.insert(id);
+                }
+            }
+            let holds = ids
+                .iter()
+                .filter(|id| by_brick[id].len() as f32 > 0.3 * perception.brick_area_px)
+                .count();
+            if holds > 1 {
+                touching += 1;
+                if r.bricks.len() == holds {
+                    split_right += 1;
+                }
+                // Each brick it holds: is an estimate within 10 mm of its true centre?
+                for id in ids
+                    .iter()
+                    .filter(|id| by_brick[id].len() as f32 > 0.3 * perception.brick_area_px)
+                {
+                    let b = snap.brick((id - ID_FIRST_BRICK) as usize).unwrap();
+                    bricks_in_clusters += 1;
+                    let near = r.bricks.iter().any(|e| {
+                        glam::Vec2::from(e.centroid_m).distance(b.p_in_world.truncate()) < 0.010
+                    });
+                    if near {
+                        bricks_located += 1;
+                    }
+                }
+            }
+        }
+    }
+    let rate = split_right as f64 / touching.max(1) as f64;
+    eprintln!(
+        "touching-brick regions split into the right count: {split_right} of {touching} ({:.0} %); \
+         bricks in them with an estimate within 10 mm: {bricks_located} of {bricks_in_clusters}; \
+         worst lone-brick centroid error {worst_mm:.2} mm",
+        100.0 * rate
+    );
+    assert!(touching > 0, "the configurations have touching bricks");
+    // Measured 20 of 21 when written; the floor catches a regression, not noise.
+    assert!(rate >= 0.8, "split success rate {rate:.2}");
+}
+
+#[test]
+fn segmentation_holds_under_colour_and_light_jitter() {
+    let Some(ctx) = gpu() else { return };
+    for (i, (hue_deg, brightness)) in [
+        (-10.0f64, 0.7f32),
+        (10.0, 1.3),
+        (-10.0, 1.3),
+        (10.0, 0.7),
+        (0.0, 1.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut lighting = Lighting::default();
+        lighting.ambient *= brightness;
+        lighting.diffuse *= brightness;
+        lighting.to_light_in_world =
+            glam::Vec3::new(0.35 - 0.2 * i as f32, -0.45 + 0.2 * i as f32, 1.0).normalize();
+        let mut perceiver = Perceiver::new(&ctx, 128, lighting, Thresholds::default()).unwrap();
+        let mut renderer = Renderer::new(&ctx, 128, lighting).unwrap();
+        for kind in [1u8, 4, 8, 10] {
+            let mut scene = paper(kind);
+            for b in &mut scene.bricks {
+                b.colour = Some(rotate_hue(b.role.default_colour(), hue_deg));
+            }
+            let snap = settled(&scene);
+            let views = renderer.render(&ctx, &snap).unwrap();
+            let (_, labels): (_, LabelImage) = perceiver.perceive(&ctx, &snap).unwrap();
+            let t = truth(&views, &snap);
+            for class in [Label::Interest, Label::Noise] {
+                if class == Label::Interest && kind == 10 {
+                    continue;
+                }
+                let v = iou(&labels.labels, &t, class);
+                assert!(
+                    v >= 0.95,
+                    "paper-{kind:02} hue {hue_deg:+} brightness {brightness}: {class:?} IoU {v:.4}"
+                );
+            }
+        }
+    }
+}
+
+/// Rotates an RGB colour's hue (HSV) by `deg`.
+fn rotate_hue(rgb: [f64; 3], deg: f64) -> [f64; 3] {
+    let [r, g, b] = rgb;
+    let mx = r.max(g).max(b);
+    let mn = r.min(g).min(b);
+    let d = mx - mn;
+    let h = if d == 0.0 {
+        0.0
+    } else if mx == r {
+        60.0 * (((g - b) / d).rem_euclid(6.0))
+    } else if mx == g {
+        60.0 * ((b - r) / d + 2.0)
+    } else {
+        60.0 * ((r - g) / d + 4.0)
+    };
+    let h = (h + deg).rem_euclid(360.0);
+    let s = if mx == 0.0 { 0.0 } else { d / mx };
+    let c = mx * s;
+    let x = c * (1.0 - ((h / 60.0) % 2.0 - 1.0).abs());
+    let (r1, g1, b1) = match (h / 60.0) as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = mx - c;
+    [r1 + m, g1 + m, b1 + m]
+}
+
+#[test]
+fn perceive_command_prints_regions_as_json_and_writes_pictures() {
+    if crate::gpu::shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = crate::util::root().join("assets/scenes/paper-06.json");
+    let args = [
+        "perceive",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--json",
+        "--out",
+        "p",
+    ];
+    let out = crate::util::isolate(dir.path(), &args);
+    let (stdout, stderr) = crate::util::text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let interest = &v["interest"];
+    assert!(interest["centroid_m"][0].as_f64().unwrap().abs() < 0.003);
+    let noise = v["noise"].as_array().unwrap();
+    assert!(noise.len() >= 5);
+    for r in noise {
+        for key in ["centroid_m", "area_px", "bricks_estimate", "bbox_px"] {
+            assert!(!r[key].is_null(), "{key} missing: {r}");
+        }
+    }
+    let total: u64 = noise
+        .iter()
+        .map(|r| r["bricks_estimate"].as_u64().unwrap())
+        .sum();
+    assert!(
+        (15..=19).contains(&total),
+        "about 17 noise bricks, estimated {total}"
+    );
+    for f in ["labels.png", "overlay.png", "perception.json"] {
+        assert!(dir.path().join("p").join(f).is_file(), "{f}");
+    }
+    let again = crate::util::isolate(dir.path(), &args);
+    assert_eq!(
+        again.status.code(),
+        Some(2),
+        "refuses to overwrite without --force"
+    );
+}
