@@ -12,7 +12,10 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
+use crate::episode::{run_episode, EpisodeConfig, EpisodeResult, LostPolicy};
 use crate::gpu::{AdapterChoice, GpuContext};
+use crate::planner::PlannerKind;
+use crate::vision::{Perceiver, Thresholds};
 use crate::physics::{PhysicsConfig, World};
 use crate::render::{self, Lighting, Renderer};
 use crate::scene::generate::{self, Pattern};
@@ -30,7 +33,8 @@ pub struct Cli {
 /// The commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Settle scenes (by default the paper's ten configurations) and print a table of them.
+    /// Isolation episodes: every planner on the paper's ten configurations by default, with
+    /// the paper's metrics and its published figures beside ours.
     Run(RunArgs),
     /// Write, validate and generate scene files.
     #[command(subcommand)]
@@ -99,16 +103,45 @@ pub struct RenderArgs {
     pub adapter: AdapterArgs,
 }
 
+/// Which planners `isolate run` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlannerChoice {
+    /// The paper's rule.
+    Paper,
+    /// One object at a time.
+    Naive,
+    /// Ours.
+    Lookahead,
+    /// All three.
+    All,
+}
+
 /// Arguments of `isolate run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
+    /// Planner(s) to run.
+    #[arg(long, value_enum, default_value_t = PlannerChoice::All)]
+    pub planner: PlannerChoice,
     /// Scene files or folders of them (default: the ten embedded paper configurations).
     #[arg(long = "scene", value_name = "FILE|DIR")]
     pub scenes: Vec<PathBuf>,
+    /// Write results.json, report.md, charts, animations and a contact sheet here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write into a non-empty --out folder.
+    #[arg(long)]
+    pub force: bool,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// After a lost object: remove the nearest noise brick by hand (the paper) or keep it.
+    #[arg(long, value_enum, default_value_t = LostPolicy::Remove)]
+    pub lost_policy: LostPolicy,
+    /// Adapter choice.
+    #[command(flatten)]
+    pub adapter: AdapterArgs,
 }
+
 
 /// `isolate scenes ...`.
 #[derive(Debug, Subcommand)]
@@ -278,122 +311,89 @@ fn load_scenes(paths: &[PathBuf]) -> anyhow::Result<(Vec<Scene>, usize)> {
     Ok((scenes, bad))
 }
 
-#[derive(serde::Serialize)]
-struct SettledRow {
-    scene: String,
-    bricks: usize,
-    noise: usize,
-    settle_sim_s: f32,
-    settle_steps: u64,
-    all_asleep: bool,
-    wall_ms: f64,
-    stacked: usize,
-    max_level: u32,
-    fell_off: usize,
-    interest_covered: bool,
-    interest_in_world: [f32; 3],
-    max_shift_mm: f32,
-}
-
 fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
+    use rayon::prelude::*;
     let (scenes, bad) = load_scenes(&args.scenes)?;
     if scenes.is_empty() {
         bail!("no valid scene to run ({bad} skipped)");
     }
-    let mut rows = Vec::new();
-    for scene in &scenes {
-        let t0 = Instant::now();
-        let (world, report) = World::settled(scene, PhysicsConfig::default());
-        let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let snap = world.snapshot();
-        let levels = snap.levels();
-        let interest = scene.interest_index().and_then(|i| snap.brick(i));
-        // The largest horizontal move from placement to rest, over all bricks still there.
-        let max_shift_mm = snap
-            .bricks
-            .iter()
-            .map(|b| {
-                let placed = &scene.bricks[b.index];
-                let dx = b.p_in_world.x - placed.x_m as f32;
-                let dy = b.p_in_world.y - placed.y_m as f32;
-                dx.hypot(dy) * 1e3
-            })
-            .fold(0.0, f32::max);
-        let interest_covered = interest.is_some_and(|i| {
-            snap.bricks.iter().any(|b| {
-                b.index != i.index
-                    && b.p_in_world.z > i.p_in_world.z + 0.5 * snap.brick_size_m[2]
-                    && (b.p_in_world.truncate() - i.p_in_world.truncate()).length()
-                        < 0.5 * snap.brick_size_m[0]
-            })
-        });
-        rows.push(SettledRow {
-            scene: scene.name.clone(),
-            bricks: scene.bricks.len(),
-            noise: scene.noise_count(),
-            settle_sim_s: report.sim_time_s,
-            settle_steps: report.steps,
-            all_asleep: report.all_asleep,
-            wall_ms,
-            stacked: levels.iter().filter(|&&l| l > 0).count(),
-            max_level: levels.iter().copied().max().unwrap_or(0),
-            fell_off: scene.bricks.len() - snap.bricks.len(),
-            interest_covered,
-            interest_in_world: interest.map_or([f32::NAN; 3], |i| i.p_in_world.to_array()),
-            max_shift_mm,
-        });
-    }
-    let mut out = std::io::stdout().lock();
-    if args.json {
-        let value = serde_json::json!({ "settled": rows, "skipped": bad });
-        writeln!(out, "{}", serde_json::to_string_pretty(&value)?)?;
-    } else {
-        writeln!(
-            out,
-            "Settled scenes (the episode benchmark arrives with the planners)\n"
-        )?;
-        writeln!(
-            out,
-            "{:<14} {:>6} {:>5} {:>9} {:>6} {:>7} {:>8} {:>6} {:>9} {:>9} {:>10}",
-            "scene",
-            "bricks",
-            "noise",
-            "settle s",
-            "steps",
-            "asleep",
-            "wall ms",
-            "stack",
-            "max level",
-            "fell off",
-            "shift mm"
-        )?;
-        for r in &rows {
-            writeln!(
-                out,
-                "{:<14} {:>6} {:>5} {:>9.3} {:>6} {:>7} {:>8.1} {:>6} {:>9} {:>9} {:>10.2}",
-                r.scene,
-                r.bricks,
-                r.noise,
-                r.settle_sim_s,
-                r.settle_steps,
-                if r.all_asleep { "yes" } else { "NO" },
-                r.wall_ms,
-                r.stacked,
-                r.max_level,
-                r.fell_off,
-                r.max_shift_mm
-            )?;
+    if let Some(out) = &args.out {
+        let occupied = out.is_dir()
+            && std::fs::read_dir(out)
+                .map(|mut d| d.next().is_some())
+                .unwrap_or(false);
+        if occupied && !args.force {
+            bail!(
+                "{} is not empty; pass --force to write into it (nothing was written)",
+                out.display()
+            );
         }
-        let total_ms: f64 = rows.iter().map(|r| r.wall_ms).sum();
-        writeln!(
-            out,
-            "\n{} scenes settled in {:.0} ms of wall time; {} skipped",
-            rows.len(),
-            total_ms,
-            bad
-        )?;
     }
-    Ok(if bad > 0 {
+    let planners: Vec<PlannerKind> = match args.planner {
+        PlannerChoice::All => PlannerKind::ALL.to_vec(),
+        PlannerChoice::Paper => vec![PlannerKind::Paper],
+        PlannerChoice::Naive => vec![PlannerKind::Naive],
+        PlannerChoice::Lookahead => vec![PlannerKind::Lookahead],
+    };
+    let ctx = GpuContext::new(args.adapter.adapter)?;
+    let jobs: Vec<(&Scene, PlannerKind)> = scenes
+        .iter()
+        .flat_map(|s| planners.iter().map(move |p| (s, *p)))
+        .collect();
+    let t0 = Instant::now();
+    let progress = crate::report::progress_bar(jobs.len() as u64, "episodes");
+    let record = args.out.is_some();
+    let lost_policy = args.lost_policy;
+    let results: Vec<Result<EpisodeResult, String>> = jobs
+        .par_iter()
+        .map_init(
+            || {
+                Perceiver::new(
+                    &ctx,
+                    render::DEFAULT_SIZE_PX,
+                    Lighting::default(),
+                    Thresholds::default(),
+                )
+            },
+            |perceiver, (scene, planner)| {
+                let perceiver = perceiver.as_mut().map_err(|e| e.to_string())?;
+                let mut config = EpisodeConfig::new(*planner);
+                config.record_frames = record;
+                config.lost_policy = lost_policy;
+                let r = run_episode(&ctx, perceiver, scene, &config)
+                    .map_err(|e| format!("{} with {planner}: {e}", scene.name));
+                progress.inc(1);
+                r
+            },
+        )
+        .collect();
+    progress.finish_and_clear();
+    let wall_s = t0.elapsed().as_secs_f64();
+    let mut episodes = Vec::new();
+    let mut failed = 0;
+    for r in results {
+        match r {
+            Ok(e) => episodes.push(e),
+            Err(e) => {
+                eprintln!("episode failed: {e}");
+                failed += 1;
+            }
+        }
+    }
+    let run = crate::report::RunReport::new(&episodes, &planners, wall_s, ctx.summary().name);
+    if let Some(out) = &args.out {
+        crate::report::write_all(out, &run, &episodes)?;
+    }
+    let mut stdout = std::io::stdout().lock();
+    if args.json {
+        writeln!(stdout, "{}", serde_json::to_string_pretty(&run.json())?)?;
+    } else {
+        write!(stdout, "{}", run.table())?;
+        if let Some(out) = &args.out {
+            writeln!(stdout, "report written to {}", out.join("report.md").display())?;
+        }
+    }
+    Ok(if bad > 0 || failed > 0 {
         ExitCode::from(2)
     } else {
         ExitCode::SUCCESS
@@ -675,7 +675,7 @@ fn cmd_bench_render(
 }
 
 fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
-    use crate::vision::{draw, Perceiver, Thresholds};
+    use crate::vision::draw;
     check_size(args.size)?;
     let scene = Scene::load(&args.scene)?;
     let names = ["labels.png", "overlay.png", "perception.json"];

@@ -10,6 +10,9 @@
 //! - [`gpu`]: the shared GPU context, adapter choice, error scopes and readback;
 //! - [`render`]: the four off-screen cameras (colour, instance IDs, depth);
 //! - [`vision`]: GPU colour segmentation of the top view and regions for the planner;
+//! - [`planner`]: the paper's rule, a naive baseline and our lookahead planner;
+//! - [`episode`]: the perceive-plan-push loop; [`metrics`]: the paper's formulas;
+//! - [`report`]: tables, JSON, charts, animations and contact sheets;
 //! - [`cli`]: the command line;
 //! - [`mod@bench`]: the benchmarks behind `isolate bench`;
 //! - [`fsutil`]: atomic file writes.
@@ -17,10 +20,14 @@
 
 pub mod bench;
 pub mod cli;
+pub mod episode;
 pub mod fsutil;
 pub mod gpu;
+pub mod metrics;
 pub mod physics;
+pub mod planner;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod vision;
 

@@ -1,0 +1,236 @@
+//! Isolation episodes: settle, then perceive -> plan -> push -> record, until the planner
+//! sees the workspace clear (from perception, never from ground truth) or the cap.
+//!
+//! The world stays inside this module: the planner gets `&Perception` and nothing else.
+//! Ground truth (the physics) is used only to score, and to play the experimenter's hand
+//! that removes a lost object, as the paper does.
+
+use std::time::Instant;
+
+use crate::gpu::{GpuContext, GpuError};
+use crate::metrics::{episode_metrics, EpisodeMetrics, ManipulationEvents, RobotTimeModel};
+use crate::physics::{PhysicsConfig, PushOutcome, World};
+use crate::planner::{PlannedPush, PlannerConfig, PlannerKind};
+use crate::render::ViewSet;
+use crate::scene::{Role, Scene};
+use crate::vision::{Perceiver, VisionError};
+
+/// What happens after a lost object (the pusher touched nothing).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LostPolicy {
+    /// As in the paper: the noise brick nearest the push's target is removed by hand.
+    #[default]
+    Remove,
+    /// Leave it where it is.
+    Keep,
+}
+
+/// Parameters of an episode.
+#[derive(Clone, Debug)]
+pub struct EpisodeConfig {
+    /// The planner.
+    pub planner: PlannerKind,
+    /// Its parameters.
+    pub planner_config: PlannerConfig,
+    /// The physics.
+    pub physics: PhysicsConfig,
+    /// After a lost object.
+    pub lost_policy: LostPolicy,
+    /// The cap on manipulations is this times the noise bricks at the start.
+    pub cap_per_noise: usize,
+    /// Robot time model.
+    pub time_model: RobotTimeModel,
+    /// Keep the top view before each push (for animations).
+    pub record_frames: bool,
+}
+
+impl EpisodeConfig {
+    /// Defaults for a planner.
+    pub fn new(planner: PlannerKind) -> Self {
+        Self {
+            planner,
+            planner_config: PlannerConfig::default(),
+            physics: PhysicsConfig::default(),
+            lost_policy: LostPolicy::Remove,
+            cap_per_noise: 3,
+            time_model: RobotTimeModel::default(),
+            record_frames: false,
+        }
+    }
+}
+
+/// Errors of an episode.
+#[derive(Debug, thiserror::Error)]
+pub enum EpisodeError {
+    /// Perception failed.
+    #[error(transparent)]
+    Vision(#[from] VisionError),
+    /// Rendering failed.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// A push could not be executed.
+    #[error(transparent)]
+    Physics(#[from] crate::physics::PhysicsError),
+}
+
+/// One manipulation as it happened.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Manipulation {
+    /// 1-based order.
+    pub order: usize,
+    /// What the planner asked for.
+    pub planned: PlannedPush,
+    /// What the physics did.
+    pub outcome: PushOutcome,
+    /// The figures the metrics count.
+    pub events: ManipulationEvents,
+    /// Classification: "ok", "empty", "lost", "accidental".
+    pub kind: &'static str,
+    /// After a lost object with `--lost-policy remove`: the brick taken out by hand.
+    pub removed_by_hand: Option<usize>,
+    /// Noise regions the planner saw before planning it.
+    pub noise_regions_seen: usize,
+}
+
+/// Why an episode stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopReason {
+    /// The planner saw no noise.
+    Clear,
+    /// The manipulation cap was reached.
+    Cap,
+}
+
+/// A finished episode.
+#[derive(Clone, Debug)]
+pub struct EpisodeResult {
+    /// Scene name.
+    pub scene: String,
+    /// Planner.
+    pub planner: PlannerKind,
+    /// The paper's metrics.
+    pub metrics: EpisodeMetrics,
+    /// Every manipulation.
+    pub manipulations: Vec<Manipulation>,
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// The top view before each push and at the end, with the push planned then
+    /// (only with `record_frames`).
+    pub frames: Vec<(Vec<u8>, Option<PlannedPush>)>,
+    /// The four views of the settled scene before the first push.
+    pub initial_views: ViewSet,
+    /// The four views at the end.
+    pub final_views: ViewSet,
+    /// Simulated seconds.
+    pub sim_time_s: f64,
+}
+
+/// Runs one episode on `scene` with a perceiver (renderer + segmenter) of the caller's.
+pub fn run_episode(
+    ctx: &GpuContext,
+    perceiver: &mut Perceiver,
+    scene: &Scene,
+    config: &EpisodeConfig,
+) -> Result<EpisodeResult, EpisodeError> {
+    let t0 = Instant::now();
+    let (mut world, _) = World::settled(scene, config.physics.clone());
+    let mut planner = config.planner.build(&config.planner_config);
+    let noise_objects = world.snapshot().count(Role::Noise);
+    let interest_index = scene.interest_index();
+    let cap = config.cap_per_noise * noise_objects;
+    let initial_views = perceiver.renderer_mut().render(ctx, &world.snapshot())?;
+    let mut manipulations = Vec::new();
+    let mut frames = Vec::new();
+    let mut removed_by_hand = 0;
+    let stop = loop {
+        let snapshot = world.snapshot();
+        let (perception, _) = perceiver.perceive(ctx, &snapshot)?;
+        let plan = if manipulations.len() < cap {
+            planner.plan(&perception)
+        } else {
+            None
+        };
+        if config.record_frames {
+            let views = perceiver.renderer_mut().render(ctx, &snapshot)?;
+            let top = views.views.into_iter().next().map(|v| v.colour_rgba8).unwrap_or_default();
+            frames.push((top, plan.clone()));
+        }
+        let Some(plan) = plan else {
+            break if perception.is_clear() { StopReason::Clear } else { StopReason::Cap };
+        };
+        let outcome = world.execute(&plan.push)?;
+        let touched_interest = interest_index.is_some_and(|i| outcome.touched.contains(&i));
+        let touched_noise = outcome.touched.len() - usize::from(touched_interest);
+        let interest_left = outcome.left.iter().any(|l| l.role == Role::Interest);
+        let events = ManipulationEvents {
+            touched_noise,
+            touched_interest,
+            noise_left: outcome.left.iter().filter(|l| l.role == Role::Noise).count(),
+            interest_left,
+            robot_time_s: config.time_model.push_time_s(&plan.push),
+        };
+        let mut hand = None;
+        if events.is_lost() && config.lost_policy == LostPolicy::Remove {
+            // The experimenter takes out the noise brick nearest the push's target point.
+            let target = glam::Vec2::from(plan.target_m);
+            let snap = world.snapshot();
+            let nearest = snap
+                .bricks
+                .iter()
+                .filter(|b| b.role == Role::Noise)
+                .min_by(|a, b| {
+                    a.p_in_world.truncate().distance(target).total_cmp(&b.p_in_world.truncate().distance(target))
+                })
+                .map(|b| b.index);
+            if let Some(i) = nearest {
+                world.remove_brick(i)?;
+                world.settle();
+                removed_by_hand += 1;
+                hand = Some(i);
+            }
+        }
+        let kind = if interest_left {
+            "accidental"
+        } else if events.is_lost() {
+            "lost"
+        } else if events.is_empty() {
+            "empty"
+        } else {
+            "ok"
+        };
+        manipulations.push(Manipulation {
+            order: manipulations.len() + 1,
+            planned: plan,
+            outcome,
+            events,
+            kind,
+            removed_by_hand: hand,
+            noise_regions_seen: perception.noise.len(),
+        });
+    };
+    let end = world.snapshot();
+    let final_views = perceiver.renderer_mut().render(ctx, &end)?;
+    let events: Vec<ManipulationEvents> = manipulations.iter().map(|m| m.events.clone()).collect();
+    let interest_on_table = interest_index.is_some_and(|i| end.brick(i).is_some());
+    let metrics = episode_metrics(
+        &events,
+        noise_objects,
+        end.count(Role::Noise),
+        removed_by_hand,
+        interest_on_table,
+        t0.elapsed().as_secs_f64(),
+    );
+    Ok(EpisodeResult {
+        scene: scene.name.clone(),
+        planner: config.planner,
+        metrics,
+        manipulations,
+        stop,
+        frames,
+        initial_views,
+        final_views,
+        sim_time_s: world.time_s(),
+    })
+}
