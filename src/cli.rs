@@ -14,12 +14,12 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::episode::{run_episode, EpisodeConfig, EpisodeResult, LostPolicy};
 use crate::gpu::{AdapterChoice, GpuContext};
-use crate::planner::PlannerKind;
-use crate::vision::{Perceiver, Thresholds};
 use crate::physics::{PhysicsConfig, World};
+use crate::planner::PlannerKind;
 use crate::render::{self, Lighting, Renderer};
 use crate::scene::generate::{self, Pattern};
 use crate::scene::{Role, Scene, SceneError};
+use crate::vision::{Perceiver, Thresholds};
 
 /// Object isolation by pushing, seen through simulated cameras.
 #[derive(Debug, Parser)]
@@ -141,7 +141,6 @@ pub struct RunArgs {
     #[command(flatten)]
     pub adapter: AdapterArgs,
 }
-
 
 /// `isolate scenes ...`.
 #[derive(Debug, Subcommand)]
@@ -390,7 +389,11 @@ fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         write!(stdout, "{}", run.table())?;
         if let Some(out) = &args.out {
-            writeln!(stdout, "report written to {}", out.join("report.md").display())?;
+            writeln!(
+                stdout,
+                "report written to {}",
+                out.join("report.md").display()
+            )?;
         }
     }
     Ok(if bad > 0 || failed > 0 {

@@ -154,11 +154,20 @@ pub fn run_episode(
         };
         if config.record_frames {
             let views = perceiver.renderer_mut().render(ctx, &snapshot)?;
-            let top = views.views.into_iter().next().map(|v| v.colour_rgba8).unwrap_or_default();
+            let top = views
+                .views
+                .into_iter()
+                .next()
+                .map(|v| v.colour_rgba8)
+                .unwrap_or_default();
             frames.push((top, plan.clone()));
         }
         let Some(plan) = plan else {
-            break if perception.is_clear() { StopReason::Clear } else { StopReason::Cap };
+            break if perception.is_clear() {
+                StopReason::Clear
+            } else {
+                StopReason::Cap
+            };
         };
         let outcome = world.execute(&plan.push)?;
         let touched_interest = interest_index.is_some_and(|i| outcome.touched.contains(&i));
@@ -167,7 +176,11 @@ pub fn run_episode(
         let events = ManipulationEvents {
             touched_noise,
             touched_interest,
-            noise_left: outcome.left.iter().filter(|l| l.role == Role::Noise).count(),
+            noise_left: outcome
+                .left
+                .iter()
+                .filter(|l| l.role == Role::Noise)
+                .count(),
             interest_left,
             robot_time_s: config.time_model.push_time_s(&plan.push),
         };
@@ -181,7 +194,10 @@ pub fn run_episode(
                 .iter()
                 .filter(|b| b.role == Role::Noise)
                 .min_by(|a, b| {
-                    a.p_in_world.truncate().distance(target).total_cmp(&b.p_in_world.truncate().distance(target))
+                    a.p_in_world
+                        .truncate()
+                        .distance(target)
+                        .total_cmp(&b.p_in_world.truncate().distance(target))
                 })
                 .map(|b| b.index);
             if let Some(i) = nearest {

@@ -27,8 +27,6 @@ pub struct RobotTimeModel {
     pub travel_height_m: f32,
     /// Lowering and lifting speed, metres per second.
     pub vertical_speed_m_per_s: f32,
-    /// Height of the gripper above the table while sweeping, metres.
-    pub sweep_height_m: f32,
 }
 
 impl Default for RobotTimeModel {
@@ -39,7 +37,6 @@ impl Default for RobotTimeModel {
             travel_speed_m_per_s: 0.15,
             travel_height_m: 0.07,
             vertical_speed_m_per_s: 0.05,
-            sweep_height_m: 0.002,
         }
     }
 }
@@ -50,7 +47,7 @@ impl RobotTimeModel {
         let above = |p: Vec2| p.extend(self.travel_height_m);
         let approach = self.home_in_world.distance(above(push.start_in_world));
         let retreat = above(push.end_in_world).distance(self.home_in_world);
-        let vertical = 2.0 * (self.travel_height_m - self.sweep_height_m);
+        let vertical = 2.0 * (self.travel_height_m - push.height_m).max(0.0);
         self.perception_s
             + (approach + retreat) / self.travel_speed_m_per_s
             + vertical / self.vertical_speed_m_per_s
@@ -131,7 +128,13 @@ pub fn episode_metrics(
     let empty = events.iter().filter(|e| e.is_empty()).count();
     let lost = events.iter().filter(|e| e.is_lost()).count();
     let accidental = events.iter().filter(|e| e.interest_left).count();
-    let pct = |k: usize| if n == 0 { 0.0 } else { 100.0 * k as f64 / n as f64 };
+    let pct = |k: usize| {
+        if n == 0 {
+            0.0
+        } else {
+            100.0 * k as f64 / n as f64
+        }
+    };
     EpisodeMetrics {
         manipulations: n,
         empty,
@@ -272,9 +275,18 @@ mod tests {
     #[test]
     fn formulas_on_a_hand_made_log() {
         // 5 pushes: 2 good, 1 empty, 1 lost, 1 that took the object of interest off.
-        let log = [ev(3, 2, false), ev(1, 1, false), ev(2, 0, false), ev(0, 0, false), ev(1, 1, true)];
+        let log = [
+            ev(3, 2, false),
+            ev(1, 1, false),
+            ev(2, 0, false),
+            ev(0, 0, false),
+            ev(1, 1, true),
+        ];
         let m = episode_metrics(&log, 10, 2, 1, false, 0.5);
-        assert_eq!((m.manipulations, m.empty, m.lost, m.accidental), (5, 1, 1, 1));
+        assert_eq!(
+            (m.manipulations, m.empty, m.lost, m.accidental),
+            (5, 1, 1, 1)
+        );
         assert_eq!(m.failure_pct, 20.0);
         assert_eq!(m.success_pct, 60.0);
         assert_eq!(m.manipulations_per_object, 0.5);
@@ -286,7 +298,10 @@ mod tests {
     #[test]
     fn zero_manipulations() {
         let m = episode_metrics(&[], 0, 0, 0, true, 0.0);
-        assert_eq!((m.failure_pct, m.success_pct, m.manipulations_per_object), (0.0, 100.0, 0.0));
+        assert_eq!(
+            (m.failure_pct, m.success_pct, m.manipulations_per_object),
+            (0.0, 100.0, 0.0)
+        );
         assert!(m.isolated);
         let m = episode_metrics(&[], 3, 3, 0, true, 0.0);
         assert_eq!(m.manipulations_per_object, 0.0);
@@ -295,7 +310,10 @@ mod tests {
 
     #[test]
     fn touching_only_the_interest_is_neither_lost_nor_empty() {
-        let e = ManipulationEvents { touched_interest: true, ..ev(0, 0, false) };
+        let e = ManipulationEvents {
+            touched_interest: true,
+            ..ev(0, 0, false)
+        };
         assert!(!e.is_lost() && !e.is_empty());
     }
 

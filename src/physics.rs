@@ -35,8 +35,6 @@ pub struct PhysicsConfig {
     pub settle_cap_s: f32,
     /// Pusher size: along the push, across it (width), and height; metres.
     pub pusher_size_m: [f32; 3],
-    /// Clearance between the pusher's underside and the table while sweeping, metres.
-    pub pusher_clearance_m: f32,
     /// Height of the pusher's underside when travelling above the bricks, metres.
     pub pusher_travel_height_m: f32,
     /// Speed of lowering and lifting the pusher, metres per second.
@@ -56,7 +54,6 @@ impl Default for PhysicsConfig {
             restitution: 0.0,
             settle_cap_s: 4.0,
             pusher_size_m: [0.02, 0.05, 0.03],
-            pusher_clearance_m: 0.002,
             // Above a stack of three 19 mm bricks (57 mm) with a margin.
             pusher_travel_height_m: 0.07,
             pusher_vertical_speed_m_per_s: 0.1,
@@ -80,16 +77,41 @@ pub struct Push {
     pub end_in_world: Vec2,
     /// Sweep speed, metres per second.
     pub speed_m_per_s: f32,
+    /// Height of the pusher's underside above the table while it sweeps, metres: 2 mm
+    /// sweeps everything; one brick height plus 2 mm pushes only what stands on a brick.
+    #[serde(default = "default_push_height_m")]
+    pub height_m: f32,
+}
+
+/// Default sweep height of the pusher's underside, metres.
+pub const DEFAULT_PUSH_HEIGHT_M: f32 = 0.002;
+
+fn default_push_height_m() -> f32 {
+    DEFAULT_PUSH_HEIGHT_M
 }
 
 impl Push {
-    /// A push at the default speed.
+    /// A push at the default speed and height.
     pub fn new(start_in_world: Vec2, end_in_world: Vec2) -> Self {
         Self {
             start_in_world,
             end_in_world,
             speed_m_per_s: DEFAULT_PUSH_SPEED_M_PER_S,
+            height_m: DEFAULT_PUSH_HEIGHT_M,
         }
+    }
+
+    /// The same push at another sweep speed.
+    pub fn with_speed(self, speed_m_per_s: f32) -> Self {
+        Self {
+            speed_m_per_s,
+            ..self
+        }
+    }
+
+    /// The same push with the pusher's underside at `height_m` above the table.
+    pub fn at_height(self, height_m: f32) -> Self {
+        Self { height_m, ..self }
     }
 
     /// Length of the sweep in metres.
@@ -109,6 +131,12 @@ impl Push {
             return Err(PhysicsError::InvalidPush(format!(
                 "speed {} m/s must be positive",
                 self.speed_m_per_s
+            )));
+        }
+        if !(self.height_m.is_finite() && (0.0..=0.2).contains(&self.height_m)) {
+            return Err(PhysicsError::InvalidPush(format!(
+                "sweep height {} m must be in 0-0.2 m",
+                self.height_m
             )));
         }
         if self.length_m() < 1e-4 {
@@ -506,7 +534,7 @@ impl World {
         // The pusher's long side (its width) lies across the push.
         let yaw_rad = dir.y.atan2(dir.x);
         let half_h = 0.5 * self.config.pusher_size_m[2];
-        let low_z = self.config.pusher_clearance_m + half_h;
+        let low_z = push.height_m + half_h;
         let high_z = self.config.pusher_travel_height_m + half_h;
         let v = self.config.pusher_vertical_speed_m_per_s;
         let s = push.start_in_world;
@@ -552,7 +580,7 @@ impl World {
         let mut outcome = PushOutcome::default();
         let dir = (push.end_in_world - push.start_in_world).normalize();
         let yaw_rad = dir.y.atan2(dir.x);
-        let low_z = self.config.pusher_clearance_m + 0.5 * self.config.pusher_size_m[2];
+        let low_z = push.height_m + 0.5 * self.config.pusher_size_m[2];
         let (s, e) = (push.start_in_world, push.end_in_world);
         let from = Vec3::new(s.x, s.y, low_z);
         self.teleport_pusher(from, yaw_rad);
@@ -647,11 +675,7 @@ mod tests {
 
     #[test]
     fn invalid_pushes_are_rejected() {
-        let p = |s: Vec2, e: Vec2, v: f32| Push {
-            start_in_world: s,
-            end_in_world: e,
-            speed_m_per_s: v,
-        };
+        let p = |s: Vec2, e: Vec2, v: f32| Push::new(s, e).with_speed(v);
         assert!(p(Vec2::ZERO, Vec2::X, 0.0).check().is_err());
         assert!(p(Vec2::ZERO, Vec2::X, f32::NAN).check().is_err());
         assert!(p(Vec2::ZERO, Vec2::ZERO, 0.05).check().is_err());
@@ -659,5 +683,13 @@ mod tests {
             .check()
             .is_err());
         assert!(p(Vec2::ZERO, Vec2::X, 0.05).check().is_ok());
+        assert!(p(Vec2::ZERO, Vec2::X, 0.05)
+            .at_height(-0.01)
+            .check()
+            .is_err());
+        assert!(p(Vec2::ZERO, Vec2::X, 0.05)
+            .at_height(f32::NAN)
+            .check()
+            .is_err());
     }
 }

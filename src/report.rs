@@ -65,7 +65,12 @@ pub struct RunReport {
 
 impl RunReport {
     /// Builds the report from finished episodes.
-    pub fn new(episodes: &[EpisodeResult], planners: &[PlannerKind], wall_time_s: f64, adapter: String) -> RunReport {
+    pub fn new(
+        episodes: &[EpisodeResult],
+        planners: &[PlannerKind],
+        wall_time_s: f64,
+        adapter: String,
+    ) -> RunReport {
         let mut rows: Vec<EpisodeRow> = episodes
             .iter()
             .map(|e| EpisodeRow {
@@ -99,7 +104,11 @@ impl RunReport {
         let summary = planners
             .iter()
             .map(|p| {
-                let ms: Vec<&EpisodeMetrics> = episodes.iter().filter(|e| e.planner == *p).map(|e| &e.metrics).collect();
+                let ms: Vec<&EpisodeMetrics> = episodes
+                    .iter()
+                    .filter(|e| e.planner == *p)
+                    .map(|e| &e.metrics)
+                    .collect();
                 summarize(p.as_str(), &ms)
             })
             .collect();
@@ -129,7 +138,17 @@ impl RunReport {
         let _ = writeln!(
             t,
             "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>9} {:>9} {:>8} {:>8} {:>9}",
-            "scene", "planner", "pushes", "empty", "lost", "accid", "failure%", "success%", "manip/o", "robot m", "isolated"
+            "scene",
+            "planner",
+            "pushes",
+            "empty",
+            "lost",
+            "accid",
+            "failure%",
+            "success%",
+            "manip/o",
+            "robot m",
+            "isolated"
         );
         for r in &self.rows {
             let m = &r.metrics;
@@ -175,7 +194,13 @@ impl RunReport {
                 p.method, p.failure_pct, p.success_pct, p.manipulations_per_object, p.minutes, "-"
             );
         }
-        let _ = writeln!(t, "\n{} episodes in {:.2} s wall time on {}", self.rows.len(), self.wall_time_s, self.adapter);
+        let _ = writeln!(
+            t,
+            "\n{} episodes in {:.2} s wall time on {}",
+            self.rows.len(),
+            self.wall_time_s,
+            self.adapter
+        );
         t
     }
 }
@@ -211,16 +236,23 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
 
 fn png_bytes(img: &RgbImage, path: &Path) -> Result<Vec<u8>, ReportError> {
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| ReportError::Encode {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| ReportError::Encode {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
     Ok(bytes)
 }
 
 /// Writes every report file into `out` (created if missing); `results.json` last.
-pub fn write_all(out: &Path, run: &RunReport, episodes: &[EpisodeResult]) -> Result<Vec<PathBuf>, ReportError> {
+pub fn write_all(
+    out: &Path,
+    run: &RunReport,
+    episodes: &[EpisodeResult],
+) -> Result<Vec<PathBuf>, ReportError> {
     std::fs::create_dir_all(out.join("episodes")).map_err(|source| ReportError::Io {
         path: out.to_path_buf(),
         source,
@@ -228,14 +260,26 @@ pub fn write_all(out: &Path, run: &RunReport, episodes: &[EpisodeResult]) -> Res
     let mut written = Vec::new();
     let font_ok = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok();
     for (name, title, value, published) in [
-        ("failure.png", "(a) failure %", 0usize, PUBLISHED[0].failure_pct),
+        (
+            "failure.png",
+            "(a) failure %",
+            0usize,
+            PUBLISHED[0].failure_pct,
+        ),
         ("success.png", "(b) success %", 1, PUBLISHED[0].success_pct),
-        ("time.png", "(c) robot time, minutes", 2, PUBLISHED[0].minutes),
+        (
+            "time.png",
+            "(c) robot time, minutes",
+            2,
+            PUBLISHED[0].minutes,
+        ),
     ] {
         let path = out.join(name);
-        let img = bar_chart(run, title, value, published, font_ok).map_err(|message| ReportError::Encode {
-            path: path.clone(),
-            message,
+        let img = bar_chart(run, title, value, published, font_ok).map_err(|message| {
+            ReportError::Encode {
+                path: path.clone(),
+                message,
+            }
         })?;
         write(&path, &png_bytes(&img, &path)?)?;
         written.push(path);
@@ -244,7 +288,9 @@ pub fn write_all(out: &Path, run: &RunReport, episodes: &[EpisodeResult]) -> Res
         if e.frames.is_empty() {
             continue;
         }
-        let path = out.join("episodes").join(format!("{}-{}.gif", e.scene, e.planner));
+        let path = out
+            .join("episodes")
+            .join(format!("{}-{}.gif", e.scene, e.planner));
         let camera = &e.initial_views.views[0].camera;
         let bytes = episode_gif(e, camera).map_err(|message| ReportError::Encode {
             path: path.clone(),
@@ -270,9 +316,19 @@ pub fn write_all(out: &Path, run: &RunReport, episodes: &[EpisodeResult]) -> Res
 /// DejaVu Sans, embedded so that charts need no system font library.
 const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
 
-const PLANNER_COLOURS: [RGBColor; 3] = [RGBColor(214, 96, 77), RGBColor(120, 120, 120), RGBColor(67, 147, 195)];
+const PLANNER_COLOURS: [RGBColor; 3] = [
+    RGBColor(214, 96, 77),
+    RGBColor(120, 120, 120),
+    RGBColor(67, 147, 195),
+];
 
-fn bar_chart(run: &RunReport, title: &str, which: usize, published: f64, text: bool) -> Result<RgbImage, String> {
+fn bar_chart(
+    run: &RunReport,
+    title: &str,
+    which: usize,
+    published: f64,
+    text: bool,
+) -> Result<RgbImage, String> {
     let (w, h) = (960u32, 420u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
     let mut scenes: Vec<String> = run.rows.iter().map(|r| r.scene.clone()).collect();
@@ -283,15 +339,27 @@ fn bar_chart(run: &RunReport, title: &str, which: usize, published: f64, text: b
         1 => m.success_pct,
         _ => m.robot_time_s / 60.0,
     };
-    let max = run.rows.iter().map(|r| value(&r.metrics)).fold(published, f64::max).max(1.0) * 1.15;
+    let max = run
+        .rows
+        .iter()
+        .map(|r| value(&r.metrics))
+        .fold(published, f64::max)
+        .max(1.0)
+        * 1.35;
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let n = scenes.len().max(1);
         let mut builder = ChartBuilder::on(&root);
-        builder.margin(12).x_label_area_size(if text { 40 } else { 5 }).y_label_area_size(if text { 50 } else { 5 });
+        builder
+            .margin(12)
+            .x_label_area_size(if text { 40 } else { 5 })
+            .y_label_area_size(if text { 50 } else { 5 });
         if text {
-            builder.caption(format!("{title}: per configuration and planner; dashed = paper's average"), ("sans-serif", 18));
+            builder.caption(
+                format!("{title}: per configuration and planner; dashed = paper's average"),
+                ("sans-serif", 18),
+            );
         }
         let mut chart = builder
             .build_cartesian_2d(0f64..n as f64, 0f64..max)
@@ -301,11 +369,7 @@ fn bar_chart(run: &RunReport, title: &str, which: usize, published: f64, text: b
             chart
                 .configure_mesh()
                 .disable_x_mesh()
-                .x_labels(n)
-                .x_label_formatter(&|x| {
-                    let i = x.floor() as usize;
-                    names.get(i).map(|s| s.trim_start_matches("paper-").to_string()).unwrap_or_default()
-                })
+                .x_labels(0)
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(|e| e.to_string())?;
@@ -314,16 +378,22 @@ fn bar_chart(run: &RunReport, title: &str, which: usize, published: f64, text: b
         for (pi, planner) in planners.iter().enumerate() {
             let colour = PLANNER_COLOURS[pi % PLANNER_COLOURS.len()];
             let bars = scenes.iter().enumerate().filter_map(|(si, scene)| {
-                let r = run.rows.iter().find(|r| &r.scene == scene && &r.planner == planner)?;
+                let r = run
+                    .rows
+                    .iter()
+                    .find(|r| &r.scene == scene && &r.planner == planner)?;
                 let x0 = si as f64 + 0.1 + 0.8 * pi as f64 / k;
                 let x1 = x0 + 0.8 / k;
-                Some(Rectangle::new([(x0, 0.0), (x1, value(&r.metrics))], colour.filled()))
+                Some(Rectangle::new(
+                    [(x0, 0.0), (x1, value(&r.metrics))],
+                    colour.filled(),
+                ))
             });
             let series = chart.draw_series(bars).map_err(|e| e.to_string())?;
             if text {
-                series
-                    .label(planner.clone())
-                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled()));
+                series.label(planner.clone()).legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
+                });
             }
         }
         chart
@@ -337,11 +407,21 @@ fn bar_chart(run: &RunReport, title: &str, which: usize, published: f64, text: b
         if text {
             chart
                 .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 14))
                 .draw()
                 .map_err(|e| e.to_string())?;
+        }
+        if text {
+            // Configuration names under the centre of each group of bars.
+            for (i, name) in scenes.iter().enumerate() {
+                let (px, py) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
+                let label = name.trim_start_matches("paper-").to_string();
+                root.draw(&Text::new(label, (px - 8, py + 8), ("sans-serif", 14)))
+                    .map_err(|e| e.to_string())?;
+            }
         }
         root.present().map_err(|e| e.to_string())?;
     }
@@ -385,17 +465,36 @@ fn episode_gif(e: &EpisodeResult, camera: &Camera) -> Result<Vec<u8>, String> {
                         .map(|uv| uv * scale as f32)
                         .unwrap_or(glam::Vec2::ZERO)
                 };
-                let (a, b) = (to_px(plan.push.start_in_world), to_px(plan.push.end_in_world));
+                let (a, b) = (
+                    to_px(plan.push.start_in_world),
+                    to_px(plan.push.end_in_world),
+                );
                 line(&mut frame, a, b, [230, 30, 30, 255]);
                 let dir = (b - a).normalize_or_zero();
                 let side = glam::Vec2::new(-dir.y, dir.x);
-                line(&mut frame, b, b - dir * 12.0 + side * 7.0, [230, 30, 30, 255]);
-                line(&mut frame, b, b - dir * 12.0 - side * 7.0, [230, 30, 30, 255]);
+                line(
+                    &mut frame,
+                    b,
+                    b - dir * 12.0 + side * 7.0,
+                    [230, 30, 30, 255],
+                );
+                line(
+                    &mut frame,
+                    b,
+                    b - dir * 12.0 - side * 7.0,
+                    [230, 30, 30, 255],
+                );
                 for r in 0..4 {
-                    line(&mut frame, a - glam::Vec2::splat(r as f32), a + glam::Vec2::splat(r as f32), [255, 255, 0, 255]);
+                    line(
+                        &mut frame,
+                        a - glam::Vec2::splat(r as f32),
+                        a + glam::Vec2::splat(r as f32),
+                        [255, 255, 0, 255],
+                    );
                 }
             }
-            let delay = image::Delay::from_numer_denom_ms(if plan.is_some() { 700 } else { 1500 }, 1);
+            let delay =
+                image::Delay::from_numer_denom_ms(if plan.is_some() { 700 } else { 1500 }, 1);
             encoder
                 .encode_frame(image::Frame::from_parts(frame, 0, 0, delay))
                 .map_err(|e| e.to_string())?;
@@ -408,7 +507,9 @@ fn episode_gif(e: &EpisodeResult, camera: &Camera) -> Result<Vec<u8>, String> {
 fn contact_sheet(episodes: &[EpisodeResult]) -> RgbImage {
     let mut sorted: Vec<&EpisodeResult> = episodes.iter().collect();
     sorted.sort_by(|a, b| a.scene.cmp(&b.scene).then(a.planner.cmp(&b.planner)));
-    let s = sorted.first().map_or(128, |e| e.final_views.views[0].camera.width_px);
+    let s = sorted
+        .first()
+        .map_or(128, |e| e.final_views.views[0].camera.width_px);
     let gap = 2;
     let w = 4 * (s + gap);
     let h = (sorted.len().max(1) as u32) * (s + gap);
@@ -431,15 +532,30 @@ fn contact_sheet(episodes: &[EpisodeResult]) -> RgbImage {
 fn report_markdown(run: &RunReport, episodes: &[EpisodeResult]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# Isolation run\n");
-    let _ = writeln!(md, "{} episodes, {:.2} s wall time, adapter {}.\n", run.rows.len(), run.wall_time_s, run.adapter);
+    let _ = writeln!(
+        md,
+        "{} episodes, {:.2} s wall time, adapter {}.\n",
+        run.rows.len(),
+        run.wall_time_s,
+        run.adapter
+    );
     let _ = writeln!(md, "## Averages\n");
-    let _ = writeln!(md, "| method | failure % | success % | manipulations / object | minutes | isolated |");
+    let _ = writeln!(
+        md,
+        "| method | failure % | success % | manipulations / object | minutes | isolated |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|---|");
     for s in &run.summary {
         let _ = writeln!(
             md,
             "| {} (ours) | {:.2} | {:.2} | {:.2} | {:.2} | {} of {} |",
-            s.planner, s.failure_pct, s.success_pct, s.manipulations_per_object, s.robot_time_s / 60.0, s.isolated_count, s.episodes
+            s.planner,
+            s.failure_pct,
+            s.success_pct,
+            s.manipulations_per_object,
+            s.robot_time_s / 60.0,
+            s.isolated_count,
+            s.episodes
         );
     }
     for p in PUBLISHED {
@@ -450,13 +566,18 @@ fn report_markdown(run: &RunReport, episodes: &[EpisodeResult]) -> String {
         );
     }
     let _ = writeln!(md, "\nThe paper's naive and Gupta et al. figures are for sorting, not isolation (its section 5).\n");
-    let _ = writeln!(md, "![failure](failure.png)\n\n![success](success.png)\n\n![time](time.png)\n");
+    let _ = writeln!(
+        md,
+        "![failure](failure.png)\n\n![success](success.png)\n\n![time](time.png)\n"
+    );
     let _ = writeln!(md, "## Episodes\n");
     let _ = writeln!(md, "| scene | planner | pushes | empty | lost | accidental | failure % | success % | manip/object | robot s | isolated | animation |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &run.rows {
         let m = &r.metrics;
-        let has_gif = episodes.iter().any(|e| e.scene == r.scene && e.planner.as_str() == r.planner && !e.frames.is_empty());
+        let has_gif = episodes
+            .iter()
+            .any(|e| e.scene == r.scene && e.planner.as_str() == r.planner && !e.frames.is_empty());
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.0} | {} | {} |",
@@ -471,7 +592,11 @@ fn report_markdown(run: &RunReport, episodes: &[EpisodeResult]) -> String {
             m.manipulations_per_object,
             m.robot_time_s,
             if m.isolated { "yes" } else { "**no**" },
-            if has_gif { format!("[gif](episodes/{}-{}.gif)", r.scene, r.planner) } else { String::new() }
+            if has_gif {
+                format!("[gif](episodes/{}-{}.gif)", r.scene, r.planner)
+            } else {
+                String::new()
+            }
         );
     }
     let _ = writeln!(md, "\n## Final views\n\nOne row per episode in the order above (scene, then planner); columns top, eval-1, eval-2, eval-3.\n\n![final views](final-views.png)");

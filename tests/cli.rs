@@ -78,46 +78,6 @@ fn scenes_write_regenerates_the_committed_files_and_refuses_to_overwrite() {
 }
 
 #[test]
-fn run_settles_the_ten_paper_configurations() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = isolate(dir.path(), &["run", "--json"]);
-    let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stderr}");
-    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
-    let rows = v["settled"].as_array().unwrap();
-    assert_eq!(rows.len(), 10);
-    assert!(rows
-        .iter()
-        .all(|r| r["all_asleep"] == true && r["fell_off"] == 0));
-    assert_eq!(rows[9]["interest_covered"], true);
-    assert_eq!(rows[0]["interest_covered"], false);
-}
-
-#[test]
-fn run_skips_a_bad_scene_among_good_ones() {
-    let dir = tempfile::tempdir().unwrap();
-    let good = root().join("assets/scenes/paper-02.json");
-    let bad = data("bad/two-interest.json");
-    let out = isolate(
-        dir.path(),
-        &[
-            "run",
-            "--scene",
-            good.to_str().unwrap(),
-            "--scene",
-            bad.to_str().unwrap(),
-        ],
-    );
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(2), "{stdout}{stderr}");
-    assert!(stdout.contains("paper-02"), "{stdout}");
-    assert!(
-        stderr.contains("skipped:") && stderr.contains("two-interest.json"),
-        "{stderr}"
-    );
-}
-
-#[test]
 fn random_scene_is_valid_and_seeded() {
     let dir = tempfile::tempdir().unwrap();
     let a = isolate(

@@ -86,11 +86,7 @@ fn a_fast_pusher_does_not_tunnel_through_a_brick() {
         at(Role::Noise, 0.0, 0.0, 0),
     ]);
     let mut w = settled(&s);
-    let push = Push {
-        start_in_world: Vec2::new(-0.2, 0.0),
-        end_in_world: Vec2::new(0.2, 0.0),
-        speed_m_per_s: 1.0,
-    };
+    let push = Push::new(Vec2::new(-0.2, 0.0), Vec2::new(0.2, 0.0)).with_speed(1.0);
     let out = w.execute(&push).unwrap();
     assert_eq!(out.touched, vec![1]);
     assert_eq!(
@@ -231,5 +227,28 @@ fn removing_a_brick_by_hand_lets_what_was_on_it_fall() {
         (top.p_in_world.z - 0.0095).abs() < 0.001,
         "z {}",
         top.p_in_world.z
+    );
+}
+
+#[test]
+fn a_raised_push_takes_the_top_brick_and_leaves_the_bottom_one() {
+    let s = scene(vec![
+        at(Role::Interest, 0.0, 0.0, 0),
+        at(Role::Noise, 0.0, 0.0, 1),
+    ]);
+    let mut w = settled(&s);
+    let push = Push::new(Vec2::new(-0.2, 0.0), Vec2::new(0.2, 0.0)).at_height(0.019 + 0.003);
+    let out = w.execute(&push).unwrap();
+    assert_eq!(
+        out.left.iter().map(|l| l.brick).collect::<Vec<_>>(),
+        vec![1],
+        "{out:?}"
+    );
+    assert_eq!(out.touched, vec![1]);
+    let bottom = w.snapshot().brick(0).copied().unwrap();
+    assert!(
+        bottom.p_in_world.truncate().length() < 0.002,
+        "{:?}",
+        bottom.p_in_world
     );
 }

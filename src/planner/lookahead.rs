@@ -15,7 +15,10 @@
 
 use glam::Vec2;
 
-use super::{interest_location, nearest_border, paper_rule, push_out, PlannedPush, Planner, PlannerConfig, PlannerKind};
+use super::{
+    interest_location, nearest_border, paper_rule, push_out, PlannedPush, Planner, PlannerConfig,
+    PlannerKind,
+};
 use crate::metrics::RobotTimeModel;
 use crate::physics::{PhysicsConfig, Push, World};
 use crate::scene::{Brick, BrickSpec, Role, Scene};
@@ -34,6 +37,23 @@ pub struct LookaheadPlanner {
     time_model: RobotTimeModel,
     proxy_physics: PhysicsConfig,
     last_interest: Option<Vec2>,
+}
+
+/// A brick estimate as the lookahead uses it.
+#[derive(Clone, Copy, Debug)]
+struct Estimate {
+    at: Vec2,
+    levels: u32,
+}
+
+/// What the planner believes of the object of interest.
+#[derive(Clone, Copy, Debug)]
+struct InterestBelief {
+    at: Vec2,
+    /// Seen in this perception (else hidden, believed under whatever is at `at`).
+    visible: bool,
+    /// Height of its top above the table, metres.
+    top_height_m: f32,
 }
 
 struct Candidate {
@@ -63,28 +83,42 @@ impl LookaheadPlanner {
         0.5 * self.config.pusher_width_m
     }
 
-    /// Whether the swept corridor of `push` stays clear of the object of interest.
-    fn is_safe(&self, push: &Push, interest: Vec2) -> bool {
+    /// Whether `push` keeps clear of the object of interest: its swept corridor passes
+    /// beside it, or the pusher passes over it.
+    fn is_safe(&self, push: &Push, interest: &InterestBelief) -> bool {
+        if push.height_m > interest.top_height_m + 0.002 {
+            return true;
+        }
         let clearance = self.corridor_half_width()
             + 0.5 * self.config.brick_m * std::f32::consts::SQRT_2
             + INTEREST_MARGIN_M;
-        distance_to_segment(interest, push.start_in_world, push.end_in_world) > clearance
+        distance_to_segment(interest.at, push.start_in_world, push.end_in_world) > clearance
     }
 
-    /// Estimates inside the corridor ahead of the pusher's start.
-    fn hits(&self, push: &Push, estimates: &[Vec2]) -> usize {
+    /// Bricks (stack levels above the push height) inside the corridor ahead of the start.
+    fn hits(&self, push: &Push, estimates: &[Estimate]) -> usize {
         let reach = self.corridor_half_width() + 0.5 * self.config.brick_m;
+        let sz = 0.019;
         estimates
             .iter()
             .filter(|e| {
                 let d = push.end_in_world - push.start_in_world;
-                let t = (**e - push.start_in_world).dot(d) / d.length_squared();
-                t > 0.0 && distance_to_segment(**e, push.start_in_world, push.end_in_world) < reach
+                let t = (e.at - push.start_in_world).dot(d) / d.length_squared();
+                t > 0.0 && distance_to_segment(e.at, push.start_in_world, push.end_in_world) < reach
             })
-            .count()
+            .map(|e| {
+                let below = ((push.height_m / sz).floor() as u32).min(e.levels);
+                (e.levels - below) as usize
+            })
+            .sum()
     }
 
-    fn candidates(&self, perception: &Perception, interest: Vec2, estimates: &[Vec2]) -> Vec<Candidate> {
+    fn candidates(
+        &self,
+        perception: &Perception,
+        interest: &InterestBelief,
+        estimates: &[Estimate],
+    ) -> Vec<Candidate> {
         let c = &self.config;
         let mut out = Vec::new();
         let mut add = |push: Push, target: Vec2, reason: &'static str| {
@@ -95,13 +129,45 @@ impl LookaheadPlanner {
                 geometric_hits: 0,
             });
         };
-        for &e in estimates {
+        let sz = 0.019;
+        for est in estimates {
+            let e = est.at;
             for dir in [Vec2::X, Vec2::NEG_X, Vec2::Y, Vec2::NEG_Y] {
-                add(push_out(c, perception, e, dir), e, "straight out through a brick");
+                add(
+                    push_out(c, perception, e, dir),
+                    e,
+                    "straight out through a brick",
+                );
+                // Shifted sideways: the pusher's edge catches a brick that lies beside the
+                // object of interest while its corridor passes clear of it.
+                let side = Vec2::new(-dir.y, dir.x);
+                for shift in [-0.03, -0.02, -0.012, 0.012, 0.02, 0.03] {
+                    let p = push_out(c, perception, e + side * shift, dir);
+                    add(
+                        p,
+                        e,
+                        "straight out, shifted to clear the object of interest",
+                    );
+                }
             }
-            let away = e - interest;
+            let away = e - interest.at;
             if away.length() > 1e-3 {
-                add(push_out_along(c, perception, e, away.normalize()), e, "radially away from the object of interest");
+                add(
+                    push_out_along(c, perception, e, away.normalize()),
+                    e,
+                    "radially away from the object of interest",
+                );
+            }
+            // Raised pushes take the top of a stack and leave what is below.
+            for keep in 1..est.levels {
+                let h = keep as f32 * sz + 0.003;
+                for dir in [Vec2::X, Vec2::NEG_X, Vec2::Y, Vec2::NEG_Y] {
+                    add(
+                        push_out(c, perception, e, dir).at_height(h),
+                        e,
+                        "raised, over the bottom of a stack",
+                    );
+                }
             }
         }
         let ws = perception.workspace;
@@ -117,18 +183,31 @@ impl LookaheadPlanner {
                 (Vec2::new(p.x, y0), Vec2::new(p.x, y1 + o)),
                 (Vec2::new(p.x, y1), Vec2::new(p.x, y0 - o)),
             ] {
-                add(Push { start_in_world: s, end_in_world: e, speed_m_per_s: c.push_speed_m_per_s }, p, "full sweep through a region");
+                add(
+                    Push::new(s, e).with_speed(c.push_speed_m_per_s),
+                    p,
+                    "full sweep through a region",
+                );
             }
         }
-        for (i, &a) in estimates.iter().enumerate() {
-            for &b in &estimates[i + 1..] {
+        for (i, a) in estimates.iter().enumerate() {
+            for b in &estimates[i + 1..] {
+                let (a, b) = (a.at, b.at);
                 let d = b - a;
                 if d.length() < 1e-3 || d.length() > 0.1 {
                     continue;
                 }
                 let dir = d.normalize();
-                add(push_out_along(c, perception, a, dir), a, "angled through two bricks");
-                add(push_out_along(c, perception, b, -dir), b, "angled through two bricks");
+                add(
+                    push_out_along(c, perception, a, dir),
+                    a,
+                    "angled through two bricks",
+                );
+                add(
+                    push_out_along(c, perception, b, -dir),
+                    b,
+                    "angled through two bricks",
+                );
             }
         }
         out
@@ -136,9 +215,35 @@ impl LookaheadPlanner {
 
     /// Simulates `push` in a proxy world built from perception: (noise removed, object of
     /// interest kept in place).
-    fn simulate(&self, perception: &Perception, interest: Vec2, estimates: &[Vec2], push: &Push) -> (usize, bool) {
-        let mut bricks = vec![Brick::new(Role::Interest, interest.x as f64, interest.y as f64)];
-        bricks.extend(estimates.iter().map(|e| Brick::new(Role::Noise, e.x as f64, e.y as f64)));
+    fn simulate(
+        &self,
+        perception: &Perception,
+        interest: &InterestBelief,
+        estimates: &[Estimate],
+        push: &Push,
+    ) -> (usize, bool) {
+        // The object of interest, on the table (or on top of its stack when seen there);
+        // hidden, it is the bottom of whatever stands where it was last seen.
+        let sz = 0.019;
+        let interest_level = if interest.visible {
+            ((interest.top_height_m / sz).round() as u32).max(1) - 1
+        } else {
+            0
+        };
+        let mut bricks = vec![Brick {
+            level: interest_level,
+            ..Brick::new(Role::Interest, interest.at.x as f64, interest.at.y as f64)
+        }];
+        for e in estimates {
+            let over_hidden_interest = !interest.visible && e.at.distance(interest.at) < 0.012;
+            let first = u32::from(over_hidden_interest);
+            for level in first..e.levels.max(1) {
+                bricks.push(Brick {
+                    level,
+                    ..Brick::new(Role::Noise, e.at.x as f64, e.at.y as f64)
+                });
+            }
+        }
         let scene = Scene {
             name: "proxy".into(),
             workspace: perception.workspace,
@@ -150,7 +255,11 @@ impl LookaheadPlanner {
         let Ok(outcome) = world.execute(push) else {
             return (0, false);
         };
-        let removed = outcome.left.iter().filter(|l| l.role == Role::Noise).count();
+        let removed = outcome
+            .left
+            .iter()
+            .filter(|l| l.role == Role::Noise)
+            .count();
         let after = world.snapshot().brick(0).map(|b| b.p_in_world);
         let kept = match (before, after) {
             (Some(a), Some(b)) => a.truncate().distance(b.truncate()) < INTEREST_MOVE_LIMIT_M,
@@ -161,9 +270,15 @@ impl LookaheadPlanner {
 }
 
 /// A push that starts behind `target` and carries it along `dir` past the border.
-fn push_out_along(config: &PlannerConfig, perception: &Perception, target: Vec2, dir: Vec2) -> Push {
+fn push_out_along(
+    config: &PlannerConfig,
+    perception: &Perception,
+    target: Vec2,
+    dir: Vec2,
+) -> Push {
     let ws = perception.workspace;
-    let behind = 0.5 * config.brick_m * std::f32::consts::SQRT_2 + 0.5 * config.pusher_length_m + 0.006;
+    let behind =
+        0.5 * config.brick_m * std::f32::consts::SQRT_2 + 0.5 * config.pusher_length_m + 0.006;
     // Distance along dir from target to the border rectangle.
     let mut t_exit = f32::INFINITY;
     for (lo, hi, p, d) in [
@@ -176,12 +291,16 @@ fn push_out_along(config: &PlannerConfig, perception: &Perception, target: Vec2,
             t_exit = t_exit.min((lo - p) / d);
         }
     }
-    let t_exit = if t_exit.is_finite() { t_exit.max(0.0) } else { 0.0 };
-    Push {
-        start_in_world: target - dir * behind,
-        end_in_world: target + dir * (t_exit + config.overshoot_m),
-        speed_m_per_s: config.push_speed_m_per_s,
-    }
+    let t_exit = if t_exit.is_finite() {
+        t_exit.max(0.0)
+    } else {
+        0.0
+    };
+    Push::new(
+        target - dir * behind,
+        target + dir * (t_exit + config.overshoot_m),
+    )
+    .with_speed(config.push_speed_m_per_s)
 }
 
 /// Distance from `p` to the segment `a`-`b`.
@@ -204,12 +323,26 @@ impl Planner for LookaheadPlanner {
         if perception.noise.is_empty() {
             return None;
         }
-        let interest = interest_location(perception, &mut self.last_interest);
-        let estimates: Vec<Vec2> = perception
+        let at = interest_location(perception, &mut self.last_interest);
+        let interest = InterestBelief {
+            at,
+            visible: perception.interest.is_some(),
+            top_height_m: perception
+                .interest
+                .as_ref()
+                .map_or(self.config.brick_m * 0.6, |r| r.top_height_m.max(0.019)),
+        };
+        let estimates: Vec<Estimate> = perception
             .noise
             .iter()
-            .flat_map(|r| r.bricks.iter().map(|b| Vec2::from(b.centroid_m)))
+            .flat_map(|r| {
+                r.bricks.iter().map(|b| Estimate {
+                    at: Vec2::from(b.centroid_m),
+                    levels: b.levels.max(1),
+                })
+            })
             .collect();
+        let interest = &interest;
         let mut candidates: Vec<Candidate> = self
             .candidates(perception, interest, &estimates)
             .into_iter()
@@ -252,10 +385,11 @@ impl Planner for LookaheadPlanner {
                 reason: format!("{}; no push predicted to clear a brick", c.reason),
             });
         }
-        let target = estimates
-            .iter()
-            .copied()
-            .min_by(|a, b| nearest_border(perception, *a).0.total_cmp(&nearest_border(perception, *b).0))?;
+        let target = estimates.iter().map(|e| e.at).min_by(|a, b| {
+            nearest_border(perception, *a)
+                .0
+                .total_cmp(&nearest_border(perception, *b).0)
+        })?;
         let (_, dir) = nearest_border(perception, target);
         let push = push_out(&self.config, perception, target, dir);
         if self.is_safe(&push, interest) {
@@ -265,7 +399,7 @@ impl Planner for LookaheadPlanner {
                 reason: "no safe candidate reached a brick: nearest-edge brick straight out".into(),
             });
         }
-        let mut p = paper_rule(&self.config, perception, target, interest);
+        let mut p = paper_rule(&self.config, perception, target, interest.at);
         p.reason = format!("fallback to the paper's rule: {}", p.reason);
         Some(p)
     }
@@ -278,9 +412,17 @@ mod tests {
 
     #[test]
     fn segment_distance() {
-        let d = distance_to_segment(Vec2::new(0.0, 1.0), Vec2::new(-1.0, 0.0), Vec2::new(1.0, 0.0));
+        let d = distance_to_segment(
+            Vec2::new(0.0, 1.0),
+            Vec2::new(-1.0, 0.0),
+            Vec2::new(1.0, 0.0),
+        );
         assert!((d - 1.0).abs() < 1e-6);
-        let d = distance_to_segment(Vec2::new(3.0, 0.0), Vec2::new(-1.0, 0.0), Vec2::new(1.0, 0.0));
+        let d = distance_to_segment(
+            Vec2::new(3.0, 0.0),
+            Vec2::new(-1.0, 0.0),
+            Vec2::new(1.0, 0.0),
+        );
         assert!((d - 2.0).abs() < 1e-6);
     }
 
@@ -291,12 +433,19 @@ mod tests {
         let p = perception((0.0, 0.0), &[(0.045, 0.0), (-0.1, 0.1)]);
         let mut planner = LookaheadPlanner::new(PlannerConfig::default());
         let plan = planner.plan(&p).unwrap();
-        assert!(planner.is_safe(&plan.push, Vec2::ZERO), "{plan:?}");
+        let belief = InterestBelief {
+            at: Vec2::ZERO,
+            visible: true,
+            top_height_m: 0.019,
+        };
+        assert!(planner.is_safe(&plan.push, &belief), "{plan:?}");
     }
 
     #[test]
     fn clear_workspace_plans_nothing() {
         let p = perception((0.0, 0.0), &[]);
-        assert!(LookaheadPlanner::new(PlannerConfig::default()).plan(&p).is_none());
+        assert!(LookaheadPlanner::new(PlannerConfig::default())
+            .plan(&p)
+            .is_none());
     }
 }

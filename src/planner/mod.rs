@@ -10,7 +10,19 @@ use crate::physics::Push;
 use crate::vision::{Perception, Region};
 
 /// Which planner.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum PlannerKind {
     /// The paper's rule (its section 3, Fig. 1-3).
@@ -23,7 +35,11 @@ pub enum PlannerKind {
 
 impl PlannerKind {
     /// All planners, in report order.
-    pub const ALL: [PlannerKind; 3] = [PlannerKind::Paper, PlannerKind::Naive, PlannerKind::Lookahead];
+    pub const ALL: [PlannerKind; 3] = [
+        PlannerKind::Paper,
+        PlannerKind::Naive,
+        PlannerKind::Lookahead,
+    ];
 
     /// Name on the command line and in files.
     pub fn as_str(self) -> &'static str {
@@ -142,7 +158,12 @@ impl PaperPlanner {
 /// a y push). The pusher starts just outside the border minimum (its front face on the
 /// border) and ends `overshoot_m` past the maximum, so that what it pushes falls off: the
 /// paper's figures show the pushed bricks leaving the table.
-pub fn paper_rule(config: &PlannerConfig, perception: &Perception, target: Vec2, interest: Vec2) -> PlannedPush {
+pub fn paper_rule(
+    config: &PlannerConfig,
+    perception: &Perception,
+    target: Vec2,
+    interest: Vec2,
+) -> PlannedPush {
     let ws = perception.workspace;
     let back = 0.5 * config.pusher_length_m;
     let (start, end, reason) = if (target.y - interest.y).abs() <= config.y_band_m {
@@ -159,11 +180,7 @@ pub fn paper_rule(config: &PlannerConfig, perception: &Perception, target: Vec2,
         )
     };
     PlannedPush {
-        push: Push {
-            start_in_world: start,
-            end_in_world: end,
-            speed_m_per_s: config.push_speed_m_per_s,
-        },
+        push: Push::new(start, end).with_speed(config.push_speed_m_per_s),
         target_m: target.to_array(),
         reason,
     }
@@ -184,7 +201,12 @@ impl Planner for PaperPlanner {
                 .total_cmp(&centroid(b).distance(interest))
                 .then(a.area_px.cmp(&b.area_px))
         })?;
-        Some(paper_rule(&self.config, perception, centroid(target), interest))
+        Some(paper_rule(
+            &self.config,
+            perception,
+            centroid(target),
+            interest,
+        ))
     }
 }
 
@@ -219,7 +241,8 @@ pub fn nearest_border(perception: &Perception, p: Vec2) -> (f32, Vec2) {
 /// border in direction `dir`.
 pub fn push_out(config: &PlannerConfig, perception: &Perception, target: Vec2, dir: Vec2) -> Push {
     let ws = perception.workspace;
-    let behind = 0.5 * config.brick_m * std::f32::consts::SQRT_2 + 0.5 * config.pusher_length_m + 0.006;
+    let behind =
+        0.5 * config.brick_m * std::f32::consts::SQRT_2 + 0.5 * config.pusher_length_m + 0.006;
     let start = target - dir * behind;
     // Travel until the target's centre is past the border by overshoot.
     let to_border = if dir.x > 0.5 {
@@ -233,11 +256,7 @@ pub fn push_out(config: &PlannerConfig, perception: &Perception, target: Vec2, d
     };
     // The pusher's centre ends `overshoot_m` past the border: what it carries falls off.
     let end = target + dir * (to_border.max(0.0) + config.overshoot_m);
-    Push {
-        start_in_world: start,
-        end_in_world: end,
-        speed_m_per_s: config.push_speed_m_per_s,
-    }
+    Push::new(start, end).with_speed(config.push_speed_m_per_s)
 }
 
 impl Planner for NaivePlanner {
@@ -277,10 +296,13 @@ mod tests {
             extent_m: [0.032, 0.032],
             bricks_estimate: bricks,
             touches_interest: false,
+            top_height_m: 0.019,
             bricks: vec![BrickEstimate {
                 centroid_px: [0.0, 0.0],
                 centroid_m: [x, y],
                 area_px: 150,
+                top_height_m: 0.019,
+                levels: 1,
             }],
             pixels: vec![],
         }
@@ -289,7 +311,10 @@ mod tests {
     pub(crate) fn perception(interest: (f32, f32), noise: &[(f32, f32)]) -> Perception {
         Perception {
             interest: Some(region(Label::Interest, interest.0, interest.1, 1)),
-            noise: noise.iter().map(|&(x, y)| region(Label::Noise, x, y, 1)).collect(),
+            noise: noise
+                .iter()
+                .map(|&(x, y)| region(Label::Noise, x, y, 1))
+                .collect(),
             workspace: Workspace::default(),
             brick_area_px: 150.0,
         }
@@ -310,7 +335,9 @@ mod tests {
     #[test]
     fn fig1a_cluster_level_with_interest_pushes_along_y() {
         let p = perception((0.0, 0.0), &[(0.09, 0.02), (0.04, -0.01)]);
-        let plan = PaperPlanner::new(PlannerConfig::default()).plan(&p).unwrap();
+        let plan = PaperPlanner::new(PlannerConfig::default())
+            .plan(&p)
+            .unwrap();
         assert_eq!(axis(&plan), 'y');
         assert_eq!(plan.target_m, [0.09, 0.02]);
         assert_eq!(plan.push.start_in_world.x, 0.09);
@@ -321,7 +348,9 @@ mod tests {
     #[test]
     fn fig1b_cluster_far_in_y_pushes_along_x() {
         let p = perception((0.0, 0.0), &[(0.02, 0.1)]);
-        let plan = PaperPlanner::new(PlannerConfig::default()).plan(&p).unwrap();
+        let plan = PaperPlanner::new(PlannerConfig::default())
+            .plan(&p)
+            .unwrap();
         assert_eq!(axis(&plan), 'x');
         assert_eq!(plan.push.start_in_world.y, 0.1);
         assert!(plan.push.start_in_world.x < -0.15 && plan.push.end_in_world.x > 0.15);
@@ -331,7 +360,9 @@ mod tests {
     #[test]
     fn fig1c_outermost_object_is_targeted_with_an_x_push() {
         let p = perception((0.0, 0.0), &[(0.03, 0.04), (-0.05, -0.12), (0.06, 0.0)]);
-        let plan = PaperPlanner::new(PlannerConfig::default()).plan(&p).unwrap();
+        let plan = PaperPlanner::new(PlannerConfig::default())
+            .plan(&p)
+            .unwrap();
         assert_eq!(plan.target_m, [-0.05, -0.12]);
         assert_eq!(axis(&plan), 'x');
     }
@@ -340,7 +371,9 @@ mod tests {
     #[test]
     fn fig1d_outermost_cluster_aligned_pushes_along_y() {
         let p = perception((0.01, 0.02), &[(0.03, 0.08), (-0.13, 0.05)]);
-        let plan = PaperPlanner::new(PlannerConfig::default()).plan(&p).unwrap();
+        let plan = PaperPlanner::new(PlannerConfig::default())
+            .plan(&p)
+            .unwrap();
         assert_eq!(plan.target_m, [-0.13, 0.05]);
         assert_eq!(axis(&plan), 'y');
         assert_eq!(plan.push.start_in_world.x, -0.13);
@@ -349,20 +382,44 @@ mod tests {
     #[test]
     fn the_band_edge_is_inclusive_and_a_clear_workspace_plans_nothing() {
         let p = perception((0.0, 0.0), &[(0.1, 0.05)]);
-        assert_eq!(axis(&PaperPlanner::new(PlannerConfig::default()).plan(&p).unwrap()), 'y');
+        assert_eq!(
+            axis(
+                &PaperPlanner::new(PlannerConfig::default())
+                    .plan(&p)
+                    .unwrap()
+            ),
+            'y'
+        );
         let p = perception((0.0, 0.0), &[(0.1, 0.0501)]);
-        assert_eq!(axis(&PaperPlanner::new(PlannerConfig::default()).plan(&p).unwrap()), 'x');
-        assert!(PaperPlanner::new(PlannerConfig::default()).plan(&perception((0.0, 0.0), &[])).is_none());
+        assert_eq!(
+            axis(
+                &PaperPlanner::new(PlannerConfig::default())
+                    .plan(&p)
+                    .unwrap()
+            ),
+            'x'
+        );
+        assert!(PaperPlanner::new(PlannerConfig::default())
+            .plan(&perception((0.0, 0.0), &[]))
+            .is_none());
     }
 
     #[test]
     fn naive_pushes_the_brick_nearest_an_edge_straight_out() {
         let p = perception((0.0, 0.0), &[(0.05, 0.0), (0.0, -0.13)]);
-        let plan = NaivePlanner::new(PlannerConfig::default()).plan(&p).unwrap();
+        let plan = NaivePlanner::new(PlannerConfig::default())
+            .plan(&p)
+            .unwrap();
         assert_eq!(plan.target_m, [0.0, -0.13]);
         let d = plan.push.end_in_world - plan.push.start_in_world;
         assert!(d.y < 0.0 && d.x.abs() < 1e-6, "out over the -y border");
-        assert!(plan.push.start_in_world.y > -0.13, "starts behind the brick");
-        assert!(plan.push.end_in_world.y < -0.15 - 0.016, "carries it past the border");
+        assert!(
+            plan.push.start_in_world.y > -0.13,
+            "starts behind the brick"
+        );
+        assert!(
+            plan.push.end_in_world.y < -0.15 - 0.016,
+            "carries it past the border"
+        );
     }
 }

@@ -741,6 +741,11 @@ impl Renderer {
         &self.targets.colour
     }
 
+    /// The depth (metres) atlas as it lies on the GPU, same layout as the colour atlas.
+    pub fn depth_texture(&self) -> &wgpu::Texture {
+        &self.targets.depth_m
+    }
+
     /// A view of the whole colour atlas, for binding in a compute pass.
     pub fn colour_view(&self) -> &wgpu::TextureView {
         &self.targets.colour_view

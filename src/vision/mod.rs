@@ -166,6 +166,10 @@ pub struct LabelImage {
     pub sum_x: [u32; 3],
     /// Sum of pixel y per label.
     pub sum_y: [u32; 3],
+    /// Height above the table of what each pixel shows, metres (0 for the background and
+    /// the table), from the top camera's depth image: the "D" of an RGB-D camera. Empty
+    /// when no depth was given.
+    pub height_m: Vec<f32>,
 }
 
 impl LabelImage {
@@ -190,7 +194,23 @@ impl LabelImage {
             counts,
             sum_x,
             sum_y,
+            height_m: Vec::new(),
         }
+    }
+
+    /// Adds heights above the table from a straight-down camera's depth along its axis.
+    pub fn with_depth(mut self, depth_m: &[f32], camera_height_m: f32) -> LabelImage {
+        self.height_m = depth_m
+            .iter()
+            .map(|&d| {
+                if d > 0.0 {
+                    (camera_height_m - d).max(0.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        self
     }
 }
 
@@ -234,6 +254,13 @@ pub struct Perceiver {
 }
 
 const STATS_BYTES: u64 = 9 * 4;
+
+/// Where the top view's depth starts in the readback buffer: after labels and sums,
+/// aligned for a texture copy.
+fn depth_offset(size_px: u32) -> u64 {
+    let label_bytes = (size_px as u64) * (size_px as u64) * 4;
+    (label_bytes + STATS_BYTES).div_ceil(256) * 256
+}
 
 impl Perceiver {
     /// Builds the renderer and the segmentation pipeline for `size_px` top views.
@@ -330,9 +357,10 @@ impl Perceiver {
                     | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
+            let depth_layout = crate::gpu::readback::Texture2DBufferInfo::new(size_px, size_px, 4);
             let readback = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("labels readback"),
-                size: label_bytes + 256,
+                size: depth_offset(size_px) + depth_layout.buffer_size_padded(),
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
@@ -470,6 +498,25 @@ impl Perceiver {
             let label_bytes = (size as u64) * (size as u64) * 4;
             encoder.copy_buffer_to_buffer(&self.labels, 0, &self.readback, 0, label_bytes);
             encoder.copy_buffer_to_buffer(&self.stats, 0, &self.readback, label_bytes, STATS_BYTES);
+            let (x0, y0) = crate::render::atlas_origin_px(0, size);
+            let depth_layout = crate::gpu::readback::Texture2DBufferInfo::new(size, size, 4);
+            encoder.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture: self.renderer.depth_texture(),
+                    mip_level: 0,
+                    origin: wgpu::Origin3d { x: x0, y: y0, z: 0 },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &self.readback,
+                    layout: depth_layout.layout(depth_offset(size)),
+                },
+                wgpu::Extent3d {
+                    width: size,
+                    height: size,
+                    depth_or_array_layers: 1,
+                },
+            );
             ctx.queue.submit(Some(encoder.finish()));
         })?;
         let n = (size * size) as usize;
@@ -484,13 +531,23 @@ impl Perceiver {
             };
             let labels = (0..n).map(|i| Label::from_u32(word(i))).collect();
             let s: Vec<u32> = (0..9).map(|k| word(n + k)).collect();
-            LabelImage {
+            let depth_layout = crate::gpu::readback::Texture2DBufferInfo::new(size, size, 4);
+            let start = depth_offset(size) as usize;
+            let padded = &bytes[start..start + depth_layout.buffer_size_padded() as usize];
+            let depth: Vec<f32> = depth_layout
+                .remove_padding(padded)
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            let image = LabelImage {
                 size_px: size,
                 labels,
                 counts: [s[0], s[3], s[6]],
                 sum_x: [s[1], s[4], s[7]],
                 sum_y: [s[2], s[5], s[8]],
-            }
+                height_m: Vec::new(),
+            };
+            image.with_depth(&depth, top.eye_in_world().z)
         })?;
         Ok(image)
     }

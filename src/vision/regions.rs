@@ -27,6 +27,11 @@ pub struct BrickEstimate {
     pub centroid_m: [f32; 2],
     /// Pixels assigned to this brick.
     pub area_px: usize,
+    /// Height of the top of what it shows above the table, metres (from depth; 0 when
+    /// there was no depth).
+    pub top_height_m: f32,
+    /// Bricks stacked there, from that height (1 on the table).
+    pub levels: u32,
 }
 
 /// One connected region of a label in the top view.
@@ -44,8 +49,11 @@ pub struct Region {
     pub centroid_m: [f32; 2],
     /// Extent of the region on that plane along world x and y, metres.
     pub extent_m: [f32; 2],
-    /// How many bricks the region is estimated to hold (from its area).
+    /// How many bricks the region is estimated to hold: footprints from its area, each
+    /// counted as many times as the depth says bricks are stacked there.
     pub bricks_estimate: usize,
+    /// Height of the region's top above the table, metres (from depth; 0 without depth).
+    pub top_height_m: f32,
     /// Whether it touches the object of interest in the image (8-neighbourhood).
     pub touches_interest: bool,
     /// Per-brick estimates: one entry per estimated brick.
@@ -159,6 +167,17 @@ pub fn find_regions(
             })
         })
     };
+    let sz = brick.size_m[2] as f32;
+    // The height of a set of pixels' top: the 80th percentile, robust to edge pixels.
+    let top_of = |pixels: &[usize]| -> f32 {
+        if labels.height_m.is_empty() || pixels.is_empty() {
+            return 0.0;
+        }
+        let mut h: Vec<f32> = pixels.iter().map(|&p| labels.height_m[p]).collect();
+        h.sort_by(f32::total_cmp);
+        h[((h.len() - 1) as f32 * 0.8) as usize]
+    };
+    let levels_of = |h: f32| -> u32 { ((h / sz).round() as u32).max(1) };
     let make = |label: Label, pixels: &[usize], split: bool| -> Region {
         let n = pixels.len() as f32;
         let (mut sx, mut sy) = (0.0f32, 0.0f32);
@@ -177,23 +196,37 @@ pub fn find_regions(
         let centroid_px = Vec2::new(sx / n, sy / n);
         let corner_a = to_m(Vec2::new(bbox[0] as f32, bbox[1] as f32));
         let corner_b = to_m(Vec2::new(bbox[2] as f32 + 1.0, bbox[3] as f32 + 1.0));
-        let bricks_estimate = ((n / area1).round() as usize).max(1);
-        let bricks = if split && bricks_estimate > 1 {
-            split_into_bricks(pixels, size, bricks_estimate)
+        // Footprints from the area, then each footprint's stack height from depth.
+        let footprints = ((n / area1).round() as usize).max(1);
+        let bricks: Vec<BrickEstimate> = if split && footprints > 1 {
+            split_into_bricks(pixels, size, footprints)
                 .into_iter()
-                .map(|(c, area_px)| BrickEstimate {
-                    centroid_px: c.to_array(),
-                    centroid_m: to_m(c),
-                    area_px,
+                .map(|(c, members)| {
+                    let h = top_of(&members);
+                    BrickEstimate {
+                        centroid_px: c.to_array(),
+                        centroid_m: to_m(c),
+                        area_px: members.len(),
+                        top_height_m: h,
+                        levels: levels_of(h),
+                    }
                 })
                 .collect()
         } else {
+            let h = top_of(pixels);
             vec![BrickEstimate {
                 centroid_px: centroid_px.to_array(),
                 centroid_m: to_m(centroid_px),
                 area_px: pixels.len(),
+                top_height_m: h,
+                levels: levels_of(h),
             }]
         };
+        let bricks_estimate = bricks
+            .iter()
+            .map(|b| b.levels as usize)
+            .sum::<usize>()
+            .max(1);
         Region {
             label,
             area_px: pixels.len(),
@@ -205,6 +238,7 @@ pub fn find_regions(
                 (corner_b[1] - corner_a[1]).abs(),
             ],
             bricks_estimate,
+            top_height_m: top_of(pixels),
             touches_interest: label == Label::Noise && touches(pixels),
             bricks,
             pixels: pixels.iter().map(|&p| p as u32).collect(),
@@ -226,8 +260,8 @@ pub fn find_regions(
 }
 
 /// k-means on pixel centres, seeded by farthest-point sampling (deterministic); returns
-/// each cluster's centroid (pixels) and size.
-fn split_into_bricks(pixels: &[usize], size: usize, k: usize) -> Vec<(Vec2, usize)> {
+/// each cluster's centroid (pixels) and its pixels.
+fn split_into_bricks(pixels: &[usize], size: usize, k: usize) -> Vec<(Vec2, Vec<usize>)> {
     let pts: Vec<Vec2> = pixels
         .iter()
         .map(|&p| Vec2::new((p % size) as f32 + 0.5, (p / size) as f32 + 0.5))
@@ -275,14 +309,14 @@ fn split_into_bricks(pixels: &[usize], size: usize, k: usize) -> Vec<(Vec2, usiz
             }
         }
     }
-    let mut counts = vec![0usize; k];
-    for a in &assign {
-        counts[*a] += 1;
+    let mut members = vec![Vec::new(); k];
+    for (i, a) in assign.iter().enumerate() {
+        members[*a].push(pixels[i]);
     }
     centres
         .into_iter()
-        .zip(counts)
-        .filter(|(_, n)| *n > 0)
+        .zip(members)
+        .filter(|(_, m)| !m.is_empty())
         .collect()
 }
 
