@@ -365,7 +365,6 @@ fn bar_chart(
             .build_cartesian_2d(0f64..n as f64, 0f64..max)
             .map_err(|e| e.to_string())?;
         if text {
-            let names = scenes.clone();
             chart
                 .configure_mesh()
                 .disable_x_mesh()
