@@ -168,6 +168,130 @@ pub fn bench_render(
     })
 }
 
+/// Figures from `isolate bench episode`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EpisodeBenchReport {
+    /// Scene.
+    pub scene: String,
+    /// Adapter used.
+    pub adapter: String,
+    /// Timed runs.
+    pub runs: usize,
+    /// Median wall seconds of one episode.
+    pub episode_wall_s: f64,
+    /// Fastest run.
+    pub episode_wall_s_min: f64,
+    /// Slowest run.
+    pub episode_wall_s_max: f64,
+    /// Median seconds spent stepping the physics.
+    pub physics_s: f64,
+    /// Median seconds spent perceiving (top render + segmentation + regions).
+    pub perception_s: f64,
+    /// Median seconds spent on the final render.
+    pub render_s: f64,
+    /// Simulated seconds per episode.
+    pub sim_time_s: f64,
+    /// Physics steps per episode.
+    pub steps: u64,
+    /// Pushes per episode.
+    pub pushes: usize,
+    /// Noise bricks off the table at the end, and whether the object of interest is still on it.
+    pub noise_removed: usize,
+    /// Whether the object of interest is still on the table at the end.
+    pub interest_kept: bool,
+}
+
+/// The peer benchmark's episode (`../shared/peers`): build and settle 0.5 s, then 10 times
+/// (perceive the top view, choose the lane of 10 that covers the most noise and keeps
+/// clear of the object of interest, sweep 0.56 m at 0.1 m/s = 5.6 s), settle 0.5 s, and
+/// render the evaluation views: 57 s simulated.
+pub fn bench_episode(
+    ctx: &crate::gpu::GpuContext,
+    scene: &Scene,
+    runs: usize,
+) -> Result<EpisodeBenchReport, crate::episode::EpisodeError> {
+    use crate::scene::Role;
+    let mut perceiver = crate::vision::Perceiver::new(
+        ctx,
+        crate::render::DEFAULT_SIZE_PX,
+        crate::render::Lighting::default(),
+        crate::vision::Thresholds::default(),
+    )?;
+    let [cx, cy] = scene.workspace.centre_m().map(|v| v as f32);
+    let lanes: Vec<f32> = (0..10).map(|k| cy - 0.135 + 0.03 * k as f32).collect();
+    let mut walls = Vec::new();
+    let (mut physics, mut perception_t, mut render_t) = (Vec::new(), Vec::new(), Vec::new());
+    let mut last = (0.0, 0, 0, true);
+    for run in 0..=runs {
+        let t0 = Instant::now();
+        let mut t_phys = 0.0;
+        let mut t_perc = 0.0;
+        let tp = Instant::now();
+        let mut world = World::new(scene, PhysicsConfig::default());
+        world.wait(0.5);
+        t_phys += tp.elapsed().as_secs_f64();
+        for _ in 0..10 {
+            let tq = Instant::now();
+            let (p, _) = perceiver.perceive(ctx, &world.snapshot())?;
+            let interest_y = p.interest.as_ref().map(|r| r.centroid_m[1]);
+            let lane = lanes
+                .iter()
+                .copied()
+                .filter(|y| interest_y.is_none_or(|iy| (iy - y).abs() > 0.045))
+                .max_by_key(|y| {
+                    p.noise
+                        .iter()
+                        .flat_map(|r| &r.bricks)
+                        .filter(|b| (b.centroid_m[1] - y).abs() < 0.03)
+                        .count()
+                })
+                .unwrap_or(lanes[0]);
+            t_perc += tq.elapsed().as_secs_f64();
+            let tp = Instant::now();
+            let push =
+                Push::new(Vec2::new(cx - 0.28, lane), Vec2::new(cx + 0.28, lane)).with_speed(0.1);
+            world.sweep(&push)?;
+            t_phys += tp.elapsed().as_secs_f64();
+        }
+        let tp = Instant::now();
+        world.wait(0.5);
+        t_phys += tp.elapsed().as_secs_f64();
+        let tr = Instant::now();
+        let snap = world.snapshot();
+        std::hint::black_box(perceiver.renderer_mut().render(ctx, &snap)?);
+        let t_render = tr.elapsed().as_secs_f64();
+        let wall = t0.elapsed().as_secs_f64();
+        last = (
+            world.time_s(),
+            world.steps(),
+            scene.noise_count() - snap.count(Role::Noise),
+            snap.count(Role::Interest) == 1,
+        );
+        if run > 0 {
+            walls.push(wall);
+            physics.push(t_phys);
+            perception_t.push(t_perc);
+            render_t.push(t_render);
+        }
+    }
+    Ok(EpisodeBenchReport {
+        scene: scene.name.clone(),
+        adapter: ctx.summary().name,
+        runs: walls.len(),
+        episode_wall_s: median(&walls),
+        episode_wall_s_min: walls.iter().copied().fold(f64::INFINITY, f64::min),
+        episode_wall_s_max: walls.iter().copied().fold(0.0, f64::max),
+        physics_s: median(&physics),
+        perception_s: median(&perception_t),
+        render_s: median(&render_t),
+        sim_time_s: last.0,
+        steps: last.1,
+        pushes: 10,
+        noise_removed: last.2,
+        interest_kept: last.3,
+    })
+}
+
 /// Figures from `isolate bench perceive`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct PerceiveBenchReport {

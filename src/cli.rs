@@ -197,6 +197,19 @@ pub enum BenchCommand {
         #[arg(long)]
         dt: Option<f32>,
     },
+    /// The peer benchmark's episode: 10 pushes of 5.6 s at 0.1 m/s with a top perception
+    /// before each and the evaluation renders at the end (57 s simulated), paper-01.
+    Episode {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Timed runs after one warm-up.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: u64,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
     /// Perceptions per second (top render + GPU segmentation + readback + regions), paper-01.
     Perceive {
         /// Print one JSON object.
@@ -253,6 +266,11 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Render(args) => cmd_render(&args),
         Command::Doctor(args) => cmd_doctor(args.adapter),
         Command::Perceive(args) => cmd_perceive(&args),
+        Command::Bench(BenchCommand::Episode {
+            json,
+            runs,
+            adapter,
+        }) => cmd_bench_episode(json, runs as usize, adapter.adapter),
         Command::Bench(BenchCommand::Perceive {
             json,
             runs,
@@ -800,6 +818,26 @@ fn cmd_bench_perceive(
         println!(
             "perceive: {} at 128x128 on {}: median of {} runs of {}: {:.0} perceptions/s ({:.3} ms each) [{:.0} .. {:.0}]",
             r.scene, r.adapter, r.runs, r.frames_per_run, r.perceptions_per_s, r.ms_per_perception, r.perceptions_per_s_min, r.perceptions_per_s_max
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_bench_episode(json: bool, runs: usize, choice: AdapterChoice) -> anyhow::Result<ExitCode> {
+    let scene = crate::paper_scenes()
+        .into_iter()
+        .next()
+        .context("no embedded paper scene")?
+        .1?;
+    let ctx = GpuContext::new(choice)?;
+    let r = crate::bench::bench_episode(&ctx, &scene, runs)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "episode: {} on {}: {} pushes, {:.1} s simulated in {} steps; median of {} runs {:.4} s wall [{:.4} .. {:.4}] (physics {:.4}, perception {:.4}, final render {:.4}); {} noise bricks off, object of interest {}",
+            r.scene, r.adapter, r.pushes, r.sim_time_s, r.steps, r.runs, r.episode_wall_s, r.episode_wall_s_min, r.episode_wall_s_max,
+            r.physics_s, r.perception_s, r.render_s, r.noise_removed, if r.interest_kept { "kept" } else { "lost" }
         );
     }
     Ok(ExitCode::SUCCESS)

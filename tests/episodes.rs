@@ -171,3 +171,21 @@ fn run_reports_and_skips_a_bad_scene_among_good_ones() {
         "{stderr}"
     );
 }
+
+#[test]
+fn bench_episode_runs_the_peer_workload() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(dir.path(), &["bench", "episode", "--json", "--runs", "1"]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(v["episode_wall_s"].as_f64().unwrap() > 0.0);
+    assert!(
+        (v["sim_time_s"].as_f64().unwrap() - 57.0).abs() < 0.05,
+        "{stdout}"
+    );
+    assert_eq!(v["pushes"], 10);
+}
