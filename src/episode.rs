@@ -11,6 +11,7 @@ use crate::gpu::{GpuContext, GpuError};
 use crate::metrics::{episode_metrics, EpisodeMetrics, ManipulationEvents, RobotTimeModel};
 use crate::physics::{PhysicsConfig, PushOutcome, World};
 use crate::planner::{PlannedPush, PlannerConfig, PlannerKind};
+use crate::quality::Quality;
 use crate::render::ViewSet;
 use crate::scene::{Role, Scene};
 use crate::vision::{Perceiver, VisionError};
@@ -125,6 +126,10 @@ pub struct EpisodeResult {
     pub final_views: ViewSet,
     /// Simulated seconds.
     pub sim_time_s: f64,
+    /// Image quality of the object of interest on the settled scene before the first push.
+    pub quality_before: Quality,
+    /// The same after the last push.
+    pub quality_after: Quality,
 }
 
 /// Runs one episode on `scene` with a perceiver (renderer + segmenter) of the caller's.
@@ -140,7 +145,15 @@ pub fn run_episode(
     let noise_objects = world.snapshot().count(Role::Noise);
     let interest_index = scene.interest_index();
     let cap = config.cap_per_noise * noise_objects;
-    let initial_views = perceiver.renderer_mut().render(ctx, &world.snapshot())?;
+    let initial_snapshot = world.snapshot();
+    let initial_views = perceiver.renderer_mut().render(ctx, &initial_snapshot)?;
+    let quality_before = crate::quality::score(
+        ctx,
+        perceiver.renderer_mut(),
+        &initial_snapshot,
+        &initial_views,
+        interest_index.unwrap_or(usize::MAX),
+    )?;
     let mut manipulations = Vec::new();
     let mut frames = Vec::new();
     let mut removed_by_hand = 0;
@@ -228,6 +241,13 @@ pub fn run_episode(
     };
     let end = world.snapshot();
     let final_views = perceiver.renderer_mut().render(ctx, &end)?;
+    let quality_after = crate::quality::score(
+        ctx,
+        perceiver.renderer_mut(),
+        &end,
+        &final_views,
+        interest_index.unwrap_or(usize::MAX),
+    )?;
     let events: Vec<ManipulationEvents> = manipulations.iter().map(|m| m.events.clone()).collect();
     let interest_on_table = interest_index.is_some_and(|i| end.brick(i).is_some());
     let metrics = episode_metrics(
@@ -248,5 +268,7 @@ pub fn run_episode(
         initial_views,
         final_views,
         sim_time_s: world.time_s(),
+        quality_before,
+        quality_after,
     })
 }

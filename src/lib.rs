@@ -12,6 +12,7 @@
 //! - [`vision`]: GPU colour segmentation of the top view and regions for the planner;
 //! - [`planner`]: the paper's rule, a naive baseline and our lookahead planner;
 //! - [`episode`]: the perceive-plan-push loop; [`metrics`]: the paper's formulas;
+//! - [`quality`]: image quality of the object of interest from the evaluation views;
 //! - [`report`]: tables, JSON, charts, animations and contact sheets;
 //! - [`cli`]: the command line;
 //! - [`mod@bench`]: the benchmarks behind `isolate bench`;
@@ -26,6 +27,7 @@ pub mod gpu;
 pub mod metrics;
 pub mod physics;
 pub mod planner;
+pub mod quality;
 pub mod render;
 pub mod report;
 pub mod scene;

@@ -46,6 +46,10 @@ pub struct EpisodeRow {
     pub stop: crate::episode::StopReason,
     /// Simulated seconds.
     pub sim_time_s: f64,
+    /// Image quality before the first push.
+    pub quality_before: crate::quality::Quality,
+    /// Image quality after the last push.
+    pub quality_after: crate::quality::Quality,
     /// Each push: start, end, target, kind, bricks touched and off.
     pub pushes: Vec<serde_json::Value>,
 }
@@ -79,6 +83,8 @@ impl RunReport {
                 metrics: e.metrics.clone(),
                 stop: e.stop,
                 sim_time_s: e.sim_time_s,
+                quality_before: e.quality_before.clone(),
+                quality_after: e.quality_after.clone(),
                 pushes: e
                     .manipulations
                     .iter()
@@ -137,7 +143,7 @@ impl RunReport {
         let mut t = String::new();
         let _ = writeln!(
             t,
-            "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>9} {:>9} {:>8} {:>8} {:>9}",
+            "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9}",
             "scene",
             "planner",
             "pushes",
@@ -148,13 +154,15 @@ impl RunReport {
             "success%",
             "manip/o",
             "robot m",
-            "isolated"
+            "isolated",
+            "q before",
+            "q after"
         );
         for r in &self.rows {
             let m = &r.metrics;
             let _ = writeln!(
                 t,
-                "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>9.1} {:>9.1} {:>8.2} {:>8.2} {:>9}",
+                "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>9.1} {:>9.1} {:>8.2} {:>8.2} {:>9} {:>9.3} {:>9.3}",
                 r.scene,
                 r.planner,
                 m.manipulations,
@@ -165,7 +173,9 @@ impl RunReport {
                 m.success_pct,
                 m.manipulations_per_object,
                 m.robot_time_s / 60.0,
-                if m.isolated { "yes" } else { "NO" }
+                if m.isolated { "yes" } else { "NO" },
+                r.quality_before.score,
+                r.quality_after.score
             );
         }
         let _ = writeln!(t, "\naverages (ours) and the paper's published figures:");
@@ -596,6 +606,35 @@ fn report_markdown(run: &RunReport, episodes: &[EpisodeResult]) -> String {
             } else {
                 String::new()
             }
+        );
+    }
+    let _ = writeln!(md, "\n## Image quality of the object of interest\n");
+    let _ = writeln!(md, "score = visibility x (1 - clutter), per camera; the episode's quality is the mean over eval-1..3.\n");
+    let _ = writeln!(md, "| scene | planner | before | after | top after | eval-1 after | eval-2 after | eval-3 after |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    for r in &run.rows {
+        let cams: Vec<String> = r
+            .quality_after
+            .cameras
+            .iter()
+            .map(|c| {
+                format!(
+                    "{:.2} (vis {:.2}, clutter {:.2}{})",
+                    c.score,
+                    c.visibility,
+                    c.clutter,
+                    if c.in_view { "" } else { ", out of view" }
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.3} | {:.3} | {} |",
+            r.scene,
+            r.planner,
+            r.quality_before.score,
+            r.quality_after.score,
+            cams.join(" | ")
         );
     }
     let _ = writeln!(md, "\n## Final views\n\nOne row per episode in the order above (scene, then planner); columns top, eval-1, eval-2, eval-3.\n\n![final views](final-views.png)");

@@ -6,6 +6,7 @@ mod cli;
 mod episodes;
 mod gpu;
 mod physics;
+mod quality;
 mod scenes;
 mod shaders;
 mod util;
