@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The whole test suite, the same locally and in CI (like rapier's run-ci-checks.sh):
-# install what is missing (the software Vulkan driver, rustfmt, clippy), then
+# install what is missing (the software Vulkan driver, rustfmt, clippy, pycocotools), then
 # cargo fmt --check, cargo clippy -D warnings, cargo doc -D warnings, and the tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,6 +25,18 @@ for component in rustfmt clippy; do
     rustup component add "$component"
   fi
 done
+
+# pycocotools, for the test that loads the dataset annotations with the COCO API.
+if [ -z "${ISOLATE_PYTHON:-}" ]; then
+  venv=target/coco-venv
+  if ! "$venv/bin/python" -c "import pycocotools" >/dev/null 2>&1; then
+    echo "== installing pycocotools into $venv"
+    python3 -m venv "$venv"
+    "$venv/bin/pip" install -q pycocotools
+  fi
+  export ISOLATE_PYTHON="$PWD/$venv/bin/python"
+fi
+export ISOLATE_PYCOCOTOOLS="${ISOLATE_PYCOCOTOOLS:-require}"
 
 # GPU tests must find an adapter (lavapipe at least); set skip to run without one.
 export ISOLATE_GPU_TESTS="${ISOLATE_GPU_TESTS:-require}"

@@ -45,9 +45,73 @@ pub enum Command {
     Perceive(PerceiveArgs),
     /// Report the GPU adapter, its limits and a timed smoke render, for bug reports.
     Doctor(AdapterArgs),
+    /// Generate a training-image dataset (COCO annotations), or merge shards of one.
+    Dataset(DatasetCommand),
     /// Measure speed; figures, not pass/fail.
     #[command(subcommand)]
     Bench(BenchCommand),
+}
+
+/// `isolate dataset ...`: generate, or `merge`.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct DatasetCommand {
+    /// `merge`: shard outputs into one dataset.
+    #[command(subcommand)]
+    pub sub: Option<DatasetSub>,
+    /// Generation arguments.
+    #[command(flatten)]
+    pub generate: DatasetGenerateArgs,
+}
+
+/// Subcommands of `isolate dataset`.
+#[derive(Debug, Subcommand)]
+pub enum DatasetSub {
+    /// Merge shard outputs (made with the same arguments) into one dataset, equal to an
+    /// unsharded run.
+    Merge {
+        /// The shard folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged dataset's folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Overwrite a non-empty --out.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+/// Arguments of `isolate dataset` (generation).
+#[derive(Debug, Args)]
+pub struct DatasetGenerateArgs {
+    /// Number of samples (random scenes, an episode each).
+    #[arg(long)]
+    pub scenes: Option<usize>,
+    /// Seed of everything random.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder; an interrupted run resumes when given the same arguments.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Planner of the episodes.
+    #[arg(long, value_enum, default_value_t = PlannerKind::Lookahead)]
+    pub planner: PlannerKind,
+    /// Write every step, not only the initial and final states.
+    #[arg(long)]
+    pub every_step: bool,
+    /// Take the samples with index % N == K (K from 0), for array jobs.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<crate::dataset::Shard>,
+    /// Image size in pixels (32-1024).
+    #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+    pub size: u32,
+    /// Start over in an --out that holds another dataset.
+    #[arg(long)]
+    pub force: bool,
+    /// Adapter choice.
+    #[command(flatten)]
+    pub adapter: AdapterArgs,
 }
 
 /// Adapter choice, on every command that renders.
@@ -210,6 +274,22 @@ pub enum BenchCommand {
         #[command(flatten)]
         adapter: AdapterArgs,
     },
+    /// Dataset generation: episodes per second with all files written, both cores used, and
+    /// resident memory along the way.
+    Dataset {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Samples to generate.
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
+        samples: u64,
+        /// Planner of the episodes.
+        #[arg(long, value_enum, default_value_t = PlannerKind::Paper)]
+        planner: PlannerKind,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
     /// Perceptions per second (top render + GPU segmentation + readback + regions), paper-01.
     Perceive {
         /// Print one JSON object.
@@ -266,6 +346,13 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Render(args) => cmd_render(&args),
         Command::Doctor(args) => cmd_doctor(args.adapter),
         Command::Perceive(args) => cmd_perceive(&args),
+        Command::Dataset(cmd) => cmd_dataset(cmd),
+        Command::Bench(BenchCommand::Dataset {
+            json,
+            samples,
+            planner,
+            adapter,
+        }) => cmd_bench_dataset(json, samples as usize, planner, adapter.adapter),
         Command::Bench(BenchCommand::Episode {
             json,
             runs,
@@ -839,6 +926,119 @@ fn cmd_bench_episode(json: bool, runs: usize, choice: AdapterChoice) -> anyhow::
             r.scene, r.adapter, r.pushes, r.sim_time_s, r.steps, r.runs, r.episode_wall_s, r.episode_wall_s_min, r.episode_wall_s_max,
             r.physics_s, r.perception_s, r.render_s, r.noise_removed, if r.interest_kept { "kept" } else { "lost" }
         );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCode> {
+    use crate::dataset::{generate, merge, DatasetArgs};
+    if let Some(DatasetSub::Merge { dirs, out, force }) = cmd.sub {
+        let n = merge(&dirs, &out, force)?;
+        println!(
+            "merged {} shards: {n} samples in {}",
+            dirs.len(),
+            out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let g = cmd.generate;
+    let scenes = g
+        .scenes
+        .context("--scenes N is required (or use `isolate dataset merge`)")?;
+    let out = g.out.context("--out DIR is required")?;
+    let args = DatasetArgs {
+        scenes,
+        seed: g.seed,
+        planner: g.planner,
+        every_step: g.every_step,
+        size_px: g.size,
+    };
+    let ctx = GpuContext::new(g.adapter.adapter)?;
+    let progress = crate::report::progress_bar(scenes as u64, "samples");
+    let summary = generate(&ctx, &args, g.shard, &out, g.force, &progress, &|_| {})?;
+    progress.finish_and_clear();
+    let made = summary.samples - summary.resumed;
+    println!(
+        "{} samples ({} resumed), {} images, {:.1} s, {:.2} samples/s -> {}",
+        summary.samples,
+        summary.resumed,
+        summary.images,
+        summary.seconds,
+        made as f64 / summary.seconds.max(1e-9),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Resident memory of this process in kB (Linux), or 0 where unknown.
+fn rss_kb() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmRSS:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
+        })
+        .unwrap_or(0)
+}
+
+fn cmd_bench_dataset(
+    json: bool,
+    samples: usize,
+    planner: PlannerKind,
+    choice: AdapterChoice,
+) -> anyhow::Result<ExitCode> {
+    use crate::dataset::{generate, DatasetArgs};
+    let ctx = GpuContext::new(choice)?;
+    let dir = std::env::temp_dir().join(format!("isolate-bench-dataset-{}", std::process::id()));
+    let args = DatasetArgs {
+        scenes: samples,
+        seed: 1,
+        planner,
+        every_step: false,
+        size_px: render::DEFAULT_SIZE_PX,
+    };
+    let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());
+    let record = |done: usize| {
+        if done == 10 || done % 100 == 0 || done == samples {
+            if let Ok(mut c) = checkpoints.lock() {
+                c.push((done, rss_kb()));
+            }
+        }
+    };
+    let progress = crate::report::progress_bar(samples as u64, "samples");
+    let result = generate(&ctx, &args, None, &dir, true, &progress, &record);
+    progress.finish_and_clear();
+    let _ = std::fs::remove_dir_all(&dir);
+    let summary = result?;
+    let mut rss = checkpoints.into_inner().unwrap_or_default();
+    rss.sort_unstable();
+    let eps = summary.samples as f64 / summary.seconds;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "episodes_per_s": eps,
+                "samples": summary.samples,
+                "images": summary.images,
+                "seconds": summary.seconds,
+                "planner": planner,
+                "threads": rayon::current_num_threads(),
+                "adapter": ctx.summary().name,
+                "rss_kb_after": rss.iter().map(|(n, kb)| serde_json::json!({"samples": n, "rss_kb": kb})).collect::<Vec<_>>(),
+            }))?
+        );
+    } else {
+        println!(
+            "dataset: {} samples with the {planner} planner, {} images, {:.2} s: {:.2} episodes/s on {} threads ({})",
+            summary.samples, summary.images, summary.seconds, eps, rayon::current_num_threads(), ctx.summary().name
+        );
+        for (n, kb) in rss {
+            println!(
+                "  resident memory after {n} samples: {:.1} MB",
+                kb as f64 / 1024.0
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

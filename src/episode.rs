@@ -44,6 +44,8 @@ pub struct EpisodeConfig {
     pub time_model: RobotTimeModel,
     /// Keep the top view before each push (for animations).
     pub record_frames: bool,
+    /// Keep a snapshot of the scene before each push and at the end (for datasets).
+    pub record_snapshots: bool,
 }
 
 impl EpisodeConfig {
@@ -57,6 +59,7 @@ impl EpisodeConfig {
             cap_per_noise: 3,
             time_model: RobotTimeModel::default(),
             record_frames: false,
+            record_snapshots: false,
         }
     }
 }
@@ -120,6 +123,8 @@ pub struct EpisodeResult {
     /// The top view before each push and at the end, with the push planned then
     /// (only with `record_frames`).
     pub frames: Vec<(Vec<u8>, Option<PlannedPush>)>,
+    /// The scene before each push and at the end (only with `record_snapshots`).
+    pub snapshots: Vec<crate::physics::Snapshot>,
     /// The four views of the settled scene before the first push.
     pub initial_views: ViewSet,
     /// The four views at the end.
@@ -156,6 +161,7 @@ pub fn run_episode(
     )?;
     let mut manipulations = Vec::new();
     let mut frames = Vec::new();
+    let mut snapshots = Vec::new();
     let mut removed_by_hand = 0;
     let stop = loop {
         let snapshot = world.snapshot();
@@ -165,6 +171,9 @@ pub fn run_episode(
         } else {
             None
         };
+        if config.record_snapshots {
+            snapshots.push(snapshot.clone());
+        }
         if config.record_frames {
             let views = perceiver.renderer_mut().render(ctx, &snapshot)?;
             let top = views
@@ -265,6 +274,7 @@ pub fn run_episode(
         manipulations,
         stop,
         frames,
+        snapshots,
         initial_views,
         final_views,
         sim_time_s: world.time_s(),

@@ -13,6 +13,7 @@
 //! - [`planner`]: the paper's rule, a naive baseline and our lookahead planner;
 //! - [`episode`]: the perceive-plan-push loop; [`metrics`]: the paper's formulas;
 //! - [`quality`]: image quality of the object of interest from the evaluation views;
+//! - [`dataset`]: training-image datasets with COCO annotations, sharded and resumable;
 //! - [`report`]: tables, JSON, charts, animations and contact sheets;
 //! - [`cli`]: the command line;
 //! - [`mod@bench`]: the benchmarks behind `isolate bench`;
@@ -21,6 +22,7 @@
 
 pub mod bench;
 pub mod cli;
+pub mod dataset;
 pub mod episode;
 pub mod fsutil;
 pub mod gpu;

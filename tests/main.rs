@@ -3,6 +3,7 @@
 #![allow(clippy::unwrap_used)]
 
 mod cli;
+mod dataset;
 mod episodes;
 mod gpu;
 mod physics;

@@ -323,12 +323,13 @@ impl Placer {
         rng: &mut ChaCha8Rng,
         sample: impl FnMut(&mut ChaCha8Rng) -> (f64, f64),
     ) -> Result<(f64, f64, f64), SceneError> {
-        self.try_sample(rng, sample).ok_or_else(|| {
-            SceneError::Generate(format!(
-                "no free spot for brick {} after {ATTEMPTS} attempts",
-                self.bricks.len()
-            ))
-        })
+        if let Some(spot) = self.try_sample(rng, sample) {
+            return Ok(spot);
+        }
+        // The area the layout asks for is full: stack on a noise brick (as a hand
+        // scattering bricks would), up to two high, before giving up.
+        let [cx, cy] = self.workspace.centre_m();
+        self.stack_on_nearest_noise(rng, cx, cy, 1)
     }
 
     /// Places one noise brick on the table, or, when the table is too full there, on top
@@ -452,6 +453,18 @@ mod tests {
             a.validate().unwrap();
             assert_eq!(a.bricks.len(), PAPER_BRICKS);
             assert_eq!(a.noise_count(), PAPER_BRICKS - 1);
+        }
+    }
+
+    #[test]
+    fn every_kind_generates_for_many_seeds() {
+        for seed in 0..150 {
+            for kind in 1..=10 {
+                let s = paper_config(kind, seed)
+                    .unwrap_or_else(|e| panic!("kind {kind} seed {seed}: {e}"));
+                assert_eq!(s.bricks.len(), PAPER_BRICKS);
+                s.validate().unwrap();
+            }
         }
     }
 

@@ -1,0 +1,814 @@
+//! Training-image datasets: random scenes, an isolation episode each, and the four views of
+//! the initial and final states (and every step with `every_step`) with COCO annotations.
+//!
+//! Layout of a dataset folder:
+//! - `arguments.json`: what made it, written first (a resumed run must match it);
+//! - `samples/NNNNNN/`: one folder per sample, written under a temporary name and renamed
+//!   into place when complete: `scene.json` (the randomised scene, replayable),
+//!   `episode.json` (lighting, cameras, planner and the push sequence), and for each state
+//!   and camera `<state>-<camera>.png`, `-mask.png` (16-bit instance IDs: 0 background,
+//!   1 table, 2 + brick index) and `-depth.png` (16-bit millimetres), and
+//!   `annotations.json` (this sample's COCO images and annotations);
+//! - `annotations.json`: COCO, all samples in index order;
+//! - `manifest.json`, last: arguments, version, seed, per-sample status and SHA-256 checksums.
+//!
+//! Every sample depends only on the seed and its index, so a shard (`--shard K/N` takes the
+//! samples with index % N == K) writes exactly the sample folders an unsharded run writes,
+//! and [`merge`] rebuilds the same `annotations.json` and `manifest.json` from them.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sha2::{Digest, Sha256};
+
+use crate::episode::{run_episode, EpisodeConfig, EpisodeError};
+use crate::gpu::{GpuContext, GpuError};
+use crate::physics::Snapshot;
+use crate::planner::PlannerKind;
+use crate::render::{camera, files, Camera, Lighting, ViewSet, ID_FIRST_BRICK};
+use crate::scene::generate::{paper_config, random_scene, Pattern};
+use crate::scene::{Role, Scene};
+use crate::vision::{Perceiver, Thresholds};
+
+/// The format string of `manifest.json`.
+pub const FORMAT: &str = "isolate-dataset/1";
+
+/// What a dataset is made from; equal arguments give identical datasets.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct DatasetArgs {
+    /// Number of samples (scenes).
+    pub scenes: usize,
+    /// Seed of everything random.
+    pub seed: u64,
+    /// Planner of the episodes.
+    pub planner: PlannerKind,
+    /// Write every step, not only the initial and final states.
+    pub every_step: bool,
+    /// Image size, pixels.
+    pub size_px: u32,
+}
+
+/// A share of the samples: those with `index % count == index_of_shard`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    /// This shard, 0-based.
+    pub index: usize,
+    /// How many shards.
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("--shard {s:?}: expected K/N, such as 0/4"))?;
+        let index: usize = k
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard {s:?}: K is not a number"))?;
+        let count: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard {s:?}: N is not a number"))?;
+        if count == 0 || index >= count {
+            return Err(format!(
+                "--shard {s:?}: needs 0 <= K < N (shards are numbered from 0)"
+            ));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl Shard {
+    /// Whether sample `k` belongs to this shard.
+    pub fn contains(&self, k: usize) -> bool {
+        k % self.count == self.index
+    }
+}
+
+/// What is recorded in `arguments.json`.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+struct ArgumentsFile {
+    format: String,
+    arguments: DatasetArgs,
+    shard: Option<Shard>,
+}
+
+/// Errors of dataset generation.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// A file could not be read or written (a full disk shows here).
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The output folder holds a dataset made with other arguments.
+    #[error("{} holds a dataset made with other arguments ({found}); use another --out, the same arguments to resume, or --force to start over", path.display())]
+    OtherArguments {
+        /// The folder.
+        path: PathBuf,
+        /// What it was made with.
+        found: String,
+    },
+    /// The output folder holds files that are not a dataset.
+    #[error("{} is not empty and holds no dataset; use an empty folder or --force", path.display())]
+    NotADataset {
+        /// The folder.
+        path: PathBuf,
+    },
+    /// Bad arguments.
+    #[error("{0}")]
+    Arguments(String),
+    /// Shards that do not belong together.
+    #[error("cannot merge: {0}")]
+    Merge(String),
+    /// An episode failed.
+    #[error("sample {sample}: {source}")]
+    Episode {
+        /// The sample.
+        sample: usize,
+        /// The cause.
+        #[source]
+        source: EpisodeError,
+    },
+    /// The GPU failed.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// A file could not be parsed.
+    #[error("{}: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
+    move |source| DatasetError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
+    crate::fsutil::write_atomic(path, bytes).map_err(io(path))
+}
+
+fn json_bytes<T: serde::Serialize>(v: &T) -> Vec<u8> {
+    let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
+    s.push('\n');
+    s.into_bytes()
+}
+
+/// The randomised inputs of one sample.
+#[derive(Clone, Debug)]
+pub struct SampleSpec {
+    /// Index.
+    pub index: usize,
+    /// Generator used ("paper-04", "random-clusters", ...).
+    pub generator: String,
+    /// The scene, colours jittered.
+    pub scene: Scene,
+    /// Light direction, intensities, table tint.
+    pub lighting: Lighting,
+    /// The four cameras, poses jittered.
+    pub cameras: Vec<Camera>,
+}
+
+fn rotate_hue(rgb: [f64; 3], deg: f64, value_scale: f64) -> [f64; 3] {
+    let [r, g, b] = rgb;
+    let mx = r.max(g).max(b);
+    let mn = r.min(g).min(b);
+    let d = mx - mn;
+    let h = if d == 0.0 {
+        0.0
+    } else if mx == r {
+        60.0 * ((g - b) / d).rem_euclid(6.0)
+    } else if mx == g {
+        60.0 * ((b - r) / d + 2.0)
+    } else {
+        60.0 * ((r - g) / d + 4.0)
+    };
+    let h = (h + deg).rem_euclid(360.0);
+    let v = (mx * value_scale).clamp(0.0, 1.0);
+    let s = if mx == 0.0 { 0.0 } else { d / mx };
+    let c = v * s;
+    let x = c * (1.0 - ((h / 60.0) % 2.0 - 1.0).abs());
+    let (r1, g1, b1) = match (h / 60.0) as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    [r1 + m, g1 + m, b1 + m].map(|v| (v.clamp(0.0, 1.0) * 1e4).round() / 1e4)
+}
+
+/// The deterministic inputs of sample `index`.
+pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, DatasetError> {
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(args.seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let sample_seed: u64 = rng.gen();
+    let kind = rng.gen_range(0..14u8);
+    let (generator, scene) = if kind < 10 {
+        let k = kind + 1;
+        (format!("paper-{k:02}"), paper_config(k, sample_seed))
+    } else {
+        let pattern = Pattern::ALL[(kind - 10) as usize];
+        let count = rng.gen_range(5..=30);
+        (
+            format!("random-{}", pattern.as_str()),
+            random_scene(sample_seed, count, pattern),
+        )
+    };
+    let mut scene = scene.map_err(|e| DatasetError::Arguments(format!("sample {index}: {e}")))?;
+    scene.name = format!("sample-{index:06}");
+    for b in &mut scene.bricks {
+        let hue = rng.gen_range(-10.0..10.0);
+        let value = rng.gen_range(0.85..1.15);
+        b.colour = Some(rotate_hue(b.role.default_colour(), hue, value));
+    }
+    let mut lighting = Lighting::default();
+    let az: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
+    let el: f32 = rng.gen_range(45f32..75.0).to_radians();
+    lighting.to_light_in_world =
+        glam::Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+    let intensity: f32 = rng.gen_range(0.7..1.3);
+    lighting.ambient *= intensity;
+    lighting.diffuse *= intensity;
+    for c in &mut lighting.table_colour {
+        *c = (*c + rng.gen_range(-0.06f32..0.06)).clamp(0.0, 1.0);
+    }
+    let mut cameras = camera::rig(&scene.workspace, args.size_px);
+    for cam in &mut cameras {
+        // Small pose jitter: up to 5 mm and 1 degree.
+        let t = glam::Vec3::new(
+            rng.gen_range(-0.005..0.005),
+            rng.gen_range(-0.005..0.005),
+            rng.gen_range(-0.005..0.005),
+        );
+        let r = glam::Quat::from_euler(
+            glam::EulerRot::XYZ,
+            rng.gen_range(-1f32..1.0).to_radians(),
+            rng.gen_range(-1f32..1.0).to_radians(),
+            rng.gen_range(-1f32..1.0).to_radians(),
+        );
+        let m = cam.world_from_camera();
+        let jittered = glam::Mat4::from_translation(t) * m * glam::Mat4::from_quat(r);
+        cam.world_from_camera = jittered.transpose().to_cols_array_2d();
+    }
+    Ok(SampleSpec {
+        index,
+        generator,
+        scene,
+        lighting,
+        cameras,
+    })
+}
+
+/// Uncompressed COCO RLE of a mask (column-major runs, starting with background).
+pub fn rle(mask: &[bool], width: u32, height: u32) -> Vec<u32> {
+    let mut counts = Vec::new();
+    let mut current = false;
+    let mut run = 0u32;
+    for x in 0..width {
+        for y in 0..height {
+            let v = mask[(y * width + x) as usize];
+            if v != current {
+                counts.push(run);
+                run = 0;
+                current = v;
+            }
+            run += 1;
+        }
+    }
+    counts.push(run);
+    counts
+}
+
+fn state_names(n_snapshots: usize, every_step: bool) -> Vec<(usize, String)> {
+    let last = n_snapshots.saturating_sub(1);
+    if every_step {
+        (0..n_snapshots)
+            .map(|i| {
+                let name = if i == 0 {
+                    "initial".to_string()
+                } else if i == last {
+                    "final".to_string()
+                } else {
+                    format!("step-{i:02}")
+                };
+                (i, name)
+            })
+            .collect()
+    } else {
+        vec![(0, "initial".to_string()), (last, "final".to_string())]
+    }
+}
+
+/// COCO image id: unique per sample, state and camera.
+fn image_id(sample: usize, state: usize, camera: usize) -> u64 {
+    (sample as u64) * 10_000 + (state as u64) * 4 + camera as u64
+}
+
+fn coco_for_view(
+    sample: usize,
+    state_index: usize,
+    state: &str,
+    cam_index: usize,
+    view: &crate::render::View,
+    snapshot: &Snapshot,
+    quality: &crate::quality::ViewQuality,
+) -> (serde_json::Value, Vec<serde_json::Value>) {
+    let cam = &view.camera;
+    let id = image_id(sample, state_index, cam_index);
+    let image = serde_json::json!({
+        "id": id,
+        "file_name": format!("samples/{sample:06}/{state}-{}.png", cam.name),
+        "mask_file_name": format!("samples/{sample:06}/{state}-{}-mask.png", cam.name),
+        "depth_file_name": format!("samples/{sample:06}/{state}-{}-depth.png", cam.name),
+        "width": cam.width_px,
+        "height": cam.height_px,
+        "sample": sample,
+        "state": state,
+        "camera": cam.name,
+        "k": cam.k,
+        "world_from_camera": cam.world_from_camera,
+        "quality": quality,
+    });
+    let mut by_id: BTreeMap<u32, (u32, u32, u32, u32, usize)> = BTreeMap::new();
+    let w = cam.width_px;
+    for (i, &pid) in view.ids.iter().enumerate() {
+        if pid < ID_FIRST_BRICK {
+            continue;
+        }
+        let (x, y) = (i as u32 % w, i as u32 / w);
+        let e = by_id.entry(pid).or_insert((x, y, x, y, 0));
+        e.0 = e.0.min(x);
+        e.1 = e.1.min(y);
+        e.2 = e.2.max(x);
+        e.3 = e.3.max(y);
+        e.4 += 1;
+    }
+    let annotations = by_id
+        .into_iter()
+        .filter_map(|(pid, (x0, y0, x1, y1, area))| {
+            let brick = (pid - ID_FIRST_BRICK) as usize;
+            let role = snapshot.brick(brick)?.role;
+            let mask: Vec<bool> = view.ids.iter().map(|&i| i == pid).collect();
+            Some(serde_json::json!({
+                "id": id * 64 + brick as u64,
+                "image_id": id,
+                "category_id": if role == Role::Interest { 1 } else { 2 },
+                "bbox": [x0, y0, x1 - x0 + 1, y1 - y0 + 1],
+                "area": area,
+                "segmentation": {"counts": rle(&mask, w, cam.height_px), "size": [cam.height_px, w]},
+                "iscrowd": 0,
+                "brick": brick,
+            }))
+        })
+        .collect();
+    (image, annotations)
+}
+
+/// Runs one sample and writes its folder (atomically: temporary name, then rename).
+fn write_sample(
+    ctx: &GpuContext,
+    perceiver: &mut Perceiver,
+    args: &DatasetArgs,
+    index: usize,
+    samples_dir: &Path,
+) -> Result<usize, DatasetError> {
+    let spec = sample_spec(args, index)?;
+    perceiver.renderer_mut().set_lighting(spec.lighting);
+    let mut config = EpisodeConfig::new(args.planner);
+    config.record_snapshots = true;
+    let episode = run_episode(ctx, perceiver, &spec.scene, &config).map_err(|source| {
+        DatasetError::Episode {
+            sample: index,
+            source,
+        }
+    })?;
+    let final_dir = samples_dir.join(format!("{index:06}"));
+    let tmp = samples_dir.join(format!(".{index:06}.tmp"));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
+    let interest = spec.scene.interest_index().unwrap_or(usize::MAX);
+    let mut images = Vec::new();
+    let mut annotations = Vec::new();
+    let mut n_images = 0;
+    for (state_index, state) in state_names(episode.snapshots.len(), args.every_step) {
+        let snapshot = &episode.snapshots[state_index];
+        let views: ViewSet =
+            perceiver
+                .renderer_mut()
+                .render_with_cameras(ctx, snapshot, &spec.cameras)?;
+        let quality =
+            crate::quality::score(ctx, perceiver.renderer_mut(), snapshot, &views, interest)?;
+        for (cam_index, view) in views.views.iter().enumerate() {
+            let name = &view.camera.name;
+            let enc = |r: Result<Vec<u8>, image::ImageError>, path: &Path| {
+                r.map_err(|e| DatasetError::Parse {
+                    path: path.to_path_buf(),
+                    message: format!("encoding failed: {e}"),
+                })
+            };
+            let p = tmp.join(format!("{state}-{name}.png"));
+            write(&p, &enc(files::colour_png(view), &p)?)?;
+            let p = tmp.join(format!("{state}-{name}-mask.png"));
+            write(&p, &enc(files::ids_png(view), &p)?)?;
+            let p = tmp.join(format!("{state}-{name}-depth.png"));
+            write(&p, &enc(files::depth_png(view), &p)?)?;
+            n_images += 1;
+            let (img, anns) = coco_for_view(
+                index,
+                state_index,
+                &state,
+                cam_index,
+                view,
+                snapshot,
+                &quality.cameras[cam_index],
+            );
+            images.push(img);
+            annotations.extend(anns);
+        }
+    }
+    write(
+        &tmp.join("scene.json"),
+        spec.scene.to_json_string().as_bytes(),
+    )?;
+    let pushes: Vec<&crate::physics::Push> = episode
+        .manipulations
+        .iter()
+        .map(|m| &m.planned.push)
+        .collect();
+    // Wall time differs from run to run: the files keep only what the seed determines.
+    let mut metrics = serde_json::to_value(&episode.metrics).unwrap_or_default();
+    if let Some(m) = metrics.as_object_mut() {
+        m.remove("wall_time_s");
+    }
+    let episode_json = serde_json::json!({
+        "sample": index,
+        "generator": spec.generator,
+        "planner": args.planner,
+        "lighting": spec.lighting,
+        "cameras": spec.cameras,
+        "pushes": pushes,
+        "removed_by_hand": episode.manipulations.iter().filter_map(|m| m.removed_by_hand).collect::<Vec<_>>(),
+        "metrics": metrics,
+        "quality_before": episode.quality_before,
+        "quality_after": episode.quality_after,
+    });
+    write(&tmp.join("episode.json"), &json_bytes(&episode_json))?;
+    write(
+        &tmp.join("annotations.json"),
+        &json_bytes(&serde_json::json!({"images": images, "annotations": annotations})),
+    )?;
+    if final_dir.exists() {
+        std::fs::remove_dir_all(&final_dir).map_err(io(&final_dir))?;
+    }
+    std::fs::rename(&tmp, &final_dir).map_err(io(&final_dir))?;
+    Ok(n_images)
+}
+
+fn read_arguments(dir: &Path) -> Result<Option<ArgumentsFile>, DatasetError> {
+    let path = dir.join("arguments.json");
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| DatasetError::Parse {
+            path,
+            message: e.to_string(),
+        })
+}
+
+/// What a generation run did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct GenerateSummary {
+    /// Samples in this shard.
+    pub samples: usize,
+    /// Of those, already complete from an earlier run.
+    pub resumed: usize,
+    /// Images written now (four cameras per state).
+    pub images: usize,
+    /// Wall seconds.
+    pub seconds: f64,
+}
+
+/// Generates (or resumes) a dataset in `out`.
+pub fn generate(
+    ctx: &GpuContext,
+    args: &DatasetArgs,
+    shard: Option<Shard>,
+    out: &Path,
+    force: bool,
+    progress: &indicatif::ProgressBar,
+    on_sample: &(dyn Fn(usize) + Sync),
+) -> Result<GenerateSummary, DatasetError> {
+    if args.scenes == 0 {
+        return Err(DatasetError::Arguments(
+            "--scenes must be at least 1".into(),
+        ));
+    }
+    if !crate::render::SIZE_RANGE_PX.contains(&args.size_px) {
+        return Err(DatasetError::Arguments(format!(
+            "--size {}: images must be 32 to 1024 pixels",
+            args.size_px
+        )));
+    }
+    let t0 = std::time::Instant::now();
+    let wanted = ArgumentsFile {
+        format: FORMAT.into(),
+        arguments: args.clone(),
+        shard,
+    };
+    match read_arguments(out)? {
+        Some(found) if found != wanted && !force => {
+            return Err(DatasetError::OtherArguments {
+                path: out.to_path_buf(),
+                found: serde_json::to_string(&found).unwrap_or_default(),
+            })
+        }
+        Some(found) if found != wanted => clear_dataset(out)?,
+        None if out.is_dir() && std::fs::read_dir(out).map_err(io(out))?.next().is_some() => {
+            if force {
+                clear_dataset(out)?;
+            } else {
+                return Err(DatasetError::NotADataset {
+                    path: out.to_path_buf(),
+                });
+            }
+        }
+        _ => {}
+    }
+    let samples_dir = out.join("samples");
+    std::fs::create_dir_all(&samples_dir).map_err(io(&samples_dir))?;
+    write(&out.join("arguments.json"), &json_bytes(&wanted))?;
+    let mine: Vec<usize> = (0..args.scenes)
+        .filter(|k| shard.is_none_or(|s| s.contains(*k)))
+        .collect();
+    let todo: Vec<usize> = mine
+        .iter()
+        .copied()
+        .filter(|k| !samples_dir.join(format!("{k:06}")).is_dir())
+        .collect();
+    let resumed = mine.len() - todo.len();
+    progress.set_length(mine.len() as u64);
+    progress.set_position(resumed as u64);
+    use rayon::prelude::*;
+    let done = std::sync::atomic::AtomicUsize::new(resumed);
+    let results: Vec<Result<usize, DatasetError>> = todo
+        .par_iter()
+        .map_init(
+            || {
+                Perceiver::new(
+                    ctx,
+                    args.size_px,
+                    Lighting::default(),
+                    Thresholds::default(),
+                )
+            },
+            |perceiver, &k| {
+                let perceiver = perceiver
+                    .as_mut()
+                    .map_err(|e| DatasetError::Arguments(e.to_string()))?;
+                let n = write_sample(ctx, perceiver, args, k, &samples_dir)?;
+                progress.inc(1);
+                on_sample(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1);
+                Ok(n)
+            },
+        )
+        .collect();
+    let mut images = 0;
+    for r in results {
+        images += r?;
+    }
+    finish(out, &wanted, &mine)?;
+    Ok(GenerateSummary {
+        samples: mine.len(),
+        resumed,
+        images,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+fn clear_dataset(out: &Path) -> Result<(), DatasetError> {
+    for name in [
+        "samples",
+        "annotations.json",
+        "manifest.json",
+        "arguments.json",
+    ] {
+        let p = out.join(name);
+        if p.is_dir() {
+            std::fs::remove_dir_all(&p).map_err(io(&p))?;
+        } else if p.exists() {
+            std::fs::remove_file(&p).map_err(io(&p))?;
+        }
+    }
+    Ok(())
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Writes `annotations.json` from the samples' fragments, then `manifest.json`.
+fn finish(out: &Path, args: &ArgumentsFile, samples: &[usize]) -> Result<(), DatasetError> {
+    let mut images = Vec::new();
+    let mut annotations = Vec::new();
+    let mut manifest_samples = Vec::new();
+    for &k in samples {
+        let dir = out.join("samples").join(format!("{k:06}"));
+        let frag_path = dir.join("annotations.json");
+        let text = std::fs::read_to_string(&frag_path).map_err(io(&frag_path))?;
+        let frag: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
+                path: frag_path.clone(),
+                message: e.to_string(),
+            })?;
+        images.extend(frag["images"].as_array().cloned().unwrap_or_default());
+        annotations.extend(frag["annotations"].as_array().cloned().unwrap_or_default());
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .map_err(io(&dir))?
+            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .collect();
+        names.sort();
+        let mut files = serde_json::Map::new();
+        for n in names {
+            let p = dir.join(&n);
+            let bytes = std::fs::read(&p).map_err(io(&p))?;
+            files.insert(n, serde_json::Value::from(sha256_hex(&bytes)));
+        }
+        manifest_samples
+            .push(serde_json::json!({"index": k, "status": "complete", "files": files}));
+    }
+    let coco = serde_json::json!({
+        "info": {"description": "isolate training images", "version": env!("CARGO_PKG_VERSION"), "seed": args.arguments.seed},
+        "images": images,
+        "annotations": annotations,
+        "categories": [
+            {"id": 1, "name": "interest", "supercategory": "brick"},
+            {"id": 2, "name": "noise", "supercategory": "brick"},
+        ],
+    });
+    let coco_bytes = json_bytes(&coco);
+    write(&out.join("annotations.json"), &coco_bytes)?;
+    let manifest = serde_json::json!({
+        "format": FORMAT,
+        "version": env!("CARGO_PKG_VERSION"),
+        "arguments": args.arguments,
+        "seed": args.arguments.seed,
+        "shard": args.shard,
+        "samples": manifest_samples,
+        "annotations_sha256": sha256_hex(&coco_bytes),
+    });
+    write(&out.join("manifest.json"), &json_bytes(&manifest))
+}
+
+fn copy_dir(from: &Path, to: &Path) -> Result<(), DatasetError> {
+    std::fs::create_dir_all(to).map_err(io(to))?;
+    for entry in std::fs::read_dir(from).map_err(io(from))? {
+        let entry = entry.map_err(io(from))?;
+        let target = to.join(entry.file_name());
+        std::fs::copy(entry.path(), &target).map_err(io(&target))?;
+    }
+    Ok(())
+}
+
+/// Merges shard outputs into one dataset equal to an unsharded run.
+pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<usize, DatasetError> {
+    let mut base: Option<DatasetArgs> = None;
+    let mut seen: BTreeMap<usize, PathBuf> = BTreeMap::new();
+    for d in dirs {
+        let found = read_arguments(d)?.ok_or_else(|| {
+            DatasetError::Merge(format!("{} holds no arguments.json", d.display()))
+        })?;
+        if !d.join("manifest.json").exists() {
+            return Err(DatasetError::Merge(format!(
+                "{} is not finished (no manifest.json)",
+                d.display()
+            )));
+        }
+        match &base {
+            None => base = Some(found.arguments.clone()),
+            Some(b) if *b != found.arguments => {
+                return Err(DatasetError::Merge(format!(
+                    "{} was made with other arguments",
+                    d.display()
+                )))
+            }
+            _ => {}
+        }
+        let samples = d.join("samples");
+        for entry in std::fs::read_dir(&samples).map_err(io(&samples))? {
+            let entry = entry.map_err(io(&samples))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if let Ok(k) = name.parse::<usize>() {
+                if let Some(prev) = seen.insert(k, entry.path()) {
+                    return Err(DatasetError::Merge(format!(
+                        "sample {k} is in {} and {}",
+                        prev.display(),
+                        d.display()
+                    )));
+                }
+            }
+        }
+    }
+    let args = base.ok_or_else(|| DatasetError::Merge("no shard folders given".into()))?;
+    let missing: Vec<usize> = (0..args.scenes).filter(|k| !seen.contains_key(k)).collect();
+    if !missing.is_empty() {
+        return Err(DatasetError::Merge(format!(
+            "samples {missing:?} are in no shard"
+        )));
+    }
+    if out.exists() && std::fs::read_dir(out).map_err(io(out))?.next().is_some() {
+        if force {
+            clear_dataset(out)?;
+        } else {
+            return Err(DatasetError::NotADataset {
+                path: out.to_path_buf(),
+            });
+        }
+    }
+    let wanted = ArgumentsFile {
+        format: FORMAT.into(),
+        arguments: args.clone(),
+        shard: None,
+    };
+    std::fs::create_dir_all(out.join("samples")).map_err(io(out))?;
+    write(&out.join("arguments.json"), &json_bytes(&wanted))?;
+    for (k, from) in &seen {
+        copy_dir(from, &out.join("samples").join(format!("{k:06}")))?;
+    }
+    let all: Vec<usize> = seen.keys().copied().collect();
+    finish(out, &wanted, &all)?;
+    Ok(all.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rle_is_column_major_and_starts_with_background() {
+        // 2 x 2: [[0, 1], [1, 1]] row-major -> column-major 0,1,1,1.
+        let mask = [false, true, true, true];
+        assert_eq!(rle(&mask, 2, 2), vec![1, 3]);
+        assert_eq!(rle(&[true, true], 1, 2), vec![0, 2]);
+        assert_eq!(rle(&[false, false], 2, 1), vec![2]);
+    }
+
+    #[test]
+    fn shards_parse_and_partition() {
+        let s: Shard = "1/3".parse().unwrap();
+        assert!(s.contains(4) && !s.contains(3));
+        assert!("3/3".parse::<Shard>().is_err());
+        assert!("x/3".parse::<Shard>().is_err());
+        assert!("2".parse::<Shard>().is_err());
+        let covered: Vec<usize> = (0..10)
+            .filter(|k| (0..3).any(|i| Shard { index: i, count: 3 }.contains(*k)))
+            .collect();
+        assert_eq!(covered.len(), 10);
+    }
+
+    #[test]
+    fn sample_specs_are_deterministic_and_varied() {
+        let args = DatasetArgs {
+            scenes: 20,
+            seed: 7,
+            planner: PlannerKind::Paper,
+            every_step: false,
+            size_px: 128,
+        };
+        let a = sample_spec(&args, 3).unwrap();
+        let b = sample_spec(&args, 3).unwrap();
+        assert_eq!(a.scene, b.scene);
+        assert_eq!(a.cameras, b.cameras);
+        let generators: std::collections::BTreeSet<String> = (0..20)
+            .map(|k| sample_spec(&args, k).unwrap().generator)
+            .collect();
+        assert!(generators.len() > 5, "{generators:?}");
+        for k in 0..20 {
+            let s = sample_spec(&args, k).unwrap();
+            assert!((5..=30).contains(&s.scene.bricks.len()));
+            s.scene.validate().unwrap();
+        }
+    }
+}

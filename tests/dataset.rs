@@ -1,0 +1,218 @@
+//! The dataset generator: shards, merge, resume after kill -9, refusal, COCO in pycocotools.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::gpu::shared_adapter;
+use crate::util::{isolate, root, text};
+
+/// Every file under `dir`, by relative path.
+fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+fn assert_same_tree(a: &Path, b: &Path) {
+    let (ta, tb) = (tree(a), tree(b));
+    let ka: Vec<&String> = ta.keys().collect();
+    let kb: Vec<&String> = tb.keys().collect();
+    assert_eq!(ka, kb, "file lists differ");
+    for (k, v) in &ta {
+        assert!(v == &tb[k], "{k} differs");
+    }
+}
+
+const ARGS: [&str; 6] = ["dataset", "--scenes", "6", "--seed", "11", "--size"];
+
+fn dataset(dir: &Path, out: &str, extra: &[&str]) -> std::process::Output {
+    let mut args: Vec<&str> = ARGS.to_vec();
+    args.extend(["64", "--planner", "paper", "--out", out]);
+    args.extend(extra);
+    isolate(dir, &args)
+}
+
+#[test]
+fn three_shards_merged_equal_one_unsharded_run() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dataset(dir.path(), "whole", &[]);
+    assert!(whole.status.success(), "{:?}", text(&whole));
+    for k in 0..3 {
+        let shard = format!("{k}/3");
+        let out = dataset(dir.path(), &format!("shard{k}"), &["--shard", &shard]);
+        assert!(out.status.success(), "{:?}", text(&out));
+    }
+    let merged = isolate(
+        dir.path(),
+        &[
+            "dataset", "merge", "shard0", "shard1", "shard2", "--out", "merged",
+        ],
+    );
+    assert!(merged.status.success(), "{:?}", text(&merged));
+    assert_same_tree(&dir.path().join("whole"), &dir.path().join("merged"));
+    let missing = isolate(
+        dir.path(),
+        &["dataset", "merge", "shard0", "shard2", "--out", "partial"],
+    );
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(
+        text(&missing).1.contains("in no shard"),
+        "{:?}",
+        text(&missing)
+    );
+}
+
+#[test]
+fn a_run_killed_midway_and_resumed_equals_an_uninterrupted_one() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dataset(dir.path(), "whole", &[]);
+    assert!(whole.status.success(), "{:?}", text(&whole));
+    let mut args: Vec<&str> = ARGS.to_vec();
+    args.extend(["64", "--planner", "paper", "--out", "killed"]);
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
+        .current_dir(dir.path())
+        .args(&args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let first = dir.path().join("killed/samples/000000");
+    let t0 = std::time::Instant::now();
+    while !first.exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(
+        !dir.path().join("killed/manifest.json").exists(),
+        "killed before the end"
+    );
+    let resumed = dataset(dir.path(), "killed", &[]);
+    let (stdout, stderr) = text(&resumed);
+    assert!(resumed.status.success(), "{stdout}{stderr}");
+    assert!(stdout.contains("resumed"), "{stdout}");
+    // A stale temporary folder from the kill would differ: none may remain.
+    assert_same_tree(&dir.path().join("whole"), &dir.path().join("killed"));
+}
+
+#[test]
+fn another_dataset_in_out_is_refused_unless_forced() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    assert!(dataset(dir.path(), "d", &[]).status.success());
+    let other = isolate(
+        dir.path(),
+        &[
+            "dataset", "--scenes", "2", "--seed", "12", "--size", "64", "--out", "d",
+        ],
+    );
+    let (_, stderr) = text(&other);
+    assert_eq!(other.status.code(), Some(2));
+    assert!(
+        stderr.contains("other arguments") && stderr.contains("--force"),
+        "{stderr}"
+    );
+    let forced = isolate(
+        dir.path(),
+        &[
+            "dataset",
+            "--scenes",
+            "2",
+            "--seed",
+            "12",
+            "--size",
+            "64",
+            "--planner",
+            "paper",
+            "--out",
+            "d",
+            "--force",
+        ],
+    );
+    assert!(forced.status.success(), "{:?}", text(&forced));
+    assert_eq!(
+        std::fs::read_dir(dir.path().join("d/samples"))
+            .unwrap()
+            .count(),
+        2
+    );
+    std::fs::write(dir.path().join("file"), b"x").unwrap();
+    let bad = isolate(
+        dir.path(),
+        &["dataset", "--scenes", "1", "--out", "file/sub"],
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad).1.contains("file/sub"), "{:?}", text(&bad));
+}
+
+/// pycocotools loads the annotations and agrees on every mask area. Gated like the GPU
+/// tests: `ISOLATE_PYCOCOTOOLS=require` (CI) fails without it; otherwise a missing
+/// pycocotools is reported as skipped on stderr.
+#[test]
+fn annotations_load_in_pycocotools_with_the_same_mask_areas() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let python = std::env::var("ISOLATE_PYTHON").unwrap_or_else(|_| "python3".into());
+    let required = std::env::var("ISOLATE_PYCOCOTOOLS").is_ok_and(|v| v == "require");
+    let has = std::process::Command::new(&python)
+        .args(["-c", "import pycocotools"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has {
+        assert!(
+            !required,
+            "ISOLATE_PYCOCOTOOLS=require but {python} cannot import pycocotools"
+        );
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "pycocotools check SKIPPED: {python} has no pycocotools"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(
+        dir.path(),
+        &[
+            "dataset",
+            "--scenes",
+            "3",
+            "--seed",
+            "5",
+            "--every-step",
+            "--planner",
+            "paper",
+            "--out",
+            "d",
+        ],
+    );
+    assert!(out.status.success(), "{:?}", text(&out));
+    let check = std::process::Command::new(&python)
+        .arg(root().join("tests/coco_check.py"))
+        .arg(dir.path().join("d"))
+        .output()
+        .unwrap();
+    let (stdout, stderr) = text(&check);
+    assert!(check.status.success(), "{stdout}{stderr}");
+    assert!(stdout.contains("ok:"), "{stdout}");
+}
