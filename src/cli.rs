@@ -818,14 +818,7 @@ fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
         let views = perceiver.renderer_mut().render(&ctx, &snap)?;
         let top = views.get(render::camera::TOP).context("no top view")?;
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-        let png = |img: image::RgbImage| -> anyhow::Result<Vec<u8>> {
-            let mut bytes = Vec::new();
-            img.write_to(
-                &mut std::io::Cursor::new(&mut bytes),
-                image::ImageFormat::Png,
-            )?;
-            Ok(bytes)
-        };
+        let png = |img: image::RgbImage| render::files::encode(img);
         let files = [
             (names[0], png(draw::labels_image(&labels))?),
             (

@@ -183,7 +183,8 @@ pub struct SampleSpec {
     pub cameras: Vec<Camera>,
 }
 
-fn rotate_hue(rgb: [f64; 3], deg: f64, value_scale: f64) -> [f64; 3] {
+/// Rotates an RGB colour's hue (HSV) by `deg` and scales its value, rounding to 1e-4.
+pub fn rotate_hue(rgb: [f64; 3], deg: f64, value_scale: f64) -> [f64; 3] {
     let [r, g, b] = rgb;
     let mx = r.max(g).max(b);
     let mn = r.min(g).min(b);

@@ -245,16 +245,10 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
 }
 
 fn png_bytes(img: &RgbImage, path: &Path) -> Result<Vec<u8>, ReportError> {
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| ReportError::Encode {
+    crate::render::files::encode(img.clone()).map_err(|e| ReportError::Encode {
         path: path.to_path_buf(),
         message: e.to_string(),
-    })?;
-    Ok(bytes)
+    })
 }
 
 /// Writes every report file into `out` (created if missing); `results.json` last.

@@ -275,35 +275,8 @@ fn segmentation_holds_under_colour_and_light_jitter() {
     }
 }
 
-/// Rotates an RGB colour's hue (HSV) by `deg`.
 fn rotate_hue(rgb: [f64; 3], deg: f64) -> [f64; 3] {
-    let [r, g, b] = rgb;
-    let mx = r.max(g).max(b);
-    let mn = r.min(g).min(b);
-    let d = mx - mn;
-    let h = if d == 0.0 {
-        0.0
-    } else if mx == r {
-        60.0 * (((g - b) / d).rem_euclid(6.0))
-    } else if mx == g {
-        60.0 * ((b - r) / d + 2.0)
-    } else {
-        60.0 * ((r - g) / d + 4.0)
-    };
-    let h = (h + deg).rem_euclid(360.0);
-    let s = if mx == 0.0 { 0.0 } else { d / mx };
-    let c = mx * s;
-    let x = c * (1.0 - ((h / 60.0) % 2.0 - 1.0).abs());
-    let (r1, g1, b1) = match (h / 60.0) as u32 {
-        0 => (c, x, 0.0),
-        1 => (x, c, 0.0),
-        2 => (0.0, c, x),
-        3 => (0.0, x, c),
-        4 => (x, 0.0, c),
-        _ => (c, 0.0, x),
-    };
-    let m = mx - c;
-    [r1 + m, g1 + m, b1 + m]
+    isolate::dataset::rotate_hue(rgb, deg, 1.0)
 }
 
 #[test]

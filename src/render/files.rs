@@ -83,7 +83,8 @@ fn size_error(_c: &Camera) -> image::ImageError {
     ))
 }
 
-fn encode<P, C>(img: ImageBuffer<P, C>) -> Result<Vec<u8>, image::ImageError>
+/// PNG bytes of any image buffer (the one place the program encodes PNGs).
+pub fn encode<P, C>(img: ImageBuffer<P, C>) -> Result<Vec<u8>, image::ImageError>
 where
     P: image::Pixel + image::PixelWithColorType,
     [P::Subpixel]: image::EncodableLayout,
