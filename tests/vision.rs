@@ -81,19 +81,27 @@ fn label_iou_is_at_least_0_98_per_class() {
     let mut perceiver =
         Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
     let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
+    let mut worst = [1.0f64; 3];
     for kind in 1..=10 {
         let snap = settled(&paper(kind));
         let views = renderer.render(&ctx, &snap).unwrap();
         let (_, labels) = perceiver.perceive(&ctx, &snap).unwrap();
         let t = truth(&views, &snap);
-        for class in [Label::Interest, Label::Noise, Label::Background] {
+        for (k, class) in [Label::Interest, Label::Noise, Label::Background]
+            .into_iter()
+            .enumerate()
+        {
             let v = iou(&labels.labels, &t, class);
+            if !(class == Label::Interest && kind == 10) {
+                worst[k] = worst[k].min(v);
+            }
             if class == Label::Interest && kind == 10 {
                 continue; // Hidden at the bottom of a stack: nothing to see.
             }
             assert!(v >= 0.98, "paper-{kind:02} {class:?}: IoU {v:.4}");
         }
     }
+    eprintln!("worst label IoU over the ten configurations: interest {:.4}, noise {:.4}, background {:.4}", worst[0], worst[1], worst[2]);
 }
 
 /// Bricks whose top-view pixels touch no other brick's, with their pixel sets.
@@ -235,6 +243,7 @@ fn regions_find_every_separate_brick_and_centroids_are_within_3_mm() {
 #[test]
 fn segmentation_holds_under_colour_and_light_jitter() {
     let Some(ctx) = gpu() else { return };
+    let mut worst = 1.0f64;
     for (i, (hue_deg, brightness)) in [
         (-10.0f64, 0.7f32),
         (10.0, 1.3),
@@ -266,6 +275,7 @@ fn segmentation_holds_under_colour_and_light_jitter() {
                     continue;
                 }
                 let v = iou(&labels.labels, &t, class);
+                worst = worst.min(v);
                 assert!(
                     v >= 0.95,
                     "paper-{kind:02} hue {hue_deg:+} brightness {brightness}: {class:?} IoU {v:.4}"
@@ -273,6 +283,7 @@ fn segmentation_holds_under_colour_and_light_jitter() {
             }
         }
     }
+    eprintln!("worst interest/noise IoU under jitter: {worst:.4}");
 }
 
 fn rotate_hue(rgb: [f64; 3], deg: f64) -> [f64; 3] {
