@@ -598,11 +598,7 @@ fn cmd_bench_physics(json: bool, runs: usize, dt: Option<f32>) -> anyhow::Result
         }
         config.dt_s = dt;
     }
-    let scene = crate::paper_scenes()
-        .into_iter()
-        .next()
-        .context("no embedded paper scene")?
-        .1?;
+    let scene = paper_01()?;
     let r = crate::bench::bench_physics(&scene, &config, runs);
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
@@ -707,11 +703,7 @@ fn cmd_doctor(choice: AdapterChoice) -> anyhow::Result<ExitCode> {
     println!("  limits: max_texture_dimension_2d {}, max_texture_array_layers {}, max_bind_groups {}, max_storage_buffer_binding_size {}, max_compute_workgroup_size {}x{}x{}, max_compute_invocations_per_workgroup {}",
         l.max_texture_dimension_2d, l.max_texture_array_layers, l.max_bind_groups, l.max_storage_buffer_binding_size,
         l.max_compute_workgroup_size_x, l.max_compute_workgroup_size_y, l.max_compute_workgroup_size_z, l.max_compute_invocations_per_workgroup);
-    let scene = crate::paper_scenes()
-        .into_iter()
-        .next()
-        .context("no embedded paper scene")?
-        .1?;
+    let scene = paper_01()?;
     let (world, _) = World::settled(&scene, PhysicsConfig::default());
     let snap = world.snapshot();
     let t0 = Instant::now();
@@ -764,11 +756,7 @@ fn cmd_bench_render(
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
     check_size(size)?;
-    let scene = crate::paper_scenes()
-        .into_iter()
-        .next()
-        .context("no embedded paper scene")?
-        .1?;
+    let scene = paper_01()?;
     let ctx = GpuContext::new(choice)?;
     let r = crate::bench::bench_render(&ctx, &scene, size, runs, frames)?;
     if json {
@@ -885,11 +873,7 @@ fn cmd_bench_perceive(
     frames: usize,
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
-    let scene = crate::paper_scenes()
-        .into_iter()
-        .next()
-        .context("no embedded paper scene")?
-        .1?;
+    let scene = paper_01()?;
     let ctx = GpuContext::new(choice)?;
     let r = crate::bench::bench_perceive(&ctx, &scene, runs, frames)?;
     if json {
@@ -904,11 +888,7 @@ fn cmd_bench_perceive(
 }
 
 fn cmd_bench_episode(json: bool, runs: usize, choice: AdapterChoice) -> anyhow::Result<ExitCode> {
-    let scene = crate::paper_scenes()
-        .into_iter()
-        .next()
-        .context("no embedded paper scene")?
-        .1?;
+    let scene = paper_01()?;
     let ctx = GpuContext::new(choice)?;
     let r = crate::bench::bench_episode(&ctx, &scene, runs)?;
     if json {
@@ -1034,4 +1014,13 @@ fn cmd_bench_dataset(
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The embedded paper-01, the scene every benchmark uses.
+fn paper_01() -> anyhow::Result<Scene> {
+    let (name, scene) = crate::paper_scenes()
+        .into_iter()
+        .next()
+        .context("no embedded paper scene")?;
+    scene.with_context(|| format!("embedded scene {name}"))
 }
