@@ -1,5 +1,5 @@
 // The scene: bricks and table, lit by ambient plus one directional light with a shadow map.
-// One pipeline writes three targets per camera: colour (gamma-encoded RGBA8), the
+// One pipeline writes three targets per camera: colour (RGBA8, gamma 2.0), the
 // instance ID (u32: 0 background, 1 table, 2 + brick index) and depth along the optical
 // axis in metres (0 where nothing was drawn).
 
@@ -93,7 +93,9 @@ fn fs_main(in: VertexOut) -> FragmentOut {
     let shade = frame.light.x + frame.light.y * ndl * shadow;
     let linear = clamp(in.colour * shade, vec3<f32>(0.0), vec3<f32>(1.0));
     var out: FragmentOut;
-    out.colour = vec4<f32>(pow(linear, vec3<f32>(1.0 / 2.2)), 1.0);
+    // Gamma 2.0 encoding (a square root): on lavapipe a pow() per channel cost about
+    // 1 ms of a 4 ms four-view set; gamma 2.0 instead of 2.2 only brightens midtones a little.
+    out.colour = vec4<f32>(sqrt(linear), 1.0);
     out.instance_id = in.instance_id;
     out.depth_m = in.depth_m;
     return out;

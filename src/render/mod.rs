@@ -670,10 +670,7 @@ impl Renderer {
             pass.set_bind_group(0, &self.frame_bind_group, &[0]);
             self.draw_all(&mut pass, n_bricks, true);
         }
-        let bg = self
-            .lighting
-            .background_colour
-            .map(|c| (c as f64).powf(1.0 / 2.2));
+        let bg = self.lighting.background_colour.map(|c| (c as f64).sqrt());
         let t = &self.targets;
         let clear_zero = wgpu::Operations {
             load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),

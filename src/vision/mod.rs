@@ -561,7 +561,7 @@ mod tests {
     fn default_colours_classify_as_their_roles() {
         let t = Thresholds::default();
         let enc = |c: [f64; 3], shade: f64| {
-            c.map(|v| ((v * shade).min(1.0).powf(1.0 / 2.2) * 255.0).round() as u8)
+            c.map(|v| ((v * shade).min(1.0).sqrt() * 255.0).round() as u8)
         };
         for shade in [0.35, 0.6, 1.0, 1.1] {
             assert_eq!(
