@@ -406,22 +406,26 @@ impl World {
     /// the way are taken out.
     pub fn settle(&mut self) -> SettleReport {
         let start_steps = self.steps;
-        let cap_steps = (self.config.settle_cap_s / self.config.dt_s).ceil() as u64;
-        let mut left = Vec::new();
-        let mut all_asleep = false;
-        for _ in 0..cap_steps {
-            self.step(0.0, &mut left);
-            if self.all_asleep() {
-                all_asleep = true;
-                break;
-            }
-        }
+        let all_asleep = self.settle_collecting(self.time_s, &mut Vec::new());
         let steps = self.steps - start_steps;
         SettleReport {
             sim_time_s: steps as f32 * self.config.dt_s,
             steps,
             all_asleep,
         }
+    }
+
+    /// Steps until every brick sleeps or the cap, adding the bricks that fall to `left`
+    /// (times from `since_s`); returns whether all fell asleep.
+    fn settle_collecting(&mut self, since_s: f64, left: &mut Vec<LeftScene>) -> bool {
+        let cap_steps = (self.config.settle_cap_s / self.config.dt_s).ceil() as u64;
+        for _ in 0..cap_steps {
+            self.step(since_s, left);
+            if self.all_asleep() {
+                return true;
+            }
+        }
+        false
     }
 
     /// Steps the world for `duration_s` with the pusher parked; returns the bricks that
@@ -556,13 +560,7 @@ impl World {
         self.move_pusher(end, up, v, yaw_rad, push_start_s, &mut outcome);
         self.teleport_pusher(Vec3::new(0.0, 0.0, PUSHER_PARK_Z_M), 0.0);
         // Settle, still collecting bricks that fall.
-        let cap_steps = (self.config.settle_cap_s / self.config.dt_s).ceil() as u64;
-        for _ in 0..cap_steps {
-            self.step(push_start_s, &mut outcome.left);
-            if self.all_asleep() {
-                break;
-            }
-        }
+        self.settle_collecting(push_start_s, &mut outcome.left);
         outcome.touched.sort_unstable();
         outcome.touched.dedup();
         outcome.steps = self.steps - start_steps;
