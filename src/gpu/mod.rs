@@ -281,6 +281,26 @@ impl GpuContext {
     }
 }
 
+/// A buffer entry of a bind group layout: the one shape every pipeline here uses.
+pub fn buffer_entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    ty: wgpu::BufferBindingType,
+    has_dynamic_offset: bool,
+    min_binding_bytes: u64,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset,
+            min_binding_size: wgpu::BufferSize::new(min_binding_bytes),
+        },
+        count: None,
+    }
+}
+
 /// Gives the Vulkan loader a private runtime folder when `XDG_RUNTIME_DIR` is unset, so
 /// that it does not print "XDG_RUNTIME_DIR is invalid or not set" on the user's stderr.
 ///

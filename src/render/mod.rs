@@ -15,7 +15,7 @@ use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
 
 use crate::gpu::readback::{map_and_read, Texture2DBufferInfo};
-use crate::gpu::{GpuContext, GpuError};
+use crate::gpu::{buffer_entry, GpuContext, GpuError};
 use crate::physics::Snapshot;
 use crate::scene::Workspace;
 pub use camera::{Camera, CAMERA_NAMES};
@@ -256,30 +256,20 @@ impl Renderer {
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("frame uniforms"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: true,
-                        min_binding_size: wgpu::BufferSize::new(
-                            std::mem::size_of::<FrameUniform>() as u64,
-                        ),
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::VERTEX,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Storage { read_only: true },
-                        has_dynamic_offset: false,
-                        min_binding_size: wgpu::BufferSize::new(
-                            std::mem::size_of::<InstanceRaw>() as u64
-                        ),
-                    },
-                    count: None,
-                },
+                buffer_entry(
+                    0,
+                    wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    wgpu::BufferBindingType::Uniform,
+                    true,
+                    std::mem::size_of::<FrameUniform>() as u64,
+                ),
+                buffer_entry(
+                    1,
+                    wgpu::ShaderStages::VERTEX,
+                    wgpu::BufferBindingType::Storage { read_only: true },
+                    false,
+                    std::mem::size_of::<InstanceRaw>() as u64,
+                ),
             ],
         });
         let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -841,11 +831,6 @@ impl Renderer {
             ViewSet { views }
         })
     }
-}
-
-/// A scene colour as a 4-vector (for tests and tools).
-pub fn rgba(c: [f32; 3]) -> Vec4 {
-    Vec3::from(c).extend(1.0)
 }
 
 #[cfg(test)]

@@ -81,7 +81,7 @@ pub fn paper_config(kind: u8, seed: u64) -> Result<Scene, SceneError> {
     let mut p = Placer::new(Workspace::default(), BrickSpec::default());
     let [cx, cy] = p.workspace.centre_m();
     let n_noise = PAPER_BRICKS - 1;
-    p.force(Role::Interest, cx, cy, 0.0, 0);
+    p.push(Role::Interest, cx, cy, 0.0, 0);
     match kind {
         1..=3 => {
             // "scattered radially with its highest density in the middle where the object of
@@ -162,7 +162,7 @@ pub fn random_scene(seed: u64, count: usize, pattern: Pattern) -> Result<Scene, 
     // The object of interest somewhere in the middle half of the workspace.
     let ix = cx0 + rng.gen_range(-0.25..0.25) * w;
     let iy = cy0 + rng.gen_range(-0.25..0.25) * d;
-    p.force(Role::Interest, ix, iy, rng.gen_range(0.0..90.0), 0);
+    p.push(Role::Interest, ix, iy, rng.gen_range(0.0..90.0), 0);
     let n_noise = count - 1;
     let half = 0.5 * w.min(d);
     match pattern {
@@ -261,10 +261,6 @@ impl Placer {
             level,
             colour: None,
         });
-    }
-
-    fn force(&mut self, role: Role, x_m: f64, y_m: f64, yaw_deg: f64, level: u32) {
-        self.push(role, x_m, y_m, yaw_deg, level);
     }
 
     /// A brick on top of (x, y) with a small offset and yaw, as a hand would stack it.

@@ -13,7 +13,7 @@ pub mod regions;
 use bytemuck::{Pod, Zeroable};
 
 use crate::gpu::readback::map_and_read;
-use crate::gpu::{GpuContext, GpuError};
+use crate::gpu::{buffer_entry, GpuContext, GpuError};
 use crate::physics::Snapshot;
 use crate::render::{camera, Camera, Lighting, Renderer};
 use crate::scene::{BrickSpec, Workspace};
@@ -279,18 +279,13 @@ impl Perceiver {
             let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("segment"),
                 entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 0,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: wgpu::BufferSize::new(
-                                std::mem::size_of::<SegmentParams>() as u64,
-                            ),
-                        },
-                        count: None,
-                    },
+                    buffer_entry(
+                        0,
+                        wgpu::ShaderStages::COMPUTE,
+                        wgpu::BufferBindingType::Uniform,
+                        false,
+                        std::mem::size_of::<SegmentParams>() as u64,
+                    ),
                     wgpu::BindGroupLayoutEntry {
                         binding: 1,
                         visibility: wgpu::ShaderStages::COMPUTE,
@@ -301,26 +296,20 @@ impl Perceiver {
                         },
                         count: None,
                     },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 2,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Storage { read_only: false },
-                            has_dynamic_offset: false,
-                            min_binding_size: wgpu::BufferSize::new(4),
-                        },
-                        count: None,
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 3,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Storage { read_only: false },
-                            has_dynamic_offset: false,
-                            min_binding_size: wgpu::BufferSize::new(STATS_BYTES),
-                        },
-                        count: None,
-                    },
+                    buffer_entry(
+                        2,
+                        wgpu::ShaderStages::COMPUTE,
+                        wgpu::BufferBindingType::Storage { read_only: false },
+                        false,
+                        4,
+                    ),
+                    buffer_entry(
+                        3,
+                        wgpu::ShaderStages::COMPUTE,
+                        wgpu::BufferBindingType::Storage { read_only: false },
+                        false,
+                        STATS_BYTES,
+                    ),
                 ],
             });
             let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
