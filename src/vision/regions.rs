@@ -152,7 +152,16 @@ pub fn find_regions(
             _ => {}
         }
     }
-    let touches = |pixels: &[usize]| {
+    let interest_bbox = bbox_of(&interest_pixels, size);
+    let touches = |pixels: &[usize], bbox: [u32; 4]| {
+        // Only a region whose box, grown by a pixel, meets the interest's box can touch it.
+        let Some(ib) = interest_bbox else {
+            return false;
+        };
+        if bbox[0] > ib[2] + 1 || ib[0] > bbox[2] + 1 || bbox[1] > ib[3] + 1 || ib[1] > bbox[3] + 1
+        {
+            return false;
+        }
         pixels.iter().any(|&p| {
             let (x, y) = ((p % size) as i64, (p / size) as i64);
             (-1..=1).any(|dy| {
@@ -174,30 +183,24 @@ pub fn find_regions(
             return 0.0;
         }
         let mut h: Vec<f32> = pixels.iter().map(|&p| labels.height_m[p]).collect();
-        h.sort_by(f32::total_cmp);
-        h[((h.len() - 1) as f32 * 0.8) as usize]
+        let k = ((h.len() - 1) as f32 * 0.8) as usize;
+        *h.select_nth_unstable_by(k, f32::total_cmp).1
     };
     let levels_of = |h: f32| -> u32 { ((h / sz).round() as u32).max(1) };
     let make = |label: Label, pixels: &[usize], split: bool| -> Region {
         let n = pixels.len() as f32;
         let (mut sx, mut sy) = (0.0f32, 0.0f32);
-        let mut bbox = [u32::MAX, u32::MAX, 0, 0];
         for &p in pixels {
-            let (x, y) = ((p % size) as u32, (p / size) as u32);
-            sx += x as f32 + 0.5;
-            sy += y as f32 + 0.5;
-            bbox = [
-                bbox[0].min(x),
-                bbox[1].min(y),
-                bbox[2].max(x),
-                bbox[3].max(y),
-            ];
+            sx += (p % size) as f32 + 0.5;
+            sy += (p / size) as f32 + 0.5;
         }
+        let bbox = bbox_of(pixels, size).unwrap_or([u32::MAX, u32::MAX, 0, 0]);
         let centroid_px = Vec2::new(sx / n, sy / n);
         let corner_a = to_m(Vec2::new(bbox[0] as f32, bbox[1] as f32));
         let corner_b = to_m(Vec2::new(bbox[2] as f32 + 1.0, bbox[3] as f32 + 1.0));
         // Footprints from the area, then each footprint's stack height from depth.
         let footprints = ((n / area1).round() as usize).max(1);
+        let whole_top_m = top_of(pixels);
         let bricks: Vec<BrickEstimate> = if split && footprints > 1 {
             split_into_bricks(pixels, size, footprints)
                 .into_iter()
@@ -213,7 +216,7 @@ pub fn find_regions(
                 })
                 .collect()
         } else {
-            let h = top_of(pixels);
+            let h = whole_top_m;
             vec![BrickEstimate {
                 centroid_px: centroid_px.to_array(),
                 centroid_m: to_m(centroid_px),
@@ -238,8 +241,8 @@ pub fn find_regions(
                 (corner_b[1] - corner_a[1]).abs(),
             ],
             bricks_estimate,
-            top_height_m: top_of(pixels),
-            touches_interest: label == Label::Noise && touches(pixels),
+            top_height_m: whole_top_m,
+            touches_interest: label == Label::Noise && touches(pixels, bbox),
             bricks,
             pixels: pixels.iter().map(|&p| p as u32).collect(),
         }
@@ -257,6 +260,16 @@ pub fn find_regions(
         workspace: *workspace,
         brick_area_px: area1,
     }
+}
+
+/// The bounding box `[x_min, y_min, x_max, y_max]` of pixel indices in a `size`-wide image.
+fn bbox_of(pixels: &[usize], size: usize) -> Option<[u32; 4]> {
+    (!pixels.is_empty()).then(|| {
+        pixels.iter().fold([u32::MAX, u32::MAX, 0, 0], |b, &p| {
+            let (x, y) = ((p % size) as u32, (p / size) as u32);
+            [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)]
+        })
+    })
 }
 
 /// k-means on pixel centres, seeded by farthest-point sampling (deterministic); returns
@@ -287,15 +300,22 @@ fn split_into_bricks(pixels: &[usize], size: usize, k: usize) -> Vec<(Vec2, Vec<
         let next = farthest_from(&centres);
         centres.push(next);
     }
-    let mut assign = vec![0usize; pts.len()];
+    let mut assign = vec![usize::MAX; pts.len()];
     for _ in 0..15 {
+        let mut changed = false;
         for (i, p) in pts.iter().enumerate() {
-            assign[i] = (0..k)
+            let nearest = (0..k)
                 .min_by(|&a, &b| {
                     p.distance_squared(centres[a])
                         .total_cmp(&p.distance_squared(centres[b]))
                 })
                 .unwrap_or(0);
+            changed |= nearest != assign[i];
+            assign[i] = nearest;
+        }
+        // Unchanged assignments give unchanged centres: a fixed point.
+        if !changed {
+            break;
         }
         let mut sums = vec![Vec2::ZERO; k];
         let mut counts = vec![0usize; k];
