@@ -1,7 +1,15 @@
 // The scene: bricks and table, lit by ambient plus one directional light with a shadow map.
-// One pipeline writes three targets per camera: colour (RGBA8, gamma 2.0), the
+// Three pipelines write three targets per camera: colour (RGBA8, gamma 2.0), the
 // instance ID (u32: 0 background, 1 table, 2 + brick index) and depth along the optical
 // axis in metres (0 where nothing was drawn).
+//
+// Bricks (and the table's sides) look their shadows up in the shadow map (vs_main,
+// fs_main). The table top, most of every image, does not: it is drawn lit (vs_main,
+// fs_unshadowed), and the bricks' shadows are then drawn onto it as geometry, each brick
+// body projected along the light onto the plane z = 0 (vs_planar_shadow,
+// fs_planar_shadow). Studs, two or three pixels across at 128 x 128, are lit and shadowed
+// per vertex (vs_stud, fs_vertex_lit). On lavapipe the per-pixel shadow-map lookup on
+// every surface was a third of the frame's cost.
 
 struct Frame {
     clip_from_world: mat4x4<f32>,
@@ -12,26 +20,25 @@ struct Frame {
     to_light_in_world: vec4<f32>,
     // x: ambient, y: diffuse, z: shadow depth bias, w: unused.
     light: vec4<f32>,
+    // The table top in the world frame: x_min, x_max, y_min, y_max, metres.
+    table_in_world: vec4<f32>,
+    // rgb: the table's linear colour.
+    table_colour: vec4<f32>,
 };
 
-struct Instance {
-    world_from_model: mat4x4<f32>,
-    colour: vec4<f32>,
-    // The scale inside world_from_model, for transforming normals.
-    scale: vec4<f32>,
-    instance_id: u32,
-};
+// Instance ID of the table.
+const ID_TABLE: u32 = 1u;
 
 @group(0) @binding(0) var<uniform> frame: Frame;
-// One entry per drawn object, read by instance index (lavapipe fetches instance-rate
-// vertex attributes on a slow path; a storage buffer read is a plain load).
-@group(0) @binding(1) var<storage, read> instances: array<Instance>;
 @group(1) @binding(0) var shadow_map: texture_depth_2d;
 @group(1) @binding(1) var shadow_sampler: sampler_comparison;
 
+// Vertices arrive in the world frame (src/render/geometry.rs transforms them).
 struct VertexIn {
-    @location(0) p_in_model: vec3<f32>,
-    @location(1) n_in_model: vec3<f32>,
+    @location(0) p_in_world: vec3<f32>,
+    @location(1) n_in_world: vec3<f32>,
+    @location(2) colour: vec3<f32>,
+    @location(3) instance_id: u32,
 };
 
 struct VertexOut {
@@ -44,27 +51,60 @@ struct VertexOut {
 };
 
 @vertex
-fn vs_main(v: VertexIn, @builtin(instance_index) instance: u32) -> VertexOut {
-    let inst = instances[instance];
-    let m = inst.world_from_model;
-    let p_in_world = (m * vec4<f32>(v.p_in_model, 1.0)).xyz;
-    // Inverse transpose of rotation * scale is rotation * scale^-1 = m * scale^-2.
-    let s = inst.scale.xyz;
-    let n_in_world = normalize((m * vec4<f32>(v.n_in_model / (s * s), 0.0)).xyz);
+fn vs_main(v: VertexIn) -> VertexOut {
+    return scene_vertex(v);
+}
+
+fn scene_vertex(v: VertexIn) -> VertexOut {
     var out: VertexOut;
-    out.clip = frame.clip_from_world * vec4<f32>(p_in_world, 1.0);
-    out.p_in_world = p_in_world;
-    out.n_in_world = n_in_world;
-    out.colour = inst.colour.rgb;
-    out.depth_m = (frame.camera_from_world * vec4<f32>(p_in_world, 1.0)).z;
-    out.instance_id = inst.instance_id;
+    out.clip = frame.clip_from_world * vec4<f32>(v.p_in_world, 1.0);
+    out.p_in_world = v.p_in_world;
+    out.n_in_world = v.n_in_world;
+    out.colour = v.colour;
+    out.depth_m = (frame.camera_from_world * vec4<f32>(v.p_in_world, 1.0)).z;
+    out.instance_id = v.instance_id;
     return out;
 }
 
 @vertex
-fn vs_shadow(v: VertexIn, @builtin(instance_index) instance: u32) -> @builtin(position) vec4<f32> {
-    let p_in_world = instances[instance].world_from_model * vec4<f32>(v.p_in_model, 1.0);
-    return frame.clip_from_world * p_in_world;
+fn vs_shadow(v: VertexIn) -> @builtin(position) vec4<f32> {
+    return frame.clip_from_world * vec4<f32>(v.p_in_world, 1.0);
+}
+
+// Light at a point with unit normal n: ambient plus diffuse times the shadow map.
+fn shade_at(p_in_world: vec3<f32>, n: vec3<f32>) -> f32 {
+    let ndl = max(dot(n, frame.to_light_in_world.xyz), 0.0);
+    return frame.light.x + frame.light.y * ndl * shadow_factor(p_in_world);
+}
+
+// A stud: lit per vertex; its colour carries the light.
+@vertex
+fn vs_stud(v: VertexIn) -> VertexOut {
+    var out = scene_vertex(v);
+    out.colour = out.colour * shade_at(out.p_in_world, out.n_in_world);
+    return out;
+}
+
+// Planar shadows are drawn this far above the table top, so that they win the depth test
+// against it (a twentieth of a pixel at 128 x 128); their depth is the table's.
+const PLANAR_SHADOW_LIFT_M: f32 = 0.0005;
+
+@vertex
+fn vs_planar_shadow(v: VertexIn) -> VertexOut {
+    let p_in_world = v.p_in_world;
+    let l = frame.to_light_in_world.xyz;
+    // Along -l onto z = 0; a vertex below the table top (a brick falling past the edge)
+    // stays where it is and is discarded outside the table.
+    let h = max(p_in_world.z, 0.0);
+    let on_table = vec3<f32>(p_in_world.xy - l.xy * (h / l.z), 0.0);
+    var out: VertexOut;
+    out.clip = frame.clip_from_world * vec4<f32>(on_table + vec3<f32>(0.0, 0.0, PLANAR_SHADOW_LIFT_M), 1.0);
+    out.p_in_world = on_table;
+    out.n_in_world = vec3<f32>(0.0, 0.0, 1.0);
+    out.colour = frame.table_colour.rgb;
+    out.depth_m = (frame.camera_from_world * vec4<f32>(on_table, 1.0)).z;
+    out.instance_id = ID_TABLE;
+    return out;
 }
 
 fn shadow_factor(p_in_world: vec3<f32>) -> f32 {
@@ -85,12 +125,7 @@ struct FragmentOut {
     @location(2) depth_m: f32,
 };
 
-@fragment
-fn fs_main(in: VertexOut) -> FragmentOut {
-    let n = normalize(in.n_in_world);
-    let ndl = max(dot(n, frame.to_light_in_world.xyz), 0.0);
-    let shadow = shadow_factor(in.p_in_world);
-    let shade = frame.light.x + frame.light.y * ndl * shadow;
+fn shaded(in: VertexOut, shade: f32) -> FragmentOut {
     let linear = clamp(in.colour * shade, vec3<f32>(0.0), vec3<f32>(1.0));
     var out: FragmentOut;
     // Gamma 2.0 encoding (a square root): on lavapipe a pow() per channel cost about
@@ -99,4 +134,32 @@ fn fs_main(in: VertexOut) -> FragmentOut {
     out.instance_id = in.instance_id;
     out.depth_m = in.depth_m;
     return out;
+}
+
+@fragment
+fn fs_main(in: VertexOut) -> FragmentOut {
+    return shaded(in, shade_at(in.p_in_world, normalize(in.n_in_world)));
+}
+
+// A surface lit in the vertex stage.
+@fragment
+fn fs_vertex_lit(in: VertexOut) -> FragmentOut {
+    return shaded(in, 1.0);
+}
+
+// A surface no brick shadows: the table top, whose shadows are drawn over it.
+@fragment
+fn fs_unshadowed(in: VertexOut) -> FragmentOut {
+    let ndl = max(dot(in.n_in_world, frame.to_light_in_world.xyz), 0.0);
+    return shaded(in, frame.light.x + frame.light.y * ndl);
+}
+
+// The table top in a brick's shadow: ambient light only, and only on the table.
+@fragment
+fn fs_planar_shadow(in: VertexOut) -> FragmentOut {
+    let t = frame.table_in_world;
+    if (in.p_in_world.x < t.x || in.p_in_world.x > t.y || in.p_in_world.y < t.z || in.p_in_world.y > t.w) {
+        discard;
+    }
+    return shaded(in, frame.light.x);
 }

@@ -364,6 +364,104 @@ fn lighting_casts_shadows_on_the_table() {
     );
 }
 
+/// A snapshot of hand-placed bricks (no physics): `(x, y, z)` centres in metres.
+fn placed(centres: &[(f32, f32, f32)]) -> Snapshot {
+    let ws = Workspace::default();
+    Snapshot {
+        workspace: [
+            [ws.x_m[0] as f32, ws.x_m[1] as f32],
+            [ws.y_m[0] as f32, ws.y_m[1] as f32],
+        ],
+        brick_size_m: BrickSpec::default().size_m.map(|s| s as f32),
+        bricks: centres
+            .iter()
+            .enumerate()
+            .map(|(index, &(x, y, z))| isolate::physics::BrickPose {
+                index,
+                role: Role::Noise,
+                colour: Role::Noise.default_colour().map(|c| c as f32),
+                p_in_world: Vec3::new(x, y, z),
+                world_from_brick: glam::Quat::IDENTITY,
+            })
+            .collect(),
+    }
+}
+
+#[test]
+fn shadows_stay_on_the_table_and_bricks_below_it_cast_none() {
+    let Some(ctx) = gpu() else { return };
+    let ws = Workspace::default();
+    let (x_min, y_mid) = (ws.x_m[0] as f32, 0.5 * (ws.y_m[0] + ws.y_m[1]) as f32);
+    let h = BrickSpec::default().size_m[2] as f32;
+    let l = Lighting::default().to_light_in_world.normalize();
+    assert!(
+        l.x > 0.0,
+        "the test puts the brick on the table's -x edge, away from the light"
+    );
+    // A stack of two at the -x edge: its shadow reaches 2h * lx / lz past the edge, into
+    // the air. A brick that fell past the +x edge hangs below the table top.
+    let edge = placed(&[
+        (x_min + 0.0165, y_mid, 0.5 * h),
+        (x_min + 0.0165, y_mid, 1.5 * h),
+    ]);
+    let below = placed(&[(ws.x_m[1] as f32 + 0.03, y_mid, -0.06)]);
+    let empty = placed(&[]);
+    let [edge, below, empty] = [&edge, &below, &empty].map(|s| render(&ctx, s, 128));
+    let top = |set: &ViewSet| set.get("top").unwrap().clone();
+    let (edge, below, empty) = (top(&edge), top(&below), top(&empty));
+    // Past the edge, where the shadow would fall: still background, in ID and colour.
+    let past = edge
+        .camera
+        .project(Vec3::new(
+            x_min - 0.5 * 2.0 * h * l.x / l.z,
+            y_mid - 2.0 * h * l.y / l.z,
+            0.0,
+        ))
+        .unwrap();
+    let (px, py) = (past.x as u32, past.y as u32);
+    let i = (py * 128 + px) as usize;
+    assert_eq!(edge.id_at(px, py), 0, "no table past the edge");
+    assert_eq!(
+        edge.colour_rgba8[4 * i..4 * i + 4],
+        empty.colour_rgba8[4 * i..4 * i + 4],
+        "a shadow drawn into the air at ({px}, {py})"
+    );
+    // The fallen brick darkens none of the table.
+    let mut table_px = 0;
+    for i in 0..128 * 128 {
+        if empty.ids[i] == ID_TABLE && below.ids[i] == ID_TABLE {
+            table_px += 1;
+            assert_eq!(
+                below.colour_rgba8[4 * i..4 * i + 4],
+                empty.colour_rgba8[4 * i..4 * i + 4],
+                "table pixel {i} changed by a brick below the table"
+            );
+        }
+    }
+    assert!(table_px > 128 * 128 / 2);
+}
+
+#[test]
+fn a_top_only_renderer_encodes_the_top_view_and_refuses_four_view_sets() {
+    let Some(ctx) = gpu() else { return };
+    let snap = settled_snapshot(&paper_config(1, PAPER_SEED).unwrap());
+    let mut r = Renderer::top_only(&ctx, 128, Lighting::default()).unwrap();
+    let err = r.render(&ctx, &snap).unwrap_err().to_string();
+    assert!(
+        err.contains("4 cameras") && err.contains("1 views"),
+        "{err}"
+    );
+    // Wrong sizes are named by camera.
+    let mut four = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
+    let mut cameras = four.cameras(&Workspace::default());
+    cameras[2].width_px = 64;
+    let err = four
+        .render_with_cameras(&ctx, &snap, &cameras)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("eval-2") && err.contains("64 x 128"), "{err}");
+}
+
 #[test]
 fn render_command_writes_every_file_and_refuses_to_overwrite() {
     if shared_adapter().is_none() {

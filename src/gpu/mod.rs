@@ -81,6 +81,9 @@ pub enum GpuError {
     /// A render size outside what the renderer supports.
     #[error("image size {0} px is out of range: sizes from 32 to 1024 pixels are supported")]
     BadSize(u32),
+    /// Cameras that do not fit the renderer they were given to.
+    #[error("cameras do not fit the renderer: {0}")]
+    Cameras(String),
 }
 
 /// What identifies the adapter in use, for logs and bug reports.

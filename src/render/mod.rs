@@ -2,13 +2,19 @@
 //!
 //! State flows world -> [`Snapshot`] -> [`Renderer::render`]; the renderer never touches the
 //! physics. Meshes, pipelines, render targets and the staging buffer are made once in
-//! [`Renderer::new`]; a frame writes the instance buffer (one entry per brick, plus the
-//! table) and the camera uniforms, then records a shadow pass and four camera passes into
-//! one command encoder, copies all twelve images into one buffer, submits once and maps
-//! once.
+//! [`Renderer::new`]; a frame writes the vertices of the table and every brick, already in
+//! the world frame, into one vertex buffer (see `geometry.rs` for why not instancing) and the
+//! camera uniforms, then records a shadow pass and one render pass over the four cameras
+//! into one command encoder, copies the three image atlases into one buffer, submits once
+//! and maps once.
+//!
+//! Per camera: the table top lit (no shadow lookup), the bricks' bodies projected along the
+//! light onto the table as its shadows, the table's sides and the bodies shaded with the
+//! shadow map, and the studs lit per vertex (`shaders/scene.wgsl` says why).
 
 pub mod camera;
 pub mod files;
+mod geometry;
 pub mod mesh;
 
 use bytemuck::{Pod, Zeroable};
@@ -77,17 +83,8 @@ struct FrameUniform {
     light_clip_from_world: [[f32; 4]; 4],
     to_light_in_world: [f32; 4],
     light: [f32; 4],
-}
-
-/// One instance, mirrored in `shaders/scene.wgsl` (`InstanceIn`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct InstanceRaw {
-    world_from_model: [[f32; 4]; 4],
-    colour: [f32; 4],
-    scale: [f32; 4],
-    instance_id: u32,
-    _pad: [u32; 3],
+    table_in_world: [f32; 4],
+    table_colour: [f32; 4],
 }
 
 /// One camera's images, without row padding.
@@ -144,41 +141,49 @@ struct Targets {
 /// The renderer; one per thread that renders, all sharing one [`GpuContext`].
 pub struct Renderer {
     size_px: u32,
+    /// Views the targets hold (4, or 1 for [`Renderer::top_only`]).
+    views: usize,
     lighting: Lighting,
     scene_pipeline: wgpu::RenderPipeline,
+    table_top_pipeline: wgpu::RenderPipeline,
+    planar_shadow_pipeline: wgpu::RenderPipeline,
+    stud_pipeline: wgpu::RenderPipeline,
     shadow_pipeline: wgpu::RenderPipeline,
     uniform_buffer: wgpu::Buffer,
     frame_bind_group: wgpu::BindGroup,
     shadow_bind_group: wgpu::BindGroup,
     shadow_view: wgpu::TextureView,
-    vertex_buffer: wgpu::Buffer,
-    index_buffer: wgpu::Buffer,
-    brick_indices: std::ops::Range<u32>,
-    table_indices: std::ops::Range<u32>,
-    table_base_vertex: i32,
-    instance_buffer: wgpu::Buffer,
-    frame_layout: wgpu::BindGroupLayout,
-    instance_capacity: usize,
+    geometry: geometry::Geometry,
     targets: Targets,
     layout: Texture2DBufferInfo,
     readback: wgpu::Buffer,
 }
 
-/// A 2 x 2 atlas of `size_px` views: camera `i` draws into the quadrant at
+/// Width and height of the atlas holding `views` (1 to 4) views of `size_px`: 1 x 1,
+/// 2 x 1 or 2 x 2 of them.
+fn atlas_size_px(views: usize, size_px: u32) -> (u32, u32) {
+    match views {
+        0 | 1 => (size_px, size_px),
+        2 => (2 * size_px, size_px),
+        _ => (2 * size_px, 2 * size_px),
+    }
+}
+
+/// An atlas of `views` views of `size_px`: camera `i` draws into the quadrant at
 /// `atlas_origin_px(i, size_px)`. One render pass for all four cameras costs lavapipe a
 /// quarter of the per-pass overhead of four passes.
 fn atlas_texture(
     device: &wgpu::Device,
     label: &str,
-    size_px: u32,
+    (width, height): (u32, u32),
     format: wgpu::TextureFormat,
     usage: wgpu::TextureUsages,
 ) -> (wgpu::Texture, wgpu::TextureView) {
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d {
-            width: 2 * size_px,
-            height: 2 * size_px,
+            width,
+            height,
             depth_or_array_layers: 1,
         },
         mip_level_count: 1,
@@ -200,38 +205,22 @@ pub fn atlas_origin_px(index: usize, size_px: u32) -> (u32, u32) {
     ((index as u32 % 2) * size_px, (index as u32 / 2) * size_px)
 }
 
-fn instance_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("instances"),
-        size: (capacity * std::mem::size_of::<InstanceRaw>()) as u64,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
-}
-
 fn frame_bind_group(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     uniforms: &wgpu::Buffer,
-    instances: &wgpu::Buffer,
 ) -> wgpu::BindGroup {
     device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("frame uniforms and instances"),
+        label: Some("frame uniforms"),
         layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: uniforms,
-                    offset: 0,
-                    size: wgpu::BufferSize::new(std::mem::size_of::<FrameUniform>() as u64),
-                }),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: instances.as_entire_binding(),
-            },
-        ],
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer: uniforms,
+                offset: 0,
+                size: wgpu::BufferSize::new(std::mem::size_of::<FrameUniform>() as u64),
+            }),
+        }],
     })
 }
 
@@ -240,44 +229,59 @@ fn to_rows(m: Mat4) -> [[f32; 4]; 4] {
 }
 
 impl Renderer {
-    /// Builds pipelines, meshes, targets and the staging buffer for `size_px` images.
+    /// Builds pipelines, meshes, targets and the staging buffer for four views of
+    /// `size_px` images.
     pub fn new(ctx: &GpuContext, size_px: u32, lighting: Lighting) -> Result<Renderer, GpuError> {
+        Self::with_views(ctx, size_px, lighting, N_VIEWS)
+    }
+
+    /// As [`Renderer::new`], with targets for the first camera only: for
+    /// [`Renderer::encode`] callers that draw the top view alone (the planner's perception),
+    /// whose every frame would otherwise clear and bin four views' targets.
+    /// [`Renderer::render`] needs four views and refuses.
+    pub fn top_only(
+        ctx: &GpuContext,
+        size_px: u32,
+        lighting: Lighting,
+    ) -> Result<Renderer, GpuError> {
+        Self::with_views(ctx, size_px, lighting, 1)
+    }
+
+    fn with_views(
+        ctx: &GpuContext,
+        size_px: u32,
+        lighting: Lighting,
+        views: usize,
+    ) -> Result<Renderer, GpuError> {
         if !SIZE_RANGE_PX.contains(&size_px) {
             return Err(GpuError::BadSize(size_px));
         }
         ctx.scoped("creating the renderer", || {
-            Self::build(ctx, size_px, lighting)
+            Self::build(ctx, size_px, lighting, views)
         })
     }
 
-    fn build(ctx: &GpuContext, size_px: u32, lighting: Lighting) -> Renderer {
+    fn build(ctx: &GpuContext, size_px: u32, lighting: Lighting, views: usize) -> Renderer {
+        let atlas_px = atlas_size_px(views, size_px);
         let device = &ctx.device;
         let shader = device.create_shader_module(wgpu::include_wgsl!("../../shaders/scene.wgsl"));
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("frame uniforms"),
-            entries: &[
-                buffer_entry(
-                    0,
-                    wgpu::ShaderStages::VERTEX_FRAGMENT,
-                    wgpu::BufferBindingType::Uniform,
-                    true,
-                    std::mem::size_of::<FrameUniform>() as u64,
-                ),
-                buffer_entry(
-                    1,
-                    wgpu::ShaderStages::VERTEX,
-                    wgpu::BufferBindingType::Storage { read_only: true },
-                    false,
-                    std::mem::size_of::<InstanceRaw>() as u64,
-                ),
-            ],
+            entries: &[buffer_entry(
+                0,
+                wgpu::ShaderStages::VERTEX_FRAGMENT,
+                wgpu::BufferBindingType::Uniform,
+                true,
+                std::mem::size_of::<FrameUniform>() as u64,
+            )],
         });
         let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("shadow map"),
             entries: &[
+                // Studs look the shadow map up per vertex, everything else per fragment.
                 wgpu::BindGroupLayoutEntry {
                     binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                     ty: wgpu::BindingType::Texture {
                         sample_type: wgpu::TextureSampleType::Depth,
                         view_dimension: wgpu::TextureViewDimension::D2,
@@ -287,7 +291,7 @@ impl Renderer {
                 },
                 wgpu::BindGroupLayoutEntry {
                     binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                     ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
                     count: None,
                 },
@@ -299,10 +303,7 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let instance_capacity = 64;
-        let instance_buffer = instance_buffer(device, instance_capacity);
-        let frame_bind_group =
-            frame_bind_group(device, &frame_layout, &uniform_buffer, &instance_buffer);
+        let frame_bind_group = frame_bind_group(device, &frame_layout, &uniform_buffer);
         let shadow_texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("shadow map"),
             size: wgpu::Extent3d {
@@ -346,9 +347,9 @@ impl Renderer {
         });
 
         let vertex_layouts = [Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<mesh::Vertex>() as u64,
+            array_stride: std::mem::size_of::<geometry::SceneVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+            attributes: &geometry::SceneVertex::ATTRIBUTES,
         })];
         let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
@@ -359,37 +360,56 @@ impl Renderer {
             cull_mode: Some(wgpu::Face::Back),
             ..Default::default()
         };
-        let scene_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("scene"),
-            layout: Some(&scene_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &vertex_layouts,
-            },
-            primitive,
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: Z_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[
-                    Some(COLOUR_FORMAT.into()),
-                    Some(ID_FORMAT.into()),
-                    Some(DEPTH_M_FORMAT.into()),
-                ],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let camera_pipeline = |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&scene_layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers: &vertex_layouts,
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: cull,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: Z_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets: &[
+                        Some(COLOUR_FORMAT.into()),
+                        Some(ID_FORMAT.into()),
+                        Some(DEPTH_M_FORMAT.into()),
+                    ],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let scene_pipeline = camera_pipeline("scene", "vs_main", "fs_main", primitive.cull_mode);
+        let table_top_pipeline =
+            camera_pipeline("table top", "vs_main", "fs_unshadowed", primitive.cull_mode);
+        let stud_pipeline =
+            camera_pipeline("studs", "vs_stud", "fs_vertex_lit", primitive.cull_mode);
+        // Projected along the light onto the table and seen from above it, a face turned
+        // towards the light keeps its winding and a face turned away reverses it, so back
+        // face culling keeps the lit faces, whose shadows tile the body's shadow once.
+        let planar_shadow_pipeline = camera_pipeline(
+            "planar shadows",
+            "vs_planar_shadow",
+            "fs_planar_shadow",
+            primitive.cull_mode,
+        );
         let shadow_pipeline_layout =
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("shadow"),
@@ -423,45 +443,26 @@ impl Renderer {
             cache: None,
         });
 
-        let (brick_vertices, brick_index_list) = mesh::brick();
-        let (table_vertices, table_index_list) = mesh::unit_box();
-        let mut vertices = brick_vertices;
-        let table_base_vertex = vertices.len() as i32;
-        vertices.extend(table_vertices);
-        let mut indices = brick_index_list;
-        let brick_indices = 0..indices.len() as u32;
-        indices.extend(table_index_list);
-        let table_indices = brick_indices.end..indices.len() as u32;
-        use wgpu::util::DeviceExt;
-        let vertex_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("meshes: vertices"),
-            contents: bytemuck::cast_slice(&vertices),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
-        let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("meshes: indices"),
-            contents: bytemuck::cast_slice(&indices),
-            usage: wgpu::BufferUsages::INDEX,
-        });
+        let geometry = geometry::Geometry::new(device, mesh::stud_segments(size_px));
         let attach = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
         let (colour, colour_view) = atlas_texture(
             device,
             "colour",
-            size_px,
+            atlas_px,
             COLOUR_FORMAT,
             attach | wgpu::TextureUsages::TEXTURE_BINDING,
         );
-        let (ids, id_view) = atlas_texture(device, "instance ids", size_px, ID_FORMAT, attach);
+        let (ids, id_view) = atlas_texture(device, "instance ids", atlas_px, ID_FORMAT, attach);
         let (depth_m, depth_m_view) =
-            atlas_texture(device, "depth (m)", size_px, DEPTH_M_FORMAT, attach);
+            atlas_texture(device, "depth (m)", atlas_px, DEPTH_M_FORMAT, attach);
         let (z, z_view) = atlas_texture(
             device,
             "z buffer",
-            size_px,
+            atlas_px,
             Z_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
-        let layout = Texture2DBufferInfo::new(2 * size_px, 2 * size_px, 4);
+        let layout = Texture2DBufferInfo::new(atlas_px.0, atlas_px.1, 4);
         let readback = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size: layout.buffer_size_padded() * 3,
@@ -470,21 +471,18 @@ impl Renderer {
         });
         Renderer {
             size_px,
+            views,
             lighting,
             scene_pipeline,
+            table_top_pipeline,
+            planar_shadow_pipeline,
+            stud_pipeline,
             shadow_pipeline,
             uniform_buffer,
             frame_bind_group,
             shadow_bind_group,
             shadow_view,
-            vertex_buffer,
-            index_buffer,
-            brick_indices,
-            table_indices,
-            table_base_vertex,
-            instance_buffer,
-            frame_layout,
-            instance_capacity,
+            geometry,
             targets: Targets {
                 colour,
                 ids,
@@ -558,11 +556,14 @@ impl Renderer {
             light_clip_from_world: to_rows(light_clip),
             to_light_in_world: l.to_light_in_world.normalize().extend(0.0).to_array(),
             light: [l.ambient, l.diffuse, 0.0015, 0.0],
+            table_in_world: [ws[0][0], ws[0][1], ws[1][0], ws[1][1]],
+            table_colour: Vec3::from(l.table_colour).extend(1.0).to_array(),
         };
         let mut bytes = vec![0u8; (UNIFORM_SLOT_BYTES as usize) * (N_VIEWS + 1)];
         let slots = std::iter::once(frame(light_clip, Mat4::IDENTITY)).chain(
             cameras
                 .iter()
+                .take(self.views)
                 .map(|c| frame(c.clip_from_world(), c.camera_from_world())),
         );
         for (i, f) in slots.enumerate() {
@@ -572,64 +573,11 @@ impl Renderer {
         }
         ctx.queue.write_buffer(&self.uniform_buffer, 0, &bytes);
 
-        // Instance 0 is the table: the workspace, 2 cm thick, top at z = 0.
-        let table_thickness_m = 0.02;
-        let table_scale = Vec3::new(ws[0][1] - ws[0][0], ws[1][1] - ws[1][0], table_thickness_m);
-        let table_model = Mat4::from_scale_rotation_translation(
-            table_scale,
-            glam::Quat::IDENTITY,
-            centre - Vec3::Z * 0.5 * table_thickness_m,
-        );
-        let mut instances = vec![InstanceRaw {
-            world_from_model: to_rows(table_model),
-            colour: Vec3::from(l.table_colour).extend(1.0).to_array(),
-            scale: table_scale.extend(1.0).to_array(),
-            instance_id: ID_TABLE,
-            _pad: [0; 3],
-        }];
-        let size = Vec3::from(snapshot.brick_size_m);
-        for b in &snapshot.bricks {
-            let model =
-                Mat4::from_scale_rotation_translation(size, b.world_from_brick, b.p_in_world);
-            instances.push(InstanceRaw {
-                world_from_model: to_rows(model),
-                colour: Vec3::from(b.colour).extend(1.0).to_array(),
-                scale: size.extend(1.0).to_array(),
-                instance_id: ID_FIRST_BRICK + b.index as u32,
-                _pad: [0; 3],
-            });
-        }
-        if instances.len() > self.instance_capacity {
-            self.instance_capacity = instances.len().next_power_of_two();
-            self.instance_buffer = instance_buffer(&ctx.device, self.instance_capacity);
-            self.frame_bind_group = frame_bind_group(
-                &ctx.device,
-                &self.frame_layout,
-                &self.uniform_buffer,
-                &self.instance_buffer,
-            );
-        }
-        ctx.queue
-            .write_buffer(&self.instance_buffer, 0, bytemuck::cast_slice(&instances));
+        self.geometry.write(ctx, snapshot, &self.lighting);
     }
 
-    fn draw_all(&self, pass: &mut wgpu::RenderPass<'_>, n_bricks: u32, shadow: bool) {
-        pass.set_vertex_buffer(0, self.vertex_buffer.slice(..));
-        pass.set_index_buffer(self.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(self.table_indices.clone(), self.table_base_vertex, 0..1);
-        if n_bricks > 0 {
-            // The shadow pass draws brick bodies only: a stud's shadow is under a pixel.
-            let indices = if shadow {
-                0..36
-            } else {
-                self.brick_indices.clone()
-            };
-            pass.draw_indexed(indices, 0, 1..1 + n_bricks);
-        }
-    }
-
-    /// Records the shadow pass and one camera pass drawing `cameras` (1 to 4, in atlas
-    /// order) into `encoder`, after writing this frame's uniforms and instances. The images stay on the GPU (see
+    /// Records the shadow pass and one camera pass drawing `cameras` (in atlas order; past
+    /// the views this renderer holds, 4 or 1, they are ignored) into `encoder`, after writing this frame's uniforms and instances. The images stay on the GPU (see
     /// [`Renderer::colour_texture`]) until [`Renderer::render`] reads them back.
     pub fn encode(
         &mut self,
@@ -639,7 +587,8 @@ impl Renderer {
         cameras: &[Camera],
     ) {
         self.write_frame(ctx, snapshot, cameras);
-        let n_bricks = snapshot.bricks.len() as u32;
+        let n_bricks = self.geometry.n_bricks();
+        let g = &self.geometry;
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("shadow"),
@@ -656,9 +605,15 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.shadow_pipeline);
-            pass.set_bind_group(0, &self.frame_bind_group, &[0]);
-            self.draw_all(&mut pass, n_bricks, true);
+            // Brick bodies only: the table shadows nothing (the light is above it), and a
+            // stud's shadow is under a pixel.
+            if n_bricks > 0 {
+                pass.set_pipeline(&self.shadow_pipeline);
+                pass.set_bind_group(0, &self.frame_bind_group, &[0]);
+                pass.set_vertex_buffer(0, g.vertex_buffer.slice(..));
+                pass.set_index_buffer(g.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(g.bodies(), 0, 0..1);
+            }
         }
         let bg = self.lighting.background_colour.map(|c| (c as f64).sqrt());
         let t = &self.targets;
@@ -708,17 +663,32 @@ impl Renderer {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        pass.set_pipeline(&self.scene_pipeline);
         pass.set_bind_group(1, &self.shadow_bind_group, &[]);
+        pass.set_vertex_buffer(0, g.vertex_buffer.slice(..));
+        pass.set_index_buffer(g.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
         let s = self.size_px;
+        // With the light at or below the horizon the whole table top is unlit and planar
+        // shadows (a projection along the light) are undefined: none are drawn.
+        let planar_shadows = n_bricks > 0 && self.lighting.to_light_in_world.normalize().z > 0.02;
         // Only the cameras given: the planner's perception draws the top camera alone.
-        for view in 0..cameras.len().min(N_VIEWS) {
+        for view in 0..cameras.len().min(self.views) {
             let (x, y) = atlas_origin_px(view, s);
             pass.set_viewport(x as f32, y as f32, s as f32, s as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, s, s);
             let offset = (UNIFORM_SLOT_BYTES * (view as u64 + 1)) as u32;
             pass.set_bind_group(0, &self.frame_bind_group, &[offset]);
-            self.draw_all(&mut pass, n_bricks, false);
+            pass.set_pipeline(&self.table_top_pipeline);
+            pass.draw_indexed(g.table_top(), 0, 0..1);
+            if planar_shadows {
+                pass.set_pipeline(&self.planar_shadow_pipeline);
+                pass.draw_indexed(g.bodies(), 0, 0..1);
+            }
+            pass.set_pipeline(&self.scene_pipeline);
+            pass.draw_indexed(g.table_sides_and_bodies(), 0, 0..1);
+            if n_bricks > 0 {
+                pass.set_pipeline(&self.stud_pipeline);
+                pass.draw_indexed(g.studs(), 0, 0..1);
+            }
         }
     }
 
@@ -749,8 +719,8 @@ impl Renderer {
                     layout: self.layout.layout(per_image * k as u64),
                 },
                 wgpu::Extent3d {
-                    width: 2 * self.size_px,
-                    height: 2 * self.size_px,
+                    width: self.layout.width_px,
+                    height: self.layout.height_px,
                     depth_or_array_layers: 1,
                 },
             );
@@ -781,12 +751,22 @@ impl Renderer {
         snapshot: &Snapshot,
         cameras: &[Camera],
     ) -> Result<ViewSet, GpuError> {
-        if cameras.len() != N_VIEWS
-            || cameras
-                .iter()
-                .any(|c| c.width_px != self.size_px || c.height_px != self.size_px)
+        if cameras.len() != N_VIEWS || self.views != N_VIEWS {
+            return Err(GpuError::Cameras(format!(
+                "a four-view set needs 4 cameras and a four-view renderer; got {} cameras \
+                 for a renderer of {} views",
+                cameras.len(),
+                self.views
+            )));
+        }
+        if let Some(c) = cameras
+            .iter()
+            .find(|c| c.width_px != self.size_px || c.height_px != self.size_px)
         {
-            return Err(GpuError::BadSize(cameras.first().map_or(0, |c| c.width_px)));
+            return Err(GpuError::Cameras(format!(
+                "camera {} is {} x {} px; this renderer draws {} x {}",
+                c.name, c.width_px, c.height_px, self.size_px, self.size_px
+            )));
         }
         ctx.scoped("rendering the four views", || {
             let mut encoder = ctx
@@ -799,33 +779,37 @@ impl Renderer {
             ctx.queue.submit(Some(encoder.finish()));
         })?;
         let layout = self.layout;
-        let per_image = layout.buffer_size_padded() as usize;
         let s = self.size_px as usize;
         map_and_read(&ctx.device, &self.readback, |bytes| {
-            // The quadrant of camera `view` in atlas `k`, as tight rows of 4-byte texels.
-            let quadrant = |k: usize, view: usize| -> Vec<u8> {
+            // The quadrant of camera `view` in atlas `k`, as tight rows of 4-byte texels,
+            // copied row by row straight into `out`'s bytes.
+            fn quadrant<T: Pod + Zeroable>(
+                bytes: &[u8],
+                layout: &Texture2DBufferInfo,
+                k: usize,
+                view: usize,
+                s: usize,
+            ) -> Vec<T> {
+                let per_image = layout.buffer_size_padded() as usize;
                 let (x0, y0) = atlas_origin_px(view, s as u32);
                 let atlas = &bytes[per_image * k..per_image * (k + 1)];
                 let row_bytes = layout.bytes_per_row_padded as usize;
-                let mut out = Vec::with_capacity(s * s * 4);
-                for y in 0..s {
+                let mut out = vec![T::zeroed(); s * s * 4 / std::mem::size_of::<T>()];
+                for (y, row) in bytemuck::cast_slice_mut::<T, u8>(&mut out)
+                    .chunks_exact_mut(s * 4)
+                    .enumerate()
+                {
                     let start = (y0 as usize + y) * row_bytes + x0 as usize * 4;
-                    out.extend_from_slice(&atlas[start..start + s * 4]);
+                    row.copy_from_slice(&atlas[start..start + s * 4]);
                 }
                 out
-            };
+            }
             let views = (0..N_VIEWS)
                 .map(|view| View {
                     camera: cameras[view].clone(),
-                    colour_rgba8: quadrant(0, view),
-                    ids: quadrant(1, view)
-                        .chunks_exact(4)
-                        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                        .collect(),
-                    depth_m: quadrant(2, view)
-                        .chunks_exact(4)
-                        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                        .collect(),
+                    colour_rgba8: quadrant::<u8>(bytes, &layout, 0, view, s),
+                    ids: quadrant::<u32>(bytes, &layout, 1, view, s),
+                    depth_m: quadrant::<f32>(bytes, &layout, 2, view, s),
                 })
                 .collect();
             ViewSet { views }
@@ -839,10 +823,10 @@ mod tests {
 
     #[test]
     fn uniform_and_instance_sizes_match_the_shader() {
-        // Frame: three mat4x4 and two vec4 = 224 bytes, within one 256-byte slot.
-        assert_eq!(std::mem::size_of::<FrameUniform>(), 224);
+        // Frame: three mat4x4 and four vec4 = 256 bytes, one uniform slot.
+        assert_eq!(std::mem::size_of::<FrameUniform>(), 256);
         assert!(std::mem::size_of::<FrameUniform>() as u64 <= UNIFORM_SLOT_BYTES);
-        // Instance: mat4 + 2 vec4 + u32 padded to 16.
-        assert_eq!(std::mem::size_of::<InstanceRaw>(), 112);
+        // Vertex: three vec3 and a u32, tightly packed as the vertex layout says.
+        assert_eq!(std::mem::size_of::<geometry::SceneVertex>(), 40);
     }
 }

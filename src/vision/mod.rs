@@ -242,7 +242,10 @@ struct SegmentParams {
 /// Renders the top view and segments it on the GPU in one submission; reads back only the
 /// labels and the per-label sums, then finds regions on the CPU.
 pub struct Perceiver {
+    /// Four views, for the evaluation cameras; its lighting is the perceiver's.
     renderer: Renderer,
+    /// The top view alone, for perception: a quarter of the targets to clear and bin.
+    top: Renderer,
     thresholds: Thresholds,
     pipeline: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
@@ -272,6 +275,7 @@ impl Perceiver {
     ) -> Result<Perceiver, VisionError> {
         thresholds.check()?;
         let renderer = Renderer::new(ctx, size_px, lighting)?;
+        let top = Renderer::top_only(ctx, size_px, lighting)?;
         let built = ctx.scoped("creating the segmentation pipeline", || {
             let device = &ctx.device;
             let module =
@@ -363,7 +367,7 @@ impl Perceiver {
                     },
                     wgpu::BindGroupEntry {
                         binding: 1,
-                        resource: wgpu::BindingResource::TextureView(renderer.colour_view()),
+                        resource: wgpu::BindingResource::TextureView(top.colour_view()),
                     },
                     wgpu::BindGroupEntry {
                         binding: 2,
@@ -380,6 +384,7 @@ impl Perceiver {
         let (pipeline, bind_group, params, labels, stats, readback) = built;
         let mut perceiver = Perceiver {
             renderer,
+            top,
             thresholds,
             pipeline,
             bind_group,
@@ -421,7 +426,8 @@ impl Perceiver {
         &self.thresholds
     }
 
-    /// The renderer inside (to draw the evaluation views with the same GPU objects).
+    /// The four-view renderer inside (to draw the evaluation views with the same GPU
+    /// objects). Its lighting, set through it, is also the lighting perception renders with.
     pub fn renderer_mut(&mut self) -> &mut Renderer {
         &mut self.renderer
     }
@@ -472,7 +478,8 @@ impl Perceiver {
                     label: Some("perceive"),
                 });
             encoder.clear_buffer(&self.stats, 0, None);
-            self.renderer
+            self.top.set_lighting(*self.renderer.lighting());
+            self.top
                 .encode(ctx, &mut encoder, snapshot, std::slice::from_ref(top));
             {
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -491,7 +498,7 @@ impl Perceiver {
             let depth_layout = crate::gpu::readback::Texture2DBufferInfo::new(size, size, 4);
             encoder.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
-                    texture: self.renderer.depth_texture(),
+                    texture: self.top.depth_texture(),
                     mip_level: 0,
                     origin: wgpu::Origin3d { x: x0, y: y0, z: 0 },
                     aspect: wgpu::TextureAspect::All,
