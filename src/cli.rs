@@ -290,11 +290,15 @@ pub enum BenchCommand {
         #[command(flatten)]
         adapter: AdapterArgs,
     },
-    /// Perceptions per second (top render + GPU segmentation + readback + regions), paper-01.
+    /// Perceptions per second (top render + GPU segmentation + readback + regions), paper-01
+    /// or --scene.
     Perceive {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Scene to perceive, settled first (default: the embedded paper-01).
+        #[arg(long, value_name = "FILE")]
+        scene: Option<PathBuf>,
         /// Timed runs after one warm-up.
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
         runs: u64,
@@ -305,11 +309,15 @@ pub enum BenchCommand {
         #[command(flatten)]
         adapter: AdapterArgs,
     },
-    /// Four-view sets per second (colour + IDs + depth, readback included) for paper-01.
+    /// Four-view sets per second (colour + IDs + depth, readback included), paper-01 or
+    /// --scene.
     Render {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Scene to render, settled first (default: the embedded paper-01).
+        #[arg(long, value_name = "FILE")]
+        scene: Option<PathBuf>,
         /// Timed runs after one warm-up.
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
         runs: u64,
@@ -323,6 +331,24 @@ pub enum BenchCommand {
         #[command(flatten)]
         adapter: AdapterArgs,
     },
+}
+
+/// An error and its causes as one line, joined by ": ", leaving out each cause whose text
+/// is already in the line: many errors (ours with a path, and wgpu's) print their cause
+/// themselves, and the chain would say it twice.
+pub fn error_text(err: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
 }
 
 /// Runs the parsed command line.
@@ -360,17 +386,32 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }) => cmd_bench_episode(json, runs as usize, adapter.adapter),
         Command::Bench(BenchCommand::Perceive {
             json,
+            scene,
             runs,
             frames,
             adapter,
-        }) => cmd_bench_perceive(json, runs as usize, frames as usize, adapter.adapter),
+        }) => cmd_bench_perceive(
+            json,
+            scene.as_deref(),
+            runs as usize,
+            frames as usize,
+            adapter.adapter,
+        ),
         Command::Bench(BenchCommand::Render {
             json,
+            scene,
             runs,
             frames,
             size,
             adapter,
-        }) => cmd_bench_render(json, runs as usize, frames as usize, size, adapter.adapter),
+        }) => cmd_bench_render(
+            json,
+            scene.as_deref(),
+            runs as usize,
+            frames as usize,
+            size,
+            adapter.adapter,
+        ),
     }
 }
 
@@ -750,13 +791,14 @@ fn cmd_doctor(choice: AdapterChoice) -> anyhow::Result<ExitCode> {
 
 fn cmd_bench_render(
     json: bool,
+    scene: Option<&Path>,
     runs: usize,
     frames: usize,
     size: u32,
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
     check_size(size)?;
-    let scene = paper_01()?;
+    let scene = bench_scene(scene)?;
     let ctx = GpuContext::new(choice)?;
     let r = crate::bench::bench_render(&ctx, &scene, size, runs, frames)?;
     if json {
@@ -869,11 +911,12 @@ fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
 
 fn cmd_bench_perceive(
     json: bool,
+    scene: Option<&Path>,
     runs: usize,
     frames: usize,
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
-    let scene = paper_01()?;
+    let scene = bench_scene(scene)?;
     let ctx = GpuContext::new(choice)?;
     let r = crate::bench::bench_perceive(&ctx, &scene, runs, frames)?;
     if json {
@@ -1016,11 +1059,36 @@ fn cmd_bench_dataset(
     Ok(ExitCode::SUCCESS)
 }
 
-/// The embedded paper-01, the scene every benchmark uses.
+/// The scene file a benchmark was given, else the embedded paper-01.
+fn bench_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
+    match path {
+        Some(path) => Ok(Scene::load(path)?),
+        None => paper_01(),
+    }
+}
+
+/// The embedded paper-01, the scene every benchmark uses by default.
 fn paper_01() -> anyhow::Result<Scene> {
     let (name, scene) = crate::paper_scenes()
         .into_iter()
         .next()
         .context("no embedded paper scene")?;
     scene.with_context(|| format!("embedded scene {name}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_text_says_each_cause_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        // A cause the error prints itself, then context that does not.
+        let err = anyhow::Error::new(crate::scene::SceneError::Io {
+            path: "a.json".into(),
+            source: io,
+        })
+        .context("loading the scene");
+        assert_eq!(error_text(&err), "loading the scene: a.json: no such file");
+    }
 }

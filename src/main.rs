@@ -11,7 +11,7 @@ fn main() -> ExitCode {
     match isolate::cli::run(cli) {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", isolate::cli::error_text(&err));
             ExitCode::from(2)
         }
     }

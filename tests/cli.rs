@@ -128,3 +128,16 @@ fn bench_physics_prints_json_figures() {
         "{stdout}"
     );
 }
+
+#[test]
+fn a_missing_scene_file_is_named_with_its_cause_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(
+        dir.path(),
+        &["bench", "render", "--scene", "no-such-scene.json"],
+    );
+    let (_, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("no-such-scene.json"), "{stderr}");
+    assert_eq!(stderr.matches("os error 2").count(), 1, "{stderr}");
+}

@@ -560,3 +560,32 @@ fn doctor_reports_the_adapter_and_a_verdict() {
         assert!(stdout.contains(needle), "{needle}: {stdout}");
     }
 }
+
+#[test]
+fn render_and_perceive_benchmarks_take_a_scene_file() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = root().join("assets/scenes/paper-02.json");
+    for bench in ["render", "perceive"] {
+        let out = crate::util::isolate(
+            dir.path(),
+            &[
+                "bench",
+                bench,
+                "--scene",
+                scene.to_str().unwrap(),
+                "--runs",
+                "1",
+                "--frames",
+                "2",
+                "--json",
+            ],
+        );
+        let (stdout, stderr) = crate::util::text(&out);
+        assert!(out.status.success(), "{stdout}{stderr}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        assert_eq!(v["scene"], "paper-02", "{stdout}");
+    }
+}
