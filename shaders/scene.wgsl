@@ -1,5 +1,5 @@
 // The scene: bricks and table, lit by ambient plus one directional light with a shadow map.
-// Three pipelines write three targets per camera: colour (RGBA8, gamma 2.0), the
+// The camera pipelines write three targets per camera: colour (RGBA8, gamma 2.0), the
 // instance ID (u32: 0 background, 1 table, 2 + brick index) and depth along the optical
 // axis in metres (0 where nothing was drawn).
 //
