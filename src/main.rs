@@ -7,6 +7,8 @@ use clap::Parser;
 fn main() -> ExitCode {
     // Before any thread exists: keep the Vulkan loader's XDG_RUNTIME_DIR noise off stderr.
     isolate::gpu::quiet_vulkan_loader();
+    // Before any thread exists: lavapipe's per-frame buffers stay in the heap.
+    isolate::gpu::keep_freed_memory();
     let cli = isolate::cli::Cli::parse();
     match isolate::cli::run(cli) {
         Ok(code) => code,

@@ -327,6 +327,34 @@ pub fn quiet_vulkan_loader() {
     }
 }
 
+/// Keeps freed heap memory in the process rather than handing it back to the kernel.
+///
+/// lavapipe allocates its vertex and binning buffers afresh for every draw and frees them
+/// after; glibc trimmed those pages back to the kernel each frame (a `madvise` a frame) and
+/// the next frame faulted them in again: about 460 page faults and 0.4 ms of a 3.4 ms
+/// four-view set, on the driver's thread that everything waits for. With the trim and
+/// mmap thresholds raised the process keeps its high-water mark instead. Call it once at
+/// start, before other threads. On other C libraries it does nothing.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        use std::ffi::c_int;
+        extern "C" {
+            fn mallopt(param: c_int, value: c_int) -> c_int;
+        }
+        // From glibc's malloc.h.
+        const M_TRIM_THRESHOLD: c_int = -1;
+        const M_MMAP_THRESHOLD: c_int = -3;
+        // SAFETY: mallopt only changes the allocator's parameters, takes the allocator's
+        // own locks, and both values are in the ranges glibc documents (the mmap threshold
+        // at most 32 MiB on 64-bit).
+        unsafe {
+            mallopt(M_TRIM_THRESHOLD, 512 << 20);
+            mallopt(M_MMAP_THRESHOLD, 32 << 20);
+        }
+    }
+}
+
 fn whoami_uid() -> String {
     #[cfg(unix)]
     {
