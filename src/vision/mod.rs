@@ -517,24 +517,15 @@ impl Perceiver {
         })?;
         let n = (size * size) as usize;
         let image = map_and_read(&ctx.device, &self.readback, |bytes| {
-            let word = |i: usize| {
-                u32::from_le_bytes([
-                    bytes[4 * i],
-                    bytes[4 * i + 1],
-                    bytes[4 * i + 2],
-                    bytes[4 * i + 3],
-                ])
-            };
-            let labels = (0..n).map(|i| Label::from_u32(word(i))).collect();
-            let s: Vec<u32> = (0..9).map(|k| word(n + k)).collect();
+            // Labels and sums are words from the start of the (aligned) mapping.
+            let words: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes[..4 * (n + 9)]);
+            let labels = words[..n].iter().map(|&w| Label::from_u32(w)).collect();
+            let s = &words[n..];
             let depth_layout = crate::gpu::readback::Texture2DBufferInfo::new(size, size, 4);
             let start = depth_offset(size) as usize;
             let padded = &bytes[start..start + depth_layout.buffer_size_padded() as usize];
-            let depth: Vec<f32> = depth_layout
-                .remove_padding(padded)
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect();
+            let depth: Vec<f32> =
+                bytemuck::pod_collect_to_vec(&depth_layout.remove_padding(padded));
             let image = LabelImage {
                 size_px: size,
                 labels,

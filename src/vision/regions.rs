@@ -107,11 +107,6 @@ pub fn find_regions(
     let size = labels.size_px as usize;
     let plane_z_m = SILHOUETTE_HEIGHT * brick.size_m[2] as f32;
     let area1 = brick_area_px(top, brick);
-    let interest_mask: Vec<bool> = labels
-        .labels
-        .iter()
-        .map(|&l| l == Label::Interest)
-        .collect();
     let to_m = |uv: Vec2| -> [f32; 2] {
         top.unproject_to_plane(uv, plane_z_m)
             .map_or([f32::NAN; 2], |p| [p.x, p.y])
@@ -131,14 +126,11 @@ pub fn find_regions(
         while head < pixels.len() {
             let p = pixels[head];
             head += 1;
-            let (x, y) = ((p % size) as i64, (p / size) as i64);
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let (nx, ny) = (x + dx, y + dy);
-                    if nx < 0 || ny < 0 || nx >= size as i64 || ny >= size as i64 {
-                        continue;
-                    }
-                    let q = ny as usize * size + nx as usize;
+            let (x, y) = (p % size, p / size);
+            for ny in y.saturating_sub(1)..=(y + 1).min(size - 1) {
+                // q is the pixel index itself (pushed below), not only a subscript.
+                #[allow(clippy::needless_range_loop)]
+                for q in ny * size + x.saturating_sub(1)..=ny * size + (x + 1).min(size - 1) {
                     if !seen[q] && labels.labels[q] == label {
                         seen[q] = true;
                         pixels.push(q);
@@ -163,16 +155,10 @@ pub fn find_regions(
             return false;
         }
         pixels.iter().any(|&p| {
-            let (x, y) = ((p % size) as i64, (p / size) as i64);
-            (-1..=1).any(|dy| {
-                (-1..=1).any(|dx| {
-                    let (nx, ny) = (x + dx, y + dy);
-                    nx >= 0
-                        && ny >= 0
-                        && nx < size as i64
-                        && ny < size as i64
-                        && interest_mask[ny as usize * size + nx as usize]
-                })
+            let (x, y) = (p % size, p / size);
+            (y.saturating_sub(1)..=(y + 1).min(size - 1)).any(|ny| {
+                labels.labels[ny * size + x.saturating_sub(1)..=ny * size + (x + 1).min(size - 1)]
+                    .contains(&Label::Interest)
             })
         })
     };
