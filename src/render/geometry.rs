@@ -3,10 +3,10 @@
 //! Every brick is drawn from one mesh ([`mesh::brick`]) and the table from the unit box.
 //! Instead of instanced draws, each frame writes all vertices, already in the world frame,
 //! into one vertex buffer, and the renderer draws all bricks' bodies and all their studs
-//! with one draw call each. lavapipe runs its whole vertex pipeline (fetch, shading,
-//! clipping, primitive assembly) once per instance, which cost it about 6 us a brick a draw:
-//! more than half of a four-view set. Transforming the 80 vertices of a brick here costs
-//! about a microsecond.
+//! with one draw call each. On lavapipe this measured the same as instancing (CPU time a
+//! set within noise); it is kept because the shaders then need no per-instance matrices or
+//! storage buffer, and the planar shadows project world positions directly. Transforming
+//! the 80 vertices of a brick costs about a microsecond.
 
 use std::ops::Range;
 
