@@ -6,7 +6,8 @@
 //! with one draw call each. On lavapipe this measured the same as instancing (CPU time a
 //! set within noise); it is kept because the shaders then need no per-instance matrices or
 //! storage buffer, and the planar shadows project world positions directly. Transforming
-//! the 80 vertices of a brick costs about a microsecond.
+//! the 80 vertices of a brick costs a few microseconds (callgrind: about 15,000
+//! instructions).
 
 use std::ops::Range;
 
