@@ -331,8 +331,8 @@ pub fn quiet_vulkan_loader() {
 ///
 /// lavapipe allocates its vertex and binning buffers afresh for every draw and frees them
 /// after; glibc trimmed those pages back to the kernel each frame (a `madvise` a frame) and
-/// the next frame faulted them in again: about 460 page faults and 0.4 ms of a 3.4 ms
-/// four-view set, on the driver's thread that everything waits for. With the trim and
+/// the next frame faulted them in again: about 460 page faults and 0.4-0.8 ms of a
+/// 3.4-3.8 ms four-view set, on the driver's thread that everything waits for. With the trim and
 /// mmap thresholds raised the process keeps its high-water mark instead. Call it once at
 /// start, before other threads. On other C libraries it does nothing.
 pub fn keep_freed_memory() {

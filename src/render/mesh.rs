@@ -24,9 +24,10 @@ pub const BRICK_BODY_INDICES: std::ops::Range<u32> = 0..36;
 
 /// Segments around each stud for images of `size_px`: about one segment per two pixels of
 /// the stud's outline in the top view (its outline is about 8.5 px at 128 px), even, from
-/// 4 to 16. Each stud triangle costs a software rasteriser a whole 4 x 4 block of
-/// fragment work however few pixels it covers, so a 2.7 px stud drawn with 18 triangles
-/// cost lavapipe as much as the rest of the scene.
+/// 4 to 16. Each stud triangle costs a software rasteriser its setup and a whole 4 x 4
+/// block of fragment work however few pixels it covers: with 18 triangles a stud, the
+/// studs cost lavapipe about as much as the brick bodies and the table together (measured
+/// with a trivial fragment shader).
 pub fn stud_segments(size_px: u32) -> usize {
     let outline_px = 8.5 * size_px as f32 / 128.0;
     (((outline_px / 4.0).round() as usize) * 2).clamp(4, 16)
