@@ -647,6 +647,15 @@ impl World {
 }
 
 impl Snapshot {
+    /// The workspace (table top) as the scene describes it, metres.
+    pub fn workspace_m(&self) -> Workspace {
+        let [x, y] = self.workspace;
+        Workspace {
+            x_m: [x[0] as f64, x[1] as f64],
+            y_m: [y[0] as f64, y[1] as f64],
+        }
+    }
+
     /// The pose of brick `index`, if it is still in the scene.
     pub fn brick(&self, index: usize) -> Option<&BrickPose> {
         self.bricks.iter().find(|b| b.index == index)

@@ -42,9 +42,10 @@ impl SceneVertex {
         wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Uint32];
 }
 
-/// Indices of the table's top face, then its four sides (its bottom faces away from every
-/// camera and is not drawn).
-const TABLE_INDICES: u32 = 30;
+/// Indices of the table's top face, then its four sides: the box's faces up to and
+/// including the top (its bottom, after the top, faces away from every camera and is not
+/// drawn).
+const TABLE_INDICES: u32 = mesh::BOX_TOP_INDICES.end;
 
 /// The meshes, and the GPU buffers a frame's geometry is written into.
 pub struct Geometry {

@@ -730,16 +730,7 @@ impl Renderer {
     /// Renders the four views of `snapshot` and reads them back: one encoder, one submit,
     /// one map.
     pub fn render(&mut self, ctx: &GpuContext, snapshot: &Snapshot) -> Result<ViewSet, GpuError> {
-        let ws = Workspace {
-            x_m: [
-                snapshot.workspace[0][0] as f64,
-                snapshot.workspace[0][1] as f64,
-            ],
-            y_m: [
-                snapshot.workspace[1][0] as f64,
-                snapshot.workspace[1][1] as f64,
-            ],
-        };
+        let ws = snapshot.workspace_m();
         let cameras = self.cameras(&ws);
         self.render_with_cameras(ctx, snapshot, &cameras)
     }

@@ -443,16 +443,7 @@ impl Perceiver {
         ctx: &GpuContext,
         snapshot: &Snapshot,
     ) -> Result<(Perception, LabelImage), VisionError> {
-        let ws = Workspace {
-            x_m: [
-                snapshot.workspace[0][0] as f64,
-                snapshot.workspace[0][1] as f64,
-            ],
-            y_m: [
-                snapshot.workspace[1][0] as f64,
-                snapshot.workspace[1][1] as f64,
-            ],
-        };
+        let ws = snapshot.workspace_m();
         let top = self.top_camera(&ws);
         let labels = self.segment_gpu(ctx, snapshot, &top)?;
         let brick = BrickSpec {
