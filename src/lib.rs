@@ -6,6 +6,7 @@
 //!
 //! The pipeline, one module per stage:
 //! - [`scene`]: the scene model, its JSON format and the seeded generators;
+//! - [`robot`]: the KUKA youBot: kinematics, reach, the effective workspace, motion timing;
 //! - [`physics`]: the rapier3d world, settling and pushes;
 //! - [`gpu`]: the shared GPU context, adapter choice, error scopes and readback;
 //! - [`render`]: the four off-screen cameras (colour, instance IDs, depth);
@@ -32,6 +33,7 @@ pub mod planner;
 pub mod quality;
 pub mod render;
 pub mod report;
+pub mod robot;
 pub mod scene;
 pub mod vision;
 
