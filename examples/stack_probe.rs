@@ -1,7 +1,7 @@
 //! Prints how far a stack of three sinks under different contact and step settings: the
 //! probe behind the choice of `PhysicsConfig::default`.
 use isolate::physics::{PhysicsConfig, World};
-use isolate::scene::{Brick, BrickSpec, Role, Scene, Workspace};
+use isolate::scene::{Brick, Role, Scene};
 
 fn main() {
     let mut bricks = vec![Brick::new(Role::Interest, 0.0, 0.0)];
@@ -11,12 +11,7 @@ fn main() {
             ..Brick::new(Role::Noise, 0.0, 0.0)
         });
     }
-    let scene = Scene {
-        name: "stack".into(),
-        workspace: Workspace::default(),
-        brick: BrickSpec::default(),
-        bricks,
-    };
+    let scene = Scene::new("stack", bricks);
     println!(
         "{:>8} {:>5} {:>6} {:>10} {:>10} {:>10} {:>8}",
         "dt", "iters", "freq", "z0 err mm", "z1 err mm", "z2 err mm", "settle s"

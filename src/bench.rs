@@ -61,10 +61,12 @@ pub fn median(values: &[f64]) -> f64 {
     }
 }
 
-/// One sweep of 0.36 m along +x through the middle of the scene at 0.05 m/s (7.2 s
-/// simulated), on a freshly settled world each run; only the sweep is timed.
+/// One sweep of 0.36 m along +x through the middle of the effective workspace at
+/// 0.05 m/s (7.2 s simulated), the arm carrying the gripper along it, on a freshly settled
+/// world each run; only the sweep is timed.
 pub fn bench_physics(scene: &Scene, config: &PhysicsConfig, runs: usize) -> PhysicsBenchReport {
-    let [cx, cy] = scene.workspace.centre_m();
+    let ws = scene.effective_workspace().unwrap_or(scene.table);
+    let [cx, cy] = ws.centre_m();
     let (cx, cy) = (cx as f32, cy as f32);
     let push = Push::new(Vec2::new(cx - 0.18, cy), Vec2::new(cx + 0.18, cy));
     let mut walls = Vec::with_capacity(runs);
@@ -116,21 +118,30 @@ pub struct RenderBenchReport {
     pub adapter_info: crate::gpu::AdapterSummary,
     /// Image size, pixels.
     pub size_px: u32,
-    /// Timed runs.
+    /// Timed runs of each kind.
     pub runs: usize,
     /// View sets per run.
     pub frames_per_run: usize,
-    /// Median four-view sets (colour + IDs + depth, read back) per second.
+    /// Median four-view sets (colour + IDs + depth, read back) per second, robot drawn.
     pub view_sets_per_s: f64,
-    /// Slowest run.
+    /// Slowest run, robot drawn.
     pub view_sets_per_s_min: f64,
-    /// Fastest run.
+    /// Fastest run, robot drawn.
     pub view_sets_per_s_max: f64,
-    /// Milliseconds per set at the median.
+    /// Milliseconds per set at the median, robot drawn.
     pub ms_per_view_set: f64,
+    /// Median four-view sets per second of the same scene without the robot, in runs
+    /// alternating with those above.
+    pub view_sets_per_s_without_robot: f64,
+    /// Milliseconds per set at that median.
+    pub ms_per_view_set_without_robot: f64,
+    /// What drawing the robot costs: the median of each pair of runs' extra time a set
+    /// over the time without it, percent.
+    pub robot_cost_pct: f64,
 }
 
-/// Renders the settled scene `frames` times per run; one warm-up run.
+/// Renders the settled scene `frames` times per run, with the robot and without it in
+/// alternating runs (one warm-up pair first).
 pub fn bench_render(
     ctx: &crate::gpu::GpuContext,
     scene: &Scene,
@@ -139,20 +150,31 @@ pub fn bench_render(
     frames: usize,
 ) -> Result<RenderBenchReport, crate::gpu::GpuError> {
     let (world, _) = World::settled(scene, PhysicsConfig::default());
-    let snap = world.snapshot();
+    let with = world.snapshot();
+    let without = with.without_robot();
     let mut renderer =
         crate::render::Renderer::new(ctx, size_px, crate::render::Lighting::default())?;
-    let mut rates = Vec::with_capacity(runs);
+    let (mut rates, mut rates_without, mut costs) = (Vec::new(), Vec::new(), Vec::new());
     for run in 0..=runs {
-        let t0 = Instant::now();
-        for _ in 0..frames {
-            std::hint::black_box(renderer.render(ctx, &snap)?);
+        let mut pair = [0.0; 2];
+        // Alternate which goes first, so neither always follows the other.
+        let order = if run % 2 == 0 { [0, 1] } else { [1, 0] };
+        for k in order {
+            let snap = if k == 0 { &with } else { &without };
+            let t0 = Instant::now();
+            for _ in 0..frames {
+                std::hint::black_box(renderer.render(ctx, snap)?);
+            }
+            pair[k] = frames as f64 / t0.elapsed().as_secs_f64();
         }
         if run > 0 {
-            rates.push(frames as f64 / t0.elapsed().as_secs_f64());
+            rates.push(pair[0]);
+            rates_without.push(pair[1]);
+            costs.push(100.0 * (pair[1] / pair[0] - 1.0));
         }
     }
     let rate = median(&rates);
+    let rate_without = median(&rates_without);
     let info = ctx.summary();
     Ok(RenderBenchReport {
         scene: scene.name.clone(),
@@ -165,6 +187,9 @@ pub fn bench_render(
         view_sets_per_s_min: rates.iter().copied().fold(f64::INFINITY, f64::min),
         view_sets_per_s_max: rates.iter().copied().fold(0.0, f64::max),
         ms_per_view_set: 1e3 / rate,
+        view_sets_per_s_without_robot: rate_without,
+        ms_per_view_set_without_robot: 1e3 / rate_without,
+        robot_cost_pct: median(&costs),
     })
 }
 
@@ -201,10 +226,12 @@ pub struct EpisodeBenchReport {
     pub interest_kept: bool,
 }
 
-/// The peer benchmark's episode (`../shared/peers`): build and settle 0.5 s, then 10 times
-/// (perceive the top view, choose the lane of 10 that covers the most noise and keeps
-/// clear of the object of interest, sweep 0.56 m at 0.1 m/s = 5.6 s), settle 0.5 s, and
-/// render the evaluation views: 57 s simulated.
+/// The peer benchmark's episode (PyBullet and MuJoCo scripts of the same task): build and
+/// settle 0.5 s, then 10 times (perceive the top view, choose the lane of 10 that covers
+/// the most noise and keeps clear of the object of interest, sweep it for 5.6 s), settle
+/// 0.5 s, and render the evaluation views: 57 s simulated. The peers' floating pusher
+/// sweeps 0.56 m at 0.1 m/s; the arm cannot reach that far, so here it carries the gripper
+/// 0.28 m at 0.05 m/s along lanes it reaches, the same simulated time and step count.
 pub fn bench_episode(
     ctx: &crate::gpu::GpuContext,
     scene: &Scene,
@@ -217,8 +244,9 @@ pub fn bench_episode(
         crate::render::Lighting::default(),
         crate::vision::Thresholds::default(),
     )?;
-    let [cx, cy] = scene.workspace.centre_m().map(|v| v as f32);
-    let lanes: Vec<f32> = (0..10).map(|k| cy - 0.135 + 0.03 * k as f32).collect();
+    let ws = scene.effective_workspace().unwrap_or(scene.table);
+    let [cx, cy] = ws.centre_m().map(|v| v as f32);
+    let lanes: Vec<f32> = (0..10).map(|k| cy - 0.08 + 0.0133 * k as f32).collect();
     let mut walls = Vec::new();
     let (mut physics, mut perception_t, mut render_t) = (Vec::new(), Vec::new(), Vec::new());
     let mut last = (0.0, 0, 0, true);
@@ -249,7 +277,7 @@ pub fn bench_episode(
             t_perc += tq.elapsed().as_secs_f64();
             let tp = Instant::now();
             let push =
-                Push::new(Vec2::new(cx - 0.28, lane), Vec2::new(cx + 0.28, lane)).with_speed(0.1);
+                Push::new(Vec2::new(cx - 0.14, lane), Vec2::new(cx + 0.14, lane)).with_speed(0.05);
             world.sweep(&push)?;
             t_phys += tp.elapsed().as_secs_f64();
         }

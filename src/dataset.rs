@@ -7,8 +7,10 @@
 //!   into place when complete: `scene.json` (the randomised scene, replayable),
 //!   `episode.json` (lighting, cameras, planner and the push sequence), and for each state
 //!   and camera `<state>-<camera>.png`, `-mask.png` (16-bit instance IDs: 0 background,
-//!   1 table, 2 + brick index) and `-depth.png` (16-bit millimetres), and
-//!   `annotations.json` (this sample's COCO images and annotations);
+//!   1 table, 2 + brick index, 65280 + part index the robot's parts) and `-depth.png`
+//!   (16-bit millimetres), and `annotations.json` (this sample's COCO images and
+//!   annotations: categories 1 interest, 2 noise, 3 the robot, one instance of all its
+//!   parts);
 //! - `annotations.json`: COCO, all samples in index order;
 //! - `manifest.json`, last: arguments, version, seed, per-sample status and SHA-256 checksums.
 //!
@@ -27,7 +29,9 @@ use crate::episode::{run_episode, EpisodeConfig, EpisodeError};
 use crate::gpu::{GpuContext, GpuError};
 use crate::physics::Snapshot;
 use crate::planner::PlannerKind;
-use crate::render::{camera, files, Camera, Lighting, ViewSet, ID_FIRST_BRICK};
+use crate::render::{
+    camera, files, is_robot_id, Camera, Lighting, ViewSet, ID_FIRST_BRICK, ID_ROBOT_FIRST,
+};
 use crate::scene::generate::{paper_config, random_scene, Pattern};
 use crate::scene::{Role, Scene};
 use crate::vision::{Perceiver, Thresholds};
@@ -250,7 +254,10 @@ pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, Datas
     for c in &mut lighting.table_colour {
         *c = (*c + rng.gen_range(-0.06f32..0.06)).clamp(0.0, 1.0);
     }
-    let mut cameras = camera::rig(&scene.workspace, args.size_px);
+    let mut cameras = camera::rig(
+        &scene.effective_workspace().unwrap_or(scene.table),
+        args.size_px,
+    );
     for cam in &mut cameras {
         // Small pose jitter: up to 5 mm and 1 degree.
         let t = glam::Vec3::new(
@@ -317,6 +324,11 @@ fn state_names(n_snapshots: usize, every_step: bool) -> Vec<(usize, String)> {
     }
 }
 
+/// COCO category of the robot (all its parts, one instance per image).
+pub const CATEGORY_ROBOT: u32 = 3;
+/// The robot's annotation in an image: `image_id * 64 + 63` (bricks take 0-39).
+const ROBOT_ANNOTATION: u64 = 63;
+
 /// COCO image id: unique per sample, state and camera.
 fn image_id(sample: usize, state: usize, camera: usize) -> u64 {
     (sample as u64) * 10_000 + (state as u64) * 4 + camera as u64
@@ -353,6 +365,12 @@ fn coco_for_view(
         if pid < ID_FIRST_BRICK {
             continue;
         }
+        // Every part of the robot is one instance of the robot.
+        let pid = if is_robot_id(pid) {
+            ID_ROBOT_FIRST
+        } else {
+            pid
+        };
         let (x, y) = (i as u32 % w, i as u32 / w);
         let e = by_id.entry(pid).or_insert((x, y, x, y, 0));
         e.0 = e.0.min(x);
@@ -364,6 +382,19 @@ fn coco_for_view(
     let annotations = by_id
         .into_iter()
         .filter_map(|(pid, (x0, y0, x1, y1, area))| {
+            let bbox = [x0, y0, x1 - x0 + 1, y1 - y0 + 1];
+            if pid == ID_ROBOT_FIRST {
+                let mask: Vec<bool> = view.ids.iter().map(|&i| is_robot_id(i)).collect();
+                return Some(serde_json::json!({
+                    "id": id * 64 + ROBOT_ANNOTATION,
+                    "image_id": id,
+                    "category_id": CATEGORY_ROBOT,
+                    "bbox": bbox,
+                    "area": area,
+                    "segmentation": {"counts": rle(&mask, w, cam.height_px), "size": [cam.height_px, w]},
+                    "iscrowd": 0,
+                }));
+            }
             let brick = (pid - ID_FIRST_BRICK) as usize;
             let role = snapshot.brick(brick)?.role;
             let mask: Vec<bool> = view.ids.iter().map(|&i| i == pid).collect();
@@ -371,7 +402,7 @@ fn coco_for_view(
                 "id": id * 64 + brick as u64,
                 "image_id": id,
                 "category_id": if role == Role::Interest { 1 } else { 2 },
-                "bbox": [x0, y0, x1 - x0 + 1, y1 - y0 + 1],
+                "bbox": bbox,
                 "area": area,
                 "segmentation": {"counts": rle(&mask, w, cam.height_px), "size": [cam.height_px, w]},
                 "iscrowd": 0,
@@ -667,6 +698,7 @@ fn finish(out: &Path, args: &ArgumentsFile, samples: &[usize]) -> Result<(), Dat
         "categories": [
             {"id": 1, "name": "interest", "supercategory": "brick"},
             {"id": 2, "name": "noise", "supercategory": "brick"},
+            {"id": CATEGORY_ROBOT, "name": "robot", "supercategory": "robot"},
         ],
     });
     let coco_bytes = json_bytes(&coco);

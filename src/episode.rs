@@ -3,12 +3,14 @@
 //!
 //! The world stays inside this module: the planner gets `&Perception` and nothing else.
 //! Ground truth (the physics) is used only to score, and to play the experimenter's hand
-//! that removes a lost object, as the paper does.
+//! that removes a lost object, as the paper does. Between pushes the arm is at home, out of
+//! the top camera's view, when the top image is taken (the paper's "move manipulators to
+//! default position", then "obtain picture input").
 
 use std::time::Instant;
 
 use crate::gpu::{GpuContext, GpuError};
-use crate::metrics::{episode_metrics, EpisodeMetrics, ManipulationEvents, RobotTimeModel};
+use crate::metrics::{episode_metrics, EpisodeMetrics, ManipulationEvents, RobotTime};
 use crate::physics::{PhysicsConfig, PushOutcome, World};
 use crate::planner::{PlannedPush, PlannerConfig, PlannerKind};
 use crate::quality::Quality;
@@ -20,7 +22,8 @@ use crate::vision::{Perceiver, VisionError};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LostPolicy {
-    /// As in the paper: the noise brick nearest the push's target is removed by hand.
+    /// As in the paper: the lost object (the noise brick nearest the push's target, out of
+    /// the gripper's reach) is removed by hand.
     #[default]
     Remove,
     /// Leave it where it is.
@@ -40,8 +43,8 @@ pub struct EpisodeConfig {
     pub lost_policy: LostPolicy,
     /// The cap on manipulations is this times the noise bricks at the start.
     pub cap_per_noise: usize,
-    /// Robot time model.
-    pub time_model: RobotTimeModel,
+    /// Robot time: the perception allowance added to each push's motion.
+    pub time: RobotTime,
     /// Keep the top view before each push (for animations).
     pub record_frames: bool,
     /// Keep a snapshot of the scene before each push and at the end (for datasets).
@@ -57,7 +60,7 @@ impl EpisodeConfig {
             physics: PhysicsConfig::default(),
             lost_policy: LostPolicy::Remove,
             cap_per_noise: 3,
-            time_model: RobotTimeModel::default(),
+            time: RobotTime::default(),
             record_frames: false,
             record_snapshots: false,
         }
@@ -89,7 +92,7 @@ pub struct Manipulation {
     pub outcome: PushOutcome,
     /// The figures the metrics count.
     pub events: ManipulationEvents,
-    /// Classification: "ok", "empty", "lost", "accidental".
+    /// Classification: "ok", "empty", "lost", "missed", "accidental".
     pub kind: &'static str,
     /// After a lost object with `--lost-policy remove`: the brick taken out by hand.
     pub removed_by_hand: Option<usize>,
@@ -105,6 +108,8 @@ pub enum StopReason {
     Clear,
     /// The manipulation cap was reached.
     Cap,
+    /// The planner saw noise but found no push it would risk.
+    GaveUp,
 }
 
 /// A finished episode.
@@ -187,16 +192,39 @@ pub fn run_episode(
         let Some(plan) = plan else {
             break if perception.is_clear() {
                 StopReason::Clear
-            } else {
+            } else if manipulations.len() >= cap {
                 StopReason::Cap
+            } else {
+                StopReason::GaveUp
             };
         };
+        // The brick the push was planned for, as the experimenter sees it: the noise brick
+        // nearest its target, and whether the gripper could reach it.
+        let target = glam::Vec2::from(plan.target_m);
+        let before = world.snapshot();
+        let target_brick = before
+            .bricks
+            .iter()
+            .filter(|b| b.role == Role::Noise)
+            .min_by(|a, b| {
+                a.p_in_world
+                    .truncate()
+                    .distance(target)
+                    .total_cmp(&b.p_in_world.truncate().distance(target))
+            })
+            .map(|b| (b.index, b.p_in_world));
+        let target_out_of_reach = target_brick.is_some_and(|(_, p)| {
+            !world
+                .robot()
+                .reachable([p.x as f64, p.y as f64], plan.push.height_m as f64)
+        });
         let outcome = world.execute(&plan.push)?;
         let touched_interest = interest_index.is_some_and(|i| outcome.touched.contains(&i));
         let touched_noise = outcome.touched.len() - usize::from(touched_interest);
         let interest_left = outcome.left.iter().any(|l| l.role == Role::Interest);
         let events = ManipulationEvents {
             touched_noise,
+            gripper_touched_noise: outcome.gripper_touched(Role::Noise),
             touched_interest,
             noise_left: outcome
                 .left
@@ -204,40 +232,29 @@ pub fn run_episode(
                 .filter(|l| l.role == Role::Noise)
                 .count(),
             interest_left,
-            robot_time_s: config.time_model.push_time_s(&plan.push),
+            target_out_of_reach,
+            target_touched: target_brick.is_some_and(|(i, _)| {
+                outcome
+                    .contacts
+                    .iter()
+                    .any(|c| c.brick == i && c.part.is_gripper())
+            }),
+            target_left: target_brick
+                .is_some_and(|(i, _)| outcome.left.iter().any(|l| l.brick == i)),
+            robot_time_s: config.time.push_s(&outcome),
         };
         let mut hand = None;
         if events.is_lost() && config.lost_policy == LostPolicy::Remove {
-            // The experimenter takes out the noise brick nearest the push's target point.
-            let target = glam::Vec2::from(plan.target_m);
-            let snap = world.snapshot();
-            let nearest = snap
-                .bricks
-                .iter()
-                .filter(|b| b.role == Role::Noise)
-                .min_by(|a, b| {
-                    a.p_in_world
-                        .truncate()
-                        .distance(target)
-                        .total_cmp(&b.p_in_world.truncate().distance(target))
-                })
-                .map(|b| b.index);
-            if let Some(i) = nearest {
-                world.remove_brick(i)?;
-                world.settle();
-                removed_by_hand += 1;
-                hand = Some(i);
+            // "the object is removed from the scene manually".
+            if let Some((i, _)) = target_brick {
+                if world.remove_brick(i)? {
+                    world.settle();
+                    removed_by_hand += 1;
+                    hand = Some(i);
+                }
             }
         }
-        let kind = if interest_left {
-            "accidental"
-        } else if events.is_lost() {
-            "lost"
-        } else if events.is_empty() {
-            "empty"
-        } else {
-            "ok"
-        };
+        let kind = events.kind();
         manipulations.push(Manipulation {
             order: manipulations.len() + 1,
             planned: plan,

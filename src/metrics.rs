@@ -1,86 +1,122 @@
-//! The paper's metrics (its section 5, formulas 1-4) and the robot time model.
+//! The paper's metrics (its section 5, formulas 1-4) and robot time.
 //!
 //! - failure (1): empty manipulations / manipulations;
 //! - success (2): (manipulations - lost objects - accidental removals) / manipulations;
 //! - manipulations per object (3): manipulations / noise objects at the start;
-//! - time (4): robot seconds, from [`RobotTimeModel`].
+//! - time (4): robot seconds per manipulation, from the arm's joint trajectories
+//!   ([`crate::robot::motion`]) plus a perception allowance ([`RobotTime`]).
+//!
+//! How each category is detected (rapier's contact events name the part that touched):
+//! - *empty*: the gripper (palm or a finger) touched noise and no brick left the effective
+//!   workspace;
+//! - *lost*: the gripper never touched the noise brick the push was planned for (the one
+//!   nearest its target), which was out of the gripper's reach while still in the
+//!   workspace: the paper then removes it by hand. A push can be empty and lost at once (it
+//!   touched other noise, removed none, and never reached its target): it counts in both
+//!   formulas;
+//! - *accidental*: the object of interest left the effective workspace, whatever touched
+//!   it;
+//! - *missed* (ours, in no formula): nothing left and the gripper touched no noise, with the
+//!   target within reach (a push planned from a wrong perception, or one that touched
+//!   only the object of interest).
 //!
 //! With no manipulation at all (a scene with no noise), failure is 0 % and success 100 %:
 //! nothing was attempted and nothing went wrong.
 
-use glam::{Vec2, Vec3};
+use crate::physics::{Push, PushOutcome};
 
-use crate::physics::Push;
-
-/// How long the robot takes for one push: perceive, travel from its home pose to above the
-/// start, lower, sweep at the push speed, lift, travel home. Defaults put a full-width
-/// sweep at about 17 s and a short push at about 10 s, the paper's range (17.11 s a push).
+/// Robot time of a push: its motion (approach, lower, sweep, lift, return, from the
+/// joint trajectories) plus taking and processing the top image before it.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RobotTimeModel {
-    /// Taking and processing the top image, seconds.
+pub struct RobotTime {
+    /// Taking and processing the top image, seconds: an allowance for a camera frame and
+    /// the segmentation on the robot's computer (the simulation's own perception takes
+    /// about 2 ms), not a measurement.
     pub perception_s: f32,
-    /// Home pose of the gripper, world frame, metres (in front of the table, raised).
-    pub home_in_world: Vec3,
-    /// Travel speed between home and the push, metres per second.
-    pub travel_speed_m_per_s: f32,
-    /// Height above the table at which the gripper travels to the start, metres.
-    pub travel_height_m: f32,
-    /// Lowering and lifting speed, metres per second.
-    pub vertical_speed_m_per_s: f32,
 }
 
-impl Default for RobotTimeModel {
+impl Default for RobotTime {
     fn default() -> Self {
-        Self {
-            perception_s: 1.5,
-            home_in_world: Vec3::new(0.0, -0.30, 0.25),
-            travel_speed_m_per_s: 0.15,
-            travel_height_m: 0.07,
-            vertical_speed_m_per_s: 0.05,
-        }
+        Self { perception_s: 1.0 }
     }
 }
 
-impl RobotTimeModel {
-    /// Robot seconds for one push.
-    pub fn push_time_s(&self, push: &Push) -> f32 {
-        let above = |p: Vec2| p.extend(self.travel_height_m);
-        let approach = self.home_in_world.distance(above(push.start_in_world));
-        let retreat = above(push.end_in_world).distance(self.home_in_world);
-        let vertical = 2.0 * (self.travel_height_m - push.height_m).max(0.0);
-        self.perception_s
-            + (approach + retreat) / self.travel_speed_m_per_s
-            + vertical / self.vertical_speed_m_per_s
-            + push.length_m() / push.speed_m_per_s
+/// Robot seconds of a push's approach, lowering, lifting and return together, roughly (at
+/// the default settings, for a push in the middle of the workspace): what
+/// [`RobotTime::estimate_s`] adds to the sweep.
+pub const MOTION_OVERHEAD_ESTIMATE_S: f32 = 6.5;
+
+impl RobotTime {
+    /// Robot seconds of a push carried out (or refused: then perception only).
+    pub fn push_s(&self, outcome: &PushOutcome) -> f32 {
+        self.perception_s + outcome.motion.as_ref().map_or(0.0, |m| m.duration_s as f32)
+    }
+
+    /// Robot seconds of a push before its motion is planned, for ranking candidates.
+    pub fn estimate_s(&self, push: &Push) -> f32 {
+        self.perception_s + MOTION_OVERHEAD_ESTIMATE_S + push.length_m() / push.speed_m_per_s
     }
 }
 
 /// What one manipulation did, from the physics events.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ManipulationEvents {
-    /// Bricks the pusher touched.
+    /// Noise bricks any part of the robot touched.
     pub touched_noise: usize,
-    /// Whether the pusher touched the object of interest.
+    /// Whether the gripper (palm or fingers) touched noise.
+    pub gripper_touched_noise: bool,
+    /// Whether any part of the robot touched the object of interest.
     pub touched_interest: bool,
-    /// Noise bricks that left the scene during it.
+    /// Noise bricks that left the effective workspace during it.
     pub noise_left: usize,
-    /// Whether the object of interest left the scene during it.
+    /// Whether the object of interest left the effective workspace during it.
     pub interest_left: bool,
+    /// Whether the noise brick the push was planned for was out of the gripper's reach
+    /// (still in the workspace) when the push began.
+    pub target_out_of_reach: bool,
+    /// Whether the gripper touched that brick.
+    pub target_touched: bool,
+    /// Whether that brick left the workspace during the push (pushed by another).
+    pub target_left: bool,
     /// Robot seconds it took.
     pub robot_time_s: f32,
 }
 
 impl ManipulationEvents {
-    /// "Empty manipulation: ... comes in contact with the noise object but fails to
-    /// remove the/a object from the scene."
+    /// "Empty manipulation: ... the gripper moves to and successfully comes in contact with
+    /// the noise object but fails to remove the/a object from the scene."
     pub fn is_empty(&self) -> bool {
-        self.touched_noise > 0 && self.noise_left == 0
+        self.gripper_touched_noise && self.noise_left == 0 && !self.interest_left
     }
 
-    /// "Lost object: ... fails to come in contact with the object": the pusher touched
-    /// no brick at all.
+    /// "Lost object: ... fails to come in contact with the object due to it previously
+    /// being pushed out of range of the end effector while still within the scene."
     pub fn is_lost(&self) -> bool {
-        self.touched_noise == 0 && !self.touched_interest
+        self.target_out_of_reach && !self.target_touched && !self.target_left
+    }
+
+    /// Nothing came of it, for no reason the paper names (ours).
+    pub fn is_missed(&self) -> bool {
+        !self.gripper_touched_noise
+            && self.noise_left == 0
+            && !self.interest_left
+            && !self.is_lost()
+    }
+
+    /// The category: "accidental", "lost", "empty", "missed" or "ok", the first that
+    /// applies (a push both lost and empty says "lost").
+    pub fn kind(&self) -> &'static str {
+        if self.interest_left {
+            "accidental"
+        } else if self.is_lost() {
+            "lost"
+        } else if self.is_empty() {
+            "empty"
+        } else if self.is_missed() {
+            "missed"
+        } else {
+            "ok"
+        }
     }
 }
 
@@ -95,6 +131,8 @@ pub struct EpisodeMetrics {
     pub lost: usize,
     /// Accidental removals of the object of interest (0 or 1).
     pub accidental: usize,
+    /// Missed manipulations (ours: nothing came of them, in no formula).
+    pub missed: usize,
     /// Noise bricks at the start.
     pub noise_objects: usize,
     /// Noise bricks off the table at the end (pushed off or, after a lost object, by hand).
@@ -111,6 +149,8 @@ pub struct EpisodeMetrics {
     pub manipulations_per_object: f64,
     /// Robot seconds in all.
     pub robot_time_s: f64,
+    /// Robot seconds per manipulation (the paper's formula 4; 0 without manipulations).
+    pub seconds_per_manipulation: f64,
     /// Wall-clock seconds the simulation took.
     pub wall_time_s: f64,
 }
@@ -128,6 +168,8 @@ pub fn episode_metrics(
     let empty = events.iter().filter(|e| e.is_empty()).count();
     let lost = events.iter().filter(|e| e.is_lost()).count();
     let accidental = events.iter().filter(|e| e.interest_left).count();
+    let missed = events.iter().filter(|e| e.is_missed()).count();
+    let robot_time_s: f64 = events.iter().map(|e| e.robot_time_s as f64).sum();
     let pct = |k: usize| {
         if n == 0 {
             0.0
@@ -140,6 +182,7 @@ pub fn episode_metrics(
         empty,
         lost,
         accidental,
+        missed,
         noise_objects,
         noise_removed: noise_objects.saturating_sub(noise_on_table_at_end),
         removed_by_hand,
@@ -155,7 +198,8 @@ pub fn episode_metrics(
         } else {
             n as f64 / noise_objects as f64
         },
-        robot_time_s: events.iter().map(|e| e.robot_time_s as f64).sum(),
+        robot_time_s,
+        seconds_per_manipulation: if n == 0 { 0.0 } else { robot_time_s / n as f64 },
         wall_time_s,
     }
 }
@@ -177,6 +221,8 @@ pub struct Summary {
     pub lost: f64,
     /// Mean accidental removals.
     pub accidental: f64,
+    /// Mean missed manipulations.
+    pub missed: f64,
     /// Mean noise objects.
     pub noise_objects: f64,
     /// Mean noise removed.
@@ -191,6 +237,8 @@ pub struct Summary {
     pub manipulations_per_object: f64,
     /// Mean robot seconds per episode.
     pub robot_time_s: f64,
+    /// Mean robot seconds per manipulation (the paper's formula 4).
+    pub seconds_per_manipulation: f64,
     /// Mean wall seconds per episode.
     pub wall_time_s: f64,
 }
@@ -207,6 +255,7 @@ pub fn summarize(planner: &str, episodes: &[&EpisodeMetrics]) -> Summary {
         empty: mean(&|e| e.empty as f64),
         lost: mean(&|e| e.lost as f64),
         accidental: mean(&|e| e.accidental as f64),
+        missed: mean(&|e| e.missed as f64),
         noise_objects: mean(&|e| e.noise_objects as f64),
         noise_removed: mean(&|e| e.noise_removed as f64),
         isolated: mean(&|e| if e.isolated { 1.0 } else { 0.0 }),
@@ -214,6 +263,7 @@ pub fn summarize(planner: &str, episodes: &[&EpisodeMetrics]) -> Summary {
         success_pct: mean(&|e| e.success_pct),
         manipulations_per_object: mean(&|e| e.manipulations_per_object),
         robot_time_s: mean(&|e| e.robot_time_s),
+        seconds_per_manipulation: mean(&|e| e.seconds_per_manipulation),
         wall_time_s: mean(&|e| e.wall_time_s),
     }
 }
@@ -231,6 +281,9 @@ pub struct Published {
     pub manipulations_per_object: f64,
     /// Minutes per task.
     pub minutes: f64,
+    /// Seconds per manipulation (the paper's; for the sorting methods, per successfully
+    /// manipulated brick).
+    pub seconds_per_manipulation: f64,
 }
 
 /// "ours" (the paper's method), Gupta et al. and naive, as the paper reports them.
@@ -241,6 +294,7 @@ pub const PUBLISHED: [Published; 3] = [
         failure_pct: 9.75,
         manipulations_per_object: 0.56,
         minutes: 2.6,
+        seconds_per_manipulation: 17.11,
     },
     Published {
         method: "Gupta et al.",
@@ -248,6 +302,7 @@ pub const PUBLISHED: [Published; 3] = [
         failure_pct: 12.0,
         manipulations_per_object: 1.78,
         minutes: 12.58,
+        seconds_per_manipulation: 44.7,
     },
     Published {
         method: "naive (paper's)",
@@ -255,6 +310,7 @@ pub const PUBLISHED: [Published; 3] = [
         failure_pct: 37.0,
         manipulations_per_object: 1.34,
         minutes: 14.18,
+        seconds_per_manipulation: 33.5,
     },
 ];
 
@@ -265,34 +321,49 @@ mod tests {
     fn ev(touched_noise: usize, noise_left: usize, interest_left: bool) -> ManipulationEvents {
         ManipulationEvents {
             touched_noise,
+            gripper_touched_noise: touched_noise > 0,
             touched_interest: false,
             noise_left,
             interest_left,
+            target_out_of_reach: false,
+            target_touched: touched_noise > 0,
+            target_left: noise_left > 0,
             robot_time_s: 10.0,
+        }
+    }
+
+    fn lost() -> ManipulationEvents {
+        ManipulationEvents {
+            target_out_of_reach: true,
+            ..ev(0, 0, false)
         }
     }
 
     #[test]
     fn formulas_on_a_hand_made_log() {
-        // 5 pushes: 2 good, 1 empty, 1 lost, 1 that took the object of interest off.
+        // 6 pushes: 2 good, 1 empty, 1 lost, 1 missed, 1 that took the object of interest off.
         let log = [
             ev(3, 2, false),
             ev(1, 1, false),
             ev(2, 0, false),
+            lost(),
             ev(0, 0, false),
             ev(1, 1, true),
         ];
-        let m = episode_metrics(&log, 10, 2, 1, false, 0.5);
+        let kinds: Vec<&str> = log.iter().map(|e| e.kind()).collect();
+        assert_eq!(kinds, ["ok", "ok", "empty", "lost", "missed", "accidental"]);
+        let m = episode_metrics(&log, 12, 2, 1, false, 0.5);
         assert_eq!(
-            (m.manipulations, m.empty, m.lost, m.accidental),
-            (5, 1, 1, 1)
+            (m.manipulations, m.empty, m.lost, m.accidental, m.missed),
+            (6, 1, 1, 1, 1)
         );
-        assert_eq!(m.failure_pct, 20.0);
-        assert_eq!(m.success_pct, 60.0);
+        assert!((m.failure_pct - 100.0 / 6.0).abs() < 1e-12);
+        assert!((m.success_pct - 400.0 / 6.0).abs() < 1e-12);
         assert_eq!(m.manipulations_per_object, 0.5);
-        assert_eq!(m.noise_removed, 8);
+        assert_eq!(m.noise_removed, 10);
         assert!(!m.isolated);
-        assert_eq!(m.robot_time_s, 50.0);
+        assert_eq!(m.robot_time_s, 60.0);
+        assert_eq!(m.seconds_per_manipulation, 10.0);
     }
 
     #[test]
@@ -302,6 +373,7 @@ mod tests {
             (m.failure_pct, m.success_pct, m.manipulations_per_object),
             (0.0, 100.0, 0.0)
         );
+        assert_eq!(m.seconds_per_manipulation, 0.0);
         assert!(m.isolated);
         let m = episode_metrics(&[], 3, 3, 0, true, 0.0);
         assert_eq!(m.manipulations_per_object, 0.0);
@@ -309,22 +381,34 @@ mod tests {
     }
 
     #[test]
-    fn touching_only_the_interest_is_neither_lost_nor_empty() {
+    fn touching_only_the_interest_is_missed_not_lost_or_empty() {
         let e = ManipulationEvents {
             touched_interest: true,
             ..ev(0, 0, false)
         };
         assert!(!e.is_lost() && !e.is_empty());
-    }
-
-    #[test]
-    fn a_full_sweep_costs_what_the_paper_reports() {
-        let t = RobotTimeModel::default();
-        let full = Push::new(Vec2::new(-0.16, 0.05), Vec2::new(0.195, 0.05));
-        let short = Push::new(Vec2::new(0.08, -0.1), Vec2::new(0.08, -0.2));
-        let (a, b) = (t.push_time_s(&full), t.push_time_s(&short));
-        assert!((14.0..20.0).contains(&a), "{a}");
-        assert!((8.0..14.0).contains(&b), "{b}");
+        assert_eq!(e.kind(), "missed");
+        // A target out of reach, never touched, while the gripper nudged another brick
+        // without removing it: lost and empty both.
+        let e = ManipulationEvents {
+            touched_noise: 1,
+            gripper_touched_noise: true,
+            ..lost()
+        };
+        assert!(e.is_lost() && e.is_empty());
+        assert_eq!(e.kind(), "lost");
+        let m = episode_metrics(&[e], 5, 4, 1, true, 0.0);
+        assert_eq!(
+            (m.lost, m.empty, m.failure_pct, m.success_pct),
+            (1, 1, 100.0, 0.0)
+        );
+        // Out of reach but carried out by another brick: not lost.
+        let e = ManipulationEvents {
+            noise_left: 1,
+            target_left: true,
+            ..lost()
+        };
+        assert_eq!(e.kind(), "ok");
     }
 
     #[test]
@@ -335,7 +419,8 @@ mod tests {
         assert_eq!(s.episodes, 2);
         assert_eq!(s.isolated_count, 1);
         assert_eq!(s.failure_pct, 25.0);
-        assert_eq!(s.success_pct, 75.0);
+        assert_eq!(s.success_pct, 100.0);
+        assert_eq!(s.missed, 0.5);
         assert_eq!(s.wall_time_s, 2.0);
     }
 }

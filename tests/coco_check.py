@@ -63,7 +63,12 @@ def main():
     root = sys.argv[1]
     coco = COCO(os.path.join(root, "annotations.json"))
     n = 0
+    robots = 0
     masks = {}
+    names = {c["id"]: c["name"] for c in coco.loadCats(coco.getCatIds())}
+    if names != {1: "interest", 2: "noise", 3: "robot"}:
+        print(f"categories {names}")
+        return 1
     for ann_id in sorted(coco.getAnnIds()):
         ann = coco.loadAnns(ann_id)[0]
         img = coco.loadImgs(ann["image_id"])[0]
@@ -79,7 +84,12 @@ def main():
         if img["mask_file_name"] not in masks:
             masks[img["mask_file_name"]] = read_png16(os.path.join(root, img["mask_file_name"]))
         ids = masks[img["mask_file_name"]]
-        truth = ids == 2 + ann["brick"]
+        if ann["category_id"] == 3:
+            # The robot: every part's ID (65280 + part index) in one instance.
+            truth = (ids >= 65280) & (ids < 65280 + 10)
+            robots += 1
+        else:
+            truth = ids == 2 + ann["brick"]
         if not np.array_equal(truth, m.astype(bool)):
             print(f"annotation {ann_id}: mask differs from {img['mask_file_name']}")
             return 1
@@ -88,10 +98,10 @@ def main():
             print(f"annotation {ann_id}: bbox {ann['bbox']} vs RLE {[x, y, w, h]}")
             return 1
         n += 1
-    if n == 0:
-        print("no annotations")
+    if n == 0 or robots == 0:
+        print(f"{n} annotations, {robots} of the robot")
         return 1
-    print(f"ok: {len(coco.getImgIds())} images, {n} annotations, areas, masks and boxes agree")
+    print(f"ok: {len(coco.getImgIds())} images, {n} annotations ({robots} of the robot), areas, masks and boxes agree")
     return 0
 
 

@@ -10,9 +10,11 @@ use std::sync::OnceLock;
 use glam::Vec3;
 use isolate::gpu::{AdapterChoice, GpuContext};
 use isolate::physics::{PhysicsConfig, Snapshot, World};
-use isolate::render::{Lighting, Renderer, ViewSet, CAMERA_NAMES, ID_FIRST_BRICK, ID_TABLE};
+use isolate::render::{
+    is_robot_id, Lighting, Renderer, ViewSet, CAMERA_NAMES, ID_FIRST_BRICK, ID_TABLE,
+};
 use isolate::scene::generate::{paper_config, PAPER_SEED};
-use isolate::scene::{Brick, BrickSpec, Role, Scene, Workspace};
+use isolate::scene::{Brick, BrickSpec, Rect, Role, Scene};
 
 use crate::util::root;
 
@@ -150,25 +152,26 @@ fn every_uncovered_brick_shows_in_the_top_view_and_a_covered_one_does_not() {
         level: 1,
         ..Brick::new(Role::Noise, 0.0, 0.0)
     });
-    let stack = Scene {
-        name: "stack".into(),
-        workspace: Workspace::default(),
-        brick: BrickSpec::default(),
-        bricks,
-    };
+    let stack = Scene::new("stack", bricks);
     let set = render(&ctx, &settled_snapshot(&stack), 128);
     assert_eq!(set.get("top").unwrap().brick_pixels(0), 0);
     assert!(set.get("top").unwrap().brick_pixels(1) > 50);
     for name in &CAMERA_NAMES[1..] {
         assert!(set.get(name).unwrap().brick_pixels(0) > 10, "{name}");
     }
-    // The table fills the rest of the top view's middle.
-    assert_eq!(set.get("top").unwrap().id_at(12, 64), ID_TABLE);
-    assert_eq!(
-        set.get("top").unwrap().id_at(0, 0),
-        0,
-        "background outside the table"
+    // The table fills the rest of the top view but a strip along its bottom edge, past the
+    // table's near edge (the gap before the robot); the robot, at home, is out of sight.
+    let top = set.get("top").unwrap();
+    assert_eq!(top.id_at(12, 64), ID_TABLE);
+    assert!(
+        top.ids.iter().all(|&id| !is_robot_id(id)),
+        "the robot in view"
     );
+    for (i, &id) in top.ids.iter().enumerate() {
+        let row = i as u32 / 128;
+        assert!(id != 0 || row >= 124, "background at row {row}");
+    }
+    assert_eq!(top.id_at(64, 127), 0, "the gap between table and robot");
 }
 
 #[test]
@@ -325,15 +328,13 @@ fn golden_images_of_paper_01() {
 fn lighting_casts_shadows_on_the_table() {
     let Some(ctx) = gpu() else { return };
     // One brick: table pixels on the side away from the light are darker than the rest.
-    let scene = Scene {
-        name: "one".into(),
-        workspace: Workspace::default(),
-        brick: BrickSpec::default(),
-        bricks: vec![Brick {
+    let scene = Scene::new(
+        "one",
+        vec![Brick {
             level: 2,
             ..Brick::new(Role::Interest, 0.0, 0.0)
         }],
-    };
+    );
     let snap = settled_snapshot(&scene);
     let set = render(&ctx, &snap, 128);
     let top = set.get("top").unwrap();
@@ -364,14 +365,22 @@ fn lighting_casts_shadows_on_the_table() {
     );
 }
 
-/// A snapshot of hand-placed bricks (no physics): `(x, y, z)` centres in metres.
+/// The paper's effective workspace.
+fn paper_workspace() -> Rect {
+    Scene::new("t", Vec::new()).effective_workspace().unwrap()
+}
+
+/// A snapshot of hand-placed bricks (no physics, no robot) on a table the size of the
+/// effective workspace, whose edges the top camera sees: `(x, y, z)` centres in metres.
 fn placed(centres: &[(f32, f32, f32)]) -> Snapshot {
-    let ws = Workspace::default();
+    let ws = paper_workspace();
+    let rect = [
+        [ws.x_m[0] as f32, ws.x_m[1] as f32],
+        [ws.y_m[0] as f32, ws.y_m[1] as f32],
+    ];
     Snapshot {
-        workspace: [
-            [ws.x_m[0] as f32, ws.x_m[1] as f32],
-            [ws.y_m[0] as f32, ws.y_m[1] as f32],
-        ],
+        workspace: rect,
+        table: rect,
         brick_size_m: BrickSpec::default().size_m.map(|s| s as f32),
         bricks: centres
             .iter()
@@ -384,13 +393,14 @@ fn placed(centres: &[(f32, f32, f32)]) -> Snapshot {
                 world_from_brick: glam::Quat::IDENTITY,
             })
             .collect(),
+        robot: None,
     }
 }
 
 #[test]
 fn shadows_stay_on_the_table_and_bricks_below_it_cast_none() {
     let Some(ctx) = gpu() else { return };
-    let ws = Workspace::default();
+    let ws = paper_workspace();
     let (x_min, y_mid) = (ws.x_m[0] as f32, 0.5 * (ws.y_m[0] + ws.y_m[1]) as f32);
     let h = BrickSpec::default().size_m[2] as f32;
     let l = Lighting::default().to_light_in_world.normalize();
@@ -409,15 +419,13 @@ fn shadows_stay_on_the_table_and_bricks_below_it_cast_none() {
     let [edge, below, empty] = [&edge, &below, &empty].map(|s| render(&ctx, s, 128));
     let top = |set: &ViewSet| set.get("top").unwrap().clone();
     let (edge, below, empty) = (top(&edge), top(&below), top(&empty));
-    // Past the edge, where the shadow would fall: still background, in ID and colour.
-    let past = edge
-        .camera
-        .project(Vec3::new(
-            x_min - 0.5 * 2.0 * h * l.x / l.z,
-            y_mid - 2.0 * h * l.y / l.z,
-            0.0,
-        ))
-        .unwrap();
+    // Past the edge, where the shadow would fall: still background, in ID and colour. The
+    // probe is where the light would throw the stack's outer bottom corner raised to 1.5
+    // bricks: beside the bricks' own image (seen from the top camera's place, their tops
+    // lean outwards).
+    let corner = Vec3::new(x_min + 0.0005, y_mid - 0.016, 1.5 * h);
+    let probe = corner.truncate() - l.truncate() * (corner.z / l.z);
+    let past = edge.camera.project(probe.extend(0.0)).unwrap();
     let (px, py) = (past.x as u32, past.y as u32);
     let i = (py * 128 + px) as usize;
     assert_eq!(edge.id_at(px, py), 0, "no table past the edge");
@@ -438,7 +446,8 @@ fn shadows_stay_on_the_table_and_bricks_below_it_cast_none() {
             );
         }
     }
-    assert!(table_px > 128 * 128 / 2);
+    // The workspace-sized table: about a third of the view.
+    assert!(table_px > 128 * 128 / 4, "{table_px}");
 }
 
 #[test]
@@ -453,7 +462,7 @@ fn a_top_only_renderer_encodes_the_top_view_and_refuses_four_view_sets() {
     );
     // Wrong sizes are named by camera.
     let mut four = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
-    let mut cameras = four.cameras(&Workspace::default());
+    let mut cameras = four.cameras(&paper_workspace());
     cameras[2].width_px = 64;
     let err = four
         .render_with_cameras(&ctx, &snap, &cameras)
@@ -495,15 +504,21 @@ fn render_command_writes_every_file_and_refuses_to_overwrite() {
     let depth = image::open(dir.path().join("out/top-depth.png"))
         .unwrap()
         .into_luma16();
-    let centre_mm = depth.get_pixel(32, 32)[0];
-    assert!(
-        (400..700).contains(&centre_mm),
-        "depth at the centre {centre_mm} mm"
-    );
     let cams: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join("out/cameras.json")).unwrap(),
     )
     .unwrap();
+    // Straight down from the top camera at the image's centre: the table, the camera's
+    // height away.
+    let height_mm = cams["cameras"][0]["world_from_camera"][2][3]
+        .as_f64()
+        .unwrap()
+        * 1e3;
+    let centre_mm = depth.get_pixel(32, 32)[0] as f64;
+    assert!(
+        (centre_mm - height_mm).abs() < 3.0,
+        "depth at the centre {centre_mm} mm, camera {height_mm} mm up"
+    );
     assert_eq!(cams["cameras"].as_array().unwrap().len(), 4);
     assert_eq!(cams["cameras"][0]["k"][0][2], 32.0);
 

@@ -3,15 +3,12 @@
 use glam::Vec2;
 use isolate::physics::{PhysicsConfig, Push, World};
 use isolate::scene::generate::{paper_config, PAPER_SEED};
-use isolate::scene::{Brick, BrickSpec, Role, Scene, Workspace};
+use isolate::scene::{Brick, Role, Scene};
 
+/// A scene in the paper's setup: the robot at (0, -0.398), the effective workspace about
+/// x +-0.228, y +-0.092 m.
 fn scene(bricks: Vec<Brick>) -> Scene {
-    Scene {
-        name: "t".into(),
-        workspace: Workspace::default(),
-        brick: BrickSpec::default(),
-        bricks,
-    }
+    Scene::new("t", bricks)
 }
 
 fn at(role: Role, x: f64, y: f64, level: u32) -> Brick {
@@ -82,12 +79,14 @@ fn a_dropped_brick_does_not_tunnel_through_the_table() {
 #[test]
 fn a_fast_pusher_does_not_tunnel_through_a_brick() {
     let s = scene(vec![
-        at(Role::Interest, 0.0, 0.1, 0),
+        at(Role::Interest, 0.0, 0.07, 0),
         at(Role::Noise, 0.0, 0.0, 0),
     ]);
     let mut w = settled(&s);
-    let push = Push::new(Vec2::new(-0.2, 0.0), Vec2::new(0.2, 0.0)).with_speed(1.0);
-    let out = w.execute(&push).unwrap();
+    // At 1 m/s, faster than the arm's joints allow a push (the benchmark sweep does not
+    // slow for them): the fingers move 8 mm a step, a quarter of the brick.
+    let push = Push::new(Vec2::new(-0.2, 0.0), Vec2::new(0.21, 0.0)).with_speed(1.0);
+    let out = w.sweep(&push).unwrap();
     assert_eq!(out.touched, vec![1]);
     assert_eq!(
         out.left.iter().map(|l| l.brick).collect::<Vec<_>>(),
@@ -116,7 +115,7 @@ fn overlapping_placements_are_resolved_by_settling() {
 
 /// A row of noise bricks on y = 0, two bricks 0.05 m beside it, the interest out of the way.
 fn row_scene() -> Scene {
-    let mut bricks = vec![at(Role::Interest, 0.0, 0.11, 0)];
+    let mut bricks = vec![at(Role::Interest, -0.15, 0.06, 0)];
     for x in [-0.08, -0.02, 0.04, 0.1] {
         bricks.push(at(Role::Noise, x, 0.0, 0));
     }
@@ -129,28 +128,29 @@ fn row_scene() -> Scene {
 fn a_sweep_removes_exactly_the_bricks_in_its_corridor() {
     let mut w = settled(&row_scene());
     let out = w
-        .execute(&Push::new(Vec2::new(-0.2, 0.0), Vec2::new(0.2, 0.0)))
+        .execute(&Push::new(Vec2::new(-0.12, 0.0), Vec2::new(0.21, 0.0)))
         .unwrap();
     let mut left: Vec<usize> = out.left.iter().map(|l| l.brick).collect();
     left.sort_unstable();
     assert_eq!(left, vec![1, 2, 3, 4], "{out:?}");
     assert!(w.is_in_scene(0) && w.is_in_scene(5) && w.is_in_scene(6));
-    // The pusher met the first brick of the row itself; it never reached those beside.
+    // The gripper met the first brick of the row itself; it never reached those beside.
     assert!(out.touched.contains(&1), "{out:?}");
     assert!(out.touched.iter().all(|i| (1..=4).contains(i)), "{out:?}");
-    assert!(out.sim_time_s > 0.4 / 0.05, "{out:?}");
+    assert!(out.gripper_touched(Role::Noise), "{out:?}");
+    assert!(out.sim_time_s > 0.33 / 0.05, "{out:?}");
 }
 
 #[test]
 fn a_brick_beside_the_corridor_is_not_touched_and_stays_put() {
     let s = scene(vec![
-        at(Role::Interest, 0.0, 0.11, 0),
+        at(Role::Interest, -0.15, 0.06, 0),
         at(Role::Noise, 0.0, 0.05, 0),
     ]);
     let mut w = settled(&s);
     let before = w.snapshot().brick(1).copied().unwrap();
     let out = w
-        .execute(&Push::new(Vec2::new(-0.2, 0.0), Vec2::new(0.2, 0.0)))
+        .execute(&Push::new(Vec2::new(-0.12, 0.0), Vec2::new(0.2, 0.0)))
         .unwrap();
     assert!(out.touched.is_empty() && out.left.is_empty(), "{out:?}");
     let after = w.snapshot().brick(1).copied().unwrap();
@@ -160,12 +160,12 @@ fn a_brick_beside_the_corridor_is_not_touched_and_stays_put() {
 #[test]
 fn pushing_a_stack_of_two_moves_both() {
     let s = scene(vec![
-        at(Role::Interest, 0.0, 0.11, 0),
+        at(Role::Interest, -0.15, 0.06, 0),
         at(Role::Noise, 0.0, 0.0, 0),
         at(Role::Noise, 0.0, 0.0, 1),
     ]);
     let mut w = settled(&s);
-    // Stop short of the edge so both stay on the table to be measured.
+    // Stop short of the border so both stay in the workspace to be measured.
     let out = w
         .execute(&Push::new(Vec2::new(-0.12, 0.0), Vec2::new(0.05, 0.0)))
         .unwrap();
@@ -237,7 +237,7 @@ fn a_raised_push_takes_the_top_brick_and_leaves_the_bottom_one() {
         at(Role::Noise, 0.0, 0.0, 1),
     ]);
     let mut w = settled(&s);
-    let push = Push::new(Vec2::new(-0.2, 0.0), Vec2::new(0.2, 0.0)).at_height(0.019 + 0.003);
+    let push = Push::new(Vec2::new(-0.12, 0.0), Vec2::new(0.215, 0.0)).at_height(0.019 + 0.003);
     let out = w.execute(&push).unwrap();
     assert_eq!(
         out.left.iter().map(|l| l.brick).collect::<Vec<_>>(),

@@ -3,17 +3,12 @@
 use isolate::physics::{PhysicsConfig, World};
 use isolate::quality::score;
 use isolate::render::{Lighting, Renderer};
-use isolate::scene::{Brick, BrickSpec, Role, Scene, Workspace};
+use isolate::scene::{Brick, Role, Scene};
 
 use crate::gpu::gpu;
 
 fn scene(bricks: Vec<Brick>) -> Scene {
-    Scene {
-        name: "q".into(),
-        workspace: Workspace::default(),
-        brick: BrickSpec::default(),
-        bricks,
-    }
+    Scene::new("q", bricks)
 }
 
 fn quality_of(s: &Scene) -> isolate::quality::Quality {
@@ -67,8 +62,8 @@ fn a_wall_hides_the_brick_from_the_camera_behind_it_only() {
     if gpu().is_none() {
         return;
     }
-    // A wall of 3 x 3 bricks between the object of interest and eval-1 (azimuth 30 deg).
-    let az = 30f64.to_radians();
+    // A wall of 3 x 3 bricks between the object of interest and eval-1.
+    let az = (isolate::render::camera::EVAL_AZIMUTHS_DEG[0] as f64).to_radians();
     let (dir, side) = ((az.cos(), az.sin()), (-az.sin(), az.cos()));
     let mut bricks = vec![Brick::new(Role::Interest, 0.0, 0.0)];
     for k in [-1.0, 0.0, 1.0] {

@@ -62,8 +62,8 @@ bad_file!(
     SceneProblem::InterestCount { count: 2, .. },
     "bricks[1]"
 );
-bad_file!(outside_workspace, "outside.json",
-    SceneProblem::OutsideWorkspace { key, .. } if key == "bricks[1]", "`bricks[1]`");
+bad_file!(off_the_table, "outside.json",
+    SceneProblem::OutsideTable { key, .. } if key == "bricks[1]", "`bricks[1]`");
 bad_file!(
     non_finite,
     "non-finite.json",

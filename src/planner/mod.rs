@@ -1,12 +1,18 @@
-//! Push planners. A planner sees only [`Perception`] (what the top camera showed, segmented)
-//! and the workspace it holds: no type in this module can reach the physics world, so a
-//! planner cannot read true poses by mistake.
+//! Push planners. A planner sees only [`Perception`] (what the top camera showed, segmented,
+//! the effective workspace, and the robot's own kinematic model): no type in this module can
+//! reach the physics world, so a planner cannot read true poses by mistake.
+//!
+//! The paper's rule plans as the paper does, border to border, and the arm cuts what it
+//! cannot reach; the naive and lookahead planners consider only pushes the arm can carry out
+//! whole ([`executable`]).
 
 pub mod lookahead;
 
 use glam::Vec2;
 
 use crate::physics::Push;
+use crate::robot::motion::PushSettings;
+use crate::robot::{Youbot, FINGER_SIZE_M, FINGER_Y_M};
 use crate::vision::{Perception, Region};
 
 /// Which planner.
@@ -74,11 +80,12 @@ pub struct PlannerConfig {
     /// The paper's alignment band: a region whose centroid y is within this of the object
     /// of interest's y is pushed along y ("within -+ 0.05 units"), metres.
     pub y_band_m: f32,
-    /// How far past the border a push ends, so that what it pushes falls off, metres.
-    pub overshoot_m: f32,
-    /// Pusher width (across the push) and length (along it), metres.
+    /// How far past a border the naive and lookahead planners carry a brick's centre,
+    /// metres (it is out of the scene once its centre is past).
+    pub past_border_m: f32,
+    /// Pusher width across the push: the closed fingers, metres.
     pub pusher_width_m: f32,
-    /// Pusher length along the push, metres.
+    /// Pusher length along the push: a finger's width, metres.
     pub pusher_length_m: f32,
     /// Brick width, metres.
     pub brick_m: f32,
@@ -89,12 +96,27 @@ impl Default for PlannerConfig {
         Self {
             push_speed_m_per_s: crate::physics::DEFAULT_PUSH_SPEED_M_PER_S,
             y_band_m: 0.05,
-            overshoot_m: 0.045,
-            pusher_width_m: 0.05,
-            pusher_length_m: 0.02,
+            past_border_m: 0.01,
+            pusher_width_m: (2.0 * FINGER_Y_M + FINGER_SIZE_M[1]) as f32,
+            pusher_length_m: FINGER_SIZE_M[0] as f32,
             brick_m: 0.032,
         }
     }
+}
+
+/// Whether the arm can carry out `push` whole: every point of its line within the reach
+/// at its height, the gripper able to come down onto its start and go up from its end.
+pub fn executable(robot: &Youbot, push: &Push) -> bool {
+    robot
+        .plan_push(
+            robot.home_pose(),
+            push.start_in_world.as_dvec2(),
+            push.end_in_world.as_dvec2(),
+            push.height_m as f64,
+            push.speed_m_per_s as f64,
+            &PushSettings::default(),
+        )
+        .is_ok_and(|m| !m.cut_by_reach)
 }
 
 /// A push with what it was planned for.
@@ -108,11 +130,12 @@ pub struct PlannedPush {
     pub reason: String,
 }
 
-/// A push planner. `plan` returns `None` when it sees the workspace clear of noise.
+/// A push planner. `plan` returns `None` when it sees the workspace clear of noise (or, with
+/// noise in sight, when it has no push it will risk: the episode then stops, given up).
 pub trait Planner: Send {
     /// Which planner this is.
     fn kind(&self) -> PlannerKind;
-    /// The next push, or `None` when perception shows no noise.
+    /// The next push, or `None` when perception shows no noise or the planner gives up.
     fn plan(&mut self, perception: &Perception) -> Option<PlannedPush>;
 }
 
@@ -155,9 +178,8 @@ impl PaperPlanner {
 /// noise object centroid along the y axis with the initial coordinate at y_border-min and
 /// final coordinate at y_border-max"; otherwise the same along x. We read "parallel to the
 /// noise object centroid" as: the sweep line passes through the centroid (x = x_region for
-/// a y push). The pusher starts just outside the border minimum (its front face on the
-/// border) and ends `overshoot_m` past the maximum, so that what it pushes falls off: the
-/// paper's figures show the pushed bricks leaving the table.
+/// a y push). It runs from border to border of the effective workspace, as the paper says;
+/// the arm cuts it to its reachable part.
 pub fn paper_rule(
     config: &PlannerConfig,
     perception: &Perception,
@@ -165,17 +187,16 @@ pub fn paper_rule(
     interest: Vec2,
 ) -> PlannedPush {
     let ws = perception.workspace;
-    let back = 0.5 * config.pusher_length_m;
     let (start, end, reason) = if (target.y - interest.y).abs() <= config.y_band_m {
         (
-            Vec2::new(target.x, ws.y_m[0] as f32 - back),
-            Vec2::new(target.x, ws.y_m[1] as f32 + config.overshoot_m),
+            Vec2::new(target.x, ws.y_m[0] as f32),
+            Vec2::new(target.x, ws.y_m[1] as f32),
             "outermost region level with the object of interest: sweep along y".to_string(),
         )
     } else {
         (
-            Vec2::new(ws.x_m[0] as f32 - back, target.y),
-            Vec2::new(ws.x_m[1] as f32 + config.overshoot_m, target.y),
+            Vec2::new(ws.x_m[0] as f32, target.y),
+            Vec2::new(ws.x_m[1] as f32, target.y),
             "outermost region off the object of interest's row: sweep along x".to_string(),
         )
     };
@@ -237,25 +258,43 @@ pub fn nearest_border(perception: &Perception, p: Vec2) -> (f32, Vec2) {
         .unwrap_or((0.0, Vec2::X))
 }
 
-/// A push that starts just behind `target` (seen from `dir`) and carries it past the
-/// border in direction `dir`.
-pub fn push_out(config: &PlannerConfig, perception: &Perception, target: Vec2, dir: Vec2) -> Push {
+/// How far behind a brick's centre a push starts: half its diagonal, half the pusher and
+/// 6 mm of air.
+pub fn behind_m(config: &PlannerConfig) -> f32 {
+    0.5 * config.brick_m * std::f32::consts::SQRT_2 + 0.5 * config.pusher_length_m + 0.006
+}
+
+/// How far along `dir` from `target` the effective workspace's border is.
+pub fn to_border_m(perception: &Perception, target: Vec2, dir: Vec2) -> f32 {
     let ws = perception.workspace;
-    let behind =
-        0.5 * config.brick_m * std::f32::consts::SQRT_2 + 0.5 * config.pusher_length_m + 0.006;
-    let start = target - dir * behind;
-    // Travel until the target's centre is past the border by overshoot.
-    let to_border = if dir.x > 0.5 {
-        ws.x_m[1] as f32 - target.x
-    } else if dir.x < -0.5 {
-        target.x - ws.x_m[0] as f32
-    } else if dir.y > 0.5 {
-        ws.y_m[1] as f32 - target.y
+    let mut t_exit = f32::INFINITY;
+    for (lo, hi, p, d) in [
+        (ws.x_m[0] as f32, ws.x_m[1] as f32, target.x, dir.x),
+        (ws.y_m[0] as f32, ws.y_m[1] as f32, target.y, dir.y),
+    ] {
+        if d > 1e-6 {
+            t_exit = t_exit.min((hi - p) / d);
+        } else if d < -1e-6 {
+            t_exit = t_exit.min((lo - p) / d);
+        }
+    }
+    if t_exit.is_finite() {
+        t_exit.max(0.0)
     } else {
-        target.y - ws.y_m[0] as f32
-    };
-    // The pusher's centre ends `overshoot_m` past the border: what it carries falls off.
-    let end = target + dir * (to_border.max(0.0) + config.overshoot_m);
+        0.0
+    }
+}
+
+/// A push that starts just behind `target` (seen from `dir`) and carries it along `dir`
+/// until its centre is [`PlannerConfig::past_border_m`] past the border.
+pub fn push_out(config: &PlannerConfig, perception: &Perception, target: Vec2, dir: Vec2) -> Push {
+    let start = target - dir * behind_m(config);
+    // The brick's centre runs half the pusher and half a brick ahead of the pusher's.
+    let ahead = 0.5 * config.pusher_length_m + 0.5 * config.brick_m;
+    let travel = to_border_m(perception, target, dir) + config.past_border_m - ahead;
+    // The end at least 1 cm past the start: for a brick already near its border the
+    // gripper stops short of the brick's centre, its front face carrying it over.
+    let end = target + dir * travel.max(0.01 - behind_m(config));
     Push::new(start, end).with_speed(config.push_speed_m_per_s)
 }
 
@@ -265,17 +304,47 @@ impl Planner for NaivePlanner {
     }
 
     fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
-        // The single noise brick nearest an edge (per-brick estimates, so one object at a time).
-        let (target, (_, dir)) = perception
+        // One object at a time: the noise brick estimate nearest a border it can be pushed
+        // straight over (per-brick estimates, borders by distance).
+        let ws = perception.workspace;
+        let mut options: Vec<(f32, Vec2, Vec2)> = perception
             .noise
             .iter()
             .flat_map(|r| r.bricks.iter().map(|b| Vec2::from(b.centroid_m)))
-            .map(|c| (c, nearest_border(perception, c)))
-            .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))?;
+            .flat_map(|p| {
+                [
+                    (p.x - ws.x_m[0] as f32, Vec2::NEG_X),
+                    (ws.x_m[1] as f32 - p.x, Vec2::X),
+                    (p.y - ws.y_m[0] as f32, Vec2::NEG_Y),
+                    (ws.y_m[1] as f32 - p.y, Vec2::Y),
+                ]
+                .map(|(d, dir)| (d, p, dir))
+            })
+            .collect();
+        options.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (target, dir, reason) = options
+            .iter()
+            .find(|(_, p, dir)| {
+                executable(
+                    &perception.robot,
+                    &push_out(&self.config, perception, *p, *dir),
+                )
+            })
+            .map(|&(_, p, dir)| (p, dir, "noise brick nearest a border, straight out over it"))
+            .or_else(|| {
+                // None the arm can carry out whole: the nearest, cut to the reach.
+                options.first().map(|&(_, p, dir)| {
+                    (
+                        p,
+                        dir,
+                        "noise brick nearest a border, straight out (beyond the reach)",
+                    )
+                })
+            })?;
         Some(PlannedPush {
             push: push_out(&self.config, perception, target, dir),
             target_m: target.to_array(),
-            reason: "noise brick nearest an edge, straight out over it".to_string(),
+            reason: reason.to_string(),
         })
     }
 }
@@ -283,8 +352,12 @@ impl Planner for NaivePlanner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Workspace;
+    use crate::scene::{Rect, Scene};
     use crate::vision::{BrickEstimate, Label};
+
+    pub(crate) fn paper_workspace() -> Rect {
+        Scene::new("t", Vec::new()).effective_workspace().unwrap()
+    }
 
     pub(crate) fn region(label: Label, x: f32, y: f32, bricks: usize) -> Region {
         Region {
@@ -315,7 +388,8 @@ mod tests {
                 .iter()
                 .map(|&(x, y)| region(Label::Noise, x, y, 1))
                 .collect(),
-            workspace: Workspace::default(),
+            workspace: paper_workspace(),
+            robot: Youbot::new(crate::robot::Placement::PAPER),
             brick_area_px: 150.0,
         }
     }
@@ -341,29 +415,34 @@ mod tests {
         assert_eq!(axis(&plan), 'y');
         assert_eq!(plan.target_m, [0.09, 0.02]);
         assert_eq!(plan.push.start_in_world.x, 0.09);
-        assert!(plan.push.start_in_world.y < -0.15 && plan.push.end_in_world.y > 0.15);
+        // Border to border of the effective workspace.
+        let ws = paper_workspace();
+        assert_eq!(plan.push.start_in_world.y, ws.y_m[0] as f32);
+        assert_eq!(plan.push.end_in_world.y, ws.y_m[1] as f32);
     }
 
     /// Fig. 1 (b): the cluster's centroid is far from the centre in y: an x push.
     #[test]
     fn fig1b_cluster_far_in_y_pushes_along_x() {
-        let p = perception((0.0, 0.0), &[(0.02, 0.1)]);
+        let p = perception((0.0, 0.0), &[(0.02, 0.07)]);
         let plan = PaperPlanner::new(PlannerConfig::default())
             .plan(&p)
             .unwrap();
         assert_eq!(axis(&plan), 'x');
-        assert_eq!(plan.push.start_in_world.y, 0.1);
-        assert!(plan.push.start_in_world.x < -0.15 && plan.push.end_in_world.x > 0.15);
+        assert_eq!(plan.push.start_in_world.y, 0.07);
+        let ws = paper_workspace();
+        assert_eq!(plan.push.start_in_world.x, ws.x_m[0] as f32);
+        assert_eq!(plan.push.end_in_world.x, ws.x_m[1] as f32);
     }
 
     /// Fig. 1 (c): the outermost object is the target, and it is off the interest's row.
     #[test]
     fn fig1c_outermost_object_is_targeted_with_an_x_push() {
-        let p = perception((0.0, 0.0), &[(0.03, 0.04), (-0.05, -0.12), (0.06, 0.0)]);
+        let p = perception((0.0, 0.0), &[(0.03, 0.04), (-0.15, -0.07), (0.06, 0.0)]);
         let plan = PaperPlanner::new(PlannerConfig::default())
             .plan(&p)
             .unwrap();
-        assert_eq!(plan.target_m, [-0.05, -0.12]);
+        assert_eq!(plan.target_m, [-0.15, -0.07]);
         assert_eq!(axis(&plan), 'x');
     }
 
@@ -406,20 +485,38 @@ mod tests {
 
     #[test]
     fn naive_pushes_the_brick_nearest_an_edge_straight_out() {
-        let p = perception((0.0, 0.0), &[(0.05, 0.0), (0.0, -0.13)]);
+        let p = perception((0.0, 0.0), &[(0.05, 0.0), (0.0, -0.05)]);
         let plan = NaivePlanner::new(PlannerConfig::default())
             .plan(&p)
             .unwrap();
-        assert_eq!(plan.target_m, [0.0, -0.13]);
+        assert_eq!(plan.target_m, [0.0, -0.05]);
         let d = plan.push.end_in_world - plan.push.start_in_world;
         assert!(d.y < 0.0 && d.x.abs() < 1e-6, "out over the -y border");
         assert!(
-            plan.push.start_in_world.y > -0.13,
+            plan.push.start_in_world.y > -0.05,
             "starts behind the brick"
         );
+        // The pusher's centre ends 16 mm short of the border: the brick's centre, half a
+        // finger and half a brick ahead of it, 10 mm past.
+        let ws = paper_workspace();
         assert!(
-            plan.push.end_in_world.y < -0.15 - 0.016,
-            "carries it past the border"
+            (plan.push.end_in_world.y - (ws.y_m[0] as f32 + 0.016)).abs() < 1e-5,
+            "{plan:?} {ws:?}"
         );
+        assert!(executable(&p.robot, &plan.push));
+    }
+
+    #[test]
+    fn naive_skips_a_brick_the_arm_cannot_push_out_whole() {
+        // Off to the side in the far half: within reach, but no straight push out over any
+        // border stays within it, so the naive planner takes the other brick, though it is
+        // farther from its border.
+        let p = perception((-0.1, 0.0), &[(0.16, 0.03), (0.0, -0.02)]);
+        assert!(p.robot.reachable([0.16, 0.03], 0.002));
+        let plan = NaivePlanner::new(PlannerConfig::default())
+            .plan(&p)
+            .unwrap();
+        assert_eq!(plan.target_m, [0.0, -0.02], "{plan:?}");
+        assert!(executable(&p.robot, &plan.push), "{plan:?}");
     }
 }

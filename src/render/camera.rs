@@ -7,7 +7,7 @@
 
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 
-use crate::scene::Workspace;
+use crate::scene::Rect;
 
 /// The planning camera's name.
 pub const TOP: &str = "top";
@@ -138,35 +138,59 @@ impl Camera {
 
 /// Vertical field of view of the top camera, degrees.
 pub const TOP_FOV_Y_DEG: f32 = 35.0;
-/// The top camera sees the workspace plus this share of its size around it.
-pub const TOP_MARGIN: f32 = 0.15;
+/// The top camera sees the effective workspace with this much table beside and beyond it,
+/// metres.
+pub const TOP_MARGIN_M: f32 = 0.02;
+/// ... and this much on its near side, towards the robot: the table's near edge meets the
+/// base about 14 mm past the workspace's, and the base stays out of view.
+pub const TOP_NEAR_MARGIN_M: f32 = 0.01;
 /// Elevation of the evaluation cameras above the table plane, degrees.
 pub const EVAL_ELEVATION_DEG: f32 = 40.0;
-/// Azimuths of the evaluation cameras, degrees from +x towards +y (120 apart; the robot
-/// is at -y, so none looks from exactly behind it).
-pub const EVAL_AZIMUTHS_DEG: [f32; 3] = [30.0, 150.0, 270.0];
-/// Distance of the evaluation cameras from the workspace centre, metres.
+/// Azimuths of the evaluation cameras, degrees from +x towards +y: 120 apart, none from
+/// the robot's side (-y, 270), where the base and the arm would stand between the camera
+/// and the workspace.
+pub const EVAL_AZIMUTHS_DEG: [f32; 3] = [330.0, 90.0, 210.0];
+/// Distance of the evaluation cameras from the workspace centre, metres, for the paper's
+/// workspace (scaled with the workspace's larger side).
 pub const EVAL_DISTANCE_M: f32 = 0.6;
+/// The larger side of the paper's effective workspace the evaluation distance is for,
+/// metres (about 0.46 m).
+pub const EVAL_REFERENCE_SIDE_M: f32 = 0.45;
 /// Vertical field of view of the evaluation cameras, degrees.
 pub const EVAL_FOV_Y_DEG: f32 = 34.0;
 
-/// The four cameras for a workspace at `size_px` x `size_px`.
-pub fn rig(workspace: &Workspace, size_px: u32) -> Vec<Camera> {
+/// Where the top camera's square view lies on the table plane: `(centre, half side)`. The
+/// view covers the effective workspace with [`TOP_MARGIN_M`] beside it and
+/// [`TOP_NEAR_MARGIN_M`] in front; the workspace is wider than deep, so the square reaches
+/// past its far border (away from the robot, whose base stays out of view) by the
+/// difference.
+pub fn top_view_on_table(workspace: &Rect) -> (glam::Vec2, f32) {
     let [cx, cy] = workspace.centre_m().map(|v| v as f32);
     let [w, d] = workspace.size_m().map(|v| v as f32);
-    let centre = Vec3::new(cx, cy, 0.0);
-    let half_view_m = 0.5 * w.max(d) * (1.0 + TOP_MARGIN);
+    let half = 0.5 * w.max(d) + TOP_MARGIN_M;
+    let y0 = workspace.y_m[0] as f32 - TOP_NEAR_MARGIN_M;
+    let centre_y = if w >= d { y0 + half } else { cy };
+    (glam::Vec2::new(cx, centre_y), half)
+}
+
+/// The four cameras for an effective workspace at `size_px` x `size_px`.
+pub fn rig(workspace: &Rect, size_px: u32) -> Vec<Camera> {
+    let [cx, cy] = workspace.centre_m().map(|v| v as f32);
+    let [w, d] = workspace.size_m().map(|v| v as f32);
+    let (view_centre, half_view_m) = top_view_on_table(workspace);
     let height_m = half_view_m / (0.5 * TOP_FOV_Y_DEG.to_radians()).tan();
+    let above = view_centre.extend(0.0);
     // Looking down with image up = world +y: the camera's y (image down) is world -y.
     let mut cams = vec![Camera::look_at(
         TOP,
         size_px,
         TOP_FOV_Y_DEG,
-        centre + Vec3::Z * height_m,
-        centre,
+        above + Vec3::Z * height_m,
+        above,
         Vec3::Y,
     )];
-    let scale = w.max(d) / 0.3;
+    let centre = Vec3::new(cx, cy, 0.0);
+    let scale = w.max(d) / EVAL_REFERENCE_SIDE_M;
     for (i, az) in EVAL_AZIMUTHS_DEG.iter().enumerate() {
         let (az, el) = (az.to_radians(), EVAL_ELEVATION_DEG.to_radians());
         let dir = Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
@@ -186,22 +210,42 @@ pub fn rig(workspace: &Workspace, size_px: u32) -> Vec<Camera> {
 mod tests {
     use super::*;
 
+    fn paper_workspace() -> Rect {
+        crate::scene::Scene::new("t", Vec::new())
+            .effective_workspace()
+            .unwrap()
+    }
+
     #[test]
-    fn top_camera_sees_the_workspace_with_a_margin() {
-        let cams = rig(&Workspace::default(), 128);
+    fn top_camera_sees_the_workspace_with_a_margin_from_its_near_edge() {
+        let ws = paper_workspace();
+        let cams = rig(&ws, 128);
         let top = &cams[0];
-        let c = top.project(Vec3::ZERO).unwrap();
-        assert!((c - Vec2::splat(64.0)).length() < 1e-3);
-        // +x is right, +y is up in the image.
-        let px = top.project(Vec3::new(0.15, 0.0, 0.0)).unwrap();
-        let py = top.project(Vec3::new(0.0, 0.15, 0.0)).unwrap();
-        assert!(px.x > 64.0 + 50.0 && px.x < 128.0 - 3.0, "{px}");
-        assert!(py.y < 64.0 - 50.0 && py.y > 3.0, "{py}");
+        // +x is right, +y is up in the image; every corner inside, the near edge 1 cm from
+        // the image's bottom and the sides 2 cm from its sides.
+        let px_per_m = 128.0 / (2.0 * top_view_on_table(&ws).1);
+        for (x, y) in [(ws.x_m[0], ws.y_m[0]), (ws.x_m[1], ws.y_m[1])] {
+            let uv = top.project(Vec3::new(x as f32, y as f32, 0.0)).unwrap();
+            assert!(
+                uv.x > 0.0 && uv.x < 128.0 && uv.y > 0.0 && uv.y < 128.0,
+                "{uv}"
+            );
+        }
+        let near = top.project(Vec3::new(0.0, ws.y_m[0] as f32, 0.0)).unwrap();
+        assert!(
+            (128.0 - near.y - TOP_NEAR_MARGIN_M * px_per_m).abs() < 0.01,
+            "{near}"
+        );
+        let right = top.project(Vec3::new(ws.x_m[1] as f32, 0.0, 0.0)).unwrap();
+        assert!(
+            (128.0 - right.x - TOP_MARGIN_M * px_per_m).abs() < 0.01,
+            "{right}"
+        );
     }
 
     #[test]
     fn unprojection_inverts_projection() {
-        for cam in rig(&Workspace::default(), 200) {
+        for cam in rig(&paper_workspace(), 200) {
             let p = Vec3::new(0.03, -0.07, 0.019);
             let uv = cam.project(p).unwrap();
             let back = cam.unproject_to_plane(uv, 0.019).unwrap();
@@ -211,18 +255,19 @@ mod tests {
 
     #[test]
     fn eval_cameras_look_down_at_forty_degrees_from_three_sides() {
-        let cams = rig(&Workspace::default(), 128);
+        let cams = rig(&paper_workspace(), 128);
         for cam in &cams[1..] {
             let (_, d) = cam.ray(Vec2::splat(64.0));
             let elevation = (-d.z).asin().to_degrees();
             assert!((elevation - 40.0).abs() < 0.01, "{}", cam.name);
-            assert!(cam.project(Vec3::new(0.15, 0.15, 0.0)).is_some());
+            // None looks from the robot's side.
+            assert!(cam.eye_in_world().y > -0.3, "{}", cam.name);
         }
     }
 
     #[test]
     fn clip_matrix_agrees_with_k() {
-        for cam in rig(&Workspace::default(), 96) {
+        for cam in rig(&paper_workspace(), 96) {
             let p = Vec3::new(-0.05, 0.08, 0.01);
             let clip = cam.clip_from_world() * p.extend(1.0);
             let ndc = clip.truncate() / clip.w;

@@ -1,6 +1,8 @@
 //! A frame's geometry, transformed into the world frame on the CPU.
 //!
-//! Every brick is drawn from one mesh ([`mesh::brick`]) and the table from the unit box.
+//! Every brick is drawn from one mesh ([`mesh::brick`]), the table from the unit box, and
+//! the robot's parts from the unit box and the unit cylinder (their collision shapes,
+//! [`crate::robot::Part::shape`]), between the table and the bricks in the buffers.
 //! Instead of instanced draws, each frame writes all vertices, already in the world frame,
 //! into one vertex buffer, and the renderer draws all bricks' bodies and all their studs
 //! with one draw call each. On lavapipe this measured the same as instancing (CPU time a
@@ -15,9 +17,13 @@ use bytemuck::{Pod, Zeroable};
 use glam::{Quat, Vec3};
 
 use super::mesh;
-use super::{Lighting, ID_FIRST_BRICK, ID_TABLE};
+use super::{Lighting, ID_FIRST_BRICK, ID_ROBOT_FIRST, ID_TABLE};
 use crate::gpu::GpuContext;
 use crate::physics::Snapshot;
+use crate::robot::{Shape, Youbot, PARTS};
+
+/// Sides of the robot's cylinders (arm links 0 and 1).
+const CYLINDER_SEGMENTS: usize = 12;
 
 /// Thickness of the drawn table, metres (its top is z = 0).
 pub const TABLE_THICKNESS_M: f32 = 0.02;
@@ -32,7 +38,8 @@ pub struct SceneVertex {
     pub n_in_world: [f32; 3],
     /// Linear RGB of the surface.
     pub colour: [f32; 3],
-    /// Instance ID: 1 the table, 2 + brick index a brick.
+    /// Instance ID: 1 the table, 2 + brick index a brick, [`ID_ROBOT_FIRST`] + part index a
+    /// part of the robot.
     pub instance_id: u32,
 }
 
@@ -53,13 +60,40 @@ pub struct Geometry {
     brick_indices: Vec<u32>,
     box_vertices: Vec<mesh::Vertex>,
     box_indices: Vec<u32>,
+    cylinder_vertices: Vec<mesh::Vertex>,
+    /// The robot's parts' indices, relative to the robot's first vertex, and its vertex
+    /// count.
+    robot_indices: Vec<u32>,
+    robot_vertex_count: usize,
+    /// Indices of the base (the robot's first part).
+    base_index_count: u32,
     capacity_bricks: usize,
     n_bricks: u32,
+    robot_drawn: bool,
     vertices: Vec<SceneVertex>,
-    /// World-frame vertices: the table, then each brick.
+    /// World-frame vertices: the table, the robot, then each brick.
     pub vertex_buffer: wgpu::Buffer,
-    /// Indices: table top, table sides, every brick's body, every brick's studs.
+    /// Indices: table top, table sides, the robot, every brick's body, every brick's studs.
     pub index_buffer: wgpu::Buffer,
+}
+
+/// The meshes of the robot's parts in [`PARTS`] order: their indices, offset to one vertex
+/// block, and the block's vertex count.
+fn robot_mesh(
+    box_mesh: (&[mesh::Vertex], &[u32]),
+    cylinder: (&[mesh::Vertex], &[u32]),
+) -> (Vec<u32>, usize) {
+    let mut indices = Vec::new();
+    let mut count = 0;
+    for part in PARTS {
+        let (v, i) = match part.shape().0 {
+            Shape::Box { .. } => box_mesh,
+            Shape::Cylinder { .. } => cylinder,
+        };
+        indices.extend(i.iter().map(|k| k + count as u32));
+        count += v.len();
+    }
+    (indices, count)
 }
 
 impl Geometry {
@@ -67,69 +101,87 @@ impl Geometry {
     pub fn new(device: &wgpu::Device, stud_segments: usize) -> Geometry {
         let (brick_vertices, brick_indices) = mesh::brick(stud_segments);
         let (box_vertices, box_indices) = mesh::unit_box();
-        let capacity_bricks = 64;
-        let (vertex_buffer, index_buffer) = Self::buffers(
-            device,
-            capacity_bricks,
-            box_vertices.len() + capacity_bricks * brick_vertices.len(),
-            &Self::index_list(
-                (&box_indices, box_vertices.len()),
-                (&brick_indices, brick_vertices.len()),
-                capacity_bricks,
-            ),
+        let (cylinder_vertices, cylinder_indices) = mesh::unit_cylinder(CYLINDER_SEGMENTS);
+        let (robot_indices, robot_vertex_count) = robot_mesh(
+            (&box_vertices, &box_indices),
+            (&cylinder_vertices, &cylinder_indices),
         );
-        Geometry {
+        debug_assert_eq!(PARTS[0], crate::robot::Part::Base);
+        let base_index_count = box_indices.len() as u32;
+        let mut g = Geometry {
             brick_vertices,
             brick_indices,
             box_vertices,
             box_indices,
-            capacity_bricks,
+            cylinder_vertices,
+            robot_indices,
+            robot_vertex_count,
+            base_index_count,
+            capacity_bricks: 0,
             n_bricks: 0,
+            robot_drawn: false,
             vertices: Vec::new(),
-            vertex_buffer,
-            index_buffer,
-        }
+            vertex_buffer: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("scene vertices (empty)"),
+                size: 4,
+                usage: wgpu::BufferUsages::VERTEX,
+                mapped_at_creation: false,
+            }),
+            index_buffer: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("scene indices (empty)"),
+                size: 4,
+                usage: wgpu::BufferUsages::INDEX,
+                mapped_at_creation: false,
+            }),
+        };
+        g.grow(device, 64);
+        g
     }
 
-    fn buffers(
-        device: &wgpu::Device,
-        capacity_bricks: usize,
-        n_vertices: usize,
-        indices: &[u32],
-    ) -> (wgpu::Buffer, wgpu::Buffer) {
+    /// Makes the buffers hold `capacity_bricks` bricks.
+    fn grow(&mut self, device: &wgpu::Device, capacity_bricks: usize) {
         use wgpu::util::DeviceExt;
-        let vertex_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        self.capacity_bricks = capacity_bricks;
+        let n_vertices = self.first_brick_vertex() + capacity_bricks * self.brick_vertices.len();
+        self.vertex_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(&format!("scene vertices ({capacity_bricks} bricks)")),
             size: (n_vertices * std::mem::size_of::<SceneVertex>()) as u64,
             usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        let indices = self.index_list();
+        self.index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(&format!("scene indices ({capacity_bricks} bricks)")),
-            contents: bytemuck::cast_slice(indices),
+            contents: bytemuck::cast_slice(&indices),
             usage: wgpu::BufferUsages::INDEX,
         });
-        (vertex_buffer, index_buffer)
     }
 
-    /// Table top, table sides, then the bodies of `capacity` bricks, then their studs.
-    /// `table` and `brick`: a mesh's indices and its vertex count.
-    fn index_list(table: (&[u32], usize), brick: (&[u32], usize), capacity: usize) -> Vec<u32> {
-        let (box_indices, box_vertex_count) = table;
-        let (brick_indices, brick_vertex_count) = brick;
+    fn first_brick_vertex(&self) -> usize {
+        self.box_vertices.len() + self.robot_vertex_count
+    }
+
+    /// Table top, table sides, the robot, then the bodies of every brick the buffers hold,
+    /// then their studs.
+    fn index_list(&self) -> Vec<u32> {
         let top = mesh::BOX_TOP_INDICES;
         let body = mesh::BRICK_BODY_INDICES;
-        let mut out = Vec::with_capacity(TABLE_INDICES as usize + capacity * brick_indices.len());
-        out.extend_from_slice(&box_indices[top.start as usize..top.end as usize]);
-        out.extend_from_slice(&box_indices[..top.start as usize]);
-        let base = |k: usize| (box_vertex_count + k * brick_vertex_count) as u32;
-        for k in 0..capacity {
+        let bi = &self.brick_indices;
+        let mut out = Vec::with_capacity(
+            TABLE_INDICES as usize + self.robot_indices.len() + self.capacity_bricks * bi.len(),
+        );
+        out.extend_from_slice(&self.box_indices[top.start as usize..top.end as usize]);
+        out.extend_from_slice(&self.box_indices[..top.start as usize]);
+        let robot_base = self.box_vertices.len() as u32;
+        out.extend(self.robot_indices.iter().map(|i| i + robot_base));
+        let base = |k: usize| (self.first_brick_vertex() + k * self.brick_vertices.len()) as u32;
+        for k in 0..self.capacity_bricks {
             let b = base(k);
-            out.extend(brick_indices[..body.end as usize].iter().map(|i| i + b));
+            out.extend(bi[..body.end as usize].iter().map(|i| i + b));
         }
-        for k in 0..capacity {
+        for k in 0..self.capacity_bricks {
             let b = base(k);
-            out.extend(brick_indices[body.end as usize..].iter().map(|i| i + b));
+            out.extend(bi[body.end as usize..].iter().map(|i| i + b));
         }
         out
     }
@@ -138,30 +190,20 @@ impl Geometry {
         (self.brick_indices.len() - mesh::BRICK_BODY_INDICES.end as usize) as u32
     }
 
-    /// Writes the table and the bricks of `snapshot` into the vertex buffer, growing the
-    /// buffers when the snapshot has more bricks than they hold.
+    /// Writes the table, the robot (when the snapshot has one) and the bricks of
+    /// `snapshot` into the vertex buffer, growing the buffers when the snapshot has more
+    /// bricks than they hold.
     pub fn write(&mut self, ctx: &GpuContext, snapshot: &Snapshot, lighting: &Lighting) {
         let n = snapshot.bricks.len();
         if n > self.capacity_bricks {
-            self.capacity_bricks = n.next_power_of_two();
-            let indices = Self::index_list(
-                (&self.box_indices, self.box_vertices.len()),
-                (&self.brick_indices, self.brick_vertices.len()),
-                self.capacity_bricks,
-            );
-            (self.vertex_buffer, self.index_buffer) = Self::buffers(
-                &ctx.device,
-                self.capacity_bricks,
-                self.box_vertices.len() + self.capacity_bricks * self.brick_vertices.len(),
-                &indices,
-            );
+            self.grow(&ctx.device, n.next_power_of_two());
         }
         self.n_bricks = n as u32;
-        let ws = snapshot.workspace;
-        let table_size_m = Vec3::new(ws[0][1] - ws[0][0], ws[1][1] - ws[1][0], TABLE_THICKNESS_M);
+        let t = snapshot.table;
+        let table_size_m = Vec3::new(t[0][1] - t[0][0], t[1][1] - t[1][0], TABLE_THICKNESS_M);
         let table_centre_in_world = Vec3::new(
-            0.5 * (ws[0][0] + ws[0][1]),
-            0.5 * (ws[1][0] + ws[1][1]),
+            0.5 * (t[0][0] + t[0][1]),
+            0.5 * (t[1][0] + t[1][1]),
             -0.5 * TABLE_THICKNESS_M,
         );
         self.vertices.clear();
@@ -174,6 +216,39 @@ impl Geometry {
             lighting.table_colour,
             ID_TABLE,
         );
+        self.robot_drawn = snapshot.robot.is_some();
+        match &snapshot.robot {
+            Some(state) => {
+                let poses = Youbot::new(state.placement).part_poses(&state.joints);
+                for (i, pose) in poses.iter().enumerate() {
+                    let (mesh, size) = match pose.shape {
+                        Shape::Box { half_m } => (&self.box_vertices, half_m.map(|h| 2.0 * h)),
+                        Shape::Cylinder {
+                            radius_m,
+                            half_length_m,
+                        } => (
+                            &self.cylinder_vertices,
+                            [2.0 * radius_m, 2.0 * radius_m, 2.0 * half_length_m],
+                        ),
+                    };
+                    let m = pose.world_from_shape;
+                    let rotation = glam::DQuat::from_mat3(&m.matrix3).normalize();
+                    push_transformed(
+                        &mut self.vertices,
+                        mesh,
+                        Vec3::from(size.map(|v| v as f32)),
+                        rotation.as_quat(),
+                        m.translation.as_vec3(),
+                        pose.part.colour(),
+                        ID_ROBOT_FIRST + i as u32,
+                    );
+                }
+            }
+            // Not drawn: the draw ranges skip these.
+            None => self
+                .vertices
+                .resize(self.first_brick_vertex(), SceneVertex::zeroed()),
+        }
         let brick_size_m = Vec3::from(snapshot.brick_size_m);
         for b in &snapshot.bricks {
             push_transformed(
@@ -200,19 +275,44 @@ impl Geometry {
         0..mesh::BOX_TOP_INDICES.end - mesh::BOX_TOP_INDICES.start
     }
 
-    /// The table's sides and every brick's body: one draw with the shadowed pipeline.
-    pub fn table_sides_and_bodies(&self) -> Range<u32> {
-        self.table_top().end..self.bodies().end
+    /// The robot's parts (empty when the last frame had no robot): drawn lit per vertex.
+    pub fn robot(&self) -> Range<u32> {
+        let start = TABLE_INDICES;
+        if self.robot_drawn {
+            start..start + self.robot_indices.len() as u32
+        } else {
+            start..start
+        }
     }
 
     /// Every brick's body.
-    pub fn bodies(&self) -> Range<u32> {
-        TABLE_INDICES..TABLE_INDICES + mesh::BRICK_BODY_INDICES.end * self.n_bricks
+    fn bodies(&self) -> Range<u32> {
+        let start = TABLE_INDICES + self.robot_indices.len() as u32;
+        start..start + mesh::BRICK_BODY_INDICES.end * self.n_bricks
+    }
+
+    /// What casts shadows: the robot (when drawn; its base only when `with_base`) and
+    /// every brick's body; empty when there is none of them.
+    pub fn casters(&self, with_base: bool) -> Range<u32> {
+        if !self.robot_drawn {
+            return self.bodies();
+        }
+        let start = if with_base {
+            self.robot().start
+        } else {
+            self.robot().start + self.base_index_count
+        };
+        start..self.bodies().end
+    }
+
+    /// What the shadowed pipeline draws: the table's sides and every brick's body.
+    pub fn shadowed(&self) -> [Range<u32>; 2] {
+        [self.table_top().end..TABLE_INDICES, self.bodies()]
     }
 
     /// Every brick's studs.
     pub fn studs(&self) -> Range<u32> {
-        let start = TABLE_INDICES + mesh::BRICK_BODY_INDICES.end * self.capacity_bricks as u32;
+        let start = self.robot().end + mesh::BRICK_BODY_INDICES.end * self.capacity_bricks as u32;
         start..start + self.stud_index_count() * self.n_bricks
     }
 }
@@ -246,21 +346,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_index_list_is_table_then_bodies_then_studs() {
-        let (bv, bi) = mesh::brick(4);
-        let (xv, xi) = mesh::unit_box();
-        let list = Geometry::index_list((&xi, xv.len()), (&bi, bv.len()), 3);
-        let studs = bi.len() - 36;
-        assert_eq!(list.len(), 30 + 3 * bi.len());
-        // The top face first, then the sides.
-        assert_eq!(&list[..6], &xi[24..30]);
-        assert_eq!(&list[6..30], &xi[..24]);
-        // Brick 2's body and studs, shifted past the table and bricks 0 and 1.
-        let shift = (24 + 2 * bv.len()) as u32;
-        let body2 = &list[30 + 2 * 36..30 + 3 * 36];
-        assert!(body2.iter().zip(&bi[..36]).all(|(a, b)| *a == b + shift));
-        let studs2 = &list[30 + 3 * 36 + 2 * studs..];
-        assert!(studs2.iter().zip(&bi[36..]).all(|(a, b)| *a == b + shift));
+    fn robot_mesh_offsets_every_part_into_one_block() {
+        let (bv, bi) = mesh::unit_box();
+        let (cv, ci) = mesh::unit_cylinder(CYLINDER_SEGMENTS);
+        let (indices, count) = robot_mesh((&bv, &bi), (&cv, &ci));
+        // Eight boxes and two cylinders (arm links 0 and 1).
+        assert_eq!(count, 8 * bv.len() + 2 * cv.len());
+        assert_eq!(indices.len(), 8 * bi.len() + 2 * ci.len());
+        assert_eq!(*indices.iter().max().unwrap() as usize, count - 1);
     }
 
     #[test]

@@ -60,6 +60,46 @@ pub fn unit_box() -> (Vec<Vertex>, Vec<u32>) {
     (vertices, indices)
 }
 
+/// A cylinder about z of diameter 1 and length 1 ([-0.5, 0.5] in every axis) with
+/// `segments` sides (at least 3): smooth sides, flat caps.
+pub fn unit_cylinder(segments: usize) -> (Vec<Vertex>, Vec<u32>) {
+    let segments = segments.max(3);
+    let mut vertices = Vec::new();
+    let mut indices = Vec::new();
+    let step = std::f32::consts::TAU / segments as f32;
+    for s in 0..=segments {
+        let (sn, c) = (s as f32 * step).sin_cos();
+        for z in [-0.5, 0.5] {
+            vertices.push(Vertex {
+                p_in_model: [0.5 * c, 0.5 * sn, z],
+                n_in_model: [c, sn, 0.0],
+            });
+        }
+    }
+    for s in 0..segments as u32 {
+        let b = 2 * s;
+        indices.extend([b, b + 2, b + 3, b, b + 3, b + 1]);
+    }
+    for (z, nz) in [(0.5f32, 1.0f32), (-0.5, -1.0)] {
+        let cap = vertices.len() as u32;
+        for s in 0..segments {
+            let (sn, c) = (s as f32 * step).sin_cos();
+            vertices.push(Vertex {
+                p_in_model: [0.5 * c, 0.5 * sn, z],
+                n_in_model: [0.0, 0.0, nz],
+            });
+        }
+        for s in 1..segments as u32 - 1 {
+            if nz > 0.0 {
+                indices.extend([cap, cap + s, cap + s + 1]);
+            } else {
+                indices.extend([cap, cap + s + 1, cap + s]);
+            }
+        }
+    }
+    (vertices, indices)
+}
+
 /// A Duplo 2x2 brick: the unit box body and four studs on its top face at (+-0.25, +-0.25),
 /// each a prism of `segments` sides (at least 3) with the area of the round stud, so that
 /// a stud covers as many pixels as a round one would.
@@ -137,6 +177,15 @@ mod tests {
                 .all(|v| (glam::Vec3::from(v.n_in_model).length() - 1.0).abs() < 1e-5));
             // Body 12 triangles; each stud 2n wall and n - 2 cap triangles.
             assert_eq!(i.len(), 36 + 4 * 3 * (3 * n - 2));
+        }
+    }
+
+    #[test]
+    fn the_cylinder_winds_outwards() {
+        for n in [3, 8, 12] {
+            let (v, i) = unit_cylinder(n);
+            check_winding(&v, &i);
+            assert_eq!(i.len(), 3 * (2 * n + 2 * (n - 2)));
         }
     }
 

@@ -8,9 +8,11 @@
 //! into one command encoder, copies the three image atlases into one buffer, submits once
 //! and maps once.
 //!
-//! Per camera: the table top lit (no shadow lookup), the bricks' bodies projected along the
-//! light onto the table as its shadows, the table's sides and the bodies shaded with the
-//! shadow map, and the studs lit per vertex (`shaders/scene.wgsl` says why).
+//! Per camera: the robot's parts first, lit per vertex (large flat faces: a shadow that falls
+//! on the robot is interpolated between its corners), then the table top lit (no shadow
+//! lookup), the bricks' bodies and the robot's parts projected along the light onto the
+//! table as its shadows, the table's sides and the bodies shaded with the shadow map, and
+//! the studs lit per vertex (`shaders/scene.wgsl` says why).
 
 pub mod camera;
 pub mod files;
@@ -23,7 +25,7 @@ use glam::{Mat4, Vec3, Vec4};
 use crate::gpu::readback::{map_and_read, Texture2DBufferInfo};
 use crate::gpu::{buffer_entry, GpuContext, GpuError};
 use crate::physics::Snapshot;
-use crate::scene::Workspace;
+use crate::scene::Rect;
 pub use camera::{Camera, CAMERA_NAMES};
 
 /// Instance ID of pixels where nothing was drawn.
@@ -32,6 +34,14 @@ pub const ID_BACKGROUND: u32 = 0;
 pub const ID_TABLE: u32 = 1;
 /// Instance ID of brick `i` is `ID_FIRST_BRICK + i`.
 pub const ID_FIRST_BRICK: u32 = 2;
+/// Instance ID of the robot's part `i` (in [`crate::robot::PARTS`] order) is
+/// `ID_ROBOT_FIRST + i`: 65280 and up, so that IDs still fit the 16-bit ID images.
+pub const ID_ROBOT_FIRST: u32 = 0xFF00;
+
+/// Whether an instance ID is one of the robot's parts.
+pub fn is_robot_id(id: u32) -> bool {
+    (ID_ROBOT_FIRST..ID_ROBOT_FIRST + crate::robot::PARTS.len() as u32).contains(&id)
+}
 
 /// Smallest and largest supported image size, pixels.
 pub const SIZE_RANGE_PX: std::ops::RangeInclusive<u32> = 32..=1024;
@@ -65,7 +75,8 @@ pub struct Lighting {
 impl Default for Lighting {
     fn default() -> Self {
         Self {
-            to_light_in_world: Vec3::new(0.35, -0.45, 1.0).normalize(),
+            // From the far side, so the arm at home throws its shadow off the table.
+            to_light_in_world: Vec3::new(0.35, 0.45, 1.0).normalize(),
             ambient: 0.35,
             diffuse: 0.75,
             table_colour: [0.62, 0.58, 0.52],
@@ -94,7 +105,8 @@ pub struct View {
     pub camera: Camera,
     /// RGBA8, row-major from the top-left, gamma-encoded.
     pub colour_rgba8: Vec<u8>,
-    /// Instance ID per pixel: 0 background, 1 table, 2 + brick index.
+    /// Instance ID per pixel: 0 background, 1 table, 2 + brick index, [`ID_ROBOT_FIRST`] +
+    /// part index.
     pub ids: Vec<u32>,
     /// Depth along the optical axis in metres; 0 where nothing was drawn.
     pub depth_m: Vec<f32>,
@@ -513,8 +525,8 @@ impl Renderer {
         self.lighting = lighting;
     }
 
-    /// The four cameras for a workspace at this renderer's size.
-    pub fn cameras(&self, workspace: &Workspace) -> Vec<Camera> {
+    /// The four cameras for an effective workspace at this renderer's size.
+    pub fn cameras(&self, workspace: &Rect) -> Vec<Camera> {
         camera::rig(workspace, self.size_px)
     }
 
@@ -539,15 +551,45 @@ impl Renderer {
         clip_from_light * light.camera_from_world()
     }
 
+    /// Whether the robot's base can throw a shadow on the table under this lighting: its
+    /// top face moved along the light onto the table plane reaches the table. (With the
+    /// default light, from beyond the table, it never does; the base then casts nothing,
+    /// which saves drawing its large faces into the shadow map and onto the table.)
+    fn base_shadow_reaches_table(&self, snapshot: &Snapshot) -> bool {
+        let Some(robot) = &snapshot.robot else {
+            return false;
+        };
+        let l = self.lighting.to_light_in_world.normalize();
+        if l.z <= 0.02 {
+            return false;
+        }
+        let youbot = crate::robot::Youbot::new(robot.placement);
+        let ([x0, x1], [y0, y1]) = youbot.base_footprint_m();
+        let top = robot.placement.mount_height_m as f32;
+        let (dx, dy) = (-l.x * top / l.z, -l.y * top / l.z);
+        // The shadow lies within the footprint swept to its projected top.
+        let sx = [
+            (x0 as f32).min(x0 as f32 + dx),
+            (x1 as f32).max(x1 as f32 + dx),
+        ];
+        let sy = [
+            (y0 as f32).min(y0 as f32 + dy),
+            (y1 as f32).max(y1 as f32 + dy),
+        ];
+        let t = snapshot.table;
+        sx[0] < t[0][1] && sx[1] > t[0][0] && sy[0] < t[1][1] && sy[1] > t[1][0]
+    }
+
     fn write_frame(&mut self, ctx: &GpuContext, snapshot: &Snapshot, cameras: &[Camera]) {
+        // The shadow map covers the effective workspace (where bricks are) and a margin.
         let ws = snapshot.workspace;
         let centre = Vec3::new(
             0.5 * (ws[0][0] + ws[0][1]),
             0.5 * (ws[1][0] + ws[1][1]),
             0.0,
         );
-        let radius =
-            0.5 * (ws[0][1] - ws[0][0]).max(ws[1][1] - ws[1][0]) * std::f32::consts::SQRT_2 + 0.05;
+        let radius = 0.5 * (ws[0][1] - ws[0][0]).hypot(ws[1][1] - ws[1][0]) + 0.05;
+        let t = snapshot.table;
         let light_clip = self.light_clip_from_world(centre, radius);
         let l = &self.lighting;
         let frame = |clip_from_world: Mat4, camera_from_world: Mat4| FrameUniform {
@@ -556,7 +598,7 @@ impl Renderer {
             light_clip_from_world: to_rows(light_clip),
             to_light_in_world: l.to_light_in_world.normalize().extend(0.0).to_array(),
             light: [l.ambient, l.diffuse, 0.0015, 0.0],
-            table_in_world: [ws[0][0], ws[0][1], ws[1][0], ws[1][1]],
+            table_in_world: [t[0][0], t[0][1], t[1][0], t[1][1]],
             table_colour: Vec3::from(l.table_colour).extend(1.0).to_array(),
         };
         let mut bytes = vec![0u8; (UNIFORM_SLOT_BYTES as usize) * (N_VIEWS + 1)];
@@ -589,6 +631,7 @@ impl Renderer {
         self.write_frame(ctx, snapshot, cameras);
         let n_bricks = self.geometry.n_bricks();
         let g = &self.geometry;
+        let casters = g.casters(self.base_shadow_reaches_table(snapshot));
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("shadow"),
@@ -605,14 +648,14 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            // Brick bodies only: the table shadows nothing (the light is above it), and a
-            // stud's shadow is under a pixel.
-            if n_bricks > 0 {
+            // Brick bodies and the robot only: the table shadows nothing (the light is above
+            // it), and a stud's shadow is under a pixel.
+            if !casters.is_empty() {
                 pass.set_pipeline(&self.shadow_pipeline);
                 pass.set_bind_group(0, &self.frame_bind_group, &[0]);
                 pass.set_vertex_buffer(0, g.vertex_buffer.slice(..));
                 pass.set_index_buffer(g.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(g.bodies(), 0, 0..1);
+                pass.draw_indexed(casters.clone(), 0, 0..1);
             }
         }
         let bg = self.lighting.background_colour.map(|c| (c as f64).sqrt());
@@ -669,7 +712,8 @@ impl Renderer {
         let s = self.size_px;
         // With the light at or below the horizon the whole table top is unlit and planar
         // shadows (a projection along the light) are undefined: none are drawn.
-        let planar_shadows = n_bricks > 0 && self.lighting.to_light_in_world.normalize().z > 0.02;
+        let planar_shadows =
+            !casters.is_empty() && self.lighting.to_light_in_world.normalize().z > 0.02;
         // Only the cameras given: the planner's perception draws the top camera alone.
         for view in 0..cameras.len().min(self.views) {
             let (x, y) = atlas_origin_px(view, s);
@@ -677,14 +721,23 @@ impl Renderer {
             pass.set_scissor_rect(x, y, s, s);
             let offset = (UNIFORM_SLOT_BYTES * (view as u64 + 1)) as u32;
             pass.set_bind_group(0, &self.frame_bind_group, &[offset]);
+            // The robot first and lit per vertex (its faces are flat and large): what it
+            // hides of the table is then rejected by the depth test unshaded.
+            let robot = g.robot();
+            if !robot.is_empty() {
+                pass.set_pipeline(&self.stud_pipeline);
+                pass.draw_indexed(robot, 0, 0..1);
+            }
             pass.set_pipeline(&self.table_top_pipeline);
             pass.draw_indexed(g.table_top(), 0, 0..1);
             if planar_shadows {
                 pass.set_pipeline(&self.planar_shadow_pipeline);
-                pass.draw_indexed(g.bodies(), 0, 0..1);
+                pass.draw_indexed(casters.clone(), 0, 0..1);
             }
             pass.set_pipeline(&self.scene_pipeline);
-            pass.draw_indexed(g.table_sides_and_bodies(), 0, 0..1);
+            for range in g.shadowed() {
+                pass.draw_indexed(range, 0, 0..1);
+            }
             if n_bricks > 0 {
                 pass.set_pipeline(&self.stud_pipeline);
                 pass.draw_indexed(g.studs(), 0, 0..1);

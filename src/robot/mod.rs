@@ -151,7 +151,7 @@ impl JointAngles {
 }
 
 /// A part of the robot: the base, a link of the arm, or a part of the gripper.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Part {
     /// The mobile base.
     Base,
@@ -208,9 +208,9 @@ impl Part {
         matches!(self, Part::Palm | Part::FingerLeft | Part::FingerRight)
     }
 
-    /// The link frame the part's shape is given in: 0 the base, 1 + k arm link k, 7 the
-    /// palm (which is arm link 5's frame).
-    fn frame(self) -> usize {
+    /// Index into [`Youbot::link_frames`] of the frame the part's shape is given in: 0 the
+    /// base, 1 + k arm link k (the palm and fingers: arm link 5's frame, 6).
+    pub fn frame(self) -> usize {
         match self {
             Part::Base => 0,
             Part::ArmLink(k) => 1 + k as usize,
@@ -300,6 +300,13 @@ impl Part {
     }
 }
 
+/// Parts serialize as their names.
+impl serde::Serialize for Part {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
 impl std::fmt::Display for Part {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
@@ -342,10 +349,10 @@ impl Placement {
     /// The paper's setup: facing +y, with the centre of the effective workspace at the world
     /// origin ("coordinate 0,0 is located at the center of the effective workspace
     /// corresponding with the 0,0 position for the kuka youbot"). The base position is the
-    /// one [`reach::Reach::centred_placement`] computes, rounded to 0.1 mm; a test checks
+    /// one [`Youbot::centred_placement`] computes, rounded to 0.1 mm; a test checks
     /// that the two agree.
     pub const PAPER: Placement = Placement {
-        base_in_world_m: [0.0, -0.3983],
+        base_in_world_m: [0.0, -0.4083],
         mount_height_m: DEFAULT_MOUNT_HEIGHT_M,
     };
 }

@@ -3,14 +3,15 @@
 //! A push is five segments: *approach* (joint space, from the home pose to the gripper
 //! above the start at travel height), *lower* (a vertical line down to push height), *sweep*
 //! (the planned line at push height), *lift* (up to travel height) and *return* (joint space,
-//! back home). Each segment follows a trapezoidal velocity profile in its own path parameter
-//! `s` (0 to 1) whose top speed and acceleration are the ones its most constrained point
-//! allows:
-//! - joint space: every joint moves in proportion and finishes together; the speed limit is
-//!   each joint's figure (pi/2 rad/s), the acceleration limit [`MotionLimits::joint_accel_rad_per_s2`];
-//! - Cartesian lines: the tool centre point moves at the requested speed, accelerating at
-//!   [`MotionLimits::tcp_accel_m_per_s2`], slowed where a joint would pass its speed or
-//!   acceleration limit (from `dq/ds` sampled every millimetre along the line).
+//! back home), each from rest to rest:
+//! - joint space: every joint moves in proportion and finishes together, on a trapezoidal
+//!   velocity profile whose top speed is the slowest joint's figure (pi/2 rad/s over its
+//!   travel) and whose acceleration is [`MotionLimits::joint_accel_rad_per_s2`] over it;
+//! - Cartesian lines: the tool centre point moves at the requested speed, accelerating and
+//!   braking at [`MotionLimits::tcp_accel_m_per_s2`], and slower over each millimetre where a
+//!   joint would otherwise pass its speed limit (near the edge of the reach, where the arm is
+//!   stretched, its elbow turns fast for little travel): a speed limit per millimetre, then
+//!   a forward and a backward pass that keep the acceleration within bounds.
 //!
 //! Where the gripper cannot be lowered straight down onto a start near the edge of the
 //! reach (the reach shrinks with height), it is lowered along a line from the nearest point
@@ -138,18 +139,88 @@ pub enum Segment {
         to: DVec3,
         /// Palm's x axis, radians from world +x.
         yaw_rad: f64,
-        /// Profile of `s` from 0 to 1.
-        profile: Trapezoid,
+        /// When the tool centre point passes each millimetre of the line.
+        timing: PathTiming,
         /// The pose at the start (continuity for the inverse kinematics).
         start_pose: JointAngles,
     },
+}
+
+/// When a path's equally spaced samples are passed: `times_s[k]` at `s = k / n`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathTiming {
+    /// Cumulative seconds at each sample, from 0.
+    pub times_s: Vec<f64>,
+}
+
+impl PathTiming {
+    /// The same speed all along: `duration_s` over `n` intervals.
+    pub fn uniform(n: usize, duration_s: f64) -> PathTiming {
+        let n = n.max(1);
+        PathTiming {
+            times_s: (0..=n).map(|k| duration_s * k as f64 / n as f64).collect(),
+        }
+    }
+
+    /// From rest to rest over `n` intervals of `ds_m`, each no faster than its cap (m/s),
+    /// accelerating and braking at no more than `accel_m_per_s2`.
+    pub fn limited(caps_m_per_s: &[f64], ds_m: f64, accel_m_per_s2: f64) -> PathTiming {
+        let n = caps_m_per_s.len().max(1);
+        let cap = |k: usize| caps_m_per_s.get(k).copied().unwrap_or(0.0);
+        // Speeds at the samples: at rest at both ends, within the caps on either side.
+        let mut v = vec![0.0f64; n + 1];
+        for (k, vk) in v.iter_mut().enumerate().take(n).skip(1) {
+            *vk = cap(k - 1).min(cap(k));
+        }
+        let step = 2.0 * accel_m_per_s2 * ds_m;
+        for k in 1..=n {
+            v[k] = v[k].min((v[k - 1] * v[k - 1] + step).sqrt());
+        }
+        for k in (0..n).rev() {
+            v[k] = v[k].min((v[k + 1] * v[k + 1] + step).sqrt());
+        }
+        let mut times_s = Vec::with_capacity(n + 1);
+        let mut t = 0.0;
+        times_s.push(t);
+        for k in 0..n {
+            let mean = 0.5 * (v[k] + v[k + 1]);
+            t += if mean > 0.0 {
+                ds_m / mean
+            } else {
+                2.0 * (ds_m / accel_m_per_s2).sqrt()
+            };
+            times_s.push(t);
+        }
+        PathTiming { times_s }
+    }
+
+    /// Total seconds.
+    pub fn duration_s(&self) -> f64 {
+        self.times_s.last().copied().unwrap_or(0.0)
+    }
+
+    /// The path parameter `s` (0 to 1) at `t_s`.
+    pub fn s_at(&self, t_s: f64) -> f64 {
+        let n = self.times_s.len().saturating_sub(1);
+        if n == 0 || t_s >= self.duration_s() {
+            return 1.0;
+        }
+        if t_s <= 0.0 {
+            return 0.0;
+        }
+        let k = self.times_s.partition_point(|&x| x <= t_s).clamp(1, n);
+        let (t0, t1) = (self.times_s[k - 1], self.times_s[k]);
+        let f = if t1 > t0 { (t_s - t0) / (t1 - t0) } else { 1.0 };
+        ((k - 1) as f64 + f) / n as f64
+    }
 }
 
 impl Segment {
     /// Its duration, seconds.
     pub fn duration_s(&self) -> f64 {
         match self {
-            Segment::Joints { profile, .. } | Segment::Line { profile, .. } => profile.duration_s(),
+            Segment::Joints { profile, .. } => profile.duration_s(),
+            Segment::Line { timing, .. } => timing.duration_s(),
         }
     }
 
@@ -159,6 +230,9 @@ impl Segment {
         match self {
             Segment::Joints { from, to, profile } => {
                 let s = profile.position(t_s);
+                if s >= profile.distance {
+                    return *to;
+                }
                 let mut q = from.0;
                 for (k, v) in q.iter_mut().enumerate() {
                     *v += s * (to.0[k] - from.0[k]);
@@ -169,10 +243,10 @@ impl Segment {
                 from,
                 to,
                 yaw_rad,
-                profile,
+                timing,
                 start_pose,
             } => {
-                let s = profile.position(t_s);
+                let s = timing.s_at(t_s);
                 let p = from.lerp(*to, s);
                 let near = if s == 0.0 { start_pose } else { previous };
                 // The line was checked when planned; fall back to the previous pose if a
@@ -231,7 +305,7 @@ pub fn joint_segment(from: JointAngles, to: JointAngles, limits: &MotionLimits) 
 }
 
 /// A Cartesian segment along `from`-`to` at `speed_m_per_s`, starting from `start_pose`;
-/// fails where a point of the line cannot be reached.
+/// fails where a point of the line cannot be reached. Returns the pose at its end too.
 pub fn line_segment(
     robot: &Youbot,
     from: DVec3,
@@ -243,42 +317,35 @@ pub fn line_segment(
 ) -> Result<(Segment, JointAngles), IkError> {
     let length = from.distance(to);
     let n = ((length / 0.001).ceil() as usize).max(1);
+    let ds = length / n as f64;
     let mut q = start_pose;
-    let mut dq_ds = [0.0f64; 5];
+    let mut caps = Vec::with_capacity(n);
     for k in 1..=n {
         let p = from.lerp(to, k as f64 / n as f64);
         let next = robot.ik_push(p, yaw_rad, Some(&q))?;
-        for (j, d) in dq_ds.iter_mut().enumerate() {
-            *d = d.max((next.0[j] - q.0[j]).abs() * n as f64);
+        // The fastest the tool centre point may cross this millimetre: the asked speed,
+        // unless a joint would turn faster than its limit.
+        let mut cap = speed_m_per_s;
+        for (j, joint) in JOINTS.iter().enumerate() {
+            let dq = (next.0[j] - q.0[j]).abs();
+            if dq > 1e-12 {
+                cap = cap.min(joint.max_speed_rad_per_s * ds / dq);
+            }
         }
+        caps.push(cap);
         q = next;
     }
-    let mut v = if length > 0.0 {
-        speed_m_per_s / length
+    let timing = if length > 0.0 {
+        PathTiming::limited(&caps, ds, limits.tcp_accel_m_per_s2)
     } else {
-        1.0
+        PathTiming::uniform(1, 0.0)
     };
-    let mut a = if length > 0.0 {
-        limits.tcp_accel_m_per_s2 / length
-    } else {
-        1.0
-    };
-    for (j, d) in dq_ds.iter().enumerate() {
-        if *d > 1e-12 {
-            v = v.min(JOINTS[j].max_speed_rad_per_s / d);
-            a = a.min(limits.joint_accel_rad_per_s2 / d);
-        }
-    }
     Ok((
         Segment::Line {
             from,
             to,
             yaw_rad,
-            profile: Trapezoid {
-                distance: if length > 0.0 { 1.0 } else { 0.0 },
-                v_max: v,
-                a_max: a,
-            },
+            timing,
             start_pose,
         },
         q,
@@ -514,6 +581,23 @@ mod tests {
     }
 
     #[test]
+    fn a_limited_path_slows_only_where_capped() {
+        // 100 mm at 0.05 m/s, but 10 mm in the middle capped at 0.01 m/s.
+        let mut caps = vec![0.05; 100];
+        for c in &mut caps[45..55] {
+            *c = 0.01;
+        }
+        let t = PathTiming::limited(&caps, 0.001, 0.5);
+        // 90 mm at 0.05 and 10 mm at 0.01 is 2.8 s, plus the ramps (about 0.1 s at the
+        // ends, a few hundredths for the slow-down and the speed-up).
+        let d = t.duration_s();
+        assert!((2.85..3.0).contains(&d), "{d}");
+        assert_eq!(t.s_at(0.0), 0.0);
+        assert_eq!(t.s_at(d), 1.0);
+        assert!((t.s_at(0.5 * d) - 0.5).abs() < 0.02);
+    }
+
+    #[test]
     fn a_joint_move_is_paced_by_its_largest_joint() {
         let limits = MotionLimits::default();
         let from = crate::robot::CANDLE;
@@ -548,10 +632,9 @@ mod tests {
         assert!(!m.cut_by_reach);
         let phases: Vec<Phase> = m.segments.iter().map(|(p, _)| *p).collect();
         assert_eq!(phases, Phase::ALL);
-        // 0.2 m at 0.05 m/s: 4 s cruising plus the ramps, 0.1 s at 0.5 m/s^2, a little more
-        // where joint 1's acceleration limit binds.
+        // 0.2 m at 0.05 m/s: 4 s cruising plus 0.1 s for the ramps at 0.5 m/s^2.
         let sweep = m.phase_s(Phase::Sweep);
-        assert!((4.1..4.12).contains(&sweep), "{sweep}");
+        assert!((sweep - 4.1).abs() < 0.002, "{sweep}");
         // Lowering 78 mm at 0.05 m/s, ramps slowed by the joints' acceleration limit.
         let lower = m.phase_s(Phase::Lower);
         assert!(
@@ -559,6 +642,8 @@ mod tests {
             "{lower}"
         );
         assert!(m.phase_s(Phase::Approach) > 0.3);
+        // No phase is slowed to a crawl: the whole push takes seconds, not minutes.
+        assert!(m.duration_s() < 15.0, "{}", m.duration_s());
         // Back home exactly.
         let (_, last) = m.segments.last().unwrap();
         assert_eq!(last.end_pose(&robot), home);
@@ -583,6 +668,10 @@ mod tests {
             .unwrap();
         assert!(m.cut_by_reach);
         assert!(m.swept_m[0].x > x[0] + 0.05 && m.swept_m[1].x < x[1] - 0.05);
+        // Cut at the edge of the reach, where the arm is stretched: still seconds.
+        let sweep = m.phase_s(Phase::Sweep);
+        let length = m.swept_m[0].distance(m.swept_m[1]);
+        assert!(sweep < length / 0.05 + 3.0, "{sweep} s for {length} m");
         let e = robot
             .plan_push(
                 home,

@@ -9,10 +9,12 @@
 //! height), cut off in front of the base.
 //!
 //! The effective workspace is the paper's rectangle: `y_border_min` and `y_border_max` are
-//! the nearest and farthest extensions of the arm straight ahead of joint 1 at push height,
-//! and `x_border_min` and `x_border_max` the left-most and right-most extensions along the
-//! line through the rectangle's centre. Its far corners lie outside the reach: a brick there
-//! is in the workspace but out of the gripper's range, as the paper describes.
+//! the nearest and farthest extensions of the arm over the table straight ahead of joint 1
+//! at push height (the nearest is the table's edge, which stops short of the base so that
+//! bricks pushed towards the robot fall off it), and `x_border_min` and `x_border_max` the
+//! left-most and right-most extensions along the line through the rectangle's centre. Its
+//! far corners lie outside the reach: a brick there is in the workspace but out of the
+//! gripper's range, as the paper describes.
 
 use glam::{DVec2, DVec3};
 
@@ -55,18 +57,31 @@ impl Youbot {
 
     /// The effective workspace at push height `height_m` (see the module's doc).
     pub fn effective_workspace(&self, height_m: f64) -> Rect {
+        self.effective_workspace_within(height_m, ([f64::MIN, f64::MAX], [f64::MIN, f64::MAX]))
+    }
+
+    /// The effective workspace over a table `bounds`: the extensions of the arm at push
+    /// height `height_m` where there is table under the gripper. Straight ahead of joint 1
+    /// the nearest and farthest points (the table's near edge, where the table ends before
+    /// the arm's reach does), then left and right along the line through their middle.
+    /// Empty ranges (min not below max) when the arm reaches no part of the table.
+    pub fn effective_workspace_within(&self, height_m: f64, bounds: Rect) -> Rect {
         let [jx, jy] = self.joint1_axis_in_world();
+        let (bx, by) = bounds;
         let ahead = |u: f64| self.reachable([jx, jy + u], height_m);
         // Straight ahead the reach is one interval; 0.2 m lies inside it at every mount
         // height the scene format allows.
         let inside = 0.2;
-        let near = bisect(0.0, inside, |u| !ahead(u));
-        let far = bisect(inside, 0.6, ahead);
-        let centre_y = jy + 0.5 * (near + far);
+        let near = (jy + bisect(0.0, inside, |u| !ahead(u))).max(by[0]);
+        let far = (jy + bisect(inside, 0.6, ahead)).min(by[1]);
+        let centre_y = 0.5 * (near + far);
         let right = bisect(0.0, 0.6, |d| self.reachable([jx + d, centre_y], height_m));
         let left = bisect(0.0, 0.6, |d| self.reachable([jx - d, centre_y], height_m));
         let half_x = right.min(left);
-        ([jx - half_x, jx + half_x], [jy + near, jy + far])
+        (
+            [(jx - half_x).max(bx[0]), (jx + half_x).min(bx[1])],
+            [near, far],
+        )
     }
 
     /// The largest part of the line `start`-`end` (table plane) the gripper can follow at
@@ -124,14 +139,19 @@ impl Youbot {
     }
 
     /// The placement that puts the centre of the effective workspace (at push height
-    /// `height_m`) at the world origin, for a base facing +y with its mount `mount_height_m`
-    /// above the table.
-    pub fn centred_placement(mount_height_m: f64, height_m: f64) -> Placement {
-        let at_origin = Youbot::new(Placement {
+    /// `height_m`, over the table `table_in_front(placement)` puts in front of it) at the
+    /// world origin, for a base facing +y with its mount `mount_height_m` above the table.
+    pub fn centred_placement(
+        mount_height_m: f64,
+        height_m: f64,
+        table_in_front: impl Fn(&Placement) -> Rect,
+    ) -> Placement {
+        let at_origin = Placement {
             base_in_world_m: [0.0, 0.0],
             mount_height_m,
-        });
-        let (x, y) = at_origin.effective_workspace(height_m);
+        };
+        let (x, y) =
+            Youbot::new(at_origin).effective_workspace_within(height_m, table_in_front(&at_origin));
         Placement {
             base_in_world_m: [-0.5 * (x[0] + x[1]), -0.5 * (y[0] + y[1])],
             mount_height_m,
@@ -177,9 +197,19 @@ mod tests {
 
     const PUSH_M: f64 = 0.002;
 
+    /// The default table in front of a placement, as the scene has it.
+    fn table(p: &Placement) -> Rect {
+        let t = crate::scene::Rect::table_in_front_of(p);
+        (t.x_m, t.y_m)
+    }
+
+    fn paper_workspace() -> Rect {
+        Youbot::new(Placement::PAPER).effective_workspace_within(PUSH_M, table(&Placement::PAPER))
+    }
+
     #[test]
     fn the_paper_placement_centres_the_workspace_on_the_origin() {
-        let computed = Youbot::centred_placement(DEFAULT_MOUNT_HEIGHT_M, PUSH_M);
+        let computed = Youbot::centred_placement(DEFAULT_MOUNT_HEIGHT_M, PUSH_M, table);
         let paper = Placement::PAPER;
         assert!(computed.base_in_world_m[0].abs() < 1e-9);
         assert!(
@@ -187,7 +217,7 @@ mod tests {
             "computed {:?}",
             computed.base_in_world_m
         );
-        let (x, y) = Youbot::new(paper).effective_workspace(PUSH_M);
+        let (x, y) = paper_workspace();
         assert!(
             (x[0] + x[1]).abs() < 1e-6 && (y[0] + y[1]).abs() < 1e-4,
             "{x:?} {y:?}"
@@ -197,18 +227,21 @@ mod tests {
     #[test]
     fn borders_are_the_extensions_and_the_far_corners_are_out_of_reach() {
         let robot = Youbot::new(Placement::PAPER);
-        let (x, y) = robot.effective_workspace(PUSH_M);
+        let (x, y) = paper_workspace();
         let eps = 1e-4;
-        // Each border's midpoint is reachable just inside and not just outside.
+        // Each border's midpoint is reachable just inside and not just outside, but the
+        // near one, the table's edge, where the arm reaches farther (over the gap between
+        // table and base).
         for (inside, outside) in [
             ([x[0] + eps, 0.0], [x[0] - eps, 0.0]),
             ([x[1] - eps, 0.0], [x[1] + eps, 0.0]),
-            ([0.0, y[0] + eps], [0.0, y[0] - eps]),
             ([0.0, y[1] - eps], [0.0, y[1] + eps]),
         ] {
             assert!(robot.reachable(inside, PUSH_M), "{inside:?}");
             assert!(!robot.reachable(outside, PUSH_M), "{outside:?}");
         }
+        assert!(robot.reachable([0.0, y[0] - 0.01], PUSH_M));
+        assert_eq!(y[0], table(&Placement::PAPER).1[0]);
         assert!(!robot.reachable([x[0] + 0.01, y[1] - 0.01], PUSH_M));
         assert!(!robot.reachable([x[1] - 0.01, y[1] - 0.01], PUSH_M));
         assert!(robot.reachable([x[1] - 0.01, y[0] + 0.01], PUSH_M));
@@ -219,7 +252,7 @@ mod tests {
     #[test]
     fn a_line_is_cut_to_its_reachable_part() {
         let robot = Youbot::new(Placement::PAPER);
-        let (x, y) = robot.effective_workspace(PUSH_M);
+        let (x, y) = paper_workspace();
         // Along x near the far border: only the middle is reachable.
         let yy = y[1] - 0.02;
         let [t0, t1] = robot

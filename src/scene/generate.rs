@@ -1,15 +1,19 @@
 //! Seeded scene generators: the paper's ten configurations (its section 4) and random
 //! clutter for datasets.
 //!
-//! Generators place bricks without overlap on the table (footprints at least
-//! [`GAP_M`] apart) and build stacks explicitly with `level`; the physics then settles
-//! whatever they make. Positions are rounded to 0.1 mm and yaws to 0.1 degree so that the
-//! committed files read well and round-trip exactly.
+//! Every scene is in the paper's setup (the robot where the paper has it, the default
+//! table). Generators place bricks inside the effective workspace and within the gripper's
+//! reach (the whole footprint, with a margin: every brick can be pushed at the start; the
+//! paper's lost objects come from pushing), without overlap (footprints at least [`GAP_M`]
+//! apart), and build stacks explicitly with `level`; the physics then settles whatever they
+//! make. Positions are rounded to 0.1 mm and yaws to 0.1 degree so that the committed files
+//! read well and round-trip exactly.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{Brick, BrickSpec, Role, Scene, SceneError, Workspace};
+use super::{Brick, BrickSpec, Rect, Role, Scene, SceneError, PUSH_HEIGHT_M};
+use crate::robot::Youbot;
 
 /// The seed of the committed `assets/scenes/paper-NN.json` files.
 pub const PAPER_SEED: u64 = 2023;
@@ -19,6 +23,8 @@ pub const PAPER_BRICKS: usize = 18;
 pub const GAP_M: f64 = 0.001;
 /// Margin kept between a generated footprint and the workspace border, metres.
 pub const BORDER_MARGIN_M: f64 = 0.004;
+/// Margin by which a generated footprint lies inside the gripper's reach, metres.
+pub const REACH_MARGIN_M: f64 = 0.005;
 
 /// The range of brick counts the random generator accepts.
 pub const RANDOM_BRICKS: std::ops::RangeInclusive<usize> = 2..=40;
@@ -78,7 +84,7 @@ pub fn paper_config(kind: u8, seed: u64) -> Result<Scene, SceneError> {
         )));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(1000).wrapping_add(kind as u64));
-    let mut p = Placer::new(Workspace::default(), BrickSpec::default());
+    let mut p = Placer::new(Scene::new(format!("paper-{kind:02}"), Vec::new()));
     let [cx, cy] = p.workspace.centre_m();
     let n_noise = PAPER_BRICKS - 1;
     p.push(Role::Interest, cx, cy, 0.0, 0);
@@ -107,12 +113,19 @@ pub fn paper_config(kind: u8, seed: u64) -> Result<Scene, SceneError> {
                 6 | 7 => (-1.0, 0.0),
                 _ => (0.0, -1.0),
             };
+            // The effective workspace is wide and shallow: as far as it goes that way, and
+            // spread wider across a shallow side.
+            let [w, d] = p.workspace.size_m();
+            let reach = 0.5 * if dir_x != 0.0 { w } else { d } - 0.02;
+            let spread = if dir_x != 0.0 { 0.04 } else { 0.07 };
             let n_major = 12 + (kind as usize % 2);
+            // The paper sets these no stacking limit; where one side is full, stacks of three.
+            p.max_stack_level = 2;
             for i in 0..n_noise {
                 let side = if i < n_major { 1.0 } else { -1.0 };
                 p.place_sampled(&mut rng, |rng| {
-                    let along = side * (0.036 + 0.095 * rng.gen::<f64>().powf(1.3));
-                    let across = 0.05 * normal(rng);
+                    let along = side * (0.036 + (reach - 0.036) * rng.gen::<f64>().powf(1.3));
+                    let across = spread * normal(rng);
                     (
                         cx + along * dir_x + across * dir_y.abs(),
                         cy + along * dir_y + across * dir_x.abs(),
@@ -142,7 +155,7 @@ pub fn paper_config(kind: u8, seed: u64) -> Result<Scene, SceneError> {
             }
         }
     }
-    Ok(p.into_scene(format!("paper-{kind:02}")))
+    Ok(p.into_scene())
 }
 
 /// A random scene: `count` bricks (2-40, one of them the object of interest) in `pattern`.
@@ -155,7 +168,8 @@ pub fn random_scene(seed: u64, count: usize, pattern: Pattern) -> Result<Scene, 
         )));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut p = Placer::new(Workspace::default(), BrickSpec::default());
+    let name = format!("random-{}-{count}-{seed}", pattern.as_str());
+    let mut p = Placer::new(Scene::new(name, Vec::new()));
     let ws = p.workspace;
     let [w, d] = ws.size_m();
     let [cx0, cy0] = ws.centre_m();
@@ -164,7 +178,8 @@ pub fn random_scene(seed: u64, count: usize, pattern: Pattern) -> Result<Scene, 
     let iy = cy0 + rng.gen_range(-0.25..0.25) * d;
     p.push(Role::Interest, ix, iy, rng.gen_range(0.0..90.0), 0);
     let n_noise = count - 1;
-    let half = 0.5 * w.min(d);
+    // Radial layouts follow the workspace's shape: an ellipse of its half width and depth.
+    let (hx, hy) = (0.5 * w, 0.5 * d);
     match pattern {
         Pattern::Uniform => {
             for _ in 0..n_noise {
@@ -179,9 +194,12 @@ pub fn random_scene(seed: u64, count: usize, pattern: Pattern) -> Result<Scene, 
         Pattern::Radial => {
             for _ in 0..n_noise {
                 p.place_or_stack(&mut rng, |rng| {
-                    let r = 0.036 + 0.8 * half * rng.gen::<f64>().powf(1.6);
+                    let u = rng.gen::<f64>().powf(1.6);
                     let a = rng.gen_range(0.0..std::f64::consts::TAU);
-                    (ix + r * a.cos(), iy + r * a.sin())
+                    (
+                        ix + (0.036 + (0.8 * hx - 0.036) * u) * a.cos(),
+                        iy + (0.036 + (0.8 * hy - 0.036) * u) * a.sin(),
+                    )
                 })?;
             }
         }
@@ -206,9 +224,12 @@ pub fn random_scene(seed: u64, count: usize, pattern: Pattern) -> Result<Scene, 
             while left > 0 {
                 let height = left.min(rng.gen_range(2..=3));
                 let (x, y, _) = p.place_or_stack(&mut rng, |rng| {
-                    let r = rng.gen_range(0.04..0.8 * half);
+                    let u = rng.gen_range(0.0..1.0);
                     let a = rng.gen_range(0.0..std::f64::consts::TAU);
-                    (ix + r * a.cos(), iy + r * a.sin())
+                    (
+                        ix + (0.04 + (0.8 * hx - 0.04) * u) * a.cos(),
+                        iy + (0.04 + (0.8 * hy - 0.04) * u) * a.sin(),
+                    )
                 })?;
                 for level in 1..height {
                     p.force_jittered(&mut rng, Role::Noise, x, y, level as u32);
@@ -217,7 +238,7 @@ pub fn random_scene(seed: u64, count: usize, pattern: Pattern) -> Result<Scene, 
             }
         }
     }
-    Ok(p.into_scene(format!("random-{}-{count}-{seed}", pattern.as_str())))
+    Ok(p.into_scene())
 }
 
 /// A standard normal sample (Box-Muller), so that no extra crate is needed.
@@ -233,27 +254,35 @@ fn round_to(v: f64, step: f64) -> f64 {
     (r * 1e6).round() / 1e6
 }
 
-/// Places bricks one by one, keeping footprints on the same level apart.
+/// Places bricks one by one into a scene, keeping footprints on the same level apart, inside
+/// the effective workspace and within reach.
 struct Placer {
-    workspace: Workspace,
+    scene: Scene,
+    workspace: Rect,
+    robot: Youbot,
     brick: BrickSpec,
-    bricks: Vec<Brick>,
+    /// The highest level [`Placer::place_sampled`] stacks on when the layout's area is full.
+    max_stack_level: u32,
 }
 
 /// Attempts per brick before the generator gives up on a free spot.
 const ATTEMPTS: usize = 400;
 
 impl Placer {
-    fn new(workspace: Workspace, brick: BrickSpec) -> Self {
+    /// A placer for `scene` (in the paper's setup, its table and robot validated).
+    fn new(scene: Scene) -> Self {
+        let workspace = scene.effective_workspace().unwrap_or(scene.table);
         Self {
+            robot: scene.youbot(),
+            brick: scene.brick,
             workspace,
-            brick,
-            bricks: Vec::new(),
+            scene,
+            max_stack_level: 1,
         }
     }
 
     fn push(&mut self, role: Role, x_m: f64, y_m: f64, yaw_deg: f64, level: u32) {
-        self.bricks.push(Brick {
+        self.scene.bricks.push(Brick {
             role,
             x_m: round_to(x_m, 1e-4),
             y_m: round_to(y_m, 1e-4),
@@ -268,6 +297,7 @@ impl Placer {
         let dx = rng.gen_range(-0.002..0.002);
         let dy = rng.gen_range(-0.002..0.002);
         let below_yaw = self
+            .scene
             .bricks
             .iter()
             .rev()
@@ -286,7 +316,8 @@ impl Placer {
             && y_m - ry >= ws.y_m[0] + BORDER_MARGIN_M
             && y_m + ry <= ws.y_m[1] - BORDER_MARGIN_M;
         inside
-            && self.bricks.iter().filter(|b| b.level == 0).all(|b| {
+            && self.within_reach(x_m, y_m, r, ry)
+            && self.scene.bricks.iter().filter(|b| b.level == 0).all(|b| {
                 !footprints_overlap(
                     self.brick,
                     (x_m, y_m, yaw_deg),
@@ -323,19 +354,28 @@ impl Placer {
             return Ok(spot);
         }
         // The area the layout asks for is full: stack on a noise brick (as a hand
-        // scattering bricks would), up to two high, before giving up.
+        // scattering bricks would), up to `max_stack_level + 1` high, before giving up.
         let [cx, cy] = self.workspace.centre_m();
-        self.stack_on_nearest_noise(rng, cx, cy, 1)
+        self.stack_on_nearest_noise(rng, cx, cy, self.max_stack_level)
     }
 
-    /// Places one noise brick on the table, or, when the table is too full there, on top
-    /// of an existing noise stack (up to level 2).
+    /// Places one noise brick on the table where `sample` says, else anywhere on it within
+    /// reach, else on top of an existing noise stack (up to level 2).
     fn place_or_stack(
         &mut self,
         rng: &mut ChaCha8Rng,
         sample: impl FnMut(&mut ChaCha8Rng) -> (f64, f64),
     ) -> Result<(f64, f64, f64), SceneError> {
         if let Some(spot) = self.try_sample(rng, sample) {
+            return Ok(spot);
+        }
+        let ws = self.workspace;
+        if let Some(spot) = self.try_sample(rng, |rng| {
+            (
+                rng.gen_range(ws.x_m[0]..ws.x_m[1]),
+                rng.gen_range(ws.y_m[0]..ws.y_m[1]),
+            )
+        }) {
             return Ok(spot);
         }
         let [cx, cy] = self.workspace.centre_m();
@@ -354,11 +394,12 @@ impl Placer {
         // Candidates: bases (level 0 noise) whose stack top is below max_level; the nearer
         // to (x, y), the likelier.
         let mut bases: Vec<(usize, u32, f64)> = Vec::new();
-        for (i, b) in self.bricks.iter().enumerate() {
+        for (i, b) in self.scene.bricks.iter().enumerate() {
             if b.level != 0 || b.role != Role::Noise {
                 continue;
             }
             let top = self
+                .scene
                 .bricks
                 .iter()
                 .filter(|o| (o.x_m - b.x_m).abs() < 0.005 && (o.y_m - b.y_m).abs() < 0.005)
@@ -373,25 +414,29 @@ impl Placer {
         if bases.is_empty() {
             return Err(SceneError::Generate(format!(
                 "no room left for brick {}: the table and the stacks are full",
-                self.bricks.len()
+                self.scene.bricks.len()
             )));
         }
         bases.sort_by(|a, b| a.2.total_cmp(&b.2));
         let pick = (rng.gen::<f64>().powi(2) * bases.len() as f64) as usize;
         let (i, top, _) = bases[pick.min(bases.len() - 1)];
-        let (bx, by) = (self.bricks[i].x_m, self.bricks[i].y_m);
+        let (bx, by) = (self.scene.bricks[i].x_m, self.scene.bricks[i].y_m);
         self.force_jittered(rng, Role::Noise, bx, by, top + 1);
-        let b = &self.bricks[self.bricks.len() - 1];
+        let b = &self.scene.bricks[self.scene.bricks.len() - 1];
         Ok((b.x_m, b.y_m, b.yaw_deg))
     }
 
-    fn into_scene(self, name: String) -> Scene {
-        Scene {
-            name,
-            workspace: self.workspace,
-            brick: self.brick,
-            bricks: self.bricks,
-        }
+    /// Whether the footprint's centre and the corners of its box, grown by
+    /// [`REACH_MARGIN_M`], are all within the gripper's reach at push height.
+    fn within_reach(&self, x_m: f64, y_m: f64, rx: f64, ry: f64) -> bool {
+        let (ex, ey) = (rx + REACH_MARGIN_M, ry + REACH_MARGIN_M);
+        [(0.0, 0.0), (-ex, -ey), (ex, -ey), (ex, ey), (-ex, ey)]
+            .iter()
+            .all(|(dx, dy)| self.robot.reachable([x_m + dx, y_m + dy], PUSH_HEIGHT_M))
+    }
+
+    fn into_scene(self) -> Scene {
+        self.scene
     }
 }
 
@@ -475,7 +520,8 @@ mod tests {
         for pattern in Pattern::ALL {
             for count in [2, 5, 18, 30, 40] {
                 for seed in 0..3 {
-                    let s = random_scene(seed, count, pattern).unwrap();
+                    let s = random_scene(seed, count, pattern)
+                        .unwrap_or_else(|e| panic!("{pattern:?} {count} {seed}: {e}"));
                     s.validate().unwrap();
                     assert_eq!(s.bricks.len(), count, "{pattern:?} {count} {seed}");
                     assert_eq!(s, random_scene(seed, count, pattern).unwrap());

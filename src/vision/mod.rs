@@ -16,7 +16,8 @@ use crate::gpu::readback::map_and_read;
 use crate::gpu::{buffer_entry, GpuContext, GpuError};
 use crate::physics::Snapshot;
 use crate::render::{camera, Camera, Lighting, Renderer};
-use crate::scene::{BrickSpec, Workspace};
+use crate::robot::{Placement, Youbot};
+use crate::scene::{BrickSpec, Rect};
 pub use regions::{BrickEstimate, Perception, Region};
 
 /// What a pixel shows, by colour.
@@ -432,8 +433,8 @@ impl Perceiver {
         &mut self.renderer
     }
 
-    /// The top camera for a workspace.
-    pub fn top_camera(&self, workspace: &Workspace) -> Camera {
+    /// The top camera for an effective workspace.
+    pub fn top_camera(&self, workspace: &Rect) -> Camera {
         camera::rig(workspace, self.size_px).swap_remove(0)
     }
 
@@ -450,7 +451,9 @@ impl Perceiver {
             size_m: snapshot.brick_size_m.map(|s| s as f64),
             ..BrickSpec::default()
         };
-        let perception = regions::find_regions(&labels, &top, &ws, &brick);
+        // The robot pushing is the snapshot's; a snapshot drawn without one gets the paper's.
+        let robot = Youbot::new(snapshot.robot.map_or(Placement::PAPER, |r| r.placement));
+        let perception = regions::find_regions(&labels, &top, &ws, &robot, &brick);
         Ok((perception, labels))
     }
 

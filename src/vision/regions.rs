@@ -7,7 +7,8 @@ use glam::Vec2;
 
 use super::{Label, LabelImage};
 use crate::render::Camera;
-use crate::scene::{BrickSpec, Workspace};
+use crate::robot::Youbot;
+use crate::scene::{BrickSpec, Rect};
 
 /// Region centroids are unprojected onto the plane at this many brick heights above the
 /// table. The top camera sees a brick's top face and the side faces turned towards it, so
@@ -70,9 +71,13 @@ pub struct Perception {
     pub interest: Option<Region>,
     /// Noise regions, largest first.
     pub noise: Vec<Region>,
-    /// The workspace the planner may push in.
+    /// The effective workspace: the noise in it is what the planner must clear.
     #[serde(skip)]
-    pub workspace: Workspace,
+    pub workspace: Rect,
+    /// The robot that will push: its placement and reach (the planner's own body, which it
+    /// knows without looking).
+    #[serde(skip)]
+    pub robot: Youbot,
     /// Pixel area of one unoccluded brick top in this view.
     pub brick_area_px: f32,
 }
@@ -89,7 +94,58 @@ impl Perception {
     }
 }
 
-/// Pixel area of one brick top seen from `top` at the workspace centre.
+/// Pixel area of the silhouette of a box of `brick`'s footprint and `height_m` standing
+/// (axis-aligned) with its footprint's centre at `at_in_world` on the table, seen from
+/// `top`: its top face and the side faces turned towards the camera, the convex hull of
+/// its eight projected corners. Off the camera's axis a brick shows more than its top.
+pub fn silhouette_px(top: &Camera, brick: &BrickSpec, at_in_world: Vec2, height_m: f32) -> f32 {
+    let (hx, hy) = (0.5 * brick.size_m[0] as f32, 0.5 * brick.size_m[1] as f32);
+    let mut pts: Vec<Vec2> = Vec::with_capacity(8);
+    for z in [0.0, height_m] {
+        for (dx, dy) in [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)] {
+            if let Some(uv) =
+                top.project(glam::Vec3::new(at_in_world.x + dx, at_in_world.y + dy, z))
+            {
+                pts.push(uv);
+            }
+        }
+    }
+    convex_hull_area(&mut pts)
+}
+
+/// Area of the convex hull of `pts` (Andrew's monotone chain; the points are reordered).
+fn convex_hull_area(pts: &mut [Vec2]) -> f32 {
+    if pts.len() < 3 {
+        return 0.0;
+    }
+    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    let cross = |o: Vec2, a: Vec2, b: Vec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &Vec2>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    let n = hull.len();
+    0.5 * (0..n)
+        .map(|i| hull[i].perp_dot(hull[(i + 1) % n]))
+        .sum::<f32>()
+        .abs()
+}
+
+/// Pixel area of one brick top seen from `top` on its optical axis.
 pub fn brick_area_px(top: &Camera, brick: &BrickSpec) -> f32 {
     let depth_m = top.eye_in_world().z - brick.size_m[2] as f32;
     let side_px = top.k[0][0] * brick.size_m[0] as f32 / depth_m;
@@ -101,7 +157,8 @@ pub fn brick_area_px(top: &Camera, brick: &BrickSpec) -> f32 {
 pub fn find_regions(
     labels: &LabelImage,
     top: &Camera,
-    workspace: &Workspace,
+    workspace: &Rect,
+    robot: &Youbot,
     brick: &BrickSpec,
 ) -> Perception {
     let size = labels.size_px as usize;
@@ -163,15 +220,16 @@ pub fn find_regions(
         })
     };
     let sz = brick.size_m[2] as f32;
-    // The height of a set of pixels' top: the 80th percentile, robust to edge pixels.
-    let top_of = |pixels: &[usize]| -> f32 {
+    // A percentile of a set of pixels' heights: the 80th is the top, robust to edge pixels.
+    let height_of = |pixels: &[usize], q: f32| -> f32 {
         if labels.height_m.is_empty() || pixels.is_empty() {
             return 0.0;
         }
         let mut h: Vec<f32> = pixels.iter().map(|&p| labels.height_m[p]).collect();
-        let k = ((h.len() - 1) as f32 * 0.8) as usize;
+        let k = ((h.len() - 1) as f32 * q) as usize;
         *h.select_nth_unstable_by(k, f32::total_cmp).1
     };
+    let top_of = |pixels: &[usize]| height_of(pixels, 0.8);
     let levels_of = |h: f32| -> u32 { ((h / sz).round() as u32).max(1) };
     let make = |label: Label, pixels: &[usize], split: bool| -> Region {
         let n = pixels.len() as f32;
@@ -184,9 +242,14 @@ pub fn find_regions(
         let centroid_px = Vec2::new(sx / n, sy / n);
         let corner_a = to_m(Vec2::new(bbox[0] as f32, bbox[1] as f32));
         let corner_b = to_m(Vec2::new(bbox[2] as f32 + 1.0, bbox[3] as f32 + 1.0));
-        // Footprints from the area, then each footprint's stack height from depth.
-        let footprints = ((n / area1).round() as usize).max(1);
+        // Footprints from the area (over the silhouette one footprint of the region's typical,
+        // median, height would have there), then each footprint's stack height from depth.
         let whole_top_m = top_of(pixels);
+        let at = to_m(centroid_px);
+        let typical_m = height_of(pixels, 0.5).max(sz);
+        let one = silhouette_px(top, brick, Vec2::from(at), typical_m);
+        let one = if one > 0.0 { one } else { area1 };
+        let footprints = ((n / one).round() as usize).max(1);
         let bricks: Vec<BrickEstimate> = if split && footprints > 1 {
             split_into_bricks(pixels, size, footprints)
                 .into_iter()
@@ -244,6 +307,7 @@ pub fn find_regions(
         interest,
         noise,
         workspace: *workspace,
+        robot: *robot,
         brick_area_px: area1,
     }
 }
@@ -331,6 +395,16 @@ mod tests {
     use super::*;
     use crate::render::camera::rig;
 
+    fn square() -> (Rect, Youbot) {
+        (
+            Rect {
+                x_m: [-0.15, 0.15],
+                y_m: [-0.15, 0.15],
+            },
+            Youbot::new(crate::robot::Placement::PAPER),
+        )
+    }
+
     fn image(size: u32, paint: &[(u32, u32, u32, u32, Label)]) -> LabelImage {
         let mut labels = vec![Label::Background; (size * size) as usize];
         for &(x0, y0, x1, y1, l) in paint {
@@ -345,7 +419,7 @@ mod tests {
 
     #[test]
     fn a_square_region_has_its_geometry() {
-        let ws = Workspace::default();
+        let (ws, robot) = square();
         let top = rig(&ws, 128).swap_remove(0);
         let img = image(
             128,
@@ -354,11 +428,16 @@ mod tests {
                 (90, 20, 102, 32, Label::Noise),
             ],
         );
-        let p = find_regions(&img, &top, &ws, &BrickSpec::default());
+        let p = find_regions(&img, &top, &ws, &robot, &BrickSpec::default());
         let i = p.interest.unwrap();
         assert_eq!(i.area_px, 64);
         assert_eq!(i.centroid_px, [64.0, 64.0]);
-        assert!(i.centroid_m[0].abs() < 1e-4 && i.centroid_m[1].abs() < 1e-4);
+        // The image's centre is the top view's centre on the table.
+        let centre = crate::render::camera::top_view_on_table(&ws).0;
+        assert!(
+            (glam::Vec2::from(i.centroid_m) - centre).length() < 1e-4,
+            "{i:?}"
+        );
         assert_eq!(p.noise.len(), 1);
         let n = &p.noise[0];
         assert_eq!(n.bbox_px, [90, 20, 101, 31]);
@@ -372,7 +451,7 @@ mod tests {
 
     #[test]
     fn two_bricks_in_one_region_are_split() {
-        let ws = Workspace::default();
+        let (ws, robot) = square();
         let top = rig(&ws, 128).swap_remove(0);
         let a = brick_area_px(&top, &BrickSpec::default()).sqrt().round() as u32;
         let img = image(
@@ -382,7 +461,7 @@ mod tests {
                 (20 + 2 * a, 20, 22 + 2 * a, 22, Label::Interest),
             ],
         );
-        let p = find_regions(&img, &top, &ws, &BrickSpec::default());
+        let p = find_regions(&img, &top, &ws, &robot, &BrickSpec::default());
         let n = &p.noise[0];
         assert_eq!(n.bricks_estimate, 2);
         assert_eq!(n.bricks.len(), 2);
@@ -392,10 +471,28 @@ mod tests {
     }
 
     #[test]
+    fn a_silhouette_off_the_axis_is_larger_than_on_it() {
+        let (ws, _) = square();
+        let top = rig(&ws, 128).swap_remove(0);
+        let b = BrickSpec::default();
+        let centre = crate::render::camera::top_view_on_table(&ws).0;
+        let on_axis = silhouette_px(&top, &b, centre, 0.019);
+        // On the axis only the top face shows (the bottom, farther, is inside it).
+        assert!(
+            (on_axis / brick_area_px(&top, &b) - 1.0).abs() < 0.01,
+            "{on_axis}"
+        );
+        let off = silhouette_px(&top, &b, centre + Vec2::new(0.12, 0.12), 0.019);
+        assert!(off > 1.1 * on_axis, "{off} vs {on_axis}");
+        let stack = silhouette_px(&top, &b, centre + Vec2::new(0.12, 0.12), 0.038);
+        assert!(stack > off, "{stack} vs {off}");
+    }
+
+    #[test]
     fn specks_are_ignored() {
-        let ws = Workspace::default();
+        let (ws, robot) = square();
         let top = rig(&ws, 128).swap_remove(0);
         let img = image(128, &[(5, 5, 6, 8, Label::Noise)]);
-        assert!(find_regions(&img, &top, &ws, &BrickSpec::default()).is_clear());
+        assert!(find_regions(&img, &top, &ws, &robot, &BrickSpec::default()).is_clear());
     }
 }

@@ -18,6 +18,8 @@ use crate::metrics::{summarize, EpisodeMetrics, Summary, PUBLISHED};
 use crate::planner::PlannerKind;
 use crate::render::Camera;
 
+pub mod reach;
+
 /// A progress bar on stderr when it is a terminal; hidden otherwise.
 pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     if !std::io::stderr().is_terminal() {
@@ -89,17 +91,32 @@ impl RunReport {
                     .manipulations
                     .iter()
                     .map(|m| {
+                        let motion = m.outcome.motion.as_ref();
                         serde_json::json!({
                             "order": m.order,
                             "start_m": m.planned.push.start_in_world.to_array(),
                             "end_m": m.planned.push.end_in_world.to_array(),
                             "speed_m_per_s": m.planned.push.speed_m_per_s,
+                            "height_m": m.planned.push.height_m,
                             "target_m": m.planned.target_m,
                             "reason": m.planned.reason,
                             "kind": m.kind,
+                            "empty": m.events.is_empty(),
+                            "lost": m.events.is_lost(),
                             "touched": m.outcome.touched,
+                            "touched_by": m.outcome.touched_by(),
+                            "contacts": m.outcome.contacts,
                             "left": m.outcome.left.iter().map(|l| l.brick).collect::<Vec<_>>(),
                             "removed_by_hand": m.removed_by_hand,
+                            "swept_from_m": motion.map(|m| m.swept_from_m),
+                            "swept_to_m": motion.map(|m| m.swept_to_m),
+                            "cut_by_reach": motion.is_some_and(|m| m.cut_by_reach),
+                            "refused": m.outcome.refused,
+                            "joint_time_s": motion.map_or(0.0, |m| m.duration_s),
+                            "phase_s": motion.map(|m| {
+                                let p = m.phase_s;
+                                serde_json::json!({"approach": p[0], "lower": p[1], "sweep": p[2], "lift": p[3], "return": p[4]})
+                            }),
                             "robot_time_s": m.events.robot_time_s,
                         })
                     })
@@ -143,16 +160,18 @@ impl RunReport {
         let mut t = String::new();
         let _ = writeln!(
             t,
-            "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9}",
+            "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>6} {:>9} {:>9} {:>8} {:>7} {:>8} {:>9} {:>9} {:>9}",
             "scene",
             "planner",
             "pushes",
             "empty",
             "lost",
             "accid",
+            "missed",
             "failure%",
             "success%",
             "manip/o",
+            "s/push",
             "robot m",
             "isolated",
             "q before",
@@ -162,16 +181,18 @@ impl RunReport {
             let m = &r.metrics;
             let _ = writeln!(
                 t,
-                "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>9.1} {:>9.1} {:>8.2} {:>8.2} {:>9} {:>9.3} {:>9.3}",
+                "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>6} {:>9.1} {:>9.1} {:>8.2} {:>7.2} {:>8.2} {:>9} {:>9.3} {:>9.3}",
                 r.scene,
                 r.planner,
                 m.manipulations,
                 m.empty,
                 m.lost,
                 m.accidental,
+                m.missed,
                 m.failure_pct,
                 m.success_pct,
                 m.manipulations_per_object,
+                m.seconds_per_manipulation,
                 m.robot_time_s / 60.0,
                 if m.isolated { "yes" } else { "NO" },
                 r.quality_before.score,
@@ -181,17 +202,18 @@ impl RunReport {
         let _ = writeln!(t, "\naverages (ours) and the paper's published figures:");
         let _ = writeln!(
             t,
-            "{:<22} {:>9} {:>9} {:>8} {:>9} {:>9}",
-            "method", "failure%", "success%", "manip/o", "minutes", "isolated"
+            "{:<22} {:>9} {:>9} {:>8} {:>7} {:>9} {:>9}",
+            "method", "failure%", "success%", "manip/o", "s/push", "minutes", "isolated"
         );
         for s in &self.summary {
             let _ = writeln!(
                 t,
-                "{:<22} {:>9.2} {:>9.2} {:>8.2} {:>9.2} {:>6}/{:<2}",
+                "{:<22} {:>9.2} {:>9.2} {:>8.2} {:>7.2} {:>9.2} {:>6}/{:<2}",
                 format!("{} (ours)", s.planner),
                 s.failure_pct,
                 s.success_pct,
                 s.manipulations_per_object,
+                s.seconds_per_manipulation,
                 s.robot_time_s / 60.0,
                 s.isolated_count,
                 s.episodes
@@ -200,8 +222,14 @@ impl RunReport {
         for p in PUBLISHED {
             let _ = writeln!(
                 t,
-                "{:<22} {:>9.2} {:>9.2} {:>8.2} {:>9.2} {:>9}",
-                p.method, p.failure_pct, p.success_pct, p.manipulations_per_object, p.minutes, "-"
+                "{:<22} {:>9.2} {:>9.2} {:>8.2} {:>7.2} {:>9.2} {:>9}",
+                p.method,
+                p.failure_pct,
+                p.success_pct,
+                p.manipulations_per_object,
+                p.seconds_per_manipulation,
+                p.minutes,
+                "-"
             );
         }
         let _ = writeln!(
@@ -262,7 +290,7 @@ pub fn write_all(
         source,
     })?;
     let mut written = Vec::new();
-    let font_ok = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok();
+    let font_ok = register_font();
     for (name, title, value, published) in [
         (
             "failure.png",
@@ -318,7 +346,13 @@ pub fn write_all(
 }
 
 /// DejaVu Sans, embedded so that charts need no system font library.
-const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// Registers the embedded font as plotters' "sans-serif"; false if it could not be (charts
+/// are then drawn without text).
+pub fn register_font() -> bool {
+    plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok()
+}
 
 const PLANNER_COLOURS: [RGBColor; 3] = [
     RGBColor(214, 96, 77),
@@ -545,17 +579,18 @@ fn report_markdown(run: &RunReport, episodes: &[EpisodeResult]) -> String {
     let _ = writeln!(md, "## Averages\n");
     let _ = writeln!(
         md,
-        "| method | failure % | success % | manipulations / object | minutes | isolated |"
+        "| method | failure % | success % | manipulations / object | s / manipulation | minutes | isolated |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     for s in &run.summary {
         let _ = writeln!(
             md,
-            "| {} (ours) | {:.2} | {:.2} | {:.2} | {:.2} | {} of {} |",
+            "| {} (ours) | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} of {} |",
             s.planner,
             s.failure_pct,
             s.success_pct,
             s.manipulations_per_object,
+            s.seconds_per_manipulation,
             s.robot_time_s / 60.0,
             s.isolated_count,
             s.episodes
@@ -564,8 +599,13 @@ fn report_markdown(run: &RunReport, episodes: &[EpisodeResult]) -> String {
     for p in PUBLISHED {
         let _ = writeln!(
             md,
-            "| {} (published) | {:.2} | {:.2} | {:.2} | {:.2} | - |",
-            p.method, p.failure_pct, p.success_pct, p.manipulations_per_object, p.minutes
+            "| {} (published) | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | - |",
+            p.method,
+            p.failure_pct,
+            p.success_pct,
+            p.manipulations_per_object,
+            p.seconds_per_manipulation,
+            p.minutes
         );
     }
     let _ = writeln!(md, "\nThe paper's naive and Gupta et al. figures are for sorting, not isolation (its section 5).\n");
@@ -574,8 +614,8 @@ fn report_markdown(run: &RunReport, episodes: &[EpisodeResult]) -> String {
         "![failure](failure.png)\n\n![success](success.png)\n\n![time](time.png)\n"
     );
     let _ = writeln!(md, "## Episodes\n");
-    let _ = writeln!(md, "| scene | planner | pushes | empty | lost | accidental | failure % | success % | manip/object | robot s | isolated | animation |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| scene | planner | pushes | empty | lost | accidental | missed | failure % | success % | manip/object | robot s | isolated | animation |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &run.rows {
         let m = &r.metrics;
         let has_gif = episodes
@@ -583,13 +623,14 @@ fn report_markdown(run: &RunReport, episodes: &[EpisodeResult]) -> String {
             .any(|e| e.scene == r.scene && e.planner.as_str() == r.planner && !e.frames.is_empty());
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.0} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.0} | {} | {} |",
             r.scene,
             r.planner,
             m.manipulations,
             m.empty,
             m.lost,
             m.accidental,
+            m.missed,
             m.failure_pct,
             m.success_pct,
             m.manipulations_per_object,

@@ -1,0 +1,310 @@
+//! The arguments of every command (their definitions only; the commands are elsewhere).
+
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand};
+
+use crate::episode::LostPolicy;
+use crate::gpu::AdapterChoice;
+use crate::planner::PlannerKind;
+use crate::render;
+use crate::scene::generate::{self, Pattern};
+
+/// `isolate dataset ...`: generate, or `merge`.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct DatasetCommand {
+    /// `merge`: shard outputs into one dataset.
+    #[command(subcommand)]
+    pub sub: Option<DatasetSub>,
+    /// Generation arguments.
+    #[command(flatten)]
+    pub generate: DatasetGenerateArgs,
+}
+
+/// Subcommands of `isolate dataset`.
+#[derive(Debug, Subcommand)]
+pub enum DatasetSub {
+    /// Merge shard outputs (made with the same arguments) into one dataset, equal to an
+    /// unsharded run.
+    Merge {
+        /// The shard folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged dataset's folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Overwrite a non-empty --out.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+/// Arguments of `isolate dataset` (generation).
+#[derive(Debug, Args)]
+pub struct DatasetGenerateArgs {
+    /// Number of samples (random scenes, an episode each).
+    #[arg(long)]
+    pub scenes: Option<usize>,
+    /// Seed of everything random.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder; an interrupted run resumes when given the same arguments.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Planner of the episodes.
+    #[arg(long, value_enum, default_value_t = PlannerKind::Lookahead)]
+    pub planner: PlannerKind,
+    /// Write every step, not only the initial and final states.
+    #[arg(long)]
+    pub every_step: bool,
+    /// Take the samples with index % N == K (K from 0), for array jobs.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<crate::dataset::Shard>,
+    /// Image size in pixels (32-1024).
+    #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+    pub size: u32,
+    /// Start over in an --out that holds another dataset.
+    #[arg(long)]
+    pub force: bool,
+    /// Adapter choice.
+    #[command(flatten)]
+    pub adapter: AdapterArgs,
+}
+
+/// Adapter choice, on every command that renders.
+#[derive(Debug, Args, Clone, Copy)]
+pub struct AdapterArgs {
+    /// auto: a GPU if there is one, else software; gpu: a GPU only; software: a CPU
+    /// adapter such as lavapipe only. WGPU_BACKEND, WGPU_ADAPTER_NAME and WGPU_POWER_PREF
+    /// are honoured.
+    #[arg(long, value_enum, default_value_t = AdapterChoice::Auto)]
+    pub adapter: AdapterChoice,
+}
+
+/// Arguments of `isolate perceive`.
+#[derive(Debug, Args)]
+pub struct PerceiveArgs {
+    /// The scene file.
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Print one JSON object (`interest`, `noise`, `brick_area_px`).
+    #[arg(long)]
+    pub json: bool,
+    /// Also write labels.png, overlay.png and perception.json into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite existing files in --out.
+    #[arg(long)]
+    pub force: bool,
+    /// Image size in pixels (32-1024).
+    #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+    pub size: u32,
+    /// Adapter choice.
+    #[command(flatten)]
+    pub adapter: AdapterArgs,
+}
+
+/// Arguments of `isolate render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The scene file.
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "render")]
+    pub out: PathBuf,
+    /// Image size in pixels (32-1024).
+    #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+    pub size: u32,
+    /// Overwrite existing files.
+    #[arg(long)]
+    pub force: bool,
+    /// Adapter choice.
+    #[command(flatten)]
+    pub adapter: AdapterArgs,
+}
+
+/// Which planners `isolate run` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlannerChoice {
+    /// The paper's rule.
+    Paper,
+    /// One object at a time.
+    Naive,
+    /// Ours.
+    Lookahead,
+    /// All three.
+    All,
+}
+
+/// Arguments of `isolate run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Planner(s) to run.
+    #[arg(long, value_enum, default_value_t = PlannerChoice::All)]
+    pub planner: PlannerChoice,
+    /// Scene files or folders of them (default: the ten embedded paper configurations).
+    #[arg(long = "scene", value_name = "FILE|DIR")]
+    pub scenes: Vec<PathBuf>,
+    /// Write results.json, report.md, charts, animations and a contact sheet here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write into a non-empty --out folder.
+    #[arg(long)]
+    pub force: bool,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// After a lost object: remove the nearest noise brick by hand (the paper) or keep it.
+    #[arg(long, value_enum, default_value_t = LostPolicy::Remove)]
+    pub lost_policy: LostPolicy,
+    /// Adapter choice.
+    #[command(flatten)]
+    pub adapter: AdapterArgs,
+}
+
+/// `isolate scenes ...`.
+#[derive(Debug, Subcommand)]
+pub enum ScenesCommand {
+    /// Write the paper's ten configurations (paper-01.json .. paper-10.json) into DIR.
+    Write {
+        /// Target folder (created if missing).
+        dir: PathBuf,
+        /// Seed of the generator.
+        #[arg(long, default_value_t = generate::PAPER_SEED)]
+        seed: u64,
+        /// Overwrite existing files.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Check scene files; report every problem in each. Exit 0 only when all are valid.
+    Validate {
+        /// The files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Generate a random scene and print it (or write it with --out).
+    Random {
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Number of bricks, the object of interest included (2-40).
+        #[arg(long, default_value_t = 18)]
+        bricks: usize,
+        /// Clutter pattern.
+        #[arg(long, value_enum, default_value_t = Pattern::Radial)]
+        pattern: Pattern,
+        /// Write to this file instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an existing --out file.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+/// `isolate bench ...`.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// One 0.36 m sweep at 0.05 m/s through paper-01: wall time, steps/s, real-time factor.
+    Physics {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Timed runs after one warm-up.
+        #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: u64,
+        /// Time step in seconds (default: the program's).
+        #[arg(long)]
+        dt: Option<f32>,
+    },
+    /// The peer benchmark's episode: 10 pushes of 5.6 s at 0.1 m/s with a top perception
+    /// before each and the evaluation renders at the end (57 s simulated), paper-01.
+    Episode {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Timed runs after one warm-up.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: u64,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
+    /// Dataset generation: episodes per second with all files written, both cores used, and
+    /// resident memory along the way.
+    Dataset {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Samples to generate.
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
+        samples: u64,
+        /// Planner of the episodes.
+        #[arg(long, value_enum, default_value_t = PlannerKind::Paper)]
+        planner: PlannerKind,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
+    /// Perceptions per second (top render + GPU segmentation + readback + regions), paper-01
+    /// or --scene.
+    Perceive {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Scene to perceive, settled first (default: the embedded paper-01).
+        #[arg(long, value_name = "FILE")]
+        scene: Option<PathBuf>,
+        /// Timed runs after one warm-up.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: u64,
+        /// Perceptions per run.
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
+        frames: u64,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
+    /// Four-view sets per second (colour + IDs + depth, readback included), paper-01 or
+    /// --scene, with the robot and without it in alternating runs.
+    Render {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Scene to render, settled first (default: the embedded paper-01).
+        #[arg(long, value_name = "FILE")]
+        scene: Option<PathBuf>,
+        /// Timed runs after one warm-up.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: u64,
+        /// View sets per run.
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
+        frames: u64,
+        /// Image size in pixels.
+        #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+        size: u32,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
+}
+
+/// Arguments of `isolate robot`.
+#[derive(Debug, Args)]
+pub struct RobotArgs {
+    /// The scene whose robot to describe (default: the paper's setup).
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write reach.png (the reach over the table and the effective workspace) and
+    /// robot.json into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite existing files in --out.
+    #[arg(long)]
+    pub force: bool,
+}

@@ -1,0 +1,181 @@
+//! The command line: the argument definitions ([`args`], like ripgrep's flags), one function
+//! per command (`commands`, `bench`), and the dispatch between them.
+//!
+//! Exit codes: 0 success; 1 the command ran and found a problem it was asked to look for
+//! (an invalid scene under `scenes validate`); 2 an error (bad arguments, unreadable or
+//! invalid input, a file that cannot be written).
+
+pub mod args;
+mod bench;
+mod commands;
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::{bail, Context};
+use clap::{Parser, Subcommand};
+
+pub use args::*;
+use bench::*;
+use commands::*;
+
+use crate::render;
+use crate::scene::Scene;
+
+/// Object isolation by pushing, seen through simulated cameras.
+#[derive(Debug, Parser)]
+#[command(name = "isolate", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Isolation episodes: every planner on the paper's ten configurations by default, with
+    /// the paper's metrics and its published figures beside ours.
+    Run(RunArgs),
+    /// Write, validate and generate scene files.
+    #[command(subcommand)]
+    Scenes(ScenesCommand),
+    /// Settle a scene and render the four camera views (colour, IDs, depth, cameras.json).
+    Render(RenderArgs),
+    /// Settle a scene, render and segment the top view, and print the regions the planner sees.
+    Perceive(PerceiveArgs),
+    /// Report the GPU adapter, its limits and a timed smoke render, for bug reports.
+    Doctor(AdapterArgs),
+    /// Generate a training-image dataset (COCO annotations), or merge shards of one.
+    Dataset(DatasetCommand),
+    /// The robot: its placement, joint limits, reach and effective workspace, and a
+    /// picture of the reach over the table.
+    Robot(RobotArgs),
+    /// Measure speed; figures, not pass/fail.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+/// An error and its causes as one line, joined by ": ", leaving out each cause whose text
+/// is already in the line: many errors (ours with a path, and wgpu's) print their cause
+/// themselves, and the chain would say it twice.
+pub fn error_text(err: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Run(args) => cmd_run(&args),
+        Command::Scenes(ScenesCommand::Write { dir, seed, force }) => {
+            cmd_scenes_write(&dir, seed, force)
+        }
+        Command::Scenes(ScenesCommand::Validate { files }) => cmd_scenes_validate(&files),
+        Command::Scenes(ScenesCommand::Random {
+            seed,
+            bricks,
+            pattern,
+            out,
+            force,
+        }) => cmd_scenes_random(seed, bricks, pattern, out.as_deref(), force),
+        Command::Bench(BenchCommand::Physics { json, runs, dt }) => {
+            cmd_bench_physics(json, runs as usize, dt)
+        }
+        Command::Render(args) => cmd_render(&args),
+        Command::Robot(args) => cmd_robot(&args),
+        Command::Doctor(args) => cmd_doctor(args.adapter),
+        Command::Perceive(args) => cmd_perceive(&args),
+        Command::Dataset(cmd) => cmd_dataset(cmd),
+        Command::Bench(BenchCommand::Dataset {
+            json,
+            samples,
+            planner,
+            adapter,
+        }) => cmd_bench_dataset(json, samples as usize, planner, adapter.adapter),
+        Command::Bench(BenchCommand::Episode {
+            json,
+            runs,
+            adapter,
+        }) => cmd_bench_episode(json, runs as usize, adapter.adapter),
+        Command::Bench(BenchCommand::Perceive {
+            json,
+            scene,
+            runs,
+            frames,
+            adapter,
+        }) => cmd_bench_perceive(
+            json,
+            scene.as_deref(),
+            runs as usize,
+            frames as usize,
+            adapter.adapter,
+        ),
+        Command::Bench(BenchCommand::Render {
+            json,
+            scene,
+            runs,
+            frames,
+            size,
+            adapter,
+        }) => cmd_bench_render(
+            json,
+            scene.as_deref(),
+            runs as usize,
+            frames as usize,
+            size,
+            adapter.adapter,
+        ),
+    }
+}
+
+pub(crate) fn check_size(size: u32) -> anyhow::Result<()> {
+    if !render::SIZE_RANGE_PX.contains(&size) {
+        bail!("--size {size}: images must be 32 to 1024 pixels");
+    }
+    Ok(())
+}
+
+/// The scene file a benchmark was given, else the embedded paper-01.
+pub(crate) fn bench_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
+    match path {
+        Some(path) => Ok(Scene::load(path)?),
+        None => paper_01(),
+    }
+}
+
+/// The embedded paper-01, the scene every benchmark uses by default.
+pub(crate) fn paper_01() -> anyhow::Result<Scene> {
+    let (name, scene) = crate::paper_scenes()
+        .into_iter()
+        .next()
+        .context("no embedded paper scene")?;
+    scene.with_context(|| format!("embedded scene {name}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_text_says_each_cause_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        // A cause the error prints itself, then context that does not.
+        let err = anyhow::Error::new(crate::scene::SceneError::Io {
+            path: "a.json".into(),
+            source: io,
+        })
+        .context("loading the scene");
+        assert_eq!(error_text(&err), "loading the scene: a.json: no such file");
+    }
+}

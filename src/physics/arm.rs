@@ -1,0 +1,287 @@
+//! The robot in the rapier world: the base and the arm's mount as fixed bodies, arm links
+//! 1-5 as kinematic bodies moved to the forward kinematics of the joint trajectory every
+//! step, each part a collider (boxes and cylinders from [`crate::robot::Part::shape`]) whose
+//! contacts with bricks are recorded with the part's name.
+
+use glam::{DAffine3, DQuat, DVec2, DVec3, Quat, Vec3};
+use rapier3d::prelude::*;
+
+use super::{Contact, PhysicsConfig, PhysicsError, Push, PushOutcome, World};
+use crate::physics::ArmMotion;
+use crate::robot::motion::{joint_segment, line_segment, PathTiming, Phase, Segment};
+use crate::robot::{JointAngles, Shape, Youbot, PARTS};
+
+/// Frames with bodies: the base, arm link 0 (both fixed) and arm links 1-5 (kinematic);
+/// the palm and the fingers are colliders on link 5's body.
+const BODY_FRAMES: usize = 7;
+
+pub(super) struct Arm {
+    pub robot: Youbot,
+    pub pose: JointAngles,
+    bodies: [RigidBodyHandle; BODY_FRAMES],
+}
+
+fn pose_of(frame: &DAffine3) -> Pose {
+    let rotation = DQuat::from_mat3(&frame.matrix3).normalize();
+    let t = frame.translation;
+    Pose::from_parts(
+        Vec3::new(t.x as f32, t.y as f32, t.z as f32),
+        Quat::from_xyzw(
+            rotation.x as f32,
+            rotation.y as f32,
+            rotation.z as f32,
+            rotation.w as f32,
+        )
+        .normalize(),
+    )
+}
+
+impl Arm {
+    /// Inserts the robot at home into `rapier`; part `i`'s collider carries `tag + i`.
+    pub fn insert(
+        rapier: &mut PhysicsWorld,
+        robot: Youbot,
+        config: &PhysicsConfig,
+        tag: u128,
+    ) -> Arm {
+        let pose = robot.home_pose();
+        let frames = robot.link_frames(&pose);
+        let bodies: [RigidBodyHandle; BODY_FRAMES] = std::array::from_fn(|f| {
+            let builder = if f < 2 {
+                RigidBodyBuilder::fixed()
+            } else {
+                RigidBodyBuilder::kinematic_position_based()
+            };
+            rapier.insert_body(builder.pose(pose_of(&frames[f])))
+        });
+        for (i, part) in PARTS.iter().enumerate() {
+            let (shape, offset, rotation) = part.shape();
+            let (builder, shape_rotation) = match shape {
+                Shape::Box { half_m } => (
+                    ColliderBuilder::cuboid(half_m[0] as f32, half_m[1] as f32, half_m[2] as f32),
+                    rotation,
+                ),
+                // rapier's cylinders stand along their y axis; ours along z.
+                Shape::Cylinder {
+                    radius_m,
+                    half_length_m,
+                } => (
+                    ColliderBuilder::cylinder(half_length_m as f32, radius_m as f32),
+                    rotation * DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2),
+                ),
+            };
+            let local = pose_of(&DAffine3::from_rotation_translation(shape_rotation, offset));
+            rapier.insert_collider(
+                builder
+                    .position(local)
+                    .friction(config.friction)
+                    .restitution(config.restitution)
+                    .user_data(tag + i as u128)
+                    .active_events(ActiveEvents::COLLISION_EVENTS),
+                Some(bodies[part.frame()]),
+            );
+        }
+        Arm {
+            robot,
+            pose,
+            bodies,
+        }
+    }
+
+    /// Sets the kinematic targets of links 1-5 for the next step (`teleport`: also moves
+    /// them there now, with no velocity).
+    fn drive(&mut self, rapier: &mut PhysicsWorld, q: &JointAngles, teleport: bool) {
+        let frames = self.robot.link_frames(q);
+        for (frame, handle) in frames.iter().zip(&self.bodies).skip(2) {
+            if let Some(body) = rapier.bodies.get_mut(*handle) {
+                let pose = pose_of(frame);
+                if teleport {
+                    body.set_position(pose, true);
+                }
+                body.set_next_kinematic_position(pose);
+            }
+        }
+        self.pose = *q;
+    }
+}
+
+/// What a joint-space move of the arm did.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct MoveOutcome {
+    /// Each part's first contact with each brick.
+    pub contacts: Vec<Contact>,
+    /// Bricks that left the scene meanwhile.
+    pub left: Vec<super::LeftScene>,
+    /// Robot seconds of the move (its trajectory's duration).
+    pub duration_s: f64,
+    /// Physics steps taken.
+    pub steps: u64,
+}
+
+impl World {
+    /// Steps the world through one segment of a motion, the arm following it.
+    fn run_segment(
+        &mut self,
+        segment: &Segment,
+        phase: Phase,
+        since_s: f64,
+        contacts: &mut Vec<Contact>,
+        left: &mut Vec<super::LeftScene>,
+    ) {
+        let duration = segment.duration_s();
+        if duration <= 0.0 {
+            return;
+        }
+        let dt = self.config.dt_s as f64;
+        let n = ((duration / dt).ceil() as u64).max(1);
+        let mut q = self.arm.pose;
+        for k in 1..=n {
+            let t = duration * k as f64 / n as f64;
+            q = segment.pose_at(&self.arm.robot, t, &q);
+            self.arm.drive(&mut self.rapier, &q, false);
+            for (part, brick) in self.step(since_s, left) {
+                let part = PARTS[part];
+                if !contacts.iter().any(|c| c.part == part && c.brick == brick) {
+                    contacts.push(Contact {
+                        brick,
+                        role: self.bricks[brick].role,
+                        part,
+                        phase,
+                        at_s: (self.time_s - since_s) as f32,
+                    });
+                }
+            }
+        }
+    }
+
+    fn finish(&self, mut outcome: PushOutcome, start_s: f64, start_steps: u64) -> PushOutcome {
+        outcome.touched = outcome.contacts.iter().map(|c| c.brick).collect();
+        outcome.touched.sort_unstable();
+        outcome.touched.dedup();
+        outcome.steps = self.steps - start_steps;
+        outcome.sim_time_s = (self.time_s - start_s) as f32;
+        outcome
+    }
+
+    /// Executes a push with the arm: from home it moves (joint space) to above the start,
+    /// lowers the gripper, sweeps the line (cut to its reachable part), lifts the gripper,
+    /// returns home, and the scene settles. A push with no usable part within the reach is
+    /// refused: the arm stays home, and the outcome says why.
+    pub fn execute(&mut self, push: &Push) -> Result<PushOutcome, PhysicsError> {
+        push.check()?;
+        let start_s = self.time_s;
+        let start_steps = self.steps;
+        let mut outcome = PushOutcome::default();
+        let plan = self.arm.robot.plan_push(
+            self.arm.pose,
+            push.start_in_world.as_dvec2(),
+            push.end_in_world.as_dvec2(),
+            push.height_m as f64,
+            push.speed_m_per_s as f64,
+            &self.config.push,
+        );
+        match plan {
+            Err(refusal) => outcome.refused = Some(refusal.to_string()),
+            Ok(motion) => {
+                let (mut contacts, mut left) = (Vec::new(), Vec::new());
+                for (phase, segment) in &motion.segments {
+                    self.run_segment(segment, *phase, start_s, &mut contacts, &mut left);
+                }
+                outcome.contacts = contacts;
+                outcome.left = left;
+                let [a, b] = motion.swept_m;
+                outcome.motion = Some(ArmMotion {
+                    swept_from_m: [a.x as f32, a.y as f32],
+                    swept_to_m: [b.x as f32, b.y as f32],
+                    cut_by_reach: motion.cut_by_reach,
+                    duration_s: motion.duration_s(),
+                    phase_s: Phase::ALL.map(|p| motion.phase_s(p)),
+                });
+            }
+        }
+        // Settle, still collecting bricks that leave.
+        self.settle_collecting(start_s, &mut outcome.left);
+        Ok(self.finish(outcome, start_s, start_steps))
+    }
+
+    /// Only the horizontal sweep of a push, for benchmarks: the arm is put (not moved) into
+    /// the push pose at the start, then carries the gripper along the line at constant
+    /// speed, as a position-controlled pusher would; no lowering, lifting or settling. The
+    /// whole line must lie within the reach.
+    pub fn sweep(&mut self, push: &Push) -> Result<PushOutcome, PhysicsError> {
+        push.check()?;
+        let start_s = self.time_s;
+        let start_steps = self.steps;
+        let d = push.direction();
+        let yaw = (d.y as f64).atan2(d.x as f64);
+        let at = |p: glam::Vec2| DVec3::new(p.x as f64, p.y as f64, push.height_m as f64);
+        let from = at(push.start_in_world);
+        let out_of_reach = |e: crate::robot::ik::IkError| {
+            PhysicsError::InvalidPush(format!("sweep out of the arm's reach: {e}"))
+        };
+        let q0 = self
+            .arm
+            .robot
+            .ik_push(from, yaw, Some(&self.arm.pose))
+            .map_err(out_of_reach)?;
+        let (segment, _) = line_segment(
+            &self.arm.robot,
+            from,
+            at(push.end_in_world),
+            yaw,
+            push.speed_m_per_s as f64,
+            q0,
+            &self.config.push.limits,
+        )
+        .map_err(out_of_reach)?;
+        // Constant speed from the first step: no acceleration ramps, no slowing.
+        let segment = match segment {
+            Segment::Line {
+                from,
+                to,
+                yaw_rad,
+                start_pose,
+                timing,
+            } => Segment::Line {
+                from,
+                to,
+                yaw_rad,
+                start_pose,
+                timing: PathTiming::uniform(
+                    timing.times_s.len() - 1,
+                    push.length_m() as f64 / push.speed_m_per_s as f64,
+                ),
+            },
+            other => other,
+        };
+        self.arm.drive(&mut self.rapier, &q0, true);
+        let mut outcome = PushOutcome::default();
+        let (mut contacts, mut left) = (Vec::new(), Vec::new());
+        self.run_segment(&segment, Phase::Sweep, start_s, &mut contacts, &mut left);
+        outcome.contacts = contacts;
+        outcome.left = left;
+        Ok(self.finish(outcome, start_s, start_steps))
+    }
+
+    /// Moves the arm in joint space from its pose to `to` (every joint in proportion, the
+    /// slowest setting the pace), stepping the world: whatever a link passes through is
+    /// pushed and recorded.
+    pub fn move_joints(&mut self, to: JointAngles) -> MoveOutcome {
+        let start_s = self.time_s;
+        let start_steps = self.steps;
+        let segment = joint_segment(self.arm.pose, to, &self.config.push.limits);
+        let (mut contacts, mut left) = (Vec::new(), Vec::new());
+        self.run_segment(&segment, Phase::Approach, start_s, &mut contacts, &mut left);
+        MoveOutcome {
+            contacts,
+            left,
+            duration_s: segment.duration_s(),
+            steps: self.steps - start_steps,
+        }
+    }
+
+    /// The gripper's footprint centre on the table plane, world frame (for reports).
+    pub fn tcp_in_world(&self) -> DVec2 {
+        self.arm.robot.tcp_in_world(&self.arm.pose).truncate()
+    }
+}

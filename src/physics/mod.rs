@@ -1,0 +1,523 @@
+//! The rapier3d world: a fixed table top, dynamic bricks and the youBot, whose base is fixed
+//! and whose links are kinematic bodies that follow the arm's joint trajectories.
+//!
+//! World frame as in the scene format: the table top is z = 0, x right, y forward, z up,
+//! metres and seconds throughout. The world owns the simulation state; everything else
+//! (renderer, metrics) reads [`World::snapshot`].
+//!
+//! Parameter choice (see [`PhysicsConfig::default`]): bricks are 32 mm, so rapier's
+//! `length_unit` is set to the brick width. That scales its allowed penetration
+//! (0.16 mm), prediction distance (0.64 mm) and sleep threshold (1.6 mm/s) to the size
+//! of the bodies; with the default of 1 m they would be 30 times too loose and the scene
+//! would creep instead of settling. The step and iterations were chosen by the stability
+//! tests in `tests/physics.rs` and the `isolate bench physics` figures.
+//!
+//! A brick is out of the scene, and taken out of the world, as soon as its centre leaves
+//! the effective workspace (or falls below the table top): the paper's "removed from the
+//! scene". Bricks placed outside the effective workspace are out from the first step.
+
+mod arm;
+mod push;
+
+use std::sync::Mutex;
+
+use glam::{Quat, Vec3};
+use rapier3d::prelude::*;
+
+pub use arm::MoveOutcome;
+pub use push::{
+    ArmMotion, Contact, LeftScene, PhysicsError, Push, PushOutcome, DEFAULT_PUSH_HEIGHT_M,
+    DEFAULT_PUSH_SPEED_M_PER_S,
+};
+
+use crate::robot::motion::PushSettings;
+use crate::robot::{JointAngles, Placement, Youbot};
+use crate::scene::{BrickSpec, Rect, Role, Scene};
+
+/// Tunable parameters of the simulation.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PhysicsConfig {
+    /// Fixed time step in seconds.
+    pub dt_s: f32,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+    /// rapier's `length_unit`: the typical size of a dynamic body, metres.
+    pub length_unit_m: f32,
+    /// Coulomb friction of bricks, table and robot (ABS on a laminate table).
+    pub friction: f32,
+    /// Restitution of bricks, table and robot.
+    pub restitution: f32,
+    /// Most simulated time spent settling before giving up waiting for sleep, seconds.
+    pub settle_cap_s: f32,
+    /// Natural frequency of rapier's soft contacts between bodies, Hz (rapier: 30); twice
+    /// this against the table.
+    pub contact_natural_frequency: f32,
+    /// Heights, speeds and acceleration limits of the arm's motions.
+    pub push: PushSettings,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        Self {
+            dt_s: 1.0 / 120.0,
+            solver_iterations: 4,
+            length_unit_m: 0.032,
+            friction: 0.4,
+            restitution: 0.0,
+            settle_cap_s: 4.0,
+            contact_natural_frequency: 240.0,
+            push: PushSettings::default(),
+        }
+    }
+}
+
+/// The result of settling.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SettleReport {
+    /// Simulated seconds until every brick slept (or the cap).
+    pub sim_time_s: f32,
+    /// Steps taken.
+    pub steps: u64,
+    /// Whether every brick fell asleep before the cap.
+    pub all_asleep: bool,
+}
+
+/// The pose of one brick still in the scene: what the renderer and metrics read.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BrickPose {
+    /// Scene index.
+    pub index: usize,
+    /// Role.
+    pub role: Role,
+    /// Colour, RGB 0..1.
+    pub colour: [f32; 3],
+    /// Centre of the brick's box in the world frame, metres.
+    pub p_in_world: Vec3,
+    /// Orientation: rotation from brick frame to world frame.
+    pub world_from_brick: Quat,
+}
+
+/// The robot as a snapshot holds it: where it stands and its joint angles (the renderer
+/// poses its parts with [`Youbot::part_poses`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RobotState {
+    /// Its placement.
+    pub placement: Placement,
+    /// Its arm's joint angles.
+    pub joints: JointAngles,
+}
+
+/// A plain copy of the scene's state: the renderer's input.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Snapshot {
+    /// The effective workspace, `[[x_min, x_max], [y_min, y_max]]`, metres.
+    pub workspace: [[f32; 2]; 2],
+    /// The table top, same layout.
+    pub table: [[f32; 2]; 2],
+    /// Brick size in metres.
+    pub brick_size_m: [f32; 3],
+    /// The bricks still in the scene, by ascending index.
+    pub bricks: Vec<BrickPose>,
+    /// The robot; `None` draws the scene without it.
+    pub robot: Option<RobotState>,
+}
+
+struct BrickBody {
+    role: Role,
+    colour: [f32; 3],
+    body: Option<RigidBodyHandle>,
+}
+
+/// Collects contact starts during a step.
+#[derive(Default)]
+struct ContactLog {
+    started: Mutex<Vec<(ColliderHandle, ColliderHandle)>>,
+}
+
+impl EventHandler for ContactLog {
+    fn handle_collision_event(
+        &self,
+        _bodies: &RigidBodySet,
+        _colliders: &ColliderSet,
+        event: CollisionEvent,
+        _contact_pair: Option<&ContactPair>,
+    ) {
+        if let CollisionEvent::Started(a, b, _) = event {
+            if let Ok(mut v) = self.started.lock() {
+                v.push((a, b));
+            }
+        }
+    }
+
+    fn handle_contact_force_event(
+        &self,
+        _dt: Real,
+        _bodies: &RigidBodySet,
+        _colliders: &ColliderSet,
+        _contact_pair: &ContactPair,
+        _total_force_magnitude: Real,
+    ) {
+    }
+
+    fn handle_soft_body_tear_event(&self, _soft_bodies: &SoftBodySet, _event: &SoftBodyTearEvent) {}
+}
+
+/// Collider `user_data` tag: bricks store `BRICK_TAG + index`.
+const BRICK_TAG: u128 = 1 << 64;
+/// Collider `user_data` tag: robot parts store `ROBOT_TAG + index in PARTS`.
+const ROBOT_TAG: u128 = 1 << 65;
+
+/// What a collider is, from its tag.
+enum Tagged {
+    Brick(usize),
+    Robot(usize),
+    Other,
+}
+
+fn tagged(user_data: u128) -> Tagged {
+    if user_data >= ROBOT_TAG {
+        Tagged::Robot((user_data - ROBOT_TAG) as usize)
+    } else if user_data >= BRICK_TAG {
+        Tagged::Brick((user_data - BRICK_TAG) as usize)
+    } else {
+        Tagged::Other
+    }
+}
+
+/// The simulated table top with its bricks and the robot.
+pub struct World {
+    config: PhysicsConfig,
+    rapier: PhysicsWorld,
+    workspace: Rect,
+    table: Rect,
+    brick: BrickSpec,
+    bricks: Vec<BrickBody>,
+    arm: arm::Arm,
+    contacts: ContactLog,
+    time_s: f64,
+    steps: u64,
+}
+
+/// A contact reported by [`World::step`]: a robot part (index in `PARTS`) and a brick.
+type PartContact = (usize, usize);
+
+impl World {
+    /// Builds the world for a scene with the given parameters; bricks are placed, not yet
+    /// settled (see [`World::settle`]); the arm is at home.
+    pub fn new(scene: &Scene, config: PhysicsConfig) -> World {
+        let mut rapier = PhysicsWorld::new();
+        rapier.gravity = Vec3::new(0.0, 0.0, -9.81);
+        let ip = &mut rapier.integration_parameters;
+        ip.dt = config.dt_s;
+        ip.length_unit = config.length_unit_m;
+        ip.num_solver_iterations = config.solver_iterations;
+        ip.contact_softness.natural_frequency = config.contact_natural_frequency;
+        ip.static_contact_softness.natural_frequency = 2.0 * config.contact_natural_frequency;
+
+        let table = scene.table;
+        let [cx, cy] = table.centre_m();
+        let [w, d] = table.size_m();
+        // 5 cm thick so nothing falls through it.
+        let table_thickness_m = 0.05;
+        rapier.insert(
+            RigidBodyBuilder::fixed().translation(Vec3::new(
+                cx as f32,
+                cy as f32,
+                -0.5 * table_thickness_m,
+            )),
+            ColliderBuilder::cuboid(0.5 * w as f32, 0.5 * d as f32, 0.5 * table_thickness_m)
+                .friction(config.friction)
+                .restitution(config.restitution),
+        );
+
+        let size = scene.brick.size_m.map(|s| s as f32);
+        let mut bricks = Vec::with_capacity(scene.bricks.len());
+        for (i, b) in scene.bricks.iter().enumerate() {
+            // Level n starts just above n bricks (0.5 mm apart) and drops onto what is below.
+            let z = (b.level as f32 + 0.5) * size[2] + b.level as f32 * 0.0005;
+            let rotation = Vec3::new(0.0, 0.0, (b.yaw_deg as f32).to_radians());
+            let body = RigidBodyBuilder::dynamic()
+                .translation(Vec3::new(b.x_m as f32, b.y_m as f32, z))
+                .rotation(rotation)
+                .ccd_enabled(true);
+            let collider = ColliderBuilder::cuboid(0.5 * size[0], 0.5 * size[1], 0.5 * size[2])
+                .mass(scene.brick.mass_kg as f32)
+                .friction(config.friction)
+                .restitution(config.restitution)
+                .user_data(BRICK_TAG + i as u128);
+            let (handle, _) = rapier.insert(body, collider);
+            bricks.push(BrickBody {
+                role: b.role,
+                colour: b.colour_or_default().map(|c| c as f32),
+                body: Some(handle),
+            });
+        }
+        let arm = arm::Arm::insert(&mut rapier, scene.youbot(), &config, ROBOT_TAG);
+        World {
+            workspace: scene.effective_workspace().unwrap_or(table),
+            table,
+            config,
+            rapier,
+            brick: scene.brick,
+            bricks,
+            arm,
+            contacts: ContactLog::default(),
+            time_s: 0.0,
+            steps: 0,
+        }
+    }
+
+    /// Builds the world and settles it: the state everything later starts from.
+    pub fn settled(scene: &Scene, config: PhysicsConfig) -> (World, SettleReport) {
+        let mut world = World::new(scene, config);
+        let report = world.settle();
+        (world, report)
+    }
+
+    /// The parameters in use.
+    pub fn config(&self) -> &PhysicsConfig {
+        &self.config
+    }
+
+    /// The effective workspace.
+    pub fn workspace(&self) -> Rect {
+        self.workspace
+    }
+
+    /// The table top.
+    pub fn table(&self) -> Rect {
+        self.table
+    }
+
+    /// Changes the rectangle a brick leaves the scene by (the effective workspace by
+    /// default): a planner's proxy world counts a brick out only well past the border.
+    pub fn set_workspace(&mut self, workspace: Rect) {
+        self.workspace = workspace;
+    }
+
+    /// The robot's kinematic model.
+    pub fn robot(&self) -> &Youbot {
+        &self.arm.robot
+    }
+
+    /// The arm's joint angles now.
+    pub fn arm_pose(&self) -> JointAngles {
+        self.arm.pose
+    }
+
+    /// Simulated seconds since the world was built.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Steps taken since the world was built.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Number of bricks the scene started with (indices stay valid after removals).
+    pub fn brick_count(&self) -> usize {
+        self.bricks.len()
+    }
+
+    /// Whether brick `index` is still in the scene.
+    pub fn is_in_scene(&self, index: usize) -> bool {
+        self.bricks.get(index).is_some_and(|b| b.body.is_some())
+    }
+
+    /// The centre of brick `index` on the table plane, if it is still in the scene.
+    pub fn brick_position(&self, index: usize) -> Option<Vec3> {
+        let h = self.bricks.get(index)?.body?;
+        Some(self.rapier.bodies.get(h)?.translation())
+    }
+
+    /// Steps until every brick sleeps, or `settle_cap_s` passes. Bricks that leave the
+    /// scene on the way are taken out.
+    pub fn settle(&mut self) -> SettleReport {
+        let start_steps = self.steps;
+        let all_asleep = self.settle_collecting(self.time_s, &mut Vec::new());
+        let steps = self.steps - start_steps;
+        SettleReport {
+            sim_time_s: steps as f32 * self.config.dt_s,
+            steps,
+            all_asleep,
+        }
+    }
+
+    /// Steps until every brick sleeps or the cap, adding the bricks that leave to `left`
+    /// (times from `since_s`); returns whether all fell asleep.
+    fn settle_collecting(&mut self, since_s: f64, left: &mut Vec<LeftScene>) -> bool {
+        let cap_steps = (self.config.settle_cap_s / self.config.dt_s).ceil() as u64;
+        for _ in 0..cap_steps {
+            self.step(since_s, left);
+            if self.all_asleep() {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Steps the world for `duration_s` with the arm still; returns the bricks that left
+    /// meanwhile.
+    pub fn wait(&mut self, duration_s: f32) -> Vec<LeftScene> {
+        let start_s = self.time_s;
+        let mut left = Vec::new();
+        let n = (duration_s.max(0.0) / self.config.dt_s).round() as u64;
+        for _ in 0..n {
+            self.step(start_s, &mut left);
+        }
+        left
+    }
+
+    fn all_asleep(&self) -> bool {
+        self.bricks
+            .iter()
+            .filter_map(|b| b.body)
+            .all(|h| self.rapier.bodies.get(h).is_none_or(|b| b.is_sleeping()))
+    }
+
+    /// One physics step: drain contact starts between robot parts and bricks, take out the
+    /// bricks that left the effective workspace or fell below the table.
+    fn step(&mut self, push_start_s: f64, left: &mut Vec<LeftScene>) -> Vec<PartContact> {
+        self.rapier.step_with_events(&(), &self.contacts);
+        self.steps += 1;
+        self.time_s += self.config.dt_s as f64;
+        let mut touched = Vec::new();
+        if let Ok(mut started) = self.contacts.started.lock() {
+            for (a, b) in started.drain(..) {
+                let tag = |h: ColliderHandle| {
+                    self.rapier
+                        .colliders
+                        .get(h)
+                        .map_or(Tagged::Other, |c| tagged(c.user_data))
+                };
+                match (tag(a), tag(b)) {
+                    (Tagged::Robot(part), Tagged::Brick(brick))
+                    | (Tagged::Brick(brick), Tagged::Robot(part)) => touched.push((part, brick)),
+                    _ => {}
+                }
+            }
+        }
+        let below_z_m = -(self.brick.size_m[2] as f32);
+        let ws = self.workspace;
+        for i in 0..self.bricks.len() {
+            let Some(h) = self.bricks[i].body else {
+                continue;
+            };
+            let gone = self.rapier.bodies.get(h).is_none_or(|b| {
+                let p = b.translation();
+                p.z < below_z_m || !ws.contains(p.x as f64, p.y as f64)
+            });
+            if gone {
+                self.rapier.remove_body_with_colliders(h, true);
+                self.bricks[i].body = None;
+                left.push(LeftScene {
+                    brick: i,
+                    role: self.bricks[i].role,
+                    at_s: (self.time_s - push_start_s) as f32,
+                });
+            }
+        }
+        touched
+    }
+
+    /// Takes brick `index` out of the scene by hand (the paper's "removed manually").
+    /// Returns whether it was still there.
+    pub fn remove_brick(&mut self, index: usize) -> Result<bool, PhysicsError> {
+        let count = self.bricks.len();
+        let brick = self
+            .bricks
+            .get_mut(index)
+            .ok_or(PhysicsError::NoSuchBrick { index, count })?;
+        match brick.body.take() {
+            Some(h) => {
+                self.rapier.remove_body_with_colliders(h, true);
+                // Whatever rested on it must fall.
+                self.rapier.wake_up_all(true);
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
+
+    /// The poses of the bricks still in the scene, and the robot's.
+    pub fn snapshot(&self) -> Snapshot {
+        let bricks = self
+            .bricks
+            .iter()
+            .enumerate()
+            .filter_map(|(index, b)| {
+                let body = self.rapier.bodies.get(b.body?)?;
+                Some(BrickPose {
+                    index,
+                    role: b.role,
+                    colour: b.colour,
+                    p_in_world: body.translation(),
+                    world_from_brick: *body.rotation(),
+                })
+            })
+            .collect();
+        let rect = |r: Rect| {
+            [
+                [r.x_m[0] as f32, r.x_m[1] as f32],
+                [r.y_m[0] as f32, r.y_m[1] as f32],
+            ]
+        };
+        Snapshot {
+            workspace: rect(self.workspace),
+            table: rect(self.table),
+            brick_size_m: self.brick.size_m.map(|s| s as f32),
+            bricks,
+            robot: Some(RobotState {
+                placement: self.arm.robot.placement(),
+                joints: self.arm.pose,
+            }),
+        }
+    }
+}
+
+impl Snapshot {
+    fn rect(r: &[[f32; 2]; 2]) -> Rect {
+        Rect {
+            x_m: [r[0][0] as f64, r[0][1] as f64],
+            y_m: [r[1][0] as f64, r[1][1] as f64],
+        }
+    }
+
+    /// The effective workspace, metres.
+    pub fn workspace_m(&self) -> Rect {
+        Self::rect(&self.workspace)
+    }
+
+    /// The table top, metres.
+    pub fn table_m(&self) -> Rect {
+        Self::rect(&self.table)
+    }
+
+    /// The same scene without the robot (to draw it, or measure what drawing it costs).
+    pub fn without_robot(&self) -> Snapshot {
+        Snapshot {
+            robot: None,
+            ..self.clone()
+        }
+    }
+
+    /// The pose of brick `index`, if it is still in the scene.
+    pub fn brick(&self, index: usize) -> Option<&BrickPose> {
+        self.bricks.iter().find(|b| b.index == index)
+    }
+
+    /// Number of bricks of a role still in the scene.
+    pub fn count(&self, role: Role) -> usize {
+        self.bricks.iter().filter(|b| b.role == role).count()
+    }
+
+    /// Stack level of each brick from its height (0 on the table), by position in `bricks`.
+    pub fn levels(&self) -> Vec<u32> {
+        let sz = self.brick_size_m[2];
+        self.bricks
+            .iter()
+            .map(|b| ((b.p_in_world.z / sz) - 0.5).round().max(0.0) as u32)
+            .collect()
+    }
+}

@@ -1,0 +1,196 @@
+//! What can be wrong with a scene file, each problem naming the key that broke a rule.
+
+use std::path::{Path, PathBuf};
+
+use super::{Rect, FORMAT};
+/// A scene file (or text) that could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The text broke one or more rules of the format; every one is listed.
+    #[error("{}", format_problems(path, problems))]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Every problem found.
+        problems: Vec<SceneProblem>,
+    },
+    /// A generator was asked for something it cannot make.
+    #[error("{0}")]
+    Generate(String),
+}
+
+fn format_problems(path: &Path, problems: &[SceneProblem]) -> String {
+    let lines: Vec<String> = problems
+        .iter()
+        .map(|p| format!("{}: {p}", path.display()))
+        .collect();
+    lines.join("\n")
+}
+
+/// One broken rule of the scene format, naming the key that broke it.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SceneProblem {
+    /// The text is not JSON.
+    #[error("line {line}, column {column}: invalid JSON: {message}")]
+    Syntax {
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
+        message: String,
+    },
+    /// A value has the wrong JSON type.
+    #[error("`{key}`: expected {expected}, found {found}")]
+    WrongType {
+        /// Key path, such as `bricks[3].x`.
+        key: String,
+        /// What the format wants.
+        expected: &'static str,
+        /// What the file has.
+        found: String,
+    },
+    /// A key the format does not know (a typo must not pass silently).
+    #[error("`{key}`: unknown key")]
+    UnknownKey {
+        /// Key path.
+        key: String,
+    },
+    /// A required key is absent.
+    #[error("`{key}`: required key is missing")]
+    Missing {
+        /// Key path.
+        key: String,
+    },
+    /// `format` is not `isolate-scene/1`.
+    #[error("`format`: expected \"{FORMAT}\", found {found}")]
+    Format {
+        /// What the file has.
+        found: String,
+    },
+    /// `name` is empty, too long, or has characters outside `[A-Za-z0-9._-]`.
+    #[error("`name`: {found:?} is not 1-64 characters of [A-Za-z0-9._-]")]
+    Name {
+        /// What the file has.
+        found: String,
+    },
+    /// `role` is neither `interest` nor `noise`.
+    #[error("`{key}`: expected \"interest\" or \"noise\", found {found}")]
+    Role {
+        /// Key path.
+        key: String,
+        /// What the file has.
+        found: String,
+    },
+    /// Not exactly one brick has role `interest`.
+    #[error("`bricks`: exactly one brick must have role \"interest\", found {count}{}", list_indices(.indices))]
+    InterestCount {
+        /// How many there are.
+        count: usize,
+        /// Their indices.
+        indices: Vec<usize>,
+    },
+    /// A brick's footprint centre is off the table.
+    #[error("`{key}`: ({x_m}, {y_m}) is off the table x [{}, {}], y [{}, {}]", .table.x_m[0], .table.x_m[1], .table.y_m[0], .table.y_m[1])]
+    OutsideTable {
+        /// Key path of the brick.
+        key: String,
+        /// Its x.
+        x_m: f64,
+        /// Its y.
+        y_m: f64,
+        /// The table top.
+        table: Rect,
+    },
+    /// Both `table` and its former name `workspace` are given.
+    #[error("`workspace`: the former name of `table`; give one of them, not both")]
+    TableTwice,
+    /// The robot's base stands on the table.
+    #[error("`robot.base`: the base's footprint x [{:.3}, {:.3}], y [{:.3}, {:.3}] overlaps the table; the robot stands beside it", .footprint.x_m[0], .footprint.x_m[1], .footprint.y_m[0], .footprint.y_m[1])]
+    RobotOnTable {
+        /// The base's footprint.
+        footprint: Rect,
+    },
+    /// The arm reaches no part of the table.
+    #[error("`robot.base`: from ({:.3}, {:.3}) the arm reaches no part of the table", .base_m[0], .base_m[1])]
+    TableOutOfReach {
+        /// The base's centre.
+        base_m: [f64; 2],
+    },
+    /// A number too large for a 64-bit float (it would be infinite).
+    #[error("line {line}, column {column}: number is out of range (not finite)")]
+    OutOfRange {
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+    },
+    /// A number is NaN or infinite.
+    #[error("`{key}`: number is not finite")]
+    NonFinite {
+        /// Key path.
+        key: String,
+    },
+    /// A size or mass is zero or negative.
+    #[error("`{key}`: must be positive, found {value}")]
+    NotPositive {
+        /// Key path.
+        key: String,
+        /// The value.
+        value: f64,
+    },
+    /// A workspace range whose min is not below its max.
+    #[error("`{key}`: min {min} is not below max {max}")]
+    EmptyRange {
+        /// Key path.
+        key: String,
+        /// The min.
+        min: f64,
+        /// The max.
+        max: f64,
+    },
+    /// A level that is negative or fractional.
+    #[error("`{key}`: level must be a whole number 0 or more, found {found}")]
+    Level {
+        /// Key path.
+        key: String,
+        /// What the file has.
+        found: String,
+    },
+    /// A colour component outside 0-1.
+    #[error("`{key}`: colour component must be in 0-1, found {value}")]
+    Colour {
+        /// Key path of the component.
+        key: String,
+        /// The value.
+        value: f64,
+    },
+    /// An array of the wrong length.
+    #[error("`{key}`: expected {expected} numbers, found {found}")]
+    Length {
+        /// Key path.
+        key: String,
+        /// Wanted length.
+        expected: usize,
+        /// Actual length.
+        found: usize,
+    },
+}
+
+fn list_indices(indices: &[usize]) -> String {
+    if indices.is_empty() {
+        String::new()
+    } else {
+        let s: Vec<String> = indices.iter().map(|i| format!("bricks[{i}]")).collect();
+        format!(" ({})", s.join(", "))
+    }
+}
