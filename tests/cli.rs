@@ -141,3 +141,67 @@ fn a_missing_scene_file_is_named_with_its_cause_once() {
     assert!(stderr.contains("no-such-scene.json"), "{stderr}");
     assert_eq!(stderr.matches("os error 2").count(), 1, "{stderr}");
 }
+
+#[test]
+fn robot_prints_the_reach_and_workspace_and_draws_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(dir.path(), &["robot"]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    for needle in [
+        "arm_joint_1",
+        "arm_joint_5",
+        "effective workspace: x_border_min",
+        "corners out of the gripper's reach: far left, far right",
+    ] {
+        assert!(stdout.contains(needle), "{needle}: {stdout}");
+    }
+    let out = isolate(dir.path(), &["robot", "--json", "--out", "r"]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let ws = &v["effective_workspace"];
+    let (x0, x1) = (
+        ws["x_border_min"].as_f64().unwrap(),
+        ws["x_border_max"].as_f64().unwrap(),
+    );
+    let (y0, y1) = (
+        ws["y_border_min"].as_f64().unwrap(),
+        ws["y_border_max"].as_f64().unwrap(),
+    );
+    // The paper's setup: centred on the robot's (0, 0), wider than deep.
+    assert!((x0 + x1).abs() < 1e-3 && (y0 + y1).abs() < 1e-3, "{ws}");
+    assert!(x1 - x0 > 2.0 * (y1 - y0), "{ws}");
+    assert_eq!(v["joints"].as_array().unwrap().len(), 5);
+    assert_eq!(v["parts"].as_array().unwrap().len(), 10);
+    let reach = v["reach_from_joint_1_m"].as_array().unwrap();
+    assert!(reach[0].as_f64().unwrap() < reach[1].as_f64().unwrap());
+    let png = image::open(dir.path().join("r/reach.png")).unwrap();
+    assert!(png.width() >= 800 && png.height() >= 800);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("r/robot.json")).unwrap())
+            .unwrap();
+    assert_eq!(json, v);
+    let again = isolate(dir.path(), &["robot", "--out", "r"]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(text(&again).1.contains("--force"));
+}
+
+#[test]
+fn validate_says_which_bricks_start_outside_the_effective_workspace() {
+    let dir = tempfile::tempdir().unwrap();
+    // On the table, beyond the arm's reach: legal, out of the scene from the start.
+    let path = dir.path().join("far.json");
+    std::fs::write(
+        &path,
+        r#"{"format": "isolate-scene/1", "name": "far", "bricks": [{"role": "interest", "x": 0, "y": 0}, {"role": "noise", "x": 0.0, "y": 0.2}]}"#,
+    )
+    .unwrap();
+    let out = isolate(dir.path(), &["scenes", "validate", path.to_str().unwrap()]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stdout.contains("1 of them outside the effective workspace"),
+        "{stdout}"
+    );
+}

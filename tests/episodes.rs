@@ -34,36 +34,45 @@ fn an_episode_is_deterministic() {
 }
 
 #[test]
-fn lookahead_isolates_the_object_of_interest_in_every_paper_configuration() {
+fn lookahead_isolates_every_paper_configuration_and_beats_the_other_planners() {
     let Some(ctx) = gpu() else { return };
     let mut p = Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
-    let mut paper_mpo = 0.0;
-    let mut ours_mpo = 0.0;
-    for kind in 1..=10 {
-        let scene = paper_config(kind, PAPER_SEED).unwrap();
-        let e = run_episode(
-            &ctx,
-            &mut p,
-            &scene,
-            &EpisodeConfig::new(PlannerKind::Lookahead),
-        )
-        .unwrap();
-        assert!(e.metrics.isolated, "paper-{kind:02}: {:?}", e.metrics);
-        assert_eq!(e.metrics.accidental, 0, "paper-{kind:02}");
-        ours_mpo += e.metrics.manipulations_per_object;
-        let paper = run_episode(
-            &ctx,
-            &mut p,
-            &scene,
-            &EpisodeConfig::new(PlannerKind::Paper),
-        )
-        .unwrap();
-        paper_mpo += paper.metrics.manipulations_per_object;
+    // Per planner: isolated count, mean success %, mean manipulations per object.
+    let mut figures = Vec::new();
+    for planner in [
+        PlannerKind::Lookahead,
+        PlannerKind::Paper,
+        PlannerKind::Naive,
+    ] {
+        let (mut isolated, mut success, mut mpo) = (0, 0.0, 0.0);
+        for kind in 1..=10 {
+            let scene = paper_config(kind, PAPER_SEED).unwrap();
+            let e = run_episode(&ctx, &mut p, &scene, &EpisodeConfig::new(planner)).unwrap();
+            if planner == PlannerKind::Lookahead {
+                assert!(e.metrics.isolated, "paper-{kind:02}: {:?}", e.metrics);
+                assert_eq!(e.metrics.accidental, 0, "paper-{kind:02}");
+            }
+            isolated += usize::from(e.metrics.isolated);
+            success += e.metrics.success_pct / 10.0;
+            mpo += e.metrics.manipulations_per_object / 10.0;
+        }
+        eprintln!("{planner}: {isolated}/10 isolated, success {success:.1} %, {mpo:.3} manipulations per object");
+        figures.push((isolated, success, mpo));
     }
+    let (ours, others) = (figures[0], &figures[1..]);
+    // The bar, with the robot: all ten, success at least 99 %, at most 0.45.
+    assert!(ours.1 >= 99.0, "lookahead success {:.2} %", ours.1);
     assert!(
-        ours_mpo <= paper_mpo,
-        "lookahead needs {ours_mpo} manipulations per object in all, paper {paper_mpo}"
+        ours.2 <= 0.45,
+        "lookahead {:.3} manipulations per object",
+        ours.2
     );
+    for o in others {
+        assert!(
+            ours.0 >= o.0 && ours.1 >= o.1 && ours.2 <= o.2,
+            "{figures:?}"
+        );
+    }
 }
 
 #[test]
@@ -107,11 +116,35 @@ fn run_prints_the_documented_json_and_writes_the_report() {
             "success_pct",
             "manipulations_per_object",
             "robot_time_s",
+            "seconds_per_manipulation",
+            "missed",
             "wall_time_s",
         ] {
             assert!(!e[key].is_null(), "{key} missing");
         }
     }
+    // Each push says which parts touched what, how long the joints moved, and whether the
+    // reach cut it.
+    let pushes = episodes[0]["pushes"].as_array().unwrap();
+    assert!(!pushes.is_empty());
+    for p in pushes {
+        for key in [
+            "touched_by",
+            "joint_time_s",
+            "cut_by_reach",
+            "kind",
+            "robot_time_s",
+        ] {
+            assert!(!p[key].is_null(), "{key} missing: {p}");
+        }
+        assert!(p["touched_by"].as_array().unwrap().iter().all(|n| {
+            let n = n.as_str().unwrap();
+            n == "base_link" || n.starts_with("arm_link_") || n.starts_with("gripper_")
+        }));
+    }
+    assert!(pushes
+        .iter()
+        .any(|p| p["joint_time_s"].as_f64().unwrap() > 3.0));
     let summary = v["summary"].as_array().unwrap();
     assert_eq!(summary.len(), 3);
     for s in summary {
@@ -188,4 +221,38 @@ fn bench_episode_runs_the_peer_workload() {
         "{stdout}"
     );
     assert_eq!(v["pushes"], 10);
+}
+
+#[test]
+fn a_brick_in_a_corner_out_of_reach_is_a_lost_object_removed_by_hand() {
+    use isolate::scene::{Brick, Role, Scene};
+    let Some(ctx) = gpu() else { return };
+    // In the effective workspace's far right corner: in the scene, out of the gripper's
+    // reach.
+    let mut scene = Scene::new(
+        "corner",
+        vec![
+            Brick::new(Role::Interest, 0.0, -0.04),
+            Brick::new(Role::Noise, 0.19, 0.06),
+        ],
+    );
+    let ws = scene.effective_workspace().unwrap();
+    assert!(ws.contains(0.19, 0.06));
+    assert!(!scene.youbot().reachable([0.19, 0.06], 0.002));
+    scene.name = "corner".into();
+    let mut p = Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
+    for planner in [PlannerKind::Paper, PlannerKind::Lookahead] {
+        let e = run_episode(&ctx, &mut p, &scene, &EpisodeConfig::new(planner)).unwrap();
+        let first = &e.manipulations[0];
+        assert_eq!(first.kind, "lost", "{planner}: {first:?}");
+        assert!(first.events.target_out_of_reach && !first.events.target_touched);
+        assert_eq!(first.removed_by_hand, Some(1), "{planner}");
+        assert_eq!(e.metrics.lost, 1, "{planner}");
+        assert_eq!(e.metrics.manipulations, 1, "{planner}: {:?}", e.metrics);
+        assert_eq!(e.metrics.success_pct, 0.0);
+        assert!(
+            e.metrics.isolated,
+            "{planner}: removed by hand, nothing is left"
+        );
+    }
 }

@@ -602,5 +602,45 @@ fn render_and_perceive_benchmarks_take_a_scene_file() {
         assert!(out.status.success(), "{stdout}{stderr}");
         let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
         assert_eq!(v["scene"], "paper-02", "{stdout}");
+        if bench == "render" {
+            // With and without the robot, side by side from one run.
+            for key in ["view_sets_per_s", "view_sets_per_s_without_robot"] {
+                assert!(v[key].as_f64().unwrap() > 0.0, "{key}: {stdout}");
+            }
+            assert!(
+                v["robot_cost_pct"].as_f64().unwrap().is_finite(),
+                "{stdout}"
+            );
+        }
     }
+}
+
+#[test]
+fn the_robot_shows_in_the_evaluation_views_and_not_in_the_top_view_at_home() {
+    let Some(ctx) = gpu() else { return };
+    let snap = settled_snapshot(&paper_config(1, PAPER_SEED).unwrap());
+    assert_eq!(
+        snap.robot.map(|r| r.joints),
+        Some(Scene::new("t", Vec::new()).youbot().home_pose())
+    );
+    let set = render(&ctx, &snap, 128);
+    let robot_px = |v: &isolate::render::View| v.ids.iter().filter(|&&id| is_robot_id(id)).count();
+    assert_eq!(
+        robot_px(set.get("top").unwrap()),
+        0,
+        "the arm at home is out of view"
+    );
+    let eval: Vec<usize> = set.views[1..].iter().map(robot_px).collect();
+    assert!(
+        eval.iter().all(|&n| n > 100),
+        "robot pixels per evaluation view {eval:?}"
+    );
+    // Drawn without it, those pixels show something else, and the bricks are the same.
+    let bare = render(&ctx, &snap.without_robot(), 128);
+    assert!(bare.views.iter().all(|v| robot_px(v) == 0));
+    assert_eq!(
+        set.get("top").unwrap().ids,
+        bare.get("top").unwrap().ids,
+        "the top view does not change"
+    );
 }

@@ -252,3 +252,137 @@ fn a_raised_push_takes_the_top_brick_and_leaves_the_bottom_one() {
         bottom.p_in_world
     );
 }
+
+/// The arm's plane points at world angle `deg` (from +x towards +y) when joint 1 is at
+/// `260 - deg` degrees: the base faces +y, and joint 1 turns about -z from its 170 degree
+/// origin.
+fn joint_1_for(deg: f64) -> f64 {
+    (260.0 - deg).to_radians()
+}
+
+#[test]
+fn a_link_sweeping_across_a_brick_moves_it_and_the_contact_names_the_link() {
+    use isolate::robot::{JointAngles, Part};
+    // A stack of three 0.188 m from joint 1's axis, 80 degrees round from +x.
+    let robot = isolate::robot::Youbot::new(isolate::robot::Placement::PAPER);
+    let [jx, jy] = robot.joint1_axis_in_world();
+    let a = 80f64.to_radians();
+    let (sx, sy) = (jx + 0.188 * a.cos(), jy + 0.188 * a.sin());
+    let mut bricks = vec![at(Role::Interest, -0.15, 0.05, 0)];
+    for level in 0..3 {
+        bricks.push(at(Role::Noise, sx, sy, level));
+    }
+    let mut w = settled(&scene(bricks));
+    let top_before = w.brick_position(3).unwrap();
+    // Link 2 laid forward, link 3 hanging straight down from the elbow (its box reaches to
+    // 4 cm above the table, into the top brick), link 4 forward again: the gripper is far
+    // out at 8 cm, beyond the stack.
+    let pose = |plane_deg: f64| {
+        JointAngles([
+            joint_1_for(plane_deg),
+            155f64.to_radians(),
+            (-56f64).to_radians(),
+            12.5f64.to_radians(),
+            167.5f64.to_radians(),
+        ])
+    };
+    let aside = w.move_joints(pose(110.0));
+    assert!(aside.contacts.is_empty(), "{aside:?}");
+    let sweep = w.move_joints(pose(50.0));
+    let parts: Vec<Part> = sweep.contacts.iter().map(|c| c.part).collect();
+    assert!(
+        parts
+            .iter()
+            .any(|p| matches!(p, Part::ArmLink(3) | Part::ArmLink(4))),
+        "{sweep:?}"
+    );
+    assert!(parts.iter().all(|p| !p.is_gripper()), "{parts:?}");
+    assert!(sweep.contacts.iter().any(|c| c.brick == 3));
+    assert!(
+        sweep
+            .contacts
+            .iter()
+            .all(|c| c.part.name().starts_with("arm_link_")),
+        "{sweep:?}"
+    );
+    w.settle();
+    let moved = w
+        .brick_position(3)
+        .map_or(f32::INFINITY, |p| p.distance(top_before));
+    assert!(moved > 0.005, "the top brick moved {moved} m");
+}
+
+#[test]
+fn the_time_of_a_known_push_agrees_with_the_joint_speed_arithmetic() {
+    use glam::DVec3;
+    let mut w = settled(&scene(vec![at(Role::Interest, -0.15, 0.05, 0)]));
+    let robot = *w.robot();
+    let home = robot.home_pose();
+    assert_eq!(w.arm_pose(), home);
+    let (start, end) = (Vec2::new(-0.05, -0.02), Vec2::new(0.05, -0.02));
+    let out = w.execute(&Push::new(start, end)).unwrap();
+    let m = out.motion.expect("carried out");
+    assert!(!m.cut_by_reach && out.refused.is_none());
+    // By hand: joint space from home to the pose above the start at 0.08 m (and back from
+    // above the end): every joint in proportion, paced by the one that moves most, on a
+    // trapezoid of pi/2 rad/s and 2 rad/s^2; vertical lines of 78 mm and the sweep of
+    // 0.1 m at 0.05 m/s with 0.5 m/s^2 ramps (v / a more than distance / v).
+    let (w_max, a_max) = (std::f64::consts::FRAC_PI_2, 2.0);
+    let trapezoid = |d: f64| {
+        if d >= w_max * w_max / a_max {
+            d / w_max + w_max / a_max
+        } else {
+            2.0 * (d / a_max).sqrt()
+        }
+    };
+    // The pose above the end is the one the arm reaches following the lines: the solution
+    // nearest the pose above the start.
+    let above = |p: Vec2, near| {
+        robot
+            .ik_push(DVec3::new(p.x as f64, p.y as f64, 0.08), 0.0, Some(near))
+            .unwrap()
+    };
+    let above_start = above(start, &home);
+    let approach = trapezoid(above_start.max_abs_diff(&home));
+    let back = trapezoid(above(end, &above_start).max_abs_diff(&home));
+    let line = |d: f64| d / 0.05 + 0.05 / 0.5;
+    let expected = [approach, line(0.078), line(0.1), line(0.078), back];
+    for (k, (got, want)) in m.phase_s.iter().zip(expected).enumerate() {
+        assert!(
+            (got - want).abs() < 2e-3,
+            "phase {k}: {got} s, by hand {want} s"
+        );
+    }
+    assert!((m.duration_s - expected.iter().sum::<f64>()).abs() < 1e-2);
+    // The arm is home again, and the world's clock ran at least as long as the motion.
+    assert_eq!(w.arm_pose(), home);
+    assert!(out.sim_time_s as f64 >= m.duration_s);
+}
+
+#[test]
+fn a_push_beyond_the_reach_is_cut_and_one_wholly_outside_it_refused() {
+    let mut w = settled(&scene(vec![at(Role::Interest, -0.15, 0.05, 0)]));
+    let ws = w.workspace();
+    // Along x near the far border, border to border: only the middle is reachable.
+    let y = ws.y_m[1] as f32 - 0.015;
+    let far = Push::new(
+        Vec2::new(ws.x_m[0] as f32, y),
+        Vec2::new(ws.x_m[1] as f32, y),
+    );
+    let out = w.execute(&far).unwrap();
+    let m = out.motion.expect("cut, not refused");
+    assert!(m.cut_by_reach);
+    assert!(m.swept_from_m[0] > ws.x_m[0] as f32 + 0.05, "{m:?}");
+    assert!(m.swept_to_m[0] < ws.x_m[1] as f32 - 0.05, "{m:?}");
+    // Nowhere near the arm: refused, with the reason, and nothing moved.
+    let steps = w.steps();
+    let nowhere = Push::new(Vec2::new(0.3, 0.4), Vec2::new(0.32, 0.4));
+    let out = w.execute(&nowhere).unwrap();
+    assert!(out.motion.is_none());
+    let reason = out.refused.unwrap();
+    assert!(reason.contains("within the arm's reach"), "{reason}");
+    assert!(out.contacts.is_empty());
+    assert_eq!(w.arm_pose(), w.robot().home_pose());
+    // Only the settling after it: no motion was stepped.
+    assert!(w.steps() - steps < 60, "{} steps", w.steps() - steps);
+}

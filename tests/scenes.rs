@@ -227,3 +227,75 @@ fn save_then_load_round_trips() {
         assert_eq!(Scene::load(&p).unwrap(), s);
     }
 }
+
+bad_file!(
+    table_twice,
+    "table-twice.json",
+    SceneProblem::TableTwice,
+    "`workspace`"
+);
+bad_file!(
+    robot_on_the_table,
+    "robot-on-table.json",
+    SceneProblem::RobotOnTable { .. },
+    "`robot.base`"
+);
+bad_file!(
+    table_out_of_reach,
+    "table-out-of-reach.json",
+    SceneProblem::TableOutOfReach { .. },
+    "no part of the table"
+);
+
+#[test]
+fn a_scene_without_robot_or_table_is_the_papers_setup() {
+    use isolate::robot::Placement;
+    use isolate::scene::Rect;
+    let text = r#"{"format": "isolate-scene/1", "name": "a", "bricks": [{"role": "interest", "x": 0, "y": 0}]}"#;
+    let s = Scene::from_json_str(text, std::path::Path::new("a.json")).unwrap();
+    assert_eq!(s.robot, Placement::PAPER);
+    assert_eq!(s.table, Rect::table_in_front_of(&Placement::PAPER));
+    let ws = s.effective_workspace().unwrap();
+    assert!(ws.centre_m()[0].abs() < 1e-6 && ws.centre_m()[1].abs() < 1e-4);
+    // The table is larger than the effective workspace, on every side but the robot's.
+    assert!(s.table.x_m[0] < ws.x_m[0] - 0.1 && s.table.x_m[1] > ws.x_m[1] + 0.1);
+    assert!(s.table.y_m[1] > ws.y_m[1] + 0.1);
+    assert_eq!(s.table.y_m[0], ws.y_m[0]);
+}
+
+#[test]
+fn the_former_workspace_key_is_read_as_the_table_with_the_robot_at_its_near_edge() {
+    // A file written before the robot: its workspace was the table top.
+    let text = r#"{"format": "isolate-scene/1", "name": "old", "workspace": {"x": [-0.15, 0.15], "y": [-0.15, 0.15]}, "bricks": [{"role": "interest", "x": 0, "y": 0}, {"role": "noise", "x": 0.05, "y": 0.12}]}"#;
+    let s = Scene::from_json_str(text, std::path::Path::new("old.json")).unwrap();
+    assert_eq!(s.table.x_m, [-0.15, 0.15]);
+    // Centred on the table's near edge, the gap in front of it.
+    let [bx, by] = s.robot.base_in_world_m;
+    assert_eq!(bx, 0.0);
+    let front = by + 0.5 * isolate::robot::BASE_SIZE_M[0];
+    assert!(
+        (front + isolate::scene::TABLE_GAP_M - (-0.15)).abs() < 1e-9,
+        "{by}"
+    );
+    // The arm reaches part of that table: the far brick is on it but out of the workspace.
+    let ws = s.effective_workspace().unwrap();
+    assert_eq!(ws.y_m[0], -0.15);
+    assert_eq!(s.outside_workspace(), vec![1]);
+    // Written again, the key is the table's.
+    let again = s.to_json_string();
+    assert!(again.contains("\"table\"") && !again.contains("\"workspace\""));
+    assert_eq!(
+        Scene::from_json_str(&again, std::path::Path::new("x.json")).unwrap(),
+        s
+    );
+}
+
+#[test]
+fn a_robot_given_without_a_table_gets_the_default_table_in_front_of_it() {
+    let text = r#"{"format": "isolate-scene/1", "name": "moved", "robot": {"base": [0.1, -0.5]}, "bricks": [{"role": "interest", "x": 0.1, "y": -0.09}]}"#;
+    let s = Scene::from_json_str(text, std::path::Path::new("m.json")).unwrap();
+    assert_eq!(s.robot.base_in_world_m, [0.1, -0.5]);
+    assert_eq!(s.table, isolate::scene::Rect::table_in_front_of(&s.robot));
+    let ws = s.effective_workspace().unwrap();
+    assert!((ws.centre_m()[0] - 0.1).abs() < 1e-6);
+}

@@ -178,12 +178,26 @@ pub(super) fn cmd_scenes_validate(files: &[PathBuf]) -> anyhow::Result<ExitCode>
     let mut bad = 0;
     for f in files {
         match Scene::load(f) {
-            Ok(s) => println!(
-                "{}: ok ({} bricks, {} noise)",
-                f.display(),
-                s.bricks.len(),
-                s.noise_count()
-            ),
+            Ok(s) => {
+                let outside = s.outside_workspace();
+                let note = match (outside.is_empty(), s.effective_workspace()) {
+                    (false, Some(ws)) => format!(
+                        "; {} of them outside the effective workspace x [{:.3}, {:.3}], y [{:.3}, {:.3}], out of the scene from the start",
+                        outside.len(),
+                        ws.x_m[0],
+                        ws.x_m[1],
+                        ws.y_m[0],
+                        ws.y_m[1]
+                    ),
+                    _ => String::new(),
+                };
+                println!(
+                    "{}: ok ({} bricks, {} noise){note}",
+                    f.display(),
+                    s.bricks.len(),
+                    s.noise_count()
+                )
+            }
             Err(e @ (SceneError::Invalid { .. } | SceneError::Io { .. })) => {
                 bad += 1;
                 eprintln!("{e}");
