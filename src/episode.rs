@@ -130,6 +130,8 @@ pub struct EpisodeResult {
     pub frames: Vec<(Vec<u8>, Option<PlannedPush>)>,
     /// The scene before each push and at the end (only with `record_snapshots`).
     pub snapshots: Vec<crate::physics::Snapshot>,
+    /// The effective workspace the episode ran in.
+    pub workspace: crate::scene::Rect,
     /// The four views of the settled scene before the first push.
     pub initial_views: ViewSet,
     /// The four views at the end.
@@ -292,6 +294,7 @@ pub fn run_episode(
         stop,
         frames,
         snapshots,
+        workspace: world.workspace(),
         initial_views,
         final_views,
         sim_time_s: world.time_s(),

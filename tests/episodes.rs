@@ -165,6 +165,12 @@ fn run_prints_the_documented_json_and_writes_the_report() {
     }
     let gif = image::open(dir.path().join("rep/episodes/paper-01-naive.gif")).unwrap();
     assert_eq!(gif.width(), 384);
+    // Cropped to the workspace's rows: wide and shallow, as the workspace is.
+    assert!(
+        gif.height() < 384 / 2 && gif.height() > 384 / 4,
+        "{}",
+        gif.height()
+    );
     let again = isolate(
         dir.path(),
         &["run", "--scene", s1.to_str().unwrap(), "--out", "rep"],

@@ -481,9 +481,18 @@ fn line(frame: &mut image::RgbaImage, a: glam::Vec2, b: glam::Vec2, c: [u8; 4]) 
 
 /// The top view before each push, scaled 3x, with the planned push drawn as a red arrow
 /// (start dot, line to the end); the last frame is the final state.
+/// The animated top view of an episode, cropped to the rows that show the effective
+/// workspace (the square view reaches well past its far border), 3 x, each push drawn as a
+/// red arrow from a yellow start.
 fn episode_gif(e: &EpisodeResult, camera: &Camera) -> Result<Vec<u8>, String> {
     let scale = 3u32;
     let s = camera.width_px;
+    let ws = e.workspace;
+    let far = glam::Vec3::new(ws.centre_m()[0] as f32, ws.y_m[1] as f32 + 0.02, 0.0);
+    let row0 = camera
+        .project(far)
+        .map_or(0, |uv| (uv.y.floor().max(0.0) as u32).min(s - 1));
+    let rows = s - row0;
     let mut bytes = Vec::new();
     {
         let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(&mut bytes, 10);
@@ -491,15 +500,15 @@ fn episode_gif(e: &EpisodeResult, camera: &Camera) -> Result<Vec<u8>, String> {
             .set_repeat(image::codecs::gif::Repeat::Infinite)
             .map_err(|e| e.to_string())?;
         for (rgba, plan) in &e.frames {
-            let mut frame = image::RgbaImage::from_fn(s * scale, s * scale, |x, y| {
-                let i = (((y / scale) * s + x / scale) * 4) as usize;
+            let mut frame = image::RgbaImage::from_fn(s * scale, rows * scale, |x, y| {
+                let i = (((row0 + y / scale) * s + x / scale) * 4) as usize;
                 image::Rgba([rgba[i], rgba[i + 1], rgba[i + 2], 255])
             });
             if let Some(plan) = plan {
                 let to_px = |p: glam::Vec2| {
                     camera
                         .project(p.extend(0.0))
-                        .map(|uv| uv * scale as f32)
+                        .map(|uv| (uv - glam::Vec2::new(0.0, row0 as f32)) * scale as f32)
                         .unwrap_or(glam::Vec2::ZERO)
                 };
                 let (a, b) = (
