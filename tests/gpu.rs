@@ -644,3 +644,64 @@ fn the_robot_shows_in_the_evaluation_views_and_not_in_the_top_view_at_home() {
         "the top view does not change"
     );
 }
+
+/// Table pixels of the top view darker in `with` than in `without` (where both show the
+/// table).
+fn darkened_table_px(with: &isolate::render::View, without: &isolate::render::View) -> usize {
+    let lum = |v: &isolate::render::View, i: usize| -> u32 {
+        v.colour_rgba8[4 * i..4 * i + 3]
+            .iter()
+            .map(|&c| c as u32)
+            .sum()
+    };
+    (0..with.ids.len())
+        .filter(|&i| with.ids[i] == ID_TABLE && without.ids[i] == ID_TABLE)
+        .filter(|&i| lum(with, i) + 30 < lum(without, i))
+        .count()
+}
+
+#[test]
+fn the_robot_throws_its_shadow_where_the_light_sends_it() {
+    use isolate::physics::RobotState;
+    let Some(ctx) = gpu() else { return };
+    let scene = Scene::new("empty", vec![Brick::new(Role::Interest, -0.15, 0.05)]);
+    let robot = scene.youbot();
+    let home = settled_snapshot(&scene);
+    // The arm reaching over the table mid-push: its shadow falls on the table.
+    let mut pushing = home.clone();
+    let q = robot
+        .ik_push(glam::DVec3::new(0.1, 0.0, 0.002), 0.0, None)
+        .unwrap();
+    pushing.robot = Some(RobotState {
+        placement: robot.placement(),
+        joints: q,
+    });
+    let top = |set: &ViewSet| set.get("top").unwrap().clone();
+    let (with, without) = (
+        top(&render(&ctx, &pushing, 128)),
+        top(&render(&ctx, &pushing.without_robot(), 128)),
+    );
+    assert!(
+        darkened_table_px(&with, &without) > 50,
+        "no shadow of the arm"
+    );
+    // At home, under the default light from beyond the table, neither arm nor base darkens
+    // any of it.
+    let (with, without) = (
+        top(&render(&ctx, &home, 128)),
+        top(&render(&ctx, &home.without_robot(), 128)),
+    );
+    assert_eq!(darkened_table_px(&with, &without), 0);
+    // Lit from behind the robot, low: the base's shadow reaches over the table's near edge.
+    let lighting = Lighting {
+        to_light_in_world: Vec3::new(0.0, -1.0, 0.5).normalize(),
+        ..Lighting::default()
+    };
+    let mut r = Renderer::new(&ctx, 128, lighting).unwrap();
+    let with = top(&r.render(&ctx, &home).unwrap());
+    let without = top(&r.render(&ctx, &home.without_robot()).unwrap());
+    assert!(
+        darkened_table_px(&with, &without) > 100,
+        "no shadow of the base"
+    );
+}

@@ -374,24 +374,30 @@ pub(super) fn cmd_doctor(choice: AdapterChoice) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// Stops, before any work, when `out` already holds one of `names` and `force` is not given.
+fn refuse_to_overwrite(out: &Path, names: &[&str], force: bool) -> anyhow::Result<()> {
+    let existing: Vec<&str> = names
+        .iter()
+        .copied()
+        .filter(|n| out.join(n).exists())
+        .collect();
+    if !existing.is_empty() && !force {
+        bail!(
+            "{} already holds {}; pass --force to overwrite (nothing was written)",
+            out.display(),
+            existing.join(", ")
+        );
+    }
+    Ok(())
+}
+
 pub(super) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
     use crate::vision::draw;
     check_size(args.size)?;
     let scene = Scene::load(&args.scene)?;
     let names = ["labels.png", "overlay.png", "perception.json"];
     if let Some(out) = &args.out {
-        let existing: Vec<&str> = names
-            .iter()
-            .copied()
-            .filter(|n| out.join(n).exists())
-            .collect();
-        if !existing.is_empty() && !args.force {
-            bail!(
-                "{} already holds {}; pass --force to overwrite (nothing was written)",
-                out.display(),
-                existing.join(", ")
-            );
-        }
+        refuse_to_overwrite(out, &names, args.force)?;
     }
     let ctx = GpuContext::new(args.adapter.adapter)?;
     let mut perceiver =
@@ -520,18 +526,7 @@ pub(super) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
     };
     let names = ["reach.png", "robot.json"];
     if let Some(out) = &args.out {
-        let existing: Vec<&str> = names
-            .iter()
-            .copied()
-            .filter(|n| out.join(n).exists())
-            .collect();
-        if !existing.is_empty() && !args.force {
-            bail!(
-                "{} already holds {}; pass --force to overwrite (nothing was written)",
-                out.display(),
-                existing.join(", ")
-            );
-        }
+        refuse_to_overwrite(out, &names, args.force)?;
     }
     let robot = scene.youbot();
     let ws = scene

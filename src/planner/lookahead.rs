@@ -33,8 +33,8 @@
 use glam::Vec2;
 
 use super::{
-    behind_m, executable, interest_location, nearest_border, push_out, to_border_m, PlannedPush,
-    Planner, PlannerConfig, PlannerKind,
+    behind_m, executable, interest_location, nearest_border, push_out, to_border_m, to_border_of,
+    PlannedPush, Planner, PlannerConfig, PlannerKind,
 };
 use crate::metrics::RobotTime;
 use crate::physics::{PhysicsConfig, Push, World};
@@ -493,7 +493,7 @@ impl LookaheadPlanner {
         let one_push = [Vec2::X, Vec2::NEG_X, Vec2::Y, Vec2::NEG_Y]
             .into_iter()
             .any(|dir| {
-                let travel = to_border_in(ws, p, dir) + c.past_border_m
+                let travel = to_border_of(ws, p, dir) + c.past_border_m
                     - 0.5 * c.pusher_length_m
                     - 0.5 * c.brick_m;
                 let start = p - dir * behind_m(c);
@@ -528,26 +528,6 @@ fn line_reachable(robot: &Youbot, start: Vec2, end: Vec2) -> bool {
         let p = start.lerp(end, k as f32 / n as f32);
         robot.reachable(p.as_dvec2().to_array(), PUSH_HEIGHT_M)
     })
-}
-
-/// [`to_border_m`] for a workspace rectangle.
-fn to_border_in(ws: &Rect, p: Vec2, dir: Vec2) -> f32 {
-    let mut t = f32::INFINITY;
-    for (lo, hi, v, d) in [
-        (ws.x_m[0] as f32, ws.x_m[1] as f32, p.x, dir.x),
-        (ws.y_m[0] as f32, ws.y_m[1] as f32, p.y, dir.y),
-    ] {
-        if d > 1e-6 {
-            t = t.min((hi - v) / d);
-        } else if d < -1e-6 {
-            t = t.min((lo - v) / d);
-        }
-    }
-    if t.is_finite() {
-        t.max(0.0)
-    } else {
-        0.0
-    }
 }
 
 /// A push that starts behind `target` and carries it along `dir` until its centre is past

@@ -264,18 +264,22 @@ pub fn behind_m(config: &PlannerConfig) -> f32 {
     0.5 * config.brick_m * std::f32::consts::SQRT_2 + 0.5 * config.pusher_length_m + 0.006
 }
 
-/// How far along `dir` from `target` the effective workspace's border is.
+/// How far along `dir` from `target` the effective workspace's border is (0 outside it).
 pub fn to_border_m(perception: &Perception, target: Vec2, dir: Vec2) -> f32 {
-    let ws = perception.workspace;
+    to_border_of(&perception.workspace, target, dir)
+}
+
+/// How far along `dir` from `p` the border of `rect` is (0 outside it).
+pub fn to_border_of(rect: &crate::scene::Rect, p: Vec2, dir: Vec2) -> f32 {
     let mut t_exit = f32::INFINITY;
-    for (lo, hi, p, d) in [
-        (ws.x_m[0] as f32, ws.x_m[1] as f32, target.x, dir.x),
-        (ws.y_m[0] as f32, ws.y_m[1] as f32, target.y, dir.y),
+    for (lo, hi, v, d) in [
+        (rect.x_m[0] as f32, rect.x_m[1] as f32, p.x, dir.x),
+        (rect.y_m[0] as f32, rect.y_m[1] as f32, p.y, dir.y),
     ] {
         if d > 1e-6 {
-            t_exit = t_exit.min((hi - p) / d);
+            t_exit = t_exit.min((hi - v) / d);
         } else if d < -1e-6 {
-            t_exit = t_exit.min((lo - p) / d);
+            t_exit = t_exit.min((lo - v) / d);
         }
     }
     if t_exit.is_finite() {

@@ -25,6 +25,17 @@ use crate::robot::{Shape, Youbot, PARTS};
 /// Sides of the robot's cylinders (arm links 0 and 1).
 const CYLINDER_SEGMENTS: usize = 12;
 
+/// Which of the robot's parts cast shadows in a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Casting {
+    /// None of them (their shadows would miss the table).
+    None,
+    /// The arm, not the base.
+    ArmOnly,
+    /// All of them.
+    All,
+}
+
 /// Thickness of the drawn table, metres (its top is z = 0).
 pub const TABLE_THICKNESS_M: f32 = 0.02;
 
@@ -291,16 +302,14 @@ impl Geometry {
         start..start + mesh::BRICK_BODY_INDICES.end * self.n_bricks
     }
 
-    /// What casts shadows: the robot (when drawn; its base only when `with_base`) and
-    /// every brick's body; empty when there is none of them.
-    pub fn casters(&self, with_base: bool) -> Range<u32> {
-        if !self.robot_drawn {
-            return self.bodies();
-        }
-        let start = if with_base {
-            self.robot().start
-        } else {
-            self.robot().start + self.base_index_count
+    /// What casts shadows: the robot's parts that `casting` says and every brick's body;
+    /// empty when there is none of them.
+    pub fn casters(&self, casting: Casting) -> Range<u32> {
+        let robot = self.robot();
+        let start = match (self.robot_drawn, casting) {
+            (true, Casting::All) => robot.start,
+            (true, Casting::ArmOnly) => robot.start + self.base_index_count,
+            _ => robot.end,
         };
         start..self.bodies().end
     }

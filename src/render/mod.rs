@@ -551,33 +551,53 @@ impl Renderer {
         clip_from_light * light.camera_from_world()
     }
 
-    /// Whether the robot's base can throw a shadow on the table under this lighting: its
-    /// top face moved along the light onto the table plane reaches the table. (With the
-    /// default light, from beyond the table, it never does; the base then casts nothing,
-    /// which saves drawing its large faces into the shadow map and onto the table.)
-    fn base_shadow_reaches_table(&self, snapshot: &Snapshot) -> bool {
-        let Some(robot) = &snapshot.robot else {
-            return false;
+    /// Which of the robot's parts can throw a shadow on the table (and so on what stands on
+    /// it) under this lighting: a part's box moved along the light onto the table plane
+    /// reaches the table. With the default light, from beyond the table, neither the base
+    /// nor the arm at home does; leaving them out saves drawing them into the shadow map and
+    /// onto the table, most of the robot's cost.
+    fn robot_casting(&self, snapshot: &Snapshot) -> geometry::Casting {
+        let Some(state) = &snapshot.robot else {
+            return geometry::Casting::None;
         };
         let l = self.lighting.to_light_in_world.normalize();
         if l.z <= 0.02 {
-            return false;
+            return geometry::Casting::None;
         }
-        let youbot = crate::robot::Youbot::new(robot.placement);
-        let ([x0, x1], [y0, y1]) = youbot.base_footprint_m();
-        let top = robot.placement.mount_height_m as f32;
-        let (dx, dy) = (-l.x * top / l.z, -l.y * top / l.z);
-        // The shadow lies within the footprint swept to its projected top.
-        let sx = [
-            (x0 as f32).min(x0 as f32 + dx),
-            (x1 as f32).max(x1 as f32 + dx),
-        ];
-        let sy = [
-            (y0 as f32).min(y0 as f32 + dy),
-            (y1 as f32).max(y1 as f32 + dy),
-        ];
         let t = snapshot.table;
-        sx[0] < t[0][1] && sx[1] > t[0][0] && sy[0] < t[1][1] && sy[1] > t[1][0]
+        let poses = crate::robot::Youbot::new(state.placement).part_poses(&state.joints);
+        let reaches = |pose: &crate::robot::PartPose| {
+            let half = match pose.shape {
+                crate::robot::Shape::Box { half_m } => half_m,
+                crate::robot::Shape::Cylinder {
+                    radius_m,
+                    half_length_m,
+                } => [radius_m, radius_m, half_length_m],
+            };
+            let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+            for k in 0..8 {
+                let corner = glam::DVec3::new(
+                    if k & 1 == 0 { -half[0] } else { half[0] },
+                    if k & 2 == 0 { -half[1] } else { half[1] },
+                    if k & 4 == 0 { -half[2] } else { half[2] },
+                );
+                let p = pose.world_from_shape.transform_point3(corner).as_vec3();
+                // The corner and its shadow on the table plane bound the part's shadow.
+                let h = p.z.max(0.0);
+                for q in [p.truncate(), p.truncate() - l.truncate() * (h / l.z)] {
+                    lo = [lo[0].min(q.x), lo[1].min(q.y)];
+                    hi = [hi[0].max(q.x), hi[1].max(q.y)];
+                }
+            }
+            lo[0] < t[0][1] && hi[0] > t[0][0] && lo[1] < t[1][1] && hi[1] > t[1][0]
+        };
+        if reaches(&poses[0]) {
+            geometry::Casting::All
+        } else if poses[1..].iter().any(reaches) {
+            geometry::Casting::ArmOnly
+        } else {
+            geometry::Casting::None
+        }
     }
 
     fn write_frame(&mut self, ctx: &GpuContext, snapshot: &Snapshot, cameras: &[Camera]) {
@@ -631,7 +651,7 @@ impl Renderer {
         self.write_frame(ctx, snapshot, cameras);
         let n_bricks = self.geometry.n_bricks();
         let g = &self.geometry;
-        let casters = g.casters(self.base_shadow_reaches_table(snapshot));
+        let casters = g.casters(self.robot_casting(snapshot));
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("shadow"),
