@@ -299,3 +299,114 @@ fn a_robot_given_without_a_table_gets_the_default_table_in_front_of_it() {
     let ws = s.effective_workspace().unwrap();
     assert!((ws.centre_m()[0] - 0.1).abs() < 1e-6);
 }
+
+bad_file!(
+    duplicate_key,
+    "duplicate-key.json",
+    SceneProblem::DuplicateKey { line: 2, .. },
+    "duplicate key `x`"
+);
+bad_file!(
+    not_utf8,
+    "not-utf8.json",
+    SceneProblem::InvalidUtf8 {
+        line: 2,
+        column: 14,
+        ..
+    },
+    "not UTF-8"
+);
+bad_file!(bricks_one_metre_tall_heavy_and_spun, "huge-bricks.json",
+    SceneProblem::OutOfLimits { key, .. } if key == "brick.size[2]", "0.015 to 0.1 m");
+bad_file!(a_table_of_a_hundred_metres, "table-too-large.json",
+    SceneProblem::OutOfLimits { key, .. } if key == "table.x", "(its side)");
+bad_file!(bricks_too_small_for_the_top_camera_of_a_wide_shallow_table, "too-few-pixels.json",
+    SceneProblem::TooFewPixels { px, .. } if *px < 4.0, "at least 4 are needed");
+
+#[test]
+fn every_limit_of_a_degenerate_scene_is_named() {
+    let (msg, problems) = problems("huge-bricks.json");
+    for key in ["brick.size[2]", "brick.mass", "bricks[0].yaw"] {
+        assert!(
+            problems
+                .iter()
+                .any(|p| matches!(p, SceneProblem::OutOfLimits { key: k, .. } if k == key)),
+            "{key}: {msg}"
+        );
+    }
+    let too_small = r#"{"format": "isolate-scene/1", "name": "s", "brick": {"size": [1e-6, 0.032, 0.019], "mass": 5e-324}, "bricks": [{"role": "interest", "x": 0, "y": 0}]}"#;
+    let e = Scene::from_json_str(too_small, std::path::Path::new("s.json")).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("`brick.size[0]`") && text.contains("`brick.mass`"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_byte_order_mark_is_skipped() {
+    let s = Scene::load(&data("bom.json")).unwrap();
+    assert_eq!(s.name, "bom");
+}
+
+#[test]
+fn a_brick_with_a_type_error_hides_none_of_the_others_problems() {
+    let (msg, problems) = problems("type-error-and-more.json");
+    assert!(problems
+        .iter()
+        .any(|p| matches!(p, SceneProblem::WrongType { key, .. } if key == "bricks[1].x")));
+    // Brick 2 is off the table, and is still said to be, under its own index.
+    assert!(
+        problems
+            .iter()
+            .any(|p| matches!(p, SceneProblem::OutsideTable { key, .. } if key == "bricks[2]")),
+        "{msg}"
+    );
+    // The interest rule is not judged on what could not be read.
+    assert!(!problems
+        .iter()
+        .any(|p| matches!(p, SceneProblem::InterestCount { .. })));
+}
+
+#[test]
+fn long_values_and_long_lists_of_problems_are_cut() {
+    let long_name = "n".repeat(100_000);
+    let text = format!(
+        r#"{{"format": "isolate-scene/1", "name": "{long_name}", "bricks": [{}]}}"#,
+        (0..200)
+            .map(|i| format!(r#"{{"role": "noise", "x": {}, "y": 0}}"#, 1.0 + i as f64))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let e = Scene::from_json_str(&text, std::path::Path::new("long.json")).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.len() < 4_000, "{} bytes of message", msg.len());
+    assert!(msg.contains("(100000 characters)"), "{msg}");
+    assert!(msg.contains("more problems"), "{msg}");
+}
+
+#[test]
+fn only_regular_files_of_bounded_size_are_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = Scene::load(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("not a regular file (a folder)"), "{e}");
+    let fifo = dir.path().join("fifo.json");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        // Would block forever if opened for reading.
+        let e = Scene::load(&fifo).unwrap_err().to_string();
+        assert!(e.contains("a FIFO"), "{e}");
+    }
+    let e = Scene::load(std::path::Path::new("/dev/zero"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a device"), "{e}");
+    let big = dir.path().join("big.json");
+    std::fs::write(
+        &big,
+        vec![b' '; (isolate::scene::MAX_FILE_BYTES + 1) as usize],
+    )
+    .unwrap();
+    let e = Scene::load(&big).unwrap_err().to_string();
+    assert!(e.contains("more than a scene file's"), "{e}");
+}

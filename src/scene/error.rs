@@ -6,6 +6,24 @@ use super::{Rect, FORMAT};
 /// A scene file (or text) that could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
+    /// The path is not a regular file (a folder, a FIFO, a device).
+    #[error("{}: not a regular file ({what})", path.display())]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is.
+        what: &'static str,
+    },
+    /// The file is larger than a scene file may be.
+    #[error("{}: {bytes} bytes, more than a scene file's {max} (a scene of 500 bricks takes about 40 kB)", path.display())]
+    TooLarge {
+        /// The path.
+        path: PathBuf,
+        /// Its size.
+        bytes: u64,
+        /// The limit.
+        max: u64,
+    },
     /// The file could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {
@@ -28,11 +46,22 @@ pub enum SceneError {
     Generate(String),
 }
 
+/// How many problems a message lists; the rest are counted.
+pub const LISTED_PROBLEMS: usize = 20;
+
 fn format_problems(path: &Path, problems: &[SceneProblem]) -> String {
-    let lines: Vec<String> = problems
+    let mut lines: Vec<String> = problems
         .iter()
+        .take(LISTED_PROBLEMS)
         .map(|p| format!("{}: {p}", path.display()))
         .collect();
+    if problems.len() > LISTED_PROBLEMS {
+        lines.push(format!(
+            "{}: ... and {} more problems",
+            path.display(),
+            problems.len() - LISTED_PROBLEMS
+        ));
+    }
     lines.join("\n")
 }
 
@@ -173,6 +202,66 @@ pub enum SceneProblem {
         key: String,
         /// The value.
         value: f64,
+    },
+    /// A key given twice in one object (JSON would keep the last silently).
+    #[error("line {line}, column {column}: duplicate key {key}")]
+    DuplicateKey {
+        /// The key, quoted.
+        key: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+    },
+    /// The file is not UTF-8.
+    #[error("byte {byte} (line {line}, column {column}): not UTF-8 text")]
+    InvalidUtf8 {
+        /// 0-based byte offset of the first byte that is not UTF-8.
+        byte: usize,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column (in characters).
+        column: usize,
+    },
+    /// A number outside the format's physical limits.
+    #[error("`{key}`: {value} is outside the limits {min} to {max}{}", if unit.is_empty() { String::new() } else { format!(" {unit}") })]
+    OutOfLimits {
+        /// Key path.
+        key: String,
+        /// The value.
+        value: f64,
+        /// The smallest allowed.
+        min: f64,
+        /// The largest allowed.
+        max: f64,
+        /// Its unit.
+        unit: &'static str,
+    },
+    /// Bricks too small for the top camera to see, for how wide the effective workspace is.
+    #[error(
+        "`brick.size`: a {side_m} m brick is {px:.1} pixels across in the {size_px} px top view \
+         of this {view_m:.2} m effective workspace (with margins); at least {min_px} are needed \
+         for the segmentation to find it: use larger bricks or a deeper table"
+    )]
+    TooFewPixels {
+        /// The brick's smaller footprint side, metres.
+        side_m: f64,
+        /// Its width in the top view, pixels.
+        px: f64,
+        /// The top view's side, pixels.
+        size_px: u32,
+        /// The top view's side on the table, metres.
+        view_m: f64,
+        /// The fewest pixels allowed.
+        min_px: f64,
+    },
+    /// More bricks than the format allows.
+    #[error("`bricks`: {count} bricks, at most {max}")]
+    TooManyBricks {
+        /// How many the file has.
+        count: usize,
+        /// The limit.
+        max: usize,
     },
     /// An array of the wrong length.
     #[error("`{key}`: expected {expected} numbers, found {found}")]

@@ -15,44 +15,156 @@ use super::{
 };
 use crate::robot::Placement;
 
-/// Parses and validates scene JSON. `origin` names the source in error messages.
+/// Parses and validates scene JSON. `origin` names the source in error messages. A leading
+/// byte-order mark is skipped; a key given twice in one object is an error.
 pub fn from_json_str(text: &str, origin: &Path) -> Result<Scene, SceneError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let invalid = |problems| SceneError::Invalid {
         path: origin.to_path_buf(),
         problems,
     };
-    let value: Value = serde_json::from_str(text).map_err(|e| {
-        let problem = if e.to_string().contains("number out of range") {
-            SceneProblem::OutOfRange {
-                line: e.line(),
-                column: e.column(),
-            }
-        } else {
-            SceneProblem::Syntax {
-                line: e.line(),
-                column: e.column(),
-                message: syntax_message(&e),
-            }
-        };
-        invalid(vec![problem])
-    })?;
+    let value: Value = serde_json::from_str::<Unique>(text)
+        .map(|u| u.0)
+        .map_err(|e| {
+            let (line, column) = (e.line(), e.column());
+            let message = syntax_message(&e);
+            let problem = if message.contains("number out of range") {
+                SceneProblem::OutOfRange { line, column }
+            } else if let Some(key) = message.strip_prefix(DUPLICATE_KEY) {
+                SceneProblem::DuplicateKey {
+                    key: key.to_string(),
+                    line,
+                    column,
+                }
+            } else {
+                SceneProblem::Syntax {
+                    line,
+                    column,
+                    message: shorten(&message),
+                }
+            };
+            invalid(vec![problem])
+        })?;
     let mut problems = Vec::new();
-    let scene = parse_scene(&value, &mut problems);
-    match scene {
-        Some((scene, table_key)) if problems.is_empty() => {
-            let more = check_scene(&scene, table_key);
+    let parsed = parse_scene(&value, &mut problems);
+    match parsed {
+        Some(p) if problems.is_empty() && !p.bricks_incomplete => {
+            let more = p.check();
             if more.is_empty() {
-                Ok(scene)
+                Ok(p.scene)
             } else {
                 Err(invalid(more))
             }
         }
-        Some((scene, table_key)) => {
+        Some(p) => {
             // Report the semantic problems too, so one pass shows everything.
-            problems.extend(check_scene(&scene, table_key));
+            problems.extend(p.check());
             Err(invalid(problems))
         }
         None => Err(invalid(problems)),
+    }
+}
+
+/// Parses and validates scene JSON given as bytes: text that is not UTF-8 is an error at
+/// the byte (and line and column) where it stops being so.
+pub fn from_json_bytes(bytes: &[u8], origin: &Path) -> Result<Scene, SceneError> {
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
+    match std::str::from_utf8(bytes) {
+        Ok(text) => from_json_str(text, origin),
+        Err(e) => {
+            let valid = &bytes[..e.valid_up_to()];
+            let line = 1 + valid.iter().filter(|&&b| b == b'\n').count();
+            let line_start = valid.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+            let column = 1 + String::from_utf8_lossy(&valid[line_start..])
+                .chars()
+                .count();
+            Err(SceneError::Invalid {
+                path: origin.to_path_buf(),
+                problems: vec![SceneProblem::InvalidUtf8 {
+                    byte: e.valid_up_to(),
+                    line,
+                    column,
+                }],
+            })
+        }
+    }
+}
+
+/// The start of the message [`Unique`] gives for a repeated key.
+const DUPLICATE_KEY: &str = "duplicate key ";
+
+/// A JSON value whose objects have each key once: deserializing one with a key twice is an
+/// error (serde_json would keep the last silently), at the position of the second.
+struct Unique(Value);
+
+impl<'de> serde::Deserialize<'de> for Unique {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(UniqueVisitor).map(Unique)
+    }
+}
+
+struct UniqueVisitor;
+
+impl<'de> serde::de::Visitor<'de> for UniqueVisitor {
+    type Value = Value;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("any JSON value")
+    }
+
+    fn visit_bool<E>(self, v: bool) -> Result<Value, E> {
+        Ok(Value::Bool(v))
+    }
+
+    fn visit_i64<E>(self, v: i64) -> Result<Value, E> {
+        Ok(Value::from(v))
+    }
+
+    fn visit_u64<E>(self, v: u64) -> Result<Value, E> {
+        Ok(Value::from(v))
+    }
+
+    fn visit_f64<E>(self, v: f64) -> Result<Value, E> {
+        Ok(serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number))
+    }
+
+    fn visit_str<E>(self, v: &str) -> Result<Value, E> {
+        Ok(Value::String(v.to_string()))
+    }
+
+    fn visit_string<E>(self, v: String) -> Result<Value, E> {
+        Ok(Value::String(v))
+    }
+
+    fn visit_unit<E>(self) -> Result<Value, E> {
+        Ok(Value::Null)
+    }
+
+    fn visit_none<E>(self) -> Result<Value, E> {
+        Ok(Value::Null)
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
+        let mut items = Vec::new();
+        while let Some(Unique(v)) = seq.next_element()? {
+            items.push(v);
+        }
+        Ok(Value::Array(items))
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
+        let mut out = Map::new();
+        while let Some(key) = map.next_key::<String>()? {
+            if out.contains_key(&key) {
+                return Err(serde::de::Error::custom(format!(
+                    "{DUPLICATE_KEY}`{}`",
+                    shorten(&key)
+                )));
+            }
+            let Unique(v) = map.next_value()?;
+            out.insert(key, v);
+        }
+        Ok(Value::Object(out))
     }
 }
 
@@ -163,7 +275,7 @@ fn type_name(v: &Value) -> String {
         Value::Null => "null".into(),
         Value::Bool(b) => format!("boolean {b}"),
         Value::Number(n) => format!("number {n}"),
-        Value::String(s) => format!("string {s:?}"),
+        Value::String(s) => format!("string {:?}", shorten(s)),
         Value::Array(_) => "an array".into(),
         Value::Object(_) => "an object".into(),
     }
@@ -197,7 +309,7 @@ impl<'a> ObjectReader<'a> {
         for key in map.keys() {
             if !allowed.contains(&key.as_str()) {
                 problems.push(SceneProblem::UnknownKey {
-                    key: join_key(prefix, key),
+                    key: shorten(&join_key(prefix, key)),
                 });
             }
         }
@@ -320,10 +432,10 @@ fn read_numbers<const N: usize>(
     ok.then_some(out)
 }
 
-/// Parses the structure; returns a scene, and the key its table was given under, when every
-/// required piece could be read. Type and key problems go to `problems`; semantic rules are
-/// left to [`check_scene`].
-fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Option<(Scene, &'static str)> {
+/// Parses the structure; returns the scene as far as it could be read (bricks that could not
+/// be are left out and said so) when every other required piece could be. Type and key
+/// problems go to `problems`; semantic rules are left to [`check_scene_keys`].
+fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Option<Parsed> {
     let root = ObjectReader::new(
         value,
         "",
@@ -342,7 +454,7 @@ fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Option<(Scene
     if let Some(f) = format {
         if f.as_str() != Some(FORMAT) {
             problems.push(SceneProblem::Format {
-                found: f.to_string(),
+                found: shorten(&f.to_string()),
             });
         }
     }
@@ -420,13 +532,19 @@ fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Option<(Scene
     complete &= brick.is_some();
 
     let mut bricks = Vec::new();
+    let mut brick_keys = Vec::new();
+    let mut bricks_incomplete = false;
     match root.get("bricks", true, problems) {
         None => complete = false,
         Some(Value::Array(items)) => {
+            // A brick that cannot be read is left out, and the others still checked.
             for (i, item) in items.iter().enumerate() {
                 match parse_brick(item, &format!("bricks[{i}]"), problems) {
-                    Some(b) => bricks.push(b),
-                    None => complete = false,
+                    Some(b) => {
+                        bricks.push(b);
+                        brick_keys.push(i);
+                    }
+                    None => bricks_incomplete = true,
                 }
             }
         }
@@ -444,8 +562,8 @@ fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Option<(Scene
     if !complete {
         return None;
     }
-    Some((
-        Scene {
+    Some(Parsed {
+        scene: Scene {
             name: name.to_string(),
             table,
             robot,
@@ -453,7 +571,31 @@ fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Option<(Scene
             bricks,
         },
         table_key,
-    ))
+        brick_keys,
+        bricks_incomplete,
+    })
+}
+
+/// A scene as far as it could be read, and what the checks need to know of that.
+struct Parsed {
+    scene: Scene,
+    /// `table`, or `workspace` in files written before the robot.
+    table_key: &'static str,
+    /// The file's index of each brick read.
+    brick_keys: Vec<usize>,
+    /// Whether some brick could not be read.
+    bricks_incomplete: bool,
+}
+
+impl Parsed {
+    fn check(&self) -> Vec<SceneProblem> {
+        check_scene_keys(
+            &self.scene,
+            self.table_key,
+            &self.brick_keys,
+            self.bricks_incomplete,
+        )
+    }
 }
 
 fn parse_brick(value: &Value, prefix: &str, problems: &mut Vec<SceneProblem>) -> Option<Brick> {
@@ -469,7 +611,7 @@ fn parse_brick(value: &Value, prefix: &str, problems: &mut Vec<SceneProblem>) ->
         other => {
             problems.push(SceneProblem::Role {
                 key: b.key("role"),
-                found: format!("{other:?}"),
+                found: format!("{:?}", shorten(other)),
             });
             None
         }
@@ -516,10 +658,61 @@ fn parse_brick(value: &Value, prefix: &str, problems: &mut Vec<SceneProblem>) ->
     })
 }
 
-/// The semantic rules: everything that is not about JSON types and keys.
-/// `table_key` is the name the table was given under (`table`, or `workspace` in files
-/// written before the robot), for the messages.
-pub fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
+/// The physical limits of a scene, each documented in `docs/scene-format.md`: outside them
+/// a scene is refused, naming the key and the limit.
+pub mod limits {
+    /// Each side of a brick, metres: at least 15 mm (4 pixels in the default 128 px top
+    /// view, the least the segmentation sees as a brick), at most 0.1 m (more than that
+    /// fills over half the effective workspace's depth).
+    pub const BRICK_SIZE_M: [f64; 2] = [0.015, 0.1];
+    /// The fewest pixels a brick's footprint side may span in the top view at the default
+    /// 128 px: the effective workspace grows wider as the table gets shallower, so a brick
+    /// inside [`BRICK_SIZE_M`] can still be too small to see.
+    pub const MIN_BRICK_PX: f64 = 4.0;
+    /// A brick's mass, kilograms: 0.1 g to 1 kg.
+    pub const BRICK_MASS_KG: [f64; 2] = [1e-4, 1.0];
+    /// A brick's yaw, degrees.
+    pub const YAW_DEG: [f64; 2] = [-360.0, 360.0];
+    /// The highest stack level (a brick at level 20 starts about 0.4 m up).
+    pub const MAX_LEVEL: u32 = 20;
+    /// Most bricks in a scene.
+    pub const MAX_BRICKS: usize = 500;
+    /// Each side of the table, metres.
+    pub const TABLE_SIDE_M: [f64; 2] = [0.05, 2.0];
+    /// How far from the world origin the table's edges and the robot's base may be, metres.
+    pub const MAX_COORDINATE_M: f64 = 5.0;
+}
+
+fn out_of_limits(
+    key: String,
+    value: f64,
+    [min, max]: [f64; 2],
+    unit: &'static str,
+    problems: &mut Vec<SceneProblem>,
+) {
+    if !(min..=max).contains(&value) {
+        problems.push(SceneProblem::OutOfLimits {
+            key,
+            value,
+            min,
+            max,
+            unit,
+        });
+    }
+}
+
+/// The semantic rules: everything that is not about JSON types and keys. `table_key` is the
+/// name the table was given under (`table`, or `workspace` in files written before the
+/// robot); brick `k` of `scene` is `bricks[brick_keys[k]]` in the file (bricks that failed
+/// to parse are missing from the scene); with `bricks_incomplete`, the rule of one object of
+/// interest is not judged (a brick that could not be read may be it).
+pub fn check_scene_keys(
+    scene: &Scene,
+    table_key: &str,
+    brick_keys: &[usize],
+    bricks_incomplete: bool,
+) -> Vec<SceneProblem> {
+    use limits::*;
     let mut problems = Vec::new();
     let name_ok = (1..=64).contains(&scene.name.len())
         && scene
@@ -528,7 +721,7 @@ pub fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
             .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'));
     if !name_ok {
         problems.push(SceneProblem::Name {
-            found: scene.name.clone(),
+            found: shorten(&scene.name),
         });
     }
     let finite = |key: String, v: f64, problems: &mut Vec<SceneProblem>| -> bool {
@@ -552,12 +745,34 @@ pub fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
                 max: range[1],
             });
             table_ok = false;
+        } else if ok {
+            let before = problems.len();
+            for (k, v) in range.iter().enumerate() {
+                let lim = [-MAX_COORDINATE_M, MAX_COORDINATE_M];
+                out_of_limits(format!("{key}[{k}]"), *v, lim, "m", &mut problems);
+            }
+            out_of_limits(
+                key,
+                range[1] - range[0],
+                TABLE_SIDE_M,
+                "m (its side)",
+                &mut problems,
+            );
+            table_ok &= problems.len() == before;
         }
         table_ok &= ok;
     }
     let [bx, by] = scene.robot.base_in_world_m;
-    let base_ok = finite("robot.base[0]".into(), bx, &mut problems)
+    let mut base_ok = finite("robot.base[0]".into(), bx, &mut problems)
         & finite("robot.base[1]".into(), by, &mut problems);
+    if base_ok {
+        let before = problems.len();
+        for (k, v) in [bx, by].iter().enumerate() {
+            let lim = [-MAX_COORDINATE_M, MAX_COORDINATE_M];
+            out_of_limits(format!("robot.base[{k}]"), *v, lim, "m", &mut problems);
+        }
+        base_ok = problems.len() == before;
+    }
     if table_ok && base_ok {
         let footprint = Rect::from_ranges(scene.youbot().base_footprint_m());
         if footprint.intersection(&table).is_some() {
@@ -566,17 +781,58 @@ pub fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
             problems.push(SceneProblem::TableOutOfReach { base_m: [bx, by] });
         }
     }
+    let before_size = problems.len();
     for (i, s) in scene.brick.size_m.iter().enumerate() {
         let key = format!("brick.size[{i}]");
-        if finite(key.clone(), *s, &mut problems) && *s <= 0.0 {
-            problems.push(SceneProblem::NotPositive { key, value: *s });
+        if finite(key.clone(), *s, &mut problems) {
+            if *s <= 0.0 {
+                problems.push(SceneProblem::NotPositive { key, value: *s });
+            } else {
+                out_of_limits(key, *s, BRICK_SIZE_M, "m", &mut problems);
+            }
+        }
+    }
+    let workspace = (table_ok && base_ok)
+        .then(|| scene.effective_workspace())
+        .flatten();
+    if let (true, Some(ws)) = (problems.len() == before_size, workspace) {
+        let (_, half_view_m) = crate::render::camera::top_view_on_table(&ws);
+        let view_m = 2.0 * f64::from(half_view_m);
+        let size_px = crate::render::DEFAULT_SIZE_PX;
+        let side_m = scene.brick.size_m[0].min(scene.brick.size_m[1]);
+        let px = side_m / view_m * f64::from(size_px);
+        if px < MIN_BRICK_PX {
+            problems.push(SceneProblem::TooFewPixels {
+                side_m,
+                px,
+                size_px,
+                view_m,
+                min_px: MIN_BRICK_PX,
+            });
         }
     }
     let m = scene.brick.mass_kg;
-    if finite("brick.mass".into(), m, &mut problems) && m <= 0.0 {
-        problems.push(SceneProblem::NotPositive {
-            key: "brick.mass".into(),
-            value: m,
+    if finite("brick.mass".into(), m, &mut problems) {
+        if m <= 0.0 {
+            problems.push(SceneProblem::NotPositive {
+                key: "brick.mass".into(),
+                value: m,
+            });
+        } else {
+            out_of_limits("brick.mass".into(), m, BRICK_MASS_KG, "kg", &mut problems);
+        }
+    }
+    let key_of = |k: usize| brick_keys.get(k).copied().unwrap_or(k);
+    let total = brick_keys
+        .iter()
+        .map(|k| k + 1)
+        .max()
+        .unwrap_or(0)
+        .max(scene.bricks.len());
+    if total > MAX_BRICKS {
+        problems.push(SceneProblem::TooManyBricks {
+            count: total,
+            max: MAX_BRICKS,
         });
     }
     let interest: Vec<usize> = scene
@@ -584,19 +840,38 @@ pub fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
         .iter()
         .enumerate()
         .filter(|(_, b)| b.role == Role::Interest)
-        .map(|(i, _)| i)
+        .map(|(i, _)| key_of(i))
         .collect();
-    if interest.len() != 1 {
+    let interest_count_known = !bricks_incomplete || interest.len() > 1;
+    if interest.len() != 1 && interest_count_known {
         problems.push(SceneProblem::InterestCount {
             count: interest.len(),
             indices: if interest.len() > 1 { interest } else { vec![] },
         });
     }
-    for (i, b) in scene.bricks.iter().enumerate() {
+    for (k, b) in scene.bricks.iter().enumerate() {
+        let i = key_of(k);
         let key = format!("bricks[{i}]");
         let xy_ok = finite(format!("{key}.x"), b.x_m, &mut problems)
             & finite(format!("{key}.y"), b.y_m, &mut problems);
-        finite(format!("{key}.yaw"), b.yaw_deg, &mut problems);
+        if finite(format!("{key}.yaw"), b.yaw_deg, &mut problems) {
+            out_of_limits(
+                format!("{key}.yaw"),
+                b.yaw_deg,
+                YAW_DEG,
+                "degrees",
+                &mut problems,
+            );
+        }
+        if b.level > MAX_LEVEL {
+            problems.push(SceneProblem::OutOfLimits {
+                key: format!("{key}.level"),
+                value: b.level as f64,
+                min: 0.0,
+                max: MAX_LEVEL as f64,
+                unit: "",
+            });
+        }
         if xy_ok && table_ok && !table.contains(b.x_m, b.y_m) {
             problems.push(SceneProblem::OutsideTable {
                 key,
@@ -616,6 +891,26 @@ pub fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
     }
     problems
 }
+
+/// [`check_scene_keys`] for a scene built in code (every brick present, keyed by position).
+pub fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
+    check_scene_keys(scene, table_key, &[], false)
+}
+
+/// At most [`SHORTEN_CHARS`] characters of `s`, with "..." and the full length past that:
+/// a 10 MB name must not make 10 MB of messages.
+pub fn shorten(s: &str) -> String {
+    let n = s.chars().count();
+    if n <= SHORTEN_CHARS {
+        s.to_string()
+    } else {
+        let head: String = s.chars().take(SHORTEN_CHARS).collect();
+        format!("{head}... ({n} characters)")
+    }
+}
+
+/// How much of a value a message quotes.
+pub const SHORTEN_CHARS: usize = 60;
 
 #[cfg(test)]
 mod tests {

@@ -29,6 +29,27 @@ pub const FORMAT: &str = "isolate-scene/1";
 pub const DEFAULT_BRICK_SIZE_M: [f64; 3] = [0.032, 0.032, 0.019];
 /// Default brick mass in kilograms.
 pub const DEFAULT_BRICK_MASS_KG: f64 = 0.0035;
+/// The largest scene file read, bytes: 1 MiB (500 bricks, the most a scene may have, take
+/// about 40 kB).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
+/// What a path that is not a regular file is, for messages.
+fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    if t.is_dir() {
+        "a folder"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_char_device() || t.is_block_device() {
+        "a device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a file"
+    }
+}
+
 /// Height of the gripper's tip above the table when it pushes at the bottom of the bricks,
 /// metres: the height the effective workspace is derived at.
 pub const PUSH_HEIGHT_M: f64 = 0.002;
@@ -289,13 +310,37 @@ impl Scene {
         format::from_json_str(text, origin)
     }
 
-    /// Reads, parses and validates a scene file.
+    /// Reads, parses and validates a scene file: a regular file of at most
+    /// [`MAX_FILE_BYTES`] (a FIFO would block, `/dev/zero` would fill the memory).
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        use std::io::Read;
+        let io = |source| SceneError::Io {
             path: path.to_path_buf(),
             source,
-        })?;
-        Scene::from_json_str(&text, path)
+        };
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(SceneError::NotAFile {
+                path: path.to_path_buf(),
+                what: file_kind(&meta),
+            });
+        }
+        let too_large = |bytes| SceneError::TooLarge {
+            path: path.to_path_buf(),
+            bytes,
+            max: MAX_FILE_BYTES,
+        };
+        if meta.len() > MAX_FILE_BYTES {
+            return Err(too_large(meta.len()));
+        }
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(io)?;
+        if bytes.len() as u64 > MAX_FILE_BYTES {
+            return Err(too_large(bytes.len() as u64));
+        }
+        format::from_json_bytes(&bytes, path)
     }
 
     /// The scene as JSON text in the file format, pretty-printed, ending in a newline.
