@@ -10,6 +10,9 @@ use glam::Vec2;
 use crate::physics::{PhysicsConfig, Push, World};
 use crate::scene::Scene;
 
+/// The `format` of every JSON object `isolate bench ... --json` prints.
+pub const BENCH_FORMAT: &str = "isolate-bench/1";
+
 /// Figures from `isolate bench physics`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct PhysicsBenchReport {

@@ -142,6 +142,76 @@ pub struct EpisodeResult {
     pub quality_before: Quality,
     /// The same after the last push.
     pub quality_after: Quality,
+    /// What is suspicious about the scene, found while settling it (see
+    /// [`crate::physics::SettleReport::warnings`]).
+    pub warnings: Vec<String>,
+}
+
+/// Perceivers (renderer + segmenter, with their GPU pipelines) for parallel episodes: one is
+/// made the first time a thread finds none free and is kept for the next episode, so a run
+/// makes as many as it has threads, however many episodes it runs. (rayon's `map_init`
+/// makes one per split of the work, hundreds in a long run, and every one compiles its
+/// pipelines again.)
+pub struct PerceiverPool<'a> {
+    ctx: &'a GpuContext,
+    size_px: u32,
+    free: std::sync::Mutex<Vec<Perceiver>>,
+}
+
+impl<'a> PerceiverPool<'a> {
+    /// A pool of perceivers at `size_px`, with the default lighting and thresholds.
+    pub fn new(ctx: &'a GpuContext, size_px: u32) -> PerceiverPool<'a> {
+        PerceiverPool {
+            ctx,
+            size_px,
+            free: std::sync::Mutex::new(Vec::new()),
+        }
+    }
+
+    /// Runs `f` with a perceiver of the pool (a new one when none is free).
+    pub fn with<T>(&self, f: impl FnOnce(&mut Perceiver) -> T) -> Result<T, VisionError> {
+        let free = || {
+            self.free
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+        };
+        let taken = free().pop();
+        let mut perceiver = match taken {
+            Some(p) => p,
+            None => Perceiver::new(
+                self.ctx,
+                self.size_px,
+                crate::render::Lighting::default(),
+                crate::vision::Thresholds::default(),
+            )?,
+        };
+        let value = f(&mut perceiver);
+        free().push(perceiver);
+        Ok(value)
+    }
+}
+
+/// Runs episodes in parallel over one GPU context (rayon's threads, a perceiver each from a
+/// [`PerceiverPool`]) and hands each result (or why it failed) to `finish` as it completes,
+/// returning what `finish` made of each, in the order of `jobs`. Only what `finish` keeps
+/// outlives an episode: its views, frames and snapshots are dropped when it returns, so
+/// memory does not grow with the number of jobs.
+pub fn run_jobs<T, F>(ctx: &GpuContext, jobs: &[(&Scene, EpisodeConfig)], finish: F) -> Vec<T>
+where
+    T: Send,
+    F: Fn(&Scene, &EpisodeConfig, Result<EpisodeResult, String>) -> T + Sync,
+{
+    use rayon::prelude::*;
+    let pool = PerceiverPool::new(ctx, crate::render::DEFAULT_SIZE_PX);
+    jobs.par_iter()
+        .map(|(scene, config)| {
+            let result = pool
+                .with(|perceiver| run_episode(ctx, perceiver, scene, config))
+                .map_err(|e| format!("setting up perception: {e}"))
+                .and_then(|r| r.map_err(|e| e.to_string()));
+            finish(scene, config, result)
+        })
+        .collect()
 }
 
 /// Runs one episode on `scene` with a perceiver (renderer + segmenter) of the caller's.
@@ -152,7 +222,8 @@ pub fn run_episode(
     config: &EpisodeConfig,
 ) -> Result<EpisodeResult, EpisodeError> {
     let t0 = Instant::now();
-    let (mut world, _) = World::settled(scene, config.physics.clone());
+    let (mut world, settle) = World::settled(scene, config.physics.clone());
+    let warnings = settle.warnings(scene);
     let mut planner = config.planner.build(&config.planner_config);
     let noise_objects = world.snapshot().count(Role::Noise);
     let interest_index = scene.interest_index();
@@ -300,5 +371,6 @@ pub fn run_episode(
         sim_time_s: world.time_s(),
         quality_before,
         quality_after,
+        warnings,
     })
 }

@@ -18,7 +18,7 @@
 //! - [`report`]: tables, JSON, charts, animations and contact sheets;
 //! - [`cli`]: the command line;
 //! - [`mod@bench`]: the benchmarks behind `isolate bench`;
-//! - [`fsutil`]: atomic file writes.
+//! - [`fsutil`]: atomic file writes and output folders (one writer, what it wrote).
 #![warn(missing_docs)]
 
 pub mod bench;

@@ -9,6 +9,9 @@ fn main() -> ExitCode {
     isolate::gpu::quiet_vulkan_loader();
     // Before any thread exists: lavapipe's per-frame buffers stay in the heap.
     isolate::gpu::keep_freed_memory();
+    // Before any output: a closed stdout (`isolate ... | head`) ends the program quietly by
+    // SIGPIPE, as it ends `cat` or `grep`, instead of a panic in the middle of a line.
+    isolate::cli::default_sigpipe();
     let cli = isolate::cli::Cli::parse();
     match isolate::cli::run(cli) {
         Ok(code) => code,

@@ -169,7 +169,11 @@ pub fn episode_metrics(
     let lost = events.iter().filter(|e| e.is_lost()).count();
     let accidental = events.iter().filter(|e| e.interest_left).count();
     let missed = events.iter().filter(|e| e.is_missed()).count();
-    let robot_time_s: f64 = events.iter().map(|e| e.robot_time_s as f64).sum();
+    // fold from +0.0: `sum` of nothing is -0.0, which would print as "-0.0".
+    let robot_time_s: f64 = events
+        .iter()
+        .map(|e| e.robot_time_s as f64)
+        .fold(0.0, |a, b| a + b);
     let pct = |k: usize| {
         if n == 0 {
             0.0
@@ -246,7 +250,10 @@ pub struct Summary {
 /// Averages episode metrics.
 pub fn summarize(planner: &str, episodes: &[&EpisodeMetrics]) -> Summary {
     let n = episodes.len().max(1) as f64;
-    let mean = |f: &dyn Fn(&EpisodeMetrics) -> f64| episodes.iter().map(|e| f(e)).sum::<f64>() / n;
+    // fold from +0.0: `sum` of nothing is -0.0.
+    let mean = |f: &dyn Fn(&EpisodeMetrics) -> f64| {
+        episodes.iter().map(|e| f(e)).fold(0.0, |a, b| a + b) / n
+    };
     Summary {
         planner: planner.to_string(),
         episodes: episodes.len(),
@@ -374,7 +381,20 @@ mod tests {
             (0.0, 100.0, 0.0)
         );
         assert_eq!(m.seconds_per_manipulation, 0.0);
+        // Not -0.0, which prints as "-0.0" (a float `sum` of nothing is -0.0).
+        assert!(m.robot_time_s.is_sign_positive(), "{}", m.robot_time_s);
         assert!(m.isolated);
+        let none = summarize("paper", &[]);
+        let figures = [
+            none.failure_pct,
+            none.success_pct,
+            none.robot_time_s,
+            none.manipulations,
+        ];
+        assert!(
+            figures.iter().all(|f| *f == 0.0 && f.is_sign_positive()),
+            "{figures:?}"
+        );
         let m = episode_metrics(&[], 3, 3, 0, true, 0.0);
         assert_eq!(m.manipulations_per_object, 0.0);
         assert!(!m.isolated, "noise left on the table");

@@ -205,3 +205,164 @@ fn validate_says_which_bricks_start_outside_the_effective_workspace() {
         "{stdout}"
     );
 }
+
+#[test]
+fn a_closed_stdout_ends_quietly_by_sigpipe() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    // Over 64 KiB of output (a pipe's buffer), so the writes must meet the closed pipe.
+    let scene = root().join("assets/scenes/paper-01.json");
+    let files: Vec<&str> = std::iter::repeat_n(scene.to_str().unwrap(), 2000).collect();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
+        .current_dir(dir.path())
+        .args(["scenes", "validate"])
+        .args(&files)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.signal(), Some(13), "{:?} {stderr}", out.status);
+    assert!(stderr.is_empty(), "{stderr}");
+}
+
+#[test]
+fn scenes_sharing_a_name_are_refused_before_running() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = std::fs::read_to_string(root().join("assets/scenes/paper-01.json")).unwrap();
+    std::fs::create_dir(dir.path().join("s")).unwrap();
+    std::fs::write(dir.path().join("s/a.json"), &scene).unwrap();
+    std::fs::write(dir.path().join("s/b.json"), &scene).unwrap();
+    let out = isolate(dir.path(), &["run", "--scene", "s", "--out", "o"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("more than one scene is named paper-01"),
+        "{stderr}"
+    );
+    assert!(stdout.is_empty() && !dir.path().join("o").exists());
+}
+
+#[test]
+fn wgpu_environment_values_are_parsed_as_wgpu_names_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |var: &str, value: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
+            .current_dir(dir.path())
+            .args(["doctor"])
+            .env(var, value)
+            .output()
+            .unwrap()
+    };
+    for (var, value, says) in [
+        (
+            "WGPU_BACKEND",
+            "bogus",
+            "vulkan (vk), dx12 (d3d12), metal (mtl), webgpu or noop",
+        ),
+        ("WGPU_BACKEND", "vulkan,bogus", "vulkan (vk)"),
+        ("WGPU_POWER_PREF", "bogus", "low, high or none"),
+        ("WGPU_BACKEND", "gl", "R32Float"),
+        ("WGPU_BACKEND", "vulkan,gles", "OpenGL backend"),
+    ] {
+        let out = run(var, value);
+        let (_, stderr) = text(&out);
+        assert_eq!(out.status.code(), Some(2), "{var}={value}: {stderr}");
+        assert!(
+            stderr.contains(&format!("{var}={value:?}")) && stderr.contains(says),
+            "{var}={value}: {stderr}"
+        );
+        assert!(
+            !stderr.contains("apt-get install mesa-vulkan-drivers`"),
+            "{stderr}"
+        );
+    }
+}
+
+#[test]
+fn adapter_advice_matches_what_was_asked_for() {
+    if crate::gpu::shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(dir.path(), &["doctor", "--adapter", "gpu", "--json"]);
+    let (stdout, stderr) = text(&out);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["format"], "isolate-doctor/1");
+    let only_software = v["adapters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|a| a["device_type"] == "Cpu");
+    if only_software {
+        // lavapipe alone: the advice is about a GPU driver, not about installing lavapipe.
+        assert_eq!(out.status.code(), Some(2));
+        assert_eq!(v["verdict"], "fail");
+        assert!(
+            stderr.contains("only a software adapter is here")
+                && !stderr.contains("software Vulkan driver (Mesa lavapipe) comes with"),
+            "{stderr}"
+        );
+    }
+}
+
+#[test]
+fn random_scene_written_to_a_file_says_where_the_object_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(
+        dir.path(),
+        &["scenes", "random", "--seed", "2", "--out", "r.json"],
+    );
+    let (_, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("the object of interest at ("), "{stderr}");
+    assert!(!stderr.contains("Some("), "{stderr}");
+}
+
+#[test]
+fn every_json_the_program_prints_names_its_format_and_version() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = root().join("assets/scenes/paper-01.json");
+    let scene = scene.to_str().unwrap();
+    let mut cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["robot", "--json"], "isolate-robot/1"),
+        (
+            vec!["bench", "physics", "--json", "--runs", "1"],
+            "isolate-bench/1",
+        ),
+    ];
+    if crate::gpu::shared_adapter().is_some() {
+        cases.extend([
+            (
+                vec!["perceive", "--scene", scene, "--json"],
+                "isolate-perception/1",
+            ),
+            (
+                vec!["doctor", "--json", "--adapter", "software"],
+                "isolate-doctor/1",
+            ),
+            (
+                vec!["bench", "render", "--json", "--runs", "1", "--frames", "2"],
+                "isolate-bench/1",
+            ),
+            (
+                vec!["run", "--scene", scene, "--planner", "paper", "--json"],
+                "isolate-run/1",
+            ),
+        ]);
+    }
+    for (args, format) in cases {
+        let out = isolate(dir.path(), &args);
+        let (stdout, stderr) = text(&out);
+        assert!(out.status.success(), "{args:?}: {stderr}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        assert_eq!(v["format"], format, "{args:?}");
+        assert_eq!(
+            v.as_object().unwrap().keys().next().map(String::as_str),
+            Some("format"),
+            "{args:?}: format comes first"
+        );
+    }
+}

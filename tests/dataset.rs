@@ -24,8 +24,15 @@ fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     out
 }
 
+/// The same files with the same bytes, but for the list of what the program wrote, which
+/// names the command that wrote it (`dataset` or `dataset merge`).
 fn assert_same_tree(a: &Path, b: &Path) {
-    let (ta, tb) = (tree(a), tree(b));
+    let (mut ta, mut tb) = (tree(a), tree(b));
+    let (la, lb) = (
+        ta.remove(isolate::fsutil::MANIFEST_FILE),
+        tb.remove(isolate::fsutil::MANIFEST_FILE),
+    );
+    assert!(la.is_some() && lb.is_some());
     let ka: Vec<&String> = ta.keys().collect();
     let kb: Vec<&String> = tb.keys().collect();
     assert_eq!(ka, kb, "file lists differ");
@@ -64,6 +71,29 @@ fn three_shards_merged_equal_one_unsharded_run() {
     );
     assert!(merged.status.success(), "{:?}", text(&merged));
     assert_same_tree(&dir.path().join("whole"), &dir.path().join("merged"));
+    // A restarted merge job finds its own complete output and succeeds without writing.
+    let before = tree(&dir.path().join("merged"));
+    let again = isolate(
+        dir.path(),
+        &[
+            "dataset", "merge", "shard0", "shard1", "shard2", "--out", "merged",
+        ],
+    );
+    let (stdout, stderr) = text(&again);
+    assert!(again.status.success(), "{stdout}{stderr}");
+    assert!(stdout.contains("already holds"), "{stdout}");
+    assert!(before == tree(&dir.path().join("merged")));
+    // A corrupt shard sample stops the merge, named.
+    std::fs::write(dir.path().join("shard1/samples/000001/scene.json"), b"{}").unwrap();
+    let corrupt = isolate(
+        dir.path(),
+        &[
+            "dataset", "merge", "shard0", "shard1", "shard2", "--out", "merged2",
+        ],
+    );
+    let (_, stderr) = text(&corrupt);
+    assert_eq!(corrupt.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("000001 fails its checksums"), "{stderr}");
     let missing = isolate(
         dir.path(),
         &["dataset", "merge", "shard0", "shard2", "--out", "partial"],
@@ -215,4 +245,26 @@ fn annotations_load_in_pycocotools_with_the_same_mask_areas() {
     let (stdout, stderr) = text(&check);
     assert!(check.status.success(), "{stdout}{stderr}");
     assert!(stdout.contains("ok:"), "{stdout}");
+}
+
+#[test]
+fn bench_dataset_reports_the_merge_peak_against_the_steady_state() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(
+        dir.path(),
+        &["bench", "dataset", "--samples", "2", "--json"],
+    );
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["format"], "isolate-bench/1");
+    assert_eq!(v["bench"], "dataset");
+    assert!(v["annotations_bytes"].as_u64().unwrap() > 0, "{v}");
+    assert!(v["rss_kb_before_merge"].as_u64().unwrap() > 0, "{v}");
+    if let Some(ratio) = v["merge_peak_over_steady"].as_f64() {
+        assert!((0.5..10.0).contains(&ratio), "{v}");
+    }
 }

@@ -37,7 +37,7 @@ pub(crate) fn shared_adapter() -> Option<&'static (wgpu::Instance, wgpu::Adapter
                 "ISOLATE_GPU_TESTS must be require or skip, not {mode:?}"
             );
             isolate::gpu::quiet_vulkan_loader();
-            let backends = isolate::gpu::backends_from_env();
+            let backends = isolate::gpu::backends_from_env().expect("WGPU_BACKEND");
             let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
             desc.backends = backends;
             desc.flags |= wgpu::InstanceFlags::VALIDATION;
@@ -547,8 +547,9 @@ fn no_matching_adapter_is_a_clear_error_with_exit_code_2() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("no GPU adapter found"), "{stderr}");
     assert!(stderr.contains("no-such-adapter-anywhere"), "{stderr}");
+    // The advice is about the name asked for, not about installing a driver.
     assert!(
-        stderr.contains("apt-get install mesa-vulkan-drivers"),
+        stderr.contains("WGPU_ADAPTER_NAME matched none of the adapters found"),
         "{stderr}"
     );
     assert!(!stderr.contains("panicked"), "{stderr}");

@@ -5,7 +5,10 @@
 mod cli;
 mod dataset;
 mod episodes;
+mod fuzz;
+mod fuzz_mutator;
 mod gpu;
+mod outputs;
 mod physics;
 mod quality;
 mod scenes;

@@ -82,6 +82,17 @@ pub struct AdapterArgs {
     pub adapter: AdapterChoice,
 }
 
+/// Arguments of `isolate doctor`.
+#[derive(Debug, clap::Args)]
+pub struct DoctorArgs {
+    /// Print one JSON object (`format` "isolate-doctor/1") instead of the report.
+    #[arg(long)]
+    pub json: bool,
+    /// Adapter choice.
+    #[command(flatten)]
+    pub adapter: AdapterArgs,
+}
+
 /// Arguments of `isolate perceive`.
 #[derive(Debug, Args)]
 pub struct PerceiveArgs {
@@ -244,6 +255,26 @@ pub enum BenchCommand {
         /// Planner of the episodes.
         #[arg(long, value_enum, default_value_t = PlannerKind::Paper)]
         planner: PlannerKind,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
+    /// Resident memory of `isolate run`'s episode loop after 100 episodes and after
+    /// --episodes (the ten paper configurations over and over), with --out's files written
+    /// into a temporary folder or without.
+    Memory {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Episodes to run (at least 100).
+        #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u64).range(100..))]
+        episodes: u64,
+        /// Planner of the episodes.
+        #[arg(long, value_enum, default_value_t = PlannerKind::Paper)]
+        planner: PlannerKind,
+        /// Write the run's files (animations, final views, results.jsonl) as `--out` does.
+        #[arg(long)]
+        out: bool,
         /// Adapter choice.
         #[command(flatten)]
         adapter: AdapterArgs,

@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::process::ExitCode;
 
-use anyhow::bail;
+use anyhow::{bail, Context};
 
 use super::{bench_scene, check_size, paper_01};
 use crate::gpu::{AdapterChoice, GpuContext};
@@ -26,7 +26,7 @@ pub(super) fn cmd_bench_physics(
     let scene = paper_01()?;
     let r = crate::bench::bench_physics(&scene, &config, runs);
     if json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        print_json("physics", &r)?;
     } else {
         println!(
             "physics: {} ({} bricks), sweep {:.2} m at {:.2} m/s = {:.1} s simulated, dt {:.5} s, {} iterations",
@@ -53,7 +53,7 @@ pub(super) fn cmd_bench_render(
     let ctx = GpuContext::new(choice)?;
     let r = crate::bench::bench_render(&ctx, &scene, size, runs, frames)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        print_json("render", &r)?;
     } else {
         println!(
             "render: {} at {}x{} on {}: median of {} runs of {} sets: {:.0} four-view sets/s ({:.3} ms a set) [{:.0} .. {:.0}]; without the robot {:.0} sets/s ({:.3} ms); the robot costs {:.1} %",
@@ -75,7 +75,7 @@ pub(super) fn cmd_bench_perceive(
     let ctx = GpuContext::new(choice)?;
     let r = crate::bench::bench_perceive(&ctx, &scene, runs, frames)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        print_json("perceive", &r)?;
     } else {
         println!(
             "perceive: {} at 128x128 on {}: median of {} runs of {}: {:.0} perceptions/s ({:.3} ms each) [{:.0} .. {:.0}]",
@@ -94,7 +94,7 @@ pub(super) fn cmd_bench_episode(
     let ctx = GpuContext::new(choice)?;
     let r = crate::bench::bench_episode(&ctx, &scene, runs)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        print_json("episode", &r)?;
     } else {
         println!(
             "episode: {} on {}: {} pushes, {:.1} s simulated in {} steps; median of {} runs {:.4} s wall [{:.4} .. {:.4}] (physics {:.4}, perception {:.4}, final render {:.4}); {} noise bricks off, object of interest {}",
@@ -105,16 +105,160 @@ pub(super) fn cmd_bench_episode(
     Ok(ExitCode::SUCCESS)
 }
 
-/// Resident memory of this process in kB (Linux), or 0 where unknown.
-fn rss_kb() -> u64 {
+/// Prints a benchmark's report as one JSON object, `format` and `bench` first.
+fn print_json(bench: &str, report: &impl serde::Serialize) -> anyhow::Result<()> {
+    let mut object = serde_json::Map::new();
+    object.insert("format".into(), crate::bench::BENCH_FORMAT.into());
+    object.insert("bench".into(), bench.into());
+    if let serde_json::Value::Object(fields) = serde_json::to_value(report)? {
+        object.extend(fields);
+    }
+    println!("{}", serde_json::to_string_pretty(&object)?);
+    Ok(())
+}
+
+/// A figure of `/proc/self/status` in kB (Linux), or 0 where unknown.
+fn status_kb(key: &str) -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
             s.lines()
-                .find(|l| l.starts_with("VmRSS:"))
+                .find(|l| l.starts_with(key))
                 .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
         })
         .unwrap_or(0)
+}
+
+/// Resident memory of this process in kB (Linux), or 0 where unknown.
+fn rss_kb() -> u64 {
+    status_kb("VmRSS:")
+}
+
+/// The peak resident memory since the process started or [`reset_peak_rss`], kB.
+fn peak_rss_kb() -> u64 {
+    status_kb("VmHWM:")
+}
+
+/// Starts the peak (`VmHWM`) again from the current resident memory (Linux 4.0 on).
+fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+pub(super) fn cmd_bench_memory(
+    json: bool,
+    episodes: usize,
+    planner: PlannerKind,
+    with_files: bool,
+    choice: AdapterChoice,
+) -> anyhow::Result<ExitCode> {
+    use crate::episode::EpisodeConfig;
+    use crate::fsutil::{OutputDir, Policy};
+    use crate::report::RunWriter;
+    let scenes: Vec<crate::scene::Scene> = crate::paper_scenes()
+        .into_iter()
+        .map(|(name, s)| s.with_context(|| format!("embedded scene {name}")))
+        .collect::<anyhow::Result<_>>()?;
+    // Distinct names, as `isolate run` requires (the animations are named by them).
+    let scenes: Vec<crate::scene::Scene> = (0..episodes)
+        .map(|i| {
+            let mut s = scenes[i % scenes.len()].clone();
+            s.name = format!("{}-{:04}", s.name, i / scenes.len());
+            s
+        })
+        .collect();
+    let ctx = GpuContext::new(choice)?;
+    let jobs: Vec<(&crate::scene::Scene, EpisodeConfig)> = scenes
+        .iter()
+        .map(|s| {
+            let mut config = EpisodeConfig::new(planner);
+            config.record_frames = with_files;
+            (s, config)
+        })
+        .collect();
+    let dir = std::env::temp_dir().join(format!("isolate-bench-memory-{}", std::process::id()));
+    let out = if with_files {
+        Some(OutputDir::open(
+            &dir,
+            "bench memory",
+            Policy::Refuse,
+            false,
+        )?)
+    } else {
+        None
+    };
+    let keys: Vec<(String, PlannerKind)> = jobs
+        .iter()
+        .map(|(s, c)| (s.name.clone(), c.planner))
+        .collect();
+    let writer = out
+        .as_ref()
+        .map(|o| RunWriter::start(o, &keys))
+        .transpose()?;
+    let start_kb = rss_kb();
+    let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());
+    let record = |done: usize| {
+        if done == 10 || done.is_multiple_of(100) || done == episodes {
+            if let Ok(mut c) = checkpoints.lock() {
+                c.push((done, rss_kb()));
+            }
+        }
+    };
+    let t0 = std::time::Instant::now();
+    let progress = crate::report::progress_bar(episodes as u64, "episodes");
+    let (results, write_error) =
+        super::commands::run_and_record(&ctx, &jobs, writer.as_ref(), &progress, &record);
+    progress.finish_and_clear();
+    let seconds = t0.elapsed().as_secs_f64();
+    drop(writer);
+    drop(out);
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Some(e) = write_error {
+        return Err(e.into());
+    }
+    let failed = results.iter().filter(|r| r.is_err()).count();
+    let mut rss = checkpoints.into_inner().unwrap_or_default();
+    rss.sort_unstable();
+    let at = |n: usize| rss.iter().find(|(k, _)| *k == n).map_or(0, |(_, kb)| *kb);
+    let (after_100, after_all) = (at(100), at(episodes));
+    let growth_pct = 100.0 * (after_all as f64 - after_100 as f64) / (after_100.max(1) as f64);
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "format": crate::bench::BENCH_FORMAT,
+                "bench": "memory",
+                "episodes": episodes,
+                "failed": failed,
+                "planner": planner,
+                "files_written": with_files,
+                "seconds": seconds,
+                "threads": rayon::current_num_threads(),
+                "adapter": ctx.summary().name,
+                "rss_kb_at_start": start_kb,
+                "rss_kb_after": rss.iter().map(|(n, kb)| serde_json::json!({"episodes": n, "rss_kb": kb})).collect::<Vec<_>>(),
+                "growth_pct_100_to_last": growth_pct,
+            }))?
+        );
+    } else {
+        println!(
+            "memory: {episodes} episodes with the {planner} planner{}, {seconds:.1} s on {} threads ({}); {failed} failed",
+            if with_files { ", files written" } else { "" },
+            rayon::current_num_threads(),
+            ctx.summary().name
+        );
+        println!(
+            "  resident memory at the start: {:.1} MB",
+            start_kb as f64 / 1024.0
+        );
+        for (n, kb) in &rss {
+            println!(
+                "  resident memory after {n} episodes: {:.1} MB",
+                *kb as f64 / 1024.0
+            );
+        }
+        println!("  growth from 100 to {episodes} episodes: {growth_pct:+.1} %");
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 pub(super) fn cmd_bench_dataset(
@@ -135,7 +279,7 @@ pub(super) fn cmd_bench_dataset(
     };
     let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());
     let record = |done: usize| {
-        if done == 10 || done % 100 == 0 || done == samples {
+        if done == 10 || done.is_multiple_of(100) || done == samples {
             if let Ok(mut c) = checkpoints.lock() {
                 c.push((done, rss_kb()));
             }
@@ -144,15 +288,38 @@ pub(super) fn cmd_bench_dataset(
     let progress = crate::report::progress_bar(samples as u64, "samples");
     let result = generate(&ctx, &args, None, &dir, true, &progress, &record);
     progress.finish_and_clear();
+    // The final step again, alone, with its peak measured: a merge of the whole dataset
+    // streams the same annotations.json and manifest.json.
+    let merged = dir.with_extension("merged");
+    let steady_kb = rss_kb();
+    let peak_measured = reset_peak_rss();
+    let merge_result = result
+        .as_ref()
+        .ok()
+        .map(|_| crate::dataset::merge(std::slice::from_ref(&dir), &merged, false));
+    let merge_peak_kb = peak_rss_kb();
+    let annotations_bytes =
+        std::fs::metadata(merged.join("annotations.json")).map_or(0, |m| m.len());
     let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&merged);
     let summary = result?;
+    if let Some(r) = merge_result {
+        r?;
+    }
     let mut rss = checkpoints.into_inner().unwrap_or_default();
     rss.sort_unstable();
     let eps = summary.samples as f64 / summary.seconds;
+    let merge_peak_over_steady = if peak_measured {
+        Some(merge_peak_kb as f64 / steady_kb.max(1) as f64)
+    } else {
+        None
+    };
     if json {
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
+                "format": crate::bench::BENCH_FORMAT,
+                "bench": "dataset",
                 "episodes_per_s": eps,
                 "samples": summary.samples,
                 "images": summary.images,
@@ -161,6 +328,10 @@ pub(super) fn cmd_bench_dataset(
                 "threads": rayon::current_num_threads(),
                 "adapter": ctx.summary().name,
                 "rss_kb_after": rss.iter().map(|(n, kb)| serde_json::json!({"samples": n, "rss_kb": kb})).collect::<Vec<_>>(),
+                "annotations_bytes": annotations_bytes,
+                "rss_kb_before_merge": steady_kb,
+                "merge_peak_rss_kb": peak_measured.then_some(merge_peak_kb),
+                "merge_peak_over_steady": merge_peak_over_steady,
             }))?
         );
     } else {
@@ -173,6 +344,15 @@ pub(super) fn cmd_bench_dataset(
                 "  resident memory after {n} samples: {:.1} MB",
                 kb as f64 / 1024.0
             );
+        }
+        match merge_peak_over_steady {
+            Some(ratio) => println!(
+                "  merging it ({:.1} MB annotations.json): peak {:.1} MB, {ratio:.2} x the {:.1} MB before",
+                annotations_bytes as f64 / 1e6,
+                merge_peak_kb as f64 / 1024.0,
+                steady_kb as f64 / 1024.0
+            ),
+            None => println!("  merge peak not measured (no /proc/self/clear_refs)"),
         }
     }
     Ok(ExitCode::SUCCESS)

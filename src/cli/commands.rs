@@ -9,7 +9,8 @@ use anyhow::{bail, Context};
 
 use super::{check_size, paper_01, DatasetCommand, DatasetSub, PerceiveArgs, PlannerChoice};
 use super::{RenderArgs, RobotArgs, RunArgs};
-use crate::episode::{run_episode, EpisodeConfig, EpisodeResult};
+use crate::episode::{run_jobs, EpisodeConfig};
+use crate::fsutil::{OutputDir, Policy};
 use crate::gpu::{AdapterChoice, GpuContext};
 use crate::physics::{PhysicsConfig, World};
 use crate::planner::PlannerKind;
@@ -60,90 +61,90 @@ pub(super) fn load_scenes(paths: &[PathBuf]) -> anyhow::Result<(Vec<Scene>, usiz
 }
 
 pub(super) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
-    use rayon::prelude::*;
+    use crate::report::{RunReport, RunWriter, RUN_FILES};
     let (scenes, bad) = load_scenes(&args.scenes)?;
     if scenes.is_empty() {
         bail!("no valid scene to run ({bad} skipped)");
     }
-    if let Some(out) = &args.out {
-        let occupied = out.is_dir()
-            && std::fs::read_dir(out)
-                .map(|mut d| d.next().is_some())
-                .unwrap_or(false);
-        if occupied && !args.force {
-            bail!(
-                "{} is not empty; pass --force to write into it (nothing was written)",
-                out.display()
-            );
-        }
-    }
+    refuse_duplicate_names(&scenes)?;
     let planners: Vec<PlannerKind> = match args.planner {
         PlannerChoice::All => PlannerKind::ALL.to_vec(),
         PlannerChoice::Paper => vec![PlannerKind::Paper],
         PlannerChoice::Naive => vec![PlannerKind::Naive],
         PlannerChoice::Lookahead => vec![PlannerKind::Lookahead],
     };
+    let out = match &args.out {
+        Some(path) => Some(open_out(path, "run", args.force, &RUN_FILES)?),
+        None => None,
+    };
     let ctx = GpuContext::new(args.adapter.adapter)?;
-    let jobs: Vec<(&Scene, PlannerKind)> = scenes
+    let jobs: Vec<(&Scene, EpisodeConfig)> = scenes
         .iter()
-        .flat_map(|s| planners.iter().map(move |p| (s, *p)))
+        .flat_map(|s| {
+            planners.iter().map(move |p| {
+                let mut config = EpisodeConfig::new(*p);
+                config.record_frames = args.out.is_some();
+                config.lost_policy = args.lost_policy;
+                (s, config)
+            })
+        })
         .collect();
+    let keys: Vec<(String, PlannerKind)> = jobs
+        .iter()
+        .map(|(s, c)| (s.name.clone(), c.planner))
+        .collect();
+    let writer = out
+        .as_ref()
+        .map(|o| RunWriter::start(o, &keys))
+        .transpose()?;
     let t0 = Instant::now();
     let progress = crate::report::progress_bar(jobs.len() as u64, "episodes");
-    let record = args.out.is_some();
-    let lost_policy = args.lost_policy;
-    let results: Vec<Result<EpisodeResult, String>> = jobs
-        .par_iter()
-        .map_init(
-            || {
-                Perceiver::new(
-                    &ctx,
-                    render::DEFAULT_SIZE_PX,
-                    Lighting::default(),
-                    Thresholds::default(),
-                )
-            },
-            |perceiver, (scene, planner)| {
-                let perceiver = perceiver.as_mut().map_err(|e| e.to_string())?;
-                let mut config = EpisodeConfig::new(*planner);
-                config.record_frames = record;
-                config.lost_policy = lost_policy;
-                let r = run_episode(&ctx, perceiver, scene, &config)
-                    .map_err(|e| format!("{} with {planner}: {e}", scene.name));
-                progress.inc(1);
-                r
-            },
-        )
-        .collect();
+    let (results, mut write_error) =
+        run_and_record(&ctx, &jobs, writer.as_ref(), &progress, &|_| {});
     progress.finish_and_clear();
     let wall_s = t0.elapsed().as_secs_f64();
-    let mut episodes = Vec::new();
+    let mut rows = Vec::new();
     let mut failed = 0;
     for r in results {
         match r {
-            Ok(e) => episodes.push(e),
+            Ok(row) => rows.push(row),
             Err(e) => {
                 eprintln!("episode failed: {e}");
                 failed += 1;
             }
         }
     }
-    let run = crate::report::RunReport::new(&episodes, &planners, wall_s, ctx.summary().name);
-    if let Some(out) = &args.out {
-        crate::report::write_all(out, &run, &episodes)?;
+    let run = RunReport::new(rows, &planners, wall_s, ctx.summary().name);
+    for (scene, warning) in &run.warnings {
+        eprintln!("warning: {scene}: {warning}");
+    }
+    if let (Some(w), None) = (writer, &write_error) {
+        if let Err(e) = w.finish(&run) {
+            write_error = Some(e);
+        }
     }
     let mut stdout = std::io::stdout().lock();
     if args.json {
-        writeln!(stdout, "{}", serde_json::to_string_pretty(&run.json())?)?;
+        let mut w = std::io::BufWriter::new(&mut stdout);
+        serde_json::to_writer_pretty(&mut w, &run.json())?;
+        writeln!(w)?;
+        w.flush()?;
     } else {
         write!(stdout, "{}", run.table())?;
-        if let Some(out) = &args.out {
+        if let (Some(out), None) = (&out, &write_error) {
             writeln!(
                 stdout,
                 "report written to {}",
-                out.join("report.md").display()
+                out.path().join("report.md").display()
             )?;
         }
+    }
+    if let (Some(e), Some(out)) = (write_error, &out) {
+        return Err(anyhow::Error::new(e).context(format!(
+            "writing the run's files in {} (the results are on standard output above; {} holds every episode finished before the failure)",
+            out.path().display(),
+            out.path().join("results.jsonl").display()
+        )));
     }
     Ok(if bad > 0 || failed > 0 {
         ExitCode::from(2)
@@ -152,23 +153,86 @@ pub(super) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
+/// Runs `jobs` and reduces each episode to its row as it finishes, its files written first
+/// when there is a `writer`; `on_done` gets the count of finished episodes. Returns the rows
+/// (or why each failed) in job order and the first error writing the files, after which
+/// the episodes still run and their rows are still kept.
+pub(super) fn run_and_record(
+    ctx: &GpuContext,
+    jobs: &[(&Scene, EpisodeConfig)],
+    writer: Option<&crate::report::RunWriter<'_>>,
+    progress: &indicatif::ProgressBar,
+    on_done: &(dyn Fn(usize) + Sync),
+) -> (
+    Vec<Result<crate::report::EpisodeRow, String>>,
+    Option<crate::report::ReportError>,
+) {
+    use crate::report::{EpisodeRow, ReportError};
+    let write_error: std::sync::Mutex<Option<ReportError>> = std::sync::Mutex::new(None);
+    let keep_error = |e: ReportError| {
+        let mut first = write_error
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        first.get_or_insert(e);
+    };
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results = run_jobs(ctx, jobs, |scene, config, result| {
+        let planner = config.planner;
+        let row = match result {
+            Ok(e) => {
+                let row = EpisodeRow::from_episode(&e);
+                if let Some(w) = writer {
+                    w.episode(&e, &row).unwrap_or_else(keep_error);
+                }
+                Ok(row)
+            }
+            Err(e) => {
+                if let Some(w) = writer {
+                    w.failed(&scene.name, planner, &e)
+                        .unwrap_or_else(keep_error);
+                }
+                Err(format!("{} with {planner}: {e}", scene.name))
+            }
+        };
+        progress.inc(1);
+        on_done(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1);
+        row
+    });
+    let write_error = write_error
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    (results, write_error)
+}
+
+/// Refuses scenes that share a name: their files and rows could not be told apart.
+fn refuse_duplicate_names(scenes: &[Scene]) -> anyhow::Result<()> {
+    let mut seen = std::collections::BTreeSet::new();
+    let dups: std::collections::BTreeSet<&str> = scenes
+        .iter()
+        .map(|s| s.name.as_str())
+        .filter(|n| !seen.insert(*n))
+        .collect();
+    if !dups.is_empty() {
+        let names: Vec<&str> = dups.into_iter().collect();
+        bail!(
+            "more than one scene is named {}: their results and animations would overwrite each other; give each scene file its own `name` (nothing was run)",
+            names.join(", ")
+        );
+    }
+    Ok(())
+}
+
 pub(super) fn cmd_scenes_write(dir: &Path, seed: u64, force: bool) -> anyhow::Result<ExitCode> {
     let mut scenes = Vec::new();
     for kind in 1..=10 {
         let scene = generate::paper_config(kind, seed)
             .with_context(|| format!("generating paper configuration {kind}"))?;
-        let path = dir.join(generate::paper_file_name(kind));
-        if path.exists() && !force {
-            bail!(
-                "{} exists; pass --force to overwrite it (nothing was written)",
-                path.display()
-            );
-        }
-        scenes.push((path, scene));
+        scenes.push((generate::paper_file_name(kind), scene));
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    for (path, scene) in &scenes {
-        scene.save(path)?;
+    let names: Vec<&String> = scenes.iter().map(|(name, _)| name).collect();
+    let out = open_out(dir, "scenes write", force, &names)?;
+    for (name, scene) in &scenes {
+        let path = out.write(Path::new(name), scene.to_json_string().as_bytes())?;
         println!("wrote {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
@@ -228,12 +292,14 @@ pub(super) fn cmd_scenes_random(
                 bail!("{} exists; pass --force to overwrite it", path.display());
             }
             scene.save(path)?;
-            let interest = scene.interest_index().map(|i| &scene.bricks[i]);
+            let interest = match scene.interest_index().map(|i| &scene.bricks[i]) {
+                Some(b) => format!("the object of interest at ({:.4}, {:.4}) m", b.x_m, b.y_m),
+                None => "no object of interest".into(),
+            };
             eprintln!(
-                "wrote {} ({} bricks, interest at {:?})",
+                "wrote {} ({} bricks, {interest})",
                 path.display(),
                 scene.bricks.len(),
-                interest.map(|b| (b.x_m, b.y_m))
             );
         }
     }
@@ -252,27 +318,12 @@ pub(super) fn cmd_render(args: &RenderArgs) -> anyhow::Result<ExitCode> {
     check_size(args.size)?;
     let scene = Scene::load(&args.scene)?;
     let names = render::files::file_names(&render::CAMERA_NAMES);
-    if !args.force {
-        let existing: Vec<String> = names
-            .iter()
-            .filter(|n| args.out.join(n).exists())
-            .cloned()
-            .collect();
-        if !existing.is_empty() {
-            bail!(
-                "{} already holds {}; pass --force to overwrite (nothing was written)",
-                args.out.display(),
-                existing.join(", ")
-            );
-        }
-    }
+    let out = open_out(&args.out, "render", args.force, &names)?;
     let ctx = GpuContext::new(args.adapter.adapter)?;
     let mut renderer = Renderer::new(&ctx, args.size, Lighting::default())?;
     let (world, _) = World::settled(&scene, PhysicsConfig::default());
     let views = renderer.render(&ctx, &world.snapshot())?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    let written = render::files::write_view_set(&args.out, &views)?;
+    let written = render::files::write_view_set(&out, &views)?;
     println!(
         "rendered {} on {}: {} files in {}",
         scene.name,
@@ -283,10 +334,14 @@ pub(super) fn cmd_render(args: &RenderArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-pub(super) fn cmd_doctor(choice: AdapterChoice) -> anyhow::Result<ExitCode> {
-    let backends = crate::gpu::backends_from_env();
-    println!("isolate {} doctor", env!("CARGO_PKG_VERSION"));
-    println!("backends searched: {backends:?} (WGPU_BACKEND to change)");
+/// The `format` of `isolate doctor --json`.
+pub const DOCTOR_FORMAT: &str = "isolate-doctor/1";
+
+pub(super) fn cmd_doctor(json: bool, choice: AdapterChoice) -> anyhow::Result<ExitCode> {
+    let mut report = serde_json::Map::new();
+    report.insert("format".into(), DOCTOR_FORMAT.into());
+    report.insert("version".into(), env!("CARGO_PKG_VERSION").into());
+    let mut env = serde_json::Map::new();
     for var in [
         "WGPU_BACKEND",
         "WGPU_ADAPTER_NAME",
@@ -296,39 +351,74 @@ pub(super) fn cmd_doctor(choice: AdapterChoice) -> anyhow::Result<ExitCode> {
         "LP_NUM_THREADS",
     ] {
         if let Ok(v) = std::env::var(var) {
-            println!("  {var}={v}");
+            env.insert(var.into(), v.into());
         }
     }
+    report.insert("environment".into(), env.into());
+    let result = doctor_checks(choice, &mut report);
+    let problem = result.as_ref().err().map(super::error_text);
+    let verdict_ok = matches!(result, Ok(true));
+    report.insert(
+        "verdict".into(),
+        if verdict_ok { "ok" } else { "fail" }.into(),
+    );
+    report.insert("problem".into(), problem.clone().into());
+    let mut stdout = std::io::stdout().lock();
+    if json {
+        serde_json::to_writer_pretty(&mut stdout, &report)?;
+        writeln!(stdout)?;
+    } else {
+        write!(stdout, "{}", doctor_text(&report))?;
+    }
+    match result {
+        Err(e) => Err(e),
+        Ok(true) => Ok(ExitCode::SUCCESS),
+        Ok(false) => Ok(ExitCode::from(1)),
+    }
+}
+
+/// Fills `report` with the backends, adapters, the chosen one's limits and a timed smoke
+/// render; `Ok(false)` when the render shows a problem, `Err` when there is no usable
+/// adapter (what was found is in `report` either way).
+fn doctor_checks(
+    choice: AdapterChoice,
+    report: &mut serde_json::Map<String, serde_json::Value>,
+) -> anyhow::Result<bool> {
+    let backends = crate::gpu::backends_from_env()?;
+    report.insert("backends".into(), format!("{backends:?}").into());
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
     desc.backends = backends;
     let instance = wgpu::Instance::new(desc);
     let adapters = pollster::block_on(instance.enumerate_adapters(backends));
-    println!("adapters found: {}", adapters.len());
-    for a in &adapters {
-        let i = a.get_info();
-        println!(
-            "  - {} ({:?}, {:?}, driver {} {})",
-            i.name, i.device_type, i.backend, i.driver, i.driver_info
-        );
-    }
-    let ctx = match GpuContext::new(choice) {
-        Ok(ctx) => ctx,
-        Err(e) => {
-            println!("verdict: FAIL, no usable adapter for --adapter {choice:?}");
-            return Err(e.into());
-        }
-    };
-    let s = ctx.summary();
-    println!("chosen adapter ({choice:?}): {}", s.name);
-    println!("  driver: {} {}", s.driver, s.driver_info);
-    println!(
-        "  backend: {}, device type: {}, vendor 0x{:04x}, device 0x{:04x}",
-        s.backend, s.device_type, s.vendor, s.device
-    );
+    let listed: Vec<serde_json::Value> = adapters
+        .iter()
+        .map(|a| {
+            let i = a.get_info();
+            serde_json::json!({
+                "name": i.name,
+                "device_type": format!("{:?}", i.device_type),
+                "backend": format!("{:?}", i.backend),
+                "driver": i.driver,
+                "driver_info": i.driver_info,
+            })
+        })
+        .collect();
+    report.insert("adapters".into(), listed.into());
+    report.insert("adapter_choice".into(), serde_json::to_value(choice)?);
+    let ctx = GpuContext::new(choice)?;
+    report.insert("chosen".into(), serde_json::to_value(ctx.summary())?);
     let l = ctx.device.limits();
-    println!("  limits: max_texture_dimension_2d {}, max_texture_array_layers {}, max_bind_groups {}, max_storage_buffer_binding_size {}, max_compute_workgroup_size {}x{}x{}, max_compute_invocations_per_workgroup {}",
-        l.max_texture_dimension_2d, l.max_texture_array_layers, l.max_bind_groups, l.max_storage_buffer_binding_size,
-        l.max_compute_workgroup_size_x, l.max_compute_workgroup_size_y, l.max_compute_workgroup_size_z, l.max_compute_invocations_per_workgroup);
+    report.insert(
+        "limits".into(),
+        serde_json::json!({
+            "max_texture_dimension_2d": l.max_texture_dimension_2d,
+            "max_texture_array_layers": l.max_texture_array_layers,
+            "max_bind_groups": l.max_bind_groups,
+            "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
+            "max_compute_workgroup_size": [l.max_compute_workgroup_size_x, l.max_compute_workgroup_size_y, l.max_compute_workgroup_size_z],
+            "max_compute_invocations_per_workgroup": l.max_compute_invocations_per_workgroup,
+        }),
+    );
     let scene = paper_01()?;
     let (world, _) = World::settled(&scene, PhysicsConfig::default());
     let snap = world.snapshot();
@@ -343,52 +433,149 @@ pub(super) fn cmd_doctor(choice: AdapterChoice) -> anyhow::Result<ExitCode> {
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
     let views = views.context("no frame rendered")?;
-    let interest_px = views
-        .views
-        .iter()
-        .map(|v| v.brick_pixels(0))
-        .collect::<Vec<_>>();
-    println!(
-        "smoke render: paper-01, four 128x128 views: setup {:.1} ms, first frame {:.2} ms, median of 20 {:.2} ms; object of interest pixels per camera {:?}",
-        setup_ms, times[0], crate::bench::median(&times), interest_px
-    );
+    let interest_px: Vec<usize> = views.views.iter().map(|v| v.brick_pixels(0)).collect();
     let errors = ctx.take_uncaptured_errors();
-    let ok = interest_px.iter().all(|&n| n > 0) && errors.is_empty();
-    if ok {
-        println!("verdict: OK");
-        Ok(ExitCode::SUCCESS)
-    } else {
-        println!(
-            "verdict: FAIL ({} uncaptured GPU errors{})",
-            errors.len(),
-            if interest_px.contains(&0) {
-                ", the object of interest is missing from a view"
-            } else {
-                ""
-            }
-        );
-        for e in errors {
-            println!("  {e}");
-        }
-        Ok(ExitCode::from(1))
-    }
+    report.insert(
+        "smoke_render".into(),
+        serde_json::json!({
+            "scene": "paper-01",
+            "size_px": render::DEFAULT_SIZE_PX,
+            "setup_ms": setup_ms,
+            "first_frame_ms": times[0],
+            "median_frame_ms": crate::bench::median(&times),
+            "frames": times.len(),
+            "interest_pixels_per_camera": interest_px,
+        }),
+    );
+    report.insert("uncaptured_errors".into(), errors.clone().into());
+    Ok(interest_px.iter().all(|&n| n > 0) && errors.is_empty())
 }
 
-/// Stops, before any work, when `out` already holds one of `names` and `force` is not given.
-fn refuse_to_overwrite(out: &Path, names: &[&str], force: bool) -> anyhow::Result<()> {
-    let existing: Vec<&str> = names
-        .iter()
-        .copied()
-        .filter(|n| out.join(n).exists())
-        .collect();
-    if !existing.is_empty() && !force {
-        bail!(
-            "{} already holds {}; pass --force to overwrite (nothing was written)",
-            out.display(),
-            existing.join(", ")
+/// The report of `isolate doctor`, for people.
+fn doctor_text(r: &serde_json::Map<String, serde_json::Value>) -> String {
+    use std::fmt::Write as _;
+    let mut t = String::new();
+    let str_of = |v: &serde_json::Value| {
+        v.as_str()
+            .map(str::to_string)
+            .unwrap_or_else(|| v.to_string())
+    };
+    let _ = writeln!(t, "isolate {} doctor", str_of(&r["version"]));
+    if let Some(b) = r.get("backends") {
+        let _ = writeln!(
+            t,
+            "backends searched: {} (WGPU_BACKEND to change)",
+            str_of(b)
         );
     }
-    Ok(())
+    if let Some(env) = r["environment"].as_object() {
+        for (k, v) in env {
+            let _ = writeln!(t, "  {k}={}", str_of(v));
+        }
+    }
+    if let Some(list) = r.get("adapters").and_then(|a| a.as_array()) {
+        let _ = writeln!(t, "adapters found: {}", list.len());
+        for a in list {
+            let _ = writeln!(
+                t,
+                "  - {} ({}, {}, driver {} {})",
+                str_of(&a["name"]),
+                str_of(&a["device_type"]),
+                str_of(&a["backend"]),
+                str_of(&a["driver"]),
+                str_of(&a["driver_info"])
+            );
+        }
+    }
+    if let Some(c) = r.get("chosen") {
+        let _ = writeln!(
+            t,
+            "chosen adapter ({}): {}",
+            str_of(&r["adapter_choice"]),
+            str_of(&c["name"])
+        );
+        let _ = writeln!(
+            t,
+            "  driver: {} {}",
+            str_of(&c["driver"]),
+            str_of(&c["driver_info"])
+        );
+        let _ = writeln!(
+            t,
+            "  backend: {}, device type: {}, vendor 0x{:04x}, device 0x{:04x}",
+            str_of(&c["backend"]),
+            str_of(&c["device_type"]),
+            c["vendor"].as_u64().unwrap_or(0),
+            c["device"].as_u64().unwrap_or(0)
+        );
+    }
+    if let Some(l) = r.get("limits").and_then(|l| l.as_object()) {
+        let parts: Vec<String> = l.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        let _ = writeln!(t, "  limits: {}", parts.join(", "));
+    }
+    if let Some(s) = r.get("smoke_render") {
+        let _ = writeln!(
+            t,
+            "smoke render: paper-01, four 128x128 views: setup {:.1} ms, first frame {:.2} ms, median of {} {:.2} ms; object of interest pixels per camera {}",
+            s["setup_ms"].as_f64().unwrap_or(0.0),
+            s["first_frame_ms"].as_f64().unwrap_or(0.0),
+            s["frames"],
+            s["median_frame_ms"].as_f64().unwrap_or(0.0),
+            s["interest_pixels_per_camera"]
+        );
+    }
+    let errors: Vec<String> = r
+        .get("uncaptured_errors")
+        .and_then(|e| e.as_array())
+        .map(|a| a.iter().map(str_of).collect())
+        .unwrap_or_default();
+    match (r["verdict"].as_str(), r["problem"].as_str()) {
+        (Some("ok"), _) => {
+            let _ = writeln!(t, "verdict: OK");
+        }
+        (_, Some(problem)) => {
+            let _ = writeln!(t, "verdict: FAIL ({problem})");
+        }
+        _ => {
+            let _ = writeln!(
+                t,
+                "verdict: FAIL ({} uncaptured GPU errors{})",
+                errors.len(),
+                if r["smoke_render"]["interest_pixels_per_camera"]
+                    .as_array()
+                    .is_some_and(|a| a.iter().any(|n| n.as_u64() == Some(0)))
+                {
+                    ", the object of interest is missing from a view"
+                } else {
+                    ""
+                }
+            );
+            for e in errors {
+                let _ = writeln!(t, "  {e}");
+            }
+        }
+    }
+    t
+}
+
+/// Opens the output folder `out` for `command` before any work. Refused: a folder another
+/// process is writing; without `--force`, a symlink, a folder holding files isolate did not
+/// write, or an earlier output; with it, a user's file under one of the `names` the command
+/// writes (those are checked now, not after the work).
+pub(super) fn open_out<S: AsRef<str>>(
+    out: &Path,
+    command: &str,
+    force: bool,
+    names: &[S],
+) -> anyhow::Result<OutputDir> {
+    let policy = if force {
+        Policy::Replace
+    } else {
+        Policy::Refuse
+    };
+    let dir = OutputDir::open(out, command, policy, force)?;
+    dir.check_free(names)?;
+    Ok(dir)
 }
 
 pub(super) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
@@ -396,9 +583,10 @@ pub(super) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
     check_size(args.size)?;
     let scene = Scene::load(&args.scene)?;
     let names = ["labels.png", "overlay.png", "perception.json"];
-    if let Some(out) = &args.out {
-        refuse_to_overwrite(out, &names, args.force)?;
-    }
+    let out = match &args.out {
+        Some(out) => Some(open_out(out, "perceive", args.force, &names)?),
+        None => None,
+    };
     let ctx = GpuContext::new(args.adapter.adapter)?;
     let mut perceiver =
         Perceiver::new(&ctx, args.size, Lighting::default(), Thresholds::default())?;
@@ -406,16 +594,16 @@ pub(super) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
     let snap = world.snapshot();
     let (perception, labels) = perceiver.perceive(&ctx, &snap)?;
     let json = serde_json::json!({
+        "format": "isolate-perception/1",
         "scene": scene.name,
         "interest": perception.interest,
         "noise": perception.noise,
         "brick_area_px": perception.brick_area_px,
         "legend": {"background": draw::legend(crate::vision::Label::Background), "interest": draw::legend(crate::vision::Label::Interest), "noise": draw::legend(crate::vision::Label::Noise)},
     });
-    if let Some(out) = &args.out {
+    if let Some(out) = &out {
         let views = perceiver.renderer_mut().render(&ctx, &snap)?;
         let top = views.get(render::camera::TOP).context("no top view")?;
-        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         let png = |img: image::RgbImage| render::files::encode(img);
         let files = [
             (names[0], png(draw::labels_image(&labels))?),
@@ -429,9 +617,7 @@ pub(super) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
             ),
         ];
         for (name, bytes) in files {
-            let path = out.join(name);
-            crate::fsutil::write_atomic(&path, &bytes)
-                .with_context(|| format!("writing {}", path.display()))?;
+            out.write(Path::new(name), &bytes)?;
         }
     }
     if args.json {
@@ -480,12 +666,22 @@ pub(super) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
 pub(super) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCode> {
     use crate::dataset::{generate, merge, DatasetArgs};
     if let Some(DatasetSub::Merge { dirs, out, force }) = cmd.sub {
-        let n = merge(&dirs, &out, force)?;
-        println!(
-            "merged {} shards: {n} samples in {}",
-            dirs.len(),
-            out.display()
-        );
+        let m = merge(&dirs, &out, force)?;
+        if m.already_merged {
+            println!(
+                "{} already holds these {} shards merged ({} samples, checksums verified); nothing written",
+                out.display(),
+                dirs.len(),
+                m.samples
+            );
+        } else {
+            println!(
+                "merged {} shards: {} samples in {}",
+                dirs.len(),
+                m.samples,
+                out.display()
+            );
+        }
         return Ok(ExitCode::SUCCESS);
     }
     let g = cmd.generate;
@@ -504,6 +700,9 @@ pub(super) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCode> {
     let progress = crate::report::progress_bar(scenes as u64, "samples");
     let summary = generate(&ctx, &args, g.shard, &out, g.force, &progress, &|_| {})?;
     progress.finish_and_clear();
+    for (k, why) in &summary.redone {
+        eprintln!("warning: sample {k:06} failed its checksums ({why}); written again");
+    }
     let made = summary.samples - summary.resumed;
     println!(
         "{} samples ({} resumed), {} images, {:.1} s, {:.2} samples/s -> {}",
@@ -525,9 +724,10 @@ pub(super) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
         None => Scene::new("paper", Vec::new()),
     };
     let names = ["reach.png", "robot.json"];
-    if let Some(out) = &args.out {
-        refuse_to_overwrite(out, &names, args.force)?;
-    }
+    let out = match &args.out {
+        Some(out) => Some(open_out(out, "robot", args.force, &names)?),
+        None => None,
+    };
     let robot = scene.youbot();
     let ws = scene
         .effective_workspace()
@@ -564,6 +764,7 @@ pub(super) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
         }
     };
     let json = serde_json::json!({
+        "format": "isolate-robot/1",
         "scene": scene.name,
         "placement": {
             "base_m": placement.base_in_world_m,
@@ -594,8 +795,7 @@ pub(super) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
             "tcp_accel_m_per_s2": limits.tcp_accel_m_per_s2,
         },
     });
-    if let Some(out) = &args.out {
-        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    if let Some(out) = &out {
         crate::report::register_font();
         let picture = crate::report::reach::reach_picture(&robot, &scene.table, &ws)
             .map_err(|e| anyhow::anyhow!("drawing the reach: {e}"))?;
@@ -607,9 +807,7 @@ pub(super) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
             ),
         ];
         for (name, bytes) in files {
-            let path = out.join(name);
-            crate::fsutil::write_atomic(&path, &bytes)
-                .with_context(|| format!("writing {}", path.display()))?;
+            out.write(Path::new(name), &bytes)?;
         }
     }
     let mut stdout = std::io::stdout().lock();
@@ -676,12 +874,12 @@ pub(super) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
         "motion: joint speed {:.3} rad/s (figures), joint acceleration {} rad/s^2 and gripper acceleration {} m/s^2 (ours)",
         JOINTS[0].max_speed_rad_per_s, limits.joint_accel_rad_per_s2, limits.tcp_accel_m_per_s2
     )?;
-    if let Some(out) = &args.out {
+    if let Some(out) = &out {
         writeln!(
             stdout,
             "wrote {} and {}",
-            out.join(names[0]).display(),
-            out.join(names[1]).display()
+            out.path().join(names[0]).display(),
+            out.path().join(names[1]).display()
         )?;
     }
     Ok(ExitCode::SUCCESS)

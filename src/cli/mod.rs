@@ -3,7 +3,8 @@
 //!
 //! Exit codes: 0 success; 1 the command ran and found a problem it was asked to look for
 //! (an invalid scene under `scenes validate`); 2 an error (bad arguments, unreadable or
-//! invalid input, a file that cannot be written).
+//! invalid input, a file that cannot be written); killed by SIGPIPE (141 in a shell) when
+//! standard output is closed early, as `| head` does.
 
 pub mod args;
 mod bench;
@@ -45,7 +46,7 @@ pub enum Command {
     /// Settle a scene, render and segment the top view, and print the regions the planner sees.
     Perceive(PerceiveArgs),
     /// Report the GPU adapter, its limits and a timed smoke render, for bug reports.
-    Doctor(AdapterArgs),
+    Doctor(DoctorArgs),
     /// Generate a training-image dataset (COCO annotations), or merge shards of one.
     Dataset(DatasetCommand),
     /// The robot: its placement, joint limits, reach and effective workspace, and a
@@ -74,6 +75,20 @@ pub fn error_text(err: &anyhow::Error) -> String {
     line
 }
 
+/// Restores the default action of SIGPIPE (the Rust runtime ignores it, so that a write to
+/// a closed pipe returns an error; `println!` turns that error into a panic, exit 101).
+/// With the default, a closed stdout ends the process at once, silently, with the status
+/// every Unix filter has then (128 + 13 in a shell). Files are written atomically, so none
+/// is left half-written; call it once at start.
+pub fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: `signal` with SIG_DFL installs no handler code; it only changes the action
+    // the kernel takes, and it is called before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
@@ -94,7 +109,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Render(args) => cmd_render(&args),
         Command::Robot(args) => cmd_robot(&args),
-        Command::Doctor(args) => cmd_doctor(args.adapter),
+        Command::Doctor(args) => cmd_doctor(args.json, args.adapter.adapter),
         Command::Perceive(args) => cmd_perceive(&args),
         Command::Dataset(cmd) => cmd_dataset(cmd),
         Command::Bench(BenchCommand::Dataset {
@@ -103,6 +118,13 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             planner,
             adapter,
         }) => cmd_bench_dataset(json, samples as usize, planner, adapter.adapter),
+        Command::Bench(BenchCommand::Memory {
+            json,
+            episodes,
+            planner,
+            out,
+            adapter,
+        }) => cmd_bench_memory(json, episodes as usize, planner, out, adapter.adapter),
         Command::Bench(BenchCommand::Episode {
             json,
             runs,

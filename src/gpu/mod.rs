@@ -3,7 +3,9 @@
 //!
 //! Adapter choice follows `--adapter auto|gpu|software` and wgpu's own environment
 //! variables: `WGPU_BACKEND` (default: Vulkan only), `WGPU_ADAPTER_NAME` (a substring of the
-//! adapter's name) and `WGPU_POWER_PREF` (`low` or `high`, which GPU to prefer).
+//! adapter's name) and `WGPU_POWER_PREF` (`low`, `high` or `none`, which GPU to prefer),
+//! read strictly: a value wgpu does not know is refused, naming the ones it does, and so is
+//! the OpenGL backend, which cannot render the views' 32-bit float targets.
 
 pub mod readback;
 
@@ -37,8 +39,7 @@ impl AdapterChoice {
 pub enum GpuError {
     /// No adapter of the kind asked for.
     #[error(
-        "no GPU adapter found: looked for {wanted} on backends {backends}{}; found {}.\n\
-         On Debian/Ubuntu the software Vulkan driver comes with `apt-get install mesa-vulkan-drivers`",
+        "no GPU adapter found: looked for {wanted} on backends {backends}{}; found {}.\n{advice}",
         name_filter.as_ref().map(|n| format!(" named like {n:?} (WGPU_ADAPTER_NAME)")).unwrap_or_default(),
         if found.is_empty() { "none".to_string() } else { found.join(", ") }
     )]
@@ -51,6 +52,24 @@ pub enum GpuError {
         name_filter: Option<String>,
         /// The adapters that exist but did not match.
         found: Vec<String>,
+        /// What to do about it, for what was asked and what was found.
+        advice: String,
+    },
+    /// A wgpu environment variable with a value wgpu does not know.
+    #[error("{var}={value:?} is not one wgpu knows: use {valid}, or unset it")]
+    Environment {
+        /// The variable.
+        var: &'static str,
+        /// Its value.
+        value: String,
+        /// The values that are.
+        valid: &'static str,
+    },
+    /// A backend asked for that cannot draw what the renderer draws.
+    #[error("WGPU_BACKEND={value:?} asks for the OpenGL backend, which cannot render the 32-bit float depth-in-metres target every view has (wgpu's OpenGL backend reports R32Float as not renderable); use vulkan (Mesa lavapipe where there is no GPU: apt-get install mesa-vulkan-drivers)")]
+    UnsupportedBackend {
+        /// The value of `WGPU_BACKEND`.
+        value: String,
     },
     /// The adapter refused to give a device.
     #[error("could not open a device on adapter {adapter}: {source}")]
@@ -139,9 +158,89 @@ fn is_gpu(t: wgpu::DeviceType) -> bool {
     )
 }
 
-/// The backends to search: `WGPU_BACKEND` if set, else Vulkan only.
-pub fn backends_from_env() -> wgpu::Backends {
-    wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN)
+/// The names `WGPU_BACKEND` takes, as wgpu parses them.
+const BACKEND_NAMES: [(&str, wgpu::Backends); 11] = [
+    ("vulkan", wgpu::Backends::VULKAN),
+    ("vk", wgpu::Backends::VULKAN),
+    ("dx12", wgpu::Backends::DX12),
+    ("d3d12", wgpu::Backends::DX12),
+    ("metal", wgpu::Backends::METAL),
+    ("mtl", wgpu::Backends::METAL),
+    ("opengl", wgpu::Backends::GL),
+    ("gles", wgpu::Backends::GL),
+    ("gl", wgpu::Backends::GL),
+    ("webgpu", wgpu::Backends::BROWSER_WEBGPU),
+    ("noop", wgpu::Backends::NOOP),
+];
+
+/// The backends to search: `WGPU_BACKEND` if set (comma-separated names, as wgpu reads
+/// them), else Vulkan only. An unknown name is refused (wgpu itself would skip it and
+/// search nothing), and so is OpenGL, which cannot render the renderer's targets.
+pub fn backends_from_env() -> Result<wgpu::Backends, GpuError> {
+    let Some(value) = std::env::var("WGPU_BACKEND")
+        .ok()
+        .filter(|v| !v.trim().is_empty())
+    else {
+        return Ok(wgpu::Backends::VULKAN);
+    };
+    let mut backends = wgpu::Backends::empty();
+    for name in value.to_lowercase().split(',') {
+        let found = BACKEND_NAMES.iter().find(|(n, _)| *n == name.trim());
+        let Some((_, b)) = found else {
+            return Err(GpuError::Environment {
+                var: "WGPU_BACKEND",
+                value,
+                valid: "vulkan (vk), dx12 (d3d12), metal (mtl), webgpu or noop, comma-separated",
+            });
+        };
+        backends |= *b;
+    }
+    if backends.contains(wgpu::Backends::GL) {
+        return Err(GpuError::UnsupportedBackend { value });
+    }
+    Ok(backends)
+}
+
+/// `WGPU_POWER_PREF` as wgpu names it (`low`, `high`, `none`), or nothing when unset; an
+/// unknown value is refused (wgpu would ignore it).
+pub fn power_preference_from_env() -> Result<Option<wgpu::PowerPreference>, GpuError> {
+    let Some(value) = std::env::var("WGPU_POWER_PREF")
+        .ok()
+        .filter(|v| !v.trim().is_empty())
+    else {
+        return Ok(None);
+    };
+    match value.trim().to_lowercase().as_str() {
+        "low" => Ok(Some(wgpu::PowerPreference::LowPower)),
+        "high" => Ok(Some(wgpu::PowerPreference::HighPerformance)),
+        "none" => Ok(Some(wgpu::PowerPreference::None)),
+        _ => Err(GpuError::Environment {
+            var: "WGPU_POWER_PREF",
+            value,
+            valid: "low, high or none",
+        }),
+    }
+}
+
+/// What to tell a user for whom no adapter matched.
+fn no_adapter_advice(choice: AdapterChoice, found: &[wgpu::AdapterInfo], named: bool) -> String {
+    let software = found.iter().any(|i| i.device_type == wgpu::DeviceType::Cpu);
+    let gpu = found.iter().any(|i| is_gpu(i.device_type));
+    let mesa = "the software Vulkan driver (Mesa lavapipe) comes with `apt-get install mesa-vulkan-drivers` on Debian/Ubuntu";
+    let gpu_driver = "for a GPU, install its Vulkan driver (NVIDIA: the proprietary driver's Vulkan ICD, such as libnvidia-gl; AMD and Intel: mesa-vulkan-drivers) and check it with `vulkaninfo --summary`";
+    match choice {
+        _ if named && !found.is_empty() => {
+            "WGPU_ADAPTER_NAME matched none of the adapters found; unset it or use part of one of their names".into()
+        }
+        AdapterChoice::Gpu if software => format!(
+            "only a software adapter is here: --adapter software or auto uses it; {gpu_driver}"
+        ),
+        AdapterChoice::Gpu => format!("no adapter at all: {gpu_driver}"),
+        AdapterChoice::Software if gpu => format!(
+            "only GPU adapters are here: --adapter gpu or auto uses them; {mesa}"
+        ),
+        AdapterChoice::Software | AdapterChoice::Auto => format!("{mesa}; {gpu_driver}"),
+    }
 }
 
 /// Lists the adapters on `backends`, best first for `choice` (software first for
@@ -155,7 +254,7 @@ pub fn select_adapter(
     let name_filter = std::env::var("WGPU_ADAPTER_NAME")
         .ok()
         .filter(|s| !s.is_empty());
-    let power = wgpu::PowerPreference::from_env();
+    let power = power_preference_from_env()?;
     let rank = |t: wgpu::DeviceType| -> u8 {
         match (t, power) {
             (wgpu::DeviceType::IntegratedGpu, Some(wgpu::PowerPreference::LowPower)) => 0,
@@ -167,6 +266,7 @@ pub fn select_adapter(
         }
     };
     let mut found = Vec::new();
+    let mut infos = Vec::new();
     let mut candidates: Vec<wgpu::Adapter> = Vec::new();
     for a in adapters {
         let info = a.get_info();
@@ -174,6 +274,7 @@ pub fn select_adapter(
             "{} ({:?}, {:?})",
             info.name, info.device_type, info.backend
         ));
+        infos.push(info.clone());
         let kind_ok = match choice {
             AdapterChoice::Auto => {
                 is_gpu(info.device_type) || info.device_type == wgpu::DeviceType::Cpu
@@ -189,18 +290,20 @@ pub fn select_adapter(
         }
     }
     candidates.sort_by_key(|a| rank(a.get_info().device_type));
+    let advice = no_adapter_advice(choice, &infos, name_filter.is_some());
     candidates.into_iter().next().ok_or(GpuError::NoAdapter {
         wanted: choice.describe(),
         backends: format!("{backends:?}"),
         name_filter,
         found,
+        advice,
     })
 }
 
 impl GpuContext {
     /// Finds an adapter and opens a device on it.
     pub fn new(choice: AdapterChoice) -> Result<GpuContext, GpuError> {
-        let backends = backends_from_env();
+        let backends = backends_from_env()?;
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
         desc.backends = backends;
         let instance = wgpu::Instance::new(desc);

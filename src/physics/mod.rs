@@ -72,7 +72,7 @@ impl Default for PhysicsConfig {
 }
 
 /// The result of settling.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SettleReport {
     /// Simulated seconds until every brick slept (or the cap).
     pub sim_time_s: f32,
@@ -80,6 +80,55 @@ pub struct SettleReport {
     pub steps: u64,
     /// Whether every brick fell asleep before the cap.
     pub all_asleep: bool,
+    /// The bricks out of the scene after settling: placed outside the effective workspace,
+    /// or thrown out of it (or off the table) by the settling.
+    pub left: Vec<LeftScene>,
+}
+
+impl SettleReport {
+    /// What a user should hear about the settling of `scene` (empty when nothing is
+    /// suspicious): bricks placed outside the effective workspace, bricks the settling threw
+    /// out (overlapping or stacked too high), a scene that did not come to rest.
+    pub fn warnings(&self, scene: &Scene) -> Vec<String> {
+        let outside: Vec<usize> = scene.outside_workspace();
+        let thrown: Vec<usize> = self
+            .left
+            .iter()
+            .map(|l| l.brick)
+            .filter(|b| !outside.contains(b))
+            .collect();
+        let list = |v: &[usize]| {
+            let mut s: Vec<String> = v.iter().take(8).map(|b| b.to_string()).collect();
+            if v.len() > 8 {
+                s.push(format!("... {} more", v.len() - 8));
+            }
+            s.join(", ")
+        };
+        let mut w = Vec::new();
+        if !outside.is_empty() {
+            w.push(format!(
+                "{} of {} bricks start outside the effective workspace and are out of the scene from the start (bricks {})",
+                outside.len(),
+                scene.bricks.len(),
+                list(&outside)
+            ));
+        }
+        if !thrown.is_empty() {
+            w.push(format!(
+                "settling threw {} of {} bricks out of the effective workspace before the first push (bricks {}): they overlap or are stacked where they cannot rest",
+                thrown.len(),
+                scene.bricks.len(),
+                list(&thrown)
+            ));
+        }
+        if !self.all_asleep {
+            w.push(format!(
+                "the scene had not come to rest after {:.1} s of settling",
+                self.sim_time_s
+            ));
+        }
+        w
+    }
 }
 
 /// The pose of one brick still in the scene: what the renderer and metrics read.
@@ -335,12 +384,14 @@ impl World {
     /// scene on the way are taken out.
     pub fn settle(&mut self) -> SettleReport {
         let start_steps = self.steps;
-        let all_asleep = self.settle_collecting(self.time_s, &mut Vec::new());
+        let mut left = Vec::new();
+        let all_asleep = self.settle_collecting(self.time_s, &mut left);
         let steps = self.steps - start_steps;
         SettleReport {
             sim_time_s: steps as f32 * self.config.dt_s,
             steps,
             all_asleep,
+            left,
         }
     }
 

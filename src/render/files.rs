@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use image::{ImageBuffer, Luma, Rgba};
 
 use super::{Camera, View, ViewSet};
+use crate::fsutil::OutputDir;
 
 /// A file that could not be encoded or written.
 #[derive(Debug, thiserror::Error)]
@@ -20,14 +21,8 @@ pub enum WriteError {
         source: image::ImageError,
     },
     /// Writing failed.
-    #[error("{}: {source}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Output(#[from] crate::fsutil::OutputError),
 }
 
 /// The files `write_view_set` makes for `cameras`, in order.
@@ -98,20 +93,15 @@ where
     Ok(bytes)
 }
 
-/// Writes every view's three PNGs and `cameras.json` into `dir`.
-pub fn write_view_set(dir: &Path, set: &ViewSet) -> Result<Vec<PathBuf>, WriteError> {
+/// Writes every view's three PNGs and `cameras.json` into the output folder `out`.
+pub fn write_view_set(out: &OutputDir, set: &ViewSet) -> Result<Vec<PathBuf>, WriteError> {
     let mut written = Vec::new();
     let mut put = |name: String, bytes: Result<Vec<u8>, image::ImageError>| {
-        let path = dir.join(name);
         let bytes = bytes.map_err(|source| WriteError::Encode {
-            path: path.clone(),
+            path: out.path().join(&name),
             source,
         })?;
-        crate::fsutil::write_atomic(&path, &bytes).map_err(|source| WriteError::Io {
-            path: path.clone(),
-            source,
-        })?;
-        written.push(path);
+        written.push(out.write(Path::new(&name), &bytes)?);
         Ok::<(), WriteError>(())
     };
     for v in &set.views {
@@ -122,6 +112,7 @@ pub fn write_view_set(dir: &Path, set: &ViewSet) -> Result<Vec<PathBuf>, WriteEr
     }
     let cameras: Vec<&Camera> = set.views.iter().map(|v| &v.camera).collect();
     let json = serde_json::json!({
+        "format": "isolate-cameras/1",
         "convention": "world_from_camera maps OpenCV camera coordinates (x right, y down, z forward) to the world frame (table top z = 0, x right, y away from the robot, z up), row-major; K is in pixels with the origin at the top-left corner of the top-left pixel",
         "cameras": cameras,
     });

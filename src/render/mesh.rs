@@ -233,7 +233,7 @@ mod tests {
         let mut last = 0;
         for size in 32..=1024 {
             let n = stud_segments(size);
-            assert!(n >= last && n % 2 == 0);
+            assert!(n >= last && n.is_multiple_of(2));
             last = n;
         }
     }

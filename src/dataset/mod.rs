@@ -10,9 +10,15 @@
 //!   1 table, 2 + brick index, 65280 + part index the robot's parts) and `-depth.png`
 //!   (16-bit millimetres), and `annotations.json` (this sample's COCO images and
 //!   annotations: categories 1 interest, 2 noise, 3 the robot, one instance of all its
-//!   parts);
-//! - `annotations.json`: COCO, all samples in index order;
-//! - `manifest.json`, last: arguments, version, seed, per-sample status and SHA-256 checksums.
+//!   parts), and last `files.sha256`, the SHA-256 of every other file (`sha256sum -c`
+//!   format): a resumed run keeps a sample only when all of them hold, and writes it again
+//!   otherwise;
+//! - `annotations.json`: COCO, all samples in index order, streamed from the samples';
+//! - `manifest.json`, last: arguments, version, seed, per-sample status and SHA-256 checksums;
+//! - `.isolate-output.json`: what in the folder this program wrote (see [`crate::fsutil`]).
+//!
+//! One process writes a dataset folder at a time: a second is refused while the first holds
+//! its lock.
 //!
 //! Every sample depends only on the seed and its index, so a shard (`--shard K/N` takes the
 //! samples with index % N == K) writes exactly the sample folders an unsharded run writes,
@@ -21,20 +27,19 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use sha2::{Digest, Sha256};
-
-use crate::episode::{run_episode, EpisodeConfig, EpisodeError};
-use crate::gpu::{GpuContext, GpuError};
+use crate::episode::EpisodeError;
+use crate::gpu::GpuError;
 use crate::physics::Snapshot;
 use crate::planner::PlannerKind;
-use crate::render::{
-    camera, files, is_robot_id, Camera, Lighting, ViewSet, ID_FIRST_BRICK, ID_ROBOT_FIRST,
-};
+use crate::render::{camera, is_robot_id, Camera, Lighting, ID_FIRST_BRICK, ID_ROBOT_FIRST};
 use crate::scene::generate::{paper_config, random_scene, Pattern};
 use crate::scene::{Role, Scene};
-use crate::vision::{Perceiver, Thresholds};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+mod store;
+
+pub use store::{generate, merge, Checksums, GenerateSummary, MergeSummary, SAMPLE_RECORD};
 
 /// The format string of `manifest.json`.
 pub const FORMAT: &str = "isolate-dataset/1";
@@ -121,12 +126,9 @@ pub enum DatasetError {
         /// What it was made with.
         found: String,
     },
-    /// The output folder holds files that are not a dataset.
-    #[error("{} is not empty and holds no dataset; use an empty folder or --force", path.display())]
-    NotADataset {
-        /// The folder.
-        path: PathBuf,
-    },
+    /// The output folder refused (another process holds it, or it holds a user's files).
+    #[error(transparent)]
+    Output(#[from] crate::fsutil::OutputError),
     /// Bad arguments.
     #[error("{0}")]
     Arguments(String),
@@ -140,7 +142,7 @@ pub enum DatasetError {
         sample: usize,
         /// The cause.
         #[source]
-        source: EpisodeError,
+        source: Box<EpisodeError>,
     },
     /// The GPU failed.
     #[error(transparent)]
@@ -160,10 +162,6 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
         path: path.to_path_buf(),
         source,
     }
-}
-
-fn write(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
-    crate::fsutil::write_atomic(path, bytes).map_err(io(path))
 }
 
 fn json_bytes<T: serde::Serialize>(v: &T) -> Vec<u8> {
@@ -411,388 +409,6 @@ fn coco_for_view(
         })
         .collect();
     (image, annotations)
-}
-
-/// Runs one sample and writes its folder (atomically: temporary name, then rename).
-fn write_sample(
-    ctx: &GpuContext,
-    perceiver: &mut Perceiver,
-    args: &DatasetArgs,
-    index: usize,
-    samples_dir: &Path,
-) -> Result<usize, DatasetError> {
-    let spec = sample_spec(args, index)?;
-    perceiver.renderer_mut().set_lighting(spec.lighting);
-    let mut config = EpisodeConfig::new(args.planner);
-    config.record_snapshots = true;
-    let episode = run_episode(ctx, perceiver, &spec.scene, &config).map_err(|source| {
-        DatasetError::Episode {
-            sample: index,
-            source,
-        }
-    })?;
-    let final_dir = samples_dir.join(format!("{index:06}"));
-    let tmp = samples_dir.join(format!(".{index:06}.tmp"));
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
-    }
-    std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
-    let interest = spec.scene.interest_index().unwrap_or(usize::MAX);
-    let mut images = Vec::new();
-    let mut annotations = Vec::new();
-    let mut n_images = 0;
-    for (state_index, state) in state_names(episode.snapshots.len(), args.every_step) {
-        let snapshot = &episode.snapshots[state_index];
-        let views: ViewSet =
-            perceiver
-                .renderer_mut()
-                .render_with_cameras(ctx, snapshot, &spec.cameras)?;
-        let quality =
-            crate::quality::score(ctx, perceiver.renderer_mut(), snapshot, &views, interest)?;
-        for (cam_index, view) in views.views.iter().enumerate() {
-            let name = &view.camera.name;
-            let enc = |r: Result<Vec<u8>, image::ImageError>, path: &Path| {
-                r.map_err(|e| DatasetError::Parse {
-                    path: path.to_path_buf(),
-                    message: format!("encoding failed: {e}"),
-                })
-            };
-            let p = tmp.join(format!("{state}-{name}.png"));
-            write(&p, &enc(files::colour_png(view), &p)?)?;
-            let p = tmp.join(format!("{state}-{name}-mask.png"));
-            write(&p, &enc(files::ids_png(view), &p)?)?;
-            let p = tmp.join(format!("{state}-{name}-depth.png"));
-            write(&p, &enc(files::depth_png(view), &p)?)?;
-            n_images += 1;
-            let (img, anns) = coco_for_view(
-                index,
-                state_index,
-                &state,
-                cam_index,
-                view,
-                snapshot,
-                &quality.cameras[cam_index],
-            );
-            images.push(img);
-            annotations.extend(anns);
-        }
-    }
-    write(
-        &tmp.join("scene.json"),
-        spec.scene.to_json_string().as_bytes(),
-    )?;
-    let pushes: Vec<&crate::physics::Push> = episode
-        .manipulations
-        .iter()
-        .map(|m| &m.planned.push)
-        .collect();
-    // Wall time differs from run to run: the files keep only what the seed determines.
-    let mut metrics = serde_json::to_value(&episode.metrics).unwrap_or_default();
-    if let Some(m) = metrics.as_object_mut() {
-        m.remove("wall_time_s");
-    }
-    let episode_json = serde_json::json!({
-        "sample": index,
-        "generator": spec.generator,
-        "planner": args.planner,
-        "lighting": spec.lighting,
-        "cameras": spec.cameras,
-        "pushes": pushes,
-        "removed_by_hand": episode.manipulations.iter().filter_map(|m| m.removed_by_hand).collect::<Vec<_>>(),
-        "metrics": metrics,
-        "quality_before": episode.quality_before,
-        "quality_after": episode.quality_after,
-    });
-    write(&tmp.join("episode.json"), &json_bytes(&episode_json))?;
-    write(
-        &tmp.join("annotations.json"),
-        &json_bytes(&serde_json::json!({"images": images, "annotations": annotations})),
-    )?;
-    if final_dir.exists() {
-        std::fs::remove_dir_all(&final_dir).map_err(io(&final_dir))?;
-    }
-    std::fs::rename(&tmp, &final_dir).map_err(io(&final_dir))?;
-    Ok(n_images)
-}
-
-fn read_arguments(dir: &Path) -> Result<Option<ArgumentsFile>, DatasetError> {
-    let path = dir.join("arguments.json");
-    if !path.exists() {
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-    serde_json::from_str(&text)
-        .map(Some)
-        .map_err(|e| DatasetError::Parse {
-            path,
-            message: e.to_string(),
-        })
-}
-
-/// What a generation run did.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct GenerateSummary {
-    /// Samples in this shard.
-    pub samples: usize,
-    /// Of those, already complete from an earlier run.
-    pub resumed: usize,
-    /// Images written now (four cameras per state).
-    pub images: usize,
-    /// Wall seconds.
-    pub seconds: f64,
-}
-
-/// Generates (or resumes) a dataset in `out`.
-pub fn generate(
-    ctx: &GpuContext,
-    args: &DatasetArgs,
-    shard: Option<Shard>,
-    out: &Path,
-    force: bool,
-    progress: &indicatif::ProgressBar,
-    on_sample: &(dyn Fn(usize) + Sync),
-) -> Result<GenerateSummary, DatasetError> {
-    if args.scenes == 0 {
-        return Err(DatasetError::Arguments(
-            "--scenes must be at least 1".into(),
-        ));
-    }
-    if !crate::render::SIZE_RANGE_PX.contains(&args.size_px) {
-        return Err(DatasetError::Arguments(format!(
-            "--size {}: images must be 32 to 1024 pixels",
-            args.size_px
-        )));
-    }
-    let t0 = std::time::Instant::now();
-    let wanted = ArgumentsFile {
-        format: FORMAT.into(),
-        arguments: args.clone(),
-        shard,
-    };
-    match read_arguments(out)? {
-        Some(found) if found != wanted && !force => {
-            return Err(DatasetError::OtherArguments {
-                path: out.to_path_buf(),
-                found: serde_json::to_string(&found).unwrap_or_default(),
-            })
-        }
-        Some(found) if found != wanted => clear_dataset(out)?,
-        None if out.is_dir() && std::fs::read_dir(out).map_err(io(out))?.next().is_some() => {
-            if force {
-                clear_dataset(out)?;
-            } else {
-                return Err(DatasetError::NotADataset {
-                    path: out.to_path_buf(),
-                });
-            }
-        }
-        _ => {}
-    }
-    let samples_dir = out.join("samples");
-    std::fs::create_dir_all(&samples_dir).map_err(io(&samples_dir))?;
-    write(&out.join("arguments.json"), &json_bytes(&wanted))?;
-    let mine: Vec<usize> = (0..args.scenes)
-        .filter(|k| shard.is_none_or(|s| s.contains(*k)))
-        .collect();
-    let todo: Vec<usize> = mine
-        .iter()
-        .copied()
-        .filter(|k| !samples_dir.join(format!("{k:06}")).is_dir())
-        .collect();
-    let resumed = mine.len() - todo.len();
-    progress.set_length(mine.len() as u64);
-    progress.set_position(resumed as u64);
-    use rayon::prelude::*;
-    let done = std::sync::atomic::AtomicUsize::new(resumed);
-    let results: Vec<Result<usize, DatasetError>> = todo
-        .par_iter()
-        .map_init(
-            || {
-                Perceiver::new(
-                    ctx,
-                    args.size_px,
-                    Lighting::default(),
-                    Thresholds::default(),
-                )
-            },
-            |perceiver, &k| {
-                let perceiver = perceiver
-                    .as_mut()
-                    .map_err(|e| DatasetError::Arguments(e.to_string()))?;
-                let n = write_sample(ctx, perceiver, args, k, &samples_dir)?;
-                progress.inc(1);
-                on_sample(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1);
-                Ok(n)
-            },
-        )
-        .collect();
-    let mut images = 0;
-    for r in results {
-        images += r?;
-    }
-    finish(out, &wanted, &mine)?;
-    Ok(GenerateSummary {
-        samples: mine.len(),
-        resumed,
-        images,
-        seconds: t0.elapsed().as_secs_f64(),
-    })
-}
-
-fn clear_dataset(out: &Path) -> Result<(), DatasetError> {
-    for name in [
-        "samples",
-        "annotations.json",
-        "manifest.json",
-        "arguments.json",
-    ] {
-        let p = out.join(name);
-        if p.is_dir() {
-            std::fs::remove_dir_all(&p).map_err(io(&p))?;
-        } else if p.exists() {
-            std::fs::remove_file(&p).map_err(io(&p))?;
-        }
-    }
-    Ok(())
-}
-
-fn sha256_hex(bytes: &[u8]) -> String {
-    let d = Sha256::digest(bytes);
-    d.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// Writes `annotations.json` from the samples' fragments, then `manifest.json`.
-fn finish(out: &Path, args: &ArgumentsFile, samples: &[usize]) -> Result<(), DatasetError> {
-    let mut images = Vec::new();
-    let mut annotations = Vec::new();
-    let mut manifest_samples = Vec::new();
-    for &k in samples {
-        let dir = out.join("samples").join(format!("{k:06}"));
-        let frag_path = dir.join("annotations.json");
-        let text = std::fs::read_to_string(&frag_path).map_err(io(&frag_path))?;
-        let frag: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
-                path: frag_path.clone(),
-                message: e.to_string(),
-            })?;
-        images.extend(frag["images"].as_array().cloned().unwrap_or_default());
-        annotations.extend(frag["annotations"].as_array().cloned().unwrap_or_default());
-        let mut names: Vec<String> = std::fs::read_dir(&dir)
-            .map_err(io(&dir))?
-            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
-            .collect();
-        names.sort();
-        let mut files = serde_json::Map::new();
-        for n in names {
-            let p = dir.join(&n);
-            let bytes = std::fs::read(&p).map_err(io(&p))?;
-            files.insert(n, serde_json::Value::from(sha256_hex(&bytes)));
-        }
-        manifest_samples
-            .push(serde_json::json!({"index": k, "status": "complete", "files": files}));
-    }
-    let coco = serde_json::json!({
-        "info": {"description": "isolate training images", "version": env!("CARGO_PKG_VERSION"), "seed": args.arguments.seed},
-        "images": images,
-        "annotations": annotations,
-        "categories": [
-            {"id": 1, "name": "interest", "supercategory": "brick"},
-            {"id": 2, "name": "noise", "supercategory": "brick"},
-            {"id": CATEGORY_ROBOT, "name": "robot", "supercategory": "robot"},
-        ],
-    });
-    let coco_bytes = json_bytes(&coco);
-    write(&out.join("annotations.json"), &coco_bytes)?;
-    let manifest = serde_json::json!({
-        "format": FORMAT,
-        "version": env!("CARGO_PKG_VERSION"),
-        "arguments": args.arguments,
-        "seed": args.arguments.seed,
-        "shard": args.shard,
-        "samples": manifest_samples,
-        "annotations_sha256": sha256_hex(&coco_bytes),
-    });
-    write(&out.join("manifest.json"), &json_bytes(&manifest))
-}
-
-fn copy_dir(from: &Path, to: &Path) -> Result<(), DatasetError> {
-    std::fs::create_dir_all(to).map_err(io(to))?;
-    for entry in std::fs::read_dir(from).map_err(io(from))? {
-        let entry = entry.map_err(io(from))?;
-        let target = to.join(entry.file_name());
-        std::fs::copy(entry.path(), &target).map_err(io(&target))?;
-    }
-    Ok(())
-}
-
-/// Merges shard outputs into one dataset equal to an unsharded run.
-pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<usize, DatasetError> {
-    let mut base: Option<DatasetArgs> = None;
-    let mut seen: BTreeMap<usize, PathBuf> = BTreeMap::new();
-    for d in dirs {
-        let found = read_arguments(d)?.ok_or_else(|| {
-            DatasetError::Merge(format!("{} holds no arguments.json", d.display()))
-        })?;
-        if !d.join("manifest.json").exists() {
-            return Err(DatasetError::Merge(format!(
-                "{} is not finished (no manifest.json)",
-                d.display()
-            )));
-        }
-        match &base {
-            None => base = Some(found.arguments.clone()),
-            Some(b) if *b != found.arguments => {
-                return Err(DatasetError::Merge(format!(
-                    "{} was made with other arguments",
-                    d.display()
-                )))
-            }
-            _ => {}
-        }
-        let samples = d.join("samples");
-        for entry in std::fs::read_dir(&samples).map_err(io(&samples))? {
-            let entry = entry.map_err(io(&samples))?;
-            let name = entry.file_name().to_string_lossy().into_owned();
-            if let Ok(k) = name.parse::<usize>() {
-                if let Some(prev) = seen.insert(k, entry.path()) {
-                    return Err(DatasetError::Merge(format!(
-                        "sample {k} is in {} and {}",
-                        prev.display(),
-                        d.display()
-                    )));
-                }
-            }
-        }
-    }
-    let args = base.ok_or_else(|| DatasetError::Merge("no shard folders given".into()))?;
-    let missing: Vec<usize> = (0..args.scenes).filter(|k| !seen.contains_key(k)).collect();
-    if !missing.is_empty() {
-        return Err(DatasetError::Merge(format!(
-            "samples {missing:?} are in no shard"
-        )));
-    }
-    if out.exists() && std::fs::read_dir(out).map_err(io(out))?.next().is_some() {
-        if force {
-            clear_dataset(out)?;
-        } else {
-            return Err(DatasetError::NotADataset {
-                path: out.to_path_buf(),
-            });
-        }
-    }
-    let wanted = ArgumentsFile {
-        format: FORMAT.into(),
-        arguments: args.clone(),
-        shard: None,
-    };
-    std::fs::create_dir_all(out.join("samples")).map_err(io(out))?;
-    write(&out.join("arguments.json"), &json_bytes(&wanted))?;
-    for (k, from) in &seen {
-        copy_dir(from, &out.join("samples").join(format!("{k:06}")))?;
-    }
-    let all: Vec<usize> = seen.keys().copied().collect();
-    finish(out, &wanted, &all)?;
-    Ok(all.len())
 }
 
 #[cfg(test)]

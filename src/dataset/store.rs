@@ -1,0 +1,734 @@
+//! A dataset's files: sample folders written under a temporary name with a checksum record
+//! and renamed into place, resumed only when every checksum holds, and the final
+//! `annotations.json` and `manifest.json` streamed from the samples (memory stays that of
+//! one sample however large the dataset).
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use sha2::{Digest, Sha256};
+
+use super::{
+    coco_for_view, io, json_bytes, sample_spec, state_names, ArgumentsFile, DatasetArgs,
+    DatasetError, Shard, CATEGORY_ROBOT, FORMAT,
+};
+use crate::episode::{run_episode, EpisodeConfig, PerceiverPool};
+use crate::fsutil::{OutputDir, Policy};
+use crate::gpu::GpuContext;
+use crate::render::{files, ViewSet};
+use crate::vision::Perceiver;
+
+/// The checksum record in every sample folder, in `sha256sum` format (`sha256sum -c
+/// files.sha256` inside the folder checks it), written last before the folder is renamed.
+pub const SAMPLE_RECORD: &str = "files.sha256";
+
+/// The top-level entries of a dataset folder.
+const DATASET_FILES: [&str; 4] = [
+    "arguments.json",
+    "samples",
+    "annotations.json",
+    "manifest.json",
+];
+
+/// File name -> SHA-256 (hex) of one sample's files.
+pub type Checksums = BTreeMap<String, String>;
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn sample_name(k: usize) -> String {
+    format!("{k:06}")
+}
+
+/// A sample folder being written: a fresh folder with an unpredictable name inside
+/// `samples/`, renamed to `samples/NNNNNN` by [`SampleFolder::commit`].
+struct SampleFolder {
+    tmp: tempfile::TempDir,
+    checksums: Checksums,
+}
+
+impl SampleFolder {
+    fn new(samples_dir: &Path, k: usize) -> Result<SampleFolder, DatasetError> {
+        let prefix = format!(".{}.", sample_name(k));
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        #[cfg(unix)]
+        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o777));
+        let tmp = builder.tempdir_in(samples_dir).map_err(io(samples_dir))?;
+        Ok(SampleFolder {
+            tmp,
+            checksums: Checksums::new(),
+        })
+    }
+
+    fn put(&mut self, name: &str, bytes: &[u8]) -> Result<(), DatasetError> {
+        let path = self.tmp.path().join(name);
+        (|| {
+            let mut f = std::fs::File::create_new(&path)?;
+            f.write_all(bytes)?;
+            f.sync_all()
+        })()
+        .map_err(io(&path))?;
+        self.checksums.insert(name.to_string(), sha256_hex(bytes));
+        Ok(())
+    }
+
+    /// Writes the checksum record, syncs, and renames the folder to `final_dir` (replacing
+    /// a folder that failed its checksums).
+    fn commit(mut self, final_dir: &Path) -> Result<Checksums, DatasetError> {
+        let record = record_text(&self.checksums);
+        let checksums = std::mem::take(&mut self.checksums);
+        self.put(SAMPLE_RECORD, record.as_bytes())?;
+        let tmp_path = self.tmp.path().to_path_buf();
+        crate::fsutil::sync_dir(&tmp_path).map_err(io(&tmp_path))?;
+        if std::fs::symlink_metadata(final_dir).is_ok() {
+            remove_entry(final_dir)?;
+        }
+        std::fs::rename(&tmp_path, final_dir).map_err(io(final_dir))?;
+        let _ = self.tmp.keep();
+        if let Some(parent) = final_dir.parent() {
+            crate::fsutil::sync_dir(parent).map_err(io(parent))?;
+        }
+        Ok(checksums)
+    }
+}
+
+fn remove_entry(path: &Path) -> Result<(), DatasetError> {
+    let meta = std::fs::symlink_metadata(path).map_err(io(path))?;
+    if meta.is_dir() {
+        std::fs::remove_dir_all(path).map_err(io(path))
+    } else {
+        std::fs::remove_file(path).map_err(io(path))
+    }
+}
+
+fn record_text(checksums: &Checksums) -> String {
+    checksums
+        .iter()
+        .map(|(name, hex)| format!("{hex}  {name}\n"))
+        .collect()
+}
+
+/// What a sample folder on disk is.
+#[derive(Debug)]
+enum Found {
+    /// Complete: every file its record lists, with that checksum, and nothing else.
+    Complete(Checksums),
+    /// No folder.
+    Missing,
+    /// A folder that fails its record, and why.
+    Corrupt(String),
+}
+
+/// Checks a sample folder against its checksum record.
+fn verify_sample(dir: &Path) -> Found {
+    let Ok(meta) = std::fs::symlink_metadata(dir) else {
+        return Found::Missing;
+    };
+    if !meta.is_dir() {
+        return Found::Corrupt("not a folder".into());
+    }
+    let record = match std::fs::read_to_string(dir.join(SAMPLE_RECORD)) {
+        Ok(r) => r,
+        Err(_) => return Found::Corrupt(format!("no {SAMPLE_RECORD}")),
+    };
+    let mut checksums = Checksums::new();
+    for line in record.lines() {
+        let Some((hex, name)) = line.split_once("  ") else {
+            return Found::Corrupt(format!("{SAMPLE_RECORD}: malformed line {line:?}"));
+        };
+        checksums.insert(name.to_string(), hex.to_string());
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Found::Corrupt("unreadable".into());
+    };
+    let mut present: Vec<String> = entries
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n != SAMPLE_RECORD)
+        .collect();
+    present.sort();
+    let listed: Vec<&String> = checksums.keys().collect();
+    if present.iter().collect::<Vec<_>>() != listed {
+        let missing = listed.iter().filter(|n| !present.contains(n)).count();
+        let extra = present.len() + missing - listed.len();
+        return Found::Corrupt(format!(
+            "{missing} of its {} files missing, {extra} not in {SAMPLE_RECORD}",
+            listed.len()
+        ));
+    }
+    for (name, hex) in &checksums {
+        match std::fs::read(dir.join(name)) {
+            Ok(bytes) if sha256_hex(&bytes) == *hex => {}
+            Ok(_) => return Found::Corrupt(format!("{name}: checksum differs")),
+            Err(e) => return Found::Corrupt(format!("{name}: {e}")),
+        }
+    }
+    Found::Complete(checksums)
+}
+
+/// Runs one sample and writes its folder (atomically: temporary name, then rename).
+fn write_sample(
+    ctx: &GpuContext,
+    perceiver: &mut Perceiver,
+    args: &DatasetArgs,
+    index: usize,
+    samples_dir: &Path,
+) -> Result<(usize, Checksums), DatasetError> {
+    let spec = sample_spec(args, index)?;
+    perceiver.renderer_mut().set_lighting(spec.lighting);
+    let mut config = EpisodeConfig::new(args.planner);
+    config.record_snapshots = true;
+    let episode = run_episode(ctx, perceiver, &spec.scene, &config).map_err(|source| {
+        DatasetError::Episode {
+            sample: index,
+            source: Box::new(source),
+        }
+    })?;
+    let mut folder = SampleFolder::new(samples_dir, index)?;
+    let interest = spec.scene.interest_index().unwrap_or(usize::MAX);
+    let mut images = Vec::new();
+    let mut annotations = Vec::new();
+    let mut n_images = 0;
+    for (state_index, state) in state_names(episode.snapshots.len(), args.every_step) {
+        let snapshot = &episode.snapshots[state_index];
+        let views: ViewSet =
+            perceiver
+                .renderer_mut()
+                .render_with_cameras(ctx, snapshot, &spec.cameras)?;
+        let quality =
+            crate::quality::score(ctx, perceiver.renderer_mut(), snapshot, &views, interest)?;
+        for (cam_index, view) in views.views.iter().enumerate() {
+            let name = &view.camera.name;
+            let encoded = [
+                (format!("{state}-{name}.png"), files::colour_png(view)),
+                (format!("{state}-{name}-mask.png"), files::ids_png(view)),
+                (format!("{state}-{name}-depth.png"), files::depth_png(view)),
+            ];
+            for (file, bytes) in encoded {
+                let bytes = bytes.map_err(|e| DatasetError::Parse {
+                    path: samples_dir.join(sample_name(index)).join(&file),
+                    message: format!("encoding failed: {e}"),
+                })?;
+                folder.put(&file, &bytes)?;
+            }
+            n_images += 1;
+            let (img, anns) = coco_for_view(
+                index,
+                state_index,
+                &state,
+                cam_index,
+                view,
+                snapshot,
+                &quality.cameras[cam_index],
+            );
+            images.push(img);
+            annotations.extend(anns);
+        }
+    }
+    folder.put("scene.json", spec.scene.to_json_string().as_bytes())?;
+    let pushes: Vec<&crate::physics::Push> = episode
+        .manipulations
+        .iter()
+        .map(|m| &m.planned.push)
+        .collect();
+    // Wall time differs from run to run: the files keep only what the seed determines.
+    let mut metrics = serde_json::to_value(&episode.metrics).unwrap_or_default();
+    if let Some(m) = metrics.as_object_mut() {
+        m.remove("wall_time_s");
+    }
+    let episode_json = serde_json::json!({
+        "format": "isolate-sample/1",
+        "sample": index,
+        "generator": spec.generator,
+        "planner": args.planner,
+        "lighting": spec.lighting,
+        "cameras": spec.cameras,
+        "pushes": pushes,
+        "removed_by_hand": episode.manipulations.iter().filter_map(|m| m.removed_by_hand).collect::<Vec<_>>(),
+        "metrics": metrics,
+        "quality_before": episode.quality_before,
+        "quality_after": episode.quality_after,
+    });
+    folder.put("episode.json", &json_bytes(&episode_json))?;
+    folder.put(
+        "annotations.json",
+        &json_bytes(&serde_json::json!({"format": "isolate-sample-coco/1", "images": images, "annotations": annotations})),
+    )?;
+    let checksums = folder.commit(&samples_dir.join(sample_name(index)))?;
+    Ok((n_images, checksums))
+}
+
+fn read_arguments(dir: &Path) -> Result<Option<ArgumentsFile>, DatasetError> {
+    let path = dir.join("arguments.json");
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| DatasetError::Parse {
+            path,
+            message: e.to_string(),
+        })
+}
+
+/// What a generation run did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct GenerateSummary {
+    /// Samples in this shard.
+    pub samples: usize,
+    /// Of those, already complete from an earlier run (their checksums verified).
+    pub resumed: usize,
+    /// Samples found on disk that failed their checksums, each with why: written again.
+    pub redone: Vec<(usize, String)>,
+    /// Images written now (four cameras per state).
+    pub images: usize,
+    /// Wall seconds.
+    pub seconds: f64,
+}
+
+/// Removes the temporary sample folders a killed run left (the caller holds the lock, so
+/// no other process is writing them).
+fn remove_stale_temporaries(samples_dir: &Path) -> Result<(), DatasetError> {
+    for entry in std::fs::read_dir(samples_dir).map_err(io(samples_dir))? {
+        let entry = entry.map_err(io(samples_dir))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with('.') && name.ends_with(".tmp") {
+            remove_entry(&entry.path())?;
+        }
+    }
+    Ok(())
+}
+
+/// Verifies the samples `wanted` found in `samples_dir`, in parallel.
+fn verify_all(samples_dir: &Path, wanted: &[usize]) -> Vec<(usize, Found)> {
+    use rayon::prelude::*;
+    wanted
+        .par_iter()
+        .map(|&k| (k, verify_sample(&samples_dir.join(sample_name(k)))))
+        .collect()
+}
+
+/// Generates (or resumes) a dataset in `out`.
+///
+/// The folder is locked for the whole run (a second process is refused); a sample found
+/// on disk is kept only if every checksum in its record holds, and written again otherwise.
+pub fn generate(
+    ctx: &GpuContext,
+    args: &DatasetArgs,
+    shard: Option<Shard>,
+    out: &Path,
+    force: bool,
+    progress: &indicatif::ProgressBar,
+    on_sample: &(dyn Fn(usize) + Sync),
+) -> Result<GenerateSummary, DatasetError> {
+    if args.scenes == 0 {
+        return Err(DatasetError::Arguments(
+            "--scenes must be at least 1".into(),
+        ));
+    }
+    if !crate::render::SIZE_RANGE_PX.contains(&args.size_px) {
+        return Err(DatasetError::Arguments(format!(
+            "--size {}: images must be 32 to 1024 pixels",
+            args.size_px
+        )));
+    }
+    let t0 = std::time::Instant::now();
+    let wanted = ArgumentsFile {
+        format: FORMAT.into(),
+        arguments: args.clone(),
+        shard,
+    };
+    let dir = OutputDir::open(out, "dataset", Policy::Resume, force)?;
+    dir.check_free(&DATASET_FILES)?;
+    let found = if dir.holds("arguments.json") {
+        read_arguments(out)?
+    } else {
+        None
+    };
+    match found {
+        Some(found) if found != wanted && !force => {
+            return Err(DatasetError::OtherArguments {
+                path: out.to_path_buf(),
+                found: serde_json::to_string(&found).unwrap_or_default(),
+            })
+        }
+        Some(found) if found == wanted => {}
+        // Other arguments with --force, or an earlier run stopped before arguments.json.
+        _ => dir.remove_own()?,
+    }
+    let samples_dir = dir.create_dir(Path::new("samples"))?;
+    remove_stale_temporaries(&samples_dir)?;
+    dir.write(Path::new("arguments.json"), &json_bytes(&wanted))?;
+    let mine: Vec<usize> = (0..args.scenes)
+        .filter(|k| shard.is_none_or(|s| s.contains(*k)))
+        .collect();
+    let mut checksums: BTreeMap<usize, Checksums> = BTreeMap::new();
+    let mut todo = Vec::new();
+    let mut redone = Vec::new();
+    for (k, state) in verify_all(&samples_dir, &mine) {
+        match state {
+            Found::Complete(c) => {
+                checksums.insert(k, c);
+            }
+            Found::Missing => todo.push(k),
+            Found::Corrupt(why) => {
+                redone.push((k, why));
+                todo.push(k);
+            }
+        }
+    }
+    let resumed = checksums.len();
+    progress.set_length(mine.len() as u64);
+    progress.set_position(resumed as u64);
+    use rayon::prelude::*;
+    let done = std::sync::atomic::AtomicUsize::new(resumed);
+    let pool = PerceiverPool::new(ctx, args.size_px);
+    let results: Vec<Result<(usize, usize, Checksums), DatasetError>> = todo
+        .par_iter()
+        .map(|&k| {
+            let (n, c) = pool
+                .with(|perceiver| write_sample(ctx, perceiver, args, k, &samples_dir))
+                .map_err(|e| DatasetError::Arguments(e.to_string()))??;
+            progress.inc(1);
+            on_sample(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1);
+            Ok((k, n, c))
+        })
+        .collect();
+    let mut images = 0;
+    for r in results {
+        let (k, n, c) = r?;
+        images += n;
+        checksums.insert(k, c);
+    }
+    finish(&dir, &wanted, &checksums)?;
+    Ok(GenerateSummary {
+        samples: mine.len(),
+        resumed,
+        redone,
+        images,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// A writer that hashes what passes through it.
+struct Hashing<W> {
+    inner: W,
+    hash: Sha256,
+}
+
+impl<W: Write> Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hash.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// Streams `annotations.json` (COCO, samples in index order) from the samples' fragments,
+/// then `manifest.json`; one fragment is in memory at a time.
+fn finish(
+    dir: &OutputDir,
+    args: &ArgumentsFile,
+    samples: &BTreeMap<usize, Checksums>,
+) -> Result<(), DatasetError> {
+    let out = dir.path();
+    let (coco_path, file) = dir.create(Path::new("annotations.json"))?;
+    let mut w = Hashing {
+        inner: file,
+        hash: Sha256::new(),
+    };
+    let fragment = |k: usize, key: &str| -> Result<Vec<serde_json::Value>, DatasetError> {
+        let path = out
+            .join("samples")
+            .join(sample_name(k))
+            .join("annotations.json");
+        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+        let mut frag: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
+                path: path.clone(),
+                message: e.to_string(),
+            })?;
+        match frag.get_mut(key).map(serde_json::Value::take) {
+            Some(serde_json::Value::Array(items)) => Ok(items),
+            _ => Err(DatasetError::Parse {
+                path,
+                message: format!("no `{key}` list"),
+            }),
+        }
+    };
+    // COCO has no place for a format key at the top; it goes into `info`.
+    let info = serde_json::json!({"description": "isolate training images", "format": FORMAT, "version": env!("CARGO_PKG_VERSION"), "seed": args.arguments.seed});
+    let categories = serde_json::json!([
+        {"id": 1, "name": "interest", "supercategory": "brick"},
+        {"id": 2, "name": "noise", "supercategory": "brick"},
+        {"id": CATEGORY_ROBOT, "name": "robot", "supercategory": "robot"},
+    ]);
+    let write_err = io(&coco_path);
+    let result = (|| -> Result<(), DatasetError> {
+        let put = |w: &mut Hashing<crate::fsutil::AtomicFile>, s: &str| w.write_all(s.as_bytes());
+        let value = |w: &mut Hashing<crate::fsutil::AtomicFile>, v: &serde_json::Value| {
+            serde_json::to_writer(&mut *w, v).map_err(std::io::Error::from)
+        };
+        let io_err = |e: std::io::Error| DatasetError::Io {
+            path: coco_path.clone(),
+            source: e,
+        };
+        put(&mut w, "{\n\"info\": ").map_err(io_err)?;
+        value(&mut w, &info).map_err(io_err)?;
+        for key in ["images", "annotations"] {
+            put(&mut w, &format!(",\n\"{key}\": [")).map_err(io_err)?;
+            let mut first = true;
+            for &k in samples.keys() {
+                for item in fragment(k, key)? {
+                    put(&mut w, if first { "\n" } else { ",\n" }).map_err(io_err)?;
+                    value(&mut w, &item).map_err(io_err)?;
+                    first = false;
+                }
+            }
+            put(&mut w, "\n]").map_err(io_err)?;
+        }
+        put(&mut w, ",\n\"categories\": ").map_err(io_err)?;
+        value(&mut w, &categories).map_err(io_err)?;
+        put(&mut w, "\n}\n").map_err(io_err)?;
+        Ok(())
+    })();
+    result?;
+    let coco_sha = w.hash.finalize();
+    let coco_sha: String = coco_sha.iter().map(|b| format!("{b:02x}")).collect();
+    w.inner.commit().map_err(write_err)?;
+
+    let (manifest_path, mut m) = dir.create(Path::new("manifest.json"))?;
+    let head = serde_json::json!({
+        "format": FORMAT,
+        "version": env!("CARGO_PKG_VERSION"),
+        "arguments": args.arguments,
+        "seed": args.arguments.seed,
+        "shard": args.shard,
+        "annotations_sha256": coco_sha,
+    });
+    let written = (|| -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(&head).map_err(std::io::Error::from)?;
+        // The object without its closing brace, then the samples, one per line.
+        m.write_all(text.trim_end().trim_end_matches('}').trim_end().as_bytes())?;
+        m.write_all(b",\n  \"samples\": [")?;
+        for (i, (k, files)) in samples.iter().enumerate() {
+            let entry = serde_json::json!({"index": k, "status": "complete", "files": files});
+            m.write_all(if i == 0 { b"\n    " } else { b",\n    " })?;
+            serde_json::to_writer(&mut m, &entry).map_err(std::io::Error::from)?;
+        }
+        m.write_all(b"\n  ]\n}\n")?;
+        Ok(())
+    })();
+    written.map_err(io(&manifest_path))?;
+    m.commit().map_err(io(&manifest_path))
+}
+
+/// What a merge did.
+#[derive(Clone, Debug)]
+pub struct MergeSummary {
+    /// Samples in the merged dataset.
+    pub samples: usize,
+    /// Whether `out` already held this merge, complete and verified (nothing was written).
+    pub already_merged: bool,
+}
+
+/// The samples of a finished dataset folder (`manifest.json` present), by index.
+fn manifest_samples(dir: &Path) -> Result<Option<(ArgumentsFile, Vec<usize>)>, DatasetError> {
+    let Some(arguments) = read_arguments(dir)? else {
+        return Ok(None);
+    };
+    let path = dir.join("manifest.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(None);
+    };
+    let manifest: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+    let indices = manifest["samples"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|s| s["index"].as_u64().map(|k| k as usize))
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok(Some((arguments, indices)))
+}
+
+/// Merges shard outputs into one dataset equal to an unsharded run. Run again on its own
+/// complete output, it verifies it and writes nothing.
+pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, DatasetError> {
+    let mut base: Option<DatasetArgs> = None;
+    let mut seen: BTreeMap<usize, PathBuf> = BTreeMap::new();
+    for d in dirs {
+        let found = read_arguments(d)?.ok_or_else(|| {
+            DatasetError::Merge(format!("{} holds no arguments.json", d.display()))
+        })?;
+        if !d.join("manifest.json").exists() {
+            return Err(DatasetError::Merge(format!(
+                "{} is not finished (no manifest.json)",
+                d.display()
+            )));
+        }
+        match &base {
+            None => base = Some(found.arguments.clone()),
+            Some(b) if *b != found.arguments => {
+                return Err(DatasetError::Merge(format!(
+                    "{} was made with other arguments",
+                    d.display()
+                )))
+            }
+            _ => {}
+        }
+        let samples = d.join("samples");
+        for entry in std::fs::read_dir(&samples).map_err(io(&samples))? {
+            let entry = entry.map_err(io(&samples))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if let Ok(k) = name.parse::<usize>() {
+                if let Some(prev) = seen.insert(k, entry.path()) {
+                    return Err(DatasetError::Merge(format!(
+                        "sample {k} is in {} and {}",
+                        prev.display(),
+                        d.display()
+                    )));
+                }
+            }
+        }
+    }
+    let args = base.ok_or_else(|| DatasetError::Merge("no shard folders given".into()))?;
+    let missing: Vec<usize> = (0..args.scenes).filter(|k| !seen.contains_key(k)).collect();
+    if !missing.is_empty() {
+        return Err(DatasetError::Merge(format!(
+            "samples {missing:?} are in no shard"
+        )));
+    }
+    // Every shard sample is checked before anything is written.
+    let sources: Vec<(usize, PathBuf, Checksums)> = {
+        use rayon::prelude::*;
+        let found: Vec<(usize, PathBuf, Found)> = seen
+            .par_iter()
+            .map(|(k, p)| (*k, p.clone(), verify_sample(p)))
+            .collect();
+        let mut sources = Vec::new();
+        for (k, from, f) in found {
+            let why = match f {
+                Found::Complete(files) => {
+                    sources.push((k, from, files));
+                    continue;
+                }
+                Found::Missing => "missing".to_string(),
+                Found::Corrupt(why) => why,
+            };
+            return Err(DatasetError::Merge(format!(
+                "{} fails its checksums ({why}); run that shard again (it writes the sample again)",
+                from.display()
+            )));
+        }
+        sources
+    };
+    let wanted = ArgumentsFile {
+        format: FORMAT.into(),
+        arguments: args.clone(),
+        shard: None,
+    };
+    let all: Vec<usize> = seen.keys().copied().collect();
+    let dir = OutputDir::open(out, "dataset merge", Policy::Resume, force)?;
+    dir.check_free(&DATASET_FILES)?;
+    if dir.holds("manifest.json") && !force {
+        if let Some((found, indices)) = manifest_samples(out)? {
+            let samples_dir = out.join("samples");
+            let intact = found == wanted
+                && indices == all
+                && verify_all(&samples_dir, &all)
+                    .iter()
+                    .all(|(_, f)| matches!(f, Found::Complete(_)));
+            if intact {
+                return Ok(MergeSummary {
+                    samples: all.len(),
+                    already_merged: true,
+                });
+            }
+        }
+    }
+    dir.remove_own()?;
+    let samples_dir = dir.create_dir(Path::new("samples"))?;
+    dir.write(Path::new("arguments.json"), &json_bytes(&wanted))?;
+    let mut checksums = BTreeMap::new();
+    for (k, from, files) in &sources {
+        let mut folder = SampleFolder::new(&samples_dir, *k)?;
+        for (name, hex) in files {
+            let p = from.join(name);
+            let bytes = std::fs::read(&p).map_err(io(&p))?;
+            if sha256_hex(&bytes) != *hex {
+                return Err(DatasetError::Merge(format!(
+                    "{} changed while it was copied",
+                    p.display()
+                )));
+            }
+            folder.put(name, &bytes)?;
+        }
+        checksums.insert(*k, folder.commit(&samples_dir.join(sample_name(*k)))?);
+    }
+    finish(&dir, &wanted, &checksums)?;
+    Ok(MergeSummary {
+        samples: all.len(),
+        already_merged: false,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn folder_with(files: &[(&str, &[u8])]) -> (tempfile::TempDir, PathBuf) {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut f = SampleFolder::new(tmp.path(), 3).unwrap();
+        for (name, bytes) in files {
+            f.put(name, bytes).unwrap();
+        }
+        let dir = tmp.path().join("000003");
+        f.commit(&dir).unwrap();
+        (tmp, dir)
+    }
+
+    #[test]
+    fn a_committed_sample_verifies_and_any_change_is_found() {
+        let (_tmp, dir) = folder_with(&[("a.png", b"aaa"), ("b.json", b"{}")]);
+        assert!(matches!(verify_sample(&dir), Found::Complete(c) if c.len() == 2));
+        std::fs::write(dir.join("a.png"), b"aab").unwrap();
+        assert!(
+            matches!(verify_sample(&dir), Found::Corrupt(ref w) if w.contains("a.png")),
+            "{:?}",
+            verify_sample(&dir)
+        );
+        std::fs::write(dir.join("a.png"), b"aaa").unwrap();
+        std::fs::remove_file(dir.join("b.json")).unwrap();
+        assert!(
+            matches!(verify_sample(&dir), Found::Corrupt(ref w) if w.contains("1 of its 2 files missing"))
+        );
+        std::fs::write(dir.join("b.json"), b"{}").unwrap();
+        std::fs::write(dir.join("extra"), b"").unwrap();
+        assert!(matches!(verify_sample(&dir), Found::Corrupt(_)));
+        std::fs::remove_file(dir.join(SAMPLE_RECORD)).unwrap();
+        assert!(matches!(verify_sample(&dir), Found::Corrupt(ref w) if w.contains(SAMPLE_RECORD)));
+    }
+
+    #[test]
+    fn the_record_is_in_sha256sum_format() {
+        let (_tmp, dir) = folder_with(&[("a.png", b"abc")]);
+        let record = std::fs::read_to_string(dir.join(SAMPLE_RECORD)).unwrap();
+        assert_eq!(
+            record,
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad  a.png\n"
+        );
+    }
+}

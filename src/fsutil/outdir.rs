@@ -1,0 +1,657 @@
+//! An output folder written by one process at a time, which knows what in it this program
+//! wrote.
+//!
+//! [`OutputDir::open`] takes an advisory lock on `.isolate.lock` (held until the value is
+//! dropped; a second process is refused at once, told who holds it) and reads
+//! `.isolate-output.json`, the list of the entries (top-level files and folders) this
+//! program wrote there. Every entry is recorded there before it is created, so after a crash
+//! the list still covers everything. `--force` ([`Policy::Replace`]) removes only the
+//! listed entries; anything else in the folder is the user's and is never removed or
+//! overwritten.
+
+use std::collections::BTreeSet;
+use std::fs::File;
+use std::io::{Read, Seek, Write};
+use std::path::{Component, Path, PathBuf};
+use std::sync::Mutex;
+
+/// The lock file in every output folder.
+pub const LOCK_FILE: &str = ".isolate.lock";
+/// The list of what this program wrote in an output folder.
+pub const MANIFEST_FILE: &str = ".isolate-output.json";
+/// The format of [`MANIFEST_FILE`].
+const MANIFEST_FORMAT: &str = "isolate-output/1";
+/// How many foreign names an error quotes.
+const QUOTED_NAMES: usize = 5;
+
+/// What to do with an earlier output of this program found in the folder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Policy {
+    /// Refuse, naming it (no `--force`).
+    Refuse,
+    /// Remove it, and nothing else, before writing (`--force`).
+    Replace,
+    /// Keep it, for a command that resumes its own earlier run (the same command only).
+    Resume,
+}
+
+/// Why an output folder cannot be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// A file-system call failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Another process holds the folder.
+    #[error("{} is being written by another isolate process ({holder}); wait for it to finish or use another folder (nothing was written)", path.display())]
+    Locked {
+        /// The folder.
+        path: PathBuf,
+        /// What the lock file says about its holder.
+        holder: String,
+    },
+    /// The folder is a symlink.
+    #[error("{} is a symbolic link (to {}); pass --force to write where it points, or give the real folder (nothing was written)", path.display(), target.display())]
+    Symlink {
+        /// The folder.
+        path: PathBuf,
+        /// Where it points.
+        target: PathBuf,
+    },
+    /// Something other than a folder is in the way.
+    #[error("{} exists and is not a folder (nothing was written)", path.display())]
+    NotAFolder {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The folder holds files this program did not write.
+    #[error("{} holds {} this program did not write ({}); use an empty folder, or pass --force to write beside them (they are kept) (nothing was written)", path.display(), count_files(*count), quote(names, *count))]
+    Foreign {
+        /// The folder.
+        path: PathBuf,
+        /// The first few names.
+        names: Vec<String>,
+        /// How many there are.
+        count: usize,
+    },
+    /// A name this command writes is taken by a file this program did not write.
+    #[error("{} holds {}, which this program did not write and would have to overwrite; move {} away (--force never replaces a user's files; nothing was written)", path.display(), quote(names, *count), if *count == 1 { "it" } else { "them" })]
+    Taken {
+        /// The folder.
+        path: PathBuf,
+        /// The names.
+        names: Vec<String>,
+        /// How many there are.
+        count: usize,
+    },
+    /// The folder holds an earlier output.
+    #[error("{} already holds the output of `isolate {command}` ({}); pass --force to replace it (only what isolate wrote is removed; nothing was written)", path.display(), quote(names, *count))]
+    Earlier {
+        /// The folder.
+        path: PathBuf,
+        /// The command that wrote it.
+        command: String,
+        /// The first few of its entries.
+        names: Vec<String>,
+        /// How many there are.
+        count: usize,
+    },
+    /// The list of what this program wrote is unreadable.
+    #[error("{}: {message}; it lists what isolate wrote in the folder: remove the folder by hand if it holds nothing of yours (nothing was written)", path.display())]
+    Manifest {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A path given to write is not a plain relative path inside the folder.
+    #[error("{}: not a path inside the output folder", path.display())]
+    Outside {
+        /// The path.
+        path: PathBuf,
+    },
+}
+
+fn count_files(n: usize) -> String {
+    if n == 1 {
+        "1 entry".into()
+    } else {
+        format!("{n} entries")
+    }
+}
+
+fn quote(names: &[String], count: usize) -> String {
+    let mut s = names.join(", ");
+    if count > names.len() {
+        s.push_str(&format!(" and {} more", count - names.len()));
+    }
+    s
+}
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Manifest {
+    format: String,
+    command: String,
+    entries: BTreeSet<String>,
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn is_symlink(path: &Path) -> bool {
+    std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink())
+}
+
+/// Opens the lock file without following a symlink planted under its name.
+fn open_lock_file(path: &Path) -> std::io::Result<File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true).write(true).create(true).truncate(false);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW);
+    }
+    options.open(path)
+}
+
+enum LockFailure {
+    Held(String),
+    Io(std::io::Error),
+}
+
+/// Locks the lock file at `path`. The file is removed when a holder is done, so a lock taken
+/// on a file that has since been unlinked (and replaced by another process's) is retried.
+fn lock_folder(path: &Path) -> Result<File, LockFailure> {
+    for _ in 0..10 {
+        let mut lock = open_lock_file(path).map_err(LockFailure::Io)?;
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = lock.read_to_string(&mut holder);
+                let holder = holder.trim();
+                return Err(LockFailure::Held(if holder.is_empty() {
+                    "it has not said who it is yet".into()
+                } else {
+                    holder.chars().take(200).collect()
+                }));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(LockFailure::Io(e)),
+        }
+        if same_file(&lock, path) {
+            return Ok(lock);
+        }
+    }
+    Err(LockFailure::Held(
+        "the lock file keeps being replaced".into(),
+    ))
+}
+
+#[cfg(unix)]
+fn same_file(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::symlink_metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file(_file: &File, path: &Path) -> bool {
+    path.exists()
+}
+
+/// An output folder, locked for this process, with the list of what this program wrote.
+pub struct OutputDir {
+    root: PathBuf,
+    command: String,
+    lock: Option<File>,
+    /// Whether `open` made the folder (removed again if nothing was written into it).
+    created: bool,
+    state: Mutex<State>,
+}
+
+struct State {
+    entries: BTreeSet<String>,
+    foreign: BTreeSet<String>,
+    /// Whether this process has written the list.
+    saved: bool,
+}
+
+impl std::fmt::Debug for OutputDir {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("OutputDir")
+            .field("root", &self.root)
+            .field("command", &self.command)
+            .finish()
+    }
+}
+
+impl OutputDir {
+    /// Opens (creating it if missing) `root` for `command` (as in `isolate <command>`).
+    ///
+    /// Refused: a folder another process holds, a symlink without `force`, a folder holding
+    /// entries this program did not write without `force`, and an earlier output of this
+    /// program as `policy` says. Nothing is written when it is refused, except the lock
+    /// file and a folder that did not exist.
+    pub fn open(
+        root: &Path,
+        command: &str,
+        policy: Policy,
+        force: bool,
+    ) -> Result<OutputDir, OutputError> {
+        if is_symlink(root) && !force {
+            return Err(OutputError::Symlink {
+                path: root.to_path_buf(),
+                target: std::fs::read_link(root).unwrap_or_default(),
+            });
+        }
+        if root.exists() && !root.is_dir() {
+            return Err(OutputError::NotAFolder {
+                path: root.to_path_buf(),
+            });
+        }
+        let created = !root.exists();
+        std::fs::create_dir_all(root).map_err(io(root))?;
+        let lock_path = root.join(LOCK_FILE);
+        let mut lock = match lock_folder(&lock_path) {
+            Ok(lock) => lock,
+            Err(e) => {
+                if created {
+                    let _ = std::fs::remove_dir(root);
+                }
+                return Err(match e {
+                    LockFailure::Held(holder) => OutputError::Locked {
+                        path: root.to_path_buf(),
+                        holder,
+                    },
+                    LockFailure::Io(e) => io(&lock_path)(e),
+                });
+            }
+        };
+        let dir = OutputDir {
+            root: root.to_path_buf(),
+            command: command.to_string(),
+            lock: None,
+            created,
+            state: Mutex::new(State {
+                entries: BTreeSet::new(),
+                foreign: BTreeSet::new(),
+                saved: false,
+            }),
+        };
+        let since_s = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let holder = format!(
+            "pid {} running `isolate {command}`, since {since_s} s after the Unix epoch\n",
+            std::process::id()
+        );
+        let written = (|| {
+            lock.set_len(0)?;
+            lock.rewind()?;
+            lock.write_all(holder.as_bytes())?;
+            lock.sync_all()
+        })();
+        let mut dir = dir;
+        dir.lock = Some(lock);
+        written.map_err(io(&lock_path))?;
+
+        let manifest_path = root.join(MANIFEST_FILE);
+        let earlier = match std::fs::read(&manifest_path) {
+            Ok(bytes) => {
+                let m: Manifest =
+                    serde_json::from_slice(&bytes).map_err(|e| OutputError::Manifest {
+                        path: manifest_path.clone(),
+                        message: format!("not an isolate output list ({e})"),
+                    })?;
+                if m.format != MANIFEST_FORMAT {
+                    return Err(OutputError::Manifest {
+                        path: manifest_path,
+                        message: format!("format {:?}, expected {MANIFEST_FORMAT:?}", m.format),
+                    });
+                }
+                Some(m)
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => return Err(io(&manifest_path)(e)),
+        };
+        let mut present = BTreeSet::new();
+        for entry in std::fs::read_dir(root).map_err(io(root))? {
+            let name = entry.map_err(io(root))?.file_name();
+            let name = name.to_string_lossy().into_owned();
+            if name != LOCK_FILE && name != MANIFEST_FILE {
+                present.insert(name);
+            }
+        }
+        let listed = earlier
+            .as_ref()
+            .map(|m| m.entries.clone())
+            .unwrap_or_default();
+        let own: BTreeSet<String> = present.intersection(&listed).cloned().collect();
+        let foreign: BTreeSet<String> = present.difference(&listed).cloned().collect();
+        if !foreign.is_empty() && !force {
+            return Err(OutputError::Foreign {
+                path: root.to_path_buf(),
+                names: foreign.iter().take(QUOTED_NAMES).cloned().collect(),
+                count: foreign.len(),
+            });
+        }
+        let earlier_command = earlier.map(|m| m.command).unwrap_or_default();
+        *dir.lock_state() = State {
+            entries: own.clone(),
+            foreign,
+            saved: false,
+        };
+        let resumable = policy == Policy::Resume && earlier_command == command;
+        match policy {
+            _ if own.is_empty() => {}
+            Policy::Replace => dir.remove_own()?,
+            Policy::Resume if resumable => {}
+            Policy::Refuse | Policy::Resume => {
+                return Err(OutputError::Earlier {
+                    path: root.to_path_buf(),
+                    command: earlier_command,
+                    names: own.iter().take(QUOTED_NAMES).cloned().collect(),
+                    count: own.len(),
+                })
+            }
+        }
+        Ok(dir)
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.root
+    }
+
+    /// Whether this program wrote `name` (a top-level entry) in an earlier run being resumed.
+    pub fn holds(&self, name: &str) -> bool {
+        self.lock_state().entries.contains(name)
+    }
+
+    fn lock_state(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn save_manifest(&self) -> Result<(), OutputError> {
+        let manifest = {
+            let mut state = self.lock_state();
+            state.saved = true;
+            Manifest {
+                format: MANIFEST_FORMAT.into(),
+                command: self.command.clone(),
+                entries: state.entries.clone(),
+            }
+        };
+        let mut text = serde_json::to_string_pretty(&manifest).unwrap_or_default();
+        text.push('\n');
+        let path = self.root.join(MANIFEST_FILE);
+        super::write_atomic(&path, text.as_bytes()).map_err(io(&path))
+    }
+
+    /// Removes every entry this program wrote (a folder with what it holds; a symlink
+    /// found under an entry's name is removed, never followed).
+    pub fn remove_own(&self) -> Result<(), OutputError> {
+        let entries = std::mem::take(&mut self.lock_state().entries);
+        for name in &entries {
+            let p = self.root.join(name);
+            let meta = match std::fs::symlink_metadata(&p) {
+                Ok(m) => m,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                Err(e) => return Err(io(&p)(e)),
+            };
+            if meta.is_dir() {
+                std::fs::remove_dir_all(&p).map_err(io(&p))?;
+            } else {
+                std::fs::remove_file(&p).map_err(io(&p))?;
+            }
+        }
+        self.save_manifest()
+    }
+
+    /// Refuses, before any work, the top-level `names` a command will write when one is
+    /// taken by an entry this program did not write.
+    pub fn check_free<S: AsRef<str>>(&self, names: &[S]) -> Result<(), OutputError> {
+        Self::free(&self.lock_state(), &self.root, names)
+    }
+
+    fn free<S: AsRef<str>>(state: &State, root: &Path, names: &[S]) -> Result<(), OutputError> {
+        let taken: Vec<String> = names
+            .iter()
+            .map(|n| n.as_ref().to_string())
+            .filter(|n| state.foreign.contains(n))
+            .collect();
+        if taken.is_empty() {
+            Ok(())
+        } else {
+            Err(OutputError::Taken {
+                path: root.to_path_buf(),
+                count: taken.len(),
+                names: taken.into_iter().take(QUOTED_NAMES).collect(),
+            })
+        }
+    }
+
+    /// Records the top-level `names` as this program's before they are written: refused,
+    /// all of them, when one is taken by an entry this program did not write.
+    pub fn claim<S: AsRef<str>>(&self, names: &[S]) -> Result<(), OutputError> {
+        let changed = {
+            let mut state = self.lock_state();
+            Self::free(&state, &self.root, names)?;
+            let before = state.entries.len();
+            state
+                .entries
+                .extend(names.iter().map(|n| n.as_ref().to_string()));
+            state.entries.len() != before
+        };
+        if changed {
+            self.save_manifest()?;
+        }
+        Ok(())
+    }
+
+    /// The full path of `rel` (a relative path of plain names) after claiming its first
+    /// name and creating its folders, none of which may be a symlink.
+    pub fn prepare(&self, rel: &Path) -> Result<PathBuf, OutputError> {
+        let mut parts = Vec::new();
+        for c in rel.components() {
+            match c {
+                Component::Normal(s) => parts.push(s.to_string_lossy().into_owned()),
+                _ => {
+                    return Err(OutputError::Outside {
+                        path: rel.to_path_buf(),
+                    })
+                }
+            }
+        }
+        let Some(first) = parts.first() else {
+            return Err(OutputError::Outside {
+                path: rel.to_path_buf(),
+            });
+        };
+        self.claim(std::slice::from_ref(first))?;
+        let mut dir = self.root.clone();
+        for part in &parts[..parts.len() - 1] {
+            dir.push(part);
+            if is_symlink(&dir) {
+                return Err(OutputError::Outside { path: dir });
+            }
+            match std::fs::create_dir(&dir) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && dir.is_dir() => {}
+                Err(e) => return Err(io(&dir)(e)),
+            }
+        }
+        Ok(self.root.join(rel))
+    }
+
+    /// Creates the folder `rel` (and those above it) in the output folder.
+    pub fn create_dir(&self, rel: &Path) -> Result<PathBuf, OutputError> {
+        let path = self.prepare(&rel.join("_"))?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Ok(dir)
+    }
+
+    /// Writes `bytes` to `rel` atomically.
+    pub fn write(&self, rel: &Path, bytes: &[u8]) -> Result<PathBuf, OutputError> {
+        let path = self.prepare(rel)?;
+        super::write_atomic(&path, bytes).map_err(io(&path))?;
+        Ok(path)
+    }
+
+    /// Starts writing `rel` atomically (see [`super::AtomicFile`]).
+    pub fn create(&self, rel: &Path) -> Result<(PathBuf, super::AtomicFile), OutputError> {
+        let path = self.prepare(rel)?;
+        let file = super::AtomicFile::create(&path).map_err(io(&path))?;
+        Ok((path, file))
+    }
+}
+
+impl Drop for OutputDir {
+    /// Gives the folder back: the lock file is removed (the lock goes with it), and so are
+    /// an empty list of entries and a folder `open` made that nothing was written into.
+    fn drop(&mut self) {
+        let (nothing_written, saved) = {
+            let state = self.lock_state();
+            (state.entries.is_empty(), state.saved)
+        };
+        if nothing_written && saved {
+            let _ = std::fs::remove_file(self.root.join(MANIFEST_FILE));
+        }
+        let _ = std::fs::remove_file(self.root.join(LOCK_FILE));
+        drop(self.lock.take());
+        if nothing_written && self.created {
+            let _ = std::fs::remove_dir(&self.root);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(dir: &Path) -> BTreeSet<String> {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect()
+    }
+
+    #[test]
+    fn a_second_open_is_refused_naming_the_holder() {
+        let tmp = tempfile::tempdir().unwrap();
+        let first = OutputDir::open(tmp.path(), "render", Policy::Refuse, false).unwrap();
+        let e = OutputDir::open(tmp.path(), "render", Policy::Refuse, false).unwrap_err();
+        let text = e.to_string();
+        assert!(matches!(e, OutputError::Locked { .. }), "{text}");
+        assert!(
+            text.contains(&format!("pid {}", std::process::id())),
+            "{text}"
+        );
+        drop(first);
+        OutputDir::open(tmp.path(), "render", Policy::Refuse, false).unwrap();
+    }
+
+    #[test]
+    fn a_folder_nothing_was_written_into_is_left_as_it_was() {
+        let tmp = tempfile::tempdir().unwrap();
+        let new = tmp.path().join("new");
+        drop(OutputDir::open(&new, "render", Policy::Refuse, false).unwrap());
+        assert!(!new.exists());
+        let out = OutputDir::open(&new, "render", Policy::Refuse, false).unwrap();
+        out.write(Path::new("a.png"), b"png").unwrap();
+        drop(out);
+        assert_eq!(
+            names(&new),
+            BTreeSet::from(["a.png".to_string(), MANIFEST_FILE.to_string()])
+        );
+    }
+
+    #[test]
+    fn force_removes_only_what_this_program_wrote() {
+        let tmp = tempfile::tempdir().unwrap();
+        std::fs::write(tmp.path().join("mine.txt"), b"user").unwrap();
+        assert!(matches!(
+            OutputDir::open(tmp.path(), "run", Policy::Refuse, false),
+            Err(OutputError::Foreign { count: 1, .. })
+        ));
+        {
+            let out = OutputDir::open(tmp.path(), "run", Policy::Refuse, true).unwrap();
+            out.write(Path::new("results.json"), b"{}").unwrap();
+            out.write(Path::new("episodes/a.gif"), b"gif").unwrap();
+            assert!(matches!(
+                out.write(Path::new("mine.txt"), b"x"),
+                Err(OutputError::Taken { .. })
+            ));
+        }
+        let e = OutputDir::open(tmp.path(), "run", Policy::Refuse, false).unwrap_err();
+        assert!(matches!(e, OutputError::Foreign { .. }), "{e}");
+        let out = OutputDir::open(tmp.path(), "run", Policy::Replace, true).unwrap();
+        drop(out);
+        let left = names(tmp.path());
+        assert!(left.contains("mine.txt"), "{left:?}");
+        assert!(!left.contains("results.json") && !left.contains("episodes"));
+        assert_eq!(std::fs::read(tmp.path().join("mine.txt")).unwrap(), b"user");
+    }
+
+    #[test]
+    fn earlier_output_is_refused_resumed_or_replaced() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = OutputDir::open(tmp.path(), "dataset", Policy::Resume, false).unwrap();
+        out.write(Path::new("arguments.json"), b"{}").unwrap();
+        drop(out);
+        let e = OutputDir::open(tmp.path(), "render", Policy::Refuse, false).unwrap_err();
+        assert!(e.to_string().contains("`isolate dataset`"), "{e}");
+        let e = OutputDir::open(tmp.path(), "run", Policy::Resume, false).unwrap_err();
+        assert!(matches!(e, OutputError::Earlier { .. }), "{e}");
+        let out = OutputDir::open(tmp.path(), "dataset", Policy::Resume, false).unwrap();
+        assert!(out.holds("arguments.json"));
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn symlinks_are_refused_or_never_followed() {
+        let tmp = tempfile::tempdir().unwrap();
+        let real = tmp.path().join("real");
+        std::fs::create_dir(&real).unwrap();
+        let link = tmp.path().join("link");
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        let e = OutputDir::open(&link, "render", Policy::Refuse, false).unwrap_err();
+        assert!(matches!(e, OutputError::Symlink { .. }), "{e}");
+        assert!(names(&real).is_empty());
+        // A symlinked sub-folder inside a forced folder is not written through.
+        let out_dir = tmp.path().join("out");
+        std::fs::create_dir(&out_dir).unwrap();
+        std::os::unix::fs::symlink(&real, out_dir.join("episodes")).unwrap();
+        let out = OutputDir::open(&out_dir, "run", Policy::Refuse, true).unwrap();
+        assert!(out.write(Path::new("episodes/a.gif"), b"x").is_err());
+        assert!(out.write(Path::new("../escape.txt"), b"x").is_err());
+        assert!(names(&real).is_empty());
+        assert!(!tmp.path().join("escape.txt").exists());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_symlink_planted_as_the_lock_file_is_not_followed() {
+        let tmp = tempfile::tempdir().unwrap();
+        let victim = tmp.path().join("victim.txt");
+        std::fs::write(&victim, b"keep").unwrap();
+        let out_dir = tmp.path().join("out");
+        std::fs::create_dir(&out_dir).unwrap();
+        std::os::unix::fs::symlink(&victim, out_dir.join(LOCK_FILE)).unwrap();
+        assert!(OutputDir::open(&out_dir, "run", Policy::Refuse, true).is_err());
+        assert_eq!(std::fs::read(&victim).unwrap(), b"keep");
+    }
+}
