@@ -176,8 +176,15 @@ fn dataset_force_in_a_folder_that_is_not_a_dataset_removes_nothing_of_the_users(
     std::fs::write(users.join("samples/photo.png"), b"mine").unwrap();
     std::fs::write(users.join("annotations.json"), b"{}").unwrap();
     let args = ["dataset", "--scenes", "1", "--size", "32", "--out", "users"];
+    // Refused, the first time already, with what is in the way, not with --force (which
+    // would not help).
     let plain = isolate(dir.path(), &args);
+    let (_, stderr) = text(&plain);
     assert_eq!(plain.status.code(), Some(2));
+    assert!(
+        stderr.contains("would have to overwrite") && !stderr.contains("pass --force"),
+        "{stderr}"
+    );
     let forced = isolate(dir.path(), &[&args[..], &["--force"]].concat());
     let (_, stderr) = text(&forced);
     assert_eq!(forced.status.code(), Some(2), "{stderr}");

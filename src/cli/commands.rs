@@ -573,9 +573,7 @@ pub(super) fn open_out<S: AsRef<str>>(
     } else {
         Policy::Refuse
     };
-    let dir = OutputDir::open(out, command, policy, force)?;
-    dir.check_free(names)?;
-    Ok(dir)
+    Ok(OutputDir::open_for(out, command, policy, force, names)?)
 }
 
 pub(super) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {

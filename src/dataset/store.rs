@@ -342,8 +342,7 @@ pub fn generate(
         arguments: args.clone(),
         shard,
     };
-    let dir = OutputDir::open(out, "dataset", Policy::Resume, force)?;
-    dir.check_free(&DATASET_FILES)?;
+    let dir = OutputDir::open_for(out, "dataset", Policy::Resume, force, &DATASET_FILES)?;
     let found = if dir.holds("arguments.json") {
         read_arguments(out)?
     } else {
@@ -641,8 +640,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
         shard: None,
     };
     let all: Vec<usize> = seen.keys().copied().collect();
-    let dir = OutputDir::open(out, "dataset merge", Policy::Resume, force)?;
-    dir.check_free(&DATASET_FILES)?;
+    let dir = OutputDir::open_for(out, "dataset merge", Policy::Resume, force, &DATASET_FILES)?;
     if dir.holds("manifest.json") && !force {
         if let Some((found, indices)) = manifest_samples(out)? {
             let samples_dir = out.join("samples");

@@ -249,6 +249,19 @@ impl OutputDir {
         policy: Policy,
         force: bool,
     ) -> Result<OutputDir, OutputError> {
+        Self::open_for(root, command, policy, force, &[] as &[&str])
+    }
+
+    /// [`OutputDir::open`] for a command that writes the top-level `names`: one of them
+    /// taken by a user's file is refused first (with or without `force`, which would not
+    /// help), naming it, before the refusal of a folder that holds other files.
+    pub fn open_for<S: AsRef<str>>(
+        root: &Path,
+        command: &str,
+        policy: Policy,
+        force: bool,
+        names: &[S],
+    ) -> Result<OutputDir, OutputError> {
         if is_symlink(root) && !force {
             return Err(OutputError::Symlink {
                 path: root.to_path_buf(),
@@ -339,6 +352,18 @@ impl OutputDir {
             .unwrap_or_default();
         let own: BTreeSet<String> = present.intersection(&listed).cloned().collect();
         let foreign: BTreeSet<String> = present.difference(&listed).cloned().collect();
+        let taken: Vec<String> = names
+            .iter()
+            .map(|n| n.as_ref().to_string())
+            .filter(|n| foreign.contains(n))
+            .collect();
+        if !taken.is_empty() {
+            return Err(OutputError::Taken {
+                path: root.to_path_buf(),
+                count: taken.len(),
+                names: taken.into_iter().take(QUOTED_NAMES).collect(),
+            });
+        }
         if !foreign.is_empty() && !force {
             return Err(OutputError::Foreign {
                 path: root.to_path_buf(),
