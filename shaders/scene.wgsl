@@ -42,7 +42,7 @@ struct VertexIn {
 };
 
 struct VertexOut {
-    @builtin(position) clip: vec4<f32>,
+    @invariant @builtin(position) clip: vec4<f32>,
     @location(0) p_in_world: vec3<f32>,
     @location(1) n_in_world: vec3<f32>,
     @location(2) colour: vec3<f32>,

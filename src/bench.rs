@@ -141,10 +141,16 @@ pub struct RenderBenchReport {
     /// What drawing the robot costs: the median of each pair of runs' extra time a set
     /// over the time without it, percent.
     pub robot_cost_pct: f64,
+    /// Median four-view sets per second with every instance's amodal mask too (the
+    /// dataset's render: one more pass and its readback), with the robot.
+    pub view_sets_per_s_with_amodal: f64,
+    /// What the amodal pass costs over the plain render with the robot, percent (median
+    /// of the runs' ratios).
+    pub amodal_cost_pct: f64,
 }
 
-/// Renders the settled scene `frames` times per run, with the robot and without it in
-/// alternating runs (one warm-up pair first).
+/// Renders the settled scene `frames` times per run, with the robot, without it, and with
+/// the robot and the amodal pass, in rotating order (one warm-up round first).
 pub fn bench_render(
     ctx: &crate::gpu::GpuContext,
     scene: &Scene,
@@ -157,23 +163,32 @@ pub fn bench_render(
     let without = with.without_robot();
     let mut renderer =
         crate::render::Renderer::new(ctx, size_px, crate::render::Lighting::default())?;
+    let cameras = renderer.cameras(&with.workspace_m());
     let (mut rates, mut rates_without, mut costs) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut rates_amodal, mut amodal_costs) = (Vec::new(), Vec::new());
     for run in 0..=runs {
-        let mut pair = [0.0; 2];
-        // Alternate which goes first, so neither always follows the other.
-        let order = if run % 2 == 0 { [0, 1] } else { [1, 0] };
-        for k in order {
-            let snap = if k == 0 { &with } else { &without };
+        let mut rate = [0.0; 3];
+        // Rotate which goes first, so none always follows another.
+        for j in 0..3 {
+            let k = (run + j) % 3;
             let t0 = Instant::now();
             for _ in 0..frames {
-                std::hint::black_box(renderer.render(ctx, snap)?);
+                match k {
+                    0 => drop(std::hint::black_box(renderer.render(ctx, &with)?)),
+                    1 => drop(std::hint::black_box(renderer.render(ctx, &without)?)),
+                    _ => drop(std::hint::black_box(
+                        renderer.render_with_amodal(ctx, &with, &cameras)?,
+                    )),
+                }
             }
-            pair[k] = frames as f64 / t0.elapsed().as_secs_f64();
+            rate[k] = frames as f64 / t0.elapsed().as_secs_f64();
         }
         if run > 0 {
-            rates.push(pair[0]);
-            rates_without.push(pair[1]);
-            costs.push(100.0 * (pair[1] / pair[0] - 1.0));
+            rates.push(rate[0]);
+            rates_without.push(rate[1]);
+            rates_amodal.push(rate[2]);
+            costs.push(100.0 * (rate[1] / rate[0] - 1.0));
+            amodal_costs.push(100.0 * (rate[0] / rate[2] - 1.0));
         }
     }
     let rate = median(&rates);
@@ -193,6 +208,8 @@ pub fn bench_render(
         view_sets_per_s_without_robot: rate_without,
         ms_per_view_set_without_robot: 1e3 / rate_without,
         robot_cost_pct: median(&costs),
+        view_sets_per_s_with_amodal: median(&rates_amodal),
+        amodal_cost_pct: median(&amodal_costs),
     })
 }
 

@@ -221,6 +221,19 @@ fn annotations_load_in_pycocotools_with_the_same_mask_areas() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
+    let check = |dataset: &str, file: &str| {
+        let check = std::process::Command::new(&python)
+            .arg(root().join("tests/coco_check.py"))
+            .arg(dir.path().join(dataset))
+            .arg(file)
+            .output()
+            .unwrap();
+        let (stdout, stderr) = text(&check);
+        assert!(check.status.success(), "{dataset}/{file}: {stdout}{stderr}");
+        assert!(stdout.contains("ok:"), "{stdout}");
+        stdout
+    };
+    // Every state, uncompressed RLE, one annotations.json.
     let out = isolate(
         dir.path(),
         &[
@@ -237,14 +250,43 @@ fn annotations_load_in_pycocotools_with_the_same_mask_areas() {
         ],
     );
     assert!(out.status.success(), "{:?}", text(&out));
-    let check = std::process::Command::new(&python)
-        .arg(root().join("tests/coco_check.py"))
-        .arg(dir.path().join("d"))
-        .output()
-        .unwrap();
-    let (stdout, stderr) = text(&check);
-    assert!(check.status.success(), "{stdout}{stderr}");
-    assert!(stdout.contains("ok:"), "{stdout}");
+    let stdout = check("d", "annotations.json");
+    assert!(stdout.contains("AP bbox 1.0 segm 1.0"), "{stdout}");
+    // Compressed RLE and a split: each split file on its own.
+    let out = isolate(
+        dir.path(),
+        &[
+            "dataset",
+            "--scenes",
+            "6",
+            "--seed",
+            "6",
+            "--planner",
+            "paper",
+            "--size",
+            "64",
+            "--rle",
+            "compressed",
+            "--split",
+            "0.5,0.25,0.25",
+            "--amodal",
+            "--out",
+            "s",
+        ],
+    );
+    assert!(out.status.success(), "{:?}", text(&out));
+    assert!(!dir.path().join("s/annotations.json").exists());
+    let mut amodal = 0;
+    for split in ["train", "val", "test"] {
+        let stdout = check("s", &format!("annotations/{split}.json"));
+        let n = stdout
+            .split(" with amodal masks")
+            .next()
+            .and_then(|s| s.rsplit(' ').next())
+            .and_then(|n| n.parse::<usize>().ok());
+        amodal += n.unwrap_or(0);
+    }
+    assert!(amodal > 0, "no amodal masks checked");
 }
 
 #[test]
@@ -266,5 +308,112 @@ fn bench_dataset_reports_the_merge_peak_against_the_steady_state() {
     assert!(v["rss_kb_before_merge"].as_u64().unwrap() > 0, "{v}");
     if let Some(ratio) = v["merge_peak_over_steady"].as_f64() {
         assert!((0.5..10.0).contains(&ratio), "{v}");
+    }
+}
+
+#[test]
+fn a_larger_scenes_adds_samples_and_a_smaller_one_is_refused() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let run = |out: &str, n: &str| {
+        isolate(
+            dir.path(),
+            &[
+                "dataset",
+                "--scenes",
+                n,
+                "--seed",
+                "9",
+                "--size",
+                "32",
+                "--planner",
+                "paper",
+                "--out",
+                out,
+            ],
+        )
+    };
+    assert!(run("grown", "3").status.success());
+    let grown = run("grown", "5");
+    let (stdout, stderr) = text(&grown);
+    assert!(grown.status.success(), "{stderr}");
+    assert!(stdout.contains("5 samples (3 resumed)"), "{stdout}");
+    assert!(run("fresh", "5").status.success());
+    // The same samples and annotations as a dataset made at 5 at once.
+    let (a, b) = (
+        tree(&dir.path().join("grown")),
+        tree(&dir.path().join("fresh")),
+    );
+    for (k, v) in &b {
+        if k.starts_with("samples/") || k == "annotations.json" {
+            assert!(a.get(k) == Some(v), "{k} differs");
+        }
+    }
+    let manifest: serde_json::Value = serde_json::from_slice(&a["manifest.json"]).unwrap();
+    assert_eq!(manifest["extended_from"], serde_json::json!([3]));
+    let card = String::from_utf8_lossy(&a["README.md"]).into_owned();
+    assert!(card.contains("Extended from 3 samples"), "{card}");
+    let smaller = run("grown", "4");
+    let (_, stderr) = text(&smaller);
+    assert_eq!(smaller.status.code(), Some(2));
+    assert!(stderr.contains("would leave some out"), "{stderr}");
+}
+
+#[test]
+fn the_split_is_the_same_whatever_the_sharding() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let run = |out: &str, shard: Option<&str>| {
+        let mut args = vec![
+            "dataset",
+            "--scenes",
+            "8",
+            "--seed",
+            "4",
+            "--size",
+            "32",
+            "--planner",
+            "paper",
+            "--states",
+            "initial,final",
+            "--split",
+            "0.5,0.25,0.25",
+            "--out",
+            out,
+        ];
+        if let Some(s) = shard {
+            args.extend(["--shard", s]);
+        }
+        let o = isolate(dir.path(), &args);
+        assert!(o.status.success(), "{:?}", text(&o));
+    };
+    run("whole", None);
+    run("a", Some("0/2"));
+    run("b", Some("1/2"));
+    let merged = isolate(dir.path(), &["dataset", "merge", "a", "b", "--out", "m"]);
+    assert!(merged.status.success(), "{:?}", text(&merged));
+    assert_same_tree(&dir.path().join("whole"), &dir.path().join("m"));
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("whole/manifest.json")).unwrap())
+            .unwrap();
+    let splits: Vec<&str> = manifest["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["split"].as_str().unwrap())
+        .collect();
+    assert_eq!(splits.len(), 8);
+    assert!(splits.contains(&"train"), "{splits:?}");
+    // A shard's manifest gives its samples the splits the whole dataset gives them.
+    let shard: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("b/manifest.json")).unwrap())
+            .unwrap();
+    for s in shard["samples"].as_array().unwrap() {
+        let k = s["index"].as_u64().unwrap() as usize;
+        assert_eq!(s["split"].as_str().unwrap(), splits[k]);
     }
 }

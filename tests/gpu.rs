@@ -706,3 +706,76 @@ fn the_robot_throws_its_shadow_where_the_light_sends_it() {
         "no shadow of the base"
     );
 }
+
+#[test]
+fn amodal_masks_hold_every_visible_pixel_and_a_lone_brick_is_whole() {
+    let Some(ctx) = gpu() else {
+        return;
+    };
+    let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
+    let scene = isolate::paper_scenes()[9].1.as_ref().unwrap().clone(); // stacks of 3
+    let snap = settled_snapshot(&scene);
+    let cameras = renderer.cameras(&snap.workspace_m());
+    let (views, bits) = renderer.render_with_amodal(&ctx, &snap, &cameras).unwrap();
+    assert_eq!(
+        views,
+        renderer.render_with_cameras(&ctx, &snap, &cameras).unwrap()
+    );
+    let mut occluded = 0;
+    for (view, bits) in views.views.iter().zip(&bits) {
+        for b in &snap.bricks {
+            let id = isolate::render::ID_FIRST_BRICK + b.index as u32;
+            let full = bits.brick_mask(b.index);
+            for (p, &i) in view.ids.iter().enumerate() {
+                assert!(
+                    i != id || full[p],
+                    "{}: brick {} visible outside its amodal mask",
+                    view.camera.name,
+                    b.index
+                );
+            }
+            let visible = view.ids.iter().filter(|&&i| i == id).count();
+            let amodal = full.iter().filter(|&&m| m).count();
+            occluded += usize::from(visible < amodal);
+        }
+        let robot = bits.robot_mask();
+        for (p, &i) in view.ids.iter().enumerate() {
+            assert!(
+                !isolate::render::is_robot_id(i) || robot[p],
+                "{}: robot outside its mask",
+                view.camera.name
+            );
+        }
+    }
+    assert!(occluded > 0, "the stacks hide some bricks");
+    // One brick alone on the table: its amodal mask is exactly what is seen of it.
+    let lone = Scene::new(
+        "lone",
+        vec![isolate::scene::Brick::new(
+            isolate::scene::Role::Interest,
+            0.0,
+            0.0,
+        )],
+    );
+    let snap = settled_snapshot(&lone).without_robot();
+    let (views, bits) = renderer.render_with_amodal(&ctx, &snap, &cameras).unwrap();
+    for (view, bits) in views.views.iter().zip(&bits) {
+        let seen: Vec<bool> = view
+            .ids
+            .iter()
+            .map(|&i| i == isolate::render::ID_FIRST_BRICK)
+            .collect();
+        let full = bits.brick_mask(0);
+        let differ: Vec<(usize, u32)> = (0..seen.len())
+            .filter(|&p| seen[p] != full[p])
+            .map(|p| (p, view.ids[p]))
+            .collect();
+        assert!(
+            differ.is_empty(),
+            "{}: {} pixels differ: {differ:?}",
+            view.camera.name,
+            differ.len()
+        );
+        assert!(seen.iter().any(|&s| s));
+    }
+}

@@ -85,24 +85,24 @@ fn resume_redoes_a_sample_that_fails_its_checksums() {
     assert!(isolate(dir.path(), &args).status.success());
     let samples = dir.path().join("d/samples");
     let read = |k: &str, f: &str| std::fs::read(samples.join(k).join(f)).unwrap();
-    let good_png = read("000000", "final-top.png");
+    let good_png = read("000000", "initial-top.png");
     let good_frag = read("000001", "annotations.json");
     // One sample loses a file, another has a byte changed; the third is intact.
     std::fs::remove_file(samples.join("000001/annotations.json")).unwrap();
     let mut png = good_png.clone();
     let last = png.len() - 1;
     png[last] ^= 1;
-    std::fs::write(samples.join("000000/final-top.png"), &png).unwrap();
+    std::fs::write(samples.join("000000/initial-top.png"), &png).unwrap();
     let again = isolate(dir.path(), &args);
     let (stdout, stderr) = text(&again);
     assert!(again.status.success(), "{stdout}{stderr}");
     assert!(stdout.contains("(1 resumed)"), "{stdout}");
     assert!(
-        stderr.contains("sample 000000 failed its checksums (final-top.png: checksum differs)")
+        stderr.contains("sample 000000 failed its checksums (initial-top.png: checksum differs)")
             && stderr.contains("sample 000001 failed its checksums"),
         "{stderr}"
     );
-    assert_eq!(read("000000", "final-top.png"), good_png);
+    assert_eq!(read("000000", "initial-top.png"), good_png);
     assert_eq!(read("000001", "annotations.json"), good_frag);
 }
 

@@ -55,9 +55,25 @@ pub struct DatasetGenerateArgs {
     /// Planner of the episodes.
     #[arg(long, value_enum, default_value_t = PlannerKind::Lookahead)]
     pub planner: PlannerKind,
-    /// Write every step, not only the initial and final states.
-    #[arg(long)]
+    /// The states of each episode to write, comma-separated: initial, pushes (every later
+    /// state before a push), final (after the last push, often the object of interest alone).
+    #[arg(long, default_value = "initial,pushes", value_name = "LIST")]
+    pub states: crate::dataset::States,
+    /// Every state, the final one included: `--states initial,pushes,final`.
+    #[arg(long, conflicts_with = "states")]
     pub every_step: bool,
+    /// How masks' RLE `counts` are written: a list of numbers, or COCO's compressed string
+    /// (for `pycocotools.mask.decode` and Detectron2's `bitmask` masks).
+    #[arg(long, value_enum, default_value_t = crate::dataset::RleFormat::Uncompressed)]
+    pub rle: crate::dataset::RleFormat,
+    /// Train, validation and test shares of the samples, such as 0.8,0.1,0.1 (whole
+    /// samples, drawn from the seed and each sample's index): annotations/train.json,
+    /// val.json, test.json instead of one annotations.json.
+    #[arg(long, value_name = "TRAIN,VAL,TEST")]
+    pub split: Option<crate::dataset::Split>,
+    /// Also write each instance's amodal (unoccluded) mask and box.
+    #[arg(long)]
+    pub amodal: bool,
     /// Take the samples with index % N == K (K from 0), for array jobs.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<crate::dataset::Shard>,

@@ -9,7 +9,6 @@ use super::{bench_scene, check_size, paper_01};
 use crate::gpu::{AdapterChoice, GpuContext};
 use crate::physics::PhysicsConfig;
 use crate::planner::PlannerKind;
-use crate::render;
 
 pub(super) fn cmd_bench_physics(
     json: bool,
@@ -56,9 +55,10 @@ pub(super) fn cmd_bench_render(
         print_json("render", &r)?;
     } else {
         println!(
-            "render: {} at {}x{} on {}: median of {} runs of {} sets: {:.0} four-view sets/s ({:.3} ms a set) [{:.0} .. {:.0}]; without the robot {:.0} sets/s ({:.3} ms); the robot costs {:.1} %",
+            "render: {} at {}x{} on {}: median of {} runs of {} sets: {:.0} four-view sets/s ({:.3} ms a set) [{:.0} .. {:.0}]; without the robot {:.0} sets/s ({:.3} ms); the robot costs {:.1} %; with amodal masks {:.0} sets/s (+{:.1} %)",
             r.scene, r.size_px, r.size_px, r.adapter, r.runs, r.frames_per_run, r.view_sets_per_s, r.ms_per_view_set, r.view_sets_per_s_min, r.view_sets_per_s_max,
-            r.view_sets_per_s_without_robot, r.ms_per_view_set_without_robot, r.robot_cost_pct
+            r.view_sets_per_s_without_robot, r.ms_per_view_set_without_robot, r.robot_cost_pct,
+            r.view_sets_per_s_with_amodal, r.amodal_cost_pct
         );
     }
     Ok(ExitCode::SUCCESS)
@@ -270,13 +270,7 @@ pub(super) fn cmd_bench_dataset(
     use crate::dataset::{generate, DatasetArgs};
     let ctx = GpuContext::new(choice)?;
     let dir = std::env::temp_dir().join(format!("isolate-bench-dataset-{}", std::process::id()));
-    let args = DatasetArgs {
-        scenes: samples,
-        seed: 1,
-        planner,
-        every_step: false,
-        size_px: render::DEFAULT_SIZE_PX,
-    };
+    let args = DatasetArgs::new(samples, 1, planner);
     let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());
     let record = |done: usize| {
         if done == 10 || done.is_multiple_of(100) || done == samples {

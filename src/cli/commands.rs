@@ -691,8 +691,15 @@ pub(super) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCode> {
         scenes,
         seed: g.seed,
         planner: g.planner,
-        every_step: g.every_step,
+        states: if g.every_step {
+            crate::dataset::States::ALL
+        } else {
+            g.states
+        },
         size_px: g.size,
+        rle: g.rle,
+        split: g.split,
+        amodal: g.amodal,
     };
     let ctx = GpuContext::new(g.adapter.adapter)?;
     let progress = crate::report::progress_bar(scenes as u64, "samples");

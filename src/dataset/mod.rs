@@ -24,28 +24,31 @@
 //! samples with index % N == K) writes exactly the sample folders an unsharded run writes,
 //! and [`merge`] rebuilds the same `annotations.json` and `manifest.json` from them.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::episode::EpisodeError;
 use crate::gpu::GpuError;
 use crate::physics::Snapshot;
 use crate::planner::PlannerKind;
-use crate::render::{camera, is_robot_id, Camera, Lighting, ID_FIRST_BRICK, ID_ROBOT_FIRST};
+use crate::render::{camera, is_robot_id, Camera, Lighting, ID_FIRST_BRICK};
 use crate::scene::generate::{paper_config, random_scene, Pattern};
 use crate::scene::{Role, Scene};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+mod finish;
+mod options;
 mod store;
+
+pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
 
 pub use store::{generate, merge, Checksums, GenerateSummary, MergeSummary, SAMPLE_RECORD};
 
 /// The format string of `manifest.json`.
-pub const FORMAT: &str = "isolate-dataset/1";
+pub const FORMAT: &str = "isolate-dataset/2";
 
 /// What a dataset is made from; equal arguments give identical datasets.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DatasetArgs {
     /// Number of samples (scenes).
     pub scenes: usize,
@@ -53,10 +56,32 @@ pub struct DatasetArgs {
     pub seed: u64,
     /// Planner of the episodes.
     pub planner: PlannerKind,
-    /// Write every step, not only the initial and final states.
-    pub every_step: bool,
+    /// The states of each episode written.
+    pub states: States,
     /// Image size, pixels.
     pub size_px: u32,
+    /// How masks' RLE is written.
+    pub rle: RleFormat,
+    /// Train/val/test shares; `None` writes one `annotations.json`.
+    pub split: Option<Split>,
+    /// Also write each instance's amodal (unoccluded) mask and box.
+    pub amodal: bool,
+}
+
+impl DatasetArgs {
+    /// The arguments of a dataset of `scenes` samples with everything else at its default.
+    pub fn new(scenes: usize, seed: u64, planner: PlannerKind) -> DatasetArgs {
+        DatasetArgs {
+            scenes,
+            seed,
+            planner,
+            states: States::DEFAULT,
+            size_px: crate::render::DEFAULT_SIZE_PX,
+            rle: RleFormat::Uncompressed,
+            split: None,
+            amodal: false,
+        }
+    }
 }
 
 /// A share of the samples: those with `index % count == index_of_shard`.
@@ -99,11 +124,33 @@ impl Shard {
 }
 
 /// What is recorded in `arguments.json`.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 struct ArgumentsFile {
     format: String,
     arguments: DatasetArgs,
     shard: Option<Shard>,
+    /// The sizes the dataset had before each extension (a larger `--scenes`), oldest first.
+    #[serde(default)]
+    extended_from: Vec<usize>,
+}
+
+impl ArgumentsFile {
+    /// The same dataset: format, arguments and shard (its history aside).
+    fn same_dataset(&self, other: &ArgumentsFile) -> bool {
+        self.format == other.format
+            && self.arguments == other.arguments
+            && self.shard == other.shard
+    }
+
+    /// `other` is this dataset with more samples.
+    fn extends_to(&self, other: &ArgumentsFile) -> bool {
+        let mut grown = self.arguments.clone();
+        grown.scenes = other.arguments.scenes;
+        self.format == other.format
+            && self.shard == other.shard
+            && grown == other.arguments
+            && other.arguments.scenes > self.arguments.scenes
+    }
 }
 
 /// Errors of dataset generation.
@@ -119,7 +166,7 @@ pub enum DatasetError {
         source: std::io::Error,
     },
     /// The output folder holds a dataset made with other arguments.
-    #[error("{} holds a dataset made with other arguments ({found}); use another --out, the same arguments to resume, or --force to start over", path.display())]
+    #[error("{} holds a dataset made with other arguments ({found}); use another --out, the same arguments to resume (or a larger --scenes to add samples), or --force to start over", path.display())]
     OtherArguments {
         /// The folder.
         path: PathBuf,
@@ -166,6 +213,13 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
 
 fn json_bytes<T: serde::Serialize>(v: &T) -> Vec<u8> {
     let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
+    s.push('\n');
+    s.into_bytes()
+}
+
+/// One line of JSON: for the annotations, whose masks would take a line a number pretty.
+fn compact_json_bytes<T: serde::Serialize>(v: &T) -> Vec<u8> {
+    let mut s = serde_json::to_string(v).unwrap_or_default();
     s.push('\n');
     s.into_bytes()
 }
@@ -302,112 +356,151 @@ pub fn rle(mask: &[bool], width: u32, height: u32) -> Vec<u32> {
     counts
 }
 
-fn state_names(n_snapshots: usize, every_step: bool) -> Vec<(usize, String)> {
-    let last = n_snapshots.saturating_sub(1);
-    if every_step {
-        (0..n_snapshots)
-            .map(|i| {
-                let name = if i == 0 {
-                    "initial".to_string()
-                } else if i == last {
-                    "final".to_string()
-                } else {
-                    format!("step-{i:02}")
-                };
-                (i, name)
-            })
-            .collect()
-    } else {
-        vec![(0, "initial".to_string()), (last, "final".to_string())]
+/// COCO category of the robot (all its parts, one instance per image).
+pub const CATEGORY_ROBOT: u32 = 3;
+/// Annotation slots per image: `image_id * 1024 + 1 + brick` (bricks 0-999; the scene
+/// format allows 500), the robot `image_id * 1024 + 1023`.
+const ANNOTATIONS_PER_IMAGE: u64 = 1024;
+const ROBOT_SLOT: u64 = 1023;
+
+/// COCO image id, from 1 (pycocotools' COCOeval treats id 0 as "no match"): unique per
+/// sample, state and camera.
+pub fn image_id(sample: usize, state: usize, camera: usize) -> u64 {
+    1 + (sample as u64) * 100_000 + (state as u64) * 4 + camera as u64
+}
+
+/// A mask's COCO segmentation in the dataset's RLE format.
+fn segmentation(mask: &[bool], w: u32, h: u32, format: RleFormat) -> serde_json::Value {
+    let counts = rle(mask, w, h);
+    match format {
+        RleFormat::Uncompressed => serde_json::json!({"counts": counts, "size": [h, w]}),
+        RleFormat::Compressed => serde_json::json!({"counts": rle_string(&counts), "size": [h, w]}),
     }
 }
 
-/// COCO category of the robot (all its parts, one instance per image).
-pub const CATEGORY_ROBOT: u32 = 3;
-/// The robot's annotation in an image: `image_id * 64 + 63` (bricks take 0-39).
-const ROBOT_ANNOTATION: u64 = 63;
-
-/// COCO image id: unique per sample, state and camera.
-fn image_id(sample: usize, state: usize, camera: usize) -> u64 {
-    (sample as u64) * 10_000 + (state as u64) * 4 + camera as u64
+/// The file of a sample's image of `state` from `camera`, relative to the dataset:
+/// `samples/NNNNNN/<state>-<camera><suffix>` with suffix `.png` (colour), `-ids.png`,
+/// `-depth.png`.
+pub fn image_file(sample: usize, state: &str, camera: &str, suffix: &str) -> String {
+    format!("samples/{sample:06}/{state}-{camera}{suffix}")
 }
 
+/// Box `[x, y, w, h]` and pixel count of a mask, or `None` when it is empty.
+fn mask_box(mask: &[bool], w: u32) -> Option<([u32; 4], usize)> {
+    let mut b: Option<(u32, u32, u32, u32)> = None;
+    let mut area = 0;
+    for (i, _) in mask.iter().enumerate().filter(|(_, &m)| m) {
+        let (x, y) = (i as u32 % w, i as u32 / w);
+        let e = b.get_or_insert((x, y, x, y));
+        *e = (e.0.min(x), e.1.min(y), e.2.max(x), e.3.max(y));
+        area += 1;
+    }
+    b.map(|(x0, y0, x1, y1)| ([x0, y0, x1 - x0 + 1, y1 - y0 + 1], area))
+}
+
+/// An instance of a view: brick index (`None`: the robot), category, visible mask, amodal
+/// mask.
+type Instance = (Option<usize>, u32, Vec<bool>, Vec<bool>);
+
+/// What the COCO records of one view are made from.
+pub(crate) struct ViewRecord<'a> {
+    pub sample: usize,
+    pub state_index: usize,
+    pub state: &'a str,
+    pub cam_index: usize,
+    pub view: &'a crate::render::View,
+    pub amodal: &'a crate::render::InstanceBits,
+    pub snapshot: &'a Snapshot,
+    pub quality: &'a crate::quality::ViewQuality,
+}
+
+/// The COCO image and annotations of one view: an annotation per visible instance, with
+/// `visible_fraction` (visible pixels over the pixels of its amodal mask) and, with
+/// `amodal`, the amodal mask and box; instances in view but wholly hidden are listed in the
+/// image's `hidden` (visible fraction 0) rather than as annotations, which COCO tools would
+/// count as objects to find.
 fn coco_for_view(
-    sample: usize,
-    state_index: usize,
-    state: &str,
-    cam_index: usize,
-    view: &crate::render::View,
-    snapshot: &Snapshot,
-    quality: &crate::quality::ViewQuality,
+    r: &ViewRecord<'_>,
+    format: RleFormat,
+    amodal: bool,
 ) -> (serde_json::Value, Vec<serde_json::Value>) {
-    let cam = &view.camera;
-    let id = image_id(sample, state_index, cam_index);
+    let cam = &r.view.camera;
+    let id = image_id(r.sample, r.state_index, r.cam_index);
+    let (w, h) = (cam.width_px, cam.height_px);
+    // Every instance: the robot (one, all its parts), then the bricks in the scene; each
+    // as (brick index, category, visible mask, amodal mask).
+    let mut instances: Vec<Instance> = Vec::new();
+    if r.snapshot.robot.is_some() {
+        let visible: Vec<bool> = r.view.ids.iter().map(|&i| is_robot_id(i)).collect();
+        instances.push((None, CATEGORY_ROBOT, visible, r.amodal.robot_mask()));
+    }
+    for b in &r.snapshot.bricks {
+        let pid = ID_FIRST_BRICK + b.index as u32;
+        let visible: Vec<bool> = r.view.ids.iter().map(|&i| i == pid).collect();
+        let category = if b.role == Role::Interest { 1 } else { 2 };
+        instances.push((
+            Some(b.index),
+            category,
+            visible,
+            r.amodal.brick_mask(b.index),
+        ));
+    }
+    let mut annotations = Vec::new();
+    let mut hidden = Vec::new();
+    for (brick, category, visible, full) in instances {
+        let Some((amodal_bbox, amodal_area)) = mask_box(&full, w) else {
+            continue; // Not in this camera's view at all.
+        };
+        let mut ann = serde_json::Map::new();
+        let slot = brick.map_or(ROBOT_SLOT, |b| 1 + b as u64);
+        ann.insert("id".into(), (id * ANNOTATIONS_PER_IMAGE + slot).into());
+        ann.insert("image_id".into(), id.into());
+        ann.insert("category_id".into(), category.into());
+        let seen = mask_box(&visible, w);
+        let visible_area = seen.map_or(0, |(_, a)| a);
+        if let Some((bbox, area)) = seen {
+            ann.insert("bbox".into(), serde_json::json!(bbox));
+            ann.insert("area".into(), area.into());
+            ann.insert("segmentation".into(), segmentation(&visible, w, h, format));
+            ann.insert("iscrowd".into(), 0.into());
+        }
+        if let Some(b) = brick {
+            ann.insert("brick".into(), b.into());
+        }
+        // Rounded to 1e-6: the same bytes on every machine.
+        let fraction = (visible_area as f64 / amodal_area as f64 * 1e6).round() / 1e6;
+        ann.insert("visible_fraction".into(), fraction.into());
+        if amodal {
+            ann.insert("amodal_bbox".into(), serde_json::json!(amodal_bbox));
+            ann.insert("amodal_area".into(), amodal_area.into());
+            ann.insert(
+                "amodal_segmentation".into(),
+                segmentation(&full, w, h, format),
+            );
+        }
+        if visible_area > 0 {
+            annotations.push(serde_json::Value::Object(ann));
+        } else {
+            ann.remove("id");
+            ann.remove("image_id");
+            hidden.push(serde_json::Value::Object(ann));
+        }
+    }
     let image = serde_json::json!({
         "id": id,
-        "file_name": format!("samples/{sample:06}/{state}-{}.png", cam.name),
-        "mask_file_name": format!("samples/{sample:06}/{state}-{}-mask.png", cam.name),
-        "depth_file_name": format!("samples/{sample:06}/{state}-{}-depth.png", cam.name),
-        "width": cam.width_px,
-        "height": cam.height_px,
-        "sample": sample,
-        "state": state,
+        "file_name": image_file(r.sample, r.state, &cam.name, ".png"),
+        "ids_file_name": image_file(r.sample, r.state, &cam.name, "-ids.png"),
+        "depth_file_name": image_file(r.sample, r.state, &cam.name, "-depth.png"),
+        "width": w,
+        "height": h,
+        "sample": r.sample,
+        "state": r.state,
         "camera": cam.name,
         "k": cam.k,
         "world_from_camera": cam.world_from_camera,
-        "quality": quality,
+        "quality": r.quality,
+        "hidden": hidden,
     });
-    let mut by_id: BTreeMap<u32, (u32, u32, u32, u32, usize)> = BTreeMap::new();
-    let w = cam.width_px;
-    for (i, &pid) in view.ids.iter().enumerate() {
-        if pid < ID_FIRST_BRICK {
-            continue;
-        }
-        // Every part of the robot is one instance of the robot.
-        let pid = if is_robot_id(pid) {
-            ID_ROBOT_FIRST
-        } else {
-            pid
-        };
-        let (x, y) = (i as u32 % w, i as u32 / w);
-        let e = by_id.entry(pid).or_insert((x, y, x, y, 0));
-        e.0 = e.0.min(x);
-        e.1 = e.1.min(y);
-        e.2 = e.2.max(x);
-        e.3 = e.3.max(y);
-        e.4 += 1;
-    }
-    let annotations = by_id
-        .into_iter()
-        .filter_map(|(pid, (x0, y0, x1, y1, area))| {
-            let bbox = [x0, y0, x1 - x0 + 1, y1 - y0 + 1];
-            if pid == ID_ROBOT_FIRST {
-                let mask: Vec<bool> = view.ids.iter().map(|&i| is_robot_id(i)).collect();
-                return Some(serde_json::json!({
-                    "id": id * 64 + ROBOT_ANNOTATION,
-                    "image_id": id,
-                    "category_id": CATEGORY_ROBOT,
-                    "bbox": bbox,
-                    "area": area,
-                    "segmentation": {"counts": rle(&mask, w, cam.height_px), "size": [cam.height_px, w]},
-                    "iscrowd": 0,
-                }));
-            }
-            let brick = (pid - ID_FIRST_BRICK) as usize;
-            let role = snapshot.brick(brick)?.role;
-            let mask: Vec<bool> = view.ids.iter().map(|&i| i == pid).collect();
-            Some(serde_json::json!({
-                "id": id * 64 + brick as u64,
-                "image_id": id,
-                "category_id": if role == Role::Interest { 1 } else { 2 },
-                "bbox": bbox,
-                "area": area,
-                "segmentation": {"counts": rle(&mask, w, cam.height_px), "size": [cam.height_px, w]},
-                "iscrowd": 0,
-                "brick": brick,
-            }))
-        })
-        .collect();
     (image, annotations)
 }
 
@@ -439,13 +532,7 @@ mod tests {
 
     #[test]
     fn sample_specs_are_deterministic_and_varied() {
-        let args = DatasetArgs {
-            scenes: 20,
-            seed: 7,
-            planner: PlannerKind::Paper,
-            every_step: false,
-            size_px: 128,
-        };
+        let args = DatasetArgs::new(20, 7, PlannerKind::Paper);
         let a = sample_spec(&args, 3).unwrap();
         let b = sample_spec(&args, 3).unwrap();
         assert_eq!(a.scene, b.scene);

@@ -9,9 +9,10 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
+use super::finish::finish;
 use super::{
-    coco_for_view, io, json_bytes, sample_spec, state_names, ArgumentsFile, DatasetArgs,
-    DatasetError, Shard, CATEGORY_ROBOT, FORMAT,
+    coco_for_view, compact_json_bytes, io, json_bytes, sample_spec, ArgumentsFile, DatasetArgs,
+    DatasetError, Shard, ViewRecord, FORMAT,
 };
 use crate::episode::{run_episode, EpisodeConfig, PerceiverPool};
 use crate::fsutil::{OutputDir, Policy};
@@ -24,11 +25,13 @@ use crate::vision::Perceiver;
 pub const SAMPLE_RECORD: &str = "files.sha256";
 
 /// The top-level entries of a dataset folder.
-const DATASET_FILES: [&str; 4] = [
+const DATASET_FILES: [&str; 6] = [
     "arguments.json",
     "samples",
     "annotations.json",
+    "annotations",
     "manifest.json",
+    "README.md",
 ];
 
 /// File name -> SHA-256 (hex) of one sample's files.
@@ -39,7 +42,7 @@ fn sha256_hex(bytes: &[u8]) -> String {
     d.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-fn sample_name(k: usize) -> String {
+pub(super) fn sample_name(k: usize) -> String {
     format!("{k:06}")
 }
 
@@ -192,19 +195,21 @@ fn write_sample(
     let mut images = Vec::new();
     let mut annotations = Vec::new();
     let mut n_images = 0;
-    for (state_index, state) in state_names(episode.snapshots.len(), args.every_step) {
+    let mut states = Vec::new();
+    for (state_index, state) in args.states.select(episode.snapshots.len()) {
         let snapshot = &episode.snapshots[state_index];
-        let views: ViewSet =
+        states.push(state_json(&state, state_index, snapshot, &spec.cameras));
+        let (views, amodal): (ViewSet, _) =
             perceiver
                 .renderer_mut()
-                .render_with_cameras(ctx, snapshot, &spec.cameras)?;
+                .render_with_amodal(ctx, snapshot, &spec.cameras)?;
         let quality =
             crate::quality::score(ctx, perceiver.renderer_mut(), snapshot, &views, interest)?;
         for (cam_index, view) in views.views.iter().enumerate() {
             let name = &view.camera.name;
             let encoded = [
                 (format!("{state}-{name}.png"), files::colour_png(view)),
-                (format!("{state}-{name}-mask.png"), files::ids_png(view)),
+                (format!("{state}-{name}-ids.png"), files::ids_png(view)),
                 (format!("{state}-{name}-depth.png"), files::depth_png(view)),
             ];
             for (file, bytes) in encoded {
@@ -215,20 +220,26 @@ fn write_sample(
                 folder.put(&file, &bytes)?;
             }
             n_images += 1;
-            let (img, anns) = coco_for_view(
-                index,
+            let record = ViewRecord {
+                sample: index,
                 state_index,
-                &state,
+                state: &state,
                 cam_index,
                 view,
+                amodal: &amodal[cam_index],
                 snapshot,
-                &quality.cameras[cam_index],
-            );
+                quality: &quality.cameras[cam_index],
+            };
+            let (img, anns) = coco_for_view(&record, args.rle, args.amodal);
             images.push(img);
             annotations.extend(anns);
         }
     }
     folder.put("scene.json", spec.scene.to_json_string().as_bytes())?;
+    folder.put(
+        "states.json",
+        &compact_json_bytes(&serde_json::json!({"format": "isolate-states/1", "states": states})),
+    )?;
     let pushes: Vec<&crate::physics::Push> = episode
         .manipulations
         .iter()
@@ -255,10 +266,46 @@ fn write_sample(
     folder.put("episode.json", &json_bytes(&episode_json))?;
     folder.put(
         "annotations.json",
-        &json_bytes(&serde_json::json!({"format": "isolate-sample-coco/1", "images": images, "annotations": annotations})),
+        &compact_json_bytes(&serde_json::json!({"format": "isolate-sample-coco/1", "images": images, "annotations": annotations})),
     )?;
     let checksums = folder.commit(&samples_dir.join(sample_name(index)))?;
     Ok((n_images, checksums))
+}
+
+/// One written state: every brick's 6D pose and the robot's joints in it, and the cameras.
+fn state_json(
+    name: &str,
+    index: usize,
+    snapshot: &crate::physics::Snapshot,
+    cameras: &[crate::render::Camera],
+) -> serde_json::Value {
+    let bricks: Vec<serde_json::Value> = snapshot
+        .bricks
+        .iter()
+        .map(|b| {
+            serde_json::json!({
+                "brick": b.index,
+                "role": b.role,
+                "size_m": snapshot.brick_size_m,
+                "p_in_world_m": b.p_in_world.to_array(),
+                "q_world_from_brick_xyzw": b.world_from_brick.to_array(),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "state": name,
+        "snapshot": index,
+        "bricks": bricks,
+        "robot": snapshot.robot.map(|r| serde_json::json!({
+            "base_in_world_m": r.placement.base_in_world_m,
+            "joints_rad": r.joints.0,
+        })),
+        "cameras": cameras.iter().map(|c| serde_json::json!({
+            "name": c.name,
+            "k": c.k,
+            "world_from_camera": c.world_from_camera,
+        })).collect::<Vec<_>>(),
+    })
 }
 
 fn read_arguments(dir: &Path) -> Result<Option<ArgumentsFile>, DatasetError> {
@@ -337,10 +384,11 @@ pub fn generate(
         )));
     }
     let t0 = std::time::Instant::now();
-    let wanted = ArgumentsFile {
+    let mut wanted = ArgumentsFile {
         format: FORMAT.into(),
         arguments: args.clone(),
         shard,
+        extended_from: Vec::new(),
     };
     let dir = OutputDir::open_for(out, "dataset", Policy::Resume, force, &DATASET_FILES)?;
     let found = if dir.holds("arguments.json") {
@@ -349,13 +397,32 @@ pub fn generate(
         None
     };
     match found {
-        Some(found) if found != wanted && !force => {
+        Some(found) if found.same_dataset(&wanted) => wanted.extended_from = found.extended_from,
+        Some(found) if found.extends_to(&wanted) => {
+            // More samples of the same dataset: the ones there are kept, the rest added.
+            wanted.extended_from = found.extended_from;
+            wanted.extended_from.push(found.arguments.scenes);
+        }
+        Some(found) if !force => {
+            let smaller = found.extends_to(&ArgumentsFile {
+                arguments: DatasetArgs {
+                    scenes: usize::MAX,
+                    ..wanted.arguments.clone()
+                },
+                ..wanted.clone()
+            });
             return Err(DatasetError::OtherArguments {
                 path: out.to_path_buf(),
-                found: serde_json::to_string(&found).unwrap_or_default(),
-            })
+                found: if smaller {
+                    format!(
+                        "the same dataset with {} samples; --scenes {} would leave some out, and a larger --scenes adds samples",
+                        found.arguments.scenes, wanted.arguments.scenes
+                    )
+                } else {
+                    serde_json::to_string(&found).unwrap_or_default()
+                },
+            });
         }
-        Some(found) if found == wanted => {}
         // Other arguments with --force, or an earlier run stopped before arguments.json.
         _ => dir.remove_own()?,
     }
@@ -413,122 +480,6 @@ pub fn generate(
     })
 }
 
-/// A writer that hashes what passes through it.
-struct Hashing<W> {
-    inner: W,
-    hash: Sha256,
-}
-
-impl<W: Write> Write for Hashing<W> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.inner.write(buf)?;
-        self.hash.update(&buf[..n]);
-        Ok(n)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.inner.flush()
-    }
-}
-
-/// Streams `annotations.json` (COCO, samples in index order) from the samples' fragments,
-/// then `manifest.json`; one fragment is in memory at a time.
-fn finish(
-    dir: &OutputDir,
-    args: &ArgumentsFile,
-    samples: &BTreeMap<usize, Checksums>,
-) -> Result<(), DatasetError> {
-    let out = dir.path();
-    let (coco_path, file) = dir.create(Path::new("annotations.json"))?;
-    let mut w = Hashing {
-        inner: file,
-        hash: Sha256::new(),
-    };
-    let fragment = |k: usize, key: &str| -> Result<Vec<serde_json::Value>, DatasetError> {
-        let path = out
-            .join("samples")
-            .join(sample_name(k))
-            .join("annotations.json");
-        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-        let mut frag: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
-                path: path.clone(),
-                message: e.to_string(),
-            })?;
-        match frag.get_mut(key).map(serde_json::Value::take) {
-            Some(serde_json::Value::Array(items)) => Ok(items),
-            _ => Err(DatasetError::Parse {
-                path,
-                message: format!("no `{key}` list"),
-            }),
-        }
-    };
-    // COCO has no place for a format key at the top; it goes into `info`.
-    let info = serde_json::json!({"description": "isolate training images", "format": FORMAT, "version": env!("CARGO_PKG_VERSION"), "seed": args.arguments.seed});
-    let categories = serde_json::json!([
-        {"id": 1, "name": "interest", "supercategory": "brick"},
-        {"id": 2, "name": "noise", "supercategory": "brick"},
-        {"id": CATEGORY_ROBOT, "name": "robot", "supercategory": "robot"},
-    ]);
-    let write_err = io(&coco_path);
-    let result = (|| -> Result<(), DatasetError> {
-        let put = |w: &mut Hashing<crate::fsutil::AtomicFile>, s: &str| w.write_all(s.as_bytes());
-        let value = |w: &mut Hashing<crate::fsutil::AtomicFile>, v: &serde_json::Value| {
-            serde_json::to_writer(&mut *w, v).map_err(std::io::Error::from)
-        };
-        let io_err = |e: std::io::Error| DatasetError::Io {
-            path: coco_path.clone(),
-            source: e,
-        };
-        put(&mut w, "{\n\"info\": ").map_err(io_err)?;
-        value(&mut w, &info).map_err(io_err)?;
-        for key in ["images", "annotations"] {
-            put(&mut w, &format!(",\n\"{key}\": [")).map_err(io_err)?;
-            let mut first = true;
-            for &k in samples.keys() {
-                for item in fragment(k, key)? {
-                    put(&mut w, if first { "\n" } else { ",\n" }).map_err(io_err)?;
-                    value(&mut w, &item).map_err(io_err)?;
-                    first = false;
-                }
-            }
-            put(&mut w, "\n]").map_err(io_err)?;
-        }
-        put(&mut w, ",\n\"categories\": ").map_err(io_err)?;
-        value(&mut w, &categories).map_err(io_err)?;
-        put(&mut w, "\n}\n").map_err(io_err)?;
-        Ok(())
-    })();
-    result?;
-    let coco_sha = w.hash.finalize();
-    let coco_sha: String = coco_sha.iter().map(|b| format!("{b:02x}")).collect();
-    w.inner.commit().map_err(write_err)?;
-
-    let (manifest_path, mut m) = dir.create(Path::new("manifest.json"))?;
-    let head = serde_json::json!({
-        "format": FORMAT,
-        "version": env!("CARGO_PKG_VERSION"),
-        "arguments": args.arguments,
-        "seed": args.arguments.seed,
-        "shard": args.shard,
-        "annotations_sha256": coco_sha,
-    });
-    let written = (|| -> std::io::Result<()> {
-        let text = serde_json::to_string_pretty(&head).map_err(std::io::Error::from)?;
-        // The object without its closing brace, then the samples, one per line.
-        m.write_all(text.trim_end().trim_end_matches('}').trim_end().as_bytes())?;
-        m.write_all(b",\n  \"samples\": [")?;
-        for (i, (k, files)) in samples.iter().enumerate() {
-            let entry = serde_json::json!({"index": k, "status": "complete", "files": files});
-            m.write_all(if i == 0 { b"\n    " } else { b",\n    " })?;
-            serde_json::to_writer(&mut m, &entry).map_err(std::io::Error::from)?;
-        }
-        m.write_all(b"\n  ]\n}\n")?;
-        Ok(())
-    })();
-    written.map_err(io(&manifest_path))?;
-    m.commit().map_err(io(&manifest_path))
-}
-
 /// What a merge did.
 #[derive(Clone, Debug)]
 pub struct MergeSummary {
@@ -567,6 +518,7 @@ fn manifest_samples(dir: &Path) -> Result<Option<(ArgumentsFile, Vec<usize>)>, D
 /// complete output, it verifies it and writes nothing.
 pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, DatasetError> {
     let mut base: Option<DatasetArgs> = None;
+    let mut extended_from: Option<Vec<usize>> = None;
     let mut seen: BTreeMap<usize, PathBuf> = BTreeMap::new();
     for d in dirs {
         let found = read_arguments(d)?.ok_or_else(|| {
@@ -578,6 +530,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
                 d.display()
             )));
         }
+        // The history of the first shard (shards extended alike share it).
+        extended_from.get_or_insert_with(|| found.extended_from.clone());
         match &base {
             None => base = Some(found.arguments.clone()),
             Some(b) if *b != found.arguments => {
@@ -638,6 +592,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
         format: FORMAT.into(),
         arguments: args.clone(),
         shard: None,
+        extended_from: extended_from.unwrap_or_default(),
     };
     let all: Vec<usize> = seen.keys().copied().collect();
     let dir = OutputDir::open_for(out, "dataset merge", Policy::Resume, force, &DATASET_FILES)?;

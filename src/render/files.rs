@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use image::{ImageBuffer, Luma, Rgba};
+use image::{ImageBuffer, Luma, Rgb};
 
 use super::{Camera, View, ViewSet};
 use crate::fsutil::OutputDir;
@@ -37,12 +37,17 @@ pub fn file_names(cameras: &[&str]) -> Vec<String> {
     names
 }
 
-/// PNG bytes of a view's colour image.
+/// PNG bytes of a view's colour image, RGB (the alpha the renderer keeps is always opaque,
+/// and training code expects three channels).
 pub fn colour_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
     let c = &view.camera;
-    let img: ImageBuffer<Rgba<u8>, _> =
-        ImageBuffer::from_raw(c.width_px, c.height_px, view.colour_rgba8.clone())
-            .ok_or_else(|| size_error(c))?;
+    let rgb: Vec<u8> = view
+        .colour_rgba8
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    let img: ImageBuffer<Rgb<u8>, _> =
+        ImageBuffer::from_raw(c.width_px, c.height_px, rgb).ok_or_else(|| size_error(c))?;
     encode(img)
 }
 

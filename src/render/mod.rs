@@ -14,6 +14,7 @@
 //! table as its shadows, the table's sides and the bodies shaded with the shadow map, and
 //! the studs lit per vertex (`shaders/scene.wgsl` says why).
 
+mod amodal;
 pub mod camera;
 pub mod files;
 mod geometry;
@@ -26,6 +27,7 @@ use crate::gpu::readback::{map_and_read, Texture2DBufferInfo};
 use crate::gpu::{buffer_entry, GpuContext, GpuError};
 use crate::physics::Snapshot;
 use crate::scene::Rect;
+pub use amodal::InstanceBits;
 pub use camera::{Camera, CAMERA_NAMES};
 
 /// Instance ID of pixels where nothing was drawn.
@@ -169,6 +171,8 @@ pub struct Renderer {
     targets: Targets,
     layout: Texture2DBufferInfo,
     readback: wgpu::Buffer,
+    /// The amodal pass, made the first time it is asked for.
+    amodal: Option<amodal::AmodalPass>,
 }
 
 /// Width and height of the atlas holding `views` (1 to 4) views of `size_px`: 1 x 1,
@@ -372,41 +376,45 @@ impl Renderer {
             cull_mode: Some(wgpu::Face::Back),
             ..Default::default()
         };
+        let camera_pipeline_with =
+            |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>, depth_write: bool| {
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&scene_layout),
+                    vertex: wgpu::VertexState {
+                        module: &shader,
+                        entry_point: Some(vs),
+                        compilation_options: Default::default(),
+                        buffers: &vertex_layouts,
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        cull_mode: cull,
+                        ..Default::default()
+                    },
+                    depth_stencil: Some(wgpu::DepthStencilState {
+                        format: Z_FORMAT,
+                        depth_write_enabled: Some(depth_write),
+                        depth_compare: Some(wgpu::CompareFunction::Less),
+                        stencil: Default::default(),
+                        bias: Default::default(),
+                    }),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &shader,
+                        entry_point: Some(fs),
+                        compilation_options: Default::default(),
+                        targets: &[
+                            Some(COLOUR_FORMAT.into()),
+                            Some(ID_FORMAT.into()),
+                            Some(DEPTH_M_FORMAT.into()),
+                        ],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
         let camera_pipeline = |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&scene_layout),
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers: &vertex_layouts,
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: cull,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: Z_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &shader,
-                    entry_point: Some(fs),
-                    compilation_options: Default::default(),
-                    targets: &[
-                        Some(COLOUR_FORMAT.into()),
-                        Some(ID_FORMAT.into()),
-                        Some(DEPTH_M_FORMAT.into()),
-                    ],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
+            camera_pipeline_with(label, vs, fs, cull, true)
         };
         let scene_pipeline = camera_pipeline("scene", "vs_main", "fs_main", primitive.cull_mode);
         let table_top_pipeline =
@@ -416,11 +424,16 @@ impl Renderer {
         // Projected along the light onto the table and seen from above it, a face turned
         // towards the light keeps its winding and a face turned away reverses it, so back
         // face culling keeps the lit faces, whose shadows tile the body's shadow once.
-        let planar_shadow_pipeline = camera_pipeline(
+        // Shadows write no depth: lifted above the table top they would hide the bottom
+        // strip of the bricks' sides drawn after them (and those bricks' visible pixels
+        // would fall short of their amodal masks); tested against the table top's depth,
+        // the bricks win there as they should.
+        let planar_shadow_pipeline = camera_pipeline_with(
             "planar shadows",
             "vs_planar_shadow",
             "fs_planar_shadow",
             primitive.cull_mode,
+            false,
         );
         let shadow_pipeline_layout =
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -507,6 +520,7 @@ impl Renderer {
             },
             layout,
             readback,
+            amodal: None,
         }
     }
 
@@ -815,6 +829,22 @@ impl Renderer {
         snapshot: &Snapshot,
         cameras: &[Camera],
     ) -> Result<ViewSet, GpuError> {
+        self.check_cameras(cameras)?;
+        ctx.scoped("rendering the four views", || {
+            let mut encoder = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("four views"),
+                });
+            self.encode(ctx, &mut encoder, snapshot, cameras);
+            self.encode_copies(&mut encoder);
+            ctx.queue.submit(Some(encoder.finish()));
+        })?;
+        self.read_views(ctx, cameras)
+    }
+
+    /// Refuses cameras a four-view set of this renderer cannot draw.
+    fn check_cameras(&self, cameras: &[Camera]) -> Result<(), GpuError> {
         if cameras.len() != N_VIEWS || self.views != N_VIEWS {
             return Err(GpuError::Cameras(format!(
                 "a four-view set needs 4 cameras and a four-view renderer; got {} cameras \
@@ -832,16 +862,12 @@ impl Renderer {
                 c.name, c.width_px, c.height_px, self.size_px, self.size_px
             )));
         }
-        ctx.scoped("rendering the four views", || {
-            let mut encoder = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("four views"),
-                });
-            self.encode(ctx, &mut encoder, snapshot, cameras);
-            self.encode_copies(&mut encoder);
-            ctx.queue.submit(Some(encoder.finish()));
-        })?;
+        Ok(())
+    }
+
+    /// Maps the readback buffer (after a submission that filled it) and cuts the atlases
+    /// into the four views.
+    fn read_views(&self, ctx: &GpuContext, cameras: &[Camera]) -> Result<ViewSet, GpuError> {
         let layout = self.layout;
         let s = self.size_px as usize;
         map_and_read(&ctx.device, &self.readback, |bytes| {

@@ -1,0 +1,339 @@
+//! The files written once every sample is complete, streamed from the samples (one
+//! sample's fragment in memory at a time): the COCO annotations (`annotations.json`, or
+//! `annotations/train.json`, `val.json`, `test.json` with a split), `manifest.json`, and
+//! the dataset card `README.md`.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use sha2::{Digest, Sha256};
+
+use super::store::{sample_name, Checksums};
+use super::{io, ArgumentsFile, DatasetError, CATEGORY_ROBOT, FORMAT, SPLIT_NAMES};
+use crate::fsutil::{AtomicFile, OutputDir};
+
+/// The categories, by id.
+pub const CATEGORIES: [(u32, &str, &str); 3] = [
+    (1, "interest", "brick"),
+    (2, "noise", "brick"),
+    (CATEGORY_ROBOT, "robot", "robot"),
+];
+
+/// A writer that hashes what passes through it.
+struct Hashing<W> {
+    inner: W,
+    hash: Sha256,
+}
+
+impl<W: Write> Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hash.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// What one COCO file holds.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct FileCounts {
+    /// Samples.
+    pub samples: usize,
+    /// Images (a state seen by a camera).
+    pub images: usize,
+    /// Annotations per category name.
+    pub annotations: BTreeMap<String, usize>,
+    /// SHA-256 of the file.
+    pub sha256: String,
+}
+
+/// One list (`images` or `annotations`) of sample `k`'s fragment.
+fn fragment(out: &Path, k: usize, key: &str) -> Result<Vec<serde_json::Value>, DatasetError> {
+    let path = out
+        .join("samples")
+        .join(sample_name(k))
+        .join("annotations.json");
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let mut frag: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+    match frag.get_mut(key).map(serde_json::Value::take) {
+        Some(serde_json::Value::Array(items)) => Ok(items),
+        _ => Err(DatasetError::Parse {
+            path,
+            message: format!("no `{key}` list"),
+        }),
+    }
+}
+
+/// Streams one COCO file of `samples` (in index order) into `rel`.
+fn write_coco(
+    dir: &OutputDir,
+    rel: &Path,
+    args: &ArgumentsFile,
+    split: Option<&str>,
+    samples: &[usize],
+) -> Result<FileCounts, DatasetError> {
+    let out = dir.path();
+    let (path, file) = dir.create(rel)?;
+    let mut w = Hashing {
+        inner: file,
+        hash: Sha256::new(),
+    };
+    let names: BTreeMap<u64, &str> = CATEGORIES
+        .iter()
+        .map(|(id, name, _)| (u64::from(*id), *name))
+        .collect();
+    let mut counts = FileCounts {
+        samples: samples.len(),
+        ..FileCounts::default()
+    };
+    for (_, name, _) in CATEGORIES {
+        counts.annotations.insert(name.to_string(), 0);
+    }
+    // COCO has no place for a format key at the top; it goes into `info`.
+    let info = serde_json::json!({
+        "description": "isolate training images",
+        "format": FORMAT,
+        "version": env!("CARGO_PKG_VERSION"),
+        "seed": args.arguments.seed,
+        "split": split,
+    });
+    let categories: Vec<serde_json::Value> = CATEGORIES
+        .iter()
+        .map(|(id, name, sup)| serde_json::json!({"id": id, "name": name, "supercategory": sup}))
+        .collect();
+    let io_err = |e: std::io::Error| DatasetError::Io {
+        path: path.clone(),
+        source: e,
+    };
+    {
+        let w = &mut w;
+        let put = |w: &mut Hashing<AtomicFile>, s: &str| w.write_all(s.as_bytes());
+        let value = |w: &mut Hashing<AtomicFile>, v: &serde_json::Value| {
+            serde_json::to_writer(&mut *w, v).map_err(std::io::Error::from)
+        };
+        put(w, "{\n\"info\": ").map_err(io_err)?;
+        value(w, &info).map_err(io_err)?;
+        for key in ["images", "annotations"] {
+            put(w, &format!(",\n\"{key}\": [")).map_err(io_err)?;
+            let mut first = true;
+            for &k in samples {
+                for item in fragment(out, k, key)? {
+                    if key == "images" {
+                        counts.images += 1;
+                    } else if let Some(name) =
+                        item["category_id"].as_u64().and_then(|c| names.get(&c))
+                    {
+                        *counts.annotations.entry(name.to_string()).or_default() += 1;
+                    }
+                    put(w, if first { "\n" } else { ",\n" }).map_err(io_err)?;
+                    value(w, &item).map_err(io_err)?;
+                    first = false;
+                }
+            }
+            put(w, "\n]").map_err(io_err)?;
+        }
+        put(w, ",\n\"categories\": ").map_err(io_err)?;
+        value(w, &serde_json::Value::from(categories)).map_err(io_err)?;
+        put(w, "\n}\n").map_err(io_err)?;
+    }
+    counts.sha256 = w
+        .hash
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    w.inner.commit().map_err(io_err)?;
+    Ok(counts)
+}
+
+/// The COCO files of a dataset made with `args`: `annotations.json`, or one a split.
+pub fn coco_files(args: &ArgumentsFile) -> Vec<(Option<&'static str>, PathBuf)> {
+    match args.arguments.split {
+        None => vec![(None, PathBuf::from("annotations.json"))],
+        Some(_) => SPLIT_NAMES
+            .iter()
+            .map(|s| {
+                (
+                    Some(*s),
+                    PathBuf::from("annotations").join(format!("{s}.json")),
+                )
+            })
+            .collect(),
+    }
+}
+
+/// Writes the COCO files, `manifest.json` and `README.md` from the complete samples.
+pub fn finish(
+    dir: &OutputDir,
+    args: &ArgumentsFile,
+    samples: &BTreeMap<usize, Checksums>,
+) -> Result<(), DatasetError> {
+    let a = &args.arguments;
+    let split_of = |k: usize| a.split.map(|s| s.of(a.seed, k));
+    let mut files = BTreeMap::new();
+    for (split, rel) in coco_files(args) {
+        let mine: Vec<usize> = samples
+            .keys()
+            .copied()
+            .filter(|&k| split.is_none() || split_of(k).map(|i| SPLIT_NAMES[i]) == split)
+            .collect();
+        let counts = write_coco(dir, &rel, args, split, &mine)?;
+        files.insert(rel.to_string_lossy().into_owned(), counts);
+    }
+    let (manifest_path, mut m) = dir.create(Path::new("manifest.json"))?;
+    let head = serde_json::json!({
+        "format": FORMAT,
+        "version": env!("CARGO_PKG_VERSION"),
+        "arguments": a,
+        "seed": a.seed,
+        "shard": args.shard,
+        "extended_from": args.extended_from,
+        "annotation_files": files,
+    });
+    let written = (|| -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(&head).map_err(std::io::Error::from)?;
+        // The object without its closing brace, then the samples, one per line.
+        m.write_all(text.trim_end().trim_end_matches('}').trim_end().as_bytes())?;
+        m.write_all(b",\n  \"samples\": [")?;
+        for (i, (k, sums)) in samples.iter().enumerate() {
+            let entry = serde_json::json!({
+                "index": k,
+                "status": "complete",
+                "split": split_of(*k).map(|s| SPLIT_NAMES[s]),
+                "files": sums,
+            });
+            m.write_all(if i == 0 { b"\n    " } else { b",\n    " })?;
+            serde_json::to_writer(&mut m, &entry).map_err(std::io::Error::from)?;
+        }
+        m.write_all(b"\n  ]\n}\n")?;
+        Ok(())
+    })();
+    written.map_err(io(&manifest_path))?;
+    m.commit().map_err(io(&manifest_path))?;
+    dir.write(Path::new("README.md"), card(args, &files).as_bytes())?;
+    Ok(())
+}
+
+/// The command line that makes this dataset.
+fn command_line(args: &ArgumentsFile) -> String {
+    let a = &args.arguments;
+    let mut c = format!(
+        "isolate dataset --scenes {} --seed {} --planner {} --states {} --size {} --rle {}",
+        a.scenes,
+        a.seed,
+        a.planner,
+        a.states,
+        a.size_px,
+        match a.rle {
+            super::RleFormat::Uncompressed => "uncompressed",
+            super::RleFormat::Compressed => "compressed",
+        }
+    );
+    if let Some(s) = a.split {
+        c.push_str(&format!(" --split {},{},{}", s.train, s.val, s.test));
+    }
+    if a.amodal {
+        c.push_str(" --amodal");
+    }
+    if let Some(s) = args.shard {
+        c.push_str(&format!(" --shard {}/{}", s.index, s.count));
+    }
+    c.push_str(" --out DIR");
+    c
+}
+
+/// The dataset card: what made it, what it holds, how to load it.
+fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
+    use std::fmt::Write as _;
+    let a = &args.arguments;
+    let mut t = String::new();
+    let _ = writeln!(t, "# isolate training images\n");
+    let _ = writeln!(
+        t,
+        "Made by isolate {} (dataset format `{FORMAT}`) with:\n\n```sh\n{}\n```\n",
+        env!("CARGO_PKG_VERSION"),
+        command_line(args)
+    );
+    if !args.extended_from.is_empty() {
+        let _ = writeln!(
+            t,
+            "Extended from {} samples (the samples already there were kept).\n",
+            args.extended_from
+                .iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", then ")
+        );
+    }
+    let _ = writeln!(
+        t,
+        "Each sample is a random scene of Duplo 2x2 bricks (one green object of interest, blue noise) isolated by the `{}` planner pushing with a simulated KUKA youBot; the states `{}` of each episode are seen by four {} x {} px cameras (`top`, `eval-1`, `eval-2`, `eval-3`), with the brick colours, light, table tint and camera poses drawn from the seed and the sample's index.\n",
+        a.planner, a.states, a.size_px, a.size_px
+    );
+    let _ = writeln!(t, "## Contents\n");
+    let _ = writeln!(
+        t,
+        "| file | samples | images | interest | noise | robot |\n|---|---|---|---|---|---|"
+    );
+    for (name, c) in files {
+        let n = |k: &str| c.annotations.get(k).copied().unwrap_or(0);
+        let _ = writeln!(
+            t,
+            "| `{name}` | {} | {} | {} | {} | {} |",
+            c.samples,
+            c.images,
+            n("interest"),
+            n("noise"),
+            n("robot")
+        );
+    }
+    let _ = writeln!(
+        t,
+        "\nThe last three columns count annotations (visible instances).\n"
+    );
+    let _ = writeln!(t, "## Files\n");
+    let _ = writeln!(
+        t,
+        "- `samples/NNNNNN/<state>-<camera>.png`: colour, RGB 8-bit.\n\
+         - `samples/NNNNNN/<state>-<camera>-ids.png`: instance IDs, 16-bit grey: 0 background, 1 table, 2 + brick index a brick, 65280 + part index a part of the robot.\n\
+         - `samples/NNNNNN/<state>-<camera>-depth.png`: depth along each camera's optical axis, 16-bit millimetres, 0 where nothing was drawn.\n\
+         - `samples/NNNNNN/scene.json` (the scene, `isolate-scene/1`, replayable with `isolate run --scene`), `episode.json` (generator, lighting, cameras, pushes, metrics), `states.json` (every written state: each brick's pose and the robot's joints, each camera's K and pose), `annotations.json` (the sample's COCO images and annotations), `files.sha256` (`sha256sum -c files.sha256` checks the sample).\n\
+         - {}: COCO, categories 1 interest, 2 noise, 3 robot; ids from 1; masks as {} RLE; each image carries `k` (intrinsics, pixels) and `world_from_camera` (OpenCV camera frame to the world frame, metres).\n\
+         - `manifest.json`: arguments, version, each sample's split and checksums.\n",
+        if a.split.is_some() {
+            "`annotations/train.json`, `val.json`, `test.json` (whole samples, drawn from the seed and the sample's index)"
+        } else {
+            "`annotations.json`"
+        },
+        match a.rle {
+            super::RleFormat::Uncompressed => "uncompressed (`counts` a list)",
+            super::RleFormat::Compressed => "compressed (`counts` a string)",
+        }
+    );
+    let coco = if a.split.is_some() {
+        "annotations/train.json"
+    } else {
+        "annotations.json"
+    };
+    let _ = writeln!(t, "## Loading\n");
+    let _ = writeln!(
+        t,
+        "```python\nfrom pycocotools.coco import COCO\ncoco = COCO(\"{coco}\")\nann = coco.loadAnns(coco.getAnnIds())[0]\nmask = coco.annToMask(ann)  # handles both RLE forms\n```\n"
+    );
+    let _ = writeln!(
+        t,
+        "```python\nimport torch, torchvision\nfrom torchvision.transforms import v2\nds = torchvision.datasets.CocoDetection(\".\", \"{coco}\", transforms=v2.Compose([v2.ToImage(), v2.ToDtype(torch.float32, scale=True)]))\nds = torchvision.datasets.wrap_dataset_for_transforms_v2(ds, target_keys=[\"boxes\", \"labels\", \"masks\"])\n```\n"
+    );
+    let _ = writeln!(
+        t,
+        "Detectron2: `register_coco_instances(\"isolate\", {{}}, \"{coco}\", \".\")` and `cfg.INPUT.MASK_FORMAT = \"bitmask\"` (the masks are RLE, not polygons); `pycocotools.mask.decode` takes a compressed `counts` string as is (`--rle compressed`), and an uncompressed list after `pycocotools.mask.frPyObjects(seg, h, w)`."
+    );
+    t
+}
