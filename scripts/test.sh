@@ -26,17 +26,19 @@ for component in rustfmt clippy; do
   fi
 done
 
-# pycocotools, for the test that loads the dataset annotations with the COCO API.
+# pycocotools and webdataset, for the tests that load the dataset with the COCO API and
+# read its WebDataset export.
 if [ -z "${ISOLATE_PYTHON:-}" ]; then
   venv=target/coco-venv
-  if ! "$venv/bin/python" -c "import pycocotools" >/dev/null 2>&1; then
-    echo "== installing pycocotools into $venv"
+  if ! "$venv/bin/python" -c "import pycocotools, webdataset" >/dev/null 2>&1; then
+    echo "== installing pycocotools and webdataset into $venv"
     python3 -m venv "$venv"
-    "$venv/bin/pip" install -q pycocotools
+    "$venv/bin/pip" install -q pycocotools webdataset
   fi
   export ISOLATE_PYTHON="$PWD/$venv/bin/python"
 fi
 export ISOLATE_PYCOCOTOOLS="${ISOLATE_PYCOCOTOOLS:-require}"
+export ISOLATE_WEBDATASET="${ISOLATE_WEBDATASET:-require}"
 
 # GPU tests must find an adapter (lavapipe at least); set skip to run without one.
 export ISOLATE_GPU_TESTS="${ISOLATE_GPU_TESTS:-require}"

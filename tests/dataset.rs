@@ -194,6 +194,99 @@ fn another_dataset_in_out_is_refused_unless_forced() {
     assert!(text(&bad).1.contains("file/sub"), "{:?}", text(&bad));
 }
 
+/// The Python that imports `module`, or `None` (said on stderr) when it cannot and `gate`
+/// is not `require` (CI sets it: there a missing module fails the test).
+fn python_with(module: &str, gate: &str) -> Option<String> {
+    let python = std::env::var("ISOLATE_PYTHON").unwrap_or_else(|_| "python3".into());
+    let required = std::env::var(gate).is_ok_and(|v| v == "require");
+    let has = std::process::Command::new(&python)
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has {
+        assert!(
+            !required,
+            "{gate}=require but {python} cannot import {module}"
+        );
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "{module} check SKIPPED: {python} has no {module}"
+        );
+        return None;
+    }
+    Some(python)
+}
+
+/// The WebDataset export, read with the `webdataset` package, holds every image of the
+/// COCO files with the same bytes and records; the same dataset exports to the same bytes.
+#[test]
+fn a_webdataset_export_round_trips_through_the_webdataset_package() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let Some(python) = python_with("webdataset", "ISOLATE_WEBDATASET") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let made = isolate(
+        dir.path(),
+        &[
+            "dataset",
+            "--scenes",
+            "4",
+            "--seed",
+            "2",
+            "--size",
+            "32",
+            "--planner",
+            "paper",
+            "--split",
+            "0.5,0.25,0.25",
+            "--out",
+            "d",
+        ],
+    );
+    assert!(made.status.success(), "{:?}", text(&made));
+    for out in ["w1", "w2"] {
+        let exported = isolate(
+            dir.path(),
+            &[
+                "dataset",
+                "export",
+                "d",
+                "--format",
+                "webdataset",
+                "--shard-size",
+                "7",
+                "--out",
+                out,
+            ],
+        );
+        assert!(exported.status.success(), "{:?}", text(&exported));
+    }
+    let check = std::process::Command::new(&python)
+        .arg(root().join("tests/wds_check.py"))
+        .arg(dir.path().join("d"))
+        .arg(dir.path().join("w1"))
+        .output()
+        .unwrap();
+    let (stdout, stderr) = text(&check);
+    assert!(check.status.success(), "{stdout}{stderr}");
+    assert!(stdout.contains("ok:"), "{stdout}");
+    assert_same_tree(&dir.path().join("w1"), &dir.path().join("w2"));
+    // An unfinished dataset is refused, with nothing written.
+    std::fs::remove_file(dir.path().join("d/manifest.json")).unwrap();
+    let unfinished = isolate(dir.path(), &["dataset", "export", "d", "--out", "w3"]);
+    assert_eq!(unfinished.status.code(), Some(2));
+    assert!(
+        text(&unfinished).1.contains("not finished"),
+        "{:?}",
+        text(&unfinished)
+    );
+    assert!(!dir.path().join("w3").exists());
+}
+
 /// pycocotools loads the annotations and agrees on every mask area. Gated like the GPU
 /// tests: `ISOLATE_PYCOCOTOOLS=require` (CI) fails without it; otherwise a missing
 /// pycocotools is reported as skipped on stderr.
@@ -202,24 +295,9 @@ fn annotations_load_in_pycocotools_with_the_same_mask_areas() {
     if shared_adapter().is_none() {
         return;
     }
-    let python = std::env::var("ISOLATE_PYTHON").unwrap_or_else(|_| "python3".into());
-    let required = std::env::var("ISOLATE_PYCOCOTOOLS").is_ok_and(|v| v == "require");
-    let has = std::process::Command::new(&python)
-        .args(["-c", "import pycocotools"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !has {
-        assert!(
-            !required,
-            "ISOLATE_PYCOCOTOOLS=require but {python} cannot import pycocotools"
-        );
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr(),
-            "pycocotools check SKIPPED: {python} has no pycocotools"
-        );
+    let Some(python) = python_with("pycocotools", "ISOLATE_PYCOCOTOOLS") else {
         return;
-    }
+    };
     let dir = tempfile::tempdir().unwrap();
     let check = |dataset: &str, file: &str| {
         let check = std::process::Command::new(&python)

@@ -38,6 +38,31 @@ pub enum DatasetSub {
         #[arg(long)]
         force: bool,
     },
+    /// Export a finished dataset in another layout: WebDataset tar shards, a record per
+    /// image (colour, IDs, depth, JSON), to stream it at scale.
+    Export {
+        /// The dataset's folder.
+        dir: PathBuf,
+        /// The layout.
+        #[arg(long, value_enum, default_value_t = ExportFormat::Webdataset)]
+        format: ExportFormat,
+        /// The folder of the shards.
+        #[arg(long)]
+        out: PathBuf,
+        /// Records (images) per shard.
+        #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..))]
+        shard_size: u64,
+        /// Replace an earlier export in --out.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+/// Layouts `isolate dataset export` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// WebDataset tar shards.
+    Webdataset,
 }
 
 /// Arguments of `isolate dataset` (generation).

@@ -682,6 +682,24 @@ pub(super) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    if let Some(DatasetSub::Export {
+        dir,
+        format: super::ExportFormat::Webdataset,
+        out,
+        shard_size,
+        force,
+    }) = cmd.sub
+    {
+        let summary = crate::dataset::export_webdataset(&dir, &out, shard_size as usize, force)?;
+        println!(
+            "exported {} records of {} into {} WebDataset shards in {}",
+            summary.records,
+            dir.display(),
+            summary.shards.len(),
+            out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     let g = cmd.generate;
     let scenes = g
         .scenes

@@ -36,9 +36,12 @@ use crate::scene::{Role, Scene};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+mod export;
 mod finish;
 mod options;
 mod store;
+
+pub use export::{export_webdataset, ExportSummary, EXPORT_FORMAT};
 
 pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
 

@@ -117,7 +117,7 @@ fn record_text(checksums: &Checksums) -> String {
 
 /// What a sample folder on disk is.
 #[derive(Debug)]
-enum Found {
+pub(super) enum Found {
     /// Complete: every file its record lists, with that checksum, and nothing else.
     Complete(Checksums),
     /// No folder.
@@ -127,7 +127,7 @@ enum Found {
 }
 
 /// Checks a sample folder against its checksum record.
-fn verify_sample(dir: &Path) -> Found {
+pub(super) fn verify_sample(dir: &Path) -> Found {
     let Ok(meta) = std::fs::symlink_metadata(dir) else {
         return Found::Missing;
     };
@@ -308,7 +308,7 @@ fn state_json(
     })
 }
 
-fn read_arguments(dir: &Path) -> Result<Option<ArgumentsFile>, DatasetError> {
+pub(super) fn read_arguments(dir: &Path) -> Result<Option<ArgumentsFile>, DatasetError> {
     let path = dir.join("arguments.json");
     if !path.exists() {
         return Ok(None);

@@ -1,0 +1,264 @@
+//! `isolate dataset export DIR --format webdataset --out DIR2`: the dataset as WebDataset
+//! tar shards, for streaming it at scale.
+//!
+//! One record per image (a state seen by a camera), keyed `NNNNNN-<state>-<camera>` (no
+//! dots: WebDataset groups a record's files by the name before the first dot), holding
+//! `.png` (colour), `.ids.png` (instance IDs), `.depth.png` (millimetres) and `.json` (the
+//! image's COCO record with its annotations under `annotations`). Records follow sample,
+//! state and camera order; a shard holds `shard_size` records, and with a split each split
+//! has its own shards. Every sample is checked against its checksums first; headers carry
+//! no time or owner, so the same dataset exports to the same bytes.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use super::store::{read_arguments, sample_name, verify_sample, Found};
+use super::{io, DatasetError, SPLIT_NAMES};
+use crate::fsutil::{AtomicFile, OutputDir, Policy};
+
+/// The `format` of the export's `index.json`.
+pub const EXPORT_FORMAT: &str = "isolate-webdataset/1";
+
+/// What an export wrote.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ExportSummary {
+    /// Records (images) written.
+    pub records: usize,
+    /// Shard files, relative to the output folder.
+    pub shards: Vec<String>,
+}
+
+struct ShardWriter<'a> {
+    dir: &'a OutputDir,
+    prefix: String,
+    shard_size: usize,
+    current: Option<(PathBuf, tar::Builder<AtomicFile>, usize)>,
+    written: Vec<(String, usize)>,
+}
+
+impl ShardWriter<'_> {
+    fn append(&mut self, key: &str, files: &[(&str, &[u8])]) -> Result<(), DatasetError> {
+        if self.current.is_none() {
+            let rel = PathBuf::from(format!("{}{:06}.tar", self.prefix, self.written.len()));
+            let (_, file) = self.dir.create(&rel)?;
+            self.current = Some((rel, tar::Builder::new(file), 0));
+        }
+        let Some((rel, builder, n)) = self.current.as_mut() else {
+            return Ok(());
+        };
+        let path = self.dir.path().join(&*rel);
+        for (ext, bytes) in files {
+            let mut header = tar::Header::new_ustar();
+            header.set_size(bytes.len() as u64);
+            header.set_mode(0o644);
+            header.set_mtime(0);
+            header.set_uid(0);
+            header.set_gid(0);
+            header.set_entry_type(tar::EntryType::Regular);
+            builder
+                .append_data(&mut header, format!("{key}.{ext}"), *bytes)
+                .map_err(io(&path))?;
+        }
+        *n += 1;
+        if *n >= self.shard_size {
+            self.close()?;
+        }
+        Ok(())
+    }
+
+    fn close(&mut self) -> Result<(), DatasetError> {
+        if let Some((rel, builder, n)) = self.current.take() {
+            let path = self.dir.path().join(&rel);
+            let file = builder.into_inner().map_err(io(&path))?;
+            file.commit().map_err(io(&path))?;
+            self.written.push((rel.to_string_lossy().into_owned(), n));
+        }
+        Ok(())
+    }
+}
+
+/// Exports the dataset in `from` as WebDataset shards of `shard_size` records into `out`.
+pub fn export_webdataset(
+    from: &Path,
+    out: &Path,
+    shard_size: usize,
+    force: bool,
+) -> Result<ExportSummary, DatasetError> {
+    if shard_size == 0 {
+        return Err(DatasetError::Arguments(
+            "--shard-size must be at least 1 record".into(),
+        ));
+    }
+    let args = read_arguments(from)?.ok_or_else(|| {
+        DatasetError::Arguments(format!(
+            "{} holds no dataset (no arguments.json)",
+            from.display()
+        ))
+    })?;
+    if !from.join("manifest.json").exists() {
+        return Err(DatasetError::Arguments(format!(
+            "{} is not finished (no manifest.json): finish or resume it first",
+            from.display()
+        )));
+    }
+    let a = &args.arguments;
+    let mine: Vec<usize> = (0..a.scenes)
+        .filter(|k| args.shard.is_none_or(|s| s.contains(*k)))
+        .collect();
+    // Every sample checked before anything is written.
+    let samples_dir = from.join("samples");
+    for &k in &mine {
+        let dir = samples_dir.join(sample_name(k));
+        match verify_sample(&dir) {
+            Found::Complete(_) => {}
+            Found::Missing => {
+                return Err(DatasetError::Arguments(format!(
+                    "{} is missing",
+                    dir.display()
+                )))
+            }
+            Found::Corrupt(why) => {
+                return Err(DatasetError::Arguments(format!(
+                    "{} fails its checksums ({why}); resume the dataset to write it again",
+                    dir.display()
+                )))
+            }
+        }
+    }
+    let groups: Vec<(Option<&str>, Vec<usize>)> = match a.split {
+        None => vec![(None, mine)],
+        Some(split) => SPLIT_NAMES
+            .iter()
+            .enumerate()
+            .map(|(i, name)| {
+                let ks = mine
+                    .iter()
+                    .copied()
+                    .filter(|&k| split.of(a.seed, k) == i)
+                    .collect();
+                (Some(*name), ks)
+            })
+            .collect(),
+    };
+    // The shards' own names are claimed as they are written.
+    let names: &[&str] = match a.split {
+        None => &["index.json"],
+        Some(_) => &["train", "val", "test", "index.json"],
+    };
+    let dir = OutputDir::open_for(
+        out,
+        "dataset export",
+        if force {
+            Policy::Replace
+        } else {
+            Policy::Refuse
+        },
+        force,
+        names,
+    )?;
+    let mut shards = Vec::new();
+    let mut index = BTreeMap::new();
+    let mut records = 0;
+    for (split, ks) in groups {
+        let prefix = match split {
+            None => "shard-".to_string(),
+            Some(s) => {
+                dir.create_dir(Path::new(s))?;
+                format!("{s}/shard-")
+            }
+        };
+        let mut w = ShardWriter {
+            dir: &dir,
+            prefix,
+            shard_size,
+            current: None,
+            written: Vec::new(),
+        };
+        for k in ks {
+            records += export_sample(&samples_dir.join(sample_name(k)), k, &mut w)?;
+        }
+        w.close()?;
+        index.insert(
+            split.unwrap_or("all").to_string(),
+            w.written
+                .iter()
+                .map(|(f, n)| serde_json::json!({"file": f, "records": n}))
+                .collect::<Vec<_>>(),
+        );
+        shards.extend(w.written.into_iter().map(|(f, _)| f));
+    }
+    let index = serde_json::json!({
+        "format": EXPORT_FORMAT,
+        "dataset": super::FORMAT,
+        "seed": a.seed,
+        "shard_size": shard_size,
+        "records": records,
+        "record_files": ["png", "ids.png", "depth.png", "json"],
+        "shards": index,
+    });
+    let mut text = serde_json::to_string_pretty(&index).unwrap_or_default();
+    text.push('\n');
+    dir.write(Path::new("index.json"), text.as_bytes())?;
+    Ok(ExportSummary { records, shards })
+}
+
+/// Appends the records of one sample; returns how many.
+fn export_sample(
+    sample_dir: &Path,
+    k: usize,
+    w: &mut ShardWriter<'_>,
+) -> Result<usize, DatasetError> {
+    let frag_path = sample_dir.join("annotations.json");
+    let text = std::fs::read_to_string(&frag_path).map_err(io(&frag_path))?;
+    let frag: serde_json::Value = serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
+        path: frag_path.clone(),
+        message: e.to_string(),
+    })?;
+    let empty = Vec::new();
+    let mut by_image: BTreeMap<u64, Vec<serde_json::Value>> = BTreeMap::new();
+    for ann in frag["annotations"].as_array().unwrap_or(&empty) {
+        if let Some(id) = ann["image_id"].as_u64() {
+            by_image.entry(id).or_default().push(ann.clone());
+        }
+    }
+    let mut n = 0;
+    for image in frag["images"].as_array().unwrap_or(&empty) {
+        let (Some(state), Some(camera), Some(id)) = (
+            image["state"].as_str(),
+            image["camera"].as_str(),
+            image["id"].as_u64(),
+        ) else {
+            return Err(DatasetError::Parse {
+                path: frag_path.clone(),
+                message: "an image without state, camera or id".into(),
+            });
+        };
+        let read = |suffix: &str| -> Result<Vec<u8>, DatasetError> {
+            let p = sample_dir.join(format!("{state}-{camera}{suffix}"));
+            std::fs::read(&p).map_err(io(&p))
+        };
+        let colour = read(".png")?;
+        let ids = read("-ids.png")?;
+        let depth = read("-depth.png")?;
+        let mut record = image.clone();
+        if let Some(o) = record.as_object_mut() {
+            o.insert(
+                "annotations".into(),
+                serde_json::Value::Array(by_image.remove(&id).unwrap_or_default()),
+            );
+        }
+        let json = serde_json::to_vec(&record).unwrap_or_default();
+        let key = format!("{}-{state}-{camera}", sample_name(k));
+        w.append(
+            &key,
+            &[
+                ("png", &colour),
+                ("ids.png", &ids),
+                ("depth.png", &depth),
+                ("json", &json),
+            ],
+        )?;
+        n += 1;
+    }
+    Ok(n)
+}
