@@ -18,11 +18,11 @@ struct Frame {
     light_clip_from_world: mat4x4<f32>,
     // xyz: unit direction from the surface towards the light.
     to_light_in_world: vec4<f32>,
-    // x: ambient, y: diffuse, z: shadow depth bias, w: unused.
+    // x: ambient, y: diffuse, z: shadow depth bias, w: the table grain's period, metres.
     light: vec4<f32>,
     // The table top in the world frame: x_min, x_max, y_min, y_max, metres.
     table_in_world: vec4<f32>,
-    // rgb: the table's linear colour.
+    // rgb: the table's linear colour; w: the strength of its grain (0: plain).
     table_colour: vec4<f32>,
 };
 
@@ -151,7 +151,21 @@ fn fs_vertex_lit(in: VertexOut) -> FragmentOut {
 @fragment
 fn fs_unshadowed(in: VertexOut) -> FragmentOut {
     let ndl = max(dot(in.n_in_world, frame.to_light_in_world.xyz), 0.0);
-    return shaded(in, frame.light.x + frame.light.y * ndl);
+    return shaded(with_grain(in), frame.light.x + frame.light.y * ndl);
+}
+
+// The table top's grain: its brightness times 1 +- the strength, in stripes across y bent
+// by a slower wave along x, like wood; a plain table when the strength is 0.
+fn with_grain(in: VertexOut) -> VertexOut {
+    var out = in;
+    let a = frame.table_colour.w;
+    if a > 0.0 {
+        let f = 6.2831853 / frame.light.w;
+        let p = in.p_in_world.xy;
+        let g = 0.65 * sin(p.y * f + 2.0 * sin(p.x * f * 0.37)) + 0.35 * sin(p.x * f * 2.3 + p.y * f * 0.5);
+        out.colour = in.colour * (1.0 + a * g);
+    }
+    return out;
 }
 
 // The table top in a brick's shadow: ambient light only, and only on the table.
@@ -161,5 +175,5 @@ fn fs_planar_shadow(in: VertexOut) -> FragmentOut {
     if (in.p_in_world.x < t.x || in.p_in_world.x > t.y || in.p_in_world.y < t.z || in.p_in_world.y > t.w) {
         discard;
     }
-    return shaded(in, frame.light.x);
+    return shaded(with_grain(in), frame.light.x);
 }

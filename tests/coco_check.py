@@ -111,7 +111,7 @@ def main():
     hidden_n = 0
     masks = {}
     names = {c["id"]: c["name"] for c in coco.loadCats(coco.getCatIds())}
-    if names != {1: "interest", 2: "noise", 3: "robot"}:
+    if names != {1: "interest", 2: "noise", 3: "robot", 4: "distractor"}:
         print(f"categories {names}")
         return 1
     for ann_id in sorted(coco.getAnnIds()):

@@ -348,6 +348,8 @@ fn annotations_load_in_pycocotools_with_the_same_mask_areas() {
             "--split",
             "0.5,0.25,0.25",
             "--amodal",
+            "--distractors",
+            "4",
             "--out",
             "s",
         ],
@@ -365,6 +367,16 @@ fn annotations_load_in_pycocotools_with_the_same_mask_areas() {
         amodal += n.unwrap_or(0);
     }
     assert!(amodal > 0, "no amodal masks checked");
+    let distractors: usize = ["train", "val", "test"]
+        .iter()
+        .map(|split| {
+            let text =
+                std::fs::read_to_string(dir.path().join(format!("s/annotations/{split}.json")))
+                    .unwrap();
+            text.matches("\"category_id\":4,").count()
+        })
+        .sum();
+    assert!(distractors > 0, "no distractor annotations");
 }
 
 #[test]
@@ -375,7 +387,15 @@ fn bench_dataset_reports_the_merge_peak_against_the_steady_state() {
     let dir = tempfile::tempdir().unwrap();
     let out = isolate(
         dir.path(),
-        &["bench", "dataset", "--samples", "2", "--json"],
+        &[
+            "bench",
+            "dataset",
+            "--samples",
+            "2",
+            "--planner",
+            "paper",
+            "--json",
+        ],
     );
     let (stdout, stderr) = text(&out);
     assert!(out.status.success(), "{stderr}");

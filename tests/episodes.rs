@@ -262,3 +262,58 @@ fn a_brick_in_a_corner_out_of_reach_is_a_lost_object_removed_by_hand() {
         );
     }
 }
+
+#[test]
+fn distractors_are_unseen_obstacles_and_outside_the_metrics() {
+    use isolate::physics::{PhysicsConfig, World};
+    use isolate::scene::{Brick, Role, DISTRACTOR_SHAPES};
+    let Some(ctx) = gpu() else {
+        return;
+    };
+    let mut scene = paper_config(1, PAPER_SEED).unwrap();
+    let noise = scene.noise_count();
+    for (k, (x, y)) in [(-0.15, 0.05), (0.15, -0.05), (0.1, 0.06)]
+        .into_iter()
+        .enumerate()
+    {
+        scene.bricks.push(Brick {
+            size_m: Some(DISTRACTOR_SHAPES[k].1),
+            yaw_deg: 30.0,
+            ..Brick::new(Role::Distractor, x, y)
+        });
+    }
+    scene.validate().unwrap();
+    let mut perceiver =
+        Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
+    // The top view shows them, the perception does not: no region holds their pixels.
+    let (world, _) = World::settled(&scene, PhysicsConfig::default());
+    let snap = world.snapshot();
+    let big = snap
+        .bricks
+        .iter()
+        .find(|b| b.role == Role::Distractor)
+        .unwrap();
+    assert_eq!(big.size_m.unwrap().x, DISTRACTOR_SHAPES[0].1[0] as f32);
+    let (perception, labels) = perceiver.perceive(&ctx, &snap).unwrap();
+    let top = perceiver.top_camera(&snap.workspace_m());
+    for b in snap.bricks.iter().filter(|b| b.role == Role::Distractor) {
+        let uv = top.project(b.p_in_world).unwrap();
+        let label = labels.at(uv.x as u32, uv.y as u32);
+        assert_eq!(
+            label,
+            isolate::vision::Label::Background,
+            "distractor {} seen as {label:?}",
+            b.index
+        );
+    }
+    assert!(perception.noise_bricks_estimate() <= noise + 1);
+    // The metrics count noise alone.
+    let result = run_episode(
+        &ctx,
+        &mut perceiver,
+        &scene,
+        &EpisodeConfig::new(PlannerKind::Lookahead),
+    )
+    .unwrap();
+    assert_eq!(result.metrics.noise_objects, noise);
+}

@@ -391,6 +391,7 @@ fn placed(centres: &[(f32, f32, f32)]) -> Snapshot {
                 colour: Role::Noise.default_colour().map(|c| c as f32),
                 p_in_world: Vec3::new(x, y, z),
                 world_from_brick: glam::Quat::IDENTITY,
+                size_m: None,
             })
             .collect(),
         robot: None,

@@ -410,3 +410,23 @@ fn only_regular_files_of_bounded_size_are_read() {
     let e = Scene::load(&big).unwrap_err().to_string();
     assert!(e.contains("more than a scene file's"), "{e}");
 }
+
+#[test]
+fn distractors_of_other_sizes_load_round_trip_and_keep_to_the_limits() {
+    let text = r#"{"format": "isolate-scene/1", "name": "d", "bricks": [
+        {"role": "interest", "x": 0, "y": 0},
+        {"role": "distractor", "x": 0.1, "y": 0.02, "size": [0.0636, 0.0318, 0.0192], "colour": [0.8, 0.1, 0.08]}]}"#;
+    let s = Scene::from_json_str(text, std::path::Path::new("d.json")).unwrap();
+    assert_eq!(s.bricks[1].role, isolate::scene::Role::Distractor);
+    assert_eq!(s.bricks[1].size_m, Some([0.0636, 0.0318, 0.0192]));
+    assert_eq!(s.noise_count(), 0);
+    let again = Scene::from_json_str(&s.to_json_string(), std::path::Path::new("d.json")).unwrap();
+    assert_eq!(again, s);
+    let big = text.replace("0.0636", "0.2");
+    let e = Scene::from_json_str(&big, std::path::Path::new("d.json")).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("bricks[1].size[0]`: 0.2 is outside the limits 0.015 to 0.1 m"),
+        "{e}"
+    );
+}

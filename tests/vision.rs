@@ -26,7 +26,8 @@ fn truth(views: &ViewSet, snap: &Snapshot) -> Vec<Label> {
             match snap.brick((id - ID_FIRST_BRICK) as usize).map(|b| b.role) {
                 Some(Role::Interest) => Label::Interest,
                 Some(Role::Noise) => Label::Noise,
-                None => Label::Background,
+                // The segmentation knows green and blue only: a distractor is background.
+                Some(Role::Distractor) | None => Label::Background,
             }
         })
         .collect()
@@ -172,6 +173,7 @@ fn regions_find_every_separate_brick_and_centroids_are_within_3_mm() {
                         views.get("top").unwrap().ids[c.1 * 128 + c.0] == id
                     })
                     .cloned(),
+                Role::Distractor => continue,
             };
             let region =
                 region.unwrap_or_else(|| panic!("paper-{kind:02}: lone brick {index} not found"));

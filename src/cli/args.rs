@@ -99,6 +99,14 @@ pub struct DatasetGenerateArgs {
     /// Also write each instance's amodal (unoccluded) mask and box.
     #[arg(long)]
     pub amodal: bool,
+    /// Gaussian noise added to the depth images, standard deviation in millimetres (0-100;
+    /// 0: none).
+    #[arg(long, default_value_t = 0.0, value_name = "MM")]
+    pub depth_noise_mm: f64,
+    /// The most distractors a sample gets (0 to this many each): other Duplo shapes in
+    /// other colours (COCO category `distractor`), which the planners do not see.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub distractors: usize,
     /// Take the samples with index % N == K (K from 0), for array jobs.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<crate::dataset::Shard>,
@@ -284,8 +292,9 @@ pub enum BenchCommand {
         #[command(flatten)]
         adapter: AdapterArgs,
     },
-    /// Dataset generation: episodes per second with all files written, both cores used, and
-    /// resident memory along the way.
+    /// Dataset generation: episodes per second with all files written (the dataset's
+    /// defaults), both cores used, for each planner in turn, resident memory along the way,
+    /// and the final step's peak.
     Dataset {
         /// Print one JSON object.
         #[arg(long)]
@@ -293,9 +302,15 @@ pub enum BenchCommand {
         /// Samples to generate.
         #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
         samples: u64,
-        /// Planner of the episodes.
-        #[arg(long, value_enum, default_value_t = PlannerKind::Paper)]
-        planner: PlannerKind,
+        /// Planners of the episodes, comma-separated: each makes the same samples in turn,
+        /// side by side in one run (the dataset's default planner first).
+        #[arg(
+            long,
+            value_enum,
+            value_delimiter = ',',
+            default_value = "lookahead,paper,naive"
+        )]
+        planner: Vec<PlannerKind>,
         /// Adapter choice.
         #[command(flatten)]
         adapter: AdapterArgs,

@@ -264,86 +264,103 @@ pub(super) fn cmd_bench_memory(
 pub(super) fn cmd_bench_dataset(
     json: bool,
     samples: usize,
-    planner: PlannerKind,
+    planners: &[PlannerKind],
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
     use crate::dataset::{generate, DatasetArgs};
     let ctx = GpuContext::new(choice)?;
-    let dir = std::env::temp_dir().join(format!("isolate-bench-dataset-{}", std::process::id()));
-    let args = DatasetArgs::new(samples, 1, planner);
-    let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());
-    let record = |done: usize| {
-        if done == 10 || done.is_multiple_of(100) || done == samples {
-            if let Ok(mut c) = checkpoints.lock() {
-                c.push((done, rss_kb()));
+    let mut runs = Vec::new();
+    let mut merge = None;
+    for (k, &planner) in planners.iter().enumerate() {
+        let dir = std::env::temp_dir().join(format!(
+            "isolate-bench-dataset-{}-{planner}",
+            std::process::id()
+        ));
+        let args = DatasetArgs::new(samples, 1, planner);
+        let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());
+        let record = |done: usize| {
+            if done == 10 || done.is_multiple_of(100) || done == samples {
+                if let Ok(mut c) = checkpoints.lock() {
+                    c.push((done, rss_kb()));
+                }
             }
+        };
+        let progress = crate::report::progress_bar(samples as u64, "samples");
+        let result = generate(&ctx, &args, None, &dir, true, &progress, &record);
+        progress.finish_and_clear();
+        if k == 0 && result.is_ok() {
+            // The final step again, alone, with its peak measured: a merge of the whole
+            // dataset streams the same COCO files and manifest.
+            let merged = dir.with_extension("merged");
+            let steady_kb = rss_kb();
+            let measured = reset_peak_rss();
+            let r = crate::dataset::merge(std::slice::from_ref(&dir), &merged, false);
+            let peak_kb = peak_rss_kb();
+            let bytes = std::fs::metadata(merged.join("annotations.json")).map_or(0, |m| m.len());
+            let _ = std::fs::remove_dir_all(&merged);
+            if let Err(e) = r {
+                let _ = std::fs::remove_dir_all(&dir);
+                return Err(e.into());
+            }
+            merge = Some((steady_kb, measured.then_some(peak_kb), bytes));
         }
-    };
-    let progress = crate::report::progress_bar(samples as u64, "samples");
-    let result = generate(&ctx, &args, None, &dir, true, &progress, &record);
-    progress.finish_and_clear();
-    // The final step again, alone, with its peak measured: a merge of the whole dataset
-    // streams the same annotations.json and manifest.json.
-    let merged = dir.with_extension("merged");
-    let steady_kb = rss_kb();
-    let peak_measured = reset_peak_rss();
-    let merge_result = result
-        .as_ref()
-        .ok()
-        .map(|_| crate::dataset::merge(std::slice::from_ref(&dir), &merged, false));
-    let merge_peak_kb = peak_rss_kb();
-    let annotations_bytes =
-        std::fs::metadata(merged.join("annotations.json")).map_or(0, |m| m.len());
-    let _ = std::fs::remove_dir_all(&dir);
-    let _ = std::fs::remove_dir_all(&merged);
-    let summary = result?;
-    if let Some(r) = merge_result {
-        r?;
+        let _ = std::fs::remove_dir_all(&dir);
+        let summary = result?;
+        let mut rss = checkpoints.into_inner().unwrap_or_default();
+        rss.sort_unstable();
+        runs.push((planner, summary, rss));
     }
-    let mut rss = checkpoints.into_inner().unwrap_or_default();
-    rss.sort_unstable();
-    let eps = summary.samples as f64 / summary.seconds;
-    let merge_peak_over_steady = if peak_measured {
-        Some(merge_peak_kb as f64 / steady_kb.max(1) as f64)
-    } else {
-        None
-    };
+    let (steady_kb, peak_kb, annotations_bytes) = merge.unwrap_or_default();
+    let merge_peak_over_steady = peak_kb.map(|p| p as f64 / steady_kb.max(1) as f64);
+    let eps = |s: &crate::dataset::GenerateSummary| s.samples as f64 / s.seconds;
     if json {
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "format": crate::bench::BENCH_FORMAT,
                 "bench": "dataset",
-                "episodes_per_s": eps,
-                "samples": summary.samples,
-                "images": summary.images,
-                "seconds": summary.seconds,
-                "planner": planner,
+                "samples": samples,
                 "threads": rayon::current_num_threads(),
                 "adapter": ctx.summary().name,
-                "rss_kb_after": rss.iter().map(|(n, kb)| serde_json::json!({"samples": n, "rss_kb": kb})).collect::<Vec<_>>(),
+                "planners": runs.iter().map(|(planner, s, rss)| serde_json::json!({
+                    "planner": planner,
+                    "episodes_per_s": eps(s),
+                    "images": s.images,
+                    "images_per_s": s.images as f64 / s.seconds,
+                    "seconds": s.seconds,
+                    "rss_kb_after": rss.iter().map(|(n, kb)| serde_json::json!({"samples": n, "rss_kb": kb})).collect::<Vec<_>>(),
+                })).collect::<Vec<_>>(),
                 "annotations_bytes": annotations_bytes,
                 "rss_kb_before_merge": steady_kb,
-                "merge_peak_rss_kb": peak_measured.then_some(merge_peak_kb),
+                "merge_peak_rss_kb": peak_kb,
                 "merge_peak_over_steady": merge_peak_over_steady,
             }))?
         );
     } else {
         println!(
-            "dataset: {} samples with the {planner} planner, {} images, {:.2} s: {:.2} episodes/s on {} threads ({})",
-            summary.samples, summary.images, summary.seconds, eps, rayon::current_num_threads(), ctx.summary().name
+            "dataset: {samples} samples a planner, the dataset's defaults, {} threads ({})",
+            rayon::current_num_threads(),
+            ctx.summary().name
         );
-        for (n, kb) in rss {
+        for (planner, s, rss) in &runs {
             println!(
-                "  resident memory after {n} samples: {:.1} MB",
-                kb as f64 / 1024.0
+                "  {:<10} {:.2} episodes/s, {} images ({:.1}/s), {:.2} s; resident memory {}",
+                planner.to_string(),
+                eps(s),
+                s.images,
+                s.images as f64 / s.seconds,
+                s.seconds,
+                rss.iter()
+                    .map(|(n, kb)| format!("{:.1} MB after {n}", *kb as f64 / 1024.0))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             );
         }
         match merge_peak_over_steady {
             Some(ratio) => println!(
-                "  merging it ({:.1} MB annotations.json): peak {:.1} MB, {ratio:.2} x the {:.1} MB before",
+                "  merging the first ({:.1} MB annotations.json): peak {:.1} MB, {ratio:.2} x the {:.1} MB before",
                 annotations_bytes as f64 / 1e6,
-                merge_peak_kb as f64 / 1024.0,
+                peak_kb.unwrap_or(0) as f64 / 1024.0,
                 steady_kb as f64 / 1024.0
             ),
             None => println!("  merge peak not measured (no /proc/self/clear_refs)"),

@@ -718,6 +718,8 @@ pub(super) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCode> {
         rle: g.rle,
         split: g.split,
         amodal: g.amodal,
+        depth_noise_mm: g.depth_noise_mm,
+        distractors: g.distractors,
     };
     let ctx = GpuContext::new(g.adapter.adapter)?;
     let progress = crate::report::progress_bar(scenes as u64, "samples");

@@ -117,7 +117,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             samples,
             planner,
             adapter,
-        }) => cmd_bench_dataset(json, samples as usize, planner, adapter.adapter),
+        }) => cmd_bench_dataset(json, samples as usize, &planner, adapter.adapter),
         Command::Bench(BenchCommand::Memory {
             json,
             episodes,

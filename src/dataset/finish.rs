@@ -10,14 +10,17 @@ use std::path::{Path, PathBuf};
 use sha2::{Digest, Sha256};
 
 use super::store::{sample_name, Checksums};
-use super::{io, ArgumentsFile, DatasetError, CATEGORY_ROBOT, FORMAT, SPLIT_NAMES};
+use super::{
+    io, ArgumentsFile, DatasetError, CATEGORY_DISTRACTOR, CATEGORY_ROBOT, FORMAT, SPLIT_NAMES,
+};
 use crate::fsutil::{AtomicFile, OutputDir};
 
 /// The categories, by id.
-pub const CATEGORIES: [(u32, &str, &str); 3] = [
+pub const CATEGORIES: [(u32, &str, &str); 4] = [
     (1, "interest", "brick"),
     (2, "noise", "brick"),
     (CATEGORY_ROBOT, "robot", "robot"),
+    (CATEGORY_DISTRACTOR, "distractor", "object"),
 ];
 
 /// A writer that hashes what passes through it.
@@ -242,6 +245,12 @@ fn command_line(args: &ArgumentsFile) -> String {
     if a.amodal {
         c.push_str(" --amodal");
     }
+    if a.distractors > 0 {
+        c.push_str(&format!(" --distractors {}", a.distractors));
+    }
+    if a.depth_noise_mm > 0.0 {
+        c.push_str(&format!(" --depth-noise-mm {}", a.depth_noise_mm));
+    }
     if let Some(s) = args.shard {
         c.push_str(&format!(" --shard {}/{}", s.index, s.count));
     }
@@ -272,26 +281,43 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
                 .join(", then ")
         );
     }
+    let distractors = if a.distractors > 0 {
+        format!(
+            ", and 0 to {} distractors (other Duplo shapes in other colours, which the planners do not see and push aside as they pass)",
+            a.distractors
+        )
+    } else {
+        String::new()
+    };
+    let depth_noise = if a.depth_noise_mm > 0.0 {
+        format!(
+            " The depth images carry Gaussian noise of {} mm standard deviation.",
+            a.depth_noise_mm
+        )
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         t,
-        "Each sample is a random scene of Duplo 2x2 bricks (one green object of interest, blue noise) isolated by the `{}` planner pushing with a simulated KUKA youBot; the states `{}` of each episode are seen by four {} x {} px cameras (`top`, `eval-1`, `eval-2`, `eval-3`), with the brick colours, light, table tint and camera poses drawn from the seed and the sample's index.\n",
+        "Each sample is a random scene of Duplo 2x2 bricks (one green object of interest, blue noise{distractors}) isolated by the `{}` planner pushing with a simulated KUKA youBot; the states `{}` of each episode are seen by four {} x {} px cameras (`top`, `eval-1`, `eval-2`, `eval-3`). The brick colours, light, table top (colour and wood grain), background colour, camera poses and fields of view are drawn from the seed and the sample's index, and each sample's `episode.json` records them under `drawn`.{depth_noise}\n",
         a.planner, a.states, a.size_px, a.size_px
     );
     let _ = writeln!(t, "## Contents\n");
     let _ = writeln!(
         t,
-        "| file | samples | images | interest | noise | robot |\n|---|---|---|---|---|---|"
+        "| file | samples | images | interest | noise | robot | distractor |\n|---|---|---|---|---|---|---|"
     );
     for (name, c) in files {
         let n = |k: &str| c.annotations.get(k).copied().unwrap_or(0);
         let _ = writeln!(
             t,
-            "| `{name}` | {} | {} | {} | {} | {} |",
+            "| `{name}` | {} | {} | {} | {} | {} | {} |",
             c.samples,
             c.images,
             n("interest"),
             n("noise"),
-            n("robot")
+            n("robot"),
+            n("distractor")
         );
     }
     let _ = writeln!(
@@ -305,7 +331,7 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
          - `samples/NNNNNN/<state>-<camera>-ids.png`: instance IDs, 16-bit grey: 0 background, 1 table, 2 + brick index a brick, 65280 + part index a part of the robot.\n\
          - `samples/NNNNNN/<state>-<camera>-depth.png`: depth along each camera's optical axis, 16-bit millimetres, 0 where nothing was drawn.\n\
          - `samples/NNNNNN/scene.json` (the scene, `isolate-scene/1`, replayable with `isolate run --scene`), `episode.json` (generator, lighting, cameras, pushes, metrics), `states.json` (every written state: each brick's pose and the robot's joints, each camera's K and pose), `annotations.json` (the sample's COCO images and annotations), `files.sha256` (`sha256sum -c files.sha256` checks the sample).\n\
-         - {}: COCO, categories 1 interest, 2 noise, 3 robot; ids from 1; masks as {} RLE; each image carries `k` (intrinsics, pixels) and `world_from_camera` (OpenCV camera frame to the world frame, metres).\n\
+         - {}: COCO, categories 1 interest, 2 noise, 3 robot, 4 distractor; ids from 1; masks as {} RLE; each image carries `k` (intrinsics, pixels) and `world_from_camera` (OpenCV camera frame to the world frame, metres).\n\
          - `manifest.json`: arguments, version, each sample's split and checksums.\n",
         if a.split.is_some() {
             "`annotations/train.json`, `val.json`, `test.json` (whole samples, drawn from the seed and the sample's index)"

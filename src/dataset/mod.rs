@@ -69,6 +69,14 @@ pub struct DatasetArgs {
     pub split: Option<Split>,
     /// Also write each instance's amodal (unoccluded) mask and box.
     pub amodal: bool,
+    /// Standard deviation of the Gaussian noise added to the depth images, millimetres
+    /// (0: none; the ID images and annotations are exact either way).
+    #[serde(default)]
+    pub depth_noise_mm: f64,
+    /// The most distractors a sample gets (each draws 0 to this many): other Duplo shapes
+    /// in other colours, category `distractor`, unseen by the planners.
+    #[serde(default)]
+    pub distractors: usize,
 }
 
 impl DatasetArgs {
@@ -83,6 +91,8 @@ impl DatasetArgs {
             rle: RleFormat::Uncompressed,
             split: None,
             amodal: false,
+            depth_noise_mm: 0.0,
+            distractors: 0,
         }
     }
 }
@@ -240,7 +250,20 @@ pub struct SampleSpec {
     pub lighting: Lighting,
     /// The four cameras, poses jittered.
     pub cameras: Vec<Camera>,
+    /// What was drawn for the sample's looks, for its `episode.json`.
+    pub drawn: serde_json::Value,
 }
+
+/// Table tops to draw from, linear RGB: none green or blue (the segmentation's colours),
+/// none saturated enough to pass for a brick.
+const TABLES: [(&str, [f32; 3]); 6] = [
+    ("beige", [0.62, 0.58, 0.52]),
+    ("dark wood", [0.42, 0.29, 0.19]),
+    ("light grey", [0.72, 0.72, 0.72]),
+    ("dark grey", [0.28, 0.28, 0.30]),
+    ("white", [0.86, 0.85, 0.82]),
+    ("red-brown", [0.52, 0.34, 0.30]),
+];
 
 /// Rotates an RGB colour's hue (HSV) by `deg` and scales its value, rounding to 1e-4.
 pub fn rotate_hue(rgb: [f64; 3], deg: f64, value_scale: f64) -> [f64; 3] {
@@ -298,6 +321,17 @@ pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, Datas
         let value = rng.gen_range(0.85..1.15);
         b.colour = Some(rotate_hue(b.role.default_colour(), hue, value));
     }
+    let distractors = add_distractors(&mut scene, args.distractors, &mut rng);
+    scene.validate().map_err(|problems| {
+        DatasetError::Arguments(format!(
+            "sample {index}: the drawn scene breaks the format: {}",
+            problems
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join("; ")
+        ))
+    })?;
     let mut lighting = Lighting::default();
     let az: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
     let el: f32 = rng.gen_range(45f32..75.0).to_radians();
@@ -306,12 +340,33 @@ pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, Datas
     let intensity: f32 = rng.gen_range(0.7..1.3);
     lighting.ambient *= intensity;
     lighting.diffuse *= intensity;
+    let (table_name, table) = TABLES[rng.gen_range(0..TABLES.len())];
+    lighting.table_colour = table;
     for c in &mut lighting.table_colour {
         *c = (*c + rng.gen_range(-0.06f32..0.06)).clamp(0.0, 1.0);
     }
-    let mut cameras = camera::rig(
+    if rng.gen_bool(0.5) {
+        lighting.table_grain = rng.gen_range(0.03..0.12);
+        lighting.table_grain_period_m = rng.gen_range(0.05..0.15);
+    }
+    // A grey of any brightness with a faint tint (saturation at most 0.15, under the 0.3
+    // the segmentation needs to call a pixel a brick: the top view shows some background).
+    let grey: f32 = rng.gen_range(0.03..0.8);
+    let tint = [(); 3].map(|_| rng.gen_range(-0.15f32..0.15));
+    lighting.background_colour = tint.map(|t| (grey * (1.0 + t)).clamp(0.0, 1.0));
+    let mut jitter = camera::RigJitter::NONE;
+    jitter.top_fov_deg = rng.gen_range(-3.0..3.0);
+    jitter.top_offset_m = [(); 3].map(|_| rng.gen_range(-0.005..0.005));
+    for i in 0..3 {
+        jitter.eval_azimuth_deg[i] = rng.gen_range(-10.0..10.0);
+        jitter.eval_elevation_deg[i] = rng.gen_range(-8.0..8.0);
+        jitter.eval_distance_scale[i] = rng.gen_range(0.85..1.15);
+        jitter.eval_fov_deg[i] = rng.gen_range(-4.0..4.0);
+    }
+    let mut cameras = camera::rig_jittered(
         &scene.effective_workspace().unwrap_or(scene.table),
         args.size_px,
+        &jitter,
     );
     for cam in &mut cameras {
         // Small pose jitter: up to 5 mm and 1 degree.
@@ -330,13 +385,74 @@ pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, Datas
         let jittered = glam::Mat4::from_translation(t) * m * glam::Mat4::from_quat(r);
         cam.world_from_camera = jittered.transpose().to_cols_array_2d();
     }
+    let drawn = serde_json::json!({
+        "table": table_name,
+        "table_colour": lighting.table_colour,
+        "table_grain": lighting.table_grain,
+        "table_grain_period_m": lighting.table_grain_period_m,
+        "background_colour": lighting.background_colour,
+        "rig": jitter,
+        "depth_noise_mm": args.depth_noise_mm,
+        "distractors": distractors,
+    });
     Ok(SampleSpec {
         index,
         generator,
         scene,
         lighting,
         cameras,
+        drawn,
     })
+}
+
+/// Adds 0 to `max` distractors at random places in the effective workspace (at least 5 cm
+/// from the object of interest, so that it is not buried), each a shape and a colour of
+/// [`crate::scene::DISTRACTOR_SHAPES`] and [`crate::scene::DISTRACTOR_COLOURS`]; returns
+/// what was drawn.
+fn add_distractors(scene: &mut Scene, max: usize, rng: &mut ChaCha8Rng) -> Vec<serde_json::Value> {
+    use crate::scene::{Brick, DISTRACTOR_COLOURS, DISTRACTOR_SHAPES};
+    let n = if max == 0 { 0 } else { rng.gen_range(0..=max) };
+    let Some(ws) = scene.effective_workspace() else {
+        return Vec::new();
+    };
+    let interest = scene
+        .interest_index()
+        .map(|i| (scene.bricks[i].x_m, scene.bricks[i].y_m));
+    let mut drawn = Vec::new();
+    for _ in 0..n {
+        let (shape, size) = DISTRACTOR_SHAPES[rng.gen_range(0..DISTRACTOR_SHAPES.len())];
+        let (colour_name, colour) = DISTRACTOR_COLOURS[rng.gen_range(0..DISTRACTOR_COLOURS.len())];
+        let margin = 0.5 * size[0].max(size[1]);
+        let mut at = None;
+        for _ in 0..20 {
+            let x = rng.gen_range(ws.x_m[0] + margin..ws.x_m[1] - margin);
+            let y = rng.gen_range(ws.y_m[0] + margin..ws.y_m[1] - margin);
+            if interest.is_none_or(|(ix, iy)| (x - ix).hypot(y - iy) >= 0.05) {
+                at = Some((x, y));
+                break;
+            }
+        }
+        let Some((x, y)) = at else { continue };
+        let round = |v: f64| (v * 1e4).round() / 1e4;
+        let brick = Brick {
+            yaw_deg: (rng.gen_range(0.0..180.0f64) * 10.0).round() / 10.0,
+            colour: Some(rotate_hue(
+                colour,
+                rng.gen_range(-10.0..10.0),
+                rng.gen_range(0.85..1.15),
+            )),
+            size_m: Some(size),
+            ..Brick::new(Role::Distractor, round(x), round(y))
+        };
+        drawn.push(serde_json::json!({
+            "brick": scene.bricks.len(),
+            "shape": shape,
+            "colour": colour_name,
+            "size_m": size,
+        }));
+        scene.bricks.push(brick);
+    }
+    drawn
 }
 
 /// Uncompressed COCO RLE of a mask (column-major runs, starting with background).
@@ -361,6 +477,8 @@ pub fn rle(mask: &[bool], width: u32, height: u32) -> Vec<u32> {
 
 /// COCO category of the robot (all its parts, one instance per image).
 pub const CATEGORY_ROBOT: u32 = 3;
+/// COCO category of the distractors.
+pub const CATEGORY_DISTRACTOR: u32 = 4;
 /// Annotation slots per image: `image_id * 1024 + 1 + brick` (bricks 0-999; the scene
 /// format allows 500), the robot `image_id * 1024 + 1023`.
 const ANNOTATIONS_PER_IMAGE: u64 = 1024;
@@ -440,7 +558,11 @@ fn coco_for_view(
     for b in &r.snapshot.bricks {
         let pid = ID_FIRST_BRICK + b.index as u32;
         let visible: Vec<bool> = r.view.ids.iter().map(|&i| i == pid).collect();
-        let category = if b.role == Role::Interest { 1 } else { 2 };
+        let category = match b.role {
+            Role::Interest => 1,
+            Role::Noise => 2,
+            Role::Distractor => CATEGORY_DISTRACTOR,
+        };
         instances.push((
             Some(b.index),
             category,

@@ -210,7 +210,10 @@ fn write_sample(
             let encoded = [
                 (format!("{state}-{name}.png"), files::colour_png(view)),
                 (format!("{state}-{name}-ids.png"), files::ids_png(view)),
-                (format!("{state}-{name}-depth.png"), files::depth_png(view)),
+                (
+                    format!("{state}-{name}-depth.png"),
+                    depth_png_with_noise(view, args, index, state_index, cam_index),
+                ),
             ];
             for (file, bytes) in encoded {
                 let bytes = bytes.map_err(|e| DatasetError::Parse {
@@ -254,6 +257,7 @@ fn write_sample(
         "format": "isolate-sample/1",
         "sample": index,
         "generator": spec.generator,
+        "drawn": spec.drawn,
         "planner": args.planner,
         "lighting": spec.lighting,
         "cameras": spec.cameras,
@@ -270,6 +274,37 @@ fn write_sample(
     )?;
     let checksums = folder.commit(&samples_dir.join(sample_name(index)))?;
     Ok((n_images, checksums))
+}
+
+/// The depth PNG of a view, with `args.depth_noise_mm` of Gaussian noise where something
+/// was drawn; the noise is drawn from the seed, the sample, the state and the camera.
+fn depth_png_with_noise(
+    view: &crate::render::View,
+    args: &DatasetArgs,
+    sample: usize,
+    state: usize,
+    camera: usize,
+) -> Result<Vec<u8>, image::ImageError> {
+    if args.depth_noise_mm <= 0.0 {
+        return files::depth_png(view);
+    }
+    use rand::{Rng, SeedableRng};
+    let seed = args.seed
+        ^ (sample as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (state as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9)
+        ^ (camera as u64 + 1).wrapping_mul(0x94D0_49BB_1331_11EB);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let sigma_m = args.depth_noise_mm * 1e-3;
+    let mut noisy = view.clone();
+    for d in &mut noisy.depth_m {
+        // Box-Muller: a standard normal from two uniform draws.
+        let (u1, u2): (f64, f64) = (rng.gen_range(f64::EPSILON..1.0), rng.gen());
+        let z = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        if *d > 0.0 {
+            *d = (f64::from(*d) + sigma_m * z).max(1e-3) as f32;
+        }
+    }
+    files::depth_png(&noisy)
 }
 
 /// One written state: every brick's 6D pose and the robot's joints in it, and the cameras.
@@ -376,6 +411,18 @@ pub fn generate(
         return Err(DatasetError::Arguments(
             "--scenes must be at least 1".into(),
         ));
+    }
+    if !(args.depth_noise_mm.is_finite() && (0.0..=100.0).contains(&args.depth_noise_mm)) {
+        return Err(DatasetError::Arguments(format!(
+            "--depth-noise-mm {}: the noise's standard deviation must be 0 to 100 mm",
+            args.depth_noise_mm
+        )));
+    }
+    if args.distractors > 50 {
+        return Err(DatasetError::Arguments(format!(
+            "--distractors {}: at most 50 a sample",
+            args.distractors
+        )));
     }
     if !crate::render::SIZE_RANGE_PX.contains(&args.size_px) {
         return Err(DatasetError::Arguments(format!(

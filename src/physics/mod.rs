@@ -144,6 +144,16 @@ pub struct BrickPose {
     pub p_in_world: Vec3,
     /// Orientation: rotation from brick frame to world frame.
     pub world_from_brick: Quat,
+    /// Its size when it is not the snapshot's `brick_size_m` (another shape), metres.
+    #[serde(default)]
+    pub size_m: Option<Vec3>,
+}
+
+impl BrickPose {
+    /// Its size in a snapshot whose standard brick is `standard_m`.
+    pub fn size_or(&self, standard_m: [f32; 3]) -> Vec3 {
+        self.size_m.unwrap_or(Vec3::from(standard_m))
+    }
 }
 
 /// The robot as a snapshot holds it: where it stands and its joint angles (the renderer
@@ -175,6 +185,8 @@ struct BrickBody {
     role: Role,
     colour: [f32; 3],
     body: Option<RigidBodyHandle>,
+    /// Its size when not the scene's brick.
+    size_m: Option<Vec3>,
 }
 
 /// Collects contact starts during a step.
@@ -279,9 +291,9 @@ impl World {
                 .restitution(config.restitution),
         );
 
-        let size = scene.brick.size_m.map(|s| s as f32);
         let mut bricks = Vec::with_capacity(scene.bricks.len());
         for (i, b) in scene.bricks.iter().enumerate() {
+            let size = b.size_or(&scene.brick).map(|s| s as f32);
             // Level n starts just above n bricks (0.5 mm apart) and drops onto what is below.
             let z = (b.level as f32 + 0.5) * size[2] + b.level as f32 * 0.0005;
             let rotation = Vec3::new(0.0, 0.0, (b.yaw_deg as f32).to_radians());
@@ -299,6 +311,7 @@ impl World {
                 role: b.role,
                 colour: b.colour_or_default().map(|c| c as f32),
                 body: Some(handle),
+                size_m: b.size_m.map(|s| Vec3::from(s.map(|v| v as f32))),
             });
         }
         let arm = arm::Arm::insert(&mut rapier, scene.youbot(), &config, ROBOT_TAG);
@@ -505,6 +518,7 @@ impl World {
                     colour: b.colour,
                     p_in_world: body.translation(),
                     world_from_brick: *body.rotation(),
+                    size_m: b.size_m,
                 })
             })
             .collect();

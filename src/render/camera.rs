@@ -173,32 +173,68 @@ pub fn top_view_on_table(workspace: &Rect) -> (glam::Vec2, f32) {
     (glam::Vec2::new(cx, centre_y), half)
 }
 
+/// Departures from the standard rig, for varied training images (all zero: the rig).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RigJitter {
+    /// Added to the top camera's vertical field of view, degrees.
+    pub top_fov_deg: f32,
+    /// Added to the top camera's position, metres (it still looks straight down).
+    pub top_offset_m: [f32; 3],
+    /// Added to each evaluation camera's azimuth, degrees.
+    pub eval_azimuth_deg: [f32; 3],
+    /// Added to each evaluation camera's elevation, degrees.
+    pub eval_elevation_deg: [f32; 3],
+    /// Each evaluation camera's distance, as a multiple of the standard one.
+    pub eval_distance_scale: [f32; 3],
+    /// Added to each evaluation camera's vertical field of view, degrees.
+    pub eval_fov_deg: [f32; 3],
+}
+
+impl RigJitter {
+    /// No departure.
+    pub const NONE: RigJitter = RigJitter {
+        top_fov_deg: 0.0,
+        top_offset_m: [0.0; 3],
+        eval_azimuth_deg: [0.0; 3],
+        eval_elevation_deg: [0.0; 3],
+        eval_distance_scale: [1.0; 3],
+        eval_fov_deg: [0.0; 3],
+    };
+}
+
 /// The four cameras for an effective workspace at `size_px` x `size_px`.
 pub fn rig(workspace: &Rect, size_px: u32) -> Vec<Camera> {
+    rig_jittered(workspace, size_px, &RigJitter::NONE)
+}
+
+/// The four cameras, each moved and its field of view changed as `jitter` says.
+pub fn rig_jittered(workspace: &Rect, size_px: u32, jitter: &RigJitter) -> Vec<Camera> {
     let [cx, cy] = workspace.centre_m().map(|v| v as f32);
     let [w, d] = workspace.size_m().map(|v| v as f32);
     let (view_centre, half_view_m) = top_view_on_table(workspace);
     let height_m = half_view_m / (0.5 * TOP_FOV_Y_DEG.to_radians()).tan();
     let above = view_centre.extend(0.0);
+    let offset = Vec3::from(jitter.top_offset_m);
     // Looking down with image up = world +y: the camera's y (image down) is world -y.
     let mut cams = vec![Camera::look_at(
         TOP,
         size_px,
-        TOP_FOV_Y_DEG,
-        above + Vec3::Z * height_m,
-        above,
+        TOP_FOV_Y_DEG + jitter.top_fov_deg,
+        above + Vec3::Z * height_m + offset,
+        above + offset * Vec3::new(1.0, 1.0, 0.0),
         Vec3::Y,
     )];
     let centre = Vec3::new(cx, cy, 0.0);
     let scale = w.max(d) / EVAL_REFERENCE_SIDE_M;
     for (i, az) in EVAL_AZIMUTHS_DEG.iter().enumerate() {
-        let (az, el) = (az.to_radians(), EVAL_ELEVATION_DEG.to_radians());
+        let az = (az + jitter.eval_azimuth_deg[i]).to_radians();
+        let el = (EVAL_ELEVATION_DEG + jitter.eval_elevation_deg[i]).to_radians();
         let dir = Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
         cams.push(Camera::look_at(
             CAMERA_NAMES[i + 1],
             size_px,
-            EVAL_FOV_Y_DEG,
-            centre + dir * EVAL_DISTANCE_M * scale,
+            EVAL_FOV_Y_DEG + jitter.eval_fov_deg[i],
+            centre + dir * EVAL_DISTANCE_M * scale * jitter.eval_distance_scale[i],
             centre,
             Vec3::Z,
         ));

@@ -260,12 +260,11 @@ impl Geometry {
                 .vertices
                 .resize(self.first_brick_vertex(), SceneVertex::zeroed()),
         }
-        let brick_size_m = Vec3::from(snapshot.brick_size_m);
         for b in &snapshot.bricks {
             push_transformed(
                 &mut self.vertices,
                 &self.brick_vertices,
-                brick_size_m,
+                b.size_or(snapshot.brick_size_m),
                 b.world_from_brick,
                 b.p_in_world,
                 b.colour,

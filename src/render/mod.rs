@@ -72,6 +72,17 @@ pub struct Lighting {
     pub table_colour: [f32; 3],
     /// Colour of the background, linear RGB.
     pub background_colour: [f32; 3],
+    /// Strength of the table top's grain, a procedural wood-like pattern that scales its
+    /// brightness by 1 +- this (0: a plain table).
+    #[serde(default)]
+    pub table_grain: f32,
+    /// Period of the grain, metres.
+    #[serde(default = "default_grain_period")]
+    pub table_grain_period_m: f32,
+}
+
+fn default_grain_period() -> f32 {
+    0.04
 }
 
 impl Default for Lighting {
@@ -83,6 +94,8 @@ impl Default for Lighting {
             diffuse: 0.75,
             table_colour: [0.62, 0.58, 0.52],
             background_colour: [0.18, 0.18, 0.2],
+            table_grain: 0.0,
+            table_grain_period_m: default_grain_period(),
         }
     }
 }
@@ -631,9 +644,16 @@ impl Renderer {
             camera_from_world: to_rows(camera_from_world),
             light_clip_from_world: to_rows(light_clip),
             to_light_in_world: l.to_light_in_world.normalize().extend(0.0).to_array(),
-            light: [l.ambient, l.diffuse, 0.0015, 0.0],
+            light: [
+                l.ambient,
+                l.diffuse,
+                0.0015,
+                l.table_grain_period_m.max(1e-4),
+            ],
             table_in_world: [t[0][0], t[0][1], t[1][0], t[1][1]],
-            table_colour: Vec3::from(l.table_colour).extend(1.0).to_array(),
+            table_colour: Vec3::from(l.table_colour)
+                .extend(l.table_grain.clamp(0.0, 0.9))
+                .to_array(),
         };
         let mut bytes = vec![0u8; (UNIFORM_SLOT_BYTES as usize) * (N_VIEWS + 1)];
         let slots = std::iter::once(frame(light_clip, Mat4::IDENTITY)).chain(

@@ -112,8 +112,8 @@ pub enum SceneProblem {
         /// What the file has.
         found: String,
     },
-    /// `role` is neither `interest` nor `noise`.
-    #[error("`{key}`: expected \"interest\" or \"noise\", found {found}")]
+    /// `role` is not `interest`, `noise` or `distractor`.
+    #[error("`{key}`: expected \"interest\", \"noise\" or \"distractor\", found {found}")]
     Role {
         /// Key path.
         key: String,

@@ -203,6 +203,9 @@ pub fn to_json_string(scene: &Scene) -> String {
             if let Some(c) = b.colour {
                 m.insert("colour".into(), num_array(&c));
             }
+            if let Some(size) = b.size_m {
+                m.insert("size".into(), num_array(&size));
+            }
             Value::Object(m)
         })
         .collect();
@@ -602,12 +605,13 @@ fn parse_brick(value: &Value, prefix: &str, problems: &mut Vec<SceneProblem>) ->
     let b = ObjectReader::new(
         value,
         prefix,
-        &["role", "x", "y", "yaw", "level", "colour"],
+        &["role", "x", "y", "yaw", "level", "colour", "size"],
         problems,
     )?;
     let role = b.string("role", true, problems).and_then(|s| match s {
         "interest" => Some(Role::Interest),
         "noise" => Some(Role::Noise),
+        "distractor" => Some(Role::Distractor),
         other => {
             problems.push(SceneProblem::Role {
                 key: b.key("role"),
@@ -645,7 +649,12 @@ fn parse_brick(value: &Value, prefix: &str, problems: &mut Vec<SceneProblem>) ->
     };
     let colour_present = b.map.contains_key("colour");
     let colour = b.numbers::<3>("colour", false, problems);
-    if (yaw_present && yaw.is_none()) || (colour_present && colour.is_none()) {
+    let size_present = b.map.contains_key("size");
+    let size = b.numbers::<3>("size", false, problems);
+    if (yaw_present && yaw.is_none())
+        || (colour_present && colour.is_none())
+        || (size_present && size.is_none())
+    {
         return None;
     }
     Some(Brick {
@@ -655,6 +664,7 @@ fn parse_brick(value: &Value, prefix: &str, problems: &mut Vec<SceneProblem>) ->
         yaw_deg: yaw.unwrap_or(0.0),
         level: level?,
         colour,
+        size_m: size,
     })
 }
 
@@ -888,6 +898,18 @@ pub fn check_scene_keys(
                 }
             }
         }
+        if let Some(size) = b.size_m {
+            for (j, v) in size.iter().enumerate() {
+                let key = format!("bricks[{i}].size[{j}]");
+                if finite(key.clone(), *v, &mut problems) {
+                    if *v <= 0.0 {
+                        problems.push(SceneProblem::NotPositive { key, value: *v });
+                    } else {
+                        out_of_limits(key, *v, BRICK_SIZE_M, "m", &mut problems);
+                    }
+                }
+            }
+        }
     }
     problems
 }
@@ -950,6 +972,7 @@ mod tests {
             yaw_deg: 33.3,
             level: 2,
             colour: Some([0.1, 0.2, 0.3]),
+            size_m: None,
         });
         let text = s.to_json_string();
         let back = from_json_str(&text, Path::new("t.json")).unwrap();

@@ -289,6 +289,7 @@ impl Placer {
             yaw_deg: round_to(yaw_deg, 0.1),
             level,
             colour: None,
+            size_m: None,
         });
     }
 

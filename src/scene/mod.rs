@@ -64,7 +64,11 @@ pub const TABLE_DEPTH_M: f64 = 0.55;
 /// instead of stopping against the base.
 pub const TABLE_GAP_M: f64 = 0.035;
 
-/// The role of a brick: the one object of interest, or noise to be cleared away.
+/// The role of a brick: the one object of interest, noise to be cleared away, or a
+/// distractor: an object of another colour (and often another shape) that is neither.
+/// The segmentation knows green and blue only, so the planners do not see distractors:
+/// to them a distractor is an unseen obstacle the arm may push like any other body; the
+/// metrics count noise alone.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Role {
@@ -72,6 +76,8 @@ pub enum Role {
     Interest,
     /// A noise object (blue).
     Noise,
+    /// Neither (red by default).
+    Distractor,
 }
 
 impl Role {
@@ -80,6 +86,7 @@ impl Role {
         match self {
             Role::Interest => [0.10, 0.62, 0.18],
             Role::Noise => [0.10, 0.25, 0.80],
+            Role::Distractor => [0.80, 0.10, 0.08],
         }
     }
 
@@ -88,9 +95,28 @@ impl Role {
         match self {
             Role::Interest => "interest",
             Role::Noise => "noise",
+            Role::Distractor => "distractor",
         }
     }
 }
+
+/// Colours distractors are drawn in, linear RGB: none green or blue, so the segmentation
+/// never takes one for the object of interest or for noise.
+pub const DISTRACTOR_COLOURS: [(&str, [f64; 3]); 5] = [
+    ("red", [0.80, 0.10, 0.08]),
+    ("yellow", [0.85, 0.68, 0.04]),
+    ("orange", [0.90, 0.35, 0.05]),
+    ("white", [0.85, 0.85, 0.85]),
+    ("black", [0.04, 0.04, 0.04]),
+];
+
+/// Shapes distractors are drawn in: other Duplo bricks, `[x, y, z]` metres.
+pub const DISTRACTOR_SHAPES: [(&str, [f64; 3]); 4] = [
+    ("duplo 2x4", [0.0636, 0.0318, 0.0192]),
+    ("duplo 1x2", [0.0318, 0.0159, 0.0192]),
+    ("duplo 2x2 tall", [0.0318, 0.0318, 0.0384]),
+    ("duplo 2x2", [0.0318, 0.0318, 0.0192]),
+];
 
 impl fmt::Display for Role {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -204,6 +230,8 @@ pub struct Brick {
     pub level: u32,
     /// Colour override, RGB in 0..1.
     pub colour: Option<[f64; 3]>,
+    /// Size override `[x, y, z]` in metres (another Duplo shape); `None`: the scene's brick.
+    pub size_m: Option<[f64; 3]>,
 }
 
 impl Brick {
@@ -216,7 +244,13 @@ impl Brick {
             yaw_deg: 0.0,
             level: 0,
             colour: None,
+            size_m: None,
         }
+    }
+
+    /// Its size: the override, else the scene's brick.
+    pub fn size_or(&self, spec: &BrickSpec) -> [f64; 3] {
+        self.size_m.unwrap_or(spec.size_m)
     }
 
     /// The colour to draw this brick with.

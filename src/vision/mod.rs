@@ -569,6 +569,23 @@ mod tests {
     }
 
     #[test]
+    fn distractor_colours_are_neither_interest_nor_noise() {
+        let t = Thresholds::default();
+        let enc = |c: [f64; 3], shade: f64| {
+            c.map(|v| ((v * shade).min(1.0).sqrt() * 255.0).round() as u8)
+        };
+        for (name, c) in crate::scene::DISTRACTOR_COLOURS {
+            for shade in [0.35, 0.6, 1.0, 1.1] {
+                assert_eq!(
+                    classify_rgb(enc(c, shade), &t),
+                    Label::Background,
+                    "{name} {shade}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn wrapping_hue_ranges() {
         let t = Thresholds {
             interest_hue_deg: [350, 10],
