@@ -1,20 +1,25 @@
-//! Training-image datasets: random scenes, an isolation episode each, and the four views of
-//! the initial and final states (and every step with `every_step`) with COCO annotations.
+//! Training-image datasets: random scenes (with optional distractors), an isolation
+//! episode each, and the four views of the states `--states` names (by default the initial
+//! state and the state before every push) with COCO annotations.
 //!
 //! Layout of a dataset folder:
-//! - `arguments.json`: what made it, written first (a resumed run must match it);
+//! - `arguments.json`: what made it, written first (a resumed or extended run must match it);
 //! - `samples/NNNNNN/`: one folder per sample, written under a temporary name and renamed
 //!   into place when complete: `scene.json` (the randomised scene, replayable),
-//!   `episode.json` (lighting, cameras, planner and the push sequence), and for each state
-//!   and camera `<state>-<camera>.png`, `-mask.png` (16-bit instance IDs: 0 background,
-//!   1 table, 2 + brick index, 65280 + part index the robot's parts) and `-depth.png`
-//!   (16-bit millimetres), and `annotations.json` (this sample's COCO images and
-//!   annotations: categories 1 interest, 2 noise, 3 the robot, one instance of all its
-//!   parts), and last `files.sha256`, the SHA-256 of every other file (`sha256sum -c`
-//!   format): a resumed run keeps a sample only when all of them hold, and writes it again
-//!   otherwise;
-//! - `annotations.json`: COCO, all samples in index order, streamed from the samples';
-//! - `manifest.json`, last: arguments, version, seed, per-sample status and SHA-256 checksums;
+//!   `episode.json` (what was drawn, lighting, cameras, planner, pushes and metrics),
+//!   `states.json` (every written state's poses, joints and cameras), and for each state
+//!   and camera `<state>-<camera>.png` (RGB), `-ids.png` (16-bit instance IDs: 0
+//!   background, 1 table, 2 + brick index, 65280 + part index the robot's parts) and
+//!   `-depth.png` (16-bit millimetres), and `annotations.json` (this sample's COCO images
+//!   and annotations: categories 1 interest, 2 noise, 3 the robot, one instance of all its
+//!   parts, 4 distractor), and last `files.sha256`, the SHA-256 of every other file
+//!   (`sha256sum -c` format): a resumed run keeps a sample only when all of them hold, and
+//!   writes it again otherwise;
+//! - `annotations/{train,val,test}.json` (with `--split`) or `annotations.json`: COCO, all
+//!   samples of the split in index order, streamed from the samples';
+//! - `README.md`: the dataset card;
+//! - `manifest.json`, last: arguments, version, seed, per-sample split, status and SHA-256
+//!   checksums;
 //! - `.isolate-output.json`: what in the folder this program wrote (see [`crate::fsutil`]).
 //!
 //! One process writes a dataset folder at a time: a second is refused while the first holds
