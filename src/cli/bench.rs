@@ -186,9 +186,9 @@ pub(super) fn cmd_bench_memory(
     } else {
         None
     };
-    let keys: Vec<(String, PlannerKind)> = jobs
+    let keys: Vec<(String, String)> = jobs
         .iter()
-        .map(|(s, c)| (s.name.clone(), c.planner))
+        .map(|(s, c)| (s.name.clone(), c.planner.name().to_string()))
         .collect();
     let writer = out
         .as_ref()

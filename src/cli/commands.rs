@@ -89,9 +89,9 @@ pub(super) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             })
         })
         .collect();
-    let keys: Vec<(String, PlannerKind)> = jobs
+    let keys: Vec<(String, String)> = jobs
         .iter()
-        .map(|(s, c)| (s.name.clone(), c.planner))
+        .map(|(s, c)| (s.name.clone(), c.planner.name().to_string()))
         .collect();
     let writer = out
         .as_ref()
@@ -177,7 +177,7 @@ pub(super) fn run_and_record(
     };
     let done = std::sync::atomic::AtomicUsize::new(0);
     let results = run_jobs(ctx, jobs, |scene, config, result| {
-        let planner = config.planner;
+        let planner = config.planner.name();
         let row = match result {
             Ok(e) => {
                 let row = EpisodeRow::from_episode(&e);

@@ -34,7 +34,7 @@ use glam::Vec2;
 
 use super::{
     behind_m, executable, interest_location, nearest_border, push_out, to_border_m, to_border_of,
-    PlannedPush, Planner, PlannerConfig, PlannerKind,
+    PlannedPush, Planner, PlannerConfig,
 };
 use crate::metrics::RobotTime;
 use crate::physics::{PhysicsConfig, Push, World};
@@ -559,10 +559,6 @@ pub fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
 }
 
 impl Planner for LookaheadPlanner {
-    fn kind(&self) -> PlannerKind {
-        PlannerKind::Lookahead
-    }
-
     fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
         if perception.noise.is_empty() {
             return None;

@@ -66,6 +66,12 @@ impl PlannerKind {
     }
 }
 
+impl AsRef<str> for PlannerKind {
+    fn as_ref(&self) -> &str {
+        self.as_str()
+    }
+}
+
 impl std::fmt::Display for PlannerKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.as_str())
@@ -132,11 +138,74 @@ pub struct PlannedPush {
 
 /// A push planner. `plan` returns `None` when it sees the workspace clear of noise (or, with
 /// noise in sight, when it has no push it will risk: the episode then stops, given up).
+///
+/// Anyone's planner implements this and runs through [`PlannerSpec::custom`] with the same
+/// episodes, metrics and reports as the built-in three (`examples/custom_planner.rs`). A
+/// planner is made fresh for each episode, so it may keep what it saw in earlier steps.
 pub trait Planner: Send {
-    /// Which planner this is.
-    fn kind(&self) -> PlannerKind;
     /// The next push, or `None` when perception shows no noise or the planner gives up.
     fn plan(&mut self, perception: &Perception) -> Option<PlannedPush>;
+}
+
+type MakePlanner = dyn Fn(&PlannerConfig) -> Box<dyn Planner> + Send + Sync;
+
+/// A planner as a value: its name (in reports, files and JSON) and how to make a fresh one
+/// for each episode. The built-in planners are [`PlannerKind`]s turned into specs
+/// (`PlannerSpec::from(PlannerKind::Paper)`); anyone's own is [`PlannerSpec::custom`].
+#[derive(Clone)]
+pub struct PlannerSpec {
+    name: String,
+    make: std::sync::Arc<MakePlanner>,
+}
+
+impl PlannerSpec {
+    /// A planner of one's own, named `name`, made by `make` for each episode (it gets the
+    /// episode's [`PlannerConfig`]: push speed, pusher and brick sizes).
+    pub fn custom<P, F>(name: impl Into<String>, make: F) -> PlannerSpec
+    where
+        P: Planner + 'static,
+        F: Fn(&PlannerConfig) -> P + Send + Sync + 'static,
+    {
+        PlannerSpec {
+            name: name.into(),
+            make: std::sync::Arc::new(move |config| Box::new(make(config))),
+        }
+    }
+
+    /// A planner whose maker already boxes it (for planners chosen at run time).
+    pub fn boxed<F>(name: impl Into<String>, make: F) -> PlannerSpec
+    where
+        F: Fn(&PlannerConfig) -> Box<dyn Planner> + Send + Sync + 'static,
+    {
+        PlannerSpec {
+            name: name.into(),
+            make: std::sync::Arc::new(make),
+        }
+    }
+
+    /// The name in reports and files.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// A fresh planner for one episode.
+    pub fn build(&self, config: &PlannerConfig) -> Box<dyn Planner> {
+        (self.make)(config)
+    }
+}
+
+impl From<PlannerKind> for PlannerSpec {
+    fn from(kind: PlannerKind) -> PlannerSpec {
+        PlannerSpec::boxed(kind.as_str(), move |config| kind.build(config))
+    }
+}
+
+impl std::fmt::Debug for PlannerSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PlannerSpec")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
 }
 
 /// Where the planner believes the object of interest is: seen now, else last seen, else
@@ -208,10 +277,6 @@ pub fn paper_rule(
 }
 
 impl Planner for PaperPlanner {
-    fn kind(&self) -> PlannerKind {
-        PlannerKind::Paper
-    }
-
     fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
         let interest = interest_location(perception, &mut self.last_interest);
         // "outermost object is designated as a target" (Fig. 1 c): farthest from the object
@@ -303,10 +368,6 @@ pub fn push_out(config: &PlannerConfig, perception: &Perception, target: Vec2, d
 }
 
 impl Planner for NaivePlanner {
-    fn kind(&self) -> PlannerKind {
-        PlannerKind::Naive
-    }
-
     fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
         // One object at a time: the noise brick estimate nearest a border it can be pushed
         // straight over (per-brick estimates, borders by distance).

@@ -16,7 +16,6 @@ use super::{EpisodeRow, ReportError, RunReport};
 use crate::episode::EpisodeResult;
 use crate::fsutil::OutputDir;
 use crate::metrics::{EpisodeMetrics, PUBLISHED};
-use crate::planner::PlannerKind;
 use crate::render::{Camera, ViewSet};
 
 /// The most episodes the contact sheet `final-views.png` shows (the first by scene, then
@@ -88,7 +87,7 @@ impl<'a> RunWriter<'a> {
     /// planner) pairs, from which the contact sheet's are chosen.
     pub fn start(
         out: &'a OutputDir,
-        jobs: &[(String, PlannerKind)],
+        jobs: &[(String, String)],
     ) -> Result<RunWriter<'a>, ReportError> {
         out.check_free(&RUN_FILES)?;
         out.create_dir(Path::new("episodes"))?;
@@ -172,7 +171,7 @@ impl<'a> RunWriter<'a> {
     pub fn failed(
         &self,
         scene: &str,
-        planner: PlannerKind,
+        planner: &str,
         error: &str,
     ) -> Result<(), ReportError> {
         self.append_line(&serde_json::json!({

@@ -13,7 +13,10 @@ use std::path::PathBuf;
 
 use crate::episode::EpisodeResult;
 use crate::metrics::{summarize, EpisodeMetrics, Summary, PUBLISHED};
-use crate::planner::PlannerKind;
+use crate::episode::{run_jobs, EpisodeConfig};
+use crate::gpu::GpuContext;
+use crate::planner::PlannerSpec;
+use crate::scene::Scene;
 
 pub mod files;
 pub mod reach;
@@ -157,20 +160,66 @@ fn pushes_json(e: &EpisodeResult) -> Box<serde_json::value::RawValue> {
         .unwrap_or_else(|_| serde_json::value::RawValue::NULL.to_owned())
 }
 
+/// Runs every planner on every scene (in parallel over one GPU context, `configure`
+/// adjusting each episode's parameters) and reports them as `isolate run` does: the rows,
+/// the summary per planner, the table and the JSON. Episodes that failed are left out of
+/// the report and returned beside it, each with why.
+pub fn run_planners(
+    ctx: &GpuContext,
+    scenes: &[Scene],
+    planners: &[PlannerSpec],
+    configure: impl Fn(&mut EpisodeConfig),
+) -> (RunReport, Vec<String>) {
+    let t0 = std::time::Instant::now();
+    let configure = &configure;
+    let jobs: Vec<(&Scene, EpisodeConfig)> = scenes
+        .iter()
+        .flat_map(|s| {
+            planners.iter().map(move |p| {
+                let mut config = EpisodeConfig::new(p.clone());
+                configure(&mut config);
+                (s, config)
+            })
+        })
+        .collect();
+    let results = run_jobs(ctx, &jobs, |scene, config, result| {
+        result
+            .map(|e| EpisodeRow::from_episode(&e))
+            .map_err(|e| format!("{} with {}: {e}", scene.name, config.planner.name()))
+    });
+    let mut rows = Vec::new();
+    let mut failed = Vec::new();
+    for r in results {
+        match r {
+            Ok(row) => rows.push(row),
+            Err(e) => failed.push(e),
+        }
+    }
+    let names: Vec<&str> = planners.iter().map(PlannerSpec::name).collect();
+    let report = RunReport::new(
+        rows,
+        &names,
+        t0.elapsed().as_secs_f64(),
+        ctx.summary().name,
+    );
+    (report, failed)
+}
+
 impl RunReport {
     /// Builds the report from the rows of finished episodes (sorted here by scene, then
     /// planner).
     pub fn new(
         mut rows: Vec<EpisodeRow>,
-        planners: &[PlannerKind],
+        planners: &[impl AsRef<str>],
         wall_time_s: f64,
         adapter: String,
     ) -> RunReport {
         rows.sort_by(|a, b| a.scene.cmp(&b.scene).then(a.planner.cmp(&b.planner)));
         let without_episodes: Vec<String> = planners
             .iter()
-            .filter(|p| !rows.iter().any(|r| r.planner == p.as_str()))
-            .map(|p| p.to_string())
+            .map(AsRef::as_ref)
+            .filter(|p| !rows.iter().any(|r| r.planner == *p))
+            .map(str::to_string)
             .collect();
         let mut warnings: Vec<(String, String)> = rows
             .iter()
@@ -180,14 +229,15 @@ impl RunReport {
         warnings.retain(|w| seen.insert(w.clone()));
         let summary = planners
             .iter()
-            .filter(|p| !without_episodes.contains(&p.to_string()))
+            .map(AsRef::as_ref)
+            .filter(|p| !without_episodes.iter().any(|w| w == p))
             .map(|p| {
                 let ms: Vec<&EpisodeMetrics> = rows
                     .iter()
-                    .filter(|r| r.planner == p.as_str())
+                    .filter(|r| r.planner == p)
                     .map(|r| &r.metrics)
                     .collect();
-                summarize(p.as_str(), &ms)
+                summarize(p, &ms)
             })
             .collect();
         RunReport {
@@ -346,7 +396,7 @@ mod tests {
 
     #[test]
     fn a_planner_without_episodes_is_said_so_not_averaged_as_zero() {
-        let run = RunReport::new(Vec::new(), &[PlannerKind::Paper], 1.0, "test".into());
+        let run = RunReport::new(Vec::new(), &[crate::planner::PlannerKind::Paper], 1.0, "test".into());
         let table = run.table();
         assert!(
             table.contains("paper (ours)           no episode finished"),

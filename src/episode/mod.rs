@@ -7,15 +7,17 @@
 //! the top camera's view, when the top image is taken (the paper's "move manipulators to
 //! default position", then "obtain picture input").
 
-use std::time::Instant;
+mod env;
+
+pub use env::{Env, EnvConfig, Observation, RewardWeights, StepOutcome};
 
 use crate::gpu::{GpuContext, GpuError};
-use crate::metrics::{episode_metrics, EpisodeMetrics, ManipulationEvents, RobotTime};
-use crate::physics::{PhysicsConfig, PushOutcome, World};
-use crate::planner::{PlannedPush, PlannerConfig, PlannerKind};
+use crate::metrics::{EpisodeMetrics, ManipulationEvents, RobotTime};
+use crate::physics::{PhysicsConfig, PushOutcome};
+use crate::planner::{PlannedPush, PlannerConfig, PlannerSpec};
 use crate::quality::Quality;
 use crate::render::ViewSet;
-use crate::scene::{Role, Scene};
+use crate::scene::Scene;
 use crate::vision::{Perceiver, VisionError};
 
 /// What happens after a lost object (the pusher touched nothing).
@@ -33,8 +35,9 @@ pub enum LostPolicy {
 /// Parameters of an episode.
 #[derive(Clone, Debug)]
 pub struct EpisodeConfig {
-    /// The planner.
-    pub planner: PlannerKind,
+    /// The planner: a built-in one (`PlannerKind::Paper.into()`) or anyone's
+    /// ([`crate::planner::PlannerSpec::custom`]).
+    pub planner: PlannerSpec,
     /// Its parameters.
     pub planner_config: PlannerConfig,
     /// The physics.
@@ -53,9 +56,9 @@ pub struct EpisodeConfig {
 
 impl EpisodeConfig {
     /// Defaults for a planner.
-    pub fn new(planner: PlannerKind) -> Self {
+    pub fn new(planner: impl Into<PlannerSpec>) -> Self {
         Self {
-            planner,
+            planner: planner.into(),
             planner_config: PlannerConfig::default(),
             physics: PhysicsConfig::default(),
             lost_policy: LostPolicy::Remove,
@@ -63,6 +66,21 @@ impl EpisodeConfig {
             time: RobotTime::default(),
             record_frames: false,
             record_snapshots: false,
+        }
+    }
+}
+
+impl EpisodeConfig {
+    /// The environment's parameters of these episodes (the planner aside; its four views
+    /// rendered only when the loop asks).
+    pub fn env_config(&self) -> EnvConfig {
+        EnvConfig {
+            physics: self.physics.clone(),
+            lost_policy: self.lost_policy,
+            cap_per_noise: self.cap_per_noise,
+            time: self.time,
+            observe_views: false,
+            reward: RewardWeights::default(),
         }
     }
 }
@@ -79,6 +97,9 @@ pub enum EpisodeError {
     /// A push could not be executed.
     #[error(transparent)]
     Physics(#[from] crate::physics::PhysicsError),
+    /// The environment was stepped or read before its first `reset`.
+    #[error("the environment has no episode: call reset first")]
+    NotStarted,
 }
 
 /// One manipulation as it happened.
@@ -117,8 +138,8 @@ pub enum StopReason {
 pub struct EpisodeResult {
     /// Scene name.
     pub scene: String,
-    /// Planner.
-    pub planner: PlannerKind,
+    /// The planner's name.
+    pub planner: String,
     /// The paper's metrics.
     pub metrics: EpisodeMetrics,
     /// Every manipulation.
@@ -214,47 +235,36 @@ where
         .collect()
 }
 
-/// Runs one episode on `scene` with a perceiver (renderer + segmenter) of the caller's.
+/// Runs one episode on `scene` with a perceiver (renderer + segmenter) of the caller's: an
+/// [`Env`] driven by the configuration's planner, until the planner sees the workspace clear
+/// (or gives up) or the push cap.
 pub fn run_episode(
     ctx: &GpuContext,
     perceiver: &mut Perceiver,
     scene: &Scene,
     config: &EpisodeConfig,
 ) -> Result<EpisodeResult, EpisodeError> {
-    let t0 = Instant::now();
-    let (mut world, settle) = World::settled(scene, config.physics.clone());
-    let warnings = settle.warnings(scene);
     let mut planner = config.planner.build(&config.planner_config);
-    let noise_objects = world.snapshot().count(Role::Noise);
-    let interest_index = scene.interest_index();
-    let cap = config.cap_per_noise * noise_objects;
-    let initial_snapshot = world.snapshot();
-    let initial_views = perceiver.renderer_mut().render(ctx, &initial_snapshot)?;
-    let quality_before = crate::quality::score(
-        ctx,
-        perceiver.renderer_mut(),
-        &initial_snapshot,
-        &initial_views,
-        interest_index.unwrap_or(usize::MAX),
-    )?;
-    let mut manipulations = Vec::new();
+    let mut env = Env::new(ctx, perceiver, config.env_config());
+    env.reset(scene)?;
+    let initial_views = env.render_views()?;
+    let quality_before = env.quality(&initial_views)?;
     let mut frames = Vec::new();
     let mut snapshots = Vec::new();
-    let mut removed_by_hand = 0;
     let stop = loop {
-        let snapshot = world.snapshot();
-        let (perception, _) = perceiver.perceive(ctx, &snapshot)?;
-        let plan = if manipulations.len() < cap {
-            planner.plan(&perception)
-        } else {
+        let perception = env.observation()?.perception;
+        let plan = if env.at_cap() {
             None
+        } else {
+            planner.plan(perception)
         };
+        let clear = perception.is_clear();
         if config.record_snapshots {
-            snapshots.push(snapshot.clone());
+            snapshots.push(env.snapshot()?.clone());
         }
         if config.record_frames {
-            let views = perceiver.renderer_mut().render(ctx, &snapshot)?;
-            let top = views
+            let top = env
+                .render_views()?
                 .views
                 .into_iter()
                 .next()
@@ -263,114 +273,33 @@ pub fn run_episode(
             frames.push((top, plan.clone()));
         }
         let Some(plan) = plan else {
-            break if perception.is_clear() {
+            break if clear {
                 StopReason::Clear
-            } else if manipulations.len() >= cap {
+            } else if env.at_cap() {
                 StopReason::Cap
             } else {
                 StopReason::GaveUp
             };
         };
-        // The brick the push was planned for, as the experimenter sees it: the noise brick
-        // nearest its target, and whether the gripper could reach it.
-        let target = glam::Vec2::from(plan.target_m);
-        let before = world.snapshot();
-        let target_brick = before
-            .bricks
-            .iter()
-            .filter(|b| b.role == Role::Noise)
-            .min_by(|a, b| {
-                a.p_in_world
-                    .truncate()
-                    .distance(target)
-                    .total_cmp(&b.p_in_world.truncate().distance(target))
-            })
-            .map(|b| (b.index, b.p_in_world));
-        let target_out_of_reach = target_brick.is_some_and(|(_, p)| {
-            !world
-                .robot()
-                .reachable([p.x as f64, p.y as f64], plan.push.height_m as f64)
-        });
-        let outcome = world.execute(&plan.push)?;
-        let touched_interest = interest_index.is_some_and(|i| outcome.touched.contains(&i));
-        let touched_noise = outcome.touched.len() - usize::from(touched_interest);
-        let interest_left = outcome.left.iter().any(|l| l.role == Role::Interest);
-        let events = ManipulationEvents {
-            touched_noise,
-            gripper_touched_noise: outcome.gripper_touched(Role::Noise),
-            touched_interest,
-            noise_left: outcome
-                .left
-                .iter()
-                .filter(|l| l.role == Role::Noise)
-                .count(),
-            interest_left,
-            target_out_of_reach,
-            target_touched: target_brick.is_some_and(|(i, _)| {
-                outcome
-                    .contacts
-                    .iter()
-                    .any(|c| c.brick == i && c.part.is_gripper())
-            }),
-            target_left: target_brick
-                .is_some_and(|(i, _)| outcome.left.iter().any(|l| l.brick == i)),
-            robot_time_s: config.time.push_s(&outcome),
-        };
-        let mut hand = None;
-        if events.is_lost() && config.lost_policy == LostPolicy::Remove {
-            // "the object is removed from the scene manually".
-            if let Some((i, _)) = target_brick {
-                if world.remove_brick(i)? {
-                    world.settle();
-                    removed_by_hand += 1;
-                    hand = Some(i);
-                }
-            }
-        }
-        let kind = events.kind();
-        manipulations.push(Manipulation {
-            order: manipulations.len() + 1,
-            planned: plan,
-            outcome,
-            events,
-            kind,
-            removed_by_hand: hand,
-            noise_regions_seen: perception.noise.len(),
-        });
+        env.step(plan)?;
     };
-    let end = world.snapshot();
-    let final_views = perceiver.renderer_mut().render(ctx, &end)?;
-    let quality_after = crate::quality::score(
-        ctx,
-        perceiver.renderer_mut(),
-        &end,
-        &final_views,
-        interest_index.unwrap_or(usize::MAX),
-    )?;
-    let events: Vec<ManipulationEvents> = manipulations.iter().map(|m| m.events.clone()).collect();
-    let interest_on_table = interest_index.is_some_and(|i| end.brick(i).is_some());
-    let metrics = episode_metrics(
-        &events,
-        noise_objects,
-        end.count(Role::Noise),
-        removed_by_hand,
-        interest_on_table,
-        t0.elapsed().as_secs_f64(),
-    );
+    let final_views = env.render_views()?;
+    let quality_after = env.quality(&final_views)?;
+    let metrics = env.metrics()?;
     Ok(EpisodeResult {
         scene: scene.name.clone(),
-        planner: config.planner,
+        planner: config.planner.name().to_string(),
         metrics,
-        manipulations,
         stop,
         frames,
         snapshots,
-        workspace: world.workspace(),
+        workspace: env.workspace()?,
         initial_views,
         final_views,
-        sim_time_s: world.time_s(),
+        sim_time_s: env.sim_time_s()?,
         quality_before,
         quality_after,
-        warnings,
+        warnings: env.warnings().to_vec(),
+        manipulations: env.take_manipulations(),
     })
 }
