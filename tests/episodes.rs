@@ -317,3 +317,79 @@ fn distractors_are_unseen_obstacles_and_outside_the_metrics() {
     .unwrap();
     assert_eq!(result.metrics.noise_objects, noise);
 }
+
+/// A planner of one's own plugs in as a value: here the naive planner under another name,
+/// through `PlannerSpec::custom`, gives the built-in naive planner's episode push for push.
+#[test]
+fn a_planner_of_ones_own_runs_through_the_same_episodes_and_report() {
+    use isolate::planner::{NaivePlanner, PlannerConfig, PlannerSpec};
+    use isolate::report::run_planners;
+    let Some(ctx) = gpu() else { return };
+    let scenes = vec![paper_config(3, PAPER_SEED).unwrap()];
+    let planners = [
+        PlannerSpec::custom("mine", |c: &PlannerConfig| NaivePlanner::new(c.clone())),
+        PlannerKind::Naive.into(),
+    ];
+    let (report, failed) = run_planners(&ctx, &scenes, &planners, |_| {});
+    assert!(failed.is_empty(), "{failed:?}");
+    assert_eq!(report.rows.len(), 2);
+    let row = |name: &str| {
+        let r = report.rows.iter().find(|r| r.planner == name).unwrap();
+        let mut m = serde_json::to_value(&r.metrics).unwrap();
+        m["wall_time_s"] = serde_json::Value::Null;
+        (m, r.pushes.get().to_string())
+    };
+    assert_eq!(row("mine"), row("naive"));
+    assert!(report.table().contains("mine (ours)"), "{}", report.table());
+    let names: Vec<&str> = report.summary.iter().map(|s| s.planner.as_str()).collect();
+    assert_eq!(names, ["mine", "naive"]);
+}
+
+/// The environment under the episode loop: the same pushes stepped by hand give the same
+/// observations and rewards; the reward counts the noise pushed out; the views are the
+/// four cameras; stepping before a reset is an error, not a panic.
+#[test]
+fn the_env_steps_deterministically_and_rewards_the_noise_pushed_out() {
+    use isolate::episode::{Env, EnvConfig, EpisodeError};
+    use isolate::planner::{NaivePlanner, Planner, PlannerConfig};
+    let Some(ctx) = gpu() else { return };
+    let scene = paper_config(1, PAPER_SEED).unwrap();
+    let mut p = Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
+    let mut env = Env::new(&ctx, &mut p, EnvConfig::default());
+    assert!(matches!(env.metrics(), Err(EpisodeError::NotStarted)));
+    let mut runs = Vec::new();
+    for _ in 0..2 {
+        let mut planner = NaivePlanner::new(PlannerConfig::default());
+        let obs = env.reset(&scene).unwrap();
+        assert_eq!(obs.views.len(), 4);
+        assert_eq!(obs.views[0].camera.name, "top");
+        assert!(obs.robot.is_some());
+        let mut trace = vec![obs.views[0].colour_rgba8.clone()];
+        let mut rewards = Vec::new();
+        for _ in 0..4 {
+            let plan = planner.plan(env.observation().unwrap().perception).unwrap();
+            let (obs, out) = env.step(plan).unwrap();
+            trace.push(obs.views[2].colour_rgba8.clone());
+            let expected = out.noise_removed as f64
+                - 0.5 * f64::from(u8::from(out.manipulation.events.touched_interest))
+                - 5.0 * f64::from(u8::from(out.manipulation.events.interest_left))
+                - 0.01 * f64::from(out.manipulation.events.robot_time_s);
+            assert!((out.reward - expected).abs() < 1e-9, "{out:?}");
+            assert_eq!(
+                out.noise_in_scene,
+                env.snapshot().unwrap().count(isolate::scene::Role::Noise)
+            );
+            rewards.push(out.reward);
+        }
+        assert!(
+            rewards.iter().any(|&r| r > 0.5),
+            "some push removes noise: {rewards:?}"
+        );
+        assert_eq!(env.manipulations().len(), 4);
+        runs.push((trace, rewards));
+    }
+    assert!(
+        runs[0] == runs[1],
+        "the same pushes give the same observations and rewards"
+    );
+}

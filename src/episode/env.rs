@@ -18,7 +18,7 @@ use crate::physics::{PhysicsConfig, RobotState, Snapshot, World};
 use crate::planner::PlannedPush;
 use crate::render::{View, ViewSet};
 use crate::scene::{Rect, Role, Scene};
-use crate::vision::{Perception, Perceiver};
+use crate::vision::{Perceiver, Perception};
 
 use super::{EpisodeError, LostPolicy, Manipulation};
 
@@ -369,7 +369,10 @@ where
     /// [`EnvConfig::observe_views`] says).
     pub fn render_views(&mut self) -> Result<ViewSet, EpisodeError> {
         let e = self.episode.as_ref().ok_or(EpisodeError::NotStarted)?;
-        Ok(self.perceiver.renderer_mut().render(&self.ctx, &e.snapshot)?)
+        Ok(self
+            .perceiver
+            .renderer_mut()
+            .render(&self.ctx, &e.snapshot)?)
     }
 
     /// The image quality of the object of interest in `views` of the current state.

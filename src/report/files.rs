@@ -168,12 +168,7 @@ impl<'a> RunWriter<'a> {
     }
 
     /// Records an episode that failed, with why, in `results.jsonl`.
-    pub fn failed(
-        &self,
-        scene: &str,
-        planner: &str,
-        error: &str,
-    ) -> Result<(), ReportError> {
+    pub fn failed(&self, scene: &str, planner: &str, error: &str) -> Result<(), ReportError> {
         self.append_line(&serde_json::json!({
             "format": super::RUN_FORMAT,
             "scene": scene,

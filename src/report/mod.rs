@@ -12,9 +12,9 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use crate::episode::EpisodeResult;
-use crate::metrics::{summarize, EpisodeMetrics, Summary, PUBLISHED};
 use crate::episode::{run_jobs, EpisodeConfig};
 use crate::gpu::GpuContext;
+use crate::metrics::{summarize, EpisodeMetrics, Summary, PUBLISHED};
 use crate::planner::PlannerSpec;
 use crate::scene::Scene;
 
@@ -196,12 +196,7 @@ pub fn run_planners(
         }
     }
     let names: Vec<&str> = planners.iter().map(PlannerSpec::name).collect();
-    let report = RunReport::new(
-        rows,
-        &names,
-        t0.elapsed().as_secs_f64(),
-        ctx.summary().name,
-    );
+    let report = RunReport::new(rows, &names, t0.elapsed().as_secs_f64(), ctx.summary().name);
     (report, failed)
 }
 
@@ -396,7 +391,12 @@ mod tests {
 
     #[test]
     fn a_planner_without_episodes_is_said_so_not_averaged_as_zero() {
-        let run = RunReport::new(Vec::new(), &[crate::planner::PlannerKind::Paper], 1.0, "test".into());
+        let run = RunReport::new(
+            Vec::new(),
+            &[crate::planner::PlannerKind::Paper],
+            1.0,
+            "test".into(),
+        );
         let table = run.table();
         assert!(
             table.contains("paper (ours)           no episode finished"),
