@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite, the same locally and in CI (like rapier's run-ci-checks.sh):
 # install what is missing (the software Vulkan driver, rustfmt, clippy, pycocotools), then
-# cargo fmt --check, cargo clippy -D warnings, cargo doc -D warnings, and the tests.
+# cargo fmt --check, cargo clippy -D warnings, cargo doc -D warnings, and the tests; then the
+# Python package (python/): built into a virtual environment with maturin, its fmt and
+# clippy, and its tests (pytest).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -56,3 +58,20 @@ echo "== cargo doc --no-deps (warnings are errors)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -q
 echo "== cargo test"
 cargo test
+
+# The Python package: its Rust side checked like the crate's, built into its own virtual
+# environment (maturin develop: the dev profile, dependencies optimised), and its tests.
+pyvenv="$PWD/target/py-venv"
+if ! "$pyvenv/bin/python" -c "import maturin, gymnasium, numpy, pytest" >/dev/null 2>&1; then
+  echo "== installing maturin, gymnasium, numpy and pytest into target/py-venv"
+  python3 -m venv "$pyvenv"
+  "$pyvenv/bin/pip" install -q maturin gymnasium numpy pytest
+fi
+export CARGO_TARGET_DIR_PYTHON="$PWD/target/python"
+echo "== python/: cargo fmt --check, cargo clippy -D warnings"
+cargo fmt --check --manifest-path python/Cargo.toml
+CARGO_TARGET_DIR="$CARGO_TARGET_DIR_PYTHON" cargo clippy --manifest-path python/Cargo.toml --all-targets -- -D warnings
+echo "== python/: maturin develop"
+(cd python && VIRTUAL_ENV="$pyvenv" CARGO_TARGET_DIR="$CARGO_TARGET_DIR_PYTHON" "$pyvenv/bin/maturin" develop)
+echo "== python/: pytest"
+ISOLATE_BIN="$PWD/target/debug/isolate" "$pyvenv/bin/python" -m pytest -q python/tests

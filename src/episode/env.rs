@@ -15,7 +15,7 @@ use std::time::Instant;
 use crate::gpu::GpuContext;
 use crate::metrics::{episode_metrics, EpisodeMetrics, ManipulationEvents, RobotTime};
 use crate::physics::{PhysicsConfig, RobotState, Snapshot, World};
-use crate::planner::PlannedPush;
+use crate::planner::{PlannedPush, PlannerConfig};
 use crate::render::{View, ViewSet};
 use crate::scene::{Rect, Role, Scene};
 use crate::vision::{Perceiver, Perception};
@@ -111,6 +111,41 @@ pub struct StepOutcome {
     pub noise_removed: usize,
     /// Noise bricks still in the effective workspace.
     pub noise_in_scene: usize,
+}
+
+/// The push of a normalised action `[x0, y0, x1, y1]` (each in -1..1, clamped): start and
+/// end on the table, -1 and 1 the effective workspace's borders. Its target (the point it
+/// is sent for, which names the brick a lost push is charged to) is where a brick would
+/// stand that the push starts just behind: [`crate::planner::behind_m`] along it from the
+/// start (the start itself for a push of no length).
+pub fn action_push(workspace: &Rect, action: [f32; 4], config: &PlannerConfig) -> PlannedPush {
+    let [cx, cy] = workspace.centre_m();
+    let [w, d] = workspace.size_m();
+    let at = |ax: f32, ay: f32| {
+        let ax = if ax.is_finite() {
+            ax.clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        let ay = if ay.is_finite() {
+            ay.clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        glam::Vec2::new(
+            (cx + 0.5 * w * f64::from(ax)) as f32,
+            (cy + 0.5 * d * f64::from(ay)) as f32,
+        )
+    };
+    let start = at(action[0], action[1]);
+    let end = at(action[2], action[3]);
+    let dir = (end - start).normalize_or_zero();
+    let target = start + dir * crate::planner::behind_m(config);
+    PlannedPush {
+        push: crate::physics::Push::new(start, end).with_speed(config.push_speed_m_per_s),
+        target_m: target.to_array(),
+        reason: "action".into(),
+    }
 }
 
 /// One episode's state inside an [`Env`].
@@ -412,11 +447,49 @@ where
         self.episode.as_ref().map(|e| e.scene_name.as_str())
     }
 
+    /// Moves the current observation's views out (to hand them on without a copy); the
+    /// observation shows none until the next `reset` or `step`.
+    pub fn take_views(&mut self) -> Vec<View> {
+        self.episode
+            .as_mut()
+            .map(|e| std::mem::take(&mut e.views))
+            .unwrap_or_default()
+    }
+
     /// Ends the episode, handing back its pushes.
     pub fn take_manipulations(&mut self) -> Vec<Manipulation> {
         self.episode
             .as_mut()
             .map(|e| std::mem::take(&mut e.manipulations))
             .unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn actions_map_onto_the_effective_workspace_and_bad_numbers_onto_its_centre() {
+        let ws = Rect {
+            x_m: [-0.2, 0.2],
+            y_m: [-0.1, 0.1],
+        };
+        let config = PlannerConfig::default();
+        let p = action_push(&ws, [-1.0, -1.0, 1.0, 1.0], &config);
+        assert!((p.push.start_in_world - glam::Vec2::new(-0.2, -0.1)).length() < 1e-6);
+        assert!((p.push.end_in_world - glam::Vec2::new(0.2, 0.1)).length() < 1e-6);
+        // The target: one brick behind the start along the push.
+        let along = (p.push.end_in_world - p.push.start_in_world).normalize();
+        let t = glam::Vec2::from(p.target_m) - p.push.start_in_world;
+        assert!((t.length() - crate::planner::behind_m(&config)).abs() < 1e-6);
+        assert!(t.normalize().dot(along) > 0.9999);
+        // Out of range clamps to the border; NaN goes to the centre; no length, no direction.
+        let q = action_push(&ws, [5.0, f32::NAN, f32::NAN, f32::NAN], &config);
+        assert!((q.push.start_in_world - glam::Vec2::new(0.2, 0.0)).length() < 1e-6);
+        assert!(q.push.end_in_world.length() < 1e-6);
+        let r = action_push(&ws, [0.5, 0.5, 0.5, 0.5], &config);
+        assert_eq!(glam::Vec2::from(r.target_m), r.push.start_in_world);
+        assert_eq!(r.push.speed_m_per_s, config.push_speed_m_per_s);
     }
 }

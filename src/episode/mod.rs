@@ -9,7 +9,7 @@
 
 mod env;
 
-pub use env::{Env, EnvConfig, Observation, RewardWeights, StepOutcome};
+pub use env::{action_push, Env, EnvConfig, Observation, RewardWeights, StepOutcome};
 
 use crate::gpu::{GpuContext, GpuError};
 use crate::metrics::{EpisodeMetrics, ManipulationEvents, RobotTime};

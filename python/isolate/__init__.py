@@ -1,0 +1,49 @@
+"""isolate: a simulated robot isolates one object of interest from clutter by pushing.
+
+The Rust engine (rapier3d physics, wgpu cameras, the paper's planners) seen from Python:
+
+- ``isolate.Env``: a ``gymnasium.Env``, registered as ``isolate/PushIsolate-v0``;
+- ``isolate.VectorEnv``: N worlds stepped in parallel threads over one GPU context;
+- ``isolate.run(scenes, planner)``: episodes with a built-in planner or a Python callable,
+  returning what ``isolate run --json`` prints;
+- ``isolate.load_dataset(dir)``: a dataset made by ``isolate dataset`` as numpy arrays;
+- ``isolate.paper_scene(kind)``, ``isolate.random_scene(seed)``: scenes as JSON texts.
+"""
+
+from . import _isolate
+from ._isolate import Perception, planner_config, read_png
+from .dataset import Dataset, load_dataset
+from .env import Env, PushIsolateEnv
+from .planners import run
+from .scenes import paper_scene, random_scene
+from .vector import VectorEnv
+
+__version__ = _isolate.__version__
+
+__all__ = [
+    "Dataset",
+    "Env",
+    "Perception",
+    "PushIsolateEnv",
+    "VectorEnv",
+    "load_dataset",
+    "paper_scene",
+    "planner_config",
+    "random_scene",
+    "read_png",
+    "run",
+]
+
+
+def _register():
+    import gymnasium
+
+    if "isolate/PushIsolate-v0" not in gymnasium.registry:
+        gymnasium.register(
+            id="isolate/PushIsolate-v0",
+            entry_point="isolate.env:PushIsolateEnv",
+            vector_entry_point="isolate.vector:VectorEnv",
+        )
+
+
+_register()

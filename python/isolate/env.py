@@ -1,0 +1,172 @@
+"""The gymnasium environment ``isolate/PushIsolate-v0``.
+
+Action: a push, ``Box(-1, 1, (4,), float32)``: ``[x0, y0, x1, y1]``, its start and end on the
+table, -1 and 1 the borders of the effective workspace (the part of the table the arm reaches).
+
+Observation (a ``Dict``):
+
+- ``top_colour`` ``uint8 [H, W, 3]``, ``top_ids`` ``uint32 [H, W]`` (0 background, 1 table,
+  2 + brick index a brick, 65280 + part index the robot), ``top_depth`` ``float32 [H, W]``
+  (metres along the optical axis, 0 where nothing was drawn); with ``eval_views=True`` the same
+  for ``eval_1``, ``eval_2``, ``eval_3``;
+- ``regions`` ``float32 [max_regions, 8]``: what the planners see, one row a region, the object
+  of interest first: ``[label (1 interest, 2 noise), x, y (world, m), area_px, bricks_estimate,
+  top_height_m, extent_x_m, extent_y_m]``, rows past ``region_count`` zero;
+- ``region_count`` ``int64`` in ``Discrete(max_regions + 1)`` (regions beyond ``max_regions``
+  are dropped, smallest first);
+- ``robot_joints`` ``float32 [5]``: the arm's joint angles (at home between pushes), radians.
+
+Reward per push: ``+1`` per noise brick pushed out of the effective workspace, ``-0.5`` when the
+push touched the object of interest, ``-5`` when it pushed it out, ``-0.01`` per robot second
+(the arm's motion plus the perception allowance); the weights are ``reward=`` arguments.
+
+``terminated``: no noise left in the effective workspace with the object of interest in it
+(isolated), or the object of interest out of it (lost). ``truncated``: the push cap (3 per
+noise brick at the start, the paper's). ``info``: the push's outcome (``kind``: ok, empty,
+lost, missed or accidental; ``noise_removed``, ``noise_in_scene``, ...) and ``metrics``, the
+paper's metrics of the episode so far.
+
+Scenes: ``reset(seed=...)`` draws a random scene (9 to 25 bricks, a pattern) from the seed;
+``reset(options={"scene": ...})`` takes JSON text, a path or ``"paper-NN"``.
+"""
+
+import numpy as np
+import gymnasium
+from gymnasium import spaces
+
+from . import _isolate
+from .scenes import PATTERNS, random_scene, scene_text
+
+CAMERAS = ("top", "eval_1", "eval_2", "eval_3")
+# The cameras' far plane, metres: no depth is larger.
+FAR_M = 3.0
+
+
+def observation_space(size, max_regions, eval_views):
+    views = CAMERAS if eval_views else CAMERAS[:1]
+    d = {}
+    for cam in views:
+        d[f"{cam}_colour"] = spaces.Box(0, 255, (size, size, 3), np.uint8)
+        d[f"{cam}_ids"] = spaces.Box(0, 65535, (size, size), np.uint32)
+        d[f"{cam}_depth"] = spaces.Box(0.0, FAR_M, (size, size), np.float32)
+    # label, x, y, area_px, bricks_estimate, top_height_m, extent_x_m, extent_y_m
+    low = np.array([0, -5, -5, 0, 0, 0, 0, 0], np.float32)
+    high = np.array([2, 5, 5, size * size, size * size, 5, 5, 5], np.float32)
+    d["regions"] = spaces.Box(
+        np.tile(low, (max_regions, 1)), np.tile(high, (max_regions, 1)), dtype=np.float32
+    )
+    d["region_count"] = spaces.Discrete(max_regions + 1)
+    d["robot_joints"] = spaces.Box(-2 * np.pi, 2 * np.pi, (5,), np.float32)
+    return spaces.Dict(d)
+
+
+def convert(raw, size, max_regions, eval_views):
+    """The engine's observation (views moved into numpy, no copy) as the space's dict."""
+    obs = {}
+    views = raw["views"]
+    keep = 4 if eval_views else 1
+    for cam, v in zip(CAMERAS[:keep], views[:keep]):
+        obs[f"{cam}_colour"] = v["colour"][:, :, :3]  # a view of the RGBA buffer
+        obs[f"{cam}_ids"] = v["ids"]
+        obs[f"{cam}_depth"] = v["depth"]
+    regions = raw["regions"]
+    n = min(len(regions), max_regions)
+    padded = np.zeros((max_regions, _isolate.REGION_COLUMNS), np.float32)
+    padded[:n] = regions[:n]
+    obs["regions"] = padded
+    obs["region_count"] = np.int64(n)
+    obs["robot_joints"] = np.asarray(raw["robot_joints_rad"], np.float32)
+    return obs
+
+
+def draw_scene(rng):
+    """A random scene's JSON text drawn from a numpy generator."""
+    seed = int(rng.integers(0, 2**63 - 1))
+    count = int(rng.integers(9, 26))
+    pattern = PATTERNS[int(rng.integers(0, len(PATTERNS)))]
+    return random_scene(seed, count, pattern)
+
+
+def tile(views):
+    """Four colour images ``[H, W, 3]`` tiled 2 x 2."""
+    top = np.concatenate([views[0], views[1]], axis=1)
+    bottom = np.concatenate([views[2], views[3]], axis=1)
+    return np.concatenate([top, bottom], axis=0)
+
+
+class PushIsolateEnv(gymnasium.Env):
+    """Isolate the green brick by pushing: see the module's documentation."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(
+        self,
+        render_mode=None,
+        size=128,
+        eval_views=False,
+        max_regions=32,
+        scene=None,
+        adapter="auto",
+        cap_per_noise=3,
+        lost_policy="remove",
+        reward=None,
+    ):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {render_mode!r}: None or 'rgb_array'")
+        if int(max_regions) < 1:
+            raise ValueError("max_regions must be at least 1")
+        self.render_mode = render_mode
+        self.size = int(size)
+        self.eval_views = bool(eval_views)
+        self.max_regions = int(max_regions)
+        self.scene = None if scene is None else scene_text(scene)
+        self._env = _isolate.Env(
+            size_px=self.size,
+            adapter=adapter,
+            observe_views=True,
+            cap_per_noise=int(cap_per_noise),
+            lost_policy=lost_policy,
+            reward=reward,
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self.observation_space = observation_space(self.size, self.max_regions, self.eval_views)
+        self._colours = None
+
+    def _convert(self, raw):
+        self._colours = [v["colour"][:, :, :3] for v in raw["views"]]
+        return convert(raw, self.size, self.max_regions, self.eval_views)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "scene" in options:
+            text = scene_text(options["scene"])
+        elif self.scene is not None:
+            text = self.scene
+        else:
+            text = draw_scene(self.np_random)
+        raw = self._env.reset(text)
+        return self._convert(raw), {"workspace": self._env.workspace()}
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float32).reshape(-1)
+        if a.shape != (4,):
+            raise ValueError(f"an action is 4 numbers [x0, y0, x1, y1], not shape {np.shape(action)}")
+        raw, reward, terminated, truncated, info = self._env.step([float(x) for x in a])
+        return self._convert(raw), float(reward), bool(terminated), bool(truncated), info
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self._colours is None:
+            return None
+        return tile(self._colours)
+
+    def perception(self):
+        """What the planners see of the current state (an ``isolate.Perception``)."""
+        return self._env.perception()
+
+    def workspace(self):
+        """The effective workspace: ``{"x_m": (min, max), "y_m": (min, max)}``."""
+        return self._env.workspace()
+
+
+Env = PushIsolateEnv

@@ -1,0 +1,216 @@
+import json
+import subprocess
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import isolate
+from naive import naive
+
+
+def test_the_registered_env_passes_gymnasiums_checker():
+    env = gymnasium.make("isolate/PushIsolate-v0", render_mode="rgb_array")
+    check_env(env.unwrapped, skip_render_check=False)
+    env = isolate.PushIsolateEnv(eval_views=True)
+    check_env(env)
+    obs, _ = env.reset(seed=3)
+    assert {"eval_3_colour", "eval_3_ids", "eval_3_depth"} <= obs.keys()
+
+
+def test_the_quick_start_line_works():
+    env = gymnasium.make("isolate/PushIsolate-v0")
+    env.reset(seed=0)
+    _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert isinstance(reward, float) and np.isfinite(reward)
+    assert {"kind", "noise_removed", "metrics"} <= info.keys()
+
+
+def run_actions(seed, n=6):
+    env = isolate.PushIsolateEnv(render_mode="rgb_array")
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    trace = [obs]
+    rewards = []
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        trace.append(obs)
+        rewards.append((r, term, trunc, json.dumps(info, sort_keys=True)))
+        if term or trunc:
+            break
+    return trace, rewards, env.render()
+
+
+def test_the_same_seed_gives_the_same_observations_and_rewards_byte_for_byte():
+    a_obs, a_rewards, a_frame = run_actions(11)
+    b_obs, b_rewards, b_frame = run_actions(11)
+    assert a_rewards == b_rewards
+    for a, b in zip(a_obs, b_obs):
+        assert a.keys() == b.keys()
+        for k in a:
+            assert np.asarray(a[k]).tobytes() == np.asarray(b[k]).tobytes(), k
+    assert a_frame.tobytes() == b_frame.tobytes()
+    c_obs, _, _ = run_actions(12)
+    assert c_obs[0]["top_colour"].tobytes() != a_obs[0]["top_colour"].tobytes()
+
+
+def test_a_push_through_noise_is_rewarded_and_the_reward_adds_up():
+    env = isolate.PushIsolateEnv()
+    env.reset(options={"scene": "paper-01"})
+    p = env.perception()
+    start, end, _ = naive(p)
+    ws = env.workspace()
+    to_action = lambda q: [
+        2 * (q[0] - ws["x_m"][0]) / (ws["x_m"][1] - ws["x_m"][0]) - 1,
+        2 * (q[1] - ws["y_m"][0]) / (ws["y_m"][1] - ws["y_m"][0]) - 1,
+    ]
+    total = 0.0
+    for _ in range(3):
+        p = env.perception()
+        start, end, _ = naive(p)
+        _, r, term, trunc, info = env.step(np.array(to_action(start) + to_action(end), np.float32))
+        expected = (
+            info["noise_removed"]
+            - 0.5 * info["interest_moved"]
+            - 5.0 * info["interest_lost"]
+            - 0.01 * info["robot_time_s"]
+        )
+        assert r == pytest.approx(expected, abs=1e-6)
+        total += info["noise_removed"]
+    assert total >= 1, "three naive pushes on paper-01 push some noise out"
+
+
+def test_a_python_naive_planner_gives_exactly_the_built_in_naive_metrics():
+    ours = isolate.run("paper", naive)
+    theirs = isolate.run("paper", "naive")
+    assert len(ours["episodes"]) == len(theirs["episodes"]) == 10
+    for a, b in zip(ours["episodes"], theirs["episodes"]):
+        assert a["scene"] == b["scene"]
+        assert a["planner"] == "naive" and b["planner"] == "naive"
+        for k in b:
+            if k in ("wall_time_s", "pushes"):
+                continue
+            assert a[k] == b[k], (a["scene"], k)
+        assert [(p["start_m"], p["end_m"], p["target_m"]) for p in a["pushes"]] == [
+            (p["start_m"], p["end_m"], p["target_m"]) for p in b["pushes"]
+        ]
+
+
+def test_a_planner_class_is_made_per_episode_and_its_errors_are_reported():
+    class Once:
+        def __init__(self):
+            self.done = False
+
+        def __call__(self, perception):
+            if self.done or perception.is_clear():
+                return None
+            self.done = True
+            return naive(perception)
+
+    out = isolate.run(["paper-01", "paper-02"], Once)
+    assert [e["manipulations"] for e in out["episodes"]] == [1, 1]
+    assert out["episodes"][0]["planner"] == "Once"
+
+    with pytest.raises(RuntimeError, match="pair of numbers"):
+        isolate.run("paper-01", lambda p: ("left", "right"))
+    with pytest.raises(ValueError, match="built-in planners"):
+        isolate.run("paper-01", "greedy")
+
+
+def test_observations_equal_the_pngs_isolate_render_writes(tmp_path, isolate_bin, root):
+    scene = root / "assets" / "scenes" / "paper-04.json"
+    subprocess.run([isolate_bin, "render", "--scene", str(scene), "--out", str(tmp_path / "r")], check=True, capture_output=True)
+    env = isolate.PushIsolateEnv(eval_views=True)
+    obs, _ = env.reset(options={"scene": scene.read_text()})
+    for cam, name in (("top", "top"), ("eval_1", "eval-1"), ("eval_2", "eval-2"), ("eval_3", "eval-3")):
+        colour = isolate.read_png(str(tmp_path / "r" / f"{name}.png"))
+        assert np.array_equal(obs[f"{cam}_colour"], colour[:, :, :3]), cam
+        ids = isolate.read_png(str(tmp_path / "r" / f"{name}-ids.png"))
+        assert np.array_equal(obs[f"{cam}_ids"], ids.astype(np.uint32)), cam
+        depth_mm = isolate.read_png(str(tmp_path / "r" / f"{name}-depth.png")).astype(np.int64)
+        ours_mm = np.rint(obs[f"{cam}_depth"].astype(np.float64) * 1000.0).astype(np.int64)
+        assert np.abs(ours_mm - depth_mm).max() <= 1, cam
+        assert np.array_equal(depth_mm == 0, obs[f"{cam}_depth"] == 0), cam
+
+
+def test_the_vector_env_agrees_with_single_envs_on_the_same_seeds():
+    n, steps = 2, 4
+    rng = np.random.default_rng(5)
+    actions = rng.uniform(-1, 1, (steps, n, 4)).astype(np.float32)
+    venv = isolate.VectorEnv(num_envs=n)
+    vobs, _ = venv.reset(seed=20)
+    vtrace = [vobs]
+    vrewards = []
+    for t in range(steps):
+        o, r, term, trunc, _ = venv.step(actions[t])
+        vtrace.append(o)
+        vrewards.append(r)
+        assert not (term.any() or trunc.any()), "four pushes do not end these episodes"
+    for i in range(n):
+        env = isolate.PushIsolateEnv()
+        obs, _ = env.reset(seed=20 + i)
+        assert obs["top_colour"].tobytes() == vtrace[0]["top_colour"][i].tobytes()
+        for t in range(steps):
+            obs, r, _, _, _ = env.step(actions[t, i])
+            assert r == vrewards[t][i]
+            for k in obs:
+                assert np.asarray(obs[k]).tobytes() == np.asarray(vtrace[t + 1][k][i]).tobytes(), (i, t, k)
+
+
+def test_bad_arguments_are_refused_with_what_is_wrong():
+    with pytest.raises(ValueError, match="size_px"):
+        isolate.PushIsolateEnv(size=8)
+    with pytest.raises(ValueError, match="adapter"):
+        isolate.PushIsolateEnv(adapter="quantum")
+    with pytest.raises(ValueError, match="reward weight"):
+        isolate.PushIsolateEnv(reward={"bonus": 1.0})
+    env = isolate.PushIsolateEnv()
+    with pytest.raises(ValueError, match="scene from Python"):
+        env.reset(options={"scene": '{"format": "isolate-scene/1"'})
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="4 numbers"):
+        env.step([0.0, 0.0])
+
+
+def test_load_dataset_gives_arrays_that_match_the_annotations(tmp_path, isolate_bin):
+    out = tmp_path / "ds"
+    subprocess.run(
+        [isolate_bin, "dataset", "--scenes", "3", "--seed", "4", "--split", "0.5,0.5,0", "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    with pytest.raises(FileNotFoundError, match="split"):
+        isolate.load_dataset(out)
+    total = 0
+    for split in ("train", "val"):
+        ds = isolate.load_dataset(out, split)
+        total += len(ds)
+        item = ds[0]
+        assert item["colour"].shape == (128, 128, 3) and item["colour"].dtype == np.uint8
+        assert item["ids"].dtype == np.uint16 and item["depth_m"].dtype == np.float32
+        for a in item["annotations"]:
+            assert a["image_id"] == item["image"]["id"]
+        interest = [a for a in item["annotations"] if a["category_id"] == 1]
+        if interest:
+            ids = item["ids"]
+            # The object of interest is brick 0 (ID 2): its pixel count is the annotation's area.
+            assert int((ids == 2).sum()) == interest[0]["area"]
+    assert total > 0
+
+
+def test_the_vector_env_autoresets_the_world_after_its_episode_ends():
+    venv = isolate.VectorEnv(num_envs=2, scene="paper-05", cap_per_noise=1)
+    venv.reset(seed=1)
+    venv.action_space.seed(2)
+    done_before = np.zeros(2, bool)
+    ended = 0
+    for _ in range(40):
+        obs, r, term, trunc, info = venv.step(venv.action_space.sample())
+        # The step after an end resets that world: no push, no reward.
+        assert (r[done_before] == 0).all()
+        assert not (term[done_before] | trunc[done_before]).any()
+        ended += int((term | trunc).sum())
+        done_before = term | trunc
+        assert venv.observation_space.contains(obs)
+    assert ended >= 1, "with one push per noise brick, some episode ends in 40 steps"
