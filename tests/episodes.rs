@@ -393,3 +393,87 @@ fn the_env_steps_deterministically_and_rewards_the_noise_pushed_out() {
         "the same pushes give the same observations and rewards"
     );
 }
+
+/// `isolate compare` as a CI gate: a run compared with itself passes, the same run made
+/// worse (one planner's success and isolated count lowered, another planner dropped) fails
+/// with exit 1 naming each regression, a tolerance lets a small loss through, and a file
+/// that is not a run is an error (exit 2) naming it.
+#[test]
+fn compare_gates_a_deliberately_worsened_result() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = root().join("assets/scenes/paper-03.json");
+    let out = isolate(
+        dir.path(),
+        &["run", "--json", "--scene", scene.to_str().unwrap()],
+    );
+    assert!(out.status.success(), "{:?}", text(&out));
+    std::fs::write(dir.path().join("base.json"), &out.stdout).unwrap();
+    let same = isolate(dir.path(), &["compare", "base.json", "base.json"]);
+    assert_eq!(same.status.code(), Some(0), "{:?}", text(&same));
+    assert!(text(&same).0.contains("no regression"));
+
+    let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let summary = v["summary"].as_array_mut().unwrap();
+    summary.retain(|s| s["planner"] != "naive");
+    for s in summary.iter_mut() {
+        if s["planner"] == "lookahead" {
+            s["success_pct"] = serde_json::json!(s["success_pct"].as_f64().unwrap() - 2.0);
+        }
+    }
+    std::fs::write(dir.path().join("worse.json"), v.to_string()).unwrap();
+    let worse = isolate(dir.path(), &["compare", "base.json", "worse.json"]);
+    assert_eq!(worse.status.code(), Some(1), "{:?}", text(&worse));
+    let (table, _) = text(&worse);
+    assert!(
+        table.lines().any(|l| l.starts_with("lookahead")
+            && l.contains("success_pct")
+            && l.contains("REGRESSED")),
+        "{table}"
+    );
+    assert!(table.contains("naive: in the baseline, missing"), "{table}");
+    assert!(table.contains("2 regressions"), "{table}");
+
+    // The same loss within a tolerance; the missing planner still fails it.
+    let tolerant = isolate(
+        dir.path(),
+        &[
+            "compare",
+            "base.json",
+            "worse.json",
+            "--tolerance",
+            "success_pct=2.5",
+            "--json",
+        ],
+    );
+    assert_eq!(tolerant.status.code(), Some(1));
+    let j: serde_json::Value = serde_json::from_slice(&tolerant.stdout).unwrap();
+    assert_eq!(j["missing_planners"], serde_json::json!(["naive"]));
+    assert!(j["deltas"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|d| d["regressed"] == false));
+
+    let bad = isolate(dir.path(), &["compare", "base.json", "Cargo.toml"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad).1.contains("Cargo.toml"), "{:?}", text(&bad));
+    let bad_tol = isolate(
+        dir.path(),
+        &[
+            "compare",
+            "base.json",
+            "base.json",
+            "--tolerance",
+            "speed=1",
+        ],
+    );
+    assert_eq!(bad_tol.status.code(), Some(2));
+    assert!(
+        text(&bad_tol).1.contains("no metric \"speed\""),
+        "{:?}",
+        text(&bad_tol)
+    );
+}

@@ -395,3 +395,20 @@ pub struct RobotArgs {
     #[arg(long)]
     pub force: bool,
 }
+
+/// Arguments of `isolate compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The baseline: the JSON of `isolate run --json` (or a run's results.json).
+    pub baseline: PathBuf,
+    /// The result to check against it.
+    pub current: PathBuf,
+    /// How much worse a metric may be, absolute, in its unit: `VALUE` for every metric,
+    /// `METRIC=VALUE` for one (repeatable; metrics: success_pct, failure_pct,
+    /// manipulations_per_object, seconds_per_manipulation, robot_time_s, isolated_count).
+    #[arg(long, value_name = "[METRIC=]VALUE")]
+    pub tolerance: Vec<String>,
+    /// Print the comparison as JSON (`isolate-compare/1`) instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}

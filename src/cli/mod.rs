@@ -55,6 +55,9 @@ pub enum Command {
     /// Measure speed; figures, not pass/fail.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Compare two `isolate run --json` results per planner and metric; exit 1 when the
+    /// current one is worse than the baseline past the tolerance (a CI regression gate).
+    Compare(CompareArgs),
 }
 
 /// An error and its causes as one line, joined by ": ", leaving out each cause whose text
@@ -93,6 +96,7 @@ pub fn default_sigpipe() {
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => cmd_run(&args),
+        Command::Compare(args) => cmd_compare(&args),
         Command::Scenes(ScenesCommand::Write { dir, seed, force }) => {
             cmd_scenes_write(&dir, seed, force)
         }

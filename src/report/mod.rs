@@ -18,6 +18,7 @@ use crate::metrics::{summarize, EpisodeMetrics, Summary, PUBLISHED};
 use crate::planner::PlannerSpec;
 use crate::scene::Scene;
 
+pub mod compare;
 pub mod files;
 pub mod reach;
 
