@@ -42,6 +42,24 @@ fi
 export ISOLATE_PYCOCOTOOLS="${ISOLATE_PYCOCOTOOLS:-require}"
 export ISOLATE_WEBDATASET="${ISOLATE_WEBDATASET:-require}"
 
+# A single-node SLURM cluster for the job-array test (Debian's slurm-wlm), stopped on exit;
+# ISOLATE_SLURM_TESTS=require makes that test fail, not skip, when the cluster is not up.
+if ! command -v sbatch >/dev/null 2>&1 && [ "${ISOLATE_SLURM_TESTS:-require}" != skip ]; then
+  echo "== installing slurm-wlm"
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends slurm-wlm
+fi
+export ISOLATE_SLURM_TESTS="${ISOLATE_SLURM_TESTS:-require}"
+if [ "$ISOLATE_SLURM_TESTS" != skip ]; then
+  slurm_dir="$(mktemp -d)"
+  trap 'scripts/slurm-cluster.sh stop "$slurm_dir"' EXIT
+  if scripts/slurm-cluster.sh start "$slurm_dir"; then
+    export SLURM_CONF="$slurm_dir/slurm.conf"
+  else
+    echo "== the SLURM cluster did not start (see above): the SLURM test will fail"
+  fi
+fi
+
 # GPU tests must find an adapter (lavapipe at least); set skip to run without one.
 export ISOLATE_GPU_TESTS="${ISOLATE_GPU_TESTS:-require}"
 # The Vulkan loader complains on stderr when this is unset; give it a private folder.

@@ -7,7 +7,7 @@ use crate::gpu::shared_adapter;
 use crate::util::{isolate, root, text};
 
 /// Every file under `dir`, by relative path.
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+pub(crate) fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     let mut out = BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
@@ -26,7 +26,7 @@ fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 
 /// The same files with the same bytes, but for the list of what the program wrote, which
 /// names the command that wrote it (`dataset` or `dataset merge`).
-fn assert_same_tree(a: &Path, b: &Path) {
+pub(crate) fn assert_same_tree(a: &Path, b: &Path) {
     let (mut ta, mut tb) = (tree(a), tree(b));
     let (la, lb) = (
         ta.remove(isolate::fsutil::MANIFEST_FILE),

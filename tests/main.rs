@@ -13,5 +13,6 @@ mod physics;
 mod quality;
 mod scenes;
 mod shaders;
+mod slurm;
 mod util;
 mod vision;

@@ -1,0 +1,201 @@
+//! The SLURM job array of `examples/deploy`, run for real on the single-node cluster that
+//! `scripts/test.sh` starts (`scripts/slurm-cluster.sh`; `SLURM_CONF` names it): the shard
+//! tasks, one cancelled half-way and resubmitted, and the merge that depends on them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use crate::dataset::assert_same_tree;
+use crate::gpu::shared_adapter;
+use crate::util::{isolate, root, text};
+
+/// The cluster's configuration, or `None` when SLURM tests are skipped
+/// (`ISOLATE_SLURM_TESTS=skip`, or unset without a cluster); `require` fails without one.
+fn cluster() -> Option<PathBuf> {
+    let mode = std::env::var("ISOLATE_SLURM_TESTS").unwrap_or_default();
+    let conf = std::env::var_os("SLURM_CONF").map(PathBuf::from);
+    match (mode.as_str(), conf) {
+        ("skip", _) => {
+            eprintln!("SLURM tests SKIPPED: ISOLATE_SLURM_TESTS=skip");
+            None
+        }
+        ("require", None) => panic!(
+            "ISOLATE_SLURM_TESTS=require and no SLURM_CONF: start a cluster with scripts/slurm-cluster.sh start DIR (scripts/test.sh does)"
+        ),
+        ("require" | "", Some(conf)) => {
+            let up = Command::new("sinfo").args(["-h", "-o", "%T"]).env("SLURM_CONF", &conf).output();
+            match up {
+                Ok(o) if o.status.success() && !o.stdout.is_empty() => Some(conf),
+                other if mode == "require" => panic!(
+                    "ISOLATE_SLURM_TESTS=require and the cluster of {} does not answer: {other:?}",
+                    conf.display()
+                ),
+                _ => {
+                    eprintln!("SLURM tests SKIPPED: the cluster of {} does not answer", conf.display());
+                    None
+                }
+            }
+        }
+        ("", None) => {
+            eprintln!("SLURM tests SKIPPED: no SLURM_CONF (ISOLATE_SLURM_TESTS=require makes this a failure)");
+            None
+        }
+        (other, _) => panic!("ISOLATE_SLURM_TESTS must be require or skip, not {other:?}"),
+    }
+}
+
+fn slurm(conf: &Path, dir: &Path, program: &str, args: &[&str]) -> std::process::Output {
+    Command::new(program)
+        .args(args)
+        .current_dir(dir)
+        .env("SLURM_CONF", conf)
+        .output()
+        .unwrap_or_else(|e| panic!("{program}: {e}"))
+}
+
+/// The job ids `slurm-submit.sh` printed: (array, merge).
+fn submit(conf: &Path, dir: &Path, out: &Path, array: Option<&str>) -> (String, String) {
+    let mut cmd = Command::new(root().join("examples/deploy/slurm-submit.sh"));
+    cmd.current_dir(dir)
+        .env("SLURM_CONF", conf)
+        .env("SCENES", "12")
+        .env("SEED", "5")
+        .env("SHARDS", "3")
+        .env("OUT", out)
+        .env("ISOLATE", env!("CARGO_BIN_EXE_isolate"))
+        .env("ADAPTER", "software")
+        .env("DATASET_ARGS", "--size 64 --planner paper")
+        // Two tasks at once on the two CPUs of the test machine.
+        .env("SBATCH_OPTS", "--cpus-per-task=1 --mem=1G");
+    if let Some(a) = array {
+        cmd.env("ARRAY", a);
+    }
+    let o = cmd.output().expect("slurm-submit.sh");
+    let (stdout, stderr) = text(&o);
+    assert!(o.status.success(), "{stdout}{stderr}");
+    let id = |prefix: &str| {
+        stdout
+            .lines()
+            .find_map(|l| l.strip_prefix(prefix))
+            .and_then(|l| {
+                l.split_whitespace()
+                    .nth(if prefix == "shards: " { 2 } else { 1 })
+            })
+            .unwrap_or_else(|| panic!("no {prefix}job id in {stdout:?}"))
+            .to_string()
+    };
+    (id("shards: "), id("merge: "))
+}
+
+/// The state of a job (or array task) while the cluster still lists it.
+fn state(conf: &Path, dir: &Path, job: &str) -> Option<String> {
+    let o = slurm(conf, dir, "squeue", &["-h", "-j", job, "-o", "%T"]);
+    let s = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    (!s.is_empty()).then_some(s)
+}
+
+fn wait_gone(conf: &Path, dir: &Path, job: &str, within: Duration) {
+    let t0 = Instant::now();
+    while let Some(s) = state(conf, dir, job) {
+        assert!(
+            t0.elapsed() < within,
+            "job {job} still {s} after {within:?}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn samples_in(shard: &Path) -> usize {
+    std::fs::read_dir(shard.join("samples")).map_or(0, |d| {
+        d.filter_map(Result::ok)
+            .filter(|e| {
+                let n = e.file_name();
+                let n = n.to_string_lossy();
+                n.len() == 6 && n.bytes().all(|b| b.is_ascii_digit())
+            })
+            .count()
+    })
+}
+
+#[test]
+fn the_slurm_array_with_a_task_cancelled_and_resubmitted_merges_to_one_unsharded_run() {
+    let Some(conf) = cluster() else { return };
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("slurm");
+    let whole = isolate(
+        dir.path(),
+        &[
+            "dataset",
+            "--scenes",
+            "12",
+            "--seed",
+            "5",
+            "--size",
+            "64",
+            "--planner",
+            "paper",
+            "--adapter",
+            "software",
+            "--out",
+            "whole",
+        ],
+    );
+    assert!(whole.status.success(), "{:?}", text(&whole));
+
+    let (array, merge) = submit(&conf, dir.path(), &out, None);
+    // Cancel task 1 half-way: once it has written a sample, before its last.
+    let task = format!("{array}_1");
+    let shard1 = out.join("shard-1");
+    let t0 = Instant::now();
+    loop {
+        let running = state(&conf, dir.path(), &task).is_some_and(|s| s == "RUNNING");
+        if running && (1..4).contains(&samples_in(&shard1)) {
+            let c = slurm(&conf, dir.path(), "scancel", &[&task]);
+            assert!(c.status.success(), "{:?}", text(&c));
+            break;
+        }
+        assert!(
+            state(&conf, dir.path(), &task).is_some() || samples_in(&shard1) < 4,
+            "task 1 finished before it could be cancelled half-way"
+        );
+        assert!(t0.elapsed() < Duration::from_secs(300), "task 1 never ran");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    wait_gone(&conf, dir.path(), &array, Duration::from_secs(300));
+    // The merge depended on every shard: with one cancelled it is cancelled too, and never
+    // ran (no merged folder).
+    wait_gone(&conf, dir.path(), &merge, Duration::from_secs(60));
+    assert!(
+        !out.join("merged").exists(),
+        "the merge ran without shard 1"
+    );
+    let done = samples_in(&shard1);
+    assert!(
+        (1..4).contains(&done),
+        "shard 1 was cut with {done} of 4 samples"
+    );
+
+    // Resubmitted, the task resumes (its finished samples kept) and a new merge follows.
+    let (array2, merge2) = submit(&conf, dir.path(), &out, Some("1"));
+    wait_gone(&conf, dir.path(), &array2, Duration::from_secs(300));
+    wait_gone(&conf, dir.path(), &merge2, Duration::from_secs(120));
+    let log = std::fs::read_to_string(dir.path().join(format!("isolate-dataset-{array2}-1.log")))
+        .unwrap_or_default();
+    assert!(
+        log.contains(&format!("({done} resumed)")),
+        "the resubmitted task resumed: {log}"
+    );
+    assert!(
+        out.join("merged/manifest.json").exists(),
+        "merge log: {:?}",
+        std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect::<Vec<_>>()
+    );
+    assert_same_tree(&out.join("merged"), &dir.path().join("whole"));
+}
