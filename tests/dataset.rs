@@ -196,7 +196,7 @@ fn another_dataset_in_out_is_refused_unless_forced() {
 
 /// The Python that imports `module`, or `None` (said on stderr) when it cannot and `gate`
 /// is not `require` (CI sets it: there a missing module fails the test).
-fn python_with(module: &str, gate: &str) -> Option<String> {
+pub(crate) fn python_with(module: &str, gate: &str) -> Option<String> {
     let python = std::env::var("ISOLATE_PYTHON").unwrap_or_else(|_| "python3".into());
     let required = std::env::var(gate).is_ok_and(|v| v == "require");
     let has = std::process::Command::new(&python)

@@ -4,6 +4,7 @@
 
 mod cli;
 mod dataset;
+mod deploy;
 mod episodes;
 mod fuzz;
 mod fuzz_mutator;
