@@ -87,6 +87,31 @@ def draw_scene(rng):
     return random_scene(seed, count, pattern)
 
 
+def configure(env, render_mode, size, eval_views, max_regions, scene):
+    """Checks and sets the settings the single and the vector environment share."""
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode {render_mode!r}: None or 'rgb_array'")
+    if int(max_regions) < 1:
+        raise ValueError("max_regions must be at least 1")
+    env.render_mode = render_mode
+    env.size = int(size)
+    env.eval_views = bool(eval_views)
+    env.max_regions = int(max_regions)
+    env.scene = None if scene is None else scene_text(scene)
+
+
+def engine_kwargs(env, adapter, cap_per_noise, lost_policy, reward):
+    """The engine's arguments (it renders the four views of every state)."""
+    return dict(
+        size_px=env.size,
+        adapter=adapter,
+        observe_views=True,
+        cap_per_noise=int(cap_per_noise),
+        lost_policy=lost_policy,
+        reward=reward,
+    )
+
+
 def tile(views):
     """Four colour images ``[H, W, 3]`` tiled 2 x 2."""
     top = np.concatenate([views[0], views[1]], axis=1)
@@ -111,23 +136,8 @@ class PushIsolateEnv(gymnasium.Env):
         lost_policy="remove",
         reward=None,
     ):
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode {render_mode!r}: None or 'rgb_array'")
-        if int(max_regions) < 1:
-            raise ValueError("max_regions must be at least 1")
-        self.render_mode = render_mode
-        self.size = int(size)
-        self.eval_views = bool(eval_views)
-        self.max_regions = int(max_regions)
-        self.scene = None if scene is None else scene_text(scene)
-        self._env = _isolate.Env(
-            size_px=self.size,
-            adapter=adapter,
-            observe_views=True,
-            cap_per_noise=int(cap_per_noise),
-            lost_policy=lost_policy,
-            reward=reward,
-        )
+        configure(self, render_mode, size, eval_views, max_regions, scene)
+        self._env = _isolate.Env(**engine_kwargs(self, adapter, cap_per_noise, lost_policy, reward))
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
         self.observation_space = observation_space(self.size, self.max_regions, self.eval_views)
         self._colours = None

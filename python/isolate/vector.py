@@ -8,7 +8,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 from . import _isolate
-from .env import convert, draw_scene, observation_space, tile
+from .env import configure, convert, draw_scene, engine_kwargs, observation_space, tile
 from .scenes import scene_text
 
 
@@ -30,23 +30,9 @@ class VectorEnv(gymnasium.vector.VectorEnv):
         lost_policy="remove",
         reward=None,
     ):
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode {render_mode!r}: None or 'rgb_array'")
+        configure(self, render_mode, size, eval_views, max_regions, scene)
         self.num_envs = int(num_envs)
-        self.render_mode = render_mode
-        self.size = int(size)
-        self.eval_views = bool(eval_views)
-        self.max_regions = int(max_regions)
-        self.scene = None if scene is None else scene_text(scene)
-        self._envs = _isolate.VecEnv(
-            self.num_envs,
-            size_px=self.size,
-            adapter=adapter,
-            observe_views=True,
-            cap_per_noise=int(cap_per_noise),
-            lost_policy=lost_policy,
-            reward=reward,
-        )
+        self._envs = _isolate.VecEnv(self.num_envs, **engine_kwargs(self, adapter, cap_per_noise, lost_policy, reward))
         self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32)
         self.single_observation_space = observation_space(self.size, self.max_regions, self.eval_views)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
