@@ -214,3 +214,12 @@ def test_the_vector_env_autoresets_the_world_after_its_episode_ends():
         done_before = term | trunc
         assert venv.observation_space.contains(obs)
     assert ended >= 1, "with one push per noise brick, some episode ends in 40 steps"
+
+
+def test_make_vec_builds_the_vector_env_from_the_registration():
+    venv = gymnasium.make_vec("isolate/PushIsolate-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    assert isinstance(venv, isolate.VectorEnv) and venv.num_envs == 2
+    obs, _ = venv.reset(seed=0)
+    assert obs["top_colour"].shape == (2, 128, 128, 3)
+    _, r, _, _, info = venv.step(venv.action_space.sample())
+    assert r.shape == (2,) and info["noise_removed"].shape == (2,)
