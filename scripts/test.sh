@@ -87,11 +87,13 @@ if ! "$pyvenv/bin/python" -c "import maturin, gymnasium, numpy, pytest" >/dev/nu
   python3 -m venv "$pyvenv"
   "$pyvenv/bin/pip" install -q maturin gymnasium numpy pytest
 fi
-export CARGO_TARGET_DIR_PYTHON="$PWD/target/python"
+# The crate's own target folder: its dependencies, already built above by the same profile,
+# are reused (python/Cargo.lock starts from the crate's Cargo.lock).
+export CARGO_TARGET_DIR="$PWD/target"
 echo "== python/: cargo fmt --check, cargo clippy -D warnings"
 cargo fmt --check --manifest-path python/Cargo.toml
-CARGO_TARGET_DIR="$CARGO_TARGET_DIR_PYTHON" cargo clippy --manifest-path python/Cargo.toml --all-targets -- -D warnings
+cargo clippy --manifest-path python/Cargo.toml --all-targets -- -D warnings
 echo "== python/: maturin develop"
-(cd python && VIRTUAL_ENV="$pyvenv" CARGO_TARGET_DIR="$CARGO_TARGET_DIR_PYTHON" "$pyvenv/bin/maturin" develop)
+(cd python && VIRTUAL_ENV="$pyvenv" "$pyvenv/bin/maturin" develop)
 echo "== python/: pytest"
 ISOLATE_BIN="$PWD/target/debug/isolate" "$pyvenv/bin/python" -m pytest -q python/tests
