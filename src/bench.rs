@@ -443,16 +443,6 @@ where
     C: std::ops::Deref<Target = crate::gpu::GpuContext>,
     P: std::ops::DerefMut<Target = crate::vision::Perceiver>,
 {
-    let config = crate::planner::PlannerConfig::default();
-    let t0 = Instant::now();
-    let mut resets = 0;
-    let mut next_scene = 0;
-    let mut reset = |env: &mut crate::episode::Env<C, P>| {
-        let scene = &scenes[next_scene % scenes.len().max(1)];
-        next_scene += 1;
-        resets += 1;
-        env.reset(scene).map(|_| ())
-    };
     if scenes.is_empty() {
         return Ok(EnvStepsReport {
             steps: 0,
@@ -461,6 +451,16 @@ where
             steps_per_s: 0.0,
         });
     }
+    let config = crate::planner::PlannerConfig::default();
+    let t0 = Instant::now();
+    let mut resets = 0;
+    let mut next_scene = 0;
+    let mut reset = |env: &mut crate::episode::Env<C, P>| {
+        let scene = &scenes[next_scene % scenes.len()];
+        next_scene += 1;
+        resets += 1;
+        env.reset(scene).map(|_| ())
+    };
     reset(env)?;
     for action in actions {
         let plan = crate::episode::action_push(&env.workspace()?, *action, &config);

@@ -348,11 +348,7 @@ impl Planner for PyPlanner {
     }
 }
 
-fn planner_spec(
-    py: Python<'_>,
-    p: &Bound<'_, PyAny>,
-    error: Arc<Mutex<Option<String>>>,
-) -> PyResult<PlannerSpec> {
+fn planner_spec(p: &Bound<'_, PyAny>, error: Arc<Mutex<Option<String>>>) -> PyResult<PlannerSpec> {
     if let Ok(name) = p.extract::<String>() {
         return match name.as_str() {
             "paper" => Ok(PlannerKind::Paper.into()),
@@ -374,7 +370,6 @@ fn planner_spec(
         .and_then(|n| n.extract())
         .unwrap_or_else(|_| "python".to_string());
     let obj: Py<PyAny> = p.clone().unbind();
-    let _ = py;
     Ok(PlannerSpec::boxed(name, move |config| {
         let call = Python::attach(|py| {
             if is_class {
@@ -425,7 +420,7 @@ fn run(
     let error = Arc::new(Mutex::new(None));
     let specs: Vec<PlannerSpec> = planners
         .iter()
-        .map(|p| planner_spec(py, p, error.clone()))
+        .map(|p| planner_spec(p, error.clone()))
         .collect::<PyResult<_>>()?;
     let ctx = context(adapter)?;
     let (report, failed) = py.detach(|| {
@@ -526,8 +521,7 @@ struct Stepped {
 
 impl EnvState {
     fn reset(&mut self, scene: &Scene) -> Result<(), EpisodeError> {
-        let obs = self.env.reset(scene)?;
-        let _ = obs;
+        self.env.reset(scene)?;
         self.views = self.env.take_views();
         Ok(())
     }

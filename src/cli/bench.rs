@@ -186,13 +186,9 @@ pub(super) fn cmd_bench_memory(
     } else {
         None
     };
-    let keys: Vec<(String, String)> = jobs
-        .iter()
-        .map(|(s, c)| (s.name.clone(), c.planner.name().to_string()))
-        .collect();
     let writer = out
         .as_ref()
-        .map(|o| RunWriter::start(o, &keys))
+        .map(|o| RunWriter::start(o, &jobs))
         .transpose()?;
     let start_kb = rss_kb();
     let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());

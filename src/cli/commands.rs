@@ -78,24 +78,14 @@ pub(super) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         None => None,
     };
     let ctx = GpuContext::new(args.adapter.adapter)?;
-    let jobs: Vec<(&Scene, EpisodeConfig)> = scenes
-        .iter()
-        .flat_map(|s| {
-            planners.iter().map(move |p| {
-                let mut config = EpisodeConfig::new(*p);
-                config.record_frames = args.out.is_some();
-                config.lost_policy = args.lost_policy;
-                (s, config)
-            })
-        })
-        .collect();
-    let keys: Vec<(String, String)> = jobs
-        .iter()
-        .map(|(s, c)| (s.name.clone(), c.planner.name().to_string()))
-        .collect();
+    let specs: Vec<crate::planner::PlannerSpec> = planners.iter().map(|&p| p.into()).collect();
+    let jobs = crate::episode::jobs(&scenes, &specs, |config| {
+        config.record_frames = args.out.is_some();
+        config.lost_policy = args.lost_policy;
+    });
     let writer = out
         .as_ref()
-        .map(|o| RunWriter::start(o, &keys))
+        .map(|o| RunWriter::start(o, &jobs))
         .transpose()?;
     let t0 = Instant::now();
     let progress = crate::report::progress_bar(jobs.len() as u64, "episodes");

@@ -268,7 +268,11 @@ where
         &mut self,
         plan: PlannedPush,
     ) -> Result<(Observation<'_>, StepOutcome), EpisodeError> {
-        let config = self.config.clone();
+        let (time, lost_policy, w) = (
+            self.config.time,
+            self.config.lost_policy,
+            self.config.reward,
+        );
         let e = self.episode.as_mut().ok_or(EpisodeError::NotStarted)?;
         // The brick the push was planned for, as the experimenter sees it: the noise brick
         // nearest its target, and whether the gripper could reach it.
@@ -316,10 +320,10 @@ where
             }),
             target_left: target_brick
                 .is_some_and(|(i, _)| outcome.left.iter().any(|l| l.brick == i)),
-            robot_time_s: config.time.push_s(&outcome),
+            robot_time_s: time.push_s(&outcome),
         };
         let mut hand = None;
-        if events.is_lost() && config.lost_policy == LostPolicy::Remove {
+        if events.is_lost() && lost_policy == LostPolicy::Remove {
             // "the object is removed from the scene manually".
             if let Some((i, _)) = target_brick {
                 if e.world.remove_brick(i)? {
@@ -329,7 +333,6 @@ where
                 }
             }
         }
-        let w = &config.reward;
         let reward = noise_removed as f64 * w.per_noise_removed
             + f64::from(u8::from(touched_interest)) * w.interest_moved
             + f64::from(u8::from(interest_left)) * w.interest_lost

@@ -212,6 +212,26 @@ impl<'a> PerceiverPool<'a> {
     }
 }
 
+/// Every planner on every scene, scene by scene: the episodes of a run, each configured by
+/// `configure`.
+pub fn jobs<'s>(
+    scenes: &'s [Scene],
+    planners: &[PlannerSpec],
+    configure: impl Fn(&mut EpisodeConfig),
+) -> Vec<(&'s Scene, EpisodeConfig)> {
+    let configure = &configure;
+    scenes
+        .iter()
+        .flat_map(|s| {
+            planners.iter().map(move |p| {
+                let mut config = EpisodeConfig::new(p.clone());
+                configure(&mut config);
+                (s, config)
+            })
+        })
+        .collect()
+}
+
 /// Runs episodes in parallel over one GPU context (rayon's threads, a perceiver each from a
 /// [`PerceiverPool`]) and hands each result (or why it failed) to `finish` as it completes,
 /// returning what `finish` made of each, in the order of `jobs`. Only what `finish` keeps

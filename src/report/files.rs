@@ -83,11 +83,11 @@ pub struct RunWriter<'a> {
 
 impl<'a> RunWriter<'a> {
     /// Starts a run's files in `out`: creates `results.jsonl` and `episodes/` at once (so an
-    /// unwritable folder stops the run before its work); `jobs` are the run's (scene,
-    /// planner) pairs, from which the contact sheet's are chosen.
+    /// unwritable folder stops the run before its work); `jobs` are the run's episodes,
+    /// whose (scene, planner) pairs the contact sheet's are chosen from.
     pub fn start(
         out: &'a OutputDir,
-        jobs: &[(String, String)],
+        jobs: &[(&crate::scene::Scene, crate::episode::EpisodeConfig)],
     ) -> Result<RunWriter<'a>, ReportError> {
         out.check_free(&RUN_FILES)?;
         out.create_dir(Path::new("episodes"))?;
@@ -98,7 +98,7 @@ impl<'a> RunWriter<'a> {
         })?;
         let mut keys: Vec<EpisodeKey> = jobs
             .iter()
-            .map(|(s, p)| (s.clone(), p.to_string()))
+            .map(|(s, c)| (s.name.clone(), c.planner.name().to_string()))
             .collect();
         keys.sort();
         keys.dedup();

@@ -172,17 +172,7 @@ pub fn run_planners(
     configure: impl Fn(&mut EpisodeConfig),
 ) -> (RunReport, Vec<String>) {
     let t0 = std::time::Instant::now();
-    let configure = &configure;
-    let jobs: Vec<(&Scene, EpisodeConfig)> = scenes
-        .iter()
-        .flat_map(|s| {
-            planners.iter().map(move |p| {
-                let mut config = EpisodeConfig::new(p.clone());
-                configure(&mut config);
-                (s, config)
-            })
-        })
-        .collect();
+    let jobs = crate::episode::jobs(scenes, planners, configure);
     let results = run_jobs(ctx, &jobs, |scene, config, result| {
         result
             .map(|e| EpisodeRow::from_episode(&e))
