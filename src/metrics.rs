@@ -9,16 +9,25 @@
 //! How each category is detected (rapier's contact events name the part that touched):
 //! - *empty*: the gripper (palm or a finger) touched noise and no brick left the effective
 //!   workspace;
-//! - *lost*: the gripper never touched the noise brick the push was planned for (the one
+//! - *lost*: the arm moved towards the noise brick the push was planned for (the one
 //!   nearest its target), which was out of the gripper's reach while still in the
-//!   workspace: the paper then removes it by hand. A push can be empty and lost at once (it
-//!   touched other noise, removed none, and never reached its target): it counts in both
-//!   formulas;
+//!   workspace, and the gripper never touched it: the paper then removes it by hand. A
+//!   push the arm refuses is still an attempt: the arm goes as far towards it as it
+//!   reaches and back, and is charged that motion's time;
 //! - *accidental*: the object of interest left the effective workspace, whatever touched
 //!   it;
 //! - *missed* (ours, in no formula): nothing left and the gripper touched no noise, with the
 //!   target within reach (a push planned from a wrong perception, or one that touched
 //!   only the object of interest).
+//!
+//! Each manipulation is in one category at most, as the paper lists them: where two
+//! conditions hold, accidental wins over lost and lost over empty ([`ManipulationEvents::kind`]).
+//! Accidental first, because the object of interest leaving ends the isolation whatever
+//! else the push did; lost before empty, because the paper's empty manipulation "comes in
+//! contact with the noise object" it was sent for, which a lost one by definition never
+//! touched (what it nudged on the way was not its target). Each push in `run --json` keeps
+//! its raw conditions (`empty`, `lost`, `accidental`) beside its `kind`, so the formulas
+//! can be recomputed counting them inclusively.
 //!
 //! With no manipulation at all (a scene with no noise), failure is 0 % and success 100 %:
 //! nothing was attempted and nothing went wrong.
@@ -78,21 +87,26 @@ pub struct ManipulationEvents {
     pub target_touched: bool,
     /// Whether that brick left the workspace during the push (pushed by another).
     pub target_left: bool,
+    /// Whether the arm moved (the push, or for a refused one the attempt towards it).
+    pub attempted: bool,
     /// Robot seconds it took.
     pub robot_time_s: f32,
 }
 
 impl ManipulationEvents {
     /// "Empty manipulation: ... the gripper moves to and successfully comes in contact with
-    /// the noise object but fails to remove the/a object from the scene."
+    /// the noise object but fails to remove the/a object from the scene." The raw
+    /// condition; the category ([`Self::kind`]) gives way to lost and accidental.
     pub fn is_empty(&self) -> bool {
         self.gripper_touched_noise && self.noise_left == 0 && !self.interest_left
     }
 
     /// "Lost object: ... fails to come in contact with the object due to it previously
-    /// being pushed out of range of the end effector while still within the scene."
+    /// being pushed out of range of the end effector while still within the scene": the
+    /// arm moved, the target out of reach was neither touched nor carried out. The raw
+    /// condition; the category ([`Self::kind`]) gives way to accidental.
     pub fn is_lost(&self) -> bool {
-        self.target_out_of_reach && !self.target_touched && !self.target_left
+        self.attempted && self.target_out_of_reach && !self.target_touched && !self.target_left
     }
 
     /// Nothing came of it, for no reason the paper names (ours).
@@ -103,8 +117,8 @@ impl ManipulationEvents {
             && !self.is_lost()
     }
 
-    /// The category: "accidental", "lost", "empty", "missed" or "ok", the first that
-    /// applies (a push both lost and empty says "lost").
+    /// The category, exactly one: "accidental", "lost", "empty", "missed" or "ok", the
+    /// first that applies (see the module's doc for why in that order).
     pub fn kind(&self) -> &'static str {
         if self.interest_left {
             "accidental"
@@ -125,9 +139,9 @@ impl ManipulationEvents {
 pub struct EpisodeMetrics {
     /// Executed pushes.
     pub manipulations: usize,
-    /// Empty manipulations.
+    /// Empty manipulations (exclusive: neither lost nor accidental).
     pub empty: usize,
-    /// Lost objects.
+    /// Lost objects (exclusive: not accidental).
     pub lost: usize,
     /// Accidental removals of the object of interest (0 or 1).
     pub accidental: usize,
@@ -165,10 +179,14 @@ pub fn episode_metrics(
     wall_time_s: f64,
 ) -> EpisodeMetrics {
     let n = events.len();
-    let empty = events.iter().filter(|e| e.is_empty()).count();
-    let lost = events.iter().filter(|e| e.is_lost()).count();
-    let accidental = events.iter().filter(|e| e.interest_left).count();
-    let missed = events.iter().filter(|e| e.is_missed()).count();
+    // Each push in one category at most (kind): the paper lists them apart.
+    let count = |kind: &str| events.iter().filter(|e| e.kind() == kind).count();
+    let (empty, lost, accidental, missed) = (
+        count("empty"),
+        count("lost"),
+        count("accidental"),
+        count("missed"),
+    );
     // fold from +0.0: `sum` of nothing is -0.0, which would print as "-0.0".
     let robot_time_s: f64 = events
         .iter()
@@ -275,6 +293,22 @@ pub fn summarize(planner: &str, episodes: &[&EpisodeMetrics]) -> Summary {
     }
 }
 
+/// The 95 % Wilson score interval of a proportion: `successes` of `trials`, as fractions
+/// `(low, high)`; `(0, 1)` for no trials.
+pub fn wilson_interval(successes: usize, trials: usize) -> (f64, f64) {
+    if trials == 0 {
+        return (0.0, 1.0);
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let n = trials as f64;
+    let p = successes.min(trials) as f64 / n;
+    let z2 = z * z;
+    let denom = 1.0 + z2 / n;
+    let centre = (p + z2 / (2.0 * n)) / denom;
+    let half = z / denom * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
 /// The paper's published averages (its Fig. 6 and section 5), for the tables and charts.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct Published {
@@ -335,6 +369,7 @@ mod tests {
             target_out_of_reach: false,
             target_touched: touched_noise > 0,
             target_left: noise_left > 0,
+            attempted: true,
             robot_time_s: 10.0,
         }
     }
@@ -415,13 +450,29 @@ mod tests {
             gripper_touched_noise: true,
             ..lost()
         };
-        assert!(e.is_lost() && e.is_empty());
+        assert!(e.is_lost() && e.is_empty(), "both conditions hold");
         assert_eq!(e.kind(), "lost");
-        let m = episode_metrics(&[e], 5, 4, 1, true, 0.0);
+        let m = episode_metrics(std::slice::from_ref(&e), 5, 4, 1, true, 0.0);
         assert_eq!(
             (m.lost, m.empty, m.failure_pct, m.success_pct),
-            (1, 1, 100.0, 0.0)
+            (1, 0, 0.0, 0.0),
+            "counted once, as lost"
         );
+        // Lost and accidental at once: accidental, counted once in the success formula.
+        let both = ManipulationEvents {
+            interest_left: true,
+            ..e
+        };
+        assert_eq!(both.kind(), "accidental");
+        let m = episode_metrics(&[both, ev(1, 1, false)], 5, 3, 1, false, 0.0);
+        assert_eq!((m.lost, m.accidental, m.success_pct), (0, 1, 50.0));
+        // No motion at all (the arm could not even reach towards it): not lost.
+        let still = ManipulationEvents {
+            attempted: false,
+            ..lost()
+        };
+        assert!(!still.is_lost());
+        assert_eq!(still.kind(), "missed");
         // Out of reach but carried out by another brick: not lost.
         let e = ManipulationEvents {
             noise_left: 1,
@@ -429,6 +480,34 @@ mod tests {
             ..lost()
         };
         assert_eq!(e.kind(), "ok");
+    }
+
+    #[test]
+    fn wilson_intervals_match_the_formula() {
+        // Values from the closed form (z = 1.96), to 4 decimals.
+        let close =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 5e-5 && (a.1 - b.1).abs() < 5e-5;
+        assert!(
+            close(wilson_interval(5, 10), (0.2366, 0.7634)),
+            "{:?}",
+            wilson_interval(5, 10)
+        );
+        assert!(
+            close(wilson_interval(0, 10), (0.0, 0.2775)),
+            "{:?}",
+            wilson_interval(0, 10)
+        );
+        assert!(
+            close(wilson_interval(10, 10), (0.7225, 1.0)),
+            "{:?}",
+            wilson_interval(10, 10)
+        );
+        assert!(
+            close(wilson_interval(97, 100), (0.9155, 0.9897)),
+            "{:?}",
+            wilson_interval(97, 100)
+        );
+        assert_eq!(wilson_interval(0, 0), (0.0, 1.0));
     }
 
     #[test]

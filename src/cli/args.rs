@@ -9,6 +9,7 @@ use crate::gpu::AdapterChoice;
 use crate::planner::PlannerKind;
 use crate::render;
 use crate::scene::generate::{self, Pattern};
+use crate::scene::suite;
 
 /// `isolate dataset ...`: generate, or `merge`.
 #[derive(Debug, Args)]
@@ -244,6 +245,26 @@ pub enum ScenesCommand {
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
+    /// Draw a scene suite (families of clutter, for judging planners on scenes they were
+    /// not tuned on) into DIR: `<tier>-<family>-<seed>.json`, scene i of family i mod 9.
+    Suite {
+        /// Target folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// How hard.
+        #[arg(long, value_enum)]
+        tier: suite::Tier,
+        /// The first scene's seed (scene i has seed S + i). Development seeds: 0 up to
+        /// 99,999; test seeds (report only, never tune): from 1,000,000.
+        #[arg(long)]
+        seed: u64,
+        /// Number of scenes (1-10,000).
+        #[arg(long, default_value_t = 90)]
+        count: usize,
+        /// Overwrite existing files.
+        #[arg(long)]
+        force: bool,
+    },
     /// Generate a random scene and print it (or write it with --out).
     Random {
         /// Seed.
@@ -311,6 +332,33 @@ pub enum BenchCommand {
             default_value = "lookahead,paper,naive"
         )]
         planner: Vec<PlannerKind>,
+        /// Adapter choice.
+        #[command(flatten)]
+        adapter: AdapterArgs,
+    },
+    /// Planners side by side on scene suites (`isolate scenes suite`): per tier and
+    /// family, isolated count with its 95 % Wilson interval, success, failure,
+    /// manipulations per object, minutes, accidents, lost objects and planning time per
+    /// push.
+    Planners {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Suite folders (or scene files); scenes named `<tier>-<family>-<seed>` are
+        /// grouped by family, any other as `other`.
+        #[arg(long, required = true, value_name = "DIR")]
+        suite: Vec<PathBuf>,
+        /// Planners, comma-separated.
+        #[arg(
+            long,
+            value_enum,
+            value_delimiter = ',',
+            default_value = "lookahead,paper,naive"
+        )]
+        planner: Vec<PlannerKind>,
+        /// After a lost object.
+        #[arg(long, value_enum, default_value_t = LostPolicy::Remove)]
+        lost_policy: LostPolicy,
         /// Adapter choice.
         #[command(flatten)]
         adapter: AdapterArgs,

@@ -39,6 +39,40 @@ pub(super) fn cmd_bench_physics(
     Ok(ExitCode::SUCCESS)
 }
 
+pub(super) fn cmd_bench_planners(
+    json: bool,
+    suite: &[std::path::PathBuf],
+    planners: &[PlannerKind],
+    lost_policy: crate::episode::LostPolicy,
+    choice: AdapterChoice,
+) -> anyhow::Result<ExitCode> {
+    let (scenes, bad) = super::commands::load_scenes(suite)?;
+    if scenes.is_empty() {
+        bail!("no valid scene in the suite ({bad} skipped)");
+    }
+    super::commands::refuse_duplicate_names(&scenes)?;
+    let mut planners = planners.to_vec();
+    planners.dedup();
+    let specs: Vec<crate::planner::PlannerSpec> = planners.iter().map(|&p| p.into()).collect();
+    let ctx = GpuContext::new(choice)?;
+    let report = crate::report::planners::bench_planners(&ctx, &scenes, &specs, |config| {
+        config.lost_policy = lost_policy;
+    });
+    for e in &report.failed {
+        eprintln!("episode failed: {e}");
+    }
+    if json {
+        print_json("planners", &report)?;
+    } else {
+        print!("{}", report.table());
+    }
+    Ok(if bad > 0 || !report.failed.is_empty() {
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
 pub(super) fn cmd_bench_render(
     json: bool,
     scene: Option<&Path>,

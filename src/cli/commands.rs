@@ -36,6 +36,12 @@ pub(super) fn load_scenes(paths: &[PathBuf]) -> anyhow::Result<(Vec<Scene>, usiz
                 .with_context(|| format!("reading folder {}", p.display()))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|f| f.extension().is_some_and(|e| e == "json"))
+                // Hidden files are not scenes: `.isolate-output.json` is the manifest of a
+                // folder this program wrote (`scenes write`, `scenes suite`).
+                .filter(|f| {
+                    f.file_name()
+                        .is_some_and(|n| !n.to_string_lossy().starts_with('.'))
+                })
                 .collect();
             in_dir.sort();
             if in_dir.is_empty() {
@@ -195,7 +201,7 @@ pub(super) fn run_and_record(
 }
 
 /// Refuses scenes that share a name: their files and rows could not be told apart.
-fn refuse_duplicate_names(scenes: &[Scene]) -> anyhow::Result<()> {
+pub(super) fn refuse_duplicate_names(scenes: &[Scene]) -> anyhow::Result<()> {
     let mut seen = std::collections::BTreeSet::new();
     let dups: std::collections::BTreeSet<&str> = scenes
         .iter()
@@ -225,6 +231,31 @@ pub(super) fn cmd_scenes_write(dir: &Path, seed: u64, force: bool) -> anyhow::Re
         let path = out.write(Path::new(name), scene.to_json_string().as_bytes())?;
         println!("wrote {}", path.display());
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub(super) fn cmd_scenes_suite(
+    dir: &Path,
+    tier: crate::scene::suite::Tier,
+    seed: u64,
+    count: usize,
+    force: bool,
+) -> anyhow::Result<ExitCode> {
+    let scenes = crate::scene::suite::suite(tier, seed, count)
+        .with_context(|| format!("drawing the {} suite from seed {seed}", tier.as_str()))?;
+    let names: Vec<String> = scenes.iter().map(|s| format!("{}.json", s.name)).collect();
+    let out = open_out(dir, "scenes suite", force, &names)?;
+    for (name, scene) in names.iter().zip(&scenes) {
+        out.write(Path::new(name), scene.to_json_string().as_bytes())?;
+    }
+    println!(
+        "wrote {} {} scenes (seeds {}..={}) to {}",
+        scenes.len(),
+        tier.as_str(),
+        seed,
+        seed + count as u64 - 1,
+        dir.display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 

@@ -101,6 +101,13 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             cmd_scenes_write(&dir, seed, force)
         }
         Command::Scenes(ScenesCommand::Validate { files }) => cmd_scenes_validate(&files),
+        Command::Scenes(ScenesCommand::Suite {
+            out,
+            tier,
+            seed,
+            count,
+            force,
+        }) => cmd_scenes_suite(&out, tier, seed, count, force),
         Command::Scenes(ScenesCommand::Random {
             seed,
             bricks,
@@ -122,6 +129,13 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             planner,
             adapter,
         }) => cmd_bench_dataset(json, samples as usize, &planner, adapter.adapter),
+        Command::Bench(BenchCommand::Planners {
+            json,
+            suite,
+            planner,
+            lost_policy,
+            adapter,
+        }) => cmd_bench_planners(json, &suite, &planner, lost_policy, adapter.adapter),
         Command::Bench(BenchCommand::Memory {
             json,
             episodes,

@@ -270,37 +270,7 @@ const TABLES: [(&str, [f32; 3]); 6] = [
     ("red-brown", [0.52, 0.34, 0.30]),
 ];
 
-/// Rotates an RGB colour's hue (HSV) by `deg` and scales its value, rounding to 1e-4.
-pub fn rotate_hue(rgb: [f64; 3], deg: f64, value_scale: f64) -> [f64; 3] {
-    let [r, g, b] = rgb;
-    let mx = r.max(g).max(b);
-    let mn = r.min(g).min(b);
-    let d = mx - mn;
-    let h = if d == 0.0 {
-        0.0
-    } else if mx == r {
-        60.0 * ((g - b) / d).rem_euclid(6.0)
-    } else if mx == g {
-        60.0 * ((b - r) / d + 2.0)
-    } else {
-        60.0 * ((r - g) / d + 4.0)
-    };
-    let h = (h + deg).rem_euclid(360.0);
-    let v = (mx * value_scale).clamp(0.0, 1.0);
-    let s = if mx == 0.0 { 0.0 } else { d / mx };
-    let c = v * s;
-    let x = c * (1.0 - ((h / 60.0) % 2.0 - 1.0).abs());
-    let (r1, g1, b1) = match (h / 60.0) as u32 {
-        0 => (c, x, 0.0),
-        1 => (x, c, 0.0),
-        2 => (0.0, c, x),
-        3 => (0.0, x, c),
-        4 => (x, 0.0, c),
-        _ => (c, 0.0, x),
-    };
-    let m = v - c;
-    [r1 + m, g1 + m, b1 + m].map(|v| (v.clamp(0.0, 1.0) * 1e4).round() / 1e4)
-}
+pub use crate::scene::rotate_hue;
 
 /// The deterministic inputs of sample `index`.
 pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, DatasetError> {

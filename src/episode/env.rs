@@ -320,6 +320,7 @@ where
             }),
             target_left: target_brick
                 .is_some_and(|(i, _)| outcome.left.iter().any(|l| l.brick == i)),
+            attempted: outcome.motion.is_some(),
             robot_time_s: time.push_s(&outcome),
         };
         let mut hand = None;
@@ -366,6 +367,22 @@ where
             noise_in_scene,
         };
         Ok((self.observation()?, outcome))
+    }
+
+    /// Whether the episode is over by ground truth, and how: isolated, or the object of
+    /// interest lost (what `terminated` says after a step); `None` while it goes on.
+    pub fn is_over(&self) -> Result<Option<super::StopReason>, EpisodeError> {
+        let e = self.episode()?;
+        let interest_in = e
+            .interest_index
+            .is_some_and(|i| e.snapshot.brick(i).is_some());
+        Ok(if !interest_in {
+            Some(super::StopReason::InterestLost)
+        } else if e.snapshot.count(Role::Noise) == 0 {
+            Some(super::StopReason::Isolated)
+        } else {
+            None
+        })
     }
 
     /// The pushes so far.

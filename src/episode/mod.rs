@@ -121,12 +121,20 @@ pub struct Manipulation {
     pub noise_regions_seen: usize,
 }
 
-/// Why an episode stopped.
+/// Why an episode stopped. The rules are the same for a planner in `isolate run` and a
+/// policy stepping the [`Env`]: the episode ends when the workspace holds no noise with the
+/// object of interest in it (isolated) or the object of interest has left it (both
+/// `terminated` in the environment), when the planner makes no push (it sees no noise, or
+/// gives up), or at the push cap (`truncated`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StopReason {
-    /// The planner saw no noise.
+    /// The planner saw no noise (though some is left: hidden, or not segmented).
     Clear,
+    /// No noise is left in the workspace and the object of interest is in it.
+    Isolated,
+    /// The object of interest left the workspace.
+    InterestLost,
     /// The manipulation cap was reached.
     Cap,
     /// The planner saw noise but found no push it would risk.
@@ -151,6 +159,10 @@ pub struct EpisodeResult {
     pub frames: Vec<(Vec<u8>, Option<PlannedPush>)>,
     /// The scene before each push and at the end (only with `record_snapshots`).
     pub snapshots: Vec<crate::physics::Snapshot>,
+    /// Wall seconds the planner took for each push it made.
+    pub planning_s: Vec<f64>,
+    /// When the planner gave up: why, as it says ([`crate::planner::Planner::gave_up_reason`]).
+    pub gave_up_reason: Option<String>,
     /// The effective workspace the episode ran in.
     pub workspace: crate::scene::Rect,
     /// The four views of the settled scene before the first push.
@@ -271,12 +283,20 @@ pub fn run_episode(
     let quality_before = env.quality(&initial_views)?;
     let mut frames = Vec::new();
     let mut snapshots = Vec::new();
+    let mut planning_s = Vec::new();
+    let mut gave_up_reason = None;
+    let mut ended: Option<StopReason> = env.is_over()?;
     let stop = loop {
         let perception = env.observation()?.perception;
-        let plan = if env.at_cap() {
+        let plan = if env.at_cap() || ended.is_some() {
             None
         } else {
-            planner.plan(perception)
+            let t0 = std::time::Instant::now();
+            let plan = planner.plan(perception);
+            if plan.is_some() {
+                planning_s.push(t0.elapsed().as_secs_f64());
+            }
+            plan
         };
         let clear = perception.is_clear();
         if config.record_snapshots {
@@ -293,7 +313,12 @@ pub fn run_episode(
             frames.push((top, plan.clone()));
         }
         let Some(plan) = plan else {
-            break if clear {
+            if ended.is_none() && !clear && !env.at_cap() {
+                gave_up_reason = planner.gave_up_reason();
+            }
+            break if let Some(reason) = ended {
+                reason
+            } else if clear {
                 StopReason::Clear
             } else if env.at_cap() {
                 StopReason::Cap
@@ -302,6 +327,7 @@ pub fn run_episode(
             };
         };
         env.step(plan)?;
+        ended = env.is_over()?;
     };
     let final_views = env.render_views()?;
     let quality_after = env.quality(&final_views)?;
@@ -313,6 +339,8 @@ pub fn run_episode(
         stop,
         frames,
         snapshots,
+        planning_s,
+        gave_up_reason,
         workspace: env.workspace()?,
         initial_views,
         final_views,

@@ -166,7 +166,10 @@ impl World {
     /// Executes a push with the arm: from home it moves (joint space) to above the start,
     /// lowers the gripper, sweeps the line (cut to its reachable part), lifts the gripper,
     /// returns home, and the scene settles. A push with no usable part within the reach is
-    /// refused: the arm stays home, and the outcome says why.
+    /// refused (the outcome says why), and the arm instead moves to above the point of its
+    /// reach nearest the line and back ([`crate::robot::Youbot::plan_reach_toward`]): an
+    /// attempt that sweeps nothing, with its motion and time; only when even that cannot
+    /// be planned does the arm stay home.
     pub fn execute(&mut self, push: &Push) -> Result<PushOutcome, PhysicsError> {
         push.check()?;
         let start_s = self.time_s;
@@ -180,8 +183,32 @@ impl World {
             push.speed_m_per_s as f64,
             &self.config.push,
         );
+        // Refused, the arm still goes as far towards the push as it reaches and back (the
+        // paper's lost object is an attempt that fails to touch, not no motion at all):
+        // towards the point of the line nearest joint 1.
+        let plan = plan.map_err(|refusal| {
+            outcome.refused = Some(refusal.to_string());
+            let j1 = glam::DVec2::from(self.arm.robot.joint1_axis_in_world());
+            let (a, b) = (push.start_in_world.as_dvec2(), push.end_in_world.as_dvec2());
+            let ab = b - a;
+            let t = ((j1 - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+            self.arm
+                .robot
+                .plan_reach_toward(self.arm.pose, a + ab * t, &self.config.push)
+        });
+        let plan = match plan {
+            Ok(motion) => Ok(motion),
+            Err(Ok(attempt)) => Ok(attempt),
+            Err(Err(e)) => Err(e),
+        };
         match plan {
-            Err(refusal) => outcome.refused = Some(refusal.to_string()),
+            Err(e) => {
+                if let Some(r) = &mut outcome.refused {
+                    r.push_str(&format!(
+                        "; and the arm cannot reach towards it either: {e}"
+                    ));
+                }
+            }
             Ok(motion) => {
                 let (mut contacts, mut left) = (Vec::new(), Vec::new());
                 for (phase, segment) in &motion.segments {

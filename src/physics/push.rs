@@ -159,9 +159,11 @@ pub struct PushOutcome {
     pub sim_time_s: f32,
     /// Physics steps taken.
     pub steps: u64,
-    /// The arm's motion; `None` when the push was refused.
+    /// The arm's motion: the push, or for a refused push the attempt towards it (approach
+    /// and return, nothing swept); `None` when the arm did not move at all.
     pub motion: Option<ArmMotion>,
-    /// Why the arm did not carry the push out (no part of the line within its reach).
+    /// Why the arm did not carry the push out (no part of the line within its reach); the
+    /// motion is then the attempt.
     pub refused: Option<String>,
 }
 

@@ -145,6 +145,13 @@ pub struct PlannedPush {
 pub trait Planner: Send {
     /// The next push, or `None` when perception shows no noise or the planner gives up.
     fn plan(&mut self, perception: &Perception) -> Option<PlannedPush>;
+
+    /// Why the last [`Planner::plan`] made no push although noise was in sight (which
+    /// bricks remain and why each cannot be taken), for the episode's report; `None` when
+    /// the planner does not say.
+    fn gave_up_reason(&self) -> Option<String> {
+        None
+    }
 }
 
 type MakePlanner = dyn Fn(&PlannerConfig) -> Box<dyn Planner> + Send + Sync;
@@ -441,9 +448,22 @@ mod tests {
                 area_px: 150,
                 top_height_m: 0.019,
                 levels: 1,
+                yaw_deg: 0.0,
             }],
             pixels: vec![],
+            outline_m: square_outline(x, y),
         }
+    }
+
+    /// A 2x2 brick's footprint at (x, y), axis-aligned, counter-clockwise.
+    pub(crate) fn square_outline(x: f32, y: f32) -> Vec<[f32; 2]> {
+        let h = 0.016;
+        vec![
+            [x - h, y - h],
+            [x + h, y - h],
+            [x + h, y + h],
+            [x - h, y + h],
+        ]
     }
 
     pub(crate) fn perception(interest: (f32, f32), noise: &[(f32, f32)]) -> Perception {

@@ -20,6 +20,7 @@ use crate::scene::Scene;
 
 pub mod compare;
 pub mod files;
+pub mod planners;
 pub mod reach;
 
 pub use files::{register_font, RunWriter, RUN_FILES, SHEET_MAX_EPISODES};
@@ -54,6 +55,8 @@ pub struct EpisodeRow {
     pub metrics: EpisodeMetrics,
     /// Why it stopped.
     pub stop: crate::episode::StopReason,
+    /// When the planner gave up, why (the bricks left and why each cannot be taken).
+    pub gave_up_reason: Option<String>,
     /// Simulated seconds.
     pub sim_time_s: f64,
     /// Image quality before the first push.
@@ -111,6 +114,7 @@ impl EpisodeRow {
             planner: e.planner.to_string(),
             metrics: e.metrics.clone(),
             stop: e.stop,
+            gave_up_reason: e.gave_up_reason.clone(),
             sim_time_s: e.sim_time_s,
             quality_before: e.quality_before.clone(),
             quality_after: e.quality_after.clone(),
@@ -138,6 +142,9 @@ fn pushes_json(e: &EpisodeResult) -> Box<serde_json::value::RawValue> {
                         "kind": m.kind,
                         "empty": m.events.is_empty(),
                         "lost": m.events.is_lost(),
+                        "accidental": m.events.interest_left,
+                        "target_out_of_reach": m.events.target_out_of_reach,
+                        "target_touched": m.events.target_touched,
                         "touched": m.outcome.touched,
                         "touched_by": m.outcome.touched_by(),
                         "contacts": m.outcome.contacts,

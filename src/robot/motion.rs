@@ -553,6 +553,39 @@ impl Youbot {
             cut_by_reach,
         })
     }
+
+    /// Plans the attempt at a target out of reach (the paper's lost object: "the gripper
+    /// moves to the noise object however it fails to come in contact"): from pose `from`
+    /// the arm moves, in joint space, to above the point nearest `target` that the gripper
+    /// reaches at travel height (on the line from joint 1 to the target), the gripper
+    /// pointing at it, and back. Nothing is swept: `swept_m` is that point twice, and
+    /// `cut_by_reach` is true.
+    pub fn plan_reach_toward(
+        &self,
+        from: JointAngles,
+        target: DVec2,
+        settings: &PushSettings,
+    ) -> Result<PushMotion, PushRefusal> {
+        let limits = &settings.limits;
+        let j1 = DVec2::from(self.joint1_axis_in_world());
+        let d = target - j1;
+        let yaw = d.y.atan2(d.x);
+        let no_way = |reason| PushRefusal::NoWayDown {
+            what: "reach towards the target",
+            reason,
+        };
+        let at = above(self, target, settings.travel_height_m, yaw).map_err(no_way)?;
+        let pre = self.ik_push(at, yaw, Some(&from)).map_err(no_way)?;
+        let q = DVec2::new(at.x, at.y);
+        Ok(PushMotion {
+            segments: vec![
+                (Phase::Approach, joint_segment(from, pre, limits)),
+                (Phase::Return, joint_segment(pre, from, limits)),
+            ],
+            swept_m: [q, q],
+            cut_by_reach: true,
+        })
+    }
 }
 
 #[cfg(test)]

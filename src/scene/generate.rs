@@ -242,13 +242,13 @@ pub fn random_scene(seed: u64, count: usize, pattern: Pattern) -> Result<Scene, 
 }
 
 /// A standard normal sample (Box-Muller), so that no extra crate is needed.
-fn normal(rng: &mut impl Rng) -> f64 {
+pub(super) fn normal(rng: &mut impl Rng) -> f64 {
     let u1: f64 = rng.gen_range(f64::EPSILON..1.0);
     let u2: f64 = rng.gen();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-fn round_to(v: f64, step: f64) -> f64 {
+pub(super) fn round_to(v: f64, step: f64) -> f64 {
     let r = (v / step).round() * step;
     // Strip float noise such as 0.041000000000000002 so the files read as written.
     (r * 1e6).round() / 1e6
@@ -256,13 +256,13 @@ fn round_to(v: f64, step: f64) -> f64 {
 
 /// Places bricks one by one into a scene, keeping footprints on the same level apart, inside
 /// the effective workspace and within reach.
-struct Placer {
-    scene: Scene,
-    workspace: Rect,
+pub(super) struct Placer {
+    pub(super) scene: Scene,
+    pub(super) workspace: Rect,
     robot: Youbot,
     brick: BrickSpec,
     /// The highest level [`Placer::place_sampled`] stacks on when the layout's area is full.
-    max_stack_level: u32,
+    pub(super) max_stack_level: u32,
 }
 
 /// Attempts per brick before the generator gives up on a free spot.
@@ -270,7 +270,7 @@ const ATTEMPTS: usize = 400;
 
 impl Placer {
     /// A placer for `scene` (in the paper's setup, its table and robot validated).
-    fn new(scene: Scene) -> Self {
+    pub(super) fn new(scene: Scene) -> Self {
         let workspace = scene.effective_workspace().unwrap_or(scene.table);
         Self {
             robot: scene.youbot(),
@@ -281,7 +281,7 @@ impl Placer {
         }
     }
 
-    fn push(&mut self, role: Role, x_m: f64, y_m: f64, yaw_deg: f64, level: u32) {
+    pub(super) fn push(&mut self, role: Role, x_m: f64, y_m: f64, yaw_deg: f64, level: u32) {
         self.scene.bricks.push(Brick {
             role,
             x_m: round_to(x_m, 1e-4),
@@ -294,7 +294,14 @@ impl Placer {
     }
 
     /// A brick on top of (x, y) with a small offset and yaw, as a hand would stack it.
-    fn force_jittered(&mut self, rng: &mut impl Rng, role: Role, x_m: f64, y_m: f64, level: u32) {
+    pub(super) fn force_jittered(
+        &mut self,
+        rng: &mut impl Rng,
+        role: Role,
+        x_m: f64,
+        y_m: f64,
+        level: u32,
+    ) {
         let dx = rng.gen_range(-0.002..0.002);
         let dy = rng.gen_range(-0.002..0.002);
         let below_yaw = self
@@ -308,10 +315,27 @@ impl Placer {
         self.push(role, x_m + dx, y_m + dy, yaw, level);
     }
 
-    fn footprint_fits(&self, x_m: f64, y_m: f64, yaw_deg: f64) -> bool {
+    pub(super) fn footprint_fits(&self, x_m: f64, y_m: f64, yaw_deg: f64) -> bool {
+        self.footprint_fits_sized(x_m, y_m, yaw_deg, self.brick.size_m)
+    }
+
+    /// Whether a footprint of `size_m` (x and y used) fits at (x, y, yaw): inside the
+    /// effective workspace by [`BORDER_MARGIN_M`], within reach, and clear of every brick
+    /// on the table by [`GAP_M`].
+    pub(super) fn footprint_fits_sized(
+        &self,
+        x_m: f64,
+        y_m: f64,
+        yaw_deg: f64,
+        size_m: [f64; 3],
+    ) -> bool {
         let ws = self.workspace;
-        let r = footprint_radius_x(self.brick, yaw_deg);
-        let ry = footprint_radius_y(self.brick, yaw_deg);
+        let spec = BrickSpec {
+            size_m,
+            ..self.brick
+        };
+        let r = footprint_radius_x(spec, yaw_deg);
+        let ry = footprint_radius_y(spec, yaw_deg);
         let inside = x_m - r >= ws.x_m[0] + BORDER_MARGIN_M
             && x_m + r <= ws.x_m[1] - BORDER_MARGIN_M
             && y_m - ry >= ws.y_m[0] + BORDER_MARGIN_M
@@ -319,10 +343,12 @@ impl Placer {
         inside
             && self.within_reach(x_m, y_m, r, ry)
             && self.scene.bricks.iter().filter(|b| b.level == 0).all(|b| {
-                !footprints_overlap(
-                    self.brick,
-                    (x_m, y_m, yaw_deg),
-                    (b.x_m, b.y_m, b.yaw_deg),
+                !footprints_overlap_sized(
+                    (x_m, y_m, yaw_deg, [size_m[0], size_m[1]]),
+                    (b.x_m, b.y_m, b.yaw_deg, {
+                        let s = b.size_or(&self.brick);
+                        [s[0], s[1]]
+                    }),
                     GAP_M,
                 )
             })
@@ -346,7 +372,7 @@ impl Placer {
     }
 
     /// Places one noise brick on the table at a sampled free spot.
-    fn place_sampled(
+    pub(super) fn place_sampled(
         &mut self,
         rng: &mut ChaCha8Rng,
         sample: impl FnMut(&mut ChaCha8Rng) -> (f64, f64),
@@ -362,7 +388,7 @@ impl Placer {
 
     /// Places one noise brick on the table where `sample` says, else anywhere on it within
     /// reach, else on top of an existing noise stack (up to level 2).
-    fn place_or_stack(
+    pub(super) fn place_or_stack(
         &mut self,
         rng: &mut ChaCha8Rng,
         sample: impl FnMut(&mut ChaCha8Rng) -> (f64, f64),
@@ -385,7 +411,7 @@ impl Placer {
 
     /// Puts a noise brick on the top of a noise stack near (x, y) that is lower than
     /// `max_level + 1` bricks.
-    fn stack_on_nearest_noise(
+    pub(super) fn stack_on_nearest_noise(
         &mut self,
         rng: &mut ChaCha8Rng,
         x_m: f64,
@@ -436,7 +462,7 @@ impl Placer {
             .all(|(dx, dy)| self.robot.reachable([x_m + dx, y_m + dy], PUSH_HEIGHT_M))
     }
 
-    fn into_scene(self) -> Scene {
+    pub(super) fn into_scene(self) -> Scene {
         self.scene
     }
 }
@@ -459,23 +485,32 @@ pub fn footprints_overlap(
     b: (f64, f64, f64),
     gap_m: f64,
 ) -> bool {
-    let half = [
-        0.5 * brick.size_m[0] + 0.5 * gap_m,
-        0.5 * brick.size_m[1] + 0.5 * gap_m,
-    ];
+    let size = [brick.size_m[0], brick.size_m[1]];
+    footprints_overlap_sized((a.0, a.1, a.2, size), (b.0, b.1, b.2, size), gap_m)
+}
+
+/// [`footprints_overlap`] for two footprints of their own sizes: (x, y, yaw in degrees,
+/// `[size_x, size_y]` in metres).
+pub fn footprints_overlap_sized(
+    a: (f64, f64, f64, [f64; 2]),
+    b: (f64, f64, f64, [f64; 2]),
+    gap_m: f64,
+) -> bool {
+    let half = |s: [f64; 2]| [0.5 * s[0] + 0.5 * gap_m, 0.5 * s[1] + 0.5 * gap_m];
+    let (ha, hb) = (half(a.3), half(b.3));
     let axes = |yaw_deg: f64| {
         let (s, c) = yaw_deg.to_radians().sin_cos();
         [(c, s), (-s, c)]
     };
     let (ax, bx) = (axes(a.2), axes(b.2));
     let d = (b.0 - a.0, b.1 - a.1);
-    let project = |axes: &[(f64, f64); 2], n: (f64, f64)| {
+    let project = |axes: &[(f64, f64); 2], half: [f64; 2], n: (f64, f64)| {
         half[0] * (axes[0].0 * n.0 + axes[0].1 * n.1).abs()
             + half[1] * (axes[1].0 * n.0 + axes[1].1 * n.1).abs()
     };
     for n in ax.iter().chain(bx.iter()) {
         let dist = (d.0 * n.0 + d.1 * n.1).abs();
-        if dist > project(&ax, *n) + project(&bx, *n) {
+        if dist > project(&ax, ha, *n) + project(&bx, hb, *n) {
             return false;
         }
     }

@@ -18,7 +18,7 @@ use crate::physics::Snapshot;
 use crate::render::{camera, Camera, Lighting, Renderer};
 use crate::robot::{Placement, Youbot};
 use crate::scene::{BrickSpec, Rect};
-pub use regions::{BrickEstimate, Perception, Region};
+pub use regions::{footprint_yaw_deg, BrickEstimate, Perception, Region};
 
 /// What a pixel shows, by colour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]

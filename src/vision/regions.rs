@@ -33,6 +33,11 @@ pub struct BrickEstimate {
     pub top_height_m: f32,
     /// Bricks stacked there, from that height (1 on the table).
     pub levels: u32,
+    /// Rotation about z of its footprint, degrees in 0-90 (a 2x2 brick's square repeats
+    /// every 90 degrees): the angle of the smallest rectangle around its pixels on the
+    /// table plane. At 128 pixels a brick is 6-7 pixels wide, so this is good to a few
+    /// degrees for a lone brick and rougher inside clusters.
+    pub yaw_deg: f32,
 }
 
 /// One connected region of a label in the top view.
@@ -62,6 +67,9 @@ pub struct Region {
     /// Its pixels, as indices `y * size + x` into the label image.
     #[serde(skip)]
     pub pixels: Vec<u32>,
+    /// Its outline on the table plane: the convex hull of its pixels' corners unprojected
+    /// onto the centroid plane, counter-clockwise, world frame, metres.
+    pub outline_m: Vec<[f32; 2]>,
 }
 
 /// Everything the planner knows: what the top camera showed, segmented.
@@ -115,28 +123,9 @@ pub fn silhouette_px(top: &Camera, brick: &BrickSpec, at_in_world: Vec2, height_
 
 /// Area of the convex hull of `pts` (Andrew's monotone chain; the points are reordered).
 fn convex_hull_area(pts: &mut [Vec2]) -> f32 {
-    if pts.len() < 3 {
+    let hull = convex_hull(pts);
+    if hull.len() < 3 {
         return 0.0;
-    }
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    let cross = |o: Vec2, a: Vec2, b: Vec2| (a - o).perp_dot(b - o);
-    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * pts.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &Vec2>> = if pass == 0 {
-            Box::new(pts.iter())
-        } else {
-            Box::new(pts.iter().rev())
-        };
-        for &p in iter {
-            while hull.len() >= start + 2
-                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop();
     }
     let n = hull.len();
     0.5 * (0..n)
@@ -250,6 +239,7 @@ pub fn find_regions(
         let one = silhouette_px(top, brick, Vec2::from(at), typical_m);
         let one = if one > 0.0 { one } else { area1 };
         let footprints = ((n / one).round() as usize).max(1);
+        let outline = outline_of(pixels, size, &to_m);
         let bricks: Vec<BrickEstimate> = if split && footprints > 1 {
             split_into_bricks(pixels, size, footprints)
                 .into_iter()
@@ -261,6 +251,7 @@ pub fn find_regions(
                         area_px: members.len(),
                         top_height_m: h,
                         levels: levels_of(h),
+                        yaw_deg: footprint_yaw_deg(&outline_of(&members, size, &to_m)),
                     }
                 })
                 .collect()
@@ -272,6 +263,7 @@ pub fn find_regions(
                 area_px: pixels.len(),
                 top_height_m: h,
                 levels: levels_of(h),
+                yaw_deg: footprint_yaw_deg(&outline),
             }]
         };
         let bricks_estimate = bricks
@@ -294,6 +286,7 @@ pub fn find_regions(
             touches_interest: label == Label::Noise && touches(pixels, bbox),
             bricks,
             pixels: pixels.iter().map(|&p| p as u32).collect(),
+            outline_m: outline,
         }
     };
     let interest = (!interest_pixels.is_empty()).then(|| {
@@ -310,6 +303,96 @@ pub fn find_regions(
         robot: *robot,
         brick_area_px: area1,
     }
+}
+
+/// The convex hull of the corners of `pixels` (indices into a `size`-wide image), each
+/// corner unprojected by `to_m`, counter-clockwise on the table plane.
+fn outline_of(pixels: &[usize], size: usize, to_m: &dyn Fn(Vec2) -> [f32; 2]) -> Vec<[f32; 2]> {
+    // The hull of the pixel squares is the hull of their corners; corners of interior
+    // pixels never lie on it, so only each row's first and last pixel contribute.
+    let mut rows: std::collections::BTreeMap<usize, (usize, usize)> = Default::default();
+    for &p in pixels {
+        let (x, y) = (p % size, p / size);
+        let e = rows.entry(y).or_insert((x, x));
+        e.0 = e.0.min(x);
+        e.1 = e.1.max(x);
+    }
+    let mut pts: Vec<Vec2> = Vec::with_capacity(rows.len() * 4);
+    for (&y, &(x0, x1)) in &rows {
+        for (x, y) in [(x0, y), (x0, y + 1), (x1 + 1, y), (x1 + 1, y + 1)] {
+            let m = to_m(Vec2::new(x as f32, y as f32));
+            if m[0].is_finite() && m[1].is_finite() {
+                pts.push(Vec2::from(m));
+            }
+        }
+    }
+    convex_hull(&mut pts).iter().map(Vec2::to_array).collect()
+}
+
+/// The convex hull of `pts`, counter-clockwise (Andrew's monotone chain); fewer than three
+/// distinct points come back as they are.
+pub fn convex_hull(pts: &mut [Vec2]) -> Vec<Vec2> {
+    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    let mut uniq: Vec<Vec2> = Vec::with_capacity(pts.len());
+    for &p in pts.iter() {
+        if uniq.last() != Some(&p) {
+            uniq.push(p);
+        }
+    }
+    if uniq.len() < 3 {
+        return uniq;
+    }
+    let cross = |o: Vec2, a: Vec2, b: Vec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * uniq.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &Vec2>> = if pass == 0 {
+            Box::new(uniq.iter())
+        } else {
+            Box::new(uniq.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// The rotation (degrees in 0-90) of the smallest-area rectangle around `outline`, tried
+/// every degree; 0 for fewer than three points.
+pub fn footprint_yaw_deg(outline: &[[f32; 2]]) -> f32 {
+    if outline.len() < 3 {
+        return 0.0;
+    }
+    let mut best = (f32::INFINITY, 0.0f32);
+    for deg in 0..90 {
+        let (s, c) = (deg as f32).to_radians().sin_cos();
+        let (mut u0, mut u1, mut v0, mut v1) = (
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        );
+        for p in outline {
+            let u = c * p[0] + s * p[1];
+            let v = -s * p[0] + c * p[1];
+            u0 = u0.min(u);
+            u1 = u1.max(u);
+            v0 = v0.min(v);
+            v1 = v1.max(v);
+        }
+        let area = (u1 - u0) * (v1 - v0);
+        if area < best.0 - 1e-9 {
+            best = (area, deg as f32);
+        }
+    }
+    best.1
 }
 
 /// The bounding box `[x_min, y_min, x_max, y_max]` of pixel indices in a `size`-wide image.

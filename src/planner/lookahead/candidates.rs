@@ -1,0 +1,303 @@
+//! The lookahead's candidate pushes, and the geometric checks that sort them before any
+//! simulation: clearance to the object of interest, grazes, and a count of the bricks in
+//! the fingers' corridor.
+
+use glam::Vec2;
+
+use super::geometry::{
+    half_extent_across, segment_polygon_distance, swept_line, Estimate, InterestBelief,
+};
+use super::{INTEREST_MARGIN_M, REPOSITION_MARGIN_M, SHORT_PUSH_MAX_M};
+use crate::physics::Push;
+use crate::planner::{behind_m, to_border_m, PlannerConfig};
+use crate::scene::PUSH_HEIGHT_M;
+use crate::vision::Perception;
+
+/// Sideways shifts of a push line from a brick's centre, metres: every 4 mm across
+/// +-20 mm, so that the fingers' edge can catch a brick that lies beside the object of
+/// interest while their corridor passes clear of it.
+pub(super) const SHIFTS_M: [f32; 11] = [
+    -0.02, -0.016, -0.012, -0.008, -0.004, 0.0, 0.004, 0.008, 0.012, 0.016, 0.02,
+];
+/// Lengths of the short pushes that bring a brick to where a straight push can take it
+/// out, metres.
+pub(super) const SHORT_TRAVELS_M: [f32; 3] = [0.04, 0.08, 0.12];
+/// A brick within this of the object of interest (centre to centre) gets pushes across
+/// the line between them too, metres.
+pub(super) const NEAR_INTEREST_M: f32 = 0.08;
+/// Directions in a full turn besides the axes and the brick-interest line, for bricks
+/// near the object of interest.
+const EXTRA_DIRECTIONS: usize = 16;
+
+/// What a candidate is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Aim {
+    /// Carry bricks out over a border.
+    Out,
+    /// Move bricks to where a straight push can carry them out.
+    Reposition,
+}
+
+/// A candidate push.
+#[derive(Clone, Debug)]
+pub(super) struct Candidate {
+    pub push: Push,
+    pub target: Vec2,
+    pub reason: &'static str,
+    pub aim: Aim,
+    /// Margin its corridor keeps from the object of interest.
+    pub margin_m: f32,
+    pub geometric_hits: usize,
+}
+
+/// The geometric checks, with the planner's sizes.
+pub(super) struct Checks<'a> {
+    pub config: &'a PlannerConfig,
+}
+
+impl Checks<'_> {
+    fn corridor_half_width(&self) -> f32 {
+        0.5 * self.config.pusher_width_m
+    }
+
+    /// How far the fingers' corridor passes from the object of interest's footprints
+    /// (negative: it overlaps them), metres; infinite when the gripper passes over it.
+    pub fn clearance_m(&self, push: &Push, interest: &InterestBelief) -> f32 {
+        if push.height_m > interest.top_height_m + 0.002 {
+            return f32::INFINITY;
+        }
+        let (a, b) = swept_line(push, self.config.pusher_length_m);
+        interest
+            .footprints
+            .iter()
+            .map(|poly| segment_polygon_distance(a, b, poly))
+            .fold(f32::INFINITY, f32::min)
+            - self.corridor_half_width()
+    }
+
+    /// Whether `push` keeps at least `margin_m` between the fingers' corridor and the
+    /// object of interest's footprints, or passes over it.
+    pub fn is_safe_by(&self, push: &Push, interest: &InterestBelief, margin_m: f32) -> bool {
+        self.clearance_m(push, interest) > margin_m
+    }
+
+    /// Where a brick lies relative to the push: along it (0 at the start) and across it.
+    fn relation(push: &Push, at: Vec2) -> (f32, f32) {
+        let d = push.direction();
+        let rel = at - push.start_in_world;
+        (rel.dot(d), rel.perp_dot(d).abs())
+    }
+
+    /// Whether `push` grazes a brick: the brick lies ahead of the start and the fingers
+    /// overlap its oriented footprint by less than [`super::GRAZE_OVERLAP_M`], so that it
+    /// may turn and slide off as easily as go where the push goes.
+    pub fn grazes(&self, push: &Push, estimates: &[Estimate]) -> bool {
+        let d = push.direction();
+        estimates.iter().any(|e| {
+            let (along, off) = Self::relation(push, e.at);
+            let half =
+                self.corridor_half_width() + half_extent_across(self.config.brick_m, e.yaw_deg, d);
+            along > 0.0
+                && along < push.length_m() + 0.5 * self.config.brick_m
+                && off < half
+                && off > half - super::GRAZE_OVERLAP_M
+        })
+    }
+
+    /// Bricks (stack levels above the push height) inside the corridor ahead of the start.
+    pub fn hits(&self, push: &Push, estimates: &[Estimate]) -> usize {
+        let d = push.direction();
+        let sz = 0.019;
+        estimates
+            .iter()
+            .filter(|e| {
+                let (along, off) = Self::relation(push, e.at);
+                let half = self.corridor_half_width()
+                    + half_extent_across(self.config.brick_m, e.yaw_deg, d);
+                along > 0.0 && along < push.length_m() + 0.5 * self.config.brick_m && off < half
+            })
+            .map(|e| {
+                let below = ((push.height_m / sz).floor() as u32).min(e.levels);
+                (e.levels - below) as usize
+            })
+            .sum()
+    }
+}
+
+/// A push that starts behind `target` and carries it along `dir` until its centre is past
+/// the border.
+pub(super) fn push_out_along(
+    config: &PlannerConfig,
+    perception: &Perception,
+    target: Vec2,
+    dir: Vec2,
+) -> Push {
+    let ahead = 0.5 * config.pusher_length_m + 0.5 * config.brick_m;
+    let travel = to_border_m(perception, target, dir) + config.past_border_m - ahead;
+    Push::new(
+        target - dir * behind_m(config),
+        target + dir * travel.max(0.01 - behind_m(config)),
+    )
+    .with_speed(config.push_speed_m_per_s)
+}
+
+/// Every candidate for the perception (see the module doc of the lookahead).
+pub(super) fn candidates(
+    config: &PlannerConfig,
+    perception: &Perception,
+    interest: &InterestBelief,
+    estimates: &[Estimate],
+) -> Vec<Candidate> {
+    let c = config;
+    let mut out = Vec::new();
+    let mut add = |push: Push, target: Vec2, reason: &'static str, aim: Aim, margin_m: f32| {
+        if push.length_m() > 1e-3 {
+            out.push(Candidate {
+                push,
+                target,
+                reason,
+                aim,
+                margin_m,
+                geometric_hits: 0,
+            });
+        }
+    };
+    let sz = 0.019;
+    let axes = [Vec2::X, Vec2::NEG_X, Vec2::Y, Vec2::NEG_Y];
+    for est in estimates {
+        let e = est.at;
+        let away = e - interest.at;
+        let near = away.length() < NEAR_INTEREST_M && away.length() > 1e-3;
+        let mut dirs: Vec<(Vec2, &'static str)> = axes
+            .iter()
+            .map(|&d| (d, "straight out through a brick"))
+            .collect();
+        if away.length() > 1e-3 {
+            dirs.push((
+                away.normalize(),
+                "radially away from the object of interest",
+            ));
+        }
+        if near {
+            // Across the line to the object of interest, both ways: the brick slides past
+            // it instead of towards it or over where it stands.
+            let across = away.normalize().perp();
+            dirs.push((across, "across the line to the object of interest"));
+            dirs.push((-across, "across the line to the object of interest"));
+            for k in 0..EXTRA_DIRECTIONS {
+                let a = k as f32 * std::f32::consts::TAU / EXTRA_DIRECTIONS as f32;
+                let d = Vec2::new(a.cos(), a.sin());
+                // Never towards the object of interest.
+                if d.dot(away.normalize()) > -0.2 {
+                    dirs.push((d, "out at an angle, beside the object of interest"));
+                }
+            }
+        }
+        for &(dir, reason) in &dirs {
+            let side = dir.perp();
+            for shift in SHIFTS_M {
+                let at = e + side * shift;
+                add(
+                    push_out_along(c, perception, at, dir),
+                    e,
+                    reason,
+                    Aim::Out,
+                    INTEREST_MARGIN_M,
+                );
+                // Shorter: to where a straight push can take it out (towards the robot,
+                // or towards the centre line, where the reach is deepest).
+                for travel in SHORT_TRAVELS_M {
+                    let start = at - dir * behind_m(c);
+                    let end = at + dir * travel;
+                    add(
+                        Push::new(start, end).with_speed(c.push_speed_m_per_s),
+                        e,
+                        "short, to where a straight push reaches it",
+                        Aim::Reposition,
+                        if travel <= SHORT_PUSH_MAX_M {
+                            REPOSITION_MARGIN_M
+                        } else {
+                            INTEREST_MARGIN_M
+                        },
+                    );
+                }
+            }
+        }
+        // Raised pushes take the top of a stack and leave what is below.
+        for keep in 1..est.levels {
+            let h = keep as f32 * sz + 0.003;
+            let mut raised_dirs: Vec<Vec2> = axes.to_vec();
+            if away.length() > 1e-3 {
+                raised_dirs.push(away.normalize());
+            }
+            for dir in raised_dirs {
+                for shift in [-0.008, 0.0, 0.008] {
+                    add(
+                        push_out_along(c, perception, e + dir.perp() * shift, dir).at_height(h),
+                        e,
+                        "raised, over the bottom of a stack",
+                        Aim::Out,
+                        INTEREST_MARGIN_M,
+                    );
+                }
+            }
+        }
+    }
+    let ws = perception.workspace;
+    let robot = &perception.robot;
+    for r in &perception.noise {
+        let p = Vec2::from(r.centroid_m);
+        let (x0, x1) = (ws.x_m[0] as f32, ws.x_m[1] as f32);
+        let (y0, y1) = (ws.y_m[0] as f32, ws.y_m[1] as f32);
+        for (s, e) in [
+            (Vec2::new(x0, p.y), Vec2::new(x1, p.y)),
+            (Vec2::new(x1, p.y), Vec2::new(x0, p.y)),
+            (Vec2::new(p.x, y0), Vec2::new(p.x, y1)),
+            (Vec2::new(p.x, y1), Vec2::new(p.x, y0)),
+        ] {
+            // The part of the full-width sweep the arm reaches.
+            let Some([t0, t1]) = robot.reachable_part(
+                s.as_dvec2().to_array(),
+                e.as_dvec2().to_array(),
+                PUSH_HEIGHT_M,
+            ) else {
+                continue;
+            };
+            let (a, b) = (s.lerp(e, t0 as f32), s.lerp(e, t1 as f32));
+            if a.distance(b) > 0.05 {
+                add(
+                    Push::new(a, b).with_speed(c.push_speed_m_per_s),
+                    p,
+                    "sweep through a region, as far as the arm reaches",
+                    Aim::Reposition,
+                    INTEREST_MARGIN_M,
+                );
+            }
+        }
+    }
+    for (i, a) in estimates.iter().enumerate() {
+        for b in &estimates[i + 1..] {
+            let (a, b) = (a.at, b.at);
+            let d = b - a;
+            if d.length() < 1e-3 || d.length() > 0.1 {
+                continue;
+            }
+            let dir = d.normalize();
+            add(
+                push_out_along(c, perception, a, dir),
+                a,
+                "angled through two bricks",
+                Aim::Out,
+                INTEREST_MARGIN_M,
+            );
+            add(
+                push_out_along(c, perception, b, -dir),
+                b,
+                "angled through two bricks",
+                Aim::Out,
+                INTEREST_MARGIN_M,
+            );
+        }
+    }
+    out
+}

@@ -1,0 +1,640 @@
+//! The lookahead planner (ours). It removes the paper's trade-off between speed and
+//! accuracy by looking before it pushes:
+//!
+//! 1. belief: the object of interest where the top view shows it, its outline and yaw
+//!    from its pixels; when it shows only a sliver or nothing (under a stack), it is
+//!    believed at the bottom of the stack nearest where it was last seen (or the sliver),
+//!    and every stack of two or more is a place it may hide until it is seen again;
+//! 2. candidates: for every brick estimate, pushes straight out along +-x and +-y, radially
+//!    away from the object of interest and, for bricks within 8 cm of it, across the line
+//!    between them (both ways) and at 16 more angles that do not point at it, each shifted
+//!    sideways every 4 mm over +-20 mm; shorter pushes (4, 8, 12 cm) that bring a brick
+//!    where a straight push can take it out; raised pushes over the bottom of a stack; the
+//!    reachable part of full-width sweeps through every region; angled lines through pairs
+//!    of nearby estimates;
+//! 3. safety, from oriented footprints rather than discs: a candidate whose fingers'
+//!    corridor (their width, grown by half their length at either end) comes within
+//!    [`INTEREST_MARGIN_M`] of the object of interest's outline (within
+//!    [`REPOSITION_MARGIN_M`] for pushes of at most [`SHORT_PUSH_MAX_M`]) is dropped,
+//!    unless the gripper passes over it; so is one whose fingers would graze a brick
+//!    (overlap its oriented footprint by under 12 mm: turned aside, it goes where no
+//!    prediction said);
+//! 4. a quick geometric count of the bricks in each corridor orders them, and only those
+//!    the arm can carry out whole ([`super::executable`]) go on, near-duplicates dropped;
+//! 5. the best are simulated in a proxy rapier world rebuilt from perception (one brick per
+//!    estimate at its estimated yaw, the arm's links in it), and the push that most lowers
+//!    the *cost to go* per robot second wins, provided the object of interest moves less
+//!    than 4 mm (3 mm when the push moves a brick that touches it: no chain reactions),
+//!    a push predicted to remove nothing charged [`EMPTY_PENALTY_S`] more (an empty
+//!    manipulation to come);
+//!    the best few are judged by their worst case over the estimates shifted 3 mm to
+//!    either side across the push and turned 8 degrees either way. The cost to go of a
+//!    noise brick still in the workspace is 1 where one straight push can carry it out, 2
+//!    where it is within reach but needs a push to get there first, and 30 where it is out
+//!    of the gripper's reach (a lost object to come); a brick removed costs nothing. The
+//!    proxy counts a brick out only 8 mm past the border, and a brick within 2 cm of the
+//!    edge of the reach as out of it;
+//! 6. plans of two pushes: when no single push is predicted to take a brick out, the best
+//!    repositioning pushes are followed, in the proxy world they leave, by the best pushes
+//!    out from there, and a two-push plan whose total drop in the cost to go per robot
+//!    second beats every single push wins (its first push is made; the second is planned
+//!    anew from the next perception). A beam of [`PLAN_BEAM`] first pushes and
+//!    [`PLAN_SECOND`] second ones: greedy with one step of lookahead, cheap enough to run
+//!    every push, where a tree search would cost seconds a push on two cores;
+//! 7. with nothing predicted to help, a brick out of reach is left to the experimenter (a
+//!    push aimed at it, which the arm attempts to the edge of its reach: the paper's lost
+//!    object, removed by hand), or the safe push that reaches most bricks (never the same
+//!    one twice); with no safe push at all it gives up rather than sweep past the object of
+//!    interest, and says which bricks remain and why ([`Planner::gave_up_reason`]).
+
+mod candidates;
+mod geometry;
+mod proxy;
+
+use glam::Vec2;
+
+use super::{
+    executable, interest_location, nearest_border, push_out, PlannedPush, Planner, PlannerConfig,
+};
+use crate::metrics::RobotTime;
+use crate::physics::{PhysicsConfig, Push};
+use crate::scene::{Rect, Scene, PUSH_HEIGHT_M};
+use crate::vision::Perception;
+use candidates::{Aim, Candidate, Checks};
+use geometry::{disc, Estimate, InterestBelief};
+use proxy::Prediction;
+
+pub use geometry::distance_to_segment;
+
+/// How many pushes that carry bricks out are simulated per decision.
+pub const SIMULATED_CANDIDATES: usize = 6;
+/// How many repositioning pushes are simulated when no push carrying bricks out helps.
+pub const SIMULATED_REPOSITIONING: usize = 4;
+/// Most candidates checked for executability per decision (each check plans the arm's
+/// motion).
+pub const EXECUTABILITY_CHECKS: usize = 60;
+/// Clearance kept between the fingers' corridor and the object of interest's outline,
+/// metres.
+pub const INTEREST_MARGIN_M: f32 = 0.006;
+/// The same for the short pushes that bring one brick to where a push can take it out.
+pub const REPOSITION_MARGIN_M: f32 = 0.004;
+/// Pushes at most this long may keep the reduced margin, metres.
+pub const SHORT_PUSH_MAX_M: f32 = 0.08;
+/// A predicted move of the object of interest larger than this disqualifies a push, metres.
+pub const INTEREST_MOVE_LIMIT_M: f32 = 0.004;
+/// The same for a push that moves a brick touching the object of interest, metres.
+pub const TOUCHING_INTEREST_MOVE_LIMIT_M: f32 = 0.003;
+/// Cost to go of a noise brick out of the gripper's reach: a lost object to come, which
+/// the success formula counts as a failed manipulation, so worth more than the pushes a
+/// push out of the way saves (a push that takes a dozen bricks out and one out of reach
+/// does not pay).
+pub const OUT_OF_REACH_COST: f32 = 30.0;
+/// The proxy counts a brick out of the workspace only once its centre is this far past the
+/// border, metres: a brick it sees just past may in truth stop just short (out of reach,
+/// perhaps, for good).
+pub const PROXY_BORDER_MARGIN_M: f64 = 0.008;
+/// A brick the proxy leaves within this of the edge of the reach counts as out of it,
+/// metres: for the same reason, and because a brick there can be pushed only outwards.
+pub const PROXY_REACH_MARGIN_M: f64 = 0.02;
+/// How many more candidates are simulated, of either aim, when the first ones predict
+/// nothing that helps.
+pub const SIMULATED_SECOND_CHANCE: usize = 10;
+/// How many of the best are simulated again with the estimates perturbed, to choose by
+/// the worst case.
+pub const ROBUST_CHECKS: usize = 3;
+/// How far the estimates are shifted for that, metres: about a perception error.
+pub const ROBUST_SHIFT_M: f32 = 0.003;
+/// How far they are turned for that, degrees.
+pub const ROBUST_TURN_DEG: f64 = 8.0;
+/// A finger that overlaps a brick by less than this grazes it, metres: it may turn it aside
+/// as easily as push it (and, turned aside, perhaps out of reach).
+pub const GRAZE_OVERLAP_M: f32 = 0.012;
+/// Robot seconds a push predicted to remove nothing is charged on top of its own when
+/// pushes are ranked: such a push is an empty manipulation to come, which the paper's
+/// failure formula counts, so it must save that much more than one that removes a brick.
+pub const EMPTY_PENALTY_S: f32 = 10.0;
+/// First pushes of two-push plans followed in the proxy.
+pub const PLAN_BEAM: usize = 3;
+/// Second pushes simulated after each first.
+pub const PLAN_SECOND: usize = 5;
+/// An interest region smaller than this share of a brick's area is a sliver under a stack,
+/// not a place to trust.
+pub const SLIVER_SHARE: f32 = 0.4;
+
+/// The lookahead planner.
+pub struct LookaheadPlanner {
+    config: PlannerConfig,
+    time: RobotTime,
+    proxy_physics: PhysicsConfig,
+    last_interest: Option<Vec2>,
+    /// Pushes made as a fallback (with no prediction that they help), not to be made again:
+    /// a fallback repeated is an oscillation.
+    fallbacks: Vec<Push>,
+    /// Why the last plan made no push.
+    gave_up: Option<String>,
+}
+
+/// A scored choice: the score (drop in the cost to go per robot second), the candidate and
+/// what the proxy predicted of it.
+type Scored<'c> = (f32, &'c Candidate, Prediction);
+
+/// Whether two candidates are nearly the same push: both ends within 1 cm, the same
+/// height.
+fn similar(a: &Candidate, b: &Candidate) -> bool {
+    a.push.height_m == b.push.height_m
+        && a.push.start_in_world.distance(b.push.start_in_world) < 0.01
+        && a.push.end_in_world.distance(b.push.end_in_world) < 0.01
+}
+
+/// The score of a prediction: the drop in the cost to go per robot second, a push that
+/// removes nothing charged [`EMPTY_PENALTY_S`] more.
+fn score_of(p: &Prediction) -> f32 {
+    let penalty = if p.removed == 0 { EMPTY_PENALTY_S } else { 0.0 };
+    p.gain / (p.time_s + penalty)
+}
+
+impl LookaheadPlanner {
+    /// A lookahead planner.
+    pub fn new(config: PlannerConfig) -> Self {
+        Self {
+            config,
+            time: RobotTime::default(),
+            // The proxy only ranks pushes: a coarser step is enough and half as dear (1/120 s
+            // predicted no better on the paper's configurations).
+            proxy_physics: PhysicsConfig {
+                dt_s: 1.0 / 60.0,
+                settle_cap_s: 1.5,
+                ..PhysicsConfig::default()
+            },
+            last_interest: None,
+            fallbacks: Vec::new(),
+            gave_up: None,
+        }
+    }
+
+    fn checks(&self) -> Checks<'_> {
+        Checks {
+            config: &self.config,
+        }
+    }
+
+    /// What the planner believes of the object of interest in `perception`.
+    fn belief(&mut self, perception: &Perception, estimates: &[Estimate]) -> InterestBelief {
+        let half_diagonal = 0.5 * self.config.brick_m * std::f32::consts::SQRT_2;
+        let stacks: Vec<Vec2> = estimates
+            .iter()
+            .filter(|e| e.levels >= 2)
+            .map(|e| e.at)
+            .collect();
+        let nearest_stack = |p: Vec2, within: f32| {
+            stacks
+                .iter()
+                .copied()
+                .filter(|s| s.distance(p) < within)
+                .min_by(|a, b| a.distance(p).total_cmp(&b.distance(p)))
+        };
+        let seen = perception.interest.as_ref();
+        let whole = seen.filter(|r| r.area_px as f32 >= SLIVER_SHARE * perception.brick_area_px);
+        if let Some(r) = whole {
+            let at = Vec2::from(r.centroid_m);
+            self.last_interest = Some(at);
+            let outline: Vec<Vec2> = r.outline_m.iter().map(|p| Vec2::from(*p)).collect();
+            return InterestBelief {
+                at,
+                yaw_deg: crate::vision::footprint_yaw_deg(&r.outline_m),
+                visible: true,
+                top_height_m: r.top_height_m.max(0.019),
+                footprints: if outline.len() >= 3 {
+                    vec![outline]
+                } else {
+                    vec![disc(at, half_diagonal)]
+                },
+            };
+        }
+        // Hidden, or a sliver: under the stack nearest the sliver or where it was last seen.
+        let hint = seen
+            .map(|r| Vec2::from(r.centroid_m))
+            .or(self.last_interest);
+        let at = match hint {
+            Some(h) => nearest_stack(h, 0.04).unwrap_or(h),
+            None => {
+                let fallback = interest_location(perception, &mut None);
+                nearest_stack(fallback, f32::INFINITY).unwrap_or(fallback)
+            }
+        };
+        // Remembered: the belief survives the sliver going out of sight.
+        self.last_interest = Some(at);
+        // Every stack may hide it until it is seen again (with a hint, every stack near
+        // it); where it was seen last (or the sliver) most of all.
+        let mut places = vec![at];
+        places.extend(
+            stacks
+                .iter()
+                .copied()
+                .filter(|s| s.distance(at) > 1e-4 && (hint.is_none() || s.distance(at) < 0.06)),
+        );
+        InterestBelief {
+            at,
+            yaw_deg: 0.0,
+            visible: false,
+            top_height_m: 0.019,
+            footprints: places.iter().map(|p| disc(*p, half_diagonal)).collect(),
+        }
+    }
+
+    /// The candidate of `pool` whose predicted drop in the cost to go per robot second is
+    /// largest (and positive), judged for the best few by the worst of the nominal scene
+    /// and the scene perturbed across the push.
+    fn best_of<'c>(&self, scene: &Scene, ws: &Rect, pool: &[&'c Candidate]) -> Option<Scored<'c>> {
+        let mut scored: Vec<Scored<'c>> = pool
+            .iter()
+            .filter_map(|c| {
+                let (p, _) = self.simulate(scene, &c.push, ws, false)?;
+                (p.gain > 0.0).then(|| (score_of(&p), *c, p))
+            })
+            .collect();
+        scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let mut best: Option<Scored<'c>> = None;
+        for (nominal_score, c, nominal) in scored.into_iter().take(ROBUST_CHECKS) {
+            // A worst case is never better than its nominal: once the best worst case beats
+            // the next nominal score, no later one can win.
+            if best.as_ref().is_some_and(|(s, _, _)| *s >= nominal_score) {
+                break;
+            }
+            let Some(worst) = self.worst_case(scene, ws, c, nominal) else {
+                continue;
+            };
+            let score = score_of(&worst);
+            if best.as_ref().is_none_or(|(s, _, _)| score > *s) {
+                best = Some((score, c, worst));
+            }
+        }
+        best
+    }
+
+    /// The worst of `nominal` and the predictions with the estimates shifted to either side
+    /// across the push and turned either way; `None` when one of them is not positive.
+    fn worst_case(
+        &self,
+        scene: &Scene,
+        ws: &Rect,
+        c: &Candidate,
+        nominal: Prediction,
+    ) -> Option<Prediction> {
+        let side = c.push.direction().perp();
+        let mut worst = nominal;
+        for (sign, turn) in [
+            (-1.0, 0.0),
+            (1.0, 0.0),
+            (0.0, ROBUST_TURN_DEG),
+            (0.0, -ROBUST_TURN_DEG),
+        ] {
+            let perturbed = proxy::perturb_noise(scene, side * (sign * ROBUST_SHIFT_M), turn);
+            let (p, _) = self.simulate(&perturbed, &c.push, ws, false)?;
+            if p.gain < worst.gain {
+                worst = p;
+            }
+        }
+        (worst.gain > 0.0).then_some(worst)
+    }
+
+    /// Candidates for `estimates` that keep clear of the object of interest, do not graze,
+    /// and reach a brick, most promising first.
+    fn safe_candidates(
+        &self,
+        perception: &Perception,
+        interest: &InterestBelief,
+        estimates: &[Estimate],
+    ) -> Vec<Candidate> {
+        let checks = self.checks();
+        let mut out: Vec<Candidate> =
+            candidates::candidates(&self.config, perception, interest, estimates)
+                .into_iter()
+                .filter(|c| {
+                    checks.is_safe_by(&c.push, interest, c.margin_m)
+                        && !checks.grazes(&c.push, estimates)
+                })
+                .collect();
+        for c in &mut out {
+            c.geometric_hits = checks.hits(&c.push, estimates);
+        }
+        out.retain(|c| c.geometric_hits > 0);
+        let time = |p: &Push| self.time.estimate_s(p);
+        out.sort_by(|a, b| {
+            let sa = a.geometric_hits as f32 / time(&a.push);
+            let sb = b.geometric_hits as f32 / time(&b.push);
+            sb.total_cmp(&sa)
+        });
+        out
+    }
+
+    /// The two-push plan (a repositioning push, then one out from where it leaves the
+    /// bricks) whose total drop in the cost to go per robot second is largest, if it takes
+    /// a brick out.
+    fn best_plan<'c>(
+        &self,
+        perception: &Perception,
+        interest: &InterestBelief,
+        scene: &Scene,
+        ws: &Rect,
+        firsts: &[&'c Candidate],
+    ) -> Option<Scored<'c>> {
+        let robot = &perception.robot;
+        let mut best: Option<Scored<'c>> = None;
+        let mut followed = 0;
+        for first in firsts {
+            if followed == PLAN_BEAM {
+                break;
+            }
+            let Some((p1, Some(after))) = self.simulate(scene, &first.push, ws, true) else {
+                continue;
+            };
+            followed += 1;
+            let estimates = proxy::estimates_of(&after);
+            let moved_interest = Vec2::new(after.bricks[0].x_m as f32, after.bricks[0].y_m as f32);
+            let belief = InterestBelief {
+                at: moved_interest,
+                footprints: interest
+                    .footprints
+                    .iter()
+                    .map(|poly| {
+                        let by = moved_interest - interest.at;
+                        poly.iter().map(|p| *p + by).collect()
+                    })
+                    .collect(),
+                ..interest.clone()
+            };
+            let mut seconds: Vec<Candidate> = Vec::new();
+            for c in self.safe_candidates(perception, &belief, &estimates) {
+                if seconds.len() == PLAN_SECOND {
+                    break;
+                }
+                if c.aim == Aim::Out
+                    && !seconds.iter().any(|s| similar(s, &c))
+                    && executable(robot, &c.push)
+                {
+                    seconds.push(c);
+                }
+            }
+            for second in &seconds {
+                let Some((p2, _)) = self.simulate(&after, &second.push, ws, false) else {
+                    continue;
+                };
+                let gain = p1.gain + p2.gain;
+                let time_s = p1.time_s + p2.time_s;
+                if p1.removed + p2.removed == 0 || gain <= 0.0 {
+                    continue;
+                }
+                // The first push removing nothing is an empty manipulation.
+                let penalty = if p1.removed == 0 {
+                    EMPTY_PENALTY_S
+                } else {
+                    0.0
+                };
+                let score = gain / (time_s + penalty);
+                if best.as_ref().is_none_or(|(s, _, _)| score > *s) {
+                    best = Some((
+                        score,
+                        *first,
+                        Prediction {
+                            gain,
+                            removed: p1.removed + p2.removed,
+                            time_s,
+                        },
+                    ));
+                }
+            }
+        }
+        // The first push must itself be safe in the worst case.
+        let (score, c, p) = best?;
+        let (nominal, _) = self.simulate(scene, &c.push, ws, false)?;
+        let side = c.push.direction().perp();
+        for sign in [-1.0, 1.0] {
+            let perturbed = proxy::perturb_noise(scene, side * (sign * ROBUST_SHIFT_M), 0.0);
+            self.simulate(&perturbed, &c.push, ws, false)?;
+        }
+        let _ = nominal;
+        Some((score, c, p))
+    }
+
+    /// Why no push: the bricks still seen, and why none of them can be taken.
+    fn explain_giving_up(
+        &self,
+        perception: &Perception,
+        interest: &InterestBelief,
+        estimates: &[Estimate],
+        candidates: &[Candidate],
+    ) -> String {
+        let robot = &perception.robot;
+        let checks = self.checks();
+        let all = candidates::candidates(&self.config, perception, interest, estimates);
+        let mut parts = Vec::new();
+        for e in estimates {
+            let mine: Vec<&Candidate> = all.iter().filter(|c| c.target == e.at).collect();
+            let why = if !robot.reachable(e.at.as_dvec2().to_array(), PUSH_HEIGHT_M) {
+                "out of the gripper's reach".to_string()
+            } else if mine
+                .iter()
+                .all(|c| !checks.is_safe_by(&c.push, interest, c.margin_m))
+            {
+                format!(
+                    "every push through it passes within {:.0} mm of the object of interest",
+                    1e3 * INTEREST_MARGIN_M
+                )
+            } else if !candidates.iter().any(|c| c.target == e.at) {
+                "every safe push through it grazes a brick".to_string()
+            } else {
+                "no safe push through it that the arm carries out whole is predicted to lower the cost to go without moving the object of interest".to_string()
+            };
+            parts.push(format!(
+                "brick at ({:.3}, {:.3}){}: {why}",
+                e.at.x,
+                e.at.y,
+                if e.levels > 1 {
+                    format!(" ({} high)", e.levels)
+                } else {
+                    String::new()
+                }
+            ));
+        }
+        format!(
+            "{} noise bricks seen: {}",
+            estimates.len(),
+            parts.join("; ")
+        )
+    }
+}
+
+impl Planner for LookaheadPlanner {
+    fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
+        self.gave_up = None;
+        if perception.noise.is_empty() {
+            return None;
+        }
+        let estimates = geometry::estimates(perception);
+        let interest = self.belief(perception, &estimates);
+        let interest = &interest;
+        let candidates = self.safe_candidates(perception, interest, &estimates);
+        // The most promising the arm can carry out whole, of each aim, near-duplicates
+        // (both ends within 1 cm of one chosen) left out.
+        let robot = &perception.robot;
+        let mut checked = 0;
+        let mut outs: Vec<&Candidate> = Vec::new();
+        let mut repositions: Vec<&Candidate> = Vec::new();
+        for c in &candidates {
+            if checked == EXECUTABILITY_CHECKS
+                || (outs.len() == SIMULATED_CANDIDATES
+                    && repositions.len() == SIMULATED_REPOSITIONING)
+            {
+                break;
+            }
+            let pool = match c.aim {
+                Aim::Out if outs.len() < SIMULATED_CANDIDATES => &mut outs,
+                Aim::Reposition if repositions.len() < SIMULATED_REPOSITIONING => &mut repositions,
+                _ => continue,
+            };
+            if pool.iter().any(|p| similar(p, c)) {
+                continue;
+            }
+            checked += 1;
+            if executable(robot, &c.push) {
+                pool.push(c);
+            }
+        }
+        let scene = self.proxy_scene(perception, interest, &estimates);
+        let ws = perception.workspace;
+        // Pushes that carry bricks out first; repositioning only when none of them helps as
+        // much as taking one brick out.
+        let mut best = match self.best_of(&scene, &ws, &outs) {
+            Some(b) if b.2.gain >= 1.0 => Some(b),
+            from_outs => {
+                let from_repositions = self.best_of(&scene, &ws, &repositions);
+                match (from_outs, from_repositions) {
+                    (Some(a), Some(b)) => Some(if a.0 >= b.0 { a } else { b }),
+                    (a, b) => a.or(b),
+                }
+            }
+        };
+        if best.as_ref().is_none_or(|b| b.2.removed == 0) {
+            // No single push takes a brick out: a plan of two that does, if it is better.
+            let firsts: Vec<&Candidate> = repositions.iter().chain(&outs).copied().collect();
+            if let Some(plan) = self.best_plan(perception, interest, &scene, &ws, &firsts) {
+                if best.as_ref().is_none_or(|b| plan.0 > b.0) {
+                    best = Some(plan);
+                }
+            }
+        }
+        if best.is_none() {
+            // A second chance: more of the safe candidates, of either aim, before any
+            // push without a prediction.
+            let tried: Vec<*const Candidate> = outs
+                .iter()
+                .chain(&repositions)
+                .map(|c| *c as *const Candidate)
+                .collect();
+            let mut more: Vec<&Candidate> = Vec::new();
+            for c in &candidates {
+                if more.len() == SIMULATED_SECOND_CHANCE
+                    || checked >= EXECUTABILITY_CHECKS + SIMULATED_SECOND_CHANCE * 3
+                {
+                    break;
+                }
+                if tried.contains(&(c as *const Candidate)) || more.iter().any(|m| similar(m, c)) {
+                    continue;
+                }
+                checked += 1;
+                if executable(robot, &c.push) {
+                    more.push(c);
+                }
+            }
+            best = self.best_of(&scene, &ws, &more);
+        }
+        if let Some((_, c, p)) = best {
+            return Some(PlannedPush {
+                push: c.push,
+                target_m: c.target.to_array(),
+                reason: format!(
+                    "{}; proxy predicts {} removed, cost to go down {}",
+                    c.reason, p.removed, p.gain
+                ),
+            });
+        }
+        // Nothing predicted to help. A brick out of reach goes to the experimenter: a push
+        // aimed at it, outwards from joint 1, which the arm attempts as far as it reaches
+        // (the paper's lost object, removed by hand).
+        let [jx, jy] = robot.joint1_axis_in_world();
+        let j1 = Vec2::new(jx as f32, jy as f32);
+        if let Some(e) = estimates
+            .iter()
+            .find(|e| !robot.reachable(e.at.as_dvec2().to_array(), PUSH_HEIGHT_M))
+        {
+            let out = (e.at - j1).normalize_or_zero();
+            return Some(PlannedPush {
+                push: Push::new(e.at, e.at + out * 0.05).with_speed(self.config.push_speed_m_per_s),
+                target_m: e.at.to_array(),
+                reason: "out of the gripper's reach: the experimenter takes it out by hand".into(),
+            });
+        }
+        // Else the safe push the arm can carry out that reaches most bricks, if the proxy
+        // does not see it push a brick out of reach.
+        for c in outs.iter().chain(&repositions) {
+            let made_before = self.fallbacks.iter().any(|f| {
+                f.start_in_world.distance(c.push.start_in_world) < 0.01
+                    && f.end_in_world.distance(c.push.end_in_world) < 0.01
+            });
+            if made_before {
+                continue;
+            }
+            let keeps_in_reach = self
+                .simulate(&scene, &c.push, &ws, false)
+                .is_some_and(|(p, _)| p.gain > 2.0 - OUT_OF_REACH_COST);
+            if keeps_in_reach {
+                self.fallbacks.push(c.push);
+                return Some(PlannedPush {
+                    push: c.push,
+                    target_m: c.target.to_array(),
+                    reason: format!("{}; no push predicted to help", c.reason),
+                });
+            }
+        }
+        // Else the nearest-edge brick straight out, if that is safe; never a sweep past the
+        // object of interest.
+        let fallback = estimates
+            .iter()
+            .map(|e| e.at)
+            .min_by(|a, b| {
+                nearest_border(perception, *a)
+                    .0
+                    .total_cmp(&nearest_border(perception, *b).0)
+            })
+            .and_then(|target| {
+                let (_, dir) = nearest_border(perception, target);
+                let push = push_out(&self.config, perception, target, dir);
+                let made_before = self.fallbacks.iter().any(|f| {
+                    f.start_in_world.distance(push.start_in_world) < 0.01
+                        && f.end_in_world.distance(push.end_in_world) < 0.01
+                });
+                (self.checks().is_safe_by(&push, interest, INTEREST_MARGIN_M) && !made_before)
+                    .then_some((target, push))
+            });
+        if let Some((target, push)) = fallback {
+            self.fallbacks.push(push);
+            return Some(PlannedPush {
+                push,
+                target_m: target.to_array(),
+                reason:
+                    "no safe candidate the arm can carry out whole: nearest-edge brick straight out"
+                        .into(),
+            });
+        }
+        self.gave_up = Some(self.explain_giving_up(perception, interest, &estimates, &candidates));
+        None
+    }
+
+    fn gave_up_reason(&self) -> Option<String> {
+        self.gave_up.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,254 @@
+//! The lookahead's proxy world: a rapier scene rebuilt from perception (one brick per
+//! estimate and stack level, at its estimated yaw, the object of interest at index 0, the
+//! arm in it), the simulation of a push there, and the cost to go it scores by.
+
+use glam::Vec2;
+
+use super::geometry::{Estimate, InterestBelief};
+use super::{
+    LookaheadPlanner, INTEREST_MOVE_LIMIT_M, OUT_OF_REACH_COST, PROXY_BORDER_MARGIN_M,
+    PROXY_REACH_MARGIN_M, TOUCHING_INTEREST_MOVE_LIMIT_M,
+};
+use crate::physics::{Push, World};
+use crate::planner::{behind_m, to_border_of};
+use crate::robot::Youbot;
+use crate::scene::{Brick, BrickSpec, Rect, Role, Scene, PUSH_HEIGHT_M};
+use crate::vision::Perception;
+
+/// What the proxy predicted of a push.
+#[derive(Clone, Debug)]
+pub(super) struct Prediction {
+    /// Drop in the cost to go.
+    pub gain: f32,
+    /// Noise bricks carried out.
+    pub removed: usize,
+    /// Robot seconds of the push.
+    pub time_s: f32,
+}
+
+/// The brick centre distance under which the proxy takes a noise brick to touch the object
+/// of interest, metres: side by side within 8 mm, or stacked on it.
+const TOUCHING_M: f32 = 0.040;
+
+impl LookaheadPlanner {
+    /// The proxy scene rebuilt from perception: the object of interest (index 0) and one
+    /// brick per estimate and stack level, with the robot where the perception says.
+    pub(super) fn proxy_scene(
+        &self,
+        perception: &Perception,
+        interest: &InterestBelief,
+        estimates: &[Estimate],
+    ) -> Scene {
+        // The object of interest, on the table (or on top of its stack when seen there);
+        // hidden, it is the bottom of whatever stands where it is believed.
+        let sz = 0.019;
+        let interest_level = if interest.visible {
+            ((interest.top_height_m / sz).round() as u32).max(1) - 1
+        } else {
+            0
+        };
+        let mut bricks = vec![Brick {
+            level: interest_level,
+            yaw_deg: interest.yaw_deg as f64,
+            ..Brick::new(Role::Interest, interest.at.x as f64, interest.at.y as f64)
+        }];
+        for e in estimates {
+            let over_hidden_interest = !interest.visible && e.at.distance(interest.at) < 0.012;
+            let first = u32::from(over_hidden_interest);
+            for level in first..e.levels.max(1) {
+                bricks.push(Brick {
+                    level,
+                    yaw_deg: e.yaw_deg as f64,
+                    ..Brick::new(Role::Noise, e.at.x as f64, e.at.y as f64)
+                });
+            }
+        }
+        let placement = perception.robot.placement();
+        Scene {
+            name: "proxy".into(),
+            table: Rect::table_in_front_of(&placement),
+            robot: placement,
+            brick: BrickSpec::default(),
+            bricks,
+        }
+    }
+
+    /// Simulates `push` in a proxy world: the drop in the cost to go, the noise carried out
+    /// and the robot time, and (with `keep_after`) the scene it leaves; `None` when the
+    /// object of interest moved (more than [`INTEREST_MOVE_LIMIT_M`], or
+    /// [`TOUCHING_INTEREST_MOVE_LIMIT_M`] when the push moved a brick that touched it), or
+    /// the push failed.
+    pub(super) fn simulate(
+        &self,
+        scene: &Scene,
+        push: &Push,
+        ws: &Rect,
+        keep_after: bool,
+    ) -> Option<(Prediction, Option<Scene>)> {
+        let mut world = World::new(scene, self.proxy_physics.clone());
+        let m = PROXY_BORDER_MARGIN_M;
+        world.set_workspace(Rect {
+            x_m: [ws.x_m[0] - m, ws.x_m[1] + m],
+            y_m: [ws.y_m[0] - m, ws.y_m[1] + m],
+        });
+        world.settle();
+        let robot = *world.robot();
+        let noise = |w: &World| -> Vec<Vec2> {
+            (1..w.brick_count())
+                .filter_map(|i| w.brick_position(i).map(|p| p.truncate()))
+                .collect()
+        };
+        let interest_before = world.brick_position(0)?.truncate();
+        let touching_before: Vec<(usize, Vec2)> = (1..world.brick_count())
+            .filter_map(|i| world.brick_position(i).map(|p| (i, p.truncate())))
+            .filter(|(_, p)| p.distance(interest_before) < TOUCHING_M)
+            .collect();
+        let before: f32 = noise(&world)
+            .iter()
+            .map(|p| self.cost_to_go(&robot, ws, *p, interest_before))
+            .sum();
+        let outcome = world.execute(push).ok()?;
+        if outcome.refused.is_some() {
+            return None;
+        }
+        outcome.motion.as_ref()?;
+        let interest_after = world.brick_position(0)?.truncate();
+        let moved_a_toucher = touching_before.iter().any(|(i, p)| {
+            world
+                .brick_position(*i)
+                .is_none_or(|q| q.truncate().distance(*p) > 0.002)
+        });
+        let limit = if moved_a_toucher {
+            TOUCHING_INTEREST_MOVE_LIMIT_M
+        } else {
+            INTEREST_MOVE_LIMIT_M
+        };
+        if interest_before.distance(interest_after) >= limit {
+            return None;
+        }
+        let after: f32 = noise(&world)
+            .iter()
+            .map(|p| self.cost_to_go(&robot, ws, *p, interest_after))
+            .sum();
+        let prediction = Prediction {
+            gain: before - after,
+            removed: outcome
+                .left
+                .iter()
+                .filter(|l| l.role == Role::Noise)
+                .count(),
+            time_s: self.time.push_s(&outcome),
+        };
+        let after_scene = keep_after.then(|| scene_after(scene, &world));
+        Some((prediction, after_scene))
+    }
+
+    /// The cost to go of a noise brick at `p` with the object of interest at `interest`
+    /// (see the module's doc): within [`PROXY_REACH_MARGIN_M`] of the reach's edge counts
+    /// as out of it, and a straight push out counts only if it is safe.
+    pub(super) fn cost_to_go(&self, robot: &Youbot, ws: &Rect, p: Vec2, interest: Vec2) -> f32 {
+        let [jx, jy] = robot.joint1_axis_in_world();
+        let outwards = (p - Vec2::new(jx as f32, jy as f32)).normalize_or_zero();
+        let margin = p + outwards * PROXY_REACH_MARGIN_M as f32;
+        if !robot.reachable(p.as_dvec2().to_array(), PUSH_HEIGHT_M)
+            || !robot.reachable(margin.as_dvec2().to_array(), PUSH_HEIGHT_M)
+        {
+            return OUT_OF_REACH_COST;
+        }
+        let c = &self.config;
+        // A disc for the object of interest: the cost to go is a rough count of pushes.
+        let belief = InterestBelief {
+            at: interest,
+            yaw_deg: 0.0,
+            visible: true,
+            top_height_m: 0.019,
+            footprints: vec![super::geometry::disc(
+                interest,
+                0.5 * c.brick_m * std::f32::consts::SQRT_2,
+            )],
+        };
+        let checks = super::candidates::Checks { config: c };
+        let one_push = [Vec2::X, Vec2::NEG_X, Vec2::Y, Vec2::NEG_Y]
+            .into_iter()
+            .any(|dir| {
+                let travel = to_border_of(ws, p, dir) + c.past_border_m
+                    - 0.5 * c.pusher_length_m
+                    - 0.5 * c.brick_m;
+                let start = p - dir * behind_m(c);
+                let end = p + dir * travel.max(0.01 - behind_m(c));
+                let push = Push::new(start, end);
+                checks.is_safe_by(&push, &belief, super::INTEREST_MARGIN_M)
+                    && line_reachable(robot, start, end)
+            });
+        if one_push {
+            1.0
+        } else {
+            2.0
+        }
+    }
+}
+
+/// The scene the proxy world holds now: its bricks still in the scene at their poses, the
+/// object of interest first (a `None` world index 0 never gets here: the push was refused).
+fn scene_after(scene: &Scene, world: &World) -> Scene {
+    let snapshot = world.snapshot();
+    let sz = scene.brick.size_m[2] as f32;
+    let bricks = snapshot
+        .bricks
+        .iter()
+        .map(|b| {
+            let (yaw, _, _) = b.world_from_brick.to_euler(glam::EulerRot::ZYX);
+            let level = ((b.p_in_world.z - 0.5 * sz) / sz).round().max(0.0) as u32;
+            Brick {
+                level,
+                yaw_deg: (yaw.to_degrees() as f64 * 10.0).round() / 10.0,
+                ..Brick::new(b.role, b.p_in_world.x as f64, b.p_in_world.y as f64)
+            }
+        })
+        .collect();
+    Scene {
+        bricks,
+        ..scene.clone()
+    }
+}
+
+/// The estimates of a proxy scene's noise (for planning a second push in it).
+pub(super) fn estimates_of(scene: &Scene) -> Vec<Estimate> {
+    let mut out: Vec<Estimate> = Vec::new();
+    for b in scene.bricks.iter().filter(|b| b.role == Role::Noise) {
+        let at = Vec2::new(b.x_m as f32, b.y_m as f32);
+        if let Some(e) = out.iter_mut().find(|e| e.at.distance(at) < 0.01) {
+            e.levels += 1;
+        } else {
+            out.push(Estimate {
+                at,
+                levels: 1,
+                yaw_deg: b.yaw_deg as f32,
+                touches_interest: false,
+            });
+        }
+    }
+    out
+}
+
+/// The proxy scene with every noise brick moved by `by` and turned by `turn_deg` (the
+/// object of interest, brick 0, stays).
+pub(super) fn perturb_noise(scene: &Scene, by: Vec2, turn_deg: f64) -> Scene {
+    let mut s = scene.clone();
+    for b in s.bricks.iter_mut().skip(1) {
+        b.x_m += by.x as f64;
+        b.y_m += by.y as f64;
+        b.yaw_deg += turn_deg;
+    }
+    s
+}
+
+/// Whether the gripper reaches every point of `start`-`end` at push height (checked every
+/// 5 mm).
+pub(super) fn line_reachable(robot: &Youbot, start: Vec2, end: Vec2) -> bool {
+    let n = ((start.distance(end) / 0.005).ceil() as usize).max(1);
+    (0..=n).all(|k| {
+        let p = start.lerp(end, k as f32 / n as f32);
+        robot.reachable(p.as_dvec2().to_array(), PUSH_HEIGHT_M)
+    })
+}

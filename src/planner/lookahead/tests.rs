@@ -1,0 +1,219 @@
+use super::*;
+use crate::planner::tests::{perception, square_outline};
+
+fn visible_at(at: Vec2) -> InterestBelief {
+    InterestBelief {
+        at,
+        yaw_deg: 0.0,
+        visible: true,
+        top_height_m: 0.019,
+        footprints: vec![square_outline(at.x, at.y)
+            .into_iter()
+            .map(Vec2::from)
+            .collect()],
+    }
+}
+
+#[test]
+fn never_sweeps_through_the_object_of_interest_and_the_arm_can_do_it() {
+    // A brick right beside the interest on its row: an x sweep would hit the interest;
+    // lookahead must pick a safe push the arm can carry out whole.
+    let p = perception((0.0, 0.0), &[(0.045, 0.0), (-0.1, 0.05)]);
+    let mut planner = LookaheadPlanner::new(PlannerConfig::default());
+    let plan = planner.plan(&p).unwrap();
+    assert!(
+        planner
+            .checks()
+            .is_safe_by(&plan.push, &visible_at(Vec2::ZERO), INTEREST_MARGIN_M),
+        "{plan:?}"
+    );
+    assert!(executable(&p.robot, &plan.push), "{plan:?}");
+}
+
+/// The failure the disc test caused: a brick touching the object of interest side by side
+/// (34 mm centre to centre, a 2 mm gap). The old test kept the push line 47.6 mm from the
+/// interest's centre (corridor 13 + half diagonal 22.6 + 12 mm), so no push across the
+/// line between them survived; with the footprints as they are, a push across it through
+/// the brick clears the interest by 5 mm and is safe.
+#[test]
+fn a_push_across_a_touching_neighbour_is_generated_and_safe_where_the_disc_refused_it() {
+    let p = perception((0.0, 0.0), &[(0.034, 0.0)]);
+    let planner = LookaheadPlanner::new(PlannerConfig::default());
+    let estimates = geometry::estimates(&p);
+    let interest = visible_at(Vec2::ZERO);
+    let all = candidates::candidates(&planner.config, &p, &interest, &estimates);
+    let across: Vec<&Candidate> = all
+        .iter()
+        .filter(|c| {
+            c.reason == "across the line to the object of interest"
+                && c.aim == Aim::Out
+                && c.push.start_in_world.x > 0.034 - 1e-4
+        })
+        .collect();
+    assert!(!across.is_empty(), "no push across the line was generated");
+    let checks = planner.checks();
+    let safe: Vec<&&Candidate> = across
+        .iter()
+        .filter(|c| {
+            checks.is_safe_by(&c.push, &interest, c.margin_m) && !checks.grazes(&c.push, &estimates)
+        })
+        .collect();
+    assert!(!safe.is_empty(), "none of {} is safe", across.len());
+    // Some of them the disc test of before refused: the line within 47.6 mm of the
+    // interest's centre.
+    let disc_refused = safe
+        .iter()
+        .filter(|c| {
+            distance_to_segment(Vec2::ZERO, c.push.start_in_world, c.push.end_in_world)
+                < 0.013 + 0.0226 + 0.012
+        })
+        .count();
+    assert!(
+        disc_refused > 0,
+        "every safe push would have passed the disc test"
+    );
+    for c in &safe {
+        assert!(checks.clearance_m(&c.push, &interest) > INTEREST_MARGIN_M);
+    }
+    // And the planner takes one of the pushes that clear it (whatever its kind).
+    let mut planner = LookaheadPlanner::new(PlannerConfig::default());
+    let plan = planner.plan(&p).expect("a push for the touching brick");
+    assert!(
+        planner
+            .checks()
+            .is_safe_by(&plan.push, &interest, REPOSITION_MARGIN_M),
+        "{plan:?}"
+    );
+}
+
+#[test]
+fn cost_to_go_tells_one_push_from_two_and_from_out_of_reach() {
+    let planner = LookaheadPlanner::new(PlannerConfig::default());
+    let p = perception((0.0, 0.0), &[]);
+    let (robot, ws) = (p.robot, p.workspace);
+    let at = |x: f32, y: f32| planner.cost_to_go(&robot, &ws, Vec2::new(x, y), Vec2::ZERO);
+    // In front of the object of interest: straight towards the robot.
+    assert_eq!(at(0.05, -0.04), 1.0);
+    // Off to the side beyond the middle, within reach but less than 2 cm from its edge:
+    // as good as out of it.
+    assert!(p.robot.reachable([0.12, 0.04], PUSH_HEIGHT_M));
+    assert_eq!(at(0.12, 0.04), OUT_OF_REACH_COST);
+    // Right behind the object of interest: the push out would start on top of it.
+    assert_eq!(at(0.0, 0.042), 2.0);
+    // A far corner of the workspace.
+    assert_eq!(
+        at(ws.x_m[1] as f32 - 0.02, ws.y_m[1] as f32 - 0.02),
+        OUT_OF_REACH_COST
+    );
+}
+
+#[test]
+fn clear_workspace_plans_nothing() {
+    let p = perception((0.0, 0.0), &[]);
+    assert!(LookaheadPlanner::new(PlannerConfig::default())
+        .plan(&p)
+        .is_none());
+}
+
+/// A brick right behind the object of interest (between it and the far edge of the
+/// reach): a push out over the far border would start on the object of interest, and the
+/// side borders at its depth lie beyond the reach, so no single push takes it out;
+/// sliding it aside first and then out towards the robot does.
+#[test]
+fn a_two_push_plan_beats_every_single_push_in_a_constructed_case() {
+    let p = perception((0.0, 0.0), &[(0.0, 0.036)]);
+    let planner = LookaheadPlanner::new(PlannerConfig::default());
+    let estimates = geometry::estimates(&p);
+    let interest = visible_at(Vec2::ZERO);
+    let scene = planner.proxy_scene(&p, &interest, &estimates);
+    let ws = p.workspace;
+    let safe = planner.safe_candidates(&p, &interest, &estimates);
+    let executable_ones: Vec<&Candidate> = safe
+        .iter()
+        .filter(|c| executable(&p.robot, &c.push))
+        .take(40)
+        .collect();
+    assert!(!executable_ones.is_empty());
+    // No single push is predicted to take the brick out.
+    let singles: Vec<Prediction> = executable_ones
+        .iter()
+        .filter_map(|c| {
+            planner
+                .simulate(&scene, &c.push, &ws, false)
+                .map(|(p, _)| p)
+        })
+        .collect();
+    assert!(
+        singles.iter().all(|s| s.removed == 0),
+        "a single push takes it out: the case is not what it says ({} simulated)",
+        singles.len()
+    );
+    let best_single = singles
+        .iter()
+        .map(score_of)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let firsts: Vec<&Candidate> = executable_ones
+        .iter()
+        .copied()
+        .filter(|c| c.aim == Aim::Reposition)
+        .collect();
+    let (score, _, plan) = planner
+        .best_plan(&p, &interest, &scene, &ws, &firsts)
+        .expect("a two-push plan that takes the brick out");
+    assert!(plan.removed >= 1);
+    assert!(score > best_single, "{score} <= {best_single}");
+}
+
+/// The object of interest hidden at the bottom of a stack of three, unseen from the top:
+/// the planner believes it under that stack (and under every other stack until it shows)
+/// and makes no push at the table through any of them.
+#[test]
+fn a_hidden_interest_under_a_stack_is_not_hit() {
+    let mut p = perception((0.0, 0.0), &[(0.05, 0.0), (-0.06, -0.03), (0.0, 0.08)]);
+    p.interest = None;
+    for r in &mut p.noise {
+        if r.centroid_m == [0.05, 0.0] {
+            r.bricks[0].levels = 3;
+            r.bricks[0].top_height_m = 0.057;
+        }
+    }
+    let mut planner = LookaheadPlanner::new(PlannerConfig::default());
+    let estimates = geometry::estimates(&p);
+    let belief = planner.belief(&p, &estimates);
+    assert!(!belief.visible);
+    assert!(
+        belief.at.distance(Vec2::new(0.05, 0.0)) < 1e-6,
+        "{:?}",
+        belief.at
+    );
+    for _ in 0..3 {
+        let Some(plan) = planner.plan(&p) else { break };
+        let push = plan.push;
+        let near =
+            distance_to_segment(Vec2::new(0.05, 0.0), push.start_in_world, push.end_in_world);
+        assert!(
+            push.height_m > 0.019 || near > 0.013 + 0.0226,
+            "a push at the table through the stack: {plan:?}"
+        );
+        // The next perception: as if nothing moved (the planner must not repeat itself
+        // into the stack either).
+    }
+}
+
+#[test]
+fn giving_up_says_which_bricks_remain_and_why() {
+    // One brick touching the interest, one far out of reach, no safe candidate left.
+    let p = perception((0.0, 0.0), &[(0.034, 0.0), (0.5, 0.0)]);
+    let planner = LookaheadPlanner::new(PlannerConfig::default());
+    let estimates = geometry::estimates(&p);
+    let text = planner.explain_giving_up(&p, &visible_at(Vec2::ZERO), &estimates, &[]);
+    assert!(text.starts_with("2 noise bricks seen: "), "{text}");
+    assert!(
+        text.contains("brick at (0.500, 0.000): out of the gripper's reach"),
+        "{text}"
+    );
+    assert!(
+        text.contains("brick at (0.034, 0.000): every safe push through it grazes a brick"),
+        "{text}"
+    );
+}
