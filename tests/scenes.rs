@@ -430,3 +430,128 @@ fn distractors_of_other_sizes_load_round_trip_and_keep_to_the_limits() {
         "{e}"
     );
 }
+
+/// The suite: the same seeds give the same files; every scene validates, with every brick
+/// inside the effective workspace of its own robot and table; every family is there in
+/// both tiers, each as it says.
+#[test]
+fn the_scene_suite_is_deterministic_valid_and_holds_every_family() {
+    use isolate::scene::suite::{family_of, suite, Family, Tier};
+    for tier in Tier::ALL {
+        let a = suite(tier, 1_000_000, 27).unwrap();
+        let b = suite(tier, 1_000_000, 27).unwrap();
+        assert_eq!(a, b, "{tier:?}");
+        // A scene is the same whatever the suite's count.
+        assert_eq!(suite(tier, 1_000_009, 1).unwrap()[0], a[9]);
+        let mut seen = std::collections::BTreeSet::new();
+        for s in &a {
+            s.validate().unwrap_or_else(|p| panic!("{}: {p:?}", s.name));
+            assert!(s.outside_workspace().is_empty(), "{}", s.name);
+            let (t, family) = family_of(&s.name).unwrap();
+            assert_eq!(t, tier);
+            seen.insert(family);
+            let interest = &s.bricks[s.interest_index().unwrap()];
+            let ws = s.effective_workspace().unwrap();
+            let noise = s.bricks.iter().filter(|b| b.role == Role::Noise).count();
+            match family {
+                Family::Tower => assert!(
+                    s.bricks.iter().any(|b| b.level >= 1
+                        && (b.x_m - interest.x_m).hypot(b.y_m - interest.y_m) < 0.005),
+                    "{}: nothing stacked on the object of interest",
+                    s.name
+                ),
+                Family::Dense if tier == Tier::Hard => {
+                    assert!(noise >= 19, "{}: {noise} noise", s.name)
+                }
+                Family::MixedSizes => assert!(
+                    s.bricks
+                        .iter()
+                        .any(|b| b.role == Role::Noise && b.size_m.is_some()),
+                    "{}",
+                    s.name
+                ),
+                Family::Tinted => assert!(
+                    s.bricks.iter().all(|b| b.colour.is_some())
+                        && s.bricks.iter().any(|b| b.role == Role::Distractor),
+                    "{}",
+                    s.name
+                ),
+                Family::RobotMoved => assert_ne!(
+                    s.robot.base_in_world_m[0], 0.0,
+                    "{}: the robot was not moved",
+                    s.name
+                ),
+                Family::FarEdge => assert!(
+                    interest.y_m > ws.centre_m()[1],
+                    "{}: the object of interest is not in the far half",
+                    s.name
+                ),
+                // A shell brick at a corner of the object of interest stands up to
+                // (32 + 10) mm x sqrt 2 = 59 mm from its centre.
+                Family::ShellBorder | Family::ShellCorner => assert!(
+                    s.bricks
+                        .iter()
+                        .filter(|b| b.role == Role::Noise
+                            && (b.x_m - interest.x_m).hypot(b.y_m - interest.y_m) < 0.06)
+                        .count()
+                        >= 2,
+                    "{}: no shell",
+                    s.name
+                ),
+                _ => {}
+            }
+        }
+        assert_eq!(seen.len(), Family::ALL.len(), "{tier:?}: {seen:?}");
+    }
+}
+
+#[test]
+fn scenes_suite_writes_files_that_run_reads_as_a_folder() {
+    use crate::util::{isolate, text};
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(
+        dir.path(),
+        &[
+            "scenes", "suite", "--tier", "hard", "--seed", "7", "--count", "3", "--out", "s",
+        ],
+    );
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stdout.contains("wrote 3 hard scenes (seeds 7..=9)"),
+        "{stdout}"
+    );
+    let mut names: Vec<String> = std::fs::read_dir(dir.path().join("s"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.starts_with('.'))
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "hard-dense-7.json",
+            "hard-shell-border-8.json",
+            "hard-shell-corner-9.json"
+        ]
+    );
+    let files: Vec<String> = names
+        .iter()
+        .map(|n| dir.path().join("s").join(n).to_string_lossy().into_owned())
+        .collect();
+    let mut args = vec!["scenes", "validate"];
+    args.extend(files.iter().map(String::as_str));
+    let out = isolate(dir.path(), &args);
+    assert!(out.status.success(), "{:?}", text(&out));
+    // Bad counts are refused, naming the range.
+    let out = isolate(
+        dir.path(),
+        &[
+            "scenes", "suite", "--tier", "hard", "--seed", "7", "--count", "0", "--out", "t",
+        ],
+    );
+    let (_, stderr) = text(&out);
+    assert!(!out.status.success());
+    assert!(stderr.contains("1 to 10000 scenes"), "{stderr}");
+    assert!(!dir.path().join("t").exists(), "nothing half-written");
+}

@@ -171,7 +171,10 @@ pub fn suite_scene(tier: Tier, family: Family, seed: u64) -> Result<Scene, Scene
                     last = Some(format!(
                         "{} problems, first: {}",
                         problems.len(),
-                        problems[0]
+                        problems
+                            .first()
+                            .map(ToString::to_string)
+                            .unwrap_or_default()
                     ))
                 }
             },
@@ -243,7 +246,11 @@ fn layout(
             } else {
                 rng.gen_range(2..=4)
             };
-            shell(&mut p, rng, ix, iy, yaw, gap, members);
+            if shell(&mut p, rng, ix, iy, yaw, gap, members) < 2 {
+                return Err(SceneError::Generate(
+                    "fewer than two shell bricks fit".into(),
+                ));
+            }
             scatter_uniform(&mut p, rng, total)?;
         }
         Family::Tower => {
@@ -313,7 +320,11 @@ fn layout(
             } else {
                 rng.gen_range(1..=3)
             };
-            shell(&mut p, rng, ix, iy, yaw, gap.max(0.002), members);
+            if shell(&mut p, rng, ix, iy, yaw, gap.max(0.002), members) == 0 {
+                return Err(SceneError::Generate(
+                    "no brick fits beside the object of interest".into(),
+                ));
+            }
             scatter_uniform(&mut p, rng, total)?;
         }
         Family::MixedSizes => {
@@ -473,8 +484,16 @@ fn scatter_uniform(p: &mut Placer, rng: &mut ChaCha8Rng, total: usize) -> Result
 }
 
 /// Up to `members` noise bricks around (x, y) in the object of interest's frame (its four
-/// sides and four corners), `gap` from it, each where it fits.
-fn shell(p: &mut Placer, rng: &mut ChaCha8Rng, x: f64, y: f64, yaw: f64, gap: f64, members: usize) {
+/// sides and four corners), `gap` from it, each where it fits; how many were placed.
+fn shell(
+    p: &mut Placer,
+    rng: &mut ChaCha8Rng,
+    x: f64,
+    y: f64,
+    yaw: f64,
+    gap: f64,
+    members: usize,
+) -> usize {
     let [sx, sy, _] = p.scene.brick.size_m;
     let mut slots: Vec<(f64, f64)> = vec![
         (1.0, 0.0),
@@ -511,6 +530,7 @@ fn shell(p: &mut Placer, rng: &mut ChaCha8Rng, x: f64, y: f64, yaw: f64, gap: f6
             placed += 1;
         }
     }
+    placed
 }
 
 /// The object of interest 4-25 mm (its footprint's edge) from one of the four borders.
