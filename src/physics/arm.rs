@@ -132,9 +132,14 @@ impl World {
         if duration <= 0.0 {
             return;
         }
+        let mut q = self.arm.pose;
+        if !self.config.simulate_free_motion && matches!(phase, Phase::Approach | Phase::Return) {
+            q = segment.pose_at(&self.arm.robot, duration, &q);
+            self.arm.drive(&mut self.rapier, &q, true);
+            return;
+        }
         let dt = self.config.dt_s as f64;
         let n = ((duration / dt).ceil() as u64).max(1);
-        let mut q = self.arm.pose;
         for k in 1..=n {
             let t = duration * k as f64 / n as f64;
             q = segment.pose_at(&self.arm.robot, t, &q);

@@ -54,6 +54,16 @@ pub struct PhysicsConfig {
     pub contact_natural_frequency: f32,
     /// Heights, speeds and acceleration limits of the arm's motions.
     pub push: PushSettings,
+    /// Step the physics through a push's approach and return (the arm moving in joint
+    /// space above the bricks). `false` puts the arm at the end of each instead: what a
+    /// planner's proxy world does, where only the lowering, the sweep and the lift change
+    /// the bricks enough to rank pushes by (the arm travels above them).
+    #[serde(default = "default_true")]
+    pub simulate_free_motion: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 impl Default for PhysicsConfig {
@@ -67,6 +77,7 @@ impl Default for PhysicsConfig {
             settle_cap_s: 4.0,
             contact_natural_frequency: 240.0,
             push: PushSettings::default(),
+            simulate_free_motion: true,
         }
     }
 }

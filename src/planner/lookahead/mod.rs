@@ -28,7 +28,8 @@
 //!    a push predicted to remove nothing charged [`EMPTY_PENALTY_S`] more (an empty
 //!    manipulation to come);
 //!    the best few are judged by their worst case over the estimates shifted 3 mm to
-//!    either side across the push and turned 8 degrees either way. The cost to go of a
+//!    either side across the push and turned 8 degrees either way (the proxy does not
+//!    step the arm's travel above the bricks to and from the push). The cost to go of a
 //!    noise brick still in the workspace is 1 where one straight push can carry it out, 2
 //!    where it is within reach but needs a push to get there first, and 30 where it is out
 //!    of the gripper's reach (a lost object to come); a brick removed costs nothing. The
@@ -160,10 +161,12 @@ impl LookaheadPlanner {
             config,
             time: RobotTime::default(),
             // The proxy only ranks pushes: a coarser step is enough and half as dear (1/120 s
-            // predicted no better on the paper's configurations).
+            // predicted no better on the paper's configurations), and the arm's travel
+            // above the bricks to and from the push is not stepped.
             proxy_physics: PhysicsConfig {
                 dt_s: 1.0 / 60.0,
                 settle_cap_s: 1.5,
+                simulate_free_motion: false,
                 ..PhysicsConfig::default()
             },
             last_interest: None,
@@ -350,6 +353,10 @@ impl LookaheadPlanner {
                 continue;
             };
             followed += 1;
+            // A first push that brings no brick nearer a push out is not worth following.
+            if p1.gain <= 0.0 {
+                continue;
+            }
             let estimates = proxy::estimates_of(&after);
             let moved_interest = Vec2::new(after.bricks[0].x_m as f32, after.bricks[0].y_m as f32);
             let belief = InterestBelief {

@@ -112,6 +112,7 @@ impl LookaheadPlanner {
             return None;
         }
         outcome.motion.as_ref()?;
+        let time_s = self.time.push_s(&outcome);
         let interest_after = world.brick_position(0)?.truncate();
         let moved_a_toucher = touching_before.iter().any(|(i, p)| {
             world
@@ -137,7 +138,7 @@ impl LookaheadPlanner {
                 .iter()
                 .filter(|l| l.role == Role::Noise)
                 .count(),
-            time_s: self.time.push_s(&outcome),
+            time_s,
         };
         let after_scene = keep_after.then(|| scene_after(scene, &world));
         Some((prediction, after_scene))
