@@ -5,7 +5,8 @@ The Rust engine (rapier3d physics, wgpu cameras, the paper's planners) seen from
 - ``isolate.Env``: a ``gymnasium.Env``, registered as ``isolate/PushIsolate-v0``;
 - ``isolate.VectorEnv``: N worlds stepped in parallel threads over one GPU context;
 - ``isolate.run(scenes, planner)``: episodes with a built-in planner or a Python callable,
-  returning what ``isolate run --json`` prints;
+  returning what ``isolate run --json`` prints; ``isolate.bench_planners(suite, planners)``
+  scores them per suite family as ``isolate bench planners`` does;
 - ``isolate.load_dataset(dir)``: a dataset made by ``isolate dataset`` as numpy arrays;
 - ``isolate.paper_scene(kind)``, ``isolate.random_scene(seed)``: scenes as JSON texts.
 """
@@ -14,7 +15,7 @@ from . import _isolate
 from ._isolate import Perception, planner_config, read_png
 from .dataset import Dataset, load_dataset
 from .env import Env, PushIsolateEnv
-from .planners import run
+from .planners import bench_planners, run
 from .scenes import paper_scene, random_scene
 from .vector import VectorEnv
 
@@ -26,6 +27,7 @@ __all__ = [
     "Perception",
     "PushIsolateEnv",
     "VectorEnv",
+    "bench_planners",
     "load_dataset",
     "paper_scene",
     "planner_config",

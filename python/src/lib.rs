@@ -412,6 +412,51 @@ fn run(
     lost_policy: &str,
     adapter: &str,
 ) -> PyResult<String> {
+    let (scenes, specs, error, policy) = episodes_of(&scenes, &planners, lost_policy)?;
+    let ctx = context(adapter)?;
+    let (report, failed) = py.detach(|| {
+        isolate::report::run_planners(&ctx, &scenes, &specs, |c| c.lost_policy = policy)
+    });
+    planner_error(&error)?;
+    if !failed.is_empty() {
+        return Err(PyRuntimeError::new_err(failed.join("; ")));
+    }
+    serde_json::to_string(&report.json()).map_err(runtime)
+}
+
+/// Runs planners on scenes as `isolate bench planners` does and returns its JSON text:
+/// per suite tier and family, isolated count with its Wilson interval and the paper's
+/// figures, every episode, the planning time per push.
+#[pyfunction]
+#[pyo3(signature = (scenes, planners, lost_policy = "remove", adapter = "auto"))]
+fn bench_planners(
+    py: Python<'_>,
+    scenes: Vec<String>,
+    planners: Vec<Bound<'_, PyAny>>,
+    lost_policy: &str,
+    adapter: &str,
+) -> PyResult<String> {
+    let (scenes, specs, error, policy) = episodes_of(&scenes, &planners, lost_policy)?;
+    let ctx = context(adapter)?;
+    let report = py.detach(|| {
+        isolate::report::planners::bench_planners(&ctx, &scenes, &specs, |c| c.lost_policy = policy)
+    });
+    planner_error(&error)?;
+    if !report.failed.is_empty() {
+        return Err(PyRuntimeError::new_err(report.failed.join("; ")));
+    }
+    serde_json::to_string(&report).map_err(runtime)
+}
+
+type PlannerError = Arc<Mutex<Option<String>>>;
+
+/// The scenes, planner specs, the slot a Python planner's error lands in, and the lost
+/// policy of a run from Python.
+fn episodes_of(
+    scenes: &[String],
+    planners: &[Bound<'_, PyAny>],
+    lost_policy: &str,
+) -> PyResult<(Vec<Scene>, Vec<PlannerSpec>, PlannerError, LostPolicy)> {
     let policy = self::lost_policy(lost_policy)?;
     let scenes: Vec<Scene> = scenes
         .iter()
@@ -422,19 +467,16 @@ fn run(
         .iter()
         .map(|p| planner_spec(p, error.clone()))
         .collect::<PyResult<_>>()?;
-    let ctx = context(adapter)?;
-    let (report, failed) = py.detach(|| {
-        isolate::report::run_planners(&ctx, &scenes, &specs, |c| c.lost_policy = policy)
-    });
-    if let Some(e) = lock(&error).take() {
-        return Err(PyRuntimeError::new_err(format!(
+    Ok((scenes, specs, error, policy))
+}
+
+fn planner_error(error: &PlannerError) -> PyResult<()> {
+    match lock(error).take() {
+        Some(e) => Err(PyRuntimeError::new_err(format!(
             "a Python planner failed: {e}"
-        )));
+        ))),
+        None => Ok(()),
     }
-    if !failed.is_empty() {
-        return Err(PyRuntimeError::new_err(failed.join("; ")));
-    }
-    serde_json::to_string(&report.json()).map_err(runtime)
 }
 
 /// The metrics as JSON without the wall time (which alone would differ between two runs of
@@ -901,6 +943,7 @@ fn _isolate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyVecEnv>()?;
     m.add_class::<PyPerception>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_planners, m)?)?;
     m.add_function(wrap_pyfunction!(random_scene_json, m)?)?;
     m.add_function(wrap_pyfunction!(paper_scene_json, m)?)?;
     m.add_function(wrap_pyfunction!(planner_config, m)?)?;

@@ -223,3 +223,29 @@ def test_make_vec_builds_the_vector_env_from_the_registration():
     assert obs["top_colour"].shape == (2, 128, 128, 3)
     _, r, _, _, info = venv.step(venv.action_space.sample())
     assert r.shape == (2,) and info["noise_removed"].shape == (2,)
+
+
+def test_a_suite_folder_scores_a_policy_beside_the_built_in_planners(tmp_path, isolate_bin):
+    suite = tmp_path / "suite"
+    subprocess.run(
+        [isolate_bin, "scenes", "suite", "--tier", "moderate", "--seed", "5", "--count", "2",
+         "--out", str(suite)],
+        check=True,
+        capture_output=True,
+    )
+    # A policy that never pushes: it gives up at once, isolating nothing.
+    out = isolate.bench_planners(suite, [lambda p: None, "naive"])
+    groups = {(g["group"], g["planner"]): g for g in out["groups"]}
+    assert {e["scene"] for e in out["episodes"]} == {"moderate-dense-5", "moderate-shell-border-6"}
+    names = {g["planner"] for g in out["groups"]}
+    assert "naive" in names and len(names) == 2, names
+    policy = next(n for n in names if n != "naive")
+    idle = groups[("all", policy)]
+    assert idle["episodes"] == 2 and idle["isolated"] == 0 and idle["gave_up"] == 2
+    assert 0.0 <= idle["isolated_ci_pct"][0] <= idle["isolated_ci_pct"][1] <= 100.0
+    assert ("moderate/dense", "naive") in groups and ("moderate/all", "naive") in groups
+    # The same folder through run(): the same episodes, the same rules.
+    run = isolate.run(suite, "naive")
+    assert sorted(e["scene"] for e in run["episodes"]) == sorted(
+        e["scene"] for e in out["episodes"] if e["planner"] == "naive"
+    )
