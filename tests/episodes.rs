@@ -44,7 +44,7 @@ fn lookahead_isolates_every_paper_configuration_and_beats_the_other_planners() {
         PlannerKind::Paper,
         PlannerKind::Naive,
     ] {
-        let (mut isolated, mut success, mut mpo) = (0, 0.0, 0.0);
+        let (mut isolated, mut success, mut mpo, mut failure) = (0, 0.0, 0.0, 0.0);
         for kind in 1..=10 {
             let scene = paper_config(kind, PAPER_SEED).unwrap();
             let e = run_episode(&ctx, &mut p, &scene, &EpisodeConfig::new(planner)).unwrap();
@@ -52,16 +52,30 @@ fn lookahead_isolates_every_paper_configuration_and_beats_the_other_planners() {
                 assert!(e.metrics.isolated, "paper-{kind:02}: {:?}", e.metrics);
                 assert_eq!(e.metrics.accidental, 0, "paper-{kind:02}");
             }
+            // The paper's categories, exclusively: each push in one at most.
+            for m in &e.manipulations {
+                assert_eq!(m.kind, m.events.kind(), "paper-{kind:02} push {}", m.order);
+            }
+            let counted =
+                e.metrics.empty + e.metrics.lost + e.metrics.accidental + e.metrics.missed;
+            assert!(
+                counted <= e.metrics.manipulations,
+                "paper-{kind:02}: {:?}",
+                e.metrics
+            );
             isolated += usize::from(e.metrics.isolated);
             success += e.metrics.success_pct / 10.0;
             mpo += e.metrics.manipulations_per_object / 10.0;
+            failure += e.metrics.failure_pct / 10.0;
         }
-        eprintln!("{planner}: {isolated}/10 isolated, success {success:.1} %, {mpo:.3} manipulations per object");
-        figures.push((isolated, success, mpo));
+        eprintln!("{planner}: {isolated}/10 isolated, success {success:.1} %, failure {failure:.2} %, {mpo:.3} manipulations per object");
+        figures.push((isolated, success, mpo, failure));
     }
     let (ours, others) = (figures[0], &figures[1..]);
-    // The issue's bar, with the robot: all ten, success at least 99 %, at most 0.45.
+    // The issue's bar, with the robot: all ten, success at least 99 %, failure at most
+    // 6 % (the categories counted exclusively), at most 0.45 manipulations per object.
     assert!(ours.1 >= 99.0, "lookahead success {:.2} %", ours.1);
+    assert!(ours.3 <= 6.0, "lookahead failure {:.2} %", ours.3);
     assert!(
         ours.2 <= 0.45,
         "lookahead {:.3} manipulations per object",
@@ -252,6 +266,20 @@ fn a_brick_in_a_corner_out_of_reach_is_a_lost_object_removed_by_hand() {
         let first = &e.manipulations[0];
         assert_eq!(first.kind, "lost", "{planner}: {first:?}");
         assert!(first.events.target_out_of_reach && !first.events.target_touched);
+        // Actuated: the arm moved towards it (the paper's "the gripper moves to the noise
+        // object however it fails to come in contact") and is charged that motion.
+        let motion = first.outcome.motion.as_ref().expect("the arm moves");
+        assert!(motion.duration_s > 1.0, "{planner}: {motion:?}");
+        let perception_s = isolate::metrics::RobotTime::default().perception_s;
+        assert!(
+            (first.events.robot_time_s - (perception_s + motion.duration_s as f32)).abs() < 1e-4,
+            "{planner}: {first:?}"
+        );
+        assert!(first.events.attempted);
+        assert_eq!(
+            e.metrics.empty, 0,
+            "{planner}: a lost push is not also empty"
+        );
         assert_eq!(first.removed_by_hand, Some(1), "{planner}");
         assert_eq!(e.metrics.lost, 1, "{planner}");
         assert_eq!(e.metrics.manipulations, 1, "{planner}: {:?}", e.metrics);
@@ -475,5 +503,95 @@ fn compare_gates_a_deliberately_worsened_result() {
         text(&bad_tol).1.contains("no metric \"speed\""),
         "{:?}",
         text(&bad_tol)
+    );
+}
+
+#[test]
+fn bench_planners_reports_each_family_with_its_interval() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(
+        dir.path(),
+        &[
+            "scenes", "suite", "--tier", "moderate", "--seed", "3", "--count", "2", "--out", "s",
+        ],
+    );
+    assert!(out.status.success(), "{:?}", text(&out));
+    let out = isolate(
+        dir.path(),
+        &[
+            "bench",
+            "planners",
+            "--suite",
+            "s",
+            "--planner",
+            "naive,lookahead",
+            "--json",
+        ],
+    );
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["bench"], "planners");
+    assert_eq!(v["episodes"].as_array().unwrap().len(), 4);
+    let groups = v["groups"].as_array().unwrap();
+    let names: Vec<(String, String)> = groups
+        .iter()
+        .map(|g| {
+            (
+                g["group"].as_str().unwrap().to_string(),
+                g["planner"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    for group in [
+        "moderate/dense",
+        "moderate/shell-border",
+        "moderate/all",
+        "all",
+    ] {
+        for planner in ["naive", "lookahead"] {
+            assert!(
+                names.contains(&(group.to_string(), planner.to_string())),
+                "{group} {planner}: {names:?}"
+            );
+        }
+    }
+    for g in groups {
+        let (n, k) = (
+            g["episodes"].as_u64().unwrap(),
+            g["isolated"].as_u64().unwrap(),
+        );
+        let (lo, hi) = (
+            g["isolated_ci_pct"][0].as_f64().unwrap(),
+            g["isolated_ci_pct"][1].as_f64().unwrap(),
+        );
+        let share = 100.0 * k as f64 / n as f64;
+        assert!(
+            lo <= share && share <= hi && lo >= 0.0 && hi <= 100.0,
+            "{g}"
+        );
+        assert!(g["planning_ms_median"].as_f64().unwrap() >= 0.0, "{g}");
+    }
+    // The table names every column.
+    let out = isolate(
+        dir.path(),
+        &["bench", "planners", "--suite", "s", "--planner", "naive"],
+    );
+    let (stdout, _) = text(&out);
+    assert!(
+        stdout.contains("95% CI %") && stdout.contains("moderate/all"),
+        "{stdout}"
+    );
+    // A folder with no scene is refused.
+    std::fs::create_dir(dir.path().join("empty")).unwrap();
+    let out = isolate(dir.path(), &["bench", "planners", "--suite", "empty"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out).1.contains("holds no .json scene files"),
+        "{:?}",
+        text(&out)
     );
 }

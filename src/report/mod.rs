@@ -307,6 +307,11 @@ impl RunReport {
                 r.quality_after.score
             );
         }
+        for r in &self.rows {
+            if let Some(why) = &r.gave_up_reason {
+                let _ = writeln!(t, "{} with {} gave up: {why}", r.scene, r.planner);
+            }
+        }
         let _ = writeln!(t, "\naverages (ours) and the paper's published figures:");
         let _ = writeln!(
             t,
