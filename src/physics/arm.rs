@@ -191,20 +191,18 @@ impl World {
         // Refused, the arm still goes as far towards the push as it reaches and back (the
         // paper's lost object is an attempt that fails to touch, not no motion at all):
         // towards the point of the line nearest joint 1.
-        let plan = plan.map_err(|refusal| {
-            outcome.refused = Some(refusal.to_string());
-            let j1 = glam::DVec2::from(self.arm.robot.joint1_axis_in_world());
-            let (a, b) = (push.start_in_world.as_dvec2(), push.end_in_world.as_dvec2());
-            let ab = b - a;
-            let t = ((j1 - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
-            self.arm
-                .robot
-                .plan_reach_toward(self.arm.pose, a + ab * t, &self.config.push)
-        });
         let plan = match plan {
             Ok(motion) => Ok(motion),
-            Err(Ok(attempt)) => Ok(attempt),
-            Err(Err(e)) => Err(e),
+            Err(refusal) => {
+                outcome.refused = Some(refusal.to_string());
+                let j1 = glam::DVec2::from(self.arm.robot.joint1_axis_in_world());
+                let (a, b) = (push.start_in_world.as_dvec2(), push.end_in_world.as_dvec2());
+                let ab = b - a;
+                let t = ((j1 - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+                self.arm
+                    .robot
+                    .plan_reach_toward(self.arm.pose, a + ab * t, &self.config.push)
+            }
         };
         match plan {
             Err(e) => {

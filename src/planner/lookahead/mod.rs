@@ -412,15 +412,14 @@ impl LookaheadPlanner {
                 }
             }
         }
-        // The first push must itself be safe in the worst case.
+        // The first push must itself be safe with the estimates shifted across it (its
+        // nominal simulation passed above).
         let (score, c, p) = best?;
-        let (nominal, _) = self.simulate(scene, &c.push, ws, false)?;
         let side = c.push.direction().perp();
         for sign in [-1.0, 1.0] {
             let perturbed = proxy::perturb_noise(scene, side * (sign * ROBUST_SHIFT_M), 0.0);
             self.simulate(&perturbed, &c.push, ws, false)?;
         }
-        let _ = nominal;
         Some((score, c, p))
     }
 
