@@ -463,7 +463,7 @@ where
     };
     reset(env)?;
     for action in actions {
-        let plan = crate::episode::action_push(&env.workspace()?, *action, &config);
+        let plan = crate::episode::action_push(&env.workspace()?, *action, &config)?;
         let (_, out) = env.step(plan)?;
         if out.terminated || out.truncated {
             reset(env)?;

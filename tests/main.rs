@@ -9,6 +9,7 @@ mod episodes;
 mod fuzz;
 mod fuzz_mutator;
 mod gpu;
+mod hostile;
 mod outputs;
 mod physics;
 mod quality;

@@ -400,7 +400,7 @@ fn only_regular_files_of_bounded_size_are_read() {
     let e = Scene::load(std::path::Path::new("/dev/zero"))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("a device"), "{e}");
+    assert!(e.contains("a character device"), "{e}");
     let big = dir.path().join("big.json");
     std::fs::write(
         &big,
@@ -408,7 +408,7 @@ fn only_regular_files_of_bounded_size_are_read() {
     )
     .unwrap();
     let e = Scene::load(&big).unwrap_err().to_string();
-    assert!(e.contains("more than a scene file's"), "{e}");
+    assert!(e.contains("more than a scene file may hold"), "{e}");
 }
 
 #[test]

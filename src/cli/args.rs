@@ -53,6 +53,11 @@ pub enum DatasetSub {
         /// Records (images) per shard.
         #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..))]
         shard_size: u64,
+        /// Leave out the annotations of instances with fewer visible pixels than this
+        /// (slivers at an image's edge or behind another brick; `area` is the visible pixel
+        /// count). 0 keeps every annotation.
+        #[arg(long, value_name = "PIXELS", default_value_t = 0)]
+        min_visible_px: u64,
         /// Replace an earlier export in --out.
         #[arg(long)]
         force: bool,

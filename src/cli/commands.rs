@@ -283,7 +283,7 @@ pub(super) fn cmd_scenes_validate(files: &[PathBuf]) -> anyhow::Result<ExitCode>
                     s.noise_count()
                 )
             }
-            Err(e @ (SceneError::Invalid { .. } | SceneError::Io { .. })) => {
+            Err(e @ (SceneError::Invalid { .. } | SceneError::Io { .. } | SceneError::Read(_))) => {
                 bad += 1;
                 eprintln!("{e}");
             }
@@ -708,16 +708,33 @@ pub(super) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCode> {
         format: super::ExportFormat::Webdataset,
         out,
         shard_size,
+        min_visible_px,
         force,
     }) = cmd.sub
     {
-        let summary = crate::dataset::export_webdataset(&dir, &out, shard_size as usize, force)?;
+        let summary = crate::dataset::export_webdataset(
+            &dir,
+            &out,
+            &crate::dataset::ExportOptions {
+                shard_size: shard_size as usize,
+                min_visible_px,
+            },
+            force,
+        )?;
         println!(
-            "exported {} records of {} into {} WebDataset shards in {}",
+            "exported {} records of {} into {} WebDataset shards in {}{}",
             summary.records,
             dir.display(),
             summary.shards.len(),
-            out.display()
+            out.display(),
+            if min_visible_px > 0 {
+                format!(
+                    " ({} annotations under {min_visible_px} visible pixels left out)",
+                    summary.left_out
+                )
+            } else {
+                String::new()
+            }
         );
         return Ok(ExitCode::SUCCESS);
     }

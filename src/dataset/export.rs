@@ -14,10 +14,20 @@ use std::path::{Path, PathBuf};
 
 use super::store::{read_arguments, sample_name, verify_sample, Found};
 use super::{io, DatasetError, SPLIT_NAMES};
-use crate::fsutil::{AtomicFile, OutputDir, Policy};
+use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE_FILE};
+use crate::fsutil::{AtomicFile, OutputDir, Policy, SourceLock};
 
 /// The `format` of the export's `index.json`.
 pub const EXPORT_FORMAT: &str = "isolate-webdataset/1";
+
+/// How an export is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ExportOptions {
+    /// Records (images) per shard, at least 1.
+    pub shard_size: usize,
+    /// Annotations of instances with fewer visible pixels (`area`) are left out; 0 keeps all.
+    pub min_visible_px: u64,
+}
 
 /// What an export wrote.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -26,6 +36,8 @@ pub struct ExportSummary {
     pub records: usize,
     /// Shard files, relative to the output folder.
     pub shards: Vec<String>,
+    /// Annotations left out under `min_visible_px`.
+    pub left_out: usize,
 }
 
 struct ShardWriter<'a> {
@@ -81,14 +93,25 @@ impl ShardWriter<'_> {
 pub fn export_webdataset(
     from: &Path,
     out: &Path,
-    shard_size: usize,
+    options: &ExportOptions,
     force: bool,
 ) -> Result<ExportSummary, DatasetError> {
+    let shard_size = options.shard_size;
     if shard_size == 0 {
         return Err(DatasetError::Arguments(
             "--shard-size must be at least 1 record".into(),
         ));
     }
+    crate::fsutil::refuse_overlap(from, out, "the dataset being exported")?;
+    if !from.is_dir() {
+        return Err(DatasetError::Arguments(format!(
+            "{} is not a folder: give a dataset folder",
+            from.display()
+        )));
+    }
+    // Held until the export is written: a process extending the dataset meanwhile is refused,
+    // and one extending it now refuses the export, naming its pid.
+    let _source = SourceLock::acquire(from)?;
     let args = read_arguments(from)?.ok_or_else(|| {
         DatasetError::Arguments(format!(
             "{} holds no dataset (no arguments.json)",
@@ -125,20 +148,24 @@ pub fn export_webdataset(
             }
         }
     }
+    let sample_count = mine.len();
     let groups: Vec<(Option<&str>, Vec<usize>)> = match a.split {
         None => vec![(None, mine)],
-        Some(split) => SPLIT_NAMES
-            .iter()
-            .enumerate()
-            .map(|(i, name)| {
-                let ks = mine
-                    .iter()
-                    .copied()
-                    .filter(|&k| split.of(a.seed, k) == i)
-                    .collect();
-                (Some(*name), ks)
-            })
-            .collect(),
+        Some(split) => {
+            let assigned = split.assign(a.scenes);
+            SPLIT_NAMES
+                .iter()
+                .enumerate()
+                .map(|(i, name)| {
+                    let ks = mine
+                        .iter()
+                        .copied()
+                        .filter(|&k| assigned.get(k) == Some(&i))
+                        .collect();
+                    (Some(*name), ks)
+                })
+                .collect()
+        }
     };
     // The shards' own names are claimed as they are written.
     let names: &[&str] = match a.split {
@@ -159,6 +186,7 @@ pub fn export_webdataset(
     let mut shards = Vec::new();
     let mut index = BTreeMap::new();
     let mut records = 0;
+    let mut left_out = 0;
     for (split, ks) in groups {
         let prefix = match split {
             None => "shard-".to_string(),
@@ -175,7 +203,14 @@ pub fn export_webdataset(
             written: Vec::new(),
         };
         for k in ks {
-            records += export_sample(&samples_dir.join(sample_name(k)), k, &mut w)?;
+            let (n, dropped) = export_sample(
+                &samples_dir.join(sample_name(k)),
+                k,
+                options.min_visible_px,
+                &mut w,
+            )?;
+            records += n;
+            left_out += dropped;
         }
         w.close()?;
         index.insert(
@@ -191,32 +226,53 @@ pub fn export_webdataset(
         "format": EXPORT_FORMAT,
         "dataset": super::FORMAT,
         "seed": a.seed,
+        // A shard of a sharded run holds only its own samples (those with index % count ==
+        // index); null for a whole dataset.
+        "dataset_shard": args.shard,
+        "samples": sample_count,
         "shard_size": shard_size,
         "records": records,
+        "min_visible_px": options.min_visible_px,
+        "annotations_left_out": left_out,
         "record_files": ["png", "ids.png", "depth.png", "json"],
         "shards": index,
     });
     let mut text = serde_json::to_string_pretty(&index).unwrap_or_default();
     text.push('\n');
     dir.write(Path::new("index.json"), text.as_bytes())?;
-    Ok(ExportSummary { records, shards })
+    Ok(ExportSummary {
+        records,
+        shards,
+        left_out,
+    })
 }
 
-/// Appends the records of one sample; returns how many.
+/// Appends the records of one sample; returns how many, and how many annotations were
+/// left out under `min_visible_px`.
 fn export_sample(
     sample_dir: &Path,
     k: usize,
+    min_visible_px: u64,
     w: &mut ShardWriter<'_>,
-) -> Result<usize, DatasetError> {
+) -> Result<(usize, usize), DatasetError> {
     let frag_path = sample_dir.join("annotations.json");
-    let text = std::fs::read_to_string(&frag_path).map_err(io(&frag_path))?;
+    let text = read_own_text(&frag_path, DATASET_METADATA)?;
     let frag: serde_json::Value = serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
         path: frag_path.clone(),
         message: e.to_string(),
     })?;
     let empty = Vec::new();
     let mut by_image: BTreeMap<u64, Vec<serde_json::Value>> = BTreeMap::new();
+    let mut left_out = 0;
     for ann in frag["annotations"].as_array().unwrap_or(&empty) {
+        // Only visible instances have an `area`; an amodal-only annotation (hidden) is kept.
+        if ann["area"]
+            .as_f64()
+            .is_some_and(|a| a < min_visible_px as f64)
+        {
+            left_out += 1;
+            continue;
+        }
         if let Some(id) = ann["image_id"].as_u64() {
             by_image.entry(id).or_default().push(ann.clone());
         }
@@ -235,7 +291,7 @@ fn export_sample(
         };
         let read = |suffix: &str| -> Result<Vec<u8>, DatasetError> {
             let p = sample_dir.join(format!("{state}-{camera}{suffix}"));
-            std::fs::read(&p).map_err(io(&p))
+            Ok(read_own_file(&p, SAMPLE_FILE)?)
         };
         let colour = read(".png")?;
         let ids = read("-ids.png")?;
@@ -260,5 +316,5 @@ fn export_sample(
         )?;
         n += 1;
     }
-    Ok(n)
+    Ok((n, left_out))
 }

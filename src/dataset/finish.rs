@@ -59,7 +59,7 @@ fn fragment(out: &Path, k: usize, key: &str) -> Result<Vec<serde_json::Value>, D
         .join("samples")
         .join(sample_name(k))
         .join("annotations.json");
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let text = crate::fsutil::read::read_own_text(&path, crate::fsutil::read::DATASET_METADATA)?;
     let mut frag: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
             path: path.clone(),
@@ -179,7 +179,8 @@ pub fn finish(
     samples: &BTreeMap<usize, Checksums>,
 ) -> Result<(), DatasetError> {
     let a = &args.arguments;
-    let split_of = |k: usize| a.split.map(|s| s.of(a.seed, k));
+    let assigned = a.split.map(|s| s.assign(a.scenes));
+    let split_of = |k: usize| assigned.as_ref().and_then(|v| v.get(k).copied());
     let mut files = BTreeMap::new();
     for (split, rel) in coco_files(args) {
         let mine: Vec<usize> = samples
@@ -331,10 +332,10 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
          - `samples/NNNNNN/<state>-<camera>-ids.png`: instance IDs, 16-bit grey: 0 background, 1 table, 2 + brick index a brick, 65280 + part index a part of the robot.\n\
          - `samples/NNNNNN/<state>-<camera>-depth.png`: depth along each camera's optical axis, 16-bit millimetres, 0 where nothing was drawn.\n\
          - `samples/NNNNNN/scene.json` (the scene, `isolate-scene/1`, replayable with `isolate run --scene`), `episode.json` (generator, lighting, cameras, pushes, metrics), `states.json` (every written state: each brick's pose and the robot's joints, each camera's K and pose), `annotations.json` (the sample's COCO images and annotations), `files.sha256` (`sha256sum -c files.sha256` checks the sample).\n\
-         - {}: COCO, categories 1 interest, 2 noise, 3 robot, 4 distractor; ids from 1; masks as {} RLE; each image carries `k` (intrinsics, pixels) and `world_from_camera` (OpenCV camera frame to the world frame, metres).\n\
+         - {}: COCO, categories 1 interest, 2 noise, 3 robot, 4 distractor; ids from 1; masks as {} RLE; each image carries `k` (intrinsics, pixels) and `world_from_camera` (OpenCV camera frame to the world frame, metres). K's pixel coordinates put the origin at the top-left corner of the top-left pixel, so pixel (i, j) spans u in [i, i + 1] and its centre is u = i + 0.5 (`cx` is half the width); OpenCV puts pixel centres at whole numbers: subtract 0.5 from `cx` and `cy` before `cv2.projectPoints` or `cv2.undistort`.\n\
          - `manifest.json`: arguments, version, each sample's split and checksums.\n",
         if a.split.is_some() {
-            "`annotations/train.json`, `val.json`, `test.json` (whole samples, drawn from the seed and the sample's index)"
+            "`annotations/train.json`, `val.json`, `test.json` (whole samples; each split holds its share of the samples rounded down or up, from the sample's index alone)"
         } else {
             "`annotations.json`"
         },
@@ -355,7 +356,7 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
     );
     let _ = writeln!(
         t,
-        "```python\nimport torch, torchvision\nfrom torchvision.transforms import v2\nds = torchvision.datasets.CocoDetection(\".\", \"{coco}\", transforms=v2.Compose([v2.ToImage(), v2.ToDtype(torch.float32, scale=True)]))\nds = torchvision.datasets.wrap_dataset_for_transforms_v2(ds, target_keys=[\"boxes\", \"labels\", \"masks\"])\n```\n"
+        "```python\nimport torch, torchvision\nfrom torchvision.transforms import v2\nds = torchvision.datasets.CocoDetection(\".\", \"{coco}\", transforms=v2.Compose([v2.ToImage(), v2.ToDtype(torch.float32, scale=True)]))\nds = torchvision.datasets.wrap_dataset_for_transforms_v2(ds, target_keys=[\"image_id\", \"boxes\", \"labels\", \"masks\"])  # image_id: COCOeval matches results by it\n```\n"
     );
     let _ = writeln!(
         t,

@@ -46,7 +46,7 @@ mod finish;
 mod options;
 mod store;
 
-pub use export::{export_webdataset, ExportSummary, EXPORT_FORMAT};
+pub use export::{export_webdataset, ExportOptions, ExportSummary, EXPORT_FORMAT};
 
 pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
 
@@ -191,6 +191,9 @@ pub enum DatasetError {
         /// What it was made with.
         found: String,
     },
+    /// A file of the dataset could not be read (not a regular file, a symlink, too large).
+    #[error(transparent)]
+    Read(#[from] crate::fsutil::ReadError),
     /// The output folder refused (another process holds it, or it holds a user's files).
     #[error(transparent)]
     Output(#[from] crate::fsutil::OutputError),

@@ -151,24 +151,29 @@ pub struct Split {
 pub const SPLIT_NAMES: [&str; 3] = ["train", "val", "test"];
 
 impl Split {
-    /// The split of sample `index` of a dataset with `seed`: drawn from the two alone, so it
-    /// is the same whatever the number of samples, the sharding or the order of work.
-    pub fn of(&self, seed: u64, index: usize) -> usize {
-        // SplitMix64 of the seed and the index: a uniform draw in [0, 1).
-        let mut z = seed
-            .wrapping_add(0x5851_F42D_4C95_7F2D)
-            .wrapping_add((index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        let u = (z >> 11) as f64 / (1u64 << 53) as f64;
-        if u < self.train {
-            0
-        } else if u < self.train + self.val {
-            1
-        } else {
-            2
-        }
+    /// The split of each of the first `n` samples: sample `k` goes to the split furthest
+    /// below its share of the first `k + 1` samples (the first in train, val, test order on
+    /// a tie). So every split holds its share of any number of samples rounded down or up
+    /// (exactly, when the share is a whole number: 0.8,0.1,0.1 of 120 is 96/12/12), a
+    /// sample's split depends on its index alone (the same whatever the sharding, and kept
+    /// when a dataset is extended), and the splits interleave along the indices (the scenes
+    /// are drawn independently, so no split is a block of one kind).
+    pub fn assign(&self, n: usize) -> Vec<usize> {
+        let shares = [self.train, self.val, self.test];
+        let mut counts = [0usize; 3];
+        (0..n)
+            .map(|k| {
+                let deficit = |i: usize| (k + 1) as f64 * shares[i] - counts[i] as f64;
+                let mut best = 0;
+                for i in 1..3 {
+                    if deficit(i) > deficit(best) + 1e-9 {
+                        best = i;
+                    }
+                }
+                counts[best] += 1;
+                best
+            })
+            .collect()
     }
 }
 
@@ -252,22 +257,43 @@ mod tests {
     }
 
     #[test]
-    fn splits_parse_and_assign_by_seed_and_index_alone() {
+    fn splits_parse_and_give_every_split_its_share_rounded() {
         let split: Split = "0.8,0.1,0.1".parse().unwrap();
         assert!("0.8,0.1".parse::<Split>().is_err());
         assert!("0.8,0.3,0.1".parse::<Split>().is_err());
         assert!("0.8,-0.1,0.3".parse::<Split>().is_err());
-        let counts = (0..10_000).fold([0usize; 3], |mut c, k| {
-            c[split.of(7, k)] += 1;
-            c
-        });
-        assert!((7700..8300).contains(&counts[0]), "{counts:?}");
-        assert!((800..1200).contains(&counts[1]) && (800..1200).contains(&counts[2]));
-        assert_eq!(split.of(7, 123), split.of(7, 123));
-        let other: usize = (0..100)
-            .filter(|&k| split.of(7, k) != split.of(8, k))
-            .count();
-        assert!(other > 10, "the seed changes the split");
+        let count = |a: &[usize]| {
+            a.iter().fold([0usize; 3], |mut c, &s| {
+                c[s] += 1;
+                c
+            })
+        };
+        assert_eq!(count(&split.assign(120)), [96, 12, 12]);
+        assert_eq!(count(&split.assign(10)), [8, 1, 1]);
+        // A prefix keeps its splits: extending a dataset moves no sample.
+        assert_eq!(split.assign(1000)[..120], split.assign(120)[..]);
+        for shares in [
+            "0.7,0.2,0.1",
+            "0.5,0.25,0.25",
+            "0.333,0.333,0.334",
+            "0.9,0.05,0.05",
+            "1,0,0",
+            "0.15,0.6,0.25",
+        ] {
+            let split: Split = shares.parse().unwrap();
+            let all = split.assign(2000);
+            let s = [split.train, split.val, split.test];
+            for n in 1..=all.len() {
+                let c = count(&all[..n]);
+                for i in 0..3 {
+                    let q = n as f64 * s[i];
+                    assert!(
+                        c[i] as f64 >= q.floor() - 1e-9 && c[i] as f64 <= q.ceil() + 1e-9,
+                        "{shares} of {n}: {c:?}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -15,6 +15,9 @@ use super::{
     DatasetError, Shard, ViewRecord, FORMAT,
 };
 use crate::episode::{run_episode, EpisodeConfig, PerceiverPool};
+use crate::fsutil::read::{
+    read_own_file, read_own_text, sha256_own_file, DATASET_METADATA, SAMPLE_FILE,
+};
 use crate::fsutil::{OutputDir, Policy};
 use crate::gpu::GpuContext;
 use crate::render::{files, ViewSet};
@@ -134,9 +137,10 @@ pub(super) fn verify_sample(dir: &Path) -> Found {
     if !meta.is_dir() {
         return Found::Corrupt("not a folder".into());
     }
-    let record = match std::fs::read_to_string(dir.join(SAMPLE_RECORD)) {
+    let record = match read_own_text(&dir.join(SAMPLE_RECORD), DATASET_METADATA) {
         Ok(r) => r,
-        Err(_) => return Found::Corrupt(format!("no {SAMPLE_RECORD}")),
+        Err(e) if e.is_not_found() => return Found::Corrupt(format!("no {SAMPLE_RECORD}")),
+        Err(e) => return Found::Corrupt(e.to_string()),
     };
     let mut checksums = Checksums::new();
     for line in record.lines() {
@@ -163,10 +167,10 @@ pub(super) fn verify_sample(dir: &Path) -> Found {
         ));
     }
     for (name, hex) in &checksums {
-        match std::fs::read(dir.join(name)) {
-            Ok(bytes) if sha256_hex(&bytes) == *hex => {}
+        match sha256_own_file(&dir.join(name), SAMPLE_FILE) {
+            Ok(found) if found == *hex => {}
             Ok(_) => return Found::Corrupt(format!("{name}: checksum differs")),
-            Err(e) => return Found::Corrupt(format!("{name}: {e}")),
+            Err(e) => return Found::Corrupt(e.to_string()),
         }
     }
     Found::Complete(checksums)
@@ -345,11 +349,12 @@ fn state_json(
 
 pub(super) fn read_arguments(dir: &Path) -> Result<Option<ArgumentsFile>, DatasetError> {
     let path = dir.join("arguments.json");
-    if !path.exists() {
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-    serde_json::from_str(&text)
+    let text = match read_own_file(&path, DATASET_METADATA) {
+        Ok(t) => t,
+        Err(e) if e.is_not_found() => return Ok(None),
+        Err(e) => return Err(e.into()),
+    };
+    serde_json::from_slice(&text)
         .map(Some)
         .map_err(|e| DatasetError::Parse {
             path,
@@ -542,8 +547,10 @@ fn manifest_samples(dir: &Path) -> Result<Option<(ArgumentsFile, Vec<usize>)>, D
         return Ok(None);
     };
     let path = dir.join("manifest.json");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok(None);
+    let text = match read_own_text(&path, DATASET_METADATA) {
+        Ok(t) => t,
+        Err(e) if e.is_not_found() => return Ok(None),
+        Err(e) => return Err(e.into()),
     };
     let manifest: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| DatasetError::Parse {
@@ -561,22 +568,78 @@ fn manifest_samples(dir: &Path) -> Result<Option<(ArgumentsFile, Vec<usize>)>, D
     Ok(Some((arguments, indices)))
 }
 
+/// Refuses a shard whose `manifest.json` is missing (not finished) or was written by another
+/// format or version of this program.
+fn check_manifest_version(d: &Path) -> Result<(), DatasetError> {
+    let path = d.join("manifest.json");
+    let text = match read_own_file(&path, DATASET_METADATA) {
+        Ok(t) => t,
+        Err(e) if e.is_not_found() => {
+            return Err(DatasetError::Merge(format!(
+                "{} is not finished (no manifest.json)",
+                d.display()
+            )))
+        }
+        Err(e) => return Err(e.into()),
+    };
+    #[derive(serde::Deserialize)]
+    struct Head {
+        format: Option<serde_json::Value>,
+        version: Option<serde_json::Value>,
+    }
+    let head: Head = serde_json::from_slice(&text).map_err(|e| DatasetError::Parse {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    let ours = env!("CARGO_PKG_VERSION");
+    let (format, version) = (
+        head.format.as_ref().and_then(|f| f.as_str()),
+        head.version.as_ref().and_then(|v| v.as_str()),
+    );
+    if format != Some(FORMAT) || version != Some(ours) {
+        let show = |v: &Option<serde_json::Value>| {
+            v.as_ref().map_or("missing".to_string(), |v| {
+                v.to_string().chars().take(60).collect()
+            })
+        };
+        return Err(DatasetError::Merge(format!(
+            "{}: format {} and version {}, and this is isolate {ours} merging \"{FORMAT}\": make every shard with the same version (or resume it with this one)",
+            path.display(),
+            show(&head.format),
+            show(&head.version)
+        )));
+    }
+    Ok(())
+}
+
 /// Merges shard outputs into one dataset equal to an unsharded run. Run again on its own
 /// complete output, it verifies it and writes nothing.
 pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, DatasetError> {
     let mut base: Option<DatasetArgs> = None;
     let mut extended_from: Option<Vec<usize>> = None;
     let mut seen: BTreeMap<usize, PathBuf> = BTreeMap::new();
+    let mut holds = Vec::new();
     for d in dirs {
-        let found = read_arguments(d)?.ok_or_else(|| {
-            DatasetError::Merge(format!("{} holds no arguments.json", d.display()))
-        })?;
-        if !d.join("manifest.json").exists() {
+        crate::fsutil::refuse_overlap(d, out, "a shard being merged")?;
+        if !d.is_dir() {
             return Err(DatasetError::Merge(format!(
-                "{} is not finished (no manifest.json)",
+                "{} is not a folder",
                 d.display()
             )));
         }
+        // Held until the merge is written: no shard changes while it is read.
+        holds.push(crate::fsutil::SourceLock::acquire(d)?);
+        let found = read_arguments(d)?.ok_or_else(|| {
+            DatasetError::Merge(format!("{} holds no arguments.json", d.display()))
+        })?;
+        if found.format != FORMAT {
+            return Err(DatasetError::Merge(format!(
+                "{}: format {:?}, and this isolate merges {FORMAT:?} (shards must be made by the same version as the merge)",
+                d.join("arguments.json").display(),
+                found.format
+            )));
+        }
+        check_manifest_version(d)?;
         // The history of the first shard (shards extended alike share it).
         extended_from.get_or_insert_with(|| found.extended_from.clone());
         match &base {
@@ -667,7 +730,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
         let mut folder = SampleFolder::new(&samples_dir, *k)?;
         for (name, hex) in files {
             let p = from.join(name);
-            let bytes = std::fs::read(&p).map_err(io(&p))?;
+            let bytes = read_own_file(&p, SAMPLE_FILE)?;
             if sha256_hex(&bytes) != *hex {
                 return Err(DatasetError::Merge(format!(
                     "{} changed while it was copied",

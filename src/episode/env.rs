@@ -117,35 +117,36 @@ pub struct StepOutcome {
 /// end on the table, -1 and 1 the effective workspace's borders. Its target (the point it
 /// is sent for, which names the brick a lost push is charged to) is where a brick would
 /// stand that the push starts just behind: [`crate::planner::behind_m`] along it from the
-/// start (the start itself for a push of no length).
-pub fn action_push(workspace: &Rect, action: [f32; 4], config: &PlannerConfig) -> PlannedPush {
+/// start (the start itself for a push of no length, which the arm carries out as a reach
+/// towards its start that sweeps nothing). A number that is not finite is refused.
+pub fn action_push(
+    workspace: &Rect,
+    action: [f32; 4],
+    config: &PlannerConfig,
+) -> Result<PlannedPush, EpisodeError> {
+    if let Some(k) = action.iter().position(|a| !a.is_finite()) {
+        return Err(EpisodeError::InvalidAction(format!(
+            "action[{k}] is {}: every number of an action must be finite (-1 to 1)",
+            action[k]
+        )));
+    }
     let [cx, cy] = workspace.centre_m();
     let [w, d] = workspace.size_m();
     let at = |ax: f32, ay: f32| {
-        let ax = if ax.is_finite() {
-            ax.clamp(-1.0, 1.0)
-        } else {
-            0.0
-        };
-        let ay = if ay.is_finite() {
-            ay.clamp(-1.0, 1.0)
-        } else {
-            0.0
-        };
         glam::Vec2::new(
-            (cx + 0.5 * w * f64::from(ax)) as f32,
-            (cy + 0.5 * d * f64::from(ay)) as f32,
+            (cx + 0.5 * w * f64::from(ax.clamp(-1.0, 1.0))) as f32,
+            (cy + 0.5 * d * f64::from(ay.clamp(-1.0, 1.0))) as f32,
         )
     };
     let start = at(action[0], action[1]);
     let end = at(action[2], action[3]);
     let dir = (end - start).normalize_or_zero();
     let target = start + dir * crate::planner::behind_m(config);
-    PlannedPush {
+    Ok(PlannedPush {
         push: crate::physics::Push::new(start, end).with_speed(config.push_speed_m_per_s),
         target_m: target.to_array(),
         reason: "action".into(),
-    }
+    })
 }
 
 /// One episode's state inside an [`Env`].
@@ -490,13 +491,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn actions_map_onto_the_effective_workspace_and_bad_numbers_onto_its_centre() {
+    fn actions_map_onto_the_effective_workspace_and_bad_numbers_are_refused() {
         let ws = Rect {
             x_m: [-0.2, 0.2],
             y_m: [-0.1, 0.1],
         };
         let config = PlannerConfig::default();
-        let p = action_push(&ws, [-1.0, -1.0, 1.0, 1.0], &config);
+        let p = action_push(&ws, [-1.0, -1.0, 1.0, 1.0], &config).unwrap();
         assert!((p.push.start_in_world - glam::Vec2::new(-0.2, -0.1)).length() < 1e-6);
         assert!((p.push.end_in_world - glam::Vec2::new(0.2, 0.1)).length() < 1e-6);
         // The target: one brick behind the start along the push.
@@ -504,11 +505,14 @@ mod tests {
         let t = glam::Vec2::from(p.target_m) - p.push.start_in_world;
         assert!((t.length() - crate::planner::behind_m(&config)).abs() < 1e-6);
         assert!(t.normalize().dot(along) > 0.9999);
-        // Out of range clamps to the border; NaN goes to the centre; no length, no direction.
-        let q = action_push(&ws, [5.0, f32::NAN, f32::NAN, f32::NAN], &config);
+        // Out of range clamps to the border; not finite is refused; no length, no direction.
+        let q = action_push(&ws, [5.0, 0.0, -5.0, 0.0], &config).unwrap();
         assert!((q.push.start_in_world - glam::Vec2::new(0.2, 0.0)).length() < 1e-6);
-        assert!(q.push.end_in_world.length() < 1e-6);
-        let r = action_push(&ws, [0.5, 0.5, 0.5, 0.5], &config);
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let e = action_push(&ws, [0.0, 0.0, bad, 0.5], &config).unwrap_err();
+            assert!(e.to_string().contains("action[2]"), "{e}");
+        }
+        let r = action_push(&ws, [0.5, 0.5, 0.5, 0.5], &config).unwrap();
         assert_eq!(glam::Vec2::from(r.target_m), r.push.start_in_world);
         assert_eq!(r.push.speed_m_per_s, config.push_speed_m_per_s);
     }

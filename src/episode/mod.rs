@@ -52,6 +52,9 @@ pub struct EpisodeConfig {
     pub record_frames: bool,
     /// Keep a snapshot of the scene before each push and at the end (for datasets).
     pub record_snapshots: bool,
+    /// Set from elsewhere (a Ctrl-C handler) to stop the episode before its next push:
+    /// [`run_episode`] then returns [`EpisodeError::Cancelled`].
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl EpisodeConfig {
@@ -66,6 +69,7 @@ impl EpisodeConfig {
             time: RobotTime::default(),
             record_frames: false,
             record_snapshots: false,
+            cancel: None,
         }
     }
 }
@@ -97,6 +101,12 @@ pub enum EpisodeError {
     /// A push could not be executed.
     #[error(transparent)]
     Physics(#[from] crate::physics::PhysicsError),
+    /// An action that is not a push (a number that is not finite).
+    #[error("invalid action: {0}")]
+    InvalidAction(String),
+    /// The episode was cancelled ([`EpisodeConfig::cancel`]).
+    #[error("cancelled")]
+    Cancelled,
     /// The environment was stepped or read before its first `reset`.
     #[error("the environment has no episode: call reset first")]
     NotStarted,
@@ -276,6 +286,13 @@ pub fn run_episode(
     scene: &Scene,
     config: &EpisodeConfig,
 ) -> Result<EpisodeResult, EpisodeError> {
+    if config
+        .cancel
+        .as_ref()
+        .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    {
+        return Err(EpisodeError::Cancelled);
+    }
     let mut planner = config.planner.build(&config.planner_config);
     let mut env = Env::new(ctx, perceiver, config.env_config());
     env.reset(scene)?;
@@ -286,7 +303,16 @@ pub fn run_episode(
     let mut planning_s = Vec::new();
     let mut gave_up_reason = None;
     let mut ended: Option<StopReason> = env.is_over()?;
+    let cancelled = || {
+        config
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    };
     let stop = loop {
+        if cancelled() {
+            return Err(EpisodeError::Cancelled);
+        }
         let perception = env.observation()?.perception;
         let plan = if env.at_cap() || ended.is_some() {
             None

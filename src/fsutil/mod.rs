@@ -3,8 +3,12 @@
 //! process at a time writes an output folder ([`OutputDir`]).
 
 mod outdir;
+pub mod read;
+mod source;
 
 pub use outdir::{OutputDir, OutputError, Policy, LOCK_FILE, MANIFEST_FILE};
+pub use read::{read_file, read_own_file, ReadError};
+pub use source::{refuse_overlap, resolve, SourceLock};
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};

@@ -109,6 +109,14 @@ pub enum OutputError {
         /// What is wrong.
         message: String,
     },
+    /// The output folder is (or is inside) the folder the command reads.
+    #[error("{}: {message} (nothing was removed or written)", path.display())]
+    Overlap {
+        /// The output folder.
+        path: PathBuf,
+        /// How it overlaps.
+        message: String,
+    },
     /// A path given to write is not a plain relative path inside the folder.
     #[error("{}: not a path inside the output folder", path.display())]
     Outside {
@@ -134,13 +142,13 @@ fn quote(names: &[String], count: usize) -> String {
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
-struct Manifest {
+pub(super) struct Manifest {
     format: String,
     command: String,
-    entries: BTreeSet<String>,
+    pub(super) entries: BTreeSet<String>,
 }
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+pub(super) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
     move |source| OutputError::Io {
         path: path.to_path_buf(),
         source,
@@ -152,7 +160,7 @@ fn is_symlink(path: &Path) -> bool {
 }
 
 /// Opens the lock file without following a symlink planted under its name.
-fn open_lock_file(path: &Path) -> std::io::Result<File> {
+pub(super) fn open_lock_file(path: &Path) -> std::io::Result<File> {
     let mut options = std::fs::OpenOptions::new();
     options.read(true).write(true).create(true).truncate(false);
     #[cfg(unix)]
@@ -197,7 +205,7 @@ fn lock_folder(path: &Path) -> Result<File, LockFailure> {
 }
 
 #[cfg(unix)]
-fn same_file(file: &File, path: &Path) -> bool {
+pub(super) fn same_file(file: &File, path: &Path) -> bool {
     use std::os::unix::fs::MetadataExt;
     match (file.metadata(), std::fs::symlink_metadata(path)) {
         (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
@@ -206,7 +214,7 @@ fn same_file(file: &File, path: &Path) -> bool {
 }
 
 #[cfg(not(unix))]
-fn same_file(_file: &File, path: &Path) -> bool {
+pub(super) fn same_file(_file: &File, path: &Path) -> bool {
     path.exists()
 }
 
@@ -338,18 +346,28 @@ impl OutputDir {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
             Err(e) => return Err(io(&manifest_path)(e)),
         };
-        let mut present = BTreeSet::new();
-        for entry in std::fs::read_dir(root).map_err(io(root))? {
-            let name = entry.map_err(io(root))?.file_name();
-            let name = name.to_string_lossy().into_owned();
-            if name != LOCK_FILE && name != MANIFEST_FILE {
-                present.insert(name);
-            }
-        }
         let listed = earlier
             .as_ref()
             .map(|m| m.entries.clone())
             .unwrap_or_default();
+        let mut present = BTreeSet::new();
+        for entry in std::fs::read_dir(root).map_err(io(root))? {
+            let name = entry.map_err(io(root))?.file_name();
+            let name = name.to_string_lossy().into_owned();
+            if name == LOCK_FILE || name == MANIFEST_FILE {
+                continue;
+            }
+            // A temporary file of a listed entry, left by a process killed while writing it
+            // (this process holds the lock, so no other is writing it now).
+            if temporary_of(&name).is_some_and(|of| listed.contains(of)) {
+                let p = root.join(&name);
+                if std::fs::symlink_metadata(&p).is_ok_and(|m| m.is_file()) {
+                    std::fs::remove_file(&p).map_err(io(&p))?;
+                    continue;
+                }
+            }
+            present.insert(name);
+        }
         let own: BTreeSet<String> = present.intersection(&listed).cloned().collect();
         let foreign: BTreeSet<String> = present.difference(&listed).cloned().collect();
         let taken: Vec<String> = names
@@ -563,6 +581,14 @@ impl Drop for OutputDir {
     }
 }
 
+/// The entry a temporary file name of [`super::AtomicFile`] (`.NAME.XXXXXX.tmp`) is for.
+fn temporary_of(name: &str) -> Option<&str> {
+    let inner = name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let (of, random) = inner.rsplit_once('.')?;
+    (!of.is_empty() && random.len() >= 6 && random.chars().all(|c| c.is_ascii_alphanumeric()))
+        .then_some(of)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -572,6 +598,30 @@ mod tests {
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .collect()
+    }
+
+    #[test]
+    fn a_killed_writers_temporaries_of_listed_entries_are_removed_on_the_next_open() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = OutputDir::open(tmp.path(), "dataset export", Policy::Refuse, false).unwrap();
+        let (_, file) = out.create(Path::new("shard-000000.tar")).unwrap();
+        // Killed here: the temporary file stays (as after kill -9).
+        std::mem::forget(file);
+        drop(out);
+        std::fs::write(tmp.path().join(".mine.abcdef.tmp"), b"user").unwrap();
+        let left: Vec<String> = names(tmp.path())
+            .into_iter()
+            .filter(|n| n.starts_with(".shard-000000.tar."))
+            .collect();
+        assert_eq!(left.len(), 1, "{left:?}");
+        let out = OutputDir::open(tmp.path(), "dataset export", Policy::Replace, true).unwrap();
+        drop(out);
+        let now = names(tmp.path());
+        assert!(!now.iter().any(|n| n.starts_with(".shard-")), "{now:?}");
+        assert!(
+            now.contains(".mine.abcdef.tmp"),
+            "the user's file is kept: {now:?}"
+        );
     }
 
     #[test]

@@ -171,7 +171,7 @@ impl World {
     /// Executes a push with the arm: from home it moves (joint space) to above the start,
     /// lowers the gripper, sweeps the line (cut to its reachable part), lifts the gripper,
     /// returns home, and the scene settles. A push with no usable part within the reach is
-    /// refused (the outcome says why), and the arm instead moves to above the point of its
+    /// refused (the outcome says why; so is one whose start and end coincide), and the arm instead moves to above the point of its
     /// reach nearest the line and back ([`crate::robot::Youbot::plan_reach_toward`]): an
     /// attempt that sweeps nothing, with its motion and time; only when even that cannot
     /// be planned does the arm stay home.
@@ -180,21 +180,31 @@ impl World {
         let start_s = self.time_s;
         let start_steps = self.steps;
         let mut outcome = PushOutcome::default();
-        let plan = self.arm.robot.plan_push(
-            self.arm.pose,
-            push.start_in_world.as_dvec2(),
-            push.end_in_world.as_dvec2(),
-            push.height_m as f64,
-            push.speed_m_per_s as f64,
-            &self.config.push,
-        );
+        let plan = if push.is_degenerate() {
+            Err(format!(
+                "start and end coincide at {}: nothing to sweep",
+                push.start_in_world
+            ))
+        } else {
+            self.arm
+                .robot
+                .plan_push(
+                    self.arm.pose,
+                    push.start_in_world.as_dvec2(),
+                    push.end_in_world.as_dvec2(),
+                    push.height_m as f64,
+                    push.speed_m_per_s as f64,
+                    &self.config.push,
+                )
+                .map_err(|refusal| refusal.to_string())
+        };
         // Refused, the arm still goes as far towards the push as it reaches and back (the
         // paper's lost object is an attempt that fails to touch, not no motion at all):
         // towards the point of the line nearest joint 1.
         let plan = match plan {
             Ok(motion) => Ok(motion),
             Err(refusal) => {
-                outcome.refused = Some(refusal.to_string());
+                outcome.refused = Some(refusal);
                 let j1 = glam::DVec2::from(self.arm.robot.joint1_axis_in_world());
                 let (a, b) = (push.start_in_world.as_dvec2(), push.end_in_world.as_dvec2());
                 let ab = b - a;
@@ -240,6 +250,12 @@ impl World {
     /// whole line must lie within the reach.
     pub fn sweep(&mut self, push: &Push) -> Result<PushOutcome, PhysicsError> {
         push.check()?;
+        if push.is_degenerate() {
+            return Err(PhysicsError::InvalidPush(format!(
+                "start and end coincide at {}: nothing to sweep",
+                push.start_in_world
+            )));
+        }
         let start_s = self.time_s;
         let start_steps = self.steps;
         let d = push.direction();

@@ -27,7 +27,7 @@ use rapier3d::prelude::*;
 pub use arm::MoveOutcome;
 pub use push::{
     ArmMotion, Contact, LeftScene, PhysicsError, Push, PushOutcome, DEFAULT_PUSH_HEIGHT_M,
-    DEFAULT_PUSH_SPEED_M_PER_S,
+    DEFAULT_PUSH_SPEED_M_PER_S, MAX_PUSH_COORDINATE_M, MIN_PUSH_SPEED_M_PER_S, MIN_SWEEP_M,
 };
 
 use crate::robot::motion::PushSettings;

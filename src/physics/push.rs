@@ -8,6 +8,14 @@ use crate::scene::Role;
 
 /// Default sweep speed of a push, metres per second.
 pub const DEFAULT_PUSH_SPEED_M_PER_S: f32 = 0.05;
+/// The slowest push: a fifth of the default (slower ones would take minutes of simulation,
+/// and the arm's own motion is timed at its joints' speeds anyway).
+pub const MIN_PUSH_SPEED_M_PER_S: f32 = 0.01;
+/// How far from the world origin a push's points may be, metres: beyond any table (the
+/// scene format puts a table's centre within 5 m of the origin and its sides within 2 m).
+pub const MAX_PUSH_COORDINATE_M: f32 = 8.0;
+/// A push shorter than this sweeps nothing: the arm reaches towards its start and back.
+pub const MIN_SWEEP_M: f32 = 1e-4;
 
 /// Default height of the gripper's tip above the table while it sweeps, metres.
 pub const DEFAULT_PUSH_HEIGHT_M: f32 = crate::scene::PUSH_HEIGHT_M as f32;
@@ -77,9 +85,16 @@ impl Push {
                 self.start_in_world, self.end_in_world
             )));
         }
-        if !(self.speed_m_per_s.is_finite() && self.speed_m_per_s > 0.0) {
+        let far = |p: Vec2| p.abs().max_element() > MAX_PUSH_COORDINATE_M;
+        if far(self.start_in_world) || far(self.end_in_world) {
             return Err(PhysicsError::InvalidPush(format!(
-                "speed {} m/s must be positive",
+                "start {} and end {} must lie within {MAX_PUSH_COORDINATE_M} m of the world origin (beyond any table)",
+                self.start_in_world, self.end_in_world
+            )));
+        }
+        if !(self.speed_m_per_s.is_finite() && self.speed_m_per_s >= MIN_PUSH_SPEED_M_PER_S) {
+            return Err(PhysicsError::InvalidPush(format!(
+                "speed {} m/s must be at least {MIN_PUSH_SPEED_M_PER_S} m/s",
                 self.speed_m_per_s
             )));
         }
@@ -89,20 +104,20 @@ impl Push {
                 self.height_m
             )));
         }
-        if self.length_m() < 1e-4 {
-            return Err(PhysicsError::InvalidPush(format!(
-                "start and end coincide at {}",
-                self.start_in_world
-            )));
-        }
         Ok(())
+    }
+
+    /// Whether the push is too short to sweep anything ([`MIN_SWEEP_M`]): start and end
+    /// coincide.
+    pub fn is_degenerate(&self) -> bool {
+        self.length_m() < MIN_SWEEP_M
     }
 }
 
 /// Errors of the physics stage.
 #[derive(Debug, thiserror::Error)]
 pub enum PhysicsError {
-    /// A push that cannot be executed (not finite, zero length, speed not positive).
+    /// A push that cannot be executed (not finite, too far, too slow).
     #[error("invalid push: {0}")]
     InvalidPush(String),
     /// A brick index that is not in the scene.
@@ -205,7 +220,10 @@ mod tests {
         let p = |s: Vec2, e: Vec2, v: f32| Push::new(s, e).with_speed(v);
         assert!(p(Vec2::ZERO, Vec2::X, 0.0).check().is_err());
         assert!(p(Vec2::ZERO, Vec2::X, f32::NAN).check().is_err());
-        assert!(p(Vec2::ZERO, Vec2::ZERO, 0.05).check().is_err());
+        assert!(p(Vec2::ZERO, Vec2::X, 0.009).check().is_err());
+        assert!(p(Vec2::ZERO, Vec2::ZERO, 0.05).check().is_ok());
+        assert!(p(Vec2::ZERO, Vec2::ZERO, 0.05).is_degenerate());
+        assert!(p(Vec2::ZERO, Vec2::splat(1e7), 0.05).check().is_err());
         assert!(p(Vec2::new(f32::INFINITY, 0.0), Vec2::X, 0.05)
             .check()
             .is_err());

@@ -26,14 +26,9 @@ const EPS: f64 = 1e-9;
 /// Why two results cannot be compared.
 #[derive(Debug, thiserror::Error)]
 pub enum CompareError {
-    /// A file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: std::path::PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
+    /// A file could not be read (missing, not a regular file, larger than a result may be).
+    #[error(transparent)]
+    Read(#[from] crate::fsutil::ReadError),
     /// A file is not the JSON of `isolate run --json`.
     #[error("{path}: {why}")]
     NotARun {
@@ -60,6 +55,7 @@ impl Tolerances {
     /// Parses `--tolerance` values: `VALUE` (every metric) or `METRIC=VALUE`.
     pub fn parse(values: &[String]) -> Result<Tolerances, CompareError> {
         let mut t = Tolerances::default();
+        let mut given: BTreeMap<&str, &str> = BTreeMap::new();
         for v in values {
             let (name, number) = match v.split_once('=') {
                 Some((n, x)) => (Some(n.trim()), x.trim()),
@@ -71,6 +67,15 @@ impl Tolerances {
             if !(x.is_finite() && x >= 0.0) {
                 return Err(CompareError::Tolerance(format!(
                     "{v:?}: a tolerance is a finite number of at least 0"
+                )));
+            }
+            let key = name.unwrap_or("every metric");
+            if let Some(before) = given.insert(key, v) {
+                return Err(CompareError::Tolerance(format!(
+                    "{v:?}: {} is given twice ({before:?} and {v:?}); give each once",
+                    name.map_or("the tolerance of every metric".to_string(), |n| format!(
+                        "the tolerance of {n}"
+                    ))
                 )));
             }
             match name {
@@ -193,34 +198,49 @@ impl Comparison {
 /// A run result's summary: planner -> (metric -> figure), and its episodes.
 type Summary = BTreeMap<String, (BTreeMap<String, f64>, u64)>;
 
-/// Reads the summary of an `isolate run --json` result.
+/// The parts of a run result that are compared; everything else is skipped unread (so a
+/// large result takes no more memory than its summary).
+#[derive(serde::Deserialize)]
+struct RunFile {
+    format: Option<serde_json::Value>,
+    summary: Option<Vec<serde_json::Value>>,
+}
+
+/// The range a metric's figure can take (a percentage, a count, a duration).
+fn metric_range(metric: &str, episodes: u64) -> (f64, f64) {
+    match metric {
+        "success_pct" | "failure_pct" => (0.0, 100.0),
+        "isolated_count" => (0.0, episodes as f64),
+        _ => (0.0, f64::MAX),
+    }
+}
+
+/// Reads the summary of an `isolate run --json` result: a regular file of at most
+/// [`crate::fsutil::read::RESULT_FILE`], every figure finite and in its metric's range.
 pub fn read_summary(path: &Path) -> Result<Summary, CompareError> {
     let not_a_run = |why: String| CompareError::NotARun {
         path: path.to_path_buf(),
         why,
     };
-    let bytes = std::fs::read(path).map_err(|source| CompareError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let v: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| {
+    let bytes = crate::fsutil::read_file(path, crate::fsutil::read::RESULT_FILE)?;
+    let v: RunFile = serde_json::from_slice(&bytes).map_err(|e| {
         not_a_run(format!(
-            "not JSON (line {}, column {}): {e}",
+            "not the JSON of a run (line {}, column {}): {e}",
             e.line(),
             e.column()
         ))
     })?;
-    let format = v.get("format").and_then(|f| f.as_str()).unwrap_or("");
+    drop(bytes);
+    let format = v.format.as_ref().and_then(|f| f.as_str()).unwrap_or("");
     if format != super::RUN_FORMAT {
         return Err(not_a_run(format!(
-            "\"format\" is {:?}, not {:?}: give the JSON `isolate run --json` prints (or its results.json)",
-            v.get("format").map_or("missing".to_string(), |f| f.to_string()),
+            "\"format\" is {}, not \"{}\": give the JSON `isolate run --json` prints (or its results.json)",
+            v.format.as_ref().map_or("missing".to_string(), |f| shorten(&f.to_string())),
             super::RUN_FORMAT
         )));
     }
     let list = v
-        .get("summary")
-        .and_then(|s| s.as_array())
+        .summary
         .ok_or_else(|| not_a_run("no \"summary\" list".into()))?;
     let mut out = Summary::new();
     for (k, s) in list.iter().enumerate() {
@@ -228,28 +248,51 @@ pub fn read_summary(path: &Path) -> Result<Summary, CompareError> {
             .get("planner")
             .and_then(|p| p.as_str())
             .ok_or_else(|| not_a_run(format!("summary[{k}] has no \"planner\"")))?;
+        let planner_name = shorten(planner);
+        let episodes = s.get("episodes").and_then(|e| e.as_u64()).ok_or_else(|| {
+            not_a_run(format!(
+                "summary[{k}] ({planner_name}) has no \"episodes\" count"
+            ))
+        })?;
         let mut figures = BTreeMap::new();
         for (m, _) in METRICS {
             let x = s.get(m).and_then(|x| x.as_f64()).ok_or_else(|| {
-                not_a_run(format!("summary[{k}] ({planner}) has no number \"{m}\""))
+                not_a_run(format!(
+                    "summary[{k}] ({planner_name}) has no number \"{m}\""
+                ))
             })?;
+            let (lo, hi) = metric_range(m, episodes);
+            if !(x.is_finite() && (lo..=hi).contains(&x)) {
+                return Err(not_a_run(format!(
+                    "summary[{k}] ({planner_name}): \"{m}\" is {x}, outside {lo} to {}",
+                    if hi == f64::MAX {
+                        "any finite number".to_string()
+                    } else {
+                        hi.to_string()
+                    }
+                )));
+            }
             figures.insert(m.to_string(), x);
         }
-        let episodes = s.get("episodes").and_then(|e| e.as_u64()).ok_or_else(|| {
-            not_a_run(format!(
-                "summary[{k}] ({planner}) has no \"episodes\" count"
-            ))
-        })?;
         if out
             .insert(planner.to_string(), (figures, episodes))
             .is_some()
         {
             return Err(not_a_run(format!(
-                "planner {planner} is in the summary twice"
+                "planner {planner_name} is in the summary twice"
             )));
         }
     }
     Ok(out)
+}
+
+/// At most 80 characters of `s` for a message.
+fn shorten(s: &str) -> String {
+    if s.chars().count() <= 80 {
+        s.to_string()
+    } else {
+        format!("{}...", s.chars().take(77).collect::<String>())
+    }
 }
 
 /// Compares `current` with `baseline`.
@@ -299,6 +342,55 @@ pub fn compare(baseline: &Summary, current: &Summary, tolerances: &Tolerances) -
 mod tests {
     use super::*;
 
+    fn run_file(dir: &Path, summary: &str) -> std::path::PathBuf {
+        let p = dir.join("r.json");
+        let text = format!(
+            "{{\"format\": \"{}\", \"summary\": [{summary}]}}",
+            super::super::RUN_FORMAT
+        );
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn figures_out_of_their_range_and_other_formats_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let ok = r#"{"planner": "paper", "episodes": 10, "success_pct": 80, "failure_pct": 5,
+            "manipulations_per_object": 0.5, "seconds_per_manipulation": 12,
+            "robot_time_s": 100, "isolated_count": 8}"#;
+        assert!(read_summary(&run_file(dir.path(), ok)).is_ok());
+        for (from, to) in [
+            ("\"success_pct\": 80", "\"success_pct\": 1e308"),
+            ("\"robot_time_s\": 100", "\"robot_time_s\": -1"),
+            ("\"isolated_count\": 8", "\"isolated_count\": 11"),
+            ("\"failure_pct\": 5", "\"failure_pct\": -0.1"),
+        ] {
+            let e = read_summary(&run_file(dir.path(), &ok.replace(from, to)))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("outside"), "{to}: {e}");
+        }
+        let p = dir.path().join("old.json");
+        std::fs::write(&p, r#"{"format": "isolate-run/0", "summary": []}"#).unwrap();
+        let e = read_summary(&p).unwrap_err().to_string();
+        assert!(e.contains("\"format\" is \"isolate-run/0\", not"), "{e}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn devices_and_fifos_are_refused_at_once() {
+        let e = read_summary(Path::new("/dev/zero"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("fifo");
+        let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let e = read_summary(&fifo).unwrap_err().to_string();
+        assert!(e.contains("a FIFO"), "{e}");
+    }
+
     fn summary(planner: &str, success: f64, episodes: u64) -> Summary {
         let mut m: BTreeMap<String, f64> =
             METRICS.iter().map(|(k, _)| (k.to_string(), 1.0)).collect();
@@ -342,5 +434,13 @@ mod tests {
                 .to_string();
             assert!(e.contains(bad), "{e}");
         }
+        for twice in [["10", "1"], ["failure_pct=1", "failure_pct=2"]] {
+            let e = Tolerances::parse(&twice.map(String::from))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("given twice"), "{e}");
+        }
+        let both = Tolerances::parse(&["1".into(), "failure_pct=2".into()]).unwrap();
+        assert_eq!((both.of("success_pct"), both.of("failure_pct")), (1.0, 2.0));
     }
 }

@@ -6,24 +6,10 @@ use super::{Rect, FORMAT};
 /// A scene file (or text) that could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    /// The path is not a regular file (a folder, a FIFO, a device).
-    #[error("{}: not a regular file ({what})", path.display())]
-    NotAFile {
-        /// The path.
-        path: PathBuf,
-        /// What it is.
-        what: &'static str,
-    },
-    /// The file is larger than a scene file may be.
-    #[error("{}: {bytes} bytes, more than a scene file's {max} (a scene of 500 bricks takes about 40 kB)", path.display())]
-    TooLarge {
-        /// The path.
-        path: PathBuf,
-        /// Its size.
-        bytes: u64,
-        /// The limit.
-        max: u64,
-    },
+    /// The file could not be read: not a regular file (a folder, a FIFO, a device), too
+    /// large, or an I/O error.
+    #[error(transparent)]
+    Read(#[from] crate::fsutil::ReadError),
     /// The file could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {

@@ -32,24 +32,7 @@ pub const DEFAULT_BRICK_SIZE_M: [f64; 3] = [0.032, 0.032, 0.019];
 pub const DEFAULT_BRICK_MASS_KG: f64 = 0.0035;
 /// The largest scene file read, bytes: 1 MiB (500 bricks, the most a scene may have, take
 /// about 40 kB).
-pub const MAX_FILE_BYTES: u64 = 1 << 20;
-
-/// What a path that is not a regular file is, for messages.
-fn file_kind(meta: &std::fs::Metadata) -> &'static str {
-    use std::os::unix::fs::FileTypeExt;
-    let t = meta.file_type();
-    if t.is_dir() {
-        "a folder"
-    } else if t.is_fifo() {
-        "a FIFO"
-    } else if t.is_char_device() || t.is_block_device() {
-        "a device"
-    } else if t.is_socket() {
-        "a socket"
-    } else {
-        "not a file"
-    }
-}
+pub const MAX_FILE_BYTES: u64 = crate::fsutil::read::SCENE_FILE.max_bytes;
 
 /// Height of the gripper's tip above the table when it pushes at the bottom of the bricks,
 /// metres: the height the effective workspace is derived at.
@@ -377,36 +360,10 @@ impl Scene {
         format::from_json_str(text, origin)
     }
 
-    /// Reads, parses and validates a scene file: a regular file of at most
-    /// [`MAX_FILE_BYTES`] (a FIFO would block, `/dev/zero` would fill the memory).
+    /// Reads, parses and validates a scene file: a regular file (or a symlink to one) of at
+    /// most [`MAX_FILE_BYTES`]; a FIFO or a device is refused at once, never read.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        use std::io::Read;
-        let io = |source| SceneError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
-        let meta = std::fs::metadata(path).map_err(io)?;
-        if !meta.is_file() {
-            return Err(SceneError::NotAFile {
-                path: path.to_path_buf(),
-                what: file_kind(&meta),
-            });
-        }
-        let too_large = |bytes| SceneError::TooLarge {
-            path: path.to_path_buf(),
-            bytes,
-            max: MAX_FILE_BYTES,
-        };
-        if meta.len() > MAX_FILE_BYTES {
-            return Err(too_large(meta.len()));
-        }
-        let mut bytes = Vec::new();
-        std::fs::File::open(path)
-            .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
-            .map_err(io)?;
-        if bytes.len() as u64 > MAX_FILE_BYTES {
-            return Err(too_large(bytes.len() as u64));
-        }
+        let bytes = crate::fsutil::read_file(path, crate::fsutil::read::SCENE_FILE)?;
         format::from_json_bytes(&bytes, path)
     }
 
