@@ -11,8 +11,30 @@ The Rust engine (rapier3d physics, wgpu cameras, the paper's planners) seen from
 - ``isolate.paper_scene(kind)``, ``isolate.random_scene(seed)``: scenes as JSON texts.
 """
 
-from . import _isolate
-from ._isolate import Perception, planner_config, read_png
+import os as _os
+
+
+def _quiet_vulkan_loader():
+    """Gives the Vulkan loader a private runtime folder when ``XDG_RUNTIME_DIR`` is unset, as
+    the ``isolate`` binary does, so that it does not print "XDG_RUNTIME_DIR is invalid or not
+    set" on stderr (set before the engine is loaded)."""
+    current = _os.environ.get("XDG_RUNTIME_DIR")
+    if current and _os.path.isdir(current):
+        return
+    import tempfile
+
+    path = _os.path.join(tempfile.gettempdir(), f"isolate-runtime-{_os.getuid()}")
+    try:
+        _os.makedirs(path, mode=0o700, exist_ok=True)
+    except OSError:
+        return
+    _os.environ["XDG_RUNTIME_DIR"] = path
+
+
+_quiet_vulkan_loader()
+
+from . import _isolate  # noqa: E402
+from ._isolate import Perception, planner_config, read_png  # noqa: E402
 from .dataset import Dataset, load_dataset
 from .env import Env, PushIsolateEnv
 from .planners import bench_planners, run

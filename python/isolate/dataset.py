@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 
-from ._isolate import read_png
+from ._isolate import read_file, read_png
 
 
 class Dataset:
@@ -31,8 +31,8 @@ class Dataset:
             path = os.path.join(self.root, "annotations", f"{split}.json")
         if not os.path.exists(path):
             raise FileNotFoundError(f"{path}: no such COCO file (is {self.root} a dataset made by `isolate dataset`?)")
-        with open(path, encoding="utf-8") as f:
-            self.coco = json.load(f)
+        # Read by the engine: a regular file (a FIFO or a device is refused at once).
+        self.coco = json.loads(read_file(path, "coco"))
         self.images = self.coco["images"]
         self.categories = {c["id"]: c["name"] for c in self.coco["categories"]}
         by_image = {}
@@ -43,11 +43,24 @@ class Dataset:
     def __len__(self):
         return len(self.images)
 
+    def _path(self, image, key):
+        """The file an image entry names under ``key``, which must be a relative path inside
+        the dataset folder (``ValueError`` for ``../`` or an absolute path)."""
+        name = image.get(key)
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"image {image.get('id')}: no {key}")
+        parts = name.replace("\\", "/").split("/")
+        if os.path.isabs(name) or ".." in parts:
+            raise ValueError(
+                f"image {image.get('id')}: {key} {name!r} is not a path inside the dataset folder {self.root}"
+            )
+        return os.path.join(self.root, *parts)
+
     def __getitem__(self, i):
         image = self.images[i]
-        colour = read_png(os.path.join(self.root, image["file_name"]))
-        ids = read_png(os.path.join(self.root, image["ids_file_name"]))
-        depth_mm = read_png(os.path.join(self.root, image["depth_file_name"]))
+        colour = read_png(self._path(image, "file_name"))
+        ids = read_png(self._path(image, "ids_file_name"))
+        depth_mm = read_png(self._path(image, "depth_file_name"))
         return {
             "colour": colour,
             "ids": ids,

@@ -112,6 +112,22 @@ def engine_kwargs(env, adapter, cap_per_noise, lost_policy, reward):
     )
 
 
+def check_action(action):
+    """An action as 4 finite float32 numbers: ``ValueError`` for another shape or a number that
+    is not finite (NaN or an infinity would otherwise be a push to nowhere). Numbers outside
+    -1..1 are clamped to the workspace's border, and a push whose start and end coincide is a
+    push that sweeps nothing (the arm reaches towards its start and back, charged its time)."""
+    try:
+        a = np.asarray(action, dtype=np.float32).reshape(-1)
+    except (TypeError, ValueError) as e:
+        raise TypeError(f"an action is 4 numbers [x0, y0, x1, y1]: {e}") from None
+    if a.shape != (4,):
+        raise ValueError(f"an action is 4 numbers [x0, y0, x1, y1], not shape {np.shape(action)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"an action's numbers must be finite (-1 to 1), not {a.tolist()}")
+    return a
+
+
 def tile(views):
     """Four colour images ``[H, W, 3]`` tiled 2 x 2."""
     top = np.concatenate([views[0], views[1]], axis=1)
@@ -159,9 +175,7 @@ class PushIsolateEnv(gymnasium.Env):
         return self._convert(raw), {"workspace": self._env.workspace()}
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float32).reshape(-1)
-        if a.shape != (4,):
-            raise ValueError(f"an action is 4 numbers [x0, y0, x1, y1], not shape {np.shape(action)}")
+        a = check_action(action)
         raw, reward, terminated, truncated, info = self._env.step([float(x) for x in a])
         return self._convert(raw), float(reward), bool(terminated), bool(truncated), info
 

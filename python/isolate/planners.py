@@ -38,8 +38,12 @@ def run(scenes, planner="lookahead", lost_policy="remove", adapter="auto"):
     A push is ``(start, end)`` or ``(start, end, target)`` in world metres (``target``: the
     point the push is sent for, which names the brick a lost push is charged to; the start
     by default) or a dict with ``start``, ``end`` and optionally ``target``,
-    ``speed_m_per_s``, ``reason``. ``None`` means the planner sees nothing to push: the
-    episode ends. Episodes end by the rules of the environment too: isolated, the object of
+    ``speed_m_per_s``, ``reason``; points may be tuples, lists or numpy arrays. A push is
+    checked before the arm moves: points finite and within 8 m of the origin, a speed of at
+    least 0.01 m/s, a ``reason`` of at most 1,000 characters (a ``TypeError`` or
+    ``ValueError`` otherwise). ``None`` means the planner sees nothing to push: the
+    episode ends. Whatever the planner raises (``KeyboardInterrupt`` and ``SystemExit``
+    too) stops the run and is raised here as it was; so is Ctrl-C, within a second. Episodes end by the rules of the environment too: isolated, the object of
     interest out of the workspace, or the push cap.
     """
     texts = _scene_texts(scenes)

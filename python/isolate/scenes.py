@@ -18,10 +18,13 @@ def random_scene(seed, count=18, pattern="uniform"):
 
 
 def scene_text(scene):
-    """A scene given as JSON text, a path to a scene file, or ``"paper-NN"``."""
+    """A scene given as JSON text, a path to a scene file, or ``"paper-NN"``.
+
+    Files are read by the engine as ``isolate run --scene`` reads them: a regular file (a
+    FIFO or a device is refused at once) of at most 1 MiB, every problem named with the
+    file's path; text is held to the same 1 MiB."""
     if isinstance(scene, os.PathLike):
-        with open(scene, encoding="utf-8") as f:
-            return f.read()
+        return _isolate.load_scene_json(os.fspath(scene))
     if not isinstance(scene, str):
         raise TypeError(f"a scene is JSON text, a path or 'paper-NN', not {type(scene).__name__}")
     text = scene.strip()
@@ -29,5 +32,4 @@ def scene_text(scene):
         return scene
     if text.startswith("paper-") and text[6:].isdigit():
         return paper_scene(int(text[6:]))
-    with open(scene, encoding="utf-8") as f:
-        return f.read()
+    return _isolate.load_scene_json(scene)

@@ -2,13 +2,23 @@
 gymnasium's ``VectorEnv`` interface (next-step autoreset: the step after an episode ends
 resets that world, with reward 0, and ignores its action)."""
 
+import numbers
+
 import numpy as np
 import gymnasium
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 from . import _isolate
-from .env import configure, convert, draw_scene, engine_kwargs, observation_space, tile
+from .env import (
+    check_action,
+    configure,
+    convert,
+    draw_scene,
+    engine_kwargs,
+    observation_space,
+    tile,
+)
 from .scenes import scene_text
 
 
@@ -30,6 +40,10 @@ class VectorEnv(gymnasium.vector.VectorEnv):
         lost_policy="remove",
         reward=None,
     ):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral):
+            raise TypeError(f"num_envs must be a whole number, not {num_envs!r}")
+        if not 1 <= num_envs <= 256:
+            raise ValueError(f"num_envs {num_envs}: 1 to 256")
         configure(self, render_mode, size, eval_views, max_regions, scene)
         self.num_envs = int(num_envs)
         self._envs = _isolate.VecEnv(self.num_envs, **engine_kwargs(self, adapter, cap_per_noise, lost_policy, reward))
@@ -72,25 +86,38 @@ class VectorEnv(gymnasium.vector.VectorEnv):
             self._rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
         texts = [self._scene(i, options) for i in range(self.num_envs)]
         raws = self._envs.reset(texts)
+        infos = {}
         for i, raw in enumerate(raws):
             self._keep(i, raw)
+            infos = self._add_info(infos, {"workspace": self._envs.workspace(i)}, i)
         self._done[:] = False
-        return self._batch(), {}
+        return self._batch(), infos
 
     def step(self, actions):
-        actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, 4)
+        try:
+            actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, 4)
+        except ValueError:
+            raise ValueError(
+                f"actions are {self.num_envs} x 4 numbers, not shape {np.shape(actions)}"
+            ) from None
+        for i in range(self.num_envs):
+            if not self._done[i]:
+                check_action(actions[i])
         resets = [self._scene(i, None) if self._done[i] else None for i in range(self.num_envs)]
+        infos = {}
         if any(r is not None for r in resets):
             for i, raw in enumerate(self._envs.reset(resets)):
                 if raw is not None:
                     self._keep(i, raw)
+                    # As gymnasium's vector environments do: the reset step's info is the
+                    # reset's.
+                    infos = self._add_info(infos, {"workspace": self._envs.workspace(i)}, i)
         steps = self._envs.step(
             [None if self._done[i] else [float(x) for x in actions[i]] for i in range(self.num_envs)]
         )
         rewards = np.zeros(self.num_envs, dtype=np.float64)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
-        infos = {}
         for i, s in enumerate(steps):
             if s is None:
                 continue

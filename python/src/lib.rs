@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 use isolate::episode::{action_push, Env, EnvConfig, EpisodeError, LostPolicy, RewardWeights};
 use isolate::gpu::{AdapterChoice, GpuContext};
-use isolate::planner::{PlannedPush, Planner, PlannerConfig, PlannerKind, PlannerSpec};
+use isolate::planner::{PlannerConfig, PlannerSpec};
 use isolate::render::{Lighting, View};
 use isolate::scene::generate::{paper_config, random_scene, Pattern, PAPER_SEED};
 use isolate::scene::{Rect, Scene};
@@ -19,7 +19,12 @@ use isolate::vision::{Perceiver, Perception, Region, Thresholds};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple, PyType};
+use pyo3::types::{PyDict, PyList};
+
+mod files;
+mod planner;
+
+use planner::{planner_spec, RunGuard};
 
 type RsEnv = Env<Arc<GpuContext>, Box<Perceiver>>;
 type Contexts = Mutex<Vec<(AdapterChoice, Arc<GpuContext>)>>;
@@ -60,7 +65,15 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
+/// A scene from its JSON text (at most a scene file's 1 MiB).
 fn parse_scene(json: &str) -> PyResult<Scene> {
+    let max = isolate::scene::MAX_FILE_BYTES;
+    if json.len() as u64 > max {
+        return Err(PyValueError::new_err(format!(
+            "<scene from Python>: {} bytes of scene text, more than a scene file may hold ({max} bytes)",
+            json.len()
+        )));
+    }
     Scene::from_json_str(json, Path::new("<scene from Python>"))
         .map_err(|e| PyValueError::new_err(e.to_string()))
 }
@@ -204,10 +217,19 @@ impl PyPerception {
     /// Whether the arm can carry out the push from `start` to `end` (world x, y, metres)
     /// whole, at the push height and `speed_m_per_s` (the planners' default when None).
     #[pyo3(signature = (start, end, speed_m_per_s = None))]
-    fn executable(&self, start: (f32, f32), end: (f32, f32), speed_m_per_s: Option<f32>) -> bool {
+    fn executable(
+        &self,
+        start: &Bound<'_, PyAny>,
+        end: &Bound<'_, PyAny>,
+        speed_m_per_s: Option<f32>,
+    ) -> PyResult<bool> {
         let speed = speed_m_per_s.unwrap_or(PlannerConfig::default().push_speed_m_per_s);
-        let push = isolate::physics::Push::new(start.into(), end.into()).with_speed(speed);
-        isolate::planner::executable(&self.inner.robot, &push)
+        let push = isolate::physics::Push::new(
+            planner::point(start, "start")?,
+            planner::point(end, "end")?,
+        )
+        .with_speed(speed);
+        Ok(isolate::planner::executable(&self.inner.robot, &push))
     }
 
     fn __repr__(&self) -> String {
@@ -223,186 +245,9 @@ impl PyPerception {
     }
 }
 
-/// A planner written in Python: a callable `f(perception) -> push or None`. A class is
-/// instantiated once per episode (so it may keep state); any other callable is called as
-/// it is. A push is `(start, end)` or `(start, end, target)` (world x, y pairs, metres; the
-/// target, the point it is sent for, defaults to the start) or a dict with `start`, `end`
-/// and optionally `target`, `speed_m_per_s`, `reason`.
-struct PyPlanner {
-    call: Py<PyAny>,
-    config: PlannerConfig,
-    error: Arc<Mutex<Option<String>>>,
-}
-
-fn point(v: &Bound<'_, PyAny>, what: &str) -> PyResult<glam::Vec2> {
-    let (x, y): (f32, f32) = v.extract().map_err(|_| {
-        PyValueError::new_err(format!(
-            "the planner's {what} must be a pair of numbers (x, y) in metres"
-        ))
-    })?;
-    if !(x.is_finite() && y.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "the planner's {what} is not finite: ({x}, {y})"
-        )));
-    }
-    Ok(glam::Vec2::new(x, y))
-}
-
-fn parse_push(v: &Bound<'_, PyAny>, config: &PlannerConfig) -> PyResult<Option<PlannedPush>> {
-    if v.is_none() {
-        return Ok(None);
-    }
-    let (start, end, target, speed, reason) = if let Ok(d) = v.cast::<PyDict>() {
-        let get = |k: &str| -> PyResult<Option<Bound<'_, PyAny>>> { d.get_item(k) };
-        let start = point(
-            &get("start")?
-                .ok_or_else(|| PyValueError::new_err("the planner's push has no \"start\""))?,
-            "start",
-        )?;
-        let end = point(
-            &get("end")?
-                .ok_or_else(|| PyValueError::new_err("the planner's push has no \"end\""))?,
-            "end",
-        )?;
-        let target = match get("target")? {
-            Some(t) if !t.is_none() => point(&t, "target")?,
-            _ => start,
-        };
-        let speed = match get("speed_m_per_s")? {
-            Some(s) if !s.is_none() => s.extract::<f32>()?,
-            _ => config.push_speed_m_per_s,
-        };
-        let reason = match get("reason")? {
-            Some(r) if !r.is_none() => r.extract::<String>()?,
-            _ => "python planner".to_string(),
-        };
-        (start, end, target, speed, reason)
-    } else {
-        let t = v
-            .cast::<PyTuple>()
-            .map(|t| t.to_owned())
-            .or_else(|_| {
-                v.extract::<Vec<Bound<'_, PyAny>>>()
-                    .and_then(|items| PyTuple::new(v.py(), items))
-            })
-            .map_err(|_| {
-                PyValueError::new_err(
-                    "the planner must return None, (start, end), (start, end, target) or a dict",
-                )
-            })?;
-        if !(2..=3).contains(&t.len()) {
-            return Err(PyValueError::new_err(format!(
-                "the planner returned {} items: expected (start, end) or (start, end, target)",
-                t.len()
-            )));
-        }
-        let start = point(&t.get_item(0)?, "start")?;
-        let end = point(&t.get_item(1)?, "end")?;
-        let target = if t.len() == 3 {
-            point(&t.get_item(2)?, "target")?
-        } else {
-            start
-        };
-        (
-            start,
-            end,
-            target,
-            config.push_speed_m_per_s,
-            "python planner".to_string(),
-        )
-    };
-    if !(speed.is_finite() && speed > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "the planner's speed_m_per_s must be positive, not {speed}"
-        )));
-    }
-    Ok(Some(PlannedPush {
-        push: isolate::physics::Push::new(start, end).with_speed(speed),
-        target_m: target.to_array(),
-        reason,
-    }))
-}
-
-impl Planner for PyPlanner {
-    fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
-        Python::attach(|py| {
-            let result = (|| -> PyResult<Option<PlannedPush>> {
-                let p = Py::new(
-                    py,
-                    PyPerception {
-                        inner: perception.clone(),
-                    },
-                )?;
-                let out = self.call.bind(py).call1((p,))?;
-                parse_push(&out, &self.config)
-            })();
-            match result {
-                Ok(push) => push,
-                Err(e) => {
-                    // The episode stops (given up); the run reports the error.
-                    lock(&self.error).get_or_insert_with(|| e.to_string());
-                    None
-                }
-            }
-        })
-    }
-}
-
-fn planner_spec(p: &Bound<'_, PyAny>, error: Arc<Mutex<Option<String>>>) -> PyResult<PlannerSpec> {
-    if let Ok(name) = p.extract::<String>() {
-        return match name.as_str() {
-            "paper" => Ok(PlannerKind::Paper.into()),
-            "naive" => Ok(PlannerKind::Naive.into()),
-            "lookahead" => Ok(PlannerKind::Lookahead.into()),
-            other => Err(PyValueError::new_err(format!(
-                "planner {other:?}: the built-in planners are \"paper\", \"naive\" and \"lookahead\"; or give a callable"
-            ))),
-        };
-    }
-    if !p.is_callable() {
-        return Err(PyValueError::new_err(
-            "a planner is a name or a callable taking a Perception",
-        ));
-    }
-    let is_class = p.is_instance_of::<PyType>();
-    let name: String = p
-        .getattr("__name__")
-        .and_then(|n| n.extract())
-        .unwrap_or_else(|_| "python".to_string());
-    let obj: Py<PyAny> = p.clone().unbind();
-    Ok(PlannerSpec::boxed(name, move |config| {
-        let call = Python::attach(|py| {
-            if is_class {
-                obj.bind(py).call0().map(Bound::unbind)
-            } else {
-                Ok(obj.clone_ref(py))
-            }
-        });
-        match call {
-            Ok(call) => Box::new(PyPlanner {
-                call,
-                config: config.clone(),
-                error: error.clone(),
-            }),
-            Err(e) => {
-                lock(&error).get_or_insert_with(|| format!("making the planner: {e}"));
-                Box::new(GiveUp)
-            }
-        }
-    }))
-}
-
-/// Stands in for a Python planner whose class could not be made: no push.
-struct GiveUp;
-
-impl Planner for GiveUp {
-    fn plan(&mut self, _: &Perception) -> Option<PlannedPush> {
-        None
-    }
-}
-
 /// Runs planners (names of the built-in ones, or Python callables) on scenes (JSON texts),
-/// in parallel, and returns the JSON text `isolate run --json` prints.
+/// in parallel, and returns the JSON text `isolate run --json` prints. A planner's exception
+/// (or Ctrl-C) stops the run and is raised as it was.
 #[pyfunction]
 #[pyo3(signature = (scenes, planners, lost_policy = "remove", adapter = "auto"))]
 fn run(
@@ -412,12 +257,17 @@ fn run(
     lost_policy: &str,
     adapter: &str,
 ) -> PyResult<String> {
-    let (scenes, specs, error, policy) = episodes_of(&scenes, &planners, lost_policy)?;
+    let guard = RunGuard::default();
+    let (scenes, specs, policy) = episodes_of(&scenes, &planners, lost_policy, &guard)?;
     let ctx = context(adapter)?;
-    let (report, failed) = py.detach(|| {
-        isolate::report::run_planners(&ctx, &scenes, &specs, |c| c.lost_policy = policy)
-    });
-    planner_error(&error)?;
+    let cancel = guard.cancel_flag();
+    let (report, failed) = guard.watch(py, || {
+        isolate::report::run_planners(&ctx, &scenes, &specs, |c| {
+            c.lost_policy = policy;
+            c.cancel = Some(cancel.clone());
+        })
+    })?;
+    guard.raise()?;
     if !failed.is_empty() {
         return Err(PyRuntimeError::new_err(failed.join("; ")));
     }
@@ -436,47 +286,40 @@ fn bench_planners(
     lost_policy: &str,
     adapter: &str,
 ) -> PyResult<String> {
-    let (scenes, specs, error, policy) = episodes_of(&scenes, &planners, lost_policy)?;
+    let guard = RunGuard::default();
+    let (scenes, specs, policy) = episodes_of(&scenes, &planners, lost_policy, &guard)?;
     let ctx = context(adapter)?;
-    let report = py.detach(|| {
-        isolate::report::planners::bench_planners(&ctx, &scenes, &specs, |c| c.lost_policy = policy)
-    });
-    planner_error(&error)?;
+    let cancel = guard.cancel_flag();
+    let report = guard.watch(py, || {
+        isolate::report::planners::bench_planners(&ctx, &scenes, &specs, |c| {
+            c.lost_policy = policy;
+            c.cancel = Some(cancel.clone());
+        })
+    })?;
+    guard.raise()?;
     if !report.failed.is_empty() {
         return Err(PyRuntimeError::new_err(report.failed.join("; ")));
     }
     serde_json::to_string(&report).map_err(runtime)
 }
 
-type PlannerError = Arc<Mutex<Option<String>>>;
-
-/// The scenes, planner specs, the slot a Python planner's error lands in, and the lost
-/// policy of a run from Python.
+/// The scenes, planner specs and the lost policy of a run from Python.
 fn episodes_of(
     scenes: &[String],
     planners: &[Bound<'_, PyAny>],
     lost_policy: &str,
-) -> PyResult<(Vec<Scene>, Vec<PlannerSpec>, PlannerError, LostPolicy)> {
+    guard: &RunGuard,
+) -> PyResult<(Vec<Scene>, Vec<PlannerSpec>, LostPolicy)> {
     let policy = self::lost_policy(lost_policy)?;
     let scenes: Vec<Scene> = scenes
         .iter()
         .map(|s| parse_scene(s))
         .collect::<PyResult<_>>()?;
-    let error = Arc::new(Mutex::new(None));
     let specs: Vec<PlannerSpec> = planners
         .iter()
-        .map(|p| planner_spec(p, error.clone()))
+        .map(|p| planner_spec(p, guard))
         .collect::<PyResult<_>>()?;
-    Ok((scenes, specs, error, policy))
-}
-
-fn planner_error(error: &PlannerError) -> PyResult<()> {
-    match lock(error).take() {
-        Some(e) => Err(PyRuntimeError::new_err(format!(
-            "a Python planner failed: {e}"
-        ))),
-        None => Ok(()),
-    }
+    Ok((scenes, specs, policy))
 }
 
 /// The metrics as JSON without the wall time (which alone would differ between two runs of
@@ -494,6 +337,16 @@ struct EnvState {
     config: PlannerConfig,
     /// The last observation's views, until they are handed to Python.
     views: Vec<View>,
+    /// How the episode ended (`terminated` or `truncated`), until the next reset.
+    over: Option<&'static str>,
+}
+
+/// An engine error as a Python exception: `ValueError` for an action that is not a push.
+fn episode_error(e: EpisodeError) -> PyErr {
+    match e {
+        EpisodeError::InvalidAction(_) => PyValueError::new_err(e.to_string()),
+        other => runtime(other),
+    }
 }
 
 fn make_env(
@@ -549,6 +402,7 @@ fn make_env(
         env: Env::new(ctx, Box::new(perceiver), config),
         config: PlannerConfig::default(),
         views: Vec::new(),
+        over: None,
     })
 }
 
@@ -563,14 +417,33 @@ struct Stepped {
 
 impl EnvState {
     fn reset(&mut self, scene: &Scene) -> Result<(), EpisodeError> {
+        self.over = None;
         self.env.reset(scene)?;
         self.views = self.env.take_views();
         Ok(())
     }
 
+    /// Refuses a step after the episode ended (gymnasium leaves it undefined; no reward is
+    /// paid after the end).
+    fn check_running(&self) -> PyResult<()> {
+        match self.over {
+            Some(how) => Err(PyRuntimeError::new_err(format!(
+                "the episode is over ({how}): call reset() before step()"
+            ))),
+            None => Ok(()),
+        }
+    }
+
     fn step(&mut self, action: [f32; 4]) -> Result<Stepped, EpisodeError> {
-        let plan = action_push(&self.env.workspace()?, action, &self.config);
+        let plan = action_push(&self.env.workspace()?, action, &self.config)?;
         let (_, out) = self.env.step(plan)?;
+        self.over = if out.terminated {
+            Some("terminated")
+        } else if out.truncated {
+            Some("truncated")
+        } else {
+            None
+        };
         let m = &out.manipulation;
         let info = serde_json::json!({
             "kind": m.kind,
@@ -647,7 +520,7 @@ impl PyEnv {
         let scene = parse_scene(scene_json)?;
         let mut s = lock(&self.state);
         let st: &mut EnvState = &mut s;
-        py.detach(|| st.reset(&scene)).map_err(runtime)?;
+        py.detach(|| st.reset(&scene)).map_err(episode_error)?;
         s.observation(py)
     }
 
@@ -655,8 +528,9 @@ impl PyEnv {
     /// workspace); returns `(observation, reward, terminated, truncated, info)`.
     fn step<'py>(&self, py: Python<'py>, action: [f32; 4]) -> PyResult<StepTuple<'py>> {
         let mut s = lock(&self.state);
+        s.check_running()?;
         let st: &mut EnvState = &mut s;
-        let stepped = py.detach(|| st.step(action)).map_err(runtime)?;
+        let stepped = py.detach(|| st.step(action)).map_err(episode_error)?;
         let obs = s.observation(py)?;
         Ok((
             obs,
@@ -803,6 +677,18 @@ impl PyVecEnv {
                 states.len()
             )));
         }
+        for (i, (s, a)) in states.iter().zip(&actions).enumerate() {
+            if let Some(a) = a {
+                if let Some(k) = a.iter().position(|x| !x.is_finite()) {
+                    return Err(PyValueError::new_err(format!(
+                        "environment {i}: invalid action: action[{k}] is {}: every number of an action must be finite (-1 to 1)",
+                        a[k]
+                    )));
+                }
+                s.check_running()
+                    .map_err(|e| PyRuntimeError::new_err(format!("environment {i}: {e}")))?;
+            }
+        }
         let all: &mut Vec<EnvState> = &mut states;
         let stepped: Vec<Option<Stepped>> = py
             .detach(|| {
@@ -910,33 +796,6 @@ fn bench_rust_steps<'py>(
     serde_py(py, &report)
 }
 
-/// A PNG as a numpy array: `uint8 [H, W, 3]` (RGB), `[H, W, 4]` (RGBA), `uint16 [H, W]`
-/// (16-bit grey: the IDs and depth images) or `uint8 [H, W]`.
-#[pyfunction]
-fn read_png<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyAny>> {
-    let img = py
-        .detach(|| image::open(&path))
-        .map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    Ok(match img {
-        image::DynamicImage::ImageRgb8(b) => PyArray1::from_vec(py, b.into_raw())
-            .reshape([h, w, 3])?
-            .into_any(),
-        image::DynamicImage::ImageRgba8(b) => PyArray1::from_vec(py, b.into_raw())
-            .reshape([h, w, 4])?
-            .into_any(),
-        image::DynamicImage::ImageLuma16(b) => PyArray1::from_vec(py, b.into_raw())
-            .reshape([h, w])?
-            .into_any(),
-        image::DynamicImage::ImageLuma8(b) => PyArray1::from_vec(py, b.into_raw())
-            .reshape([h, w])?
-            .into_any(),
-        other => PyArray1::from_vec(py, other.to_rgb8().into_raw())
-            .reshape([h, w, 3])?
-            .into_any(),
-    })
-}
-
 #[pymodule]
 fn _isolate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEnv>()?;
@@ -948,7 +807,10 @@ fn _isolate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(paper_scene_json, m)?)?;
     m.add_function(wrap_pyfunction!(planner_config, m)?)?;
     m.add_function(wrap_pyfunction!(bench_rust_steps, m)?)?;
-    m.add_function(wrap_pyfunction!(read_png, m)?)?;
+    m.add_function(wrap_pyfunction!(files::read_png, m)?)?;
+    m.add_function(wrap_pyfunction!(files::read_file, m)?)?;
+    m.add_function(wrap_pyfunction!(files::load_scene_json, m)?)?;
+    m.add("MAX_REASON_CHARS", planner::MAX_REASON_CHARS)?;
     m.add("REGION_COLUMNS", REGION_COLUMNS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

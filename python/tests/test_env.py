@@ -112,7 +112,7 @@ def test_a_planner_class_is_made_per_episode_and_its_errors_are_reported():
     assert [e["manipulations"] for e in out["episodes"]] == [1, 1]
     assert out["episodes"][0]["planner"] == "Once"
 
-    with pytest.raises(RuntimeError, match="pair of numbers"):
+    with pytest.raises(TypeError, match="pair of numbers"):
         isolate.run("paper-01", lambda p: ("left", "right"))
     with pytest.raises(ValueError, match="built-in planners"):
         isolate.run("paper-01", "greedy")

@@ -1,0 +1,296 @@
+//! Planners written in Python, and runs that Python can interrupt.
+//!
+//! A Python planner's push is checked before the arm moves: points finite and within
+//! [`MAX_PUSH_COORDINATE_M`] of the origin, a speed of at least
+//! [`MIN_PUSH_SPEED_M_PER_S`], a `reason` of at most [`MAX_REASON_CHARS`]. Whatever a
+//! planner raises (a `ValueError` of these checks, its own exception, `KeyboardInterrupt`,
+//! `SystemExit`) stops the run at the next push and is raised again, as it was, by the
+//! call that started the run; so is a Ctrl-C (SIGINT) that arrives while the run is under
+//! way, within a second (the run checks for signals every 20 ms and stops before the next
+//! push).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+use isolate::physics::{MAX_PUSH_COORDINATE_M, MIN_PUSH_SPEED_M_PER_S};
+use isolate::planner::{PlannedPush, Planner, PlannerConfig, PlannerKind, PlannerSpec};
+use isolate::vision::Perception;
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple, PyType};
+
+use crate::{lock, PyPerception};
+
+/// The longest `reason` a planner may give, in characters.
+pub const MAX_REASON_CHARS: usize = 1000;
+
+/// What stops a run early: the first error a Python planner raised (or a signal's), and the
+/// flag every episode checks before its next push.
+#[derive(Clone, Default)]
+pub struct RunGuard {
+    error: Arc<Mutex<Option<PyErr>>>,
+    cancel: Arc<AtomicBool>,
+}
+
+impl RunGuard {
+    /// Keeps `e` (the first one only) and stops the run.
+    fn fail(&self, e: PyErr) {
+        lock(&self.error).get_or_insert(e);
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// The flag the episodes check.
+    pub fn cancel_flag(&self) -> Arc<AtomicBool> {
+        self.cancel.clone()
+    }
+
+    fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// The error that stopped the run, raised as it was.
+    pub fn raise(&self) -> PyResult<()> {
+        match lock(&self.error).take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// Runs `work` with the GIL released while this thread checks for signals (Ctrl-C)
+    /// every 20 ms; a signal's exception stops the run ([`RunGuard::raise`] gives it).
+    pub fn watch<T: Send>(&self, py: Python<'_>, work: impl FnOnce() -> T + Send) -> PyResult<T> {
+        py.detach(|| {
+            std::thread::scope(|scope| {
+                let handle = scope.spawn(work);
+                while !handle.is_finished() {
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        self.fail(e);
+                    }
+                }
+                handle
+                    .join()
+                    .map_err(|_| PyRuntimeError::new_err("a run panicked"))
+            })
+        })
+    }
+}
+
+/// A planner written in Python: a callable `f(perception) -> push or None`. A class is
+/// instantiated once per episode (so it may keep state); any other callable is called as
+/// it is. A push is `(start, end)` or `(start, end, target)` (world x, y pairs, metres; the
+/// target, the point it is sent for, defaults to the start; tuples, lists or numpy arrays)
+/// or a dict with `start`, `end` and optionally `target`, `speed_m_per_s`, `reason`.
+struct PyPlanner {
+    call: Py<PyAny>,
+    config: PlannerConfig,
+    guard: RunGuard,
+}
+
+/// A point `(x, y)` in world metres: a pair of numbers (tuple, list, numpy array).
+pub fn point(v: &Bound<'_, PyAny>, what: &str) -> PyResult<glam::Vec2> {
+    let xy: Vec<f64> = v.extract().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "the planner's {what} must be a pair of numbers (x, y) in metres, not {}",
+            v.get_type()
+                .name()
+                .map_or("that".to_string(), |n| n.to_string())
+        ))
+    })?;
+    let [x, y] = xy[..] else {
+        return Err(PyValueError::new_err(format!(
+            "the planner's {what} has {} numbers: a point is (x, y) in metres",
+            xy.len()
+        )));
+    };
+    if !(x.is_finite() && y.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "the planner's {what} is not finite: ({x}, {y})"
+        )));
+    }
+    let limit = f64::from(MAX_PUSH_COORDINATE_M);
+    if x.abs() > limit || y.abs() > limit {
+        return Err(PyValueError::new_err(format!(
+            "the planner's {what} ({x}, {y}) is more than {limit} m from the world origin: beyond any table"
+        )));
+    }
+    Ok(glam::Vec2::new(x as f32, y as f32))
+}
+
+fn speed_of(v: &Bound<'_, PyAny>) -> PyResult<f32> {
+    let speed: f64 = v.extract().map_err(|_| {
+        PyTypeError::new_err("the planner's speed_m_per_s must be a number (metres a second)")
+    })?;
+    if !(speed.is_finite() && speed >= f64::from(MIN_PUSH_SPEED_M_PER_S) && speed <= 10.0) {
+        return Err(PyValueError::new_err(format!(
+            "the planner's speed_m_per_s is {speed}: at least {MIN_PUSH_SPEED_M_PER_S} m/s (slower pushes would take minutes), at most 10 (the arm's joints cap it anyway)"
+        )));
+    }
+    Ok(speed as f32)
+}
+
+fn reason_of(v: &Bound<'_, PyAny>) -> PyResult<String> {
+    let reason: String = v
+        .extract()
+        .map_err(|_| PyTypeError::new_err("the planner's reason must be a str"))?;
+    let n = reason.chars().count();
+    if n > MAX_REASON_CHARS {
+        return Err(PyValueError::new_err(format!(
+            "the planner's reason is {n} characters: at most {MAX_REASON_CHARS} (it is stored with every push)"
+        )));
+    }
+    Ok(reason)
+}
+
+/// A planner's answer as a push (`None`: nothing to push).
+pub fn parse_push(v: &Bound<'_, PyAny>, config: &PlannerConfig) -> PyResult<Option<PlannedPush>> {
+    if v.is_none() {
+        return Ok(None);
+    }
+    let (start, end, target, speed, reason) = if let Ok(d) = v.cast::<PyDict>() {
+        let get = |k: &str| -> PyResult<Option<Bound<'_, PyAny>>> {
+            Ok(d.get_item(k)?.filter(|x| !x.is_none()))
+        };
+        let start = point(
+            &get("start")?
+                .ok_or_else(|| PyValueError::new_err("the planner's push has no \"start\""))?,
+            "start",
+        )?;
+        let end = point(
+            &get("end")?
+                .ok_or_else(|| PyValueError::new_err("the planner's push has no \"end\""))?,
+            "end",
+        )?;
+        let target = get("target")?.map_or(Ok(start), |t| point(&t, "target"))?;
+        let speed =
+            get("speed_m_per_s")?.map_or(Ok(config.push_speed_m_per_s), |s| speed_of(&s))?;
+        let reason = get("reason")?.map_or(Ok("python planner".to_string()), |r| reason_of(&r))?;
+        for key in d.keys() {
+            let key: String = key.extract().unwrap_or_default();
+            if !["start", "end", "target", "speed_m_per_s", "reason"].contains(&key.as_str()) {
+                return Err(PyValueError::new_err(format!(
+                    "the planner's push has a key {key:?}: the keys are start, end, target, speed_m_per_s and reason"
+                )));
+            }
+        }
+        (start, end, target, speed, reason)
+    } else {
+        let items: Vec<Bound<'_, PyAny>> = if let Ok(t) = v.cast::<PyTuple>() {
+            t.iter().collect()
+        } else {
+            v.extract().map_err(|_| {
+                PyTypeError::new_err(
+                    "the planner must return None, (start, end), (start, end, target) or a dict",
+                )
+            })?
+        };
+        if !(2..=3).contains(&items.len()) {
+            return Err(PyValueError::new_err(format!(
+                "the planner returned {} items: expected (start, end) or (start, end, target)",
+                items.len()
+            )));
+        }
+        let start = point(&items[0], "start")?;
+        let end = point(&items[1], "end")?;
+        let target = match items.get(2) {
+            Some(t) => point(t, "target")?,
+            None => start,
+        };
+        (
+            start,
+            end,
+            target,
+            config.push_speed_m_per_s,
+            "python planner".to_string(),
+        )
+    };
+    Ok(Some(PlannedPush {
+        push: isolate::physics::Push::new(start, end).with_speed(speed),
+        target_m: target.to_array(),
+        reason,
+    }))
+}
+
+impl Planner for PyPlanner {
+    fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
+        if self.guard.cancelled() {
+            return None;
+        }
+        Python::attach(|py| {
+            let result = (|| -> PyResult<Option<PlannedPush>> {
+                py.check_signals()?;
+                let p = Py::new(
+                    py,
+                    PyPerception {
+                        inner: perception.clone(),
+                    },
+                )?;
+                let out = self.call.bind(py).call1((p,))?;
+                parse_push(&out, &self.config)
+            })();
+            match result {
+                Ok(push) => push,
+                Err(e) => {
+                    // The run stops; the call that started it raises `e`.
+                    self.guard.fail(e);
+                    None
+                }
+            }
+        })
+    }
+}
+
+/// A planner named (`"paper"`, `"naive"`, `"lookahead"`) or given as a callable.
+pub fn planner_spec(p: &Bound<'_, PyAny>, guard: &RunGuard) -> PyResult<PlannerSpec> {
+    if let Ok(name) = p.extract::<String>() {
+        return match name.as_str() {
+            "paper" => Ok(PlannerKind::Paper.into()),
+            "naive" => Ok(PlannerKind::Naive.into()),
+            "lookahead" => Ok(PlannerKind::Lookahead.into()),
+            other => Err(PyValueError::new_err(format!(
+                "planner {other:?}: the built-in planners are \"paper\", \"naive\" and \"lookahead\"; or give a callable"
+            ))),
+        };
+    }
+    if !p.is_callable() {
+        return Err(PyTypeError::new_err(
+            "a planner is a name or a callable taking a Perception",
+        ));
+    }
+    let is_class = p.is_instance_of::<PyType>();
+    let name: String = p
+        .getattr("__name__")
+        .and_then(|n| n.extract())
+        .unwrap_or_else(|_| "python".to_string());
+    let obj: Py<PyAny> = p.clone().unbind();
+    let guard = guard.clone();
+    Ok(PlannerSpec::boxed(name, move |config| {
+        let call = Python::attach(|py| {
+            if is_class {
+                obj.bind(py).call0().map(Bound::unbind)
+            } else {
+                Ok(obj.clone_ref(py))
+            }
+        });
+        match call {
+            Ok(call) => Box::new(PyPlanner {
+                call,
+                config: config.clone(),
+                guard: guard.clone(),
+            }),
+            Err(e) => {
+                guard.fail(e);
+                Box::new(GiveUp)
+            }
+        }
+    }))
+}
+
+/// Stands in for a Python planner whose class could not be made: no push.
+struct GiveUp;
+
+impl Planner for GiveUp {
+    fn plan(&mut self, _: &Perception) -> Option<PlannedPush> {
+        None
+    }
+}
