@@ -7,13 +7,27 @@
 #
 # No munge, no systemd, no root needed beyond what runs the daemons: AuthType=auth/none,
 # CredType=cred/none, ProctrackType=proctrack/linuxproc, TaskPlugin=task/none; one node
-# (this host) with this machine's CPUs; state, spool, logs and pid files under DIR.
+# (this host) with this machine's CPUs; state, spool, logs and pid files under DIR. With
+# auth/none anyone who reaches the daemons can run jobs as the user running them, so they
+# listen on 127.0.0.1 only (CommunicationParameters=NoCtldInAddrAny,NoInAddrAny): a test
+# cluster for this machine, never one to expose. DIR's path may hold only letters, digits
+# and . _ / + - (slurm.conf has no quoting).
 set -euo pipefail
 
 cmd=${1:?usage: slurm-cluster.sh start|stop DIR}
 dir=${2:?usage: slurm-cluster.sh start|stop DIR}
+# slurm.conf cannot quote: a path with a space, '#', '=' or a quote breaks its lines.
+safe='^[A-Za-z0-9._/+-]+$'
+if ! [[ $dir =~ $safe ]]; then
+  echo "slurm-cluster.sh: $dir: slurm.conf cannot hold this path; give a folder whose path has only letters, digits and . _ / + -" >&2
+  exit 2
+fi
 mkdir -p "$dir"
 dir=$(cd "$dir" && pwd)
+if ! [[ $dir =~ $safe ]]; then
+  echo "slurm-cluster.sh: $dir: slurm.conf cannot hold this path; give a folder whose path has only letters, digits and . _ / + -" >&2
+  exit 2
+fi
 
 stop() {
   for d in slurmd slurmctld; do
@@ -62,6 +76,7 @@ CredType=cred/none
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 MpiDefault=none
+CommunicationParameters=NoCtldInAddrAny,NoInAddrAny
 ReturnToService=2
 SchedulerType=sched/backfill
 SelectType=select/cons_tres

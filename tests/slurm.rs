@@ -67,7 +67,8 @@ fn submit(conf: &Path, dir: &Path, out: &Path, array: Option<&str>) -> (String, 
         .env("ADAPTER", "software")
         .env("DATASET_ARGS", "--size 64 --planner paper")
         // Two tasks at once on the two CPUs of the test machine.
-        .env("SBATCH_OPTS", "--cpus-per-task=1 --mem=1G");
+        .env("SBATCH_OPTS", "--cpus-per-task=1 --mem=1G")
+        .env("MERGE_POLL_S", "1");
     if let Some(a) = array {
         cmd.env("ARRAY", a);
     }
@@ -147,6 +148,11 @@ fn the_slurm_array_with_a_task_cancelled_and_resubmitted_merges_to_one_unsharded
     assert!(whole.status.success(), "{:?}", text(&whole));
 
     let (array, merge) = submit(&conf, dir.path(), &out, None);
+    // Task 2 is held (two CPUs run tasks 0 and 1 first): an original shard still to come
+    // when the resubmitted merge is ready.
+    let held = format!("{array}_2");
+    let h = slurm(&conf, dir.path(), "scontrol", &["hold", &held]);
+    assert!(h.status.success(), "{:?}", text(&h));
     // Cancel task 1 half-way: once it has written a sample, before its last.
     let task = format!("{array}_1");
     let shard1 = out.join("shard-1");
@@ -165,10 +171,16 @@ fn the_slurm_array_with_a_task_cancelled_and_resubmitted_merges_to_one_unsharded
         assert!(t0.elapsed() < Duration::from_secs(300), "task 1 never ran");
         std::thread::sleep(Duration::from_millis(20));
     }
-    wait_gone(&conf, dir.path(), &array, Duration::from_secs(300));
-    // The merge depended on every shard: with one cancelled it is cancelled too, and never
-    // ran (no merged folder).
-    wait_gone(&conf, dir.path(), &merge, Duration::from_secs(60));
+    for t in ["0", "1"] {
+        wait_gone(
+            &conf,
+            dir.path(),
+            &format!("{array}_{t}"),
+            Duration::from_secs(300),
+        );
+    }
+    // The merge depended on every shard: with one cancelled it never runs (SLURM cancels it
+    // once the held task has finished too; see the end).
     assert!(
         !out.join("merged").exists(),
         "the merge ran without shard 1"
@@ -182,7 +194,28 @@ fn the_slurm_array_with_a_task_cancelled_and_resubmitted_merges_to_one_unsharded
     // Resubmitted, the task resumes (its finished samples kept) and a new merge follows.
     let (array2, merge2) = submit(&conf, dir.path(), &out, Some("1"));
     wait_gone(&conf, dir.path(), &array2, Duration::from_secs(300));
+    // Shard 2 still held: the new merge waits for it instead of failing early.
+    std::thread::sleep(Duration::from_secs(3));
+    assert!(
+        state(&conf, dir.path(), &merge2).is_some(),
+        "the resubmitted merge ended before shard 2 ran: {:?}",
+        std::fs::read_to_string(
+            dir.path()
+                .join(format!("isolate-dataset-merge-{merge2}.log"))
+        )
+    );
+    assert!(!out.join("merged").exists(), "merged without shard 2");
+    let r = slurm(&conf, dir.path(), "scontrol", &["release", &held]);
+    assert!(r.status.success(), "{:?}", text(&r));
+    wait_gone(&conf, dir.path(), &array, Duration::from_secs(300));
     wait_gone(&conf, dir.path(), &merge2, Duration::from_secs(120));
+    wait_gone(&conf, dir.path(), &merge, Duration::from_secs(60));
+    assert!(
+        !dir.path()
+            .join(format!("isolate-dataset-merge-{merge}.log"))
+            .exists(),
+        "the first merge ran although shard 1 was cancelled"
+    );
     let log = std::fs::read_to_string(dir.path().join(format!("isolate-dataset-{array2}-1.log")))
         .unwrap_or_default();
     assert!(
@@ -198,4 +231,96 @@ fn the_slurm_array_with_a_task_cancelled_and_resubmitted_merges_to_one_unsharded
             .collect::<Vec<_>>()
     );
     assert_same_tree(&out.join("merged"), &dir.path().join("whole"));
+}
+
+/// The scripts check every number before any arithmetic: an injected command never runs,
+/// and nothing is submitted.
+#[test]
+fn slurm_settings_that_hide_commands_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let marker = dir.path().join("ran");
+    let injected = format!("PWD[$(touch {})0]", marker.display());
+    for (script, var) in [
+        ("slurm-submit.sh", "SHARDS"),
+        ("slurm-submit.sh", "ARRAY"),
+        ("slurm-array.sh", "SHARDS"),
+        ("slurm-array.sh", "SCENES"),
+        ("slurm-array.sh", "SLURM_ARRAY_TASK_ID"),
+    ] {
+        let o = Command::new(root().join("examples/deploy").join(script))
+            .current_dir(dir.path())
+            // No sbatch reachable: a refusal must come first.
+            .env("PATH", "/usr/bin:/bin")
+            .env("SLURM_CONF", "/nonexistent")
+            .env("SLURM_ARRAY_TASK_ID", "0")
+            .env(var, &injected)
+            .output()
+            .unwrap();
+        let (_, stderr) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{script} {var}: {stderr}");
+        assert!(
+            stderr.contains("is not a whole number") || stderr.contains("ARRAY="),
+            "{stderr}"
+        );
+        assert!(!marker.exists(), "{script} ran the command in {var}");
+    }
+    let o = Command::new(root().join("examples/deploy/slurm-submit.sh"))
+        .current_dir(dir.path())
+        .env("SHARDS", "3")
+        .env("ARRAY", "1,5")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.contains("from 0 to 2"), "{:?}", text(&o));
+}
+
+/// The test cluster refuses a folder its slurm.conf cannot express, before writing anything.
+#[test]
+fn the_test_cluster_refuses_a_folder_slurm_conf_cannot_hold() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spaced = tmp.path().join("DIR WITH SPACE");
+    let o = Command::new(root().join("scripts/slurm-cluster.sh"))
+        .arg("start")
+        .arg(&spaced)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
+    assert!(
+        text(&o).1.contains("slurm.conf cannot hold"),
+        "{:?}",
+        text(&o)
+    );
+    assert!(!spaced.exists());
+}
+
+/// The test cluster's daemons (auth/none) listen on 127.0.0.1 only.
+#[test]
+fn the_test_clusters_daemons_listen_on_localhost_only() {
+    let Some(conf) = cluster() else { return };
+    let text = std::fs::read_to_string(&conf).unwrap();
+    let ports: Vec<u16> = text
+        .lines()
+        .filter_map(|l| {
+            l.strip_prefix("SlurmctldPort=")
+                .or_else(|| l.strip_prefix("SlurmdPort="))
+        })
+        .map(|p| p.trim().parse().unwrap())
+        .collect();
+    assert_eq!(ports.len(), 2, "{text}");
+    let tcp = std::fs::read_to_string("/proc/net/tcp").unwrap();
+    for port in ports {
+        let listening: Vec<&str> = tcp
+            .lines()
+            .skip(1)
+            .filter_map(|l| {
+                let f: Vec<&str> = l.split_whitespace().collect();
+                (f.get(3) == Some(&"0A") && f[1].ends_with(&format!(":{port:04X}"))).then_some(f[1])
+            })
+            .collect();
+        assert!(!listening.is_empty(), "nothing listens on {port}");
+        assert!(
+            listening.iter().all(|a| a.starts_with("0100007F:")),
+            "port {port} listens on {listening:?}"
+        );
+    }
 }
