@@ -10,7 +10,7 @@ use super::outdir::{
     io, open_lock_file, same_file, Manifest, OutputError, LOCK_FILE, MANIFEST_FILE,
 };
 
-/// A shared hold on a folder an [`OutputDir`] writes, for a command that reads it (an
+/// A shared hold on a folder an [`OutputDir`](super::OutputDir) writes, for a command that reads it (an
 /// export, a merge): readers share it, and while one holds it a writer is refused; while a
 /// writer holds the folder the reader is refused, told who writes it. A folder that cannot
 /// be written (a read-only copy) is read without a hold, since no writer can change it.
