@@ -39,7 +39,7 @@ def run(scenes, planner="lookahead", lost_policy="remove", adapter="auto"):
     point the push is sent for, which names the brick a lost push is charged to; the start
     by default) or a dict with ``start``, ``end`` and optionally ``target``,
     ``speed_m_per_s``, ``reason``; points may be tuples, lists or numpy arrays. A push is
-    checked before the arm moves: points finite and within 8 m of the origin, a speed of at
+    checked before the arm moves: points finite and within 0.5 m of the table, a speed of at
     least 0.01 m/s, a ``reason`` of at most 1,000 characters (a ``TypeError`` or
     ``ValueError`` otherwise). ``None`` means the planner sees nothing to push: the
     episode ends. Whatever the planner raises (``KeyboardInterrupt`` and ``SystemExit``

@@ -203,6 +203,13 @@ impl PyPerception {
         rect_py(py, &self.inner.workspace)
     }
 
+    /// The table top: `{"x_m": (min, max), "y_m": (min, max)}` (a push's points must lie
+    /// within 0.5 m of it).
+    #[getter]
+    fn table<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        rect_py(py, &self.inner.table)
+    }
+
     /// Pixel area of one unoccluded brick top in the top view.
     #[getter]
     fn brick_area_px(&self) -> f32 {

@@ -1,7 +1,7 @@
 //! Planners written in Python, and runs that Python can interrupt.
 //!
 //! A Python planner's push is checked before the arm moves: points finite and within
-//! [`MAX_PUSH_COORDINATE_M`] of the origin, a speed of at least
+//! [`TABLE_MARGIN_M`] of the table (a push may sweep a brick off its edge), a speed of at least
 //! [`MIN_PUSH_SPEED_M_PER_S`], a `reason` of at most [`MAX_REASON_CHARS`]. Whatever a
 //! planner raises (a `ValueError` of these checks, its own exception, `KeyboardInterrupt`,
 //! `SystemExit`) stops the run at the next push and is raised again, as it was, by the
@@ -14,6 +14,7 @@ use std::sync::{Arc, Mutex};
 
 use isolate::physics::{MAX_PUSH_COORDINATE_M, MIN_PUSH_SPEED_M_PER_S};
 use isolate::planner::{PlannedPush, Planner, PlannerConfig, PlannerKind, PlannerSpec};
+use isolate::scene::Rect;
 use isolate::vision::Perception;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -23,6 +24,9 @@ use crate::{lock, PyPerception};
 
 /// The longest `reason` a planner may give, in characters.
 pub const MAX_REASON_CHARS: usize = 1000;
+/// How far beyond the table's edge a push's points may be, metres: far enough to sweep a
+/// brick off the edge, and no brick lies further.
+pub const TABLE_MARGIN_M: f64 = 0.5;
 
 /// What stops a run early: the first error a Python planner raised (or a signal's), and the
 /// flag every episode checks before its next push.
@@ -142,8 +146,40 @@ fn reason_of(v: &Bound<'_, PyAny>) -> PyResult<String> {
     Ok(reason)
 }
 
-/// A planner's answer as a push (`None`: nothing to push).
-pub fn parse_push(v: &Bound<'_, PyAny>, config: &PlannerConfig) -> PyResult<Option<PlannedPush>> {
+/// Refuses a point more than [`TABLE_MARGIN_M`] beyond the table.
+fn on_table(p: glam::Vec2, table: &Rect, what: &str) -> PyResult<()> {
+    let m = TABLE_MARGIN_M;
+    let (x, y) = (f64::from(p.x), f64::from(p.y));
+    let inside = (table.x_m[0] - m..=table.x_m[1] + m).contains(&x)
+        && (table.y_m[0] - m..=table.y_m[1] + m).contains(&y);
+    if inside {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!(
+            "the planner's {what} ({x}, {y}) is more than {m} m off the table (x {:?}, y {:?} m)",
+            table.x_m, table.y_m
+        )))
+    }
+}
+
+/// A planner's answer as a push (`None`: nothing to push), checked against `table`.
+pub fn parse_push(
+    v: &Bound<'_, PyAny>,
+    config: &PlannerConfig,
+    table: &Rect,
+) -> PyResult<Option<PlannedPush>> {
+    let Some(planned) = parse_push_unchecked(v, config)? else {
+        return Ok(None);
+    };
+    on_table(planned.push.start_in_world, table, "start")?;
+    on_table(planned.push.end_in_world, table, "end")?;
+    Ok(Some(planned))
+}
+
+fn parse_push_unchecked(
+    v: &Bound<'_, PyAny>,
+    config: &PlannerConfig,
+) -> PyResult<Option<PlannedPush>> {
     if v.is_none() {
         return Ok(None);
     }
@@ -226,7 +262,7 @@ impl Planner for PyPlanner {
                     },
                 )?;
                 let out = self.call.bind(py).call1((p,))?;
-                parse_push(&out, &self.config)
+                parse_push(&out, &self.config, &perception.table)
             })();
             match result {
                 Ok(push) => push,

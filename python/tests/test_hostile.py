@@ -87,6 +87,7 @@ def test_vector_env_arguments_and_reset_info():
 def test_python_planners_cannot_hang_the_run():
     for push, error, match in [
         (((0.0, 0.0), (1e7, 1e7)), ValueError, "world origin"),
+        (((0.0, 0.0), (0.0, 1.5)), ValueError, "off the table"),
         ({"start": (0.0, 0.0), "end": (0.1, 0.0), "speed_m_per_s": 1e-6}, ValueError, "speed_m_per_s"),
         ({"start": (0.0, 0.0), "end": (0.1, 0.0), "speed_m_per_s": 1e-30}, ValueError, "speed_m_per_s"),
         ({"start": (0.0, 0.0), "end": (0.1, 0.0), "reason": "x" * 100_000_000}, ValueError, "reason"),

@@ -474,6 +474,7 @@ mod tests {
                 .map(|&(x, y)| region(Label::Noise, x, y, 1))
                 .collect(),
             workspace: paper_workspace(),
+            table: paper_workspace(),
             robot: Youbot::new(crate::robot::Placement::PAPER),
             brick_area_px: 150.0,
         }

@@ -453,7 +453,8 @@ impl Perceiver {
         };
         // The robot pushing is the snapshot's; a snapshot drawn without one gets the paper's.
         let robot = Youbot::new(snapshot.robot.map_or(Placement::PAPER, |r| r.placement));
-        let perception = regions::find_regions(&labels, &top, &ws, &robot, &brick);
+        let perception =
+            regions::find_regions(&labels, &top, &ws, &snapshot.table_m(), &robot, &brick);
         Ok((perception, labels))
     }
 

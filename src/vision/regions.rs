@@ -82,6 +82,9 @@ pub struct Perception {
     /// The effective workspace: the noise in it is what the planner must clear.
     #[serde(skip)]
     pub workspace: Rect,
+    /// The table top (the workspace is the part of it the arm reaches).
+    #[serde(skip)]
+    pub table: Rect,
     /// The robot that will push: its placement and reach (the planner's own body, which it
     /// knows without looking).
     #[serde(skip)]
@@ -147,6 +150,7 @@ pub fn find_regions(
     labels: &LabelImage,
     top: &Camera,
     workspace: &Rect,
+    table: &Rect,
     robot: &Youbot,
     brick: &BrickSpec,
 ) -> Perception {
@@ -300,6 +304,7 @@ pub fn find_regions(
         interest,
         noise,
         workspace: *workspace,
+        table: *table,
         robot: *robot,
         brick_area_px: area1,
     }
@@ -511,7 +516,7 @@ mod tests {
                 (90, 20, 102, 32, Label::Noise),
             ],
         );
-        let p = find_regions(&img, &top, &ws, &robot, &BrickSpec::default());
+        let p = find_regions(&img, &top, &ws, &ws, &robot, &BrickSpec::default());
         let i = p.interest.unwrap();
         assert_eq!(i.area_px, 64);
         assert_eq!(i.centroid_px, [64.0, 64.0]);
@@ -544,7 +549,7 @@ mod tests {
                 (20 + 2 * a, 20, 22 + 2 * a, 22, Label::Interest),
             ],
         );
-        let p = find_regions(&img, &top, &ws, &robot, &BrickSpec::default());
+        let p = find_regions(&img, &top, &ws, &ws, &robot, &BrickSpec::default());
         let n = &p.noise[0];
         assert_eq!(n.bricks_estimate, 2);
         assert_eq!(n.bricks.len(), 2);
@@ -576,6 +581,6 @@ mod tests {
         let (ws, robot) = square();
         let top = rig(&ws, 128).swap_remove(0);
         let img = image(128, &[(5, 5, 6, 8, Label::Noise)]);
-        assert!(find_regions(&img, &top, &ws, &robot, &BrickSpec::default()).is_clear());
+        assert!(find_regions(&img, &top, &ws, &ws, &robot, &BrickSpec::default()).is_clear());
     }
 }
