@@ -260,7 +260,7 @@ pub fn bench_episode(
     use crate::scene::Role;
     let mut perceiver = crate::vision::Perceiver::new(
         ctx,
-        crate::render::DEFAULT_SIZE_PX,
+        crate::scene::DEFAULT_SIZE_PX,
         crate::render::Lighting::default(),
         crate::vision::Thresholds::default(),
     )?;
@@ -374,7 +374,7 @@ pub fn bench_perceive(
     let snap = world.snapshot();
     let mut p = crate::vision::Perceiver::new(
         ctx,
-        crate::render::DEFAULT_SIZE_PX,
+        crate::scene::DEFAULT_SIZE_PX,
         crate::render::Lighting::default(),
         crate::vision::Thresholds::default(),
     )?;

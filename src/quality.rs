@@ -10,8 +10,8 @@
 //! episode's quality is the mean score over `eval-1..3`.
 
 use crate::gpu::{GpuContext, GpuError};
-use crate::physics::Snapshot;
 use crate::render::{Renderer, View, ViewSet, ID_FIRST_BRICK};
+use crate::scene::snapshot::Snapshot;
 use crate::scene::Role;
 
 /// One camera's figures.

@@ -622,7 +622,9 @@ pub(super) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
     });
     if let Some(out) = &out {
         let views = perceiver.renderer_mut().render(&ctx, &snap)?;
-        let top = views.get(render::camera::TOP).context("no top view")?;
+        let top = views
+            .get(crate::scene::camera::TOP)
+            .context("no top view")?;
         let png = |img: image::RgbImage| render::files::encode(img);
         let files = [
             (names[0], png(draw::labels_image(&labels))?),

@@ -12,7 +12,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::store::{read_arguments, sample_name, verify_sample, Found};
+use super::sample_folder::{read_arguments, sample_name, verify_sample, Found};
 use super::{io, DatasetError, SPLIT_NAMES};
 use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE_FILE};
 use crate::fsutil::{AtomicFile, OutputDir, Policy, SourceLock};

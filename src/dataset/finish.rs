@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
-use super::store::{sample_name, Checksums};
+use super::sample_folder::{sample_name, Checksums};
 use super::{
     io, ArgumentsFile, DatasetError, CATEGORY_DISTRACTOR, CATEGORY_ROBOT, FORMAT, SPLIT_NAMES,
 };

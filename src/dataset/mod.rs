@@ -33,24 +33,29 @@ use std::path::{Path, PathBuf};
 
 use crate::episode::EpisodeError;
 use crate::gpu::GpuError;
-use crate::physics::Snapshot;
 use crate::planner::PlannerKind;
-use crate::render::{camera, is_robot_id, Camera, Lighting, ID_FIRST_BRICK};
+use crate::render::{is_robot_id, Lighting, ID_FIRST_BRICK};
+use crate::scene::camera::{self, Camera};
 use crate::scene::generate::{paper_config, random_scene, Pattern};
+use crate::scene::snapshot::Snapshot;
 use crate::scene::{Role, Scene};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 mod export;
 mod finish;
+mod generate;
+mod merge;
 mod options;
-mod store;
+mod sample_folder;
 
 pub use export::{export_webdataset, ExportOptions, ExportSummary, EXPORT_FORMAT};
 
 pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
 
-pub use store::{generate, merge, Checksums, GenerateSummary, MergeSummary, SAMPLE_RECORD};
+pub use generate::{generate, GenerateSummary};
+pub use merge::{merge, MergeSummary};
+pub use sample_folder::{Checksums, SAMPLE_RECORD};
 
 /// The format string of `manifest.json`.
 pub const FORMAT: &str = "isolate-dataset/2";
@@ -92,7 +97,7 @@ impl DatasetArgs {
             seed,
             planner,
             states: States::DEFAULT,
-            size_px: crate::render::DEFAULT_SIZE_PX,
+            size_px: crate::scene::DEFAULT_SIZE_PX,
             rle: RleFormat::Uncompressed,
             split: None,
             amodal: false,

@@ -14,9 +14,10 @@ use std::time::Instant;
 
 use crate::gpu::GpuContext;
 use crate::metrics::{episode_metrics, EpisodeMetrics, ManipulationEvents, RobotTime};
-use crate::physics::{PhysicsConfig, RobotState, Snapshot, World};
+use crate::physics::{PhysicsConfig, World};
 use crate::planner::{PlannedPush, PlannerConfig};
 use crate::render::{View, ViewSet};
+use crate::scene::snapshot::{RobotState, Snapshot};
 use crate::scene::{Rect, Role, Scene};
 use crate::vision::{Perceiver, Perception};
 

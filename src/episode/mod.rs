@@ -168,7 +168,7 @@ pub struct EpisodeResult {
     /// (only with `record_frames`).
     pub frames: Vec<(Vec<u8>, Option<PlannedPush>)>,
     /// The scene before each push and at the end (only with `record_snapshots`).
-    pub snapshots: Vec<crate::physics::Snapshot>,
+    pub snapshots: Vec<crate::scene::snapshot::Snapshot>,
     /// Wall seconds the planner took for each push it made.
     pub planning_s: Vec<f64>,
     /// When the planner gave up: why, as it says ([`crate::planner::Planner::gave_up_reason`]).
@@ -265,7 +265,7 @@ where
     F: Fn(&Scene, &EpisodeConfig, Result<EpisodeResult, String>) -> T + Sync,
 {
     use rayon::prelude::*;
-    let pool = PerceiverPool::new(ctx, crate::render::DEFAULT_SIZE_PX);
+    let pool = PerceiverPool::new(ctx, crate::scene::DEFAULT_SIZE_PX);
     jobs.par_iter()
         .map(|(scene, config)| {
             let result = pool

@@ -14,7 +14,7 @@ use super::{
 };
 use crate::gpu::readback::map_and_read;
 use crate::gpu::{buffer_entry, GpuContext, GpuError};
-use crate::physics::Snapshot;
+use crate::scene::snapshot::Snapshot;
 
 /// Every instance's amodal mask in one view: a bit set per pixel, row-major from the
 /// top-left, `words` u32 per pixel; bit 0 the robot, bit 1 + i brick i.

@@ -19,8 +19,8 @@ use glam::{Quat, Vec3};
 use super::mesh;
 use super::{Lighting, ID_FIRST_BRICK, ID_ROBOT_FIRST, ID_TABLE};
 use crate::gpu::GpuContext;
-use crate::physics::Snapshot;
 use crate::robot::{Shape, Youbot, PARTS};
+use crate::scene::snapshot::Snapshot;
 
 /// Sides of the robot's cylinders (arm links 0 and 1).
 const CYLINDER_SEGMENTS: usize = 12;

@@ -15,7 +15,6 @@
 //! the studs lit per vertex (`shaders/scene.wgsl` says why).
 
 mod amodal;
-pub mod camera;
 pub mod files;
 mod geometry;
 pub mod mesh;
@@ -25,10 +24,13 @@ use glam::{Mat4, Vec3, Vec4};
 
 use crate::gpu::readback::{map_and_read, Texture2DBufferInfo};
 use crate::gpu::{buffer_entry, GpuContext, GpuError};
-use crate::physics::Snapshot;
+/// The camera rig lives with the scene (plain geometry); re-exported where it is drawn.
+pub use crate::scene::camera;
+pub use crate::scene::camera::{Camera, CAMERA_NAMES};
+use crate::scene::snapshot::Snapshot;
 use crate::scene::Rect;
+pub use crate::scene::{DEFAULT_SIZE_PX, SIZE_RANGE_PX};
 pub use amodal::InstanceBits;
-pub use camera::{Camera, CAMERA_NAMES};
 
 /// Instance ID of pixels where nothing was drawn.
 pub const ID_BACKGROUND: u32 = 0;
@@ -44,11 +46,6 @@ pub const ID_ROBOT_FIRST: u32 = 0xFF00;
 pub fn is_robot_id(id: u32) -> bool {
     (ID_ROBOT_FIRST..ID_ROBOT_FIRST + crate::robot::PARTS.len() as u32).contains(&id)
 }
-
-/// Smallest and largest supported image size, pixels.
-pub const SIZE_RANGE_PX: std::ops::RangeInclusive<u32> = 32..=1024;
-/// Default image size, pixels.
-pub const DEFAULT_SIZE_PX: u32 = 128;
 
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;

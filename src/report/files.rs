@@ -16,7 +16,8 @@ use super::{EpisodeRow, ReportError, RunReport};
 use crate::episode::EpisodeResult;
 use crate::fsutil::OutputDir;
 use crate::metrics::{EpisodeMetrics, PUBLISHED};
-use crate::render::{Camera, ViewSet};
+use crate::render::ViewSet;
+use crate::scene::camera::Camera;
 
 /// The most episodes the contact sheet `final-views.png` shows (the first by scene, then
 /// planner); every episode's final views are in `episodes/<scene>-<planner>-final.png`.

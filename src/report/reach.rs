@@ -4,8 +4,8 @@
 use image::RgbImage;
 use plotters::prelude::*;
 
-use crate::render::camera::top_view_on_table;
 use crate::robot::Youbot;
+use crate::scene::camera::top_view_on_table;
 use crate::scene::{Rect, PUSH_HEIGHT_M};
 
 /// Grid of the reach samples, metres.

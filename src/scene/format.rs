@@ -806,9 +806,9 @@ pub fn check_scene_keys(
         .then(|| scene.effective_workspace())
         .flatten();
     if let (true, Some(ws)) = (problems.len() == before_size, workspace) {
-        let (_, half_view_m) = crate::render::camera::top_view_on_table(&ws);
+        let (_, half_view_m) = crate::scene::camera::top_view_on_table(&ws);
         let view_m = 2.0 * f64::from(half_view_m);
-        let size_px = crate::render::DEFAULT_SIZE_PX;
+        let size_px = crate::scene::DEFAULT_SIZE_PX;
         let side_m = scene.brick.size_m[0].min(scene.brick.size_m[1]);
         let px = side_m / view_m * f64::from(size_px);
         if px < MIN_BRICK_PX {

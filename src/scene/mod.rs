@@ -11,9 +11,11 @@
 //! property of the file: it is derived from the robot's reach ([`Scene::effective_workspace`]),
 //! and lies on the table, which is larger.
 
+pub mod camera;
 pub mod error;
 pub mod format;
 pub mod generate;
+pub mod snapshot;
 pub mod suite;
 
 use std::fmt;
@@ -33,6 +35,12 @@ pub const DEFAULT_BRICK_MASS_KG: f64 = 0.0035;
 /// The largest scene file read, bytes: 1 MiB (500 bricks, the most a scene may have, take
 /// about 40 kB).
 pub const MAX_FILE_BYTES: u64 = crate::fsutil::read::SCENE_FILE.max_bytes;
+
+/// Smallest and largest supported image size, pixels.
+pub const SIZE_RANGE_PX: std::ops::RangeInclusive<u32> = 32..=1024;
+
+/// Default image size, pixels.
+pub const DEFAULT_SIZE_PX: u32 = 128;
 
 /// Height of the gripper's tip above the table when it pushes at the bottom of the bricks,
 /// metres: the height the effective workspace is derived at.

@@ -14,9 +14,10 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::gpu::readback::map_and_read;
 use crate::gpu::{buffer_entry, GpuContext, GpuError};
-use crate::physics::Snapshot;
-use crate::render::{camera, Camera, Lighting, Renderer};
+use crate::render::{Lighting, Renderer};
 use crate::robot::{Placement, Youbot};
+use crate::scene::camera::{self, Camera};
+use crate::scene::snapshot::Snapshot;
 use crate::scene::{BrickSpec, Rect};
 pub use regions::{footprint_yaw_deg, BrickEstimate, Perception, Region};
 

@@ -6,8 +6,8 @@
 use glam::Vec2;
 
 use super::{Label, LabelImage};
-use crate::render::Camera;
 use crate::robot::Youbot;
+use crate::scene::camera::Camera;
 use crate::scene::{BrickSpec, Rect};
 
 /// Region centroids are unprojected onto the plane at this many brick heights above the
@@ -481,7 +481,7 @@ fn split_into_bricks(pixels: &[usize], size: usize, k: usize) -> Vec<(Vec2, Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::camera::rig;
+    use crate::scene::camera::rig;
 
     fn square() -> (Rect, Youbot) {
         (
@@ -521,7 +521,7 @@ mod tests {
         assert_eq!(i.area_px, 64);
         assert_eq!(i.centroid_px, [64.0, 64.0]);
         // The image's centre is the top view's centre on the table.
-        let centre = crate::render::camera::top_view_on_table(&ws).0;
+        let centre = crate::scene::camera::top_view_on_table(&ws).0;
         assert!(
             (glam::Vec2::from(i.centroid_m) - centre).length() < 1e-4,
             "{i:?}"
@@ -563,7 +563,7 @@ mod tests {
         let (ws, _) = square();
         let top = rig(&ws, 128).swap_remove(0);
         let b = BrickSpec::default();
-        let centre = crate::render::camera::top_view_on_table(&ws).0;
+        let centre = crate::scene::camera::top_view_on_table(&ws).0;
         let on_axis = silhouette_px(&top, &b, centre, 0.019);
         // On the axis only the top face shows (the bottom, farther, is inside it).
         assert!(

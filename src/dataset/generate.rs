@@ -1,0 +1,352 @@
+//! Generating (or resuming) a dataset: each sample an episode whose states are rendered by
+//! the four cameras and written as a sample folder; then the COCO files and the manifest.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::finish::finish;
+use super::sample_folder::{
+    read_arguments, remove_entry, sample_name, verify_all, Checksums, Found, SampleFolder,
+    DATASET_FILES,
+};
+use super::{
+    coco_for_view, compact_json_bytes, io, json_bytes, sample_spec, ArgumentsFile, DatasetArgs,
+    DatasetError, Shard, ViewRecord, FORMAT,
+};
+use crate::episode::{run_episode, EpisodeConfig, PerceiverPool};
+use crate::fsutil::{OutputDir, Policy};
+use crate::gpu::GpuContext;
+use crate::render::{files, ViewSet};
+use crate::vision::Perceiver;
+
+/// Runs one sample and writes its folder (atomically: temporary name, then rename).
+fn write_sample(
+    ctx: &GpuContext,
+    perceiver: &mut Perceiver,
+    args: &DatasetArgs,
+    index: usize,
+    samples_dir: &Path,
+) -> Result<(usize, Checksums), DatasetError> {
+    let spec = sample_spec(args, index)?;
+    perceiver.renderer_mut().set_lighting(spec.lighting);
+    let mut config = EpisodeConfig::new(args.planner);
+    config.record_snapshots = true;
+    let episode = run_episode(ctx, perceiver, &spec.scene, &config).map_err(|source| {
+        DatasetError::Episode {
+            sample: index,
+            source: Box::new(source),
+        }
+    })?;
+    let mut folder = SampleFolder::new(samples_dir, index)?;
+    let interest = spec.scene.interest_index().unwrap_or(usize::MAX);
+    let mut images = Vec::new();
+    let mut annotations = Vec::new();
+    let mut n_images = 0;
+    let mut states = Vec::new();
+    for (state_index, state) in args.states.select(episode.snapshots.len()) {
+        let snapshot = &episode.snapshots[state_index];
+        states.push(state_json(&state, state_index, snapshot, &spec.cameras));
+        let (views, amodal): (ViewSet, _) =
+            perceiver
+                .renderer_mut()
+                .render_with_amodal(ctx, snapshot, &spec.cameras)?;
+        let quality =
+            crate::quality::score(ctx, perceiver.renderer_mut(), snapshot, &views, interest)?;
+        for (cam_index, view) in views.views.iter().enumerate() {
+            let name = &view.camera.name;
+            let encoded = [
+                (format!("{state}-{name}.png"), files::colour_png(view)),
+                (format!("{state}-{name}-ids.png"), files::ids_png(view)),
+                (
+                    format!("{state}-{name}-depth.png"),
+                    depth_png_with_noise(view, args, index, state_index, cam_index),
+                ),
+            ];
+            for (file, bytes) in encoded {
+                let bytes = bytes.map_err(|e| DatasetError::Parse {
+                    path: samples_dir.join(sample_name(index)).join(&file),
+                    message: format!("encoding failed: {e}"),
+                })?;
+                folder.put(&file, &bytes)?;
+            }
+            n_images += 1;
+            let record = ViewRecord {
+                sample: index,
+                state_index,
+                state: &state,
+                cam_index,
+                view,
+                amodal: &amodal[cam_index],
+                snapshot,
+                quality: &quality.cameras[cam_index],
+            };
+            let (img, anns) = coco_for_view(&record, args.rle, args.amodal);
+            images.push(img);
+            annotations.extend(anns);
+        }
+    }
+    folder.put("scene.json", spec.scene.to_json_string().as_bytes())?;
+    folder.put(
+        "states.json",
+        &compact_json_bytes(&serde_json::json!({"format": "isolate-states/1", "states": states})),
+    )?;
+    let pushes: Vec<&crate::physics::Push> = episode
+        .manipulations
+        .iter()
+        .map(|m| &m.planned.push)
+        .collect();
+    // Wall time differs from run to run: the files keep only what the seed determines.
+    let mut metrics = serde_json::to_value(&episode.metrics).unwrap_or_default();
+    if let Some(m) = metrics.as_object_mut() {
+        m.remove("wall_time_s");
+    }
+    let episode_json = serde_json::json!({
+        "format": "isolate-sample/1",
+        "sample": index,
+        "generator": spec.generator,
+        "drawn": spec.drawn,
+        "planner": args.planner,
+        "lighting": spec.lighting,
+        "cameras": spec.cameras,
+        "pushes": pushes,
+        "removed_by_hand": episode.manipulations.iter().filter_map(|m| m.removed_by_hand).collect::<Vec<_>>(),
+        "metrics": metrics,
+        "quality_before": episode.quality_before,
+        "quality_after": episode.quality_after,
+    });
+    folder.put("episode.json", &json_bytes(&episode_json))?;
+    folder.put(
+        "annotations.json",
+        &compact_json_bytes(&serde_json::json!({"format": "isolate-sample-coco/1", "images": images, "annotations": annotations})),
+    )?;
+    let checksums = folder.commit(&samples_dir.join(sample_name(index)))?;
+    Ok((n_images, checksums))
+}
+
+/// The depth PNG of a view, with `args.depth_noise_mm` of Gaussian noise where something
+/// was drawn; the noise is drawn from the seed, the sample, the state and the camera.
+fn depth_png_with_noise(
+    view: &crate::render::View,
+    args: &DatasetArgs,
+    sample: usize,
+    state: usize,
+    camera: usize,
+) -> Result<Vec<u8>, image::ImageError> {
+    if args.depth_noise_mm <= 0.0 {
+        return files::depth_png(view);
+    }
+    use rand::{Rng, SeedableRng};
+    let seed = args.seed
+        ^ (sample as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (state as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9)
+        ^ (camera as u64 + 1).wrapping_mul(0x94D0_49BB_1331_11EB);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let sigma_m = args.depth_noise_mm * 1e-3;
+    let mut noisy = view.clone();
+    for d in &mut noisy.depth_m {
+        // Box-Muller: a standard normal from two uniform draws.
+        let (u1, u2): (f64, f64) = (rng.gen_range(f64::EPSILON..1.0), rng.gen());
+        let z = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        if *d > 0.0 {
+            *d = (f64::from(*d) + sigma_m * z).max(1e-3) as f32;
+        }
+    }
+    files::depth_png(&noisy)
+}
+
+/// One written state: every brick's 6D pose and the robot's joints in it, and the cameras.
+fn state_json(
+    name: &str,
+    index: usize,
+    snapshot: &crate::scene::snapshot::Snapshot,
+    cameras: &[crate::scene::camera::Camera],
+) -> serde_json::Value {
+    let bricks: Vec<serde_json::Value> = snapshot
+        .bricks
+        .iter()
+        .map(|b| {
+            serde_json::json!({
+                "brick": b.index,
+                "role": b.role,
+                "size_m": snapshot.brick_size_m,
+                "p_in_world_m": b.p_in_world.to_array(),
+                "q_world_from_brick_xyzw": b.world_from_brick.to_array(),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "state": name,
+        "snapshot": index,
+        "bricks": bricks,
+        "robot": snapshot.robot.map(|r| serde_json::json!({
+            "base_in_world_m": r.placement.base_in_world_m,
+            "joints_rad": r.joints.0,
+        })),
+        "cameras": cameras.iter().map(|c| serde_json::json!({
+            "name": c.name,
+            "k": c.k,
+            "world_from_camera": c.world_from_camera,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// What a generation run did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct GenerateSummary {
+    /// Samples in this shard.
+    pub samples: usize,
+    /// Of those, already complete from an earlier run (their checksums verified).
+    pub resumed: usize,
+    /// Samples found on disk that failed their checksums, each with why: written again.
+    pub redone: Vec<(usize, String)>,
+    /// Images written now (four cameras per state).
+    pub images: usize,
+    /// Wall seconds.
+    pub seconds: f64,
+}
+
+/// Removes the temporary sample folders a killed run left (the caller holds the lock, so
+/// no other process is writing them).
+fn remove_stale_temporaries(samples_dir: &Path) -> Result<(), DatasetError> {
+    for entry in std::fs::read_dir(samples_dir).map_err(io(samples_dir))? {
+        let entry = entry.map_err(io(samples_dir))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with('.') && name.ends_with(".tmp") {
+            remove_entry(&entry.path())?;
+        }
+    }
+    Ok(())
+}
+
+/// Generates (or resumes) a dataset in `out`.
+///
+/// The folder is locked for the whole run (a second process is refused); a sample found
+/// on disk is kept only if every checksum in its record holds, and written again otherwise.
+pub fn generate(
+    ctx: &GpuContext,
+    args: &DatasetArgs,
+    shard: Option<Shard>,
+    out: &Path,
+    force: bool,
+    progress: &indicatif::ProgressBar,
+    on_sample: &(dyn Fn(usize) + Sync),
+) -> Result<GenerateSummary, DatasetError> {
+    if args.scenes == 0 {
+        return Err(DatasetError::Arguments(
+            "--scenes must be at least 1".into(),
+        ));
+    }
+    if !(args.depth_noise_mm.is_finite() && (0.0..=100.0).contains(&args.depth_noise_mm)) {
+        return Err(DatasetError::Arguments(format!(
+            "--depth-noise-mm {}: the noise's standard deviation must be 0 to 100 mm",
+            args.depth_noise_mm
+        )));
+    }
+    if args.distractors > 50 {
+        return Err(DatasetError::Arguments(format!(
+            "--distractors {}: at most 50 a sample",
+            args.distractors
+        )));
+    }
+    if !crate::scene::SIZE_RANGE_PX.contains(&args.size_px) {
+        return Err(DatasetError::Arguments(format!(
+            "--size {}: images must be 32 to 1024 pixels",
+            args.size_px
+        )));
+    }
+    let t0 = std::time::Instant::now();
+    let mut wanted = ArgumentsFile {
+        format: FORMAT.into(),
+        arguments: args.clone(),
+        shard,
+        extended_from: Vec::new(),
+    };
+    let dir = OutputDir::open_for(out, "dataset", Policy::Resume, force, &DATASET_FILES)?;
+    let found = if dir.holds("arguments.json") {
+        read_arguments(out)?
+    } else {
+        None
+    };
+    match found {
+        Some(found) if found.same_dataset(&wanted) => wanted.extended_from = found.extended_from,
+        Some(found) if found.extends_to(&wanted) => {
+            // More samples of the same dataset: the ones there are kept, the rest added.
+            wanted.extended_from = found.extended_from;
+            wanted.extended_from.push(found.arguments.scenes);
+        }
+        Some(found) if !force => {
+            let smaller = found.extends_to(&ArgumentsFile {
+                arguments: DatasetArgs {
+                    scenes: usize::MAX,
+                    ..wanted.arguments.clone()
+                },
+                ..wanted.clone()
+            });
+            return Err(DatasetError::OtherArguments {
+                path: out.to_path_buf(),
+                found: if smaller {
+                    format!(
+                        "the same dataset with {} samples; --scenes {} would leave some out, and a larger --scenes adds samples",
+                        found.arguments.scenes, wanted.arguments.scenes
+                    )
+                } else {
+                    serde_json::to_string(&found).unwrap_or_default()
+                },
+            });
+        }
+        // Other arguments with --force, or an earlier run stopped before arguments.json.
+        _ => dir.remove_own()?,
+    }
+    let samples_dir = dir.create_dir(Path::new("samples"))?;
+    remove_stale_temporaries(&samples_dir)?;
+    dir.write(Path::new("arguments.json"), &json_bytes(&wanted))?;
+    let mine: Vec<usize> = (0..args.scenes)
+        .filter(|k| shard.is_none_or(|s| s.contains(*k)))
+        .collect();
+    let mut checksums: BTreeMap<usize, Checksums> = BTreeMap::new();
+    let mut todo = Vec::new();
+    let mut redone = Vec::new();
+    for (k, state) in verify_all(&samples_dir, &mine) {
+        match state {
+            Found::Complete(c) => {
+                checksums.insert(k, c);
+            }
+            Found::Missing => todo.push(k),
+            Found::Corrupt(why) => {
+                redone.push((k, why));
+                todo.push(k);
+            }
+        }
+    }
+    let resumed = checksums.len();
+    progress.set_length(mine.len() as u64);
+    progress.set_position(resumed as u64);
+    use rayon::prelude::*;
+    let done = std::sync::atomic::AtomicUsize::new(resumed);
+    let pool = PerceiverPool::new(ctx, args.size_px);
+    let results: Vec<Result<(usize, usize, Checksums), DatasetError>> = todo
+        .par_iter()
+        .map(|&k| {
+            let (n, c) = pool
+                .with(|perceiver| write_sample(ctx, perceiver, args, k, &samples_dir))
+                .map_err(|e| DatasetError::Arguments(e.to_string()))??;
+            progress.inc(1);
+            on_sample(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1);
+            Ok((k, n, c))
+        })
+        .collect();
+    let mut images = 0;
+    for r in results {
+        let (k, n, c) = r?;
+        images += n;
+        checksums.insert(k, c);
+    }
+    finish(&dir, &wanted, &checksums)?;
+    Ok(GenerateSummary {
+        samples: mine.len(),
+        resumed,
+        redone,
+        images,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
