@@ -5,11 +5,13 @@
 mod cli;
 mod dataset;
 mod deploy;
+mod docs;
 mod episodes;
 mod fuzz;
 mod fuzz_mutator;
 mod gpu;
 mod hostile;
+mod layers;
 mod outputs;
 mod physics;
 mod quality;
