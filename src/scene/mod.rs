@@ -15,6 +15,7 @@ pub mod camera;
 pub mod error;
 pub mod format;
 pub mod generate;
+pub mod rules;
 pub mod snapshot;
 pub mod suite;
 

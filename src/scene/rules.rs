@@ -1,0 +1,270 @@
+//! The semantic rules of a scene: the physical limits of every value, one object of
+//! interest, bricks on the table and in view; every problem named by its key.
+
+use super::{Rect, Role, Scene, SceneProblem};
+
+/// The physical limits of a scene, each documented in `docs/scene-format.md`: outside them
+/// a scene is refused, naming the key and the limit.
+pub mod limits {
+    /// Each side of a brick, metres: at least 15 mm (4 pixels in the default 128 px top
+    /// view, the least the segmentation sees as a brick), at most 0.1 m (more than that
+    /// fills over half the effective workspace's depth).
+    pub const BRICK_SIZE_M: [f64; 2] = [0.015, 0.1];
+    /// The fewest pixels a brick's footprint side may span in the top view at the default
+    /// 128 px: the effective workspace grows wider as the table gets shallower, so a brick
+    /// inside [`BRICK_SIZE_M`] can still be too small to see.
+    pub const MIN_BRICK_PX: f64 = 4.0;
+    /// A brick's mass, kilograms: 0.1 g to 1 kg.
+    pub const BRICK_MASS_KG: [f64; 2] = [1e-4, 1.0];
+    /// A brick's yaw, degrees.
+    pub const YAW_DEG: [f64; 2] = [-360.0, 360.0];
+    /// The highest stack level (a brick at level 20 starts about 0.4 m up).
+    pub const MAX_LEVEL: u32 = 20;
+    /// Most bricks in a scene.
+    pub const MAX_BRICKS: usize = 500;
+    /// Each side of the table, metres.
+    pub const TABLE_SIDE_M: [f64; 2] = [0.05, 2.0];
+    /// How far from the world origin the table's edges and the robot's base may be, metres.
+    pub const MAX_COORDINATE_M: f64 = 5.0;
+}
+
+fn out_of_limits(
+    key: String,
+    value: f64,
+    [min, max]: [f64; 2],
+    unit: &'static str,
+    problems: &mut Vec<SceneProblem>,
+) {
+    if !(min..=max).contains(&value) {
+        problems.push(SceneProblem::OutOfLimits {
+            key,
+            value,
+            min,
+            max,
+            unit,
+        });
+    }
+}
+
+/// The semantic rules: everything that is not about JSON types and keys. `table_key` is the
+/// name the table was given under (`table`, or `workspace` in files written before the
+/// robot); brick `k` of `scene` is `bricks[brick_keys[k]]` in the file (bricks that failed
+/// to parse are missing from the scene); with `bricks_incomplete`, the rule of one object of
+/// interest is not judged (a brick that could not be read may be it).
+pub fn check_scene_keys(
+    scene: &Scene,
+    table_key: &str,
+    brick_keys: &[usize],
+    bricks_incomplete: bool,
+) -> Vec<SceneProblem> {
+    use limits::*;
+    let mut problems = Vec::new();
+    let name_ok = (1..=64).contains(&scene.name.len())
+        && scene
+            .name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'));
+    if !name_ok {
+        problems.push(SceneProblem::Name {
+            found: shorten(&scene.name),
+        });
+    }
+    let finite = |key: String, v: f64, problems: &mut Vec<SceneProblem>| -> bool {
+        if v.is_finite() {
+            true
+        } else {
+            problems.push(SceneProblem::NonFinite { key });
+            false
+        }
+    };
+    let table = scene.table;
+    let mut table_ok = true;
+    for (axis, range) in [("x", table.x_m), ("y", table.y_m)] {
+        let key = format!("{table_key}.{axis}");
+        let ok = finite(format!("{key}[0]"), range[0], &mut problems)
+            & finite(format!("{key}[1]"), range[1], &mut problems);
+        if ok && range[0] >= range[1] {
+            problems.push(SceneProblem::EmptyRange {
+                key,
+                min: range[0],
+                max: range[1],
+            });
+            table_ok = false;
+        } else if ok {
+            let before = problems.len();
+            for (k, v) in range.iter().enumerate() {
+                let lim = [-MAX_COORDINATE_M, MAX_COORDINATE_M];
+                out_of_limits(format!("{key}[{k}]"), *v, lim, "m", &mut problems);
+            }
+            out_of_limits(
+                key,
+                range[1] - range[0],
+                TABLE_SIDE_M,
+                "m (its side)",
+                &mut problems,
+            );
+            table_ok &= problems.len() == before;
+        }
+        table_ok &= ok;
+    }
+    let [bx, by] = scene.robot.base_in_world_m;
+    let mut base_ok = finite("robot.base[0]".into(), bx, &mut problems)
+        & finite("robot.base[1]".into(), by, &mut problems);
+    if base_ok {
+        let before = problems.len();
+        for (k, v) in [bx, by].iter().enumerate() {
+            let lim = [-MAX_COORDINATE_M, MAX_COORDINATE_M];
+            out_of_limits(format!("robot.base[{k}]"), *v, lim, "m", &mut problems);
+        }
+        base_ok = problems.len() == before;
+    }
+    if table_ok && base_ok {
+        let footprint = Rect::from_ranges(scene.youbot().base_footprint_m());
+        if footprint.intersection(&table).is_some() {
+            problems.push(SceneProblem::RobotOnTable { footprint });
+        } else if scene.effective_workspace().is_none() {
+            problems.push(SceneProblem::TableOutOfReach { base_m: [bx, by] });
+        }
+    }
+    let before_size = problems.len();
+    for (i, s) in scene.brick.size_m.iter().enumerate() {
+        let key = format!("brick.size[{i}]");
+        if finite(key.clone(), *s, &mut problems) {
+            if *s <= 0.0 {
+                problems.push(SceneProblem::NotPositive { key, value: *s });
+            } else {
+                out_of_limits(key, *s, BRICK_SIZE_M, "m", &mut problems);
+            }
+        }
+    }
+    let workspace = (table_ok && base_ok)
+        .then(|| scene.effective_workspace())
+        .flatten();
+    if let (true, Some(ws)) = (problems.len() == before_size, workspace) {
+        let (_, half_view_m) = crate::scene::camera::top_view_on_table(&ws);
+        let view_m = 2.0 * f64::from(half_view_m);
+        let size_px = crate::scene::DEFAULT_SIZE_PX;
+        let side_m = scene.brick.size_m[0].min(scene.brick.size_m[1]);
+        let px = side_m / view_m * f64::from(size_px);
+        if px < MIN_BRICK_PX {
+            problems.push(SceneProblem::TooFewPixels {
+                side_m,
+                px,
+                size_px,
+                view_m,
+                min_px: MIN_BRICK_PX,
+            });
+        }
+    }
+    let m = scene.brick.mass_kg;
+    if finite("brick.mass".into(), m, &mut problems) {
+        if m <= 0.0 {
+            problems.push(SceneProblem::NotPositive {
+                key: "brick.mass".into(),
+                value: m,
+            });
+        } else {
+            out_of_limits("brick.mass".into(), m, BRICK_MASS_KG, "kg", &mut problems);
+        }
+    }
+    let key_of = |k: usize| brick_keys.get(k).copied().unwrap_or(k);
+    let total = brick_keys
+        .iter()
+        .map(|k| k + 1)
+        .max()
+        .unwrap_or(0)
+        .max(scene.bricks.len());
+    if total > MAX_BRICKS {
+        problems.push(SceneProblem::TooManyBricks {
+            count: total,
+            max: MAX_BRICKS,
+        });
+    }
+    let interest: Vec<usize> = scene
+        .bricks
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b.role == Role::Interest)
+        .map(|(i, _)| key_of(i))
+        .collect();
+    let interest_count_known = !bricks_incomplete || interest.len() > 1;
+    if interest.len() != 1 && interest_count_known {
+        problems.push(SceneProblem::InterestCount {
+            count: interest.len(),
+            indices: if interest.len() > 1 { interest } else { vec![] },
+        });
+    }
+    for (k, b) in scene.bricks.iter().enumerate() {
+        let i = key_of(k);
+        let key = format!("bricks[{i}]");
+        let xy_ok = finite(format!("{key}.x"), b.x_m, &mut problems)
+            & finite(format!("{key}.y"), b.y_m, &mut problems);
+        if finite(format!("{key}.yaw"), b.yaw_deg, &mut problems) {
+            out_of_limits(
+                format!("{key}.yaw"),
+                b.yaw_deg,
+                YAW_DEG,
+                "degrees",
+                &mut problems,
+            );
+        }
+        if b.level > MAX_LEVEL {
+            problems.push(SceneProblem::OutOfLimits {
+                key: format!("{key}.level"),
+                value: b.level as f64,
+                min: 0.0,
+                max: MAX_LEVEL as f64,
+                unit: "",
+            });
+        }
+        if xy_ok && table_ok && !table.contains(b.x_m, b.y_m) {
+            problems.push(SceneProblem::OutsideTable {
+                key,
+                x_m: b.x_m,
+                y_m: b.y_m,
+                table,
+            });
+        }
+        if let Some(c) = b.colour {
+            for (j, v) in c.iter().enumerate() {
+                let key = format!("bricks[{i}].colour[{j}]");
+                if finite(key.clone(), *v, &mut problems) && !(0.0..=1.0).contains(v) {
+                    problems.push(SceneProblem::Colour { key, value: *v });
+                }
+            }
+        }
+        if let Some(size) = b.size_m {
+            for (j, v) in size.iter().enumerate() {
+                let key = format!("bricks[{i}].size[{j}]");
+                if finite(key.clone(), *v, &mut problems) {
+                    if *v <= 0.0 {
+                        problems.push(SceneProblem::NotPositive { key, value: *v });
+                    } else {
+                        out_of_limits(key, *v, BRICK_SIZE_M, "m", &mut problems);
+                    }
+                }
+            }
+        }
+    }
+    problems
+}
+
+/// [`check_scene_keys`] for a scene built in code (every brick present, keyed by position).
+pub fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
+    check_scene_keys(scene, table_key, &[], false)
+}
+
+/// At most [`SHORTEN_CHARS`] characters of `s`, with "..." and the full length past that:
+/// a 10 MB name must not make 10 MB of messages.
+pub fn shorten(s: &str) -> String {
+    let n = s.chars().count();
+    if n <= SHORTEN_CHARS {
+        s.to_string()
+    } else {
+        let head: String = s.chars().take(SHORTEN_CHARS).collect();
+        format!("{head}... ({n} characters)")
+    }
+}
+
+/// How much of a value a message quotes.
+pub const SHORTEN_CHARS: usize = 60;
