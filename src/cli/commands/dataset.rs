@@ -1,0 +1,105 @@
+//! `isolate dataset` (generate or resume), `dataset merge`, `dataset export`.
+
+use std::process::ExitCode;
+
+use anyhow::Context;
+
+use crate::cli::{DatasetCommand, DatasetSub};
+use crate::gpu::GpuContext;
+
+pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCode> {
+    use crate::dataset::{generate, merge, DatasetArgs};
+    if let Some(DatasetSub::Merge { dirs, out, force }) = cmd.sub {
+        let m = merge(&dirs, &out, force)?;
+        if m.already_merged {
+            println!(
+                "{} already holds these {} shards merged ({} samples, checksums verified); nothing written",
+                out.display(),
+                dirs.len(),
+                m.samples
+            );
+        } else {
+            println!(
+                "merged {} shards: {} samples in {}",
+                dirs.len(),
+                m.samples,
+                out.display()
+            );
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    if let Some(DatasetSub::Export {
+        dir,
+        format: crate::cli::ExportFormat::Webdataset,
+        out,
+        shard_size,
+        min_visible_px,
+        force,
+    }) = cmd.sub
+    {
+        let summary = crate::dataset::export_webdataset(
+            &dir,
+            &out,
+            &crate::dataset::ExportOptions {
+                shard_size: shard_size as usize,
+                min_visible_px,
+            },
+            force,
+        )?;
+        println!(
+            "exported {} records of {} into {} WebDataset shards in {}{}",
+            summary.records,
+            dir.display(),
+            summary.shards.len(),
+            out.display(),
+            if min_visible_px > 0 {
+                format!(
+                    " ({} annotations under {min_visible_px} visible pixels left out)",
+                    summary.left_out
+                )
+            } else {
+                String::new()
+            }
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let g = cmd.generate;
+    let scenes = g
+        .scenes
+        .context("--scenes N is required (or use `isolate dataset merge`)")?;
+    let out = g.out.context("--out DIR is required")?;
+    let args = DatasetArgs {
+        scenes,
+        seed: g.seed,
+        planner: g.planner,
+        states: if g.every_step {
+            crate::dataset::States::ALL
+        } else {
+            g.states
+        },
+        size_px: g.size,
+        rle: g.rle,
+        split: g.split,
+        amodal: g.amodal,
+        depth_noise_mm: g.depth_noise_mm,
+        distractors: g.distractors,
+    };
+    let ctx = GpuContext::new(g.adapter.adapter)?;
+    let progress = crate::report::progress_bar(scenes as u64, "samples");
+    let summary = generate(&ctx, &args, g.shard, &out, g.force, &progress, &|_| {})?;
+    progress.finish_and_clear();
+    for (k, why) in &summary.redone {
+        eprintln!("warning: sample {k:06} failed its checksums ({why}); written again");
+    }
+    let made = summary.samples - summary.resumed;
+    println!(
+        "{} samples ({} resumed), {} images, {:.1} s, {:.2} samples/s -> {}",
+        summary.samples,
+        summary.resumed,
+        summary.images,
+        summary.seconds,
+        made as f64 / summary.seconds.max(1e-9),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,32 @@
+//! `isolate render`: the four views of a scene as PNGs.
+
+use std::process::ExitCode;
+
+use crate::cli::check_size;
+use crate::cli::RenderArgs;
+use crate::gpu::GpuContext;
+use crate::physics::{PhysicsConfig, World};
+use crate::render::{self, Lighting, Renderer};
+use crate::scene::Scene;
+
+use super::open_out;
+
+pub(in crate::cli) fn cmd_render(args: &RenderArgs) -> anyhow::Result<ExitCode> {
+    check_size(args.size)?;
+    let scene = Scene::load(&args.scene)?;
+    let names = render::files::file_names(&render::CAMERA_NAMES);
+    let out = open_out(&args.out, "render", args.force, &names)?;
+    let ctx = GpuContext::new(args.adapter.adapter)?;
+    let mut renderer = Renderer::new(&ctx, args.size, Lighting::default())?;
+    let (world, _) = World::settled(&scene, PhysicsConfig::default());
+    let views = renderer.render(&ctx, &world.snapshot())?;
+    let written = render::files::write_view_set(&out, &views)?;
+    println!(
+        "rendered {} on {}: {} files in {}",
+        scene.name,
+        ctx.summary().name,
+        written.len(),
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
