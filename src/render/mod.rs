@@ -15,9 +15,13 @@
 //! the studs lit per vertex (`shaders/scene.wgsl` says why).
 
 mod amodal;
+mod atlas;
 pub mod files;
 mod geometry;
+mod lighting;
 pub mod mesh;
+mod pipelines;
+mod view;
 
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
@@ -31,21 +35,12 @@ use crate::scene::snapshot::Snapshot;
 use crate::scene::Rect;
 pub use crate::scene::{DEFAULT_SIZE_PX, SIZE_RANGE_PX};
 pub use amodal::InstanceBits;
-
-/// Instance ID of pixels where nothing was drawn.
-pub const ID_BACKGROUND: u32 = 0;
-/// Instance ID of the table.
-pub const ID_TABLE: u32 = 1;
-/// Instance ID of brick `i` is `ID_FIRST_BRICK + i`.
-pub const ID_FIRST_BRICK: u32 = 2;
-/// Instance ID of the robot's part `i` (in [`crate::robot::PARTS`] order) is
-/// `ID_ROBOT_FIRST + i`: 65280 and up, so that IDs still fit the 16-bit ID images.
-pub const ID_ROBOT_FIRST: u32 = 0xFF00;
-
-/// Whether an instance ID is one of the robot's parts.
-pub fn is_robot_id(id: u32) -> bool {
-    (ID_ROBOT_FIRST..ID_ROBOT_FIRST + crate::robot::PARTS.len() as u32).contains(&id)
-}
+pub use atlas::atlas_origin_px;
+use atlas::{atlas_size_px, atlas_texture};
+pub use lighting::Lighting;
+pub use view::{
+    is_robot_id, View, ViewSet, ID_BACKGROUND, ID_FIRST_BRICK, ID_ROBOT_FIRST, ID_TABLE,
+};
 
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
@@ -55,47 +50,6 @@ const SHADOW_SIZE_PX: u32 = 256;
 /// Uniform slots: the light, then the four cameras; each 256 bytes (dynamic offsets).
 const UNIFORM_SLOT_BYTES: u64 = 256;
 const N_VIEWS: usize = 4;
-
-/// Lighting of the scene.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Lighting {
-    /// Unit direction from the scene towards the light, world frame.
-    pub to_light_in_world: Vec3,
-    /// Ambient intensity.
-    pub ambient: f32,
-    /// Directional intensity.
-    pub diffuse: f32,
-    /// Colour of the table top, linear RGB.
-    pub table_colour: [f32; 3],
-    /// Colour of the background, linear RGB.
-    pub background_colour: [f32; 3],
-    /// Strength of the table top's grain, a procedural wood-like pattern that scales its
-    /// brightness by 1 +- this (0: a plain table).
-    #[serde(default)]
-    pub table_grain: f32,
-    /// Period of the grain, metres.
-    #[serde(default = "default_grain_period")]
-    pub table_grain_period_m: f32,
-}
-
-fn default_grain_period() -> f32 {
-    0.04
-}
-
-impl Default for Lighting {
-    fn default() -> Self {
-        Self {
-            // From the far side, so the arm at home throws its shadow off the table.
-            to_light_in_world: Vec3::new(0.35, 0.45, 1.0).normalize(),
-            ambient: 0.35,
-            diffuse: 0.75,
-            table_colour: [0.62, 0.58, 0.52],
-            background_colour: [0.18, 0.18, 0.2],
-            table_grain: 0.0,
-            table_grain_period_m: default_grain_period(),
-        }
-    }
-}
 
 /// The uniform block of one pass, mirrored in `shaders/scene.wgsl` (`Frame`).
 #[repr(C)]
@@ -108,47 +62,6 @@ struct FrameUniform {
     light: [f32; 4],
     table_in_world: [f32; 4],
     table_colour: [f32; 4],
-}
-
-/// One camera's images, without row padding.
-#[derive(Clone, Debug, PartialEq)]
-pub struct View {
-    /// The camera.
-    pub camera: Camera,
-    /// RGBA8, row-major from the top-left, gamma-encoded.
-    pub colour_rgba8: Vec<u8>,
-    /// Instance ID per pixel: 0 background, 1 table, 2 + brick index, [`ID_ROBOT_FIRST`] +
-    /// part index.
-    pub ids: Vec<u32>,
-    /// Depth along the optical axis in metres; 0 where nothing was drawn.
-    pub depth_m: Vec<f32>,
-}
-
-impl View {
-    /// The instance ID at pixel (x, y).
-    pub fn id_at(&self, x: u32, y: u32) -> u32 {
-        self.ids[(y * self.camera.width_px + x) as usize]
-    }
-
-    /// Pixels showing brick `index`.
-    pub fn brick_pixels(&self, index: usize) -> usize {
-        let id = ID_FIRST_BRICK + index as u32;
-        self.ids.iter().filter(|&&i| i == id).count()
-    }
-}
-
-/// The four views of one frame, in [`CAMERA_NAMES`] order.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ViewSet {
-    /// `top`, `eval-1`, `eval-2`, `eval-3`.
-    pub views: Vec<View>,
-}
-
-impl ViewSet {
-    /// The view of a camera by name.
-    pub fn get(&self, name: &str) -> Option<&View> {
-        self.views.iter().find(|v| v.camera.name == name)
-    }
 }
 
 struct Targets {
@@ -183,52 +96,6 @@ pub struct Renderer {
     readback: wgpu::Buffer,
     /// The amodal pass, made the first time it is asked for.
     amodal: Option<amodal::AmodalPass>,
-}
-
-/// Width and height of the atlas holding `views` (1 to 4) views of `size_px`: 1 x 1,
-/// 2 x 1 or 2 x 2 of them.
-fn atlas_size_px(views: usize, size_px: u32) -> (u32, u32) {
-    match views {
-        0 | 1 => (size_px, size_px),
-        2 => (2 * size_px, size_px),
-        _ => (2 * size_px, 2 * size_px),
-    }
-}
-
-/// An atlas of `views` views of `size_px`: camera `i` draws into the quadrant at
-/// `atlas_origin_px(i, size_px)`. One render pass for all four cameras costs lavapipe a
-/// quarter of the per-pass overhead of four passes.
-fn atlas_texture(
-    device: &wgpu::Device,
-    label: &str,
-    (width, height): (u32, u32),
-    format: wgpu::TextureFormat,
-    usage: wgpu::TextureUsages,
-) -> (wgpu::Texture, wgpu::TextureView) {
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage,
-        view_formats: &[],
-    });
-    let view = texture.create_view(&wgpu::TextureViewDescriptor {
-        label: Some(label),
-        ..Default::default()
-    });
-    (texture, view)
-}
-
-/// Top-left pixel of camera `index`'s quadrant in the 2 x 2 atlas.
-pub fn atlas_origin_px(index: usize, size_px: u32) -> (u32, u32) {
-    ((index as u32 % 2) * size_px, (index as u32 / 2) * size_px)
 }
 
 fn frame_bind_group(
@@ -285,253 +152,6 @@ impl Renderer {
         ctx.scoped("creating the renderer", || {
             Self::build(ctx, size_px, lighting, views)
         })
-    }
-
-    fn build(ctx: &GpuContext, size_px: u32, lighting: Lighting, views: usize) -> Renderer {
-        let atlas_px = atlas_size_px(views, size_px);
-        let device = &ctx.device;
-        let shader = device.create_shader_module(wgpu::include_wgsl!("../../shaders/scene.wgsl"));
-        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("frame uniforms"),
-            entries: &[buffer_entry(
-                0,
-                wgpu::ShaderStages::VERTEX_FRAGMENT,
-                wgpu::BufferBindingType::Uniform,
-                true,
-                std::mem::size_of::<FrameUniform>() as u64,
-            )],
-        });
-        let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("shadow map"),
-            entries: &[
-                // Studs look the shadow map up per vertex, everything else per fragment.
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Depth,
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-                    count: None,
-                },
-            ],
-        });
-        let uniform_buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("frame uniforms"),
-            size: UNIFORM_SLOT_BYTES * (N_VIEWS as u64 + 1),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let frame_bind_group = frame_bind_group(device, &frame_layout, &uniform_buffer);
-        let shadow_texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("shadow map"),
-            size: wgpu::Extent3d {
-                width: SHADOW_SIZE_PX,
-                height: SHADOW_SIZE_PX,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: Z_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let shadow_view = shadow_texture.create_view(&wgpu::TextureViewDescriptor {
-            label: Some("shadow map"),
-            ..Default::default()
-        });
-        let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("shadow comparison"),
-            address_mode_u: wgpu::AddressMode::ClampToEdge,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            compare: Some(wgpu::CompareFunction::LessEqual),
-            ..Default::default()
-        });
-        let shadow_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("shadow map"),
-            layout: &shadow_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&shadow_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::Sampler(&shadow_sampler),
-                },
-            ],
-        });
-
-        let vertex_layouts = [Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<geometry::SceneVertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &geometry::SceneVertex::ATTRIBUTES,
-        })];
-        let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("scene"),
-            bind_group_layouts: &[Some(&frame_layout), Some(&shadow_layout)],
-            immediate_size: 0,
-        });
-        let primitive = wgpu::PrimitiveState {
-            cull_mode: Some(wgpu::Face::Back),
-            ..Default::default()
-        };
-        let camera_pipeline_with =
-            |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>, depth_write: bool| {
-                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(label),
-                    layout: Some(&scene_layout),
-                    vertex: wgpu::VertexState {
-                        module: &shader,
-                        entry_point: Some(vs),
-                        compilation_options: Default::default(),
-                        buffers: &vertex_layouts,
-                    },
-                    primitive: wgpu::PrimitiveState {
-                        cull_mode: cull,
-                        ..Default::default()
-                    },
-                    depth_stencil: Some(wgpu::DepthStencilState {
-                        format: Z_FORMAT,
-                        depth_write_enabled: Some(depth_write),
-                        depth_compare: Some(wgpu::CompareFunction::Less),
-                        stencil: Default::default(),
-                        bias: Default::default(),
-                    }),
-                    multisample: Default::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module: &shader,
-                        entry_point: Some(fs),
-                        compilation_options: Default::default(),
-                        targets: &[
-                            Some(COLOUR_FORMAT.into()),
-                            Some(ID_FORMAT.into()),
-                            Some(DEPTH_M_FORMAT.into()),
-                        ],
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                })
-            };
-        let camera_pipeline = |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>| {
-            camera_pipeline_with(label, vs, fs, cull, true)
-        };
-        let scene_pipeline = camera_pipeline("scene", "vs_main", "fs_main", primitive.cull_mode);
-        let table_top_pipeline =
-            camera_pipeline("table top", "vs_main", "fs_unshadowed", primitive.cull_mode);
-        let stud_pipeline =
-            camera_pipeline("studs", "vs_stud", "fs_vertex_lit", primitive.cull_mode);
-        // Projected along the light onto the table and seen from above it, a face turned
-        // towards the light keeps its winding and a face turned away reverses it, so back
-        // face culling keeps the lit faces, whose shadows tile the body's shadow once.
-        // Shadows write no depth: lifted above the table top they would hide the bottom
-        // strip of the bricks' sides drawn after them (and those bricks' visible pixels
-        // would fall short of their amodal masks); tested against the table top's depth,
-        // the bricks win there as they should.
-        let planar_shadow_pipeline = camera_pipeline_with(
-            "planar shadows",
-            "vs_planar_shadow",
-            "fs_planar_shadow",
-            primitive.cull_mode,
-            false,
-        );
-        let shadow_pipeline_layout =
-            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("shadow"),
-                bind_group_layouts: &[Some(&frame_layout)],
-                immediate_size: 0,
-            });
-        let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("shadow"),
-            layout: Some(&shadow_pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_shadow"),
-                compilation_options: Default::default(),
-                buffers: &vertex_layouts,
-            },
-            primitive,
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: Z_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: wgpu::DepthBiasState {
-                    constant: 2,
-                    slope_scale: 2.0,
-                    clamp: 0.0,
-                },
-            }),
-            multisample: Default::default(),
-            fragment: None,
-            multiview_mask: None,
-            cache: None,
-        });
-
-        let geometry = geometry::Geometry::new(device, mesh::stud_segments(size_px));
-        let attach = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-        let (colour, colour_view) = atlas_texture(
-            device,
-            "colour",
-            atlas_px,
-            COLOUR_FORMAT,
-            attach | wgpu::TextureUsages::TEXTURE_BINDING,
-        );
-        let (ids, id_view) = atlas_texture(device, "instance ids", atlas_px, ID_FORMAT, attach);
-        let (depth_m, depth_m_view) =
-            atlas_texture(device, "depth (m)", atlas_px, DEPTH_M_FORMAT, attach);
-        let (z, z_view) = atlas_texture(
-            device,
-            "z buffer",
-            atlas_px,
-            Z_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
-        );
-        let layout = Texture2DBufferInfo::new(atlas_px.0, atlas_px.1, 4);
-        let readback = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: layout.buffer_size_padded() * 3,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        Renderer {
-            size_px,
-            views,
-            lighting,
-            scene_pipeline,
-            table_top_pipeline,
-            planar_shadow_pipeline,
-            stud_pipeline,
-            shadow_pipeline,
-            uniform_buffer,
-            frame_bind_group,
-            shadow_bind_group,
-            shadow_view,
-            geometry,
-            targets: Targets {
-                colour,
-                ids,
-                depth_m,
-                colour_view,
-                id_view,
-                depth_m_view,
-                z_view,
-                _z: z,
-            },
-            layout,
-            readback,
-            amodal: None,
-        }
     }
 
     /// Image size in pixels (square).

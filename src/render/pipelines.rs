@@ -1,0 +1,257 @@
+//! Making a renderer: its shaders, pipelines, meshes, render targets and buffers.
+
+use super::*;
+
+impl Renderer {
+    pub(super) fn build(
+        ctx: &GpuContext,
+        size_px: u32,
+        lighting: Lighting,
+        views: usize,
+    ) -> Renderer {
+        let atlas_px = atlas_size_px(views, size_px);
+        let device = &ctx.device;
+        let shader = device.create_shader_module(wgpu::include_wgsl!("../../shaders/scene.wgsl"));
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("frame uniforms"),
+            entries: &[buffer_entry(
+                0,
+                wgpu::ShaderStages::VERTEX_FRAGMENT,
+                wgpu::BufferBindingType::Uniform,
+                true,
+                std::mem::size_of::<FrameUniform>() as u64,
+            )],
+        });
+        let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow map"),
+            entries: &[
+                // Studs look the shadow map up per vertex, everything else per fragment.
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
+            ],
+        });
+        let uniform_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame uniforms"),
+            size: UNIFORM_SLOT_BYTES * (N_VIEWS as u64 + 1),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let frame_bind_group = frame_bind_group(device, &frame_layout, &uniform_buffer);
+        let shadow_texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("shadow map"),
+            size: wgpu::Extent3d {
+                width: SHADOW_SIZE_PX,
+                height: SHADOW_SIZE_PX,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: Z_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let shadow_view = shadow_texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("shadow map"),
+            ..Default::default()
+        });
+        let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("shadow comparison"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            compare: Some(wgpu::CompareFunction::LessEqual),
+            ..Default::default()
+        });
+        let shadow_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow map"),
+            layout: &shadow_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&shadow_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&shadow_sampler),
+                },
+            ],
+        });
+
+        let vertex_layouts = [Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<geometry::SceneVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &geometry::SceneVertex::ATTRIBUTES,
+        })];
+        let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("scene"),
+            bind_group_layouts: &[Some(&frame_layout), Some(&shadow_layout)],
+            immediate_size: 0,
+        });
+        let primitive = wgpu::PrimitiveState {
+            cull_mode: Some(wgpu::Face::Back),
+            ..Default::default()
+        };
+        let camera_pipeline_with =
+            |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>, depth_write: bool| {
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&scene_layout),
+                    vertex: wgpu::VertexState {
+                        module: &shader,
+                        entry_point: Some(vs),
+                        compilation_options: Default::default(),
+                        buffers: &vertex_layouts,
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        cull_mode: cull,
+                        ..Default::default()
+                    },
+                    depth_stencil: Some(wgpu::DepthStencilState {
+                        format: Z_FORMAT,
+                        depth_write_enabled: Some(depth_write),
+                        depth_compare: Some(wgpu::CompareFunction::Less),
+                        stencil: Default::default(),
+                        bias: Default::default(),
+                    }),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &shader,
+                        entry_point: Some(fs),
+                        compilation_options: Default::default(),
+                        targets: &[
+                            Some(COLOUR_FORMAT.into()),
+                            Some(ID_FORMAT.into()),
+                            Some(DEPTH_M_FORMAT.into()),
+                        ],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+        let camera_pipeline = |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>| {
+            camera_pipeline_with(label, vs, fs, cull, true)
+        };
+        let scene_pipeline = camera_pipeline("scene", "vs_main", "fs_main", primitive.cull_mode);
+        let table_top_pipeline =
+            camera_pipeline("table top", "vs_main", "fs_unshadowed", primitive.cull_mode);
+        let stud_pipeline =
+            camera_pipeline("studs", "vs_stud", "fs_vertex_lit", primitive.cull_mode);
+        // Projected along the light onto the table and seen from above it, a face turned
+        // towards the light keeps its winding and a face turned away reverses it, so back
+        // face culling keeps the lit faces, whose shadows tile the body's shadow once.
+        // Shadows write no depth: lifted above the table top they would hide the bottom
+        // strip of the bricks' sides drawn after them (and those bricks' visible pixels
+        // would fall short of their amodal masks); tested against the table top's depth,
+        // the bricks win there as they should.
+        let planar_shadow_pipeline = camera_pipeline_with(
+            "planar shadows",
+            "vs_planar_shadow",
+            "fs_planar_shadow",
+            primitive.cull_mode,
+            false,
+        );
+        let shadow_pipeline_layout =
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("shadow"),
+                bind_group_layouts: &[Some(&frame_layout)],
+                immediate_size: 0,
+            });
+        let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("shadow"),
+            layout: Some(&shadow_pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_shadow"),
+                compilation_options: Default::default(),
+                buffers: &vertex_layouts,
+            },
+            primitive,
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: Z_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: wgpu::DepthBiasState {
+                    constant: 2,
+                    slope_scale: 2.0,
+                    clamp: 0.0,
+                },
+            }),
+            multisample: Default::default(),
+            fragment: None,
+            multiview_mask: None,
+            cache: None,
+        });
+
+        let geometry = geometry::Geometry::new(device, mesh::stud_segments(size_px));
+        let attach = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        let (colour, colour_view) = atlas_texture(
+            device,
+            "colour",
+            atlas_px,
+            COLOUR_FORMAT,
+            attach | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
+        let (ids, id_view) = atlas_texture(device, "instance ids", atlas_px, ID_FORMAT, attach);
+        let (depth_m, depth_m_view) =
+            atlas_texture(device, "depth (m)", atlas_px, DEPTH_M_FORMAT, attach);
+        let (z, z_view) = atlas_texture(
+            device,
+            "z buffer",
+            atlas_px,
+            Z_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let layout = Texture2DBufferInfo::new(atlas_px.0, atlas_px.1, 4);
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: layout.buffer_size_padded() * 3,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Renderer {
+            size_px,
+            views,
+            lighting,
+            scene_pipeline,
+            table_top_pipeline,
+            planar_shadow_pipeline,
+            stud_pipeline,
+            shadow_pipeline,
+            uniform_buffer,
+            frame_bind_group,
+            shadow_bind_group,
+            shadow_view,
+            geometry,
+            targets: Targets {
+                colour,
+                ids,
+                depth_m,
+                colour_view,
+                id_view,
+                depth_m_view,
+                z_view,
+                _z: z,
+            },
+            layout,
+            readback,
+            amodal: None,
+        }
+    }
+}
