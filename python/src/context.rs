@@ -1,0 +1,65 @@
+//! The GPU context every environment of the process shares, and small helpers.
+
+use super::*;
+
+pub(crate) type RsEnv = Env<Arc<GpuContext>, Box<Perceiver>>;
+pub(crate) type Contexts = Mutex<Vec<(AdapterChoice, Arc<GpuContext>)>>;
+/// `(observation, reward, terminated, truncated, info)`.
+pub(crate) type StepTuple<'py> = (Bound<'py, PyDict>, f64, bool, bool, Bound<'py, PyAny>);
+
+/// One GPU context per adapter choice, shared by every environment of the process.
+pub(crate) fn context(adapter: &str) -> PyResult<Arc<GpuContext>> {
+    static CONTEXTS: OnceLock<Contexts> = OnceLock::new();
+    let choice = match adapter {
+        "auto" => AdapterChoice::Auto,
+        "gpu" => AdapterChoice::Gpu,
+        "software" => AdapterChoice::Software,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "adapter {other:?}: expected \"auto\", \"gpu\" or \"software\""
+            )))
+        }
+    };
+    let mut all = CONTEXTS
+        .get_or_init(|| Mutex::new(Vec::new()))
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, ctx)) = all.iter().find(|(c, _)| *c == choice) {
+        return Ok(ctx.clone());
+    }
+    let ctx =
+        Arc::new(GpuContext::new(choice).map_err(|e| PyRuntimeError::new_err(e.to_string()))?);
+    all.push((choice, ctx.clone()));
+    Ok(ctx)
+}
+
+pub(crate) fn runtime(e: impl std::fmt::Display) -> PyErr {
+    PyRuntimeError::new_err(e.to_string())
+}
+
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// A scene from its JSON text (at most a scene file's 1 MiB).
+pub(crate) fn parse_scene(json: &str) -> PyResult<Scene> {
+    let max = isolate::scene::MAX_FILE_BYTES;
+    if json.len() as u64 > max {
+        return Err(PyValueError::new_err(format!(
+            "<scene from Python>: {} bytes of scene text, more than a scene file may hold ({max} bytes)",
+            json.len()
+        )));
+    }
+    Scene::from_json_str(json, Path::new("<scene from Python>"))
+        .map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+pub(crate) fn lost_policy(s: &str) -> PyResult<LostPolicy> {
+    match s {
+        "remove" => Ok(LostPolicy::Remove),
+        "keep" => Ok(LostPolicy::Keep),
+        other => Err(PyValueError::new_err(format!(
+            "lost_policy {other:?}: expected \"remove\" or \"keep\""
+        ))),
+    }
+}

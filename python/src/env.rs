@@ -1,0 +1,421 @@
+//! The environments: one world (`Env`) or N stepped in parallel threads (`VecEnv`).
+
+use super::*;
+
+/// The metrics as JSON without the wall time (which alone would differ between two runs of
+/// the same seed and actions).
+pub(crate) fn metrics_without_wall_time(m: &isolate::metrics::EpisodeMetrics) -> serde_json::Value {
+    let mut v = serde_json::to_value(m).unwrap_or_default();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("wall_time_s");
+    }
+    v
+}
+
+pub(crate) struct EnvState {
+    pub(crate) env: RsEnv,
+    config: PlannerConfig,
+    /// The last observation's views, until they are handed to Python.
+    views: Vec<View>,
+    /// How the episode ended (`terminated` or `truncated`), until the next reset.
+    over: Option<&'static str>,
+}
+
+/// An engine error as a Python exception: `ValueError` for an action that is not a push.
+pub(crate) fn episode_error(e: EpisodeError) -> PyErr {
+    match e {
+        EpisodeError::InvalidAction(_) => PyValueError::new_err(e.to_string()),
+        other => runtime(other),
+    }
+}
+
+pub(crate) fn make_env(
+    size_px: u32,
+    adapter: &str,
+    observe_views: bool,
+    cap_per_noise: usize,
+    lost: &str,
+    reward: Option<&Bound<'_, PyDict>>,
+) -> PyResult<EnvState> {
+    if !(32..=1024).contains(&size_px) {
+        return Err(PyValueError::new_err(format!(
+            "size_px {size_px}: 32 to 1024"
+        )));
+    }
+    if cap_per_noise == 0 {
+        return Err(PyValueError::new_err("cap_per_noise must be at least 1"));
+    }
+    let mut weights = RewardWeights::default();
+    if let Some(r) = reward {
+        for (k, v) in r.iter() {
+            let k: String = k.extract()?;
+            let v: f64 = v.extract()?;
+            if !v.is_finite() {
+                return Err(PyValueError::new_err(format!(
+                    "reward weight {k} is not finite"
+                )));
+            }
+            match k.as_str() {
+                "per_noise_removed" => weights.per_noise_removed = v,
+                "interest_moved" => weights.interest_moved = v,
+                "interest_lost" => weights.interest_lost = v,
+                "per_robot_second" => weights.per_robot_second = v,
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "reward weight {other:?}: expected per_noise_removed, interest_moved, interest_lost or per_robot_second"
+                    )))
+                }
+            }
+        }
+    }
+    let ctx = context(adapter)?;
+    let perceiver = Perceiver::new(&ctx, size_px, Lighting::default(), Thresholds::default())
+        .map_err(runtime)?;
+    let config = EnvConfig {
+        lost_policy: lost_policy(lost)?,
+        cap_per_noise,
+        observe_views,
+        reward: weights,
+        ..EnvConfig::default()
+    };
+    Ok(EnvState {
+        env: Env::new(ctx, Box::new(perceiver), config),
+        config: PlannerConfig::default(),
+        views: Vec::new(),
+        over: None,
+    })
+}
+
+/// What a step returns before it is turned into Python objects (built with the GIL
+/// released).
+pub(crate) struct Stepped {
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    info: serde_json::Value,
+}
+
+impl EnvState {
+    fn reset(&mut self, scene: &Scene) -> Result<(), EpisodeError> {
+        self.over = None;
+        self.env.reset(scene)?;
+        self.views = self.env.take_views();
+        Ok(())
+    }
+
+    /// Refuses a step after the episode ended (gymnasium leaves it undefined; no reward is
+    /// paid after the end).
+    fn check_running(&self) -> PyResult<()> {
+        match self.over {
+            Some(how) => Err(PyRuntimeError::new_err(format!(
+                "the episode is over ({how}): call reset() before step()"
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    fn step(&mut self, action: [f32; 4]) -> Result<Stepped, EpisodeError> {
+        let plan = action_push(&self.env.workspace()?, action, &self.config)?;
+        let (_, out) = self.env.step(plan)?;
+        self.over = if out.terminated {
+            Some("terminated")
+        } else if out.truncated {
+            Some("truncated")
+        } else {
+            None
+        };
+        let m = &out.manipulation;
+        let info = serde_json::json!({
+            "kind": m.kind,
+            "noise_removed": out.noise_removed,
+            "noise_in_scene": out.noise_in_scene,
+            "touched": m.outcome.touched,
+            "interest_moved": m.events.touched_interest,
+            "interest_lost": m.events.interest_left,
+            // -1: none (a number either way, so that a vector environment can batch it).
+            "removed_by_hand": m.removed_by_hand.map_or(-1, |i| i as i64),
+            "robot_time_s": m.events.robot_time_s,
+            "start_m": m.planned.push.start_in_world.to_array(),
+            "end_m": m.planned.push.end_in_world.to_array(),
+            "target_m": m.planned.target_m,
+            "metrics": metrics_without_wall_time(&self.env.metrics()?),
+        });
+        let stepped = Stepped {
+            reward: out.reward,
+            terminated: out.terminated,
+            truncated: out.truncated,
+            info,
+        };
+        self.views = self.env.take_views();
+        Ok(stepped)
+    }
+
+    fn observation<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let views = PyList::empty(py);
+        for v in std::mem::take(&mut self.views) {
+            views.append(view_py(py, v)?)?;
+        }
+        d.set_item("views", views)?;
+        let obs = self.env.observation().map_err(runtime)?;
+        d.set_item("regions", regions_array(py, obs.perception)?)?;
+        let joints: Vec<f64> = obs.robot.map(|r| r.joints.0.to_vec()).unwrap_or_default();
+        d.set_item("robot_joints_rad", PyArray1::from_vec(py, joints))?;
+        Ok(d)
+    }
+}
+
+/// One environment: a world, its perceiver and the GPU context the process shares.
+#[pyclass(name = "Env", module = "isolate._isolate")]
+pub(crate) struct PyEnv {
+    state: Mutex<EnvState>,
+}
+
+#[pymethods]
+impl PyEnv {
+    #[new]
+    #[pyo3(signature = (size_px = 128, adapter = "auto", observe_views = true, cap_per_noise = 3, lost_policy = "remove", reward = None))]
+    fn new(
+        size_px: u32,
+        adapter: &str,
+        observe_views: bool,
+        cap_per_noise: usize,
+        lost_policy: &str,
+        reward: Option<Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        Ok(PyEnv {
+            state: Mutex::new(make_env(
+                size_px,
+                adapter,
+                observe_views,
+                cap_per_noise,
+                lost_policy,
+                reward.as_ref(),
+            )?),
+        })
+    }
+
+    /// Starts an episode on a scene (its JSON text); returns the observation.
+    fn reset<'py>(&self, py: Python<'py>, scene_json: &str) -> PyResult<Bound<'py, PyDict>> {
+        let scene = parse_scene(scene_json)?;
+        let mut s = lock(&self.state);
+        let st: &mut EnvState = &mut s;
+        py.detach(|| st.reset(&scene)).map_err(episode_error)?;
+        s.observation(py)
+    }
+
+    /// Pushes along a normalised action `[x0, y0, x1, y1]` (-1..1 across the effective
+    /// workspace); returns `(observation, reward, terminated, truncated, info)`.
+    fn step<'py>(&self, py: Python<'py>, action: [f32; 4]) -> PyResult<StepTuple<'py>> {
+        let mut s = lock(&self.state);
+        s.check_running()?;
+        let st: &mut EnvState = &mut s;
+        let stepped = py.detach(|| st.step(action)).map_err(episode_error)?;
+        let obs = s.observation(py)?;
+        Ok((
+            obs,
+            stepped.reward,
+            stepped.terminated,
+            stepped.truncated,
+            to_py(py, &stepped.info)?,
+        ))
+    }
+
+    /// The effective workspace of the episode under way.
+    fn workspace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = lock(&self.state);
+        rect_py(py, &s.env.workspace().map_err(runtime)?)
+    }
+
+    /// The current perception (what the planners see).
+    fn perception(&self) -> PyResult<PyPerception> {
+        let s = lock(&self.state);
+        Ok(PyPerception {
+            inner: s.env.observation().map_err(runtime)?.perception.clone(),
+        })
+    }
+
+    /// The paper's metrics of the episode so far.
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = lock(&self.state);
+        serde_py(py, &s.env.metrics().map_err(runtime)?)
+    }
+
+    /// The push cap of the episode.
+    fn cap(&self) -> usize {
+        lock(&self.state).env.cap()
+    }
+
+    /// The name of the adapter rendering.
+    fn adapter(&self) -> String {
+        lock(&self.state).env.ctx().summary().name
+    }
+}
+
+/// N environments stepped in parallel threads over one GPU context.
+#[pyclass(name = "VecEnv", module = "isolate._isolate")]
+pub(crate) struct PyVecEnv {
+    states: Mutex<Vec<EnvState>>,
+}
+
+#[pymethods]
+impl PyVecEnv {
+    #[new]
+    #[pyo3(signature = (num_envs, size_px = 128, adapter = "auto", observe_views = true, cap_per_noise = 3, lost_policy = "remove", reward = None))]
+    fn new(
+        num_envs: usize,
+        size_px: u32,
+        adapter: &str,
+        observe_views: bool,
+        cap_per_noise: usize,
+        lost_policy: &str,
+        reward: Option<Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        if !(1..=256).contains(&num_envs) {
+            return Err(PyValueError::new_err(format!(
+                "num_envs {num_envs}: 1 to 256"
+            )));
+        }
+        let states = (0..num_envs)
+            .map(|_| {
+                make_env(
+                    size_px,
+                    adapter,
+                    observe_views,
+                    cap_per_noise,
+                    lost_policy,
+                    reward.as_ref(),
+                )
+            })
+            .collect::<PyResult<_>>()?;
+        Ok(PyVecEnv {
+            states: Mutex::new(states),
+        })
+    }
+
+    /// Resets the environments given a scene (JSON text; None leaves one as it is), in
+    /// parallel; returns the observation of each one reset (None for the others).
+    fn reset<'py>(
+        &self,
+        py: Python<'py>,
+        scenes: Vec<Option<String>>,
+    ) -> PyResult<Vec<Option<Bound<'py, PyDict>>>> {
+        let mut states = lock(&self.states);
+        if scenes.len() != states.len() {
+            return Err(PyValueError::new_err(format!(
+                "{} scenes for {} environments",
+                scenes.len(),
+                states.len()
+            )));
+        }
+        let parsed: Vec<Option<Scene>> = scenes
+            .iter()
+            .map(|s| s.as_deref().map(parse_scene).transpose())
+            .collect::<PyResult<_>>()?;
+        let all: &mut Vec<EnvState> = &mut states;
+        py.detach(|| {
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = all
+                    .iter_mut()
+                    .zip(&parsed)
+                    .filter_map(|(s, scene)| {
+                        scene
+                            .as_ref()
+                            .map(|scene| scope.spawn(move || s.reset(scene)))
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| {
+                        h.join()
+                            .map_err(|_| "a reset panicked".to_string())?
+                            .map_err(|e| e.to_string())
+                    })
+                    .collect::<Result<Vec<()>, String>>()
+            })
+        })
+        .map_err(runtime)?;
+        states
+            .iter_mut()
+            .zip(&parsed)
+            .map(|(s, scene)| scene.as_ref().map(|_| s.observation(py)).transpose())
+            .collect()
+    }
+
+    /// Steps the environments given an action (None leaves one as it is), in parallel;
+    /// returns `(observation, reward, terminated, truncated, info)` or None for each.
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        actions: Vec<Option<[f32; 4]>>,
+    ) -> PyResult<Vec<Option<StepTuple<'py>>>> {
+        let mut states = lock(&self.states);
+        if actions.len() != states.len() {
+            return Err(PyValueError::new_err(format!(
+                "{} actions for {} environments",
+                actions.len(),
+                states.len()
+            )));
+        }
+        for (i, (s, a)) in states.iter().zip(&actions).enumerate() {
+            if let Some(a) = a {
+                if let Some(k) = a.iter().position(|x| !x.is_finite()) {
+                    return Err(PyValueError::new_err(format!(
+                        "environment {i}: invalid action: action[{k}] is {}: every number of an action must be finite (-1 to 1)",
+                        a[k]
+                    )));
+                }
+                s.check_running()
+                    .map_err(|e| PyRuntimeError::new_err(format!("environment {i}: {e}")))?;
+            }
+        }
+        let all: &mut Vec<EnvState> = &mut states;
+        let stepped: Vec<Option<Stepped>> = py
+            .detach(|| {
+                std::thread::scope(|scope| {
+                    let handles: Vec<_> = all
+                        .iter_mut()
+                        .zip(&actions)
+                        .map(|(s, a)| a.map(|a| scope.spawn(move || s.step(a))))
+                        .collect();
+                    handles
+                        .into_iter()
+                        .map(|h| {
+                            h.map(|h| {
+                                h.join()
+                                    .map_err(|_| "a step panicked".to_string())?
+                                    .map_err(|e| e.to_string())
+                            })
+                            .transpose()
+                        })
+                        .collect::<Result<Vec<_>, String>>()
+                })
+            })
+            .map_err(runtime)?;
+        states
+            .iter_mut()
+            .zip(stepped)
+            .map(|(s, st)| {
+                st.map(|st| -> PyResult<_> {
+                    Ok((
+                        s.observation(py)?,
+                        st.reward,
+                        st.terminated,
+                        st.truncated,
+                        to_py(py, &st.info)?,
+                    ))
+                })
+                .transpose()
+            })
+            .collect()
+    }
+
+    /// The effective workspace of environment `i`.
+    fn workspace<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
+        let states = lock(&self.states);
+        let s = states
+            .get(i)
+            .ok_or_else(|| PyValueError::new_err(format!("no environment {i}")))?;
+        rect_py(py, &s.env.workspace().map_err(runtime)?)
+    }
+}
