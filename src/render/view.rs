@@ -44,7 +44,7 @@ impl View {
     }
 }
 
-/// The four views of one frame, in [`CAMERA_NAMES`] order.
+/// The four views of one frame, in [`CAMERA_NAMES`](crate::scene::camera::CAMERA_NAMES) order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ViewSet {
     /// `top`, `eval-1`, `eval-2`, `eval-3`.
