@@ -2,6 +2,7 @@
 //! is ever left half-written, nothing is written through a planted symlink, and one
 //! process at a time writes an output folder ([`OutputDir`]).
 
+mod error;
 mod outdir;
 pub mod read;
 mod source;
