@@ -17,6 +17,7 @@ mod physics;
 mod quality;
 mod scenes;
 mod shaders;
+mod shading;
 mod slurm;
 mod util;
 mod vision;
