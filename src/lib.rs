@@ -16,13 +16,33 @@
 //! - [`quality`]: image quality of the object of interest from the evaluation views;
 //! - [`dataset`]: training-image datasets with COCO annotations, sharded and resumable;
 //! - [`report`]: tables, JSON, charts, animations and contact sheets;
-//! - [`cli`]: the command line;
 //! - [`mod@bench`]: the benchmarks behind `isolate bench`;
-//! - [`fsutil`]: atomic file writes and output folders (one writer, what it wrote).
+//! - [`fsutil`]: every file read and written (bounded reads, atomic writes, one writer per
+//!   output folder).
+//!
+//! The command line (`isolate ...`) is the binary's own; `ARCHITECTURE.md` gives the layers
+//! and the data flow. A push on a paper configuration, without a GPU:
+//!
+//! ```
+//! use isolate::physics::{PhysicsConfig, World};
+//! use isolate::Push;
+//!
+//! let (_, scene) = isolate::paper_scenes().remove(0);
+//! let scene = scene?;
+//! let (mut world, _settling) = World::settled(&scene, PhysicsConfig::default());
+//! let before = world.snapshot();
+//! // Sweep across the middle of the effective workspace, left to right.
+//! let ws = before.workspace_m();
+//! let y = (0.5 * (ws.y_m[0] + ws.y_m[1])) as f32;
+//! let push = Push::new([ws.x_m[0] as f32, y].into(), [ws.x_m[1] as f32, y].into());
+//! let outcome = world.execute(&push)?;
+//! println!("touched {:?}, {} left the workspace", outcome.touched, outcome.left.len());
+//! assert!(outcome.sim_time_s > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![warn(missing_docs)]
 
 pub mod bench;
-pub mod cli;
 pub mod dataset;
 pub mod episode;
 pub mod fsutil;

@@ -4,6 +4,8 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+mod cli;
+
 fn main() -> ExitCode {
     // Before any thread exists: keep the Vulkan loader's XDG_RUNTIME_DIR noise off stderr.
     isolate::gpu::quiet_vulkan_loader();
@@ -11,12 +13,12 @@ fn main() -> ExitCode {
     isolate::gpu::keep_freed_memory();
     // Before any output: a closed stdout (`isolate ... | head`) ends the program quietly by
     // SIGPIPE, as it ends `cat` or `grep`, instead of a panic in the middle of a line.
-    isolate::cli::default_sigpipe();
-    let cli = isolate::cli::Cli::parse();
-    match isolate::cli::run(cli) {
+    cli::default_sigpipe();
+    let cli = cli::Cli::parse();
+    match cli::run(cli) {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("error: {}", isolate::cli::error_text(&err));
+            eprintln!("error: {}", cli::error_text(&err));
             ExitCode::from(2)
         }
     }

@@ -4,12 +4,10 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 
-use crate::episode::LostPolicy;
-use crate::gpu::AdapterChoice;
-use crate::planner::PlannerKind;
-use crate::render;
-use crate::scene::generate::{self, Pattern};
-use crate::scene::suite;
+use isolate::render;
+use isolate::scene::generate;
+
+use super::values::{AdapterArg, LostPolicyArg, PatternArg, PlannerArg, RleArg, TierArg};
 
 /// `isolate dataset ...`: generate, or `merge`.
 #[derive(Debug, Args)]
@@ -84,24 +82,24 @@ pub struct DatasetGenerateArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Planner of the episodes.
-    #[arg(long, value_enum, default_value_t = PlannerKind::Lookahead)]
-    pub planner: PlannerKind,
+    #[arg(long, value_enum, default_value_t = PlannerArg::Lookahead)]
+    pub planner: PlannerArg,
     /// The states of each episode to write, comma-separated: initial, pushes (every later
     /// state before a push), final (after the last push, often the object of interest alone).
     #[arg(long, default_value = "initial,pushes", value_name = "LIST")]
-    pub states: crate::dataset::States,
+    pub states: isolate::dataset::States,
     /// Every state, the final one included: `--states initial,pushes,final`.
     #[arg(long, conflicts_with = "states")]
     pub every_step: bool,
     /// How masks' RLE `counts` are written: a list of numbers, or COCO's compressed string
     /// (for `pycocotools.mask.decode` and Detectron2's `bitmask` masks).
-    #[arg(long, value_enum, default_value_t = crate::dataset::RleFormat::Uncompressed)]
-    pub rle: crate::dataset::RleFormat,
+    #[arg(long, value_enum, default_value_t = RleArg::Uncompressed)]
+    pub rle: RleArg,
     /// Train, validation and test shares of the samples, such as 0.8,0.1,0.1 (whole
     /// samples, drawn from the seed and each sample's index): annotations/train.json,
     /// val.json, test.json instead of one annotations.json.
     #[arg(long, value_name = "TRAIN,VAL,TEST")]
-    pub split: Option<crate::dataset::Split>,
+    pub split: Option<isolate::dataset::Split>,
     /// Also write each instance's amodal (unoccluded) mask and box.
     #[arg(long)]
     pub amodal: bool,
@@ -115,7 +113,7 @@ pub struct DatasetGenerateArgs {
     pub distractors: usize,
     /// Take the samples with index % N == K (K from 0), for array jobs.
     #[arg(long, value_name = "K/N")]
-    pub shard: Option<crate::dataset::Shard>,
+    pub shard: Option<isolate::dataset::Shard>,
     /// Image size in pixels (32-1024).
     #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
     pub size: u32,
@@ -133,8 +131,8 @@ pub struct AdapterArgs {
     /// auto: a GPU if there is one, else software; gpu: a GPU only; software: a CPU
     /// adapter such as lavapipe only. WGPU_BACKEND, WGPU_ADAPTER_NAME and WGPU_POWER_PREF
     /// are honoured.
-    #[arg(long, value_enum, default_value_t = AdapterChoice::Auto)]
-    pub adapter: AdapterChoice,
+    #[arg(long, value_enum, default_value_t = AdapterArg::Auto)]
+    pub adapter: AdapterArg,
 }
 
 /// Arguments of `isolate doctor`.
@@ -223,8 +221,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub json: bool,
     /// After a lost object: remove the nearest noise brick by hand (the paper) or keep it.
-    #[arg(long, value_enum, default_value_t = LostPolicy::Remove)]
-    pub lost_policy: LostPolicy,
+    #[arg(long, value_enum, default_value_t = LostPolicyArg::Remove)]
+    pub lost_policy: LostPolicyArg,
     /// Adapter choice.
     #[command(flatten)]
     pub adapter: AdapterArgs,
@@ -258,7 +256,7 @@ pub enum ScenesCommand {
         out: PathBuf,
         /// How hard.
         #[arg(long, value_enum)]
-        tier: suite::Tier,
+        tier: TierArg,
         /// The first scene's seed (scene i has seed S + i). Development seeds: 0 up to
         /// 99,999; test seeds (report only, never tune): from 1,000,000.
         #[arg(long)]
@@ -279,8 +277,8 @@ pub enum ScenesCommand {
         #[arg(long, default_value_t = 18)]
         bricks: usize,
         /// Clutter pattern.
-        #[arg(long, value_enum, default_value_t = Pattern::Radial)]
-        pattern: Pattern,
+        #[arg(long, value_enum, default_value_t = PatternArg::Radial)]
+        pattern: PatternArg,
         /// Write to this file instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -336,7 +334,7 @@ pub enum BenchCommand {
             value_delimiter = ',',
             default_value = "lookahead,paper,naive"
         )]
-        planner: Vec<PlannerKind>,
+        planner: Vec<PlannerArg>,
         /// Adapter choice.
         #[command(flatten)]
         adapter: AdapterArgs,
@@ -360,10 +358,10 @@ pub enum BenchCommand {
             value_delimiter = ',',
             default_value = "lookahead,paper,naive"
         )]
-        planner: Vec<PlannerKind>,
+        planner: Vec<PlannerArg>,
         /// After a lost object.
-        #[arg(long, value_enum, default_value_t = LostPolicy::Remove)]
-        lost_policy: LostPolicy,
+        #[arg(long, value_enum, default_value_t = LostPolicyArg::Remove)]
+        lost_policy: LostPolicyArg,
         /// Adapter choice.
         #[command(flatten)]
         adapter: AdapterArgs,
@@ -379,8 +377,8 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u64).range(100..))]
         episodes: u64,
         /// Planner of the episodes.
-        #[arg(long, value_enum, default_value_t = PlannerKind::Paper)]
-        planner: PlannerKind,
+        #[arg(long, value_enum, default_value_t = PlannerArg::Paper)]
+        planner: PlannerArg,
         /// Write the run's files (animations, final views, results.jsonl) as `--out` does.
         #[arg(long)]
         out: bool,

@@ -6,9 +6,9 @@ use std::process::ExitCode;
 use anyhow::{bail, Context};
 
 use super::{bench_scene, check_size, paper_01};
-use crate::gpu::{AdapterChoice, GpuContext};
-use crate::physics::PhysicsConfig;
-use crate::planner::PlannerKind;
+use isolate::gpu::{AdapterChoice, GpuContext};
+use isolate::physics::PhysicsConfig;
+use isolate::planner::PlannerKind;
 
 pub(super) fn cmd_bench_physics(
     json: bool,
@@ -23,7 +23,7 @@ pub(super) fn cmd_bench_physics(
         config.dt_s = dt;
     }
     let scene = paper_01()?;
-    let r = crate::bench::bench_physics(&scene, &config, runs);
+    let r = isolate::bench::bench_physics(&scene, &config, runs);
     if json {
         print_json("physics", &r)?;
     } else {
@@ -43,7 +43,7 @@ pub(super) fn cmd_bench_planners(
     json: bool,
     suite: &[std::path::PathBuf],
     planners: &[PlannerKind],
-    lost_policy: crate::episode::LostPolicy,
+    lost_policy: isolate::episode::LostPolicy,
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
     let (scenes, bad) = super::commands::load_scenes(suite)?;
@@ -53,9 +53,9 @@ pub(super) fn cmd_bench_planners(
     super::commands::refuse_duplicate_names(&scenes)?;
     let mut planners = planners.to_vec();
     planners.dedup();
-    let specs: Vec<crate::planner::PlannerSpec> = planners.iter().map(|&p| p.into()).collect();
+    let specs: Vec<isolate::planner::PlannerSpec> = planners.iter().map(|&p| p.into()).collect();
     let ctx = GpuContext::new(choice)?;
-    let report = crate::report::planners::bench_planners(&ctx, &scenes, &specs, |config| {
+    let report = isolate::report::planners::bench_planners(&ctx, &scenes, &specs, |config| {
         config.lost_policy = lost_policy;
     });
     for e in &report.failed {
@@ -84,7 +84,7 @@ pub(super) fn cmd_bench_render(
     check_size(size)?;
     let scene = bench_scene(scene)?;
     let ctx = GpuContext::new(choice)?;
-    let r = crate::bench::bench_render(&ctx, &scene, size, runs, frames)?;
+    let r = isolate::bench::bench_render(&ctx, &scene, size, runs, frames)?;
     if json {
         print_json("render", &r)?;
     } else {
@@ -107,7 +107,7 @@ pub(super) fn cmd_bench_perceive(
 ) -> anyhow::Result<ExitCode> {
     let scene = bench_scene(scene)?;
     let ctx = GpuContext::new(choice)?;
-    let r = crate::bench::bench_perceive(&ctx, &scene, runs, frames)?;
+    let r = isolate::bench::bench_perceive(&ctx, &scene, runs, frames)?;
     if json {
         print_json("perceive", &r)?;
     } else {
@@ -126,7 +126,7 @@ pub(super) fn cmd_bench_episode(
 ) -> anyhow::Result<ExitCode> {
     let scene = paper_01()?;
     let ctx = GpuContext::new(choice)?;
-    let r = crate::bench::bench_episode(&ctx, &scene, runs)?;
+    let r = isolate::bench::bench_episode(&ctx, &scene, runs)?;
     if json {
         print_json("episode", &r)?;
     } else {
@@ -142,7 +142,7 @@ pub(super) fn cmd_bench_episode(
 /// Prints a benchmark's report as one JSON object, `format` and `bench` first.
 fn print_json(bench: &str, report: &impl serde::Serialize) -> anyhow::Result<()> {
     let mut object = serde_json::Map::new();
-    object.insert("format".into(), crate::bench::BENCH_FORMAT.into());
+    object.insert("format".into(), isolate::bench::BENCH_FORMAT.into());
     object.insert("bench".into(), bench.into());
     if let serde_json::Value::Object(fields) = serde_json::to_value(report)? {
         object.extend(fields);
@@ -185,15 +185,15 @@ pub(super) fn cmd_bench_memory(
     with_files: bool,
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
-    use crate::episode::EpisodeConfig;
-    use crate::fsutil::{OutputDir, Policy};
-    use crate::report::RunWriter;
-    let scenes: Vec<crate::scene::Scene> = crate::paper_scenes()
+    use isolate::episode::EpisodeConfig;
+    use isolate::fsutil::{OutputDir, Policy};
+    use isolate::report::RunWriter;
+    let scenes: Vec<isolate::scene::Scene> = isolate::paper_scenes()
         .into_iter()
         .map(|(name, s)| s.with_context(|| format!("embedded scene {name}")))
         .collect::<anyhow::Result<_>>()?;
     // Distinct names, as `isolate run` requires (the animations are named by them).
-    let scenes: Vec<crate::scene::Scene> = (0..episodes)
+    let scenes: Vec<isolate::scene::Scene> = (0..episodes)
         .map(|i| {
             let mut s = scenes[i % scenes.len()].clone();
             s.name = format!("{}-{:04}", s.name, i / scenes.len());
@@ -201,7 +201,7 @@ pub(super) fn cmd_bench_memory(
         })
         .collect();
     let ctx = GpuContext::new(choice)?;
-    let jobs: Vec<(&crate::scene::Scene, EpisodeConfig)> = scenes
+    let jobs: Vec<(&isolate::scene::Scene, EpisodeConfig)> = scenes
         .iter()
         .map(|s| {
             let mut config = EpisodeConfig::new(planner);
@@ -234,7 +234,7 @@ pub(super) fn cmd_bench_memory(
         }
     };
     let t0 = std::time::Instant::now();
-    let progress = crate::report::progress_bar(episodes as u64, "episodes");
+    let progress = crate::cli::progress_bar(episodes as u64, "episodes");
     let (results, write_error) =
         super::commands::run_and_record(&ctx, &jobs, writer.as_ref(), &progress, &record);
     progress.finish_and_clear();
@@ -255,7 +255,7 @@ pub(super) fn cmd_bench_memory(
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
-                "format": crate::bench::BENCH_FORMAT,
+                "format": isolate::bench::BENCH_FORMAT,
                 "bench": "memory",
                 "episodes": episodes,
                 "failed": failed,
@@ -297,7 +297,7 @@ pub(super) fn cmd_bench_dataset(
     planners: &[PlannerKind],
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
-    use crate::dataset::{generate, DatasetArgs};
+    use isolate::dataset::{generate, DatasetArgs};
     let ctx = GpuContext::new(choice)?;
     let mut runs = Vec::new();
     let mut merge = None;
@@ -308,15 +308,17 @@ pub(super) fn cmd_bench_dataset(
         ));
         let args = DatasetArgs::new(samples, 1, planner);
         let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());
-        let record = |done: usize| {
-            if done == 10 || done.is_multiple_of(100) || done == samples {
+        let progress = crate::cli::progress_bar(samples as u64, "samples");
+        let record = |p: isolate::dataset::Progress| {
+            progress.set_position(p.done as u64);
+            let done = p.done;
+            if done > 0 && (done == 10 || done.is_multiple_of(100) || done == samples) {
                 if let Ok(mut c) = checkpoints.lock() {
                     c.push((done, rss_kb()));
                 }
             }
         };
-        let progress = crate::report::progress_bar(samples as u64, "samples");
-        let result = generate(&ctx, &args, None, &dir, true, &progress, &record);
+        let result = generate(&ctx, &args, None, &dir, true, &record);
         progress.finish_and_clear();
         if k == 0 && result.is_ok() {
             // The final step again, alone, with its peak measured: a merge of the whole
@@ -324,7 +326,7 @@ pub(super) fn cmd_bench_dataset(
             let merged = dir.with_extension("merged");
             let steady_kb = rss_kb();
             let measured = reset_peak_rss();
-            let r = crate::dataset::merge(std::slice::from_ref(&dir), &merged, false);
+            let r = isolate::dataset::merge(std::slice::from_ref(&dir), &merged, false);
             let peak_kb = peak_rss_kb();
             let bytes = std::fs::metadata(merged.join("annotations.json")).map_or(0, |m| m.len());
             let _ = std::fs::remove_dir_all(&merged);
@@ -342,12 +344,12 @@ pub(super) fn cmd_bench_dataset(
     }
     let (steady_kb, peak_kb, annotations_bytes) = merge.unwrap_or_default();
     let merge_peak_over_steady = peak_kb.map(|p| p as f64 / steady_kb.max(1) as f64);
-    let eps = |s: &crate::dataset::GenerateSummary| s.samples as f64 / s.seconds;
+    let eps = |s: &isolate::dataset::GenerateSummary| s.samples as f64 / s.seconds;
     if json {
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
-                "format": crate::bench::BENCH_FORMAT,
+                "format": isolate::bench::BENCH_FORMAT,
                 "bench": "dataset",
                 "samples": samples,
                 "threads": rayon::current_num_threads(),

@@ -9,6 +9,7 @@
 pub mod args;
 mod bench;
 mod commands;
+mod values;
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -17,11 +18,12 @@ use anyhow::{bail, Context};
 use clap::{Parser, Subcommand};
 
 pub use args::*;
+
 use bench::*;
 use commands::*;
 
-use crate::render;
-use crate::scene::Scene;
+use isolate::render;
+use isolate::scene::Scene;
 
 /// Object isolation by pushing, seen through simulated cameras.
 #[derive(Debug, Parser)]
@@ -107,20 +109,20 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             seed,
             count,
             force,
-        }) => cmd_scenes_suite(&out, tier, seed, count, force),
+        }) => cmd_scenes_suite(&out, tier.into(), seed, count, force),
         Command::Scenes(ScenesCommand::Random {
             seed,
             bricks,
             pattern,
             out,
             force,
-        }) => cmd_scenes_random(seed, bricks, pattern, out.as_deref(), force),
+        }) => cmd_scenes_random(seed, bricks, pattern.into(), out.as_deref(), force),
         Command::Bench(BenchCommand::Physics { json, runs, dt }) => {
             cmd_bench_physics(json, runs as usize, dt)
         }
         Command::Render(args) => cmd_render(&args),
         Command::Robot(args) => cmd_robot(&args),
-        Command::Doctor(args) => cmd_doctor(args.json, args.adapter.adapter),
+        Command::Doctor(args) => cmd_doctor(args.json, args.adapter.adapter.into()),
         Command::Perceive(args) => cmd_perceive(&args),
         Command::Dataset(cmd) => cmd_dataset(cmd),
         Command::Bench(BenchCommand::Dataset {
@@ -128,26 +130,43 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             samples,
             planner,
             adapter,
-        }) => cmd_bench_dataset(json, samples as usize, &planner, adapter.adapter),
+        }) => cmd_bench_dataset(
+            json,
+            samples as usize,
+            &planner.iter().map(|&p| p.into()).collect::<Vec<_>>(),
+            adapter.adapter.into(),
+        ),
         Command::Bench(BenchCommand::Planners {
             json,
             suite,
             planner,
             lost_policy,
             adapter,
-        }) => cmd_bench_planners(json, &suite, &planner, lost_policy, adapter.adapter),
+        }) => cmd_bench_planners(
+            json,
+            &suite,
+            &planner.iter().map(|&p| p.into()).collect::<Vec<_>>(),
+            lost_policy.into(),
+            adapter.adapter.into(),
+        ),
         Command::Bench(BenchCommand::Memory {
             json,
             episodes,
             planner,
             out,
             adapter,
-        }) => cmd_bench_memory(json, episodes as usize, planner, out, adapter.adapter),
+        }) => cmd_bench_memory(
+            json,
+            episodes as usize,
+            planner.into(),
+            out,
+            adapter.adapter.into(),
+        ),
         Command::Bench(BenchCommand::Episode {
             json,
             runs,
             adapter,
-        }) => cmd_bench_episode(json, runs as usize, adapter.adapter),
+        }) => cmd_bench_episode(json, runs as usize, adapter.adapter.into()),
         Command::Bench(BenchCommand::Perceive {
             json,
             scene,
@@ -159,7 +178,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             scene.as_deref(),
             runs as usize,
             frames as usize,
-            adapter.adapter,
+            adapter.adapter.into(),
         ),
         Command::Bench(BenchCommand::Render {
             json,
@@ -174,7 +193,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             runs as usize,
             frames as usize,
             size,
-            adapter.adapter,
+            adapter.adapter.into(),
         ),
     }
 }
@@ -196,11 +215,25 @@ pub(crate) fn bench_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
 
 /// The embedded paper-01, the scene every benchmark uses by default.
 pub(crate) fn paper_01() -> anyhow::Result<Scene> {
-    let (name, scene) = crate::paper_scenes()
+    let (name, scene) = isolate::paper_scenes()
         .into_iter()
         .next()
         .context("no embedded paper scene")?;
     scene.with_context(|| format!("embedded scene {name}"))
+}
+
+/// A progress bar on stderr when it is a terminal; hidden otherwise.
+pub(crate) fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    let style = indicatif::ProgressStyle::with_template(&format!(
+        "{{bar:40}} {{pos}}/{{len}} {what} {{per_sec}} eta {{eta}}"
+    ))
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar
 }
 
 #[cfg(test)]
@@ -211,7 +244,7 @@ mod tests {
     fn error_text_says_each_cause_once() {
         let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
         // A cause the error prints itself, then context that does not.
-        let err = anyhow::Error::new(crate::scene::SceneError::Io {
+        let err = anyhow::Error::new(isolate::scene::SceneError::Io {
             path: "a.json".into(),
             source: io,
         })

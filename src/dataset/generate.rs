@@ -190,6 +190,16 @@ fn state_json(
     })
 }
 
+/// How far a generation run is: reported once the samples found on disk are verified
+/// (`done` the ones kept), then after every sample written (from several threads).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Progress {
+    /// Samples of this shard complete.
+    pub done: usize,
+    /// Samples of this shard.
+    pub total: usize,
+}
+
 /// What a generation run did.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct GenerateSummary {
@@ -228,8 +238,7 @@ pub fn generate(
     shard: Option<Shard>,
     out: &Path,
     force: bool,
-    progress: &indicatif::ProgressBar,
-    on_sample: &(dyn Fn(usize) + Sync),
+    on_progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<GenerateSummary, DatasetError> {
     if args.scenes == 0 {
         return Err(DatasetError::Arguments(
@@ -319,8 +328,10 @@ pub fn generate(
         }
     }
     let resumed = checksums.len();
-    progress.set_length(mine.len() as u64);
-    progress.set_position(resumed as u64);
+    on_progress(Progress {
+        done: resumed,
+        total: mine.len(),
+    });
     use rayon::prelude::*;
     let done = std::sync::atomic::AtomicUsize::new(resumed);
     let pool = PerceiverPool::new(ctx, args.size_px);
@@ -330,8 +341,10 @@ pub fn generate(
             let (n, c) = pool
                 .with(|perceiver| write_sample(ctx, perceiver, args, k, &samples_dir))
                 .map_err(|e| DatasetError::Arguments(e.to_string()))??;
-            progress.inc(1);
-            on_sample(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1);
+            on_progress(Progress {
+                done: done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1,
+                total: mine.len(),
+            });
             Ok((k, n, c))
         })
         .collect();

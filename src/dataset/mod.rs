@@ -53,7 +53,7 @@ pub use export::{export_webdataset, ExportOptions, ExportSummary, EXPORT_FORMAT}
 
 pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
 
-pub use generate::{generate, GenerateSummary};
+pub use generate::{generate, GenerateSummary, Progress};
 pub use merge::{merge, MergeSummary};
 pub use sample_folder::{Checksums, SAMPLE_RECORD};
 

@@ -115,17 +115,7 @@ impl TryFrom<String> for States {
 }
 
 /// How a mask's run-length encoding is written.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    Default,
-    PartialEq,
-    Eq,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RleFormat {
     /// `counts` as a list of numbers (what `pycocotools.mask.frPyObjects` takes).

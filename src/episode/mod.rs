@@ -21,7 +21,7 @@ use crate::scene::Scene;
 use crate::vision::{Perceiver, VisionError};
 
 /// What happens after a lost object (the pusher touched nothing).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LostPolicy {
     /// As in the paper: the lost object (the noise brick nearest the push's target, out of

@@ -12,7 +12,7 @@ pub mod readback;
 use std::sync::{Arc, Mutex};
 
 /// Which kind of adapter to use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum AdapterChoice {
     /// A real GPU if there is one, else the software adapter.

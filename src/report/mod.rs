@@ -8,7 +8,6 @@
 //! library is needed.
 
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use crate::episode::EpisodeResult;
@@ -28,20 +27,6 @@ pub use files::{register_font, RunWriter, RUN_FILES, SHEET_MAX_EPISODES};
 /// The `format` of the JSON `isolate run` prints and writes (`results.json`, each line of
 /// `results.jsonl`).
 pub const RUN_FORMAT: &str = "isolate-run/1";
-
-/// A progress bar on stderr when it is a terminal; hidden otherwise.
-pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len);
-    let style = indicatif::ProgressStyle::with_template(&format!(
-        "{{bar:40}} {{pos}}/{{len}} {what} {{per_sec}} eta {{eta}}"
-    ))
-    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
-    bar.set_style(style);
-    bar
-}
 
 /// One episode's row in the JSON and tables.
 #[derive(Clone, Debug, serde::Serialize)]

@@ -30,9 +30,7 @@ pub const REACH_MARGIN_M: f64 = 0.005;
 pub const RANDOM_BRICKS: std::ops::RangeInclusive<usize> = 2..=40;
 
 /// A clutter pattern for [`random_scene`].
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Pattern {
     /// Noise spread evenly over the workspace.

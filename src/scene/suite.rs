@@ -29,9 +29,7 @@ pub const TEST_SEEDS: std::ops::Range<u64> = 1_000_000..1_100_000;
 pub const MAX_COUNT: usize = 10_000;
 
 /// How hard a suite is.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Tier {
     /// Fewer bricks (8-18), gaps of a few millimetres, stacks of two.

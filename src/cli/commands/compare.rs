@@ -4,7 +4,7 @@ use std::io::Write;
 use std::process::ExitCode;
 
 pub(in crate::cli) fn cmd_compare(args: &crate::cli::CompareArgs) -> anyhow::Result<ExitCode> {
-    use crate::report::compare::{compare, read_summary, Tolerances};
+    use isolate::report::compare::{compare, read_summary, Tolerances};
     let tolerances = Tolerances::parse(&args.tolerance)?;
     let baseline = read_summary(&args.baseline)?;
     let current = read_summary(&args.current)?;

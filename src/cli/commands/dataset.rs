@@ -5,10 +5,10 @@ use std::process::ExitCode;
 use anyhow::Context;
 
 use crate::cli::{DatasetCommand, DatasetSub};
-use crate::gpu::GpuContext;
+use isolate::gpu::GpuContext;
 
 pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCode> {
-    use crate::dataset::{generate, merge, DatasetArgs};
+    use isolate::dataset::{generate, merge, DatasetArgs};
     if let Some(DatasetSub::Merge { dirs, out, force }) = cmd.sub {
         let m = merge(&dirs, &out, force)?;
         if m.already_merged {
@@ -37,10 +37,10 @@ pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCod
         force,
     }) = cmd.sub
     {
-        let summary = crate::dataset::export_webdataset(
+        let summary = isolate::dataset::export_webdataset(
             &dir,
             &out,
-            &crate::dataset::ExportOptions {
+            &isolate::dataset::ExportOptions {
                 shard_size: shard_size as usize,
                 min_visible_px,
             },
@@ -71,22 +71,25 @@ pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCod
     let args = DatasetArgs {
         scenes,
         seed: g.seed,
-        planner: g.planner,
+        planner: g.planner.into(),
         states: if g.every_step {
-            crate::dataset::States::ALL
+            isolate::dataset::States::ALL
         } else {
             g.states
         },
         size_px: g.size,
-        rle: g.rle,
+        rle: g.rle.into(),
         split: g.split,
         amodal: g.amodal,
         depth_noise_mm: g.depth_noise_mm,
         distractors: g.distractors,
     };
-    let ctx = GpuContext::new(g.adapter.adapter)?;
-    let progress = crate::report::progress_bar(scenes as u64, "samples");
-    let summary = generate(&ctx, &args, g.shard, &out, g.force, &progress, &|_| {})?;
+    let ctx = GpuContext::new(g.adapter.adapter.into())?;
+    let progress = crate::cli::progress_bar(scenes as u64, "samples");
+    let summary = generate(&ctx, &args, g.shard, &out, g.force, &|p| {
+        progress.set_length(p.total as u64);
+        progress.set_position(p.done as u64);
+    })?;
     progress.finish_and_clear();
     for (k, why) in &summary.redone {
         eprintln!("warning: sample {k:06} failed its checksums ({why}); written again");

@@ -7,9 +7,9 @@ use std::time::Instant;
 use anyhow::Context;
 
 use crate::cli::paper_01;
-use crate::gpu::{AdapterChoice, GpuContext};
-use crate::physics::{PhysicsConfig, World};
-use crate::render::{self, Lighting, Renderer};
+use isolate::gpu::{AdapterChoice, GpuContext};
+use isolate::physics::{PhysicsConfig, World};
+use isolate::render::{self, Lighting, Renderer};
 
 /// The `format` of `isolate doctor --json`.
 pub const DOCTOR_FORMAT: &str = "isolate-doctor/1";
@@ -61,7 +61,7 @@ fn doctor_checks(
     choice: AdapterChoice,
     report: &mut serde_json::Map<String, serde_json::Value>,
 ) -> anyhow::Result<bool> {
-    let backends = crate::gpu::backends_from_env()?;
+    let backends = isolate::gpu::backends_from_env()?;
     report.insert("backends".into(), format!("{backends:?}").into());
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
     desc.backends = backends;
@@ -119,7 +119,7 @@ fn doctor_checks(
             "size_px": render::DEFAULT_SIZE_PX,
             "setup_ms": setup_ms,
             "first_frame_ms": times[0],
-            "median_frame_ms": crate::bench::median(&times),
+            "median_frame_ms": isolate::bench::median(&times),
             "frames": times.len(),
             "interest_pixels_per_camera": interest_px,
         }),

@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
-use crate::fsutil::{OutputDir, Policy};
-use crate::scene::Scene;
+use isolate::fsutil::{OutputDir, Policy};
+use isolate::scene::Scene;
 
 pub(super) use compare::*;
 pub(super) use dataset::*;
@@ -30,7 +30,7 @@ pub(super) use scenes::*;
 pub(in crate::cli) fn load_scenes(paths: &[PathBuf]) -> anyhow::Result<(Vec<Scene>, usize)> {
     if paths.is_empty() {
         let mut scenes = Vec::new();
-        for (name, scene) in crate::paper_scenes() {
+        for (name, scene) in isolate::paper_scenes() {
             scenes.push(scene.with_context(|| format!("embedded scene {name}"))?);
         }
         return Ok((scenes, 0));

@@ -6,16 +6,16 @@ use std::process::ExitCode;
 use anyhow::Context;
 
 use crate::cli::{check_size, PerceiveArgs};
-use crate::gpu::GpuContext;
-use crate::physics::{PhysicsConfig, World};
-use crate::render::{self, Lighting};
-use crate::scene::Scene;
-use crate::vision::{Perceiver, Thresholds};
+use isolate::gpu::GpuContext;
+use isolate::physics::{PhysicsConfig, World};
+use isolate::render::{self, Lighting};
+use isolate::scene::Scene;
+use isolate::vision::{Perceiver, Thresholds};
 
 use super::open_out;
 
 pub(in crate::cli) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
-    use crate::vision::draw;
+    use isolate::vision::draw;
     check_size(args.size)?;
     let scene = Scene::load(&args.scene)?;
     let names = ["labels.png", "overlay.png", "perception.json"];
@@ -23,7 +23,7 @@ pub(in crate::cli) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCo
         Some(out) => Some(open_out(out, "perceive", args.force, &names)?),
         None => None,
     };
-    let ctx = GpuContext::new(args.adapter.adapter)?;
+    let ctx = GpuContext::new(args.adapter.adapter.into())?;
     let mut perceiver =
         Perceiver::new(&ctx, args.size, Lighting::default(), Thresholds::default())?;
     let (world, _) = World::settled(&scene, PhysicsConfig::default());
@@ -35,12 +35,12 @@ pub(in crate::cli) fn cmd_perceive(args: &PerceiveArgs) -> anyhow::Result<ExitCo
         "interest": perception.interest,
         "noise": perception.noise,
         "brick_area_px": perception.brick_area_px,
-        "legend": {"background": draw::legend(crate::vision::Label::Background), "interest": draw::legend(crate::vision::Label::Interest), "noise": draw::legend(crate::vision::Label::Noise)},
+        "legend": {"background": draw::legend(isolate::vision::Label::Background), "interest": draw::legend(isolate::vision::Label::Interest), "noise": draw::legend(isolate::vision::Label::Noise)},
     });
     if let Some(out) = &out {
         let views = perceiver.renderer_mut().render(&ctx, &snap)?;
         let top = views
-            .get(crate::scene::camera::TOP)
+            .get(isolate::scene::camera::TOP)
             .context("no top view")?;
         let png = |img: image::RgbImage| render::files::encode(img);
         let files = [

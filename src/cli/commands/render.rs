@@ -4,10 +4,10 @@ use std::process::ExitCode;
 
 use crate::cli::check_size;
 use crate::cli::RenderArgs;
-use crate::gpu::GpuContext;
-use crate::physics::{PhysicsConfig, World};
-use crate::render::{self, Lighting, Renderer};
-use crate::scene::Scene;
+use isolate::gpu::GpuContext;
+use isolate::physics::{PhysicsConfig, World};
+use isolate::render::{self, Lighting, Renderer};
+use isolate::scene::Scene;
 
 use super::open_out;
 
@@ -16,7 +16,7 @@ pub(in crate::cli) fn cmd_render(args: &RenderArgs) -> anyhow::Result<ExitCode> 
     let scene = Scene::load(&args.scene)?;
     let names = render::files::file_names(&render::CAMERA_NAMES);
     let out = open_out(&args.out, "render", args.force, &names)?;
-    let ctx = GpuContext::new(args.adapter.adapter)?;
+    let ctx = GpuContext::new(args.adapter.adapter.into())?;
     let mut renderer = Renderer::new(&ctx, args.size, Lighting::default())?;
     let (world, _) = World::settled(&scene, PhysicsConfig::default());
     let views = renderer.render(&ctx, &world.snapshot())?;

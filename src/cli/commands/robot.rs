@@ -7,14 +7,14 @@ use std::process::ExitCode;
 use anyhow::Context;
 
 use crate::cli::RobotArgs;
-use crate::render::{self};
-use crate::scene::Scene;
+use isolate::render::{self};
+use isolate::scene::Scene;
 
 use super::open_out;
 
 pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
-    use crate::robot::{motion::MotionLimits, Part, Shape, JOINTS, PARTS};
-    use crate::scene::PUSH_HEIGHT_M;
+    use isolate::robot::{motion::MotionLimits, Part, Shape, JOINTS, PARTS};
+    use isolate::scene::PUSH_HEIGHT_M;
     let scene = match &args.scene {
         Some(path) => Scene::load(path)?,
         None => Scene::new("paper", Vec::new()),
@@ -92,8 +92,8 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
         },
     });
     if let Some(out) = &out {
-        crate::report::register_font();
-        let picture = crate::report::reach::reach_picture(&robot, &scene.table, &ws)
+        isolate::report::register_font();
+        let picture = isolate::report::reach::reach_picture(&robot, &scene.table, &ws)
             .map_err(|e| anyhow::anyhow!("drawing the reach: {e}"))?;
         let files = [
             (names[0], render::files::encode(picture)?),

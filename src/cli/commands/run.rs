@@ -8,15 +8,15 @@ use anyhow::bail;
 
 use crate::cli::PlannerChoice;
 use crate::cli::RunArgs;
-use crate::episode::{run_jobs, EpisodeConfig};
-use crate::gpu::GpuContext;
-use crate::planner::PlannerKind;
-use crate::scene::Scene;
+use isolate::episode::{run_jobs, EpisodeConfig};
+use isolate::gpu::GpuContext;
+use isolate::planner::PlannerKind;
+use isolate::scene::Scene;
 
 use super::{load_scenes, open_out, refuse_duplicate_names};
 
 pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
-    use crate::report::{RunReport, RunWriter, RUN_FILES};
+    use isolate::report::{RunReport, RunWriter, RUN_FILES};
     let (scenes, bad) = load_scenes(&args.scenes)?;
     if scenes.is_empty() {
         bail!("no valid scene to run ({bad} skipped)");
@@ -32,18 +32,18 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         Some(path) => Some(open_out(path, "run", args.force, &RUN_FILES)?),
         None => None,
     };
-    let ctx = GpuContext::new(args.adapter.adapter)?;
-    let specs: Vec<crate::planner::PlannerSpec> = planners.iter().map(|&p| p.into()).collect();
-    let jobs = crate::episode::jobs(&scenes, &specs, |config| {
+    let ctx = GpuContext::new(args.adapter.adapter.into())?;
+    let specs: Vec<isolate::planner::PlannerSpec> = planners.iter().map(|&p| p.into()).collect();
+    let jobs = isolate::episode::jobs(&scenes, &specs, |config| {
         config.record_frames = args.out.is_some();
-        config.lost_policy = args.lost_policy;
+        config.lost_policy = args.lost_policy.into();
     });
     let writer = out
         .as_ref()
         .map(|o| RunWriter::start(o, &jobs))
         .transpose()?;
     let t0 = Instant::now();
-    let progress = crate::report::progress_bar(jobs.len() as u64, "episodes");
+    let progress = crate::cli::progress_bar(jobs.len() as u64, "episodes");
     let (results, mut write_error) =
         run_and_record(&ctx, &jobs, writer.as_ref(), &progress, &|_| {});
     progress.finish_and_clear();
@@ -105,14 +105,14 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
 pub(in crate::cli) fn run_and_record(
     ctx: &GpuContext,
     jobs: &[(&Scene, EpisodeConfig)],
-    writer: Option<&crate::report::RunWriter<'_>>,
+    writer: Option<&isolate::report::RunWriter<'_>>,
     progress: &indicatif::ProgressBar,
     on_done: &(dyn Fn(usize) + Sync),
 ) -> (
-    Vec<Result<crate::report::EpisodeRow, String>>,
-    Option<crate::report::ReportError>,
+    Vec<Result<isolate::report::EpisodeRow, String>>,
+    Option<isolate::report::ReportError>,
 ) {
-    use crate::report::{EpisodeRow, ReportError};
+    use isolate::report::{EpisodeRow, ReportError};
     let write_error: std::sync::Mutex<Option<ReportError>> = std::sync::Mutex::new(None);
     let keep_error = |e: ReportError| {
         let mut first = write_error

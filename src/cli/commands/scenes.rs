@@ -5,8 +5,8 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context};
 
-use crate::scene::generate::{self, Pattern};
-use crate::scene::{Role, Scene, SceneError};
+use isolate::scene::generate::{self, Pattern};
+use isolate::scene::{Role, Scene, SceneError};
 
 use super::open_out;
 
@@ -32,12 +32,12 @@ pub(in crate::cli) fn cmd_scenes_write(
 
 pub(in crate::cli) fn cmd_scenes_suite(
     dir: &Path,
-    tier: crate::scene::suite::Tier,
+    tier: isolate::scene::suite::Tier,
     seed: u64,
     count: usize,
     force: bool,
 ) -> anyhow::Result<ExitCode> {
-    let scenes = crate::scene::suite::suite(tier, seed, count)
+    let scenes = isolate::scene::suite::suite(tier, seed, count)
         .with_context(|| format!("drawing the {} suite from seed {seed}", tier.as_str()))?;
     let names: Vec<String> = scenes.iter().map(|s| format!("{}.json", s.name)).collect();
     let out = open_out(dir, "scenes suite", force, &names)?;
