@@ -102,3 +102,22 @@ fn no_module_uses_a_higher_layer_or_a_neighbour() {
         bad.join("\n")
     );
 }
+
+/// A file past 700 lines usually holds more than one job: every Rust source of the crate,
+/// the Python crate and the tests stays under it.
+#[test]
+fn no_source_file_passes_700_lines() {
+    let mut files = Vec::new();
+    for dir in ["src", "tests", "python/src", "examples"] {
+        rust_files(&root().join(dir), &mut files);
+    }
+    assert!(files.len() > 50, "{} files", files.len());
+    let long: Vec<String> = files
+        .iter()
+        .filter_map(|f| {
+            let n = std::fs::read_to_string(f).unwrap().lines().count();
+            (n > 700).then(|| format!("{} ({n} lines)", f.display()))
+        })
+        .collect();
+    assert!(long.is_empty(), "split along their seams: {long:?}");
+}

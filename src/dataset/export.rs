@@ -134,18 +134,8 @@ pub fn export_webdataset(
         let dir = samples_dir.join(sample_name(k));
         match verify_sample(&dir) {
             Found::Complete(_) => {}
-            Found::Missing => {
-                return Err(DatasetError::Arguments(format!(
-                    "{} is missing",
-                    dir.display()
-                )))
-            }
-            Found::Corrupt(why) => {
-                return Err(DatasetError::Arguments(format!(
-                    "{} fails its checksums ({why}); resume the dataset to write it again",
-                    dir.display()
-                )))
-            }
+            Found::Missing => return Err(DatasetError::SampleMissing { path: dir }),
+            Found::Corrupt(why) => return Err(DatasetError::SampleCorrupt { path: dir, why }),
         }
     }
     let sample_count = mine.len();

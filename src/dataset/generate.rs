@@ -63,9 +63,9 @@ fn write_sample(
                 ),
             ];
             for (file, bytes) in encoded {
-                let bytes = bytes.map_err(|e| DatasetError::Parse {
+                let bytes = bytes.map_err(|source| DatasetError::Encode {
                     path: samples_dir.join(sample_name(index)).join(&file),
-                    message: format!("encoding failed: {e}"),
+                    source,
                 })?;
                 folder.put(&file, &bytes)?;
             }
@@ -338,9 +338,8 @@ pub fn generate(
     let results: Vec<Result<(usize, usize, Checksums), DatasetError>> = todo
         .par_iter()
         .map(|&k| {
-            let (n, c) = pool
-                .with(|perceiver| write_sample(ctx, perceiver, args, k, &samples_dir))
-                .map_err(|e| DatasetError::Arguments(e.to_string()))??;
+            let (n, c) =
+                pool.with(|perceiver| write_sample(ctx, perceiver, args, k, &samples_dir))??;
             on_progress(Progress {
                 done: done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1,
                 total: mine.len(),

@@ -220,6 +220,32 @@ pub enum DatasetError {
     /// The GPU failed.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// A perceiver could not be made for a sample's episode.
+    #[error("making a perceiver: {0}")]
+    Vision(#[from] crate::vision::VisionError),
+    /// An image could not be encoded.
+    #[error("{}: encoding failed: {source}", path.display())]
+    Encode {
+        /// The file it was for.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: image::ImageError,
+    },
+    /// A sample a command needs is not there.
+    #[error("{} is missing", path.display())]
+    SampleMissing {
+        /// The sample's folder.
+        path: PathBuf,
+    },
+    /// A sample fails its checksums.
+    #[error("{} fails its checksums ({why}); resume the dataset to write it again", path.display())]
+    SampleCorrupt {
+        /// The sample's folder.
+        path: PathBuf,
+        /// What fails.
+        why: String,
+    },
     /// A file could not be parsed.
     #[error("{}: {message}", path.display())]
     Parse {
