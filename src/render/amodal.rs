@@ -9,8 +9,8 @@
 //! where `words` = (bricks + 1) / 32 rounded up.
 
 use super::{
-    atlas_origin_px, atlas_size_px, frame_bind_group, Camera, FrameUniform, Renderer, ViewSet,
-    ID_FIRST_BRICK, ID_ROBOT_FIRST, N_VIEWS, UNIFORM_SLOT_BYTES, Z_FORMAT,
+    atlas_origin_px, atlas_size_px, frame_bind_group, Camera, Renderer, ViewSet, ID_FIRST_BRICK,
+    ID_ROBOT_FIRST, N_VIEWS, UNIFORM_SLOT_BYTES,
 };
 use crate::gpu::readback::map_and_read;
 use crate::gpu::{buffer_entry, GpuContext, GpuError};
@@ -76,16 +76,7 @@ impl AmodalPass {
     fn new(ctx: &GpuContext, renderer: &Renderer, words: u32) -> AmodalPass {
         let device = &ctx.device;
         let shader = device.create_shader_module(wgpu::include_wgsl!("../../shaders/amodal.wgsl"));
-        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("amodal frame uniforms"),
-            entries: &[buffer_entry(
-                0,
-                wgpu::ShaderStages::VERTEX_FRAGMENT,
-                wgpu::BufferBindingType::Uniform,
-                true,
-                std::mem::size_of::<FrameUniform>() as u64,
-            )],
-        });
+        let frame_layout = super::pipelines::frame_uniform_layout(device, "amodal frame uniforms");
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("amodal bits"),
             entries: &[
@@ -110,42 +101,22 @@ impl AmodalPass {
             bind_group_layouts: &[Some(&frame_layout), Some(&layout)],
             immediate_size: 0,
         });
-        let vertex_layouts = [Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<super::geometry::SceneVertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &super::geometry::SceneVertex::ATTRIBUTES,
-        })];
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("amodal"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_amodal"),
-                compilation_options: Default::default(),
-                buffers: &vertex_layouts,
-            },
-            // The camera pipelines' culling, so that the same triangles cover the same pixels.
-            primitive: wgpu::PrimitiveState {
-                cull_mode: Some(wgpu::Face::Back),
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: Z_FORMAT,
-                depth_write_enabled: Some(false),
-                depth_compare: Some(wgpu::CompareFunction::Always),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_amodal"),
-                compilation_options: Default::default(),
+        // The camera pipelines' culling, so that the same triangles cover the same pixels.
+        let pipeline = super::pipelines::scene_pipeline(
+            device,
+            &super::pipelines::SceneGeometryPipeline {
+                label: "amodal",
+                layout: &pipeline_layout,
+                shader: &shader,
+                vertex_entry: "vs_amodal",
+                fragment_entry: Some("fs_amodal"),
                 targets: &[],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+                cull: Some(wgpu::Face::Back),
+                depth_write: false,
+                depth_compare: wgpu::CompareFunction::Always,
+                bias: Default::default(),
+            },
+        );
         let frame_bind_group = frame_bind_group(device, &frame_layout, &renderer.uniform_buffer);
         let atlas = atlas_size_px(renderer.views, renderer.size_px);
         let params = device.create_buffer(&wgpu::BufferDescriptor {

@@ -2,6 +2,81 @@
 
 use super::*;
 
+/// The bind group layout of the frame uniforms (a dynamic offset per camera), which every
+/// pass over the scene's geometry reads.
+pub(super) fn frame_uniform_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &[buffer_entry(
+            0,
+            wgpu::ShaderStages::VERTEX_FRAGMENT,
+            wgpu::BufferBindingType::Uniform,
+            true,
+            std::mem::size_of::<FrameUniform>() as u64,
+        )],
+    })
+}
+
+/// What a pipeline over the scene's geometry (the frame's vertex buffer of
+/// [`geometry::SceneVertex`]) varies in: the camera passes, the shadow map, the amodal
+/// masks. Everything else (the vertex layout, the depth format, no multisampling) they share,
+/// so that the same triangles cover the same pixels in every pass.
+pub(super) struct SceneGeometryPipeline<'a> {
+    pub label: &'a str,
+    pub layout: &'a wgpu::PipelineLayout,
+    pub shader: &'a wgpu::ShaderModule,
+    pub vertex_entry: &'a str,
+    /// `None`: depth only.
+    pub fragment_entry: Option<&'a str>,
+    pub targets: &'a [Option<wgpu::ColorTargetState>],
+    pub cull: Option<wgpu::Face>,
+    pub depth_write: bool,
+    pub depth_compare: wgpu::CompareFunction,
+    pub bias: wgpu::DepthBiasState,
+}
+
+/// Builds a pipeline over the scene's geometry.
+pub(super) fn scene_pipeline(
+    device: &wgpu::Device,
+    p: &SceneGeometryPipeline<'_>,
+) -> wgpu::RenderPipeline {
+    let vertex_layouts = [Some(wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<geometry::SceneVertex>() as u64,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &geometry::SceneVertex::ATTRIBUTES,
+    })];
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(p.label),
+        layout: Some(p.layout),
+        vertex: wgpu::VertexState {
+            module: p.shader,
+            entry_point: Some(p.vertex_entry),
+            compilation_options: Default::default(),
+            buffers: &vertex_layouts,
+        },
+        primitive: wgpu::PrimitiveState {
+            cull_mode: p.cull,
+            ..Default::default()
+        },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: Z_FORMAT,
+            depth_write_enabled: Some(p.depth_write),
+            depth_compare: Some(p.depth_compare),
+            stencil: Default::default(),
+            bias: p.bias,
+        }),
+        multisample: Default::default(),
+        fragment: p.fragment_entry.map(|entry| wgpu::FragmentState {
+            module: p.shader,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            targets: p.targets,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
 impl Renderer {
     pub(super) fn build(
         ctx: &GpuContext,
@@ -12,16 +87,7 @@ impl Renderer {
         let atlas_px = atlas_size_px(views, size_px);
         let device = &ctx.device;
         let shader = device.create_shader_module(wgpu::include_wgsl!("../../shaders/scene.wgsl"));
-        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("frame uniforms"),
-            entries: &[buffer_entry(
-                0,
-                wgpu::ShaderStages::VERTEX_FRAGMENT,
-                wgpu::BufferBindingType::Uniform,
-                true,
-                std::mem::size_of::<FrameUniform>() as u64,
-            )],
-        });
+        let frame_layout = frame_uniform_layout(device, "frame uniforms");
         let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("shadow map"),
             entries: &[
@@ -93,11 +159,6 @@ impl Renderer {
             ],
         });
 
-        let vertex_layouts = [Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<geometry::SceneVertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &geometry::SceneVertex::ATTRIBUTES,
-        })];
         let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
             bind_group_layouts: &[Some(&frame_layout), Some(&shadow_layout)],
@@ -107,42 +168,28 @@ impl Renderer {
             cull_mode: Some(wgpu::Face::Back),
             ..Default::default()
         };
+        let camera_targets = [
+            Some(COLOUR_FORMAT.into()),
+            Some(ID_FORMAT.into()),
+            Some(DEPTH_M_FORMAT.into()),
+        ];
         let camera_pipeline_with =
             |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>, depth_write: bool| {
-                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(label),
-                    layout: Some(&scene_layout),
-                    vertex: wgpu::VertexState {
-                        module: &shader,
-                        entry_point: Some(vs),
-                        compilation_options: Default::default(),
-                        buffers: &vertex_layouts,
-                    },
-                    primitive: wgpu::PrimitiveState {
-                        cull_mode: cull,
-                        ..Default::default()
-                    },
-                    depth_stencil: Some(wgpu::DepthStencilState {
-                        format: Z_FORMAT,
-                        depth_write_enabled: Some(depth_write),
-                        depth_compare: Some(wgpu::CompareFunction::Less),
-                        stencil: Default::default(),
+                scene_pipeline(
+                    device,
+                    &SceneGeometryPipeline {
+                        label,
+                        layout: &scene_layout,
+                        shader: &shader,
+                        vertex_entry: vs,
+                        fragment_entry: Some(fs),
+                        targets: &camera_targets,
+                        cull,
+                        depth_write,
+                        depth_compare: wgpu::CompareFunction::Less,
                         bias: Default::default(),
-                    }),
-                    multisample: Default::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module: &shader,
-                        entry_point: Some(fs),
-                        compilation_options: Default::default(),
-                        targets: &[
-                            Some(COLOUR_FORMAT.into()),
-                            Some(ID_FORMAT.into()),
-                            Some(DEPTH_M_FORMAT.into()),
-                        ],
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                })
+                    },
+                )
             };
         let camera_pipeline = |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>| {
             camera_pipeline_with(label, vs, fs, cull, true)
@@ -172,32 +219,25 @@ impl Renderer {
                 bind_group_layouts: &[Some(&frame_layout)],
                 immediate_size: 0,
             });
-        let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("shadow"),
-            layout: Some(&shadow_pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_shadow"),
-                compilation_options: Default::default(),
-                buffers: &vertex_layouts,
-            },
-            primitive,
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: Z_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
+        let shadow_pipeline = self::scene_pipeline(
+            device,
+            &SceneGeometryPipeline {
+                label: "shadow",
+                layout: &shadow_pipeline_layout,
+                shader: &shader,
+                vertex_entry: "vs_shadow",
+                fragment_entry: None,
+                targets: &[],
+                cull: primitive.cull_mode,
+                depth_write: true,
+                depth_compare: wgpu::CompareFunction::Less,
                 bias: wgpu::DepthBiasState {
                     constant: 2,
                     slope_scale: 2.0,
                     clamp: 0.0,
                 },
-            }),
-            multisample: Default::default(),
-            fragment: None,
-            multiview_mask: None,
-            cache: None,
-        });
+            },
+        );
 
         let geometry = geometry::Geometry::new(device, mesh::stud_segments(size_px));
         let attach = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
