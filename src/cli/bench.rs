@@ -236,7 +236,10 @@ pub(super) fn cmd_bench_memory(
     let t0 = std::time::Instant::now();
     let progress = crate::cli::progress_bar(episodes as u64, "episodes");
     let (results, write_error) =
-        super::commands::run_and_record(&ctx, &jobs, writer.as_ref(), &progress, &record);
+        isolate::report::run_and_record(&ctx, &jobs, writer.as_ref(), &|done| {
+            progress.set_position(done as u64);
+            record(done);
+        });
     progress.finish_and_clear();
     let seconds = t0.elapsed().as_secs_f64();
     drop(writer);

@@ -153,8 +153,53 @@ fn pushes_json(e: &EpisodeResult) -> Box<serde_json::value::RawValue> {
         .unwrap_or_else(|_| serde_json::value::RawValue::NULL.to_owned())
 }
 
-/// Runs every planner on every scene (in parallel over one GPU context, `configure`
-/// adjusting each episode's parameters) and reports them as `isolate run` does: the rows,
+/// Runs every job (in parallel) and returns each episode's row, or why it failed, in job
+/// order; with a `writer`, each episode's files are written as it finishes (the first write
+/// error is returned beside the rows: the episodes go on). `on_done` is told how many
+/// episodes have finished, after each one. The one episode runner of the program: `isolate
+/// run`, the benchmarks and the Python `run` use it.
+pub fn run_and_record(
+    ctx: &GpuContext,
+    jobs: &[(&Scene, EpisodeConfig)],
+    writer: Option<&RunWriter<'_>>,
+    on_done: &(dyn Fn(usize) + Sync),
+) -> (Vec<Result<EpisodeRow, String>>, Option<ReportError>) {
+    let write_error: std::sync::Mutex<Option<ReportError>> = std::sync::Mutex::new(None);
+    let keep_error = |e: ReportError| {
+        let mut first = write_error
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        first.get_or_insert(e);
+    };
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results = run_jobs(ctx, jobs, |scene, config, result| {
+        let planner = config.planner.name();
+        let row = match result {
+            Ok(e) => {
+                let row = EpisodeRow::from_episode(&e);
+                if let Some(w) = writer {
+                    w.episode(&e, &row).unwrap_or_else(keep_error);
+                }
+                Ok(row)
+            }
+            Err(e) => {
+                if let Some(w) = writer {
+                    w.failed(&scene.name, planner, &e)
+                        .unwrap_or_else(keep_error);
+                }
+                Err(format!("{} with {planner}: {e}", scene.name))
+            }
+        };
+        on_done(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1);
+        row
+    });
+    let write_error = write_error
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    (results, write_error)
+}
+
+/// Runs `planners` on `scenes` ([`run_and_record`], no files) and builds the report:
 /// the summary per planner, the table and the JSON. Episodes that failed are left out of
 /// the report and returned beside it, each with why.
 pub fn run_planners(
@@ -165,11 +210,7 @@ pub fn run_planners(
 ) -> (RunReport, Vec<String>) {
     let t0 = std::time::Instant::now();
     let jobs = crate::episode::jobs(scenes, planners, configure);
-    let results = run_jobs(ctx, &jobs, |scene, config, result| {
-        result
-            .map(|e| EpisodeRow::from_episode(&e))
-            .map_err(|e| format!("{} with {}: {e}", scene.name, config.planner.name()))
-    });
+    let (results, _) = run_and_record(ctx, &jobs, None, &|_| {});
     let mut rows = Vec::new();
     let mut failed = Vec::new();
     for r in results {

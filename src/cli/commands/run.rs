@@ -8,10 +8,8 @@ use anyhow::bail;
 
 use crate::cli::PlannerChoice;
 use crate::cli::RunArgs;
-use isolate::episode::{run_jobs, EpisodeConfig};
 use isolate::gpu::GpuContext;
 use isolate::planner::PlannerKind;
-use isolate::scene::Scene;
 
 use super::{load_scenes, open_out, refuse_duplicate_names};
 
@@ -45,7 +43,9 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     let t0 = Instant::now();
     let progress = crate::cli::progress_bar(jobs.len() as u64, "episodes");
     let (results, mut write_error) =
-        run_and_record(&ctx, &jobs, writer.as_ref(), &progress, &|_| {});
+        isolate::report::run_and_record(&ctx, &jobs, writer.as_ref(), &|done| {
+            progress.set_position(done as u64)
+        });
     progress.finish_and_clear();
     let wall_s = t0.elapsed().as_secs_f64();
     let mut rows = Vec::new();
@@ -96,55 +96,4 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
-}
-
-/// Runs `jobs` and reduces each episode to its row as it finishes, its files written first
-/// when there is a `writer`; `on_done` gets the count of finished episodes. Returns the rows
-/// (or why each failed) in job order and the first error writing the files, after which
-/// the episodes still run and their rows are still kept.
-pub(in crate::cli) fn run_and_record(
-    ctx: &GpuContext,
-    jobs: &[(&Scene, EpisodeConfig)],
-    writer: Option<&isolate::report::RunWriter<'_>>,
-    progress: &indicatif::ProgressBar,
-    on_done: &(dyn Fn(usize) + Sync),
-) -> (
-    Vec<Result<isolate::report::EpisodeRow, String>>,
-    Option<isolate::report::ReportError>,
-) {
-    use isolate::report::{EpisodeRow, ReportError};
-    let write_error: std::sync::Mutex<Option<ReportError>> = std::sync::Mutex::new(None);
-    let keep_error = |e: ReportError| {
-        let mut first = write_error
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        first.get_or_insert(e);
-    };
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let results = run_jobs(ctx, jobs, |scene, config, result| {
-        let planner = config.planner.name();
-        let row = match result {
-            Ok(e) => {
-                let row = EpisodeRow::from_episode(&e);
-                if let Some(w) = writer {
-                    w.episode(&e, &row).unwrap_or_else(keep_error);
-                }
-                Ok(row)
-            }
-            Err(e) => {
-                if let Some(w) = writer {
-                    w.failed(&scene.name, planner, &e)
-                        .unwrap_or_else(keep_error);
-                }
-                Err(format!("{} with {planner}: {e}", scene.name))
-            }
-        };
-        progress.inc(1);
-        on_done(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1);
-        row
-    });
-    let write_error = write_error
-        .into_inner()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    (results, write_error)
 }
