@@ -13,6 +13,86 @@ use super::{io, json_bytes, ArgumentsFile, DatasetArgs, DatasetError, FORMAT};
 use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE_FILE};
 use crate::fsutil::{OutputDir, Policy};
 
+/// Why shard folders cannot be merged, each naming the folder or file at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    /// No folder was given.
+    #[error("no shard folders given")]
+    NoShards,
+    /// A path given is not a folder.
+    #[error("{} is not a folder", path.display())]
+    NotAFolder {
+        /// The path.
+        path: PathBuf,
+    },
+    /// A folder holds no dataset.
+    #[error("{} holds no arguments.json", path.display())]
+    NoArguments {
+        /// The folder.
+        path: PathBuf,
+    },
+    /// A shard is not finished.
+    #[error("{} is not finished (no manifest.json)", path.display())]
+    NotFinished {
+        /// The folder.
+        path: PathBuf,
+    },
+    /// A shard's `arguments.json` names another dataset format.
+    #[error("{}: format {found:?}, and this isolate merges {FORMAT:?} (shards must be made by the same version as the merge)", path.display())]
+    OtherFormat {
+        /// The file.
+        path: PathBuf,
+        /// The format it names.
+        found: String,
+    },
+    /// A shard's `manifest.json` was written by another format or version of isolate.
+    #[error("{}: format {format} and version {version}, and this is isolate {} merging \"{FORMAT}\": make every shard with the same version (or resume it with this one)", path.display(), env!("CARGO_PKG_VERSION"))]
+    OtherVersion {
+        /// The file.
+        path: PathBuf,
+        /// Its format, as written (at most 60 characters).
+        format: String,
+        /// Its version, as written (at most 60 characters).
+        version: String,
+    },
+    /// A shard was made with other arguments than the first.
+    #[error("{} was made with other arguments", path.display())]
+    OtherArguments {
+        /// The folder.
+        path: PathBuf,
+    },
+    /// Two shards hold the same sample.
+    #[error("sample {sample} is in {} and {}", first.display(), second.display())]
+    DuplicateSample {
+        /// The sample.
+        sample: usize,
+        /// Where it was found first (its folder).
+        first: PathBuf,
+        /// The second shard folder holding it.
+        second: PathBuf,
+    },
+    /// Samples no shard holds.
+    #[error("samples {samples:?} are in no shard")]
+    MissingSamples {
+        /// Their indices.
+        samples: Vec<usize>,
+    },
+    /// A shard's sample fails its checksums.
+    #[error("{} fails its checksums ({why}); run that shard again (it writes the sample again)", path.display())]
+    Corrupt {
+        /// The sample's folder.
+        path: PathBuf,
+        /// What fails.
+        why: String,
+    },
+    /// A file changed between its check and its copy.
+    #[error("{} changed while it was copied", path.display())]
+    Changed {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
 /// What a merge did.
 #[derive(Clone, Debug)]
 pub struct MergeSummary {
@@ -56,10 +136,10 @@ fn check_manifest_version(d: &Path) -> Result<(), DatasetError> {
     let text = match read_own_file(&path, DATASET_METADATA) {
         Ok(t) => t,
         Err(e) if e.is_not_found() => {
-            return Err(DatasetError::Merge(format!(
-                "{} is not finished (no manifest.json)",
-                d.display()
-            )))
+            return Err(MergeError::NotFinished {
+                path: d.to_path_buf(),
+            }
+            .into())
         }
         Err(e) => return Err(e.into()),
     };
@@ -83,12 +163,12 @@ fn check_manifest_version(d: &Path) -> Result<(), DatasetError> {
                 v.to_string().chars().take(60).collect()
             })
         };
-        return Err(DatasetError::Merge(format!(
-            "{}: format {} and version {}, and this is isolate {ours} merging \"{FORMAT}\": make every shard with the same version (or resume it with this one)",
-            path.display(),
-            show(&head.format),
-            show(&head.version)
-        )));
+        return Err(MergeError::OtherVersion {
+            path,
+            format: show(&head.format),
+            version: show(&head.version),
+        }
+        .into());
     }
     Ok(())
 }
@@ -103,22 +183,18 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
     for d in dirs {
         crate::fsutil::refuse_overlap(d, out, "a shard being merged")?;
         if !d.is_dir() {
-            return Err(DatasetError::Merge(format!(
-                "{} is not a folder",
-                d.display()
-            )));
+            return Err(MergeError::NotAFolder { path: d.clone() }.into());
         }
         // Held until the merge is written: no shard changes while it is read.
         holds.push(crate::fsutil::SourceLock::acquire(d)?);
-        let found = read_arguments(d)?.ok_or_else(|| {
-            DatasetError::Merge(format!("{} holds no arguments.json", d.display()))
-        })?;
+        let found = read_arguments(d)?
+            .ok_or_else(|| DatasetError::from(MergeError::NoArguments { path: d.clone() }))?;
         if found.format != FORMAT {
-            return Err(DatasetError::Merge(format!(
-                "{}: format {:?}, and this isolate merges {FORMAT:?} (shards must be made by the same version as the merge)",
-                d.join("arguments.json").display(),
-                found.format
-            )));
+            return Err(MergeError::OtherFormat {
+                path: d.join("arguments.json"),
+                found: found.format,
+            }
+            .into());
         }
         check_manifest_version(d)?;
         // The history of the first shard (shards extended alike share it).
@@ -126,10 +202,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
         match &base {
             None => base = Some(found.arguments.clone()),
             Some(b) if *b != found.arguments => {
-                return Err(DatasetError::Merge(format!(
-                    "{} was made with other arguments",
-                    d.display()
-                )))
+                return Err(MergeError::OtherArguments { path: d.clone() }.into())
             }
             _ => {}
         }
@@ -139,21 +212,20 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
             let name = entry.file_name().to_string_lossy().into_owned();
             if let Ok(k) = name.parse::<usize>() {
                 if let Some(prev) = seen.insert(k, entry.path()) {
-                    return Err(DatasetError::Merge(format!(
-                        "sample {k} is in {} and {}",
-                        prev.display(),
-                        d.display()
-                    )));
+                    return Err(MergeError::DuplicateSample {
+                        sample: k,
+                        first: prev,
+                        second: d.clone(),
+                    }
+                    .into());
                 }
             }
         }
     }
-    let args = base.ok_or_else(|| DatasetError::Merge("no shard folders given".into()))?;
+    let args = base.ok_or(MergeError::NoShards)?;
     let missing: Vec<usize> = (0..args.scenes).filter(|k| !seen.contains_key(k)).collect();
     if !missing.is_empty() {
-        return Err(DatasetError::Merge(format!(
-            "samples {missing:?} are in no shard"
-        )));
+        return Err(MergeError::MissingSamples { samples: missing }.into());
     }
     // Every shard sample is checked before anything is written.
     let sources: Vec<(usize, PathBuf, Checksums)> = {
@@ -172,10 +244,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
                 Found::Missing => "missing".to_string(),
                 Found::Corrupt(why) => why,
             };
-            return Err(DatasetError::Merge(format!(
-                "{} fails its checksums ({why}); run that shard again (it writes the sample again)",
-                from.display()
-            )));
+            return Err(MergeError::Corrupt { path: from, why }.into());
         }
         sources
     };
@@ -213,10 +282,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
             let p = from.join(name);
             let bytes = read_own_file(&p, SAMPLE_FILE)?;
             if sha256_hex(&bytes) != *hex {
-                return Err(DatasetError::Merge(format!(
-                    "{} changed while it was copied",
-                    p.display()
-                )));
+                return Err(MergeError::Changed { path: p }.into());
             }
             folder.put(name, &bytes)?;
         }

@@ -54,7 +54,7 @@ pub use export::{export_webdataset, ExportOptions, ExportSummary, EXPORT_FORMAT}
 pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
 
 pub use generate::{generate, GenerateSummary, Progress};
-pub use merge::{merge, MergeSummary};
+pub use merge::{merge, MergeError, MergeSummary};
 pub use sample_folder::{Checksums, SAMPLE_RECORD};
 
 /// The format string of `manifest.json`.
@@ -207,7 +207,7 @@ pub enum DatasetError {
     Arguments(String),
     /// Shards that do not belong together.
     #[error("cannot merge: {0}")]
-    Merge(String),
+    Merge(#[from] merge::MergeError),
     /// An episode failed.
     #[error("sample {sample}: {source}")]
     Episode {
