@@ -146,12 +146,7 @@ fn write_coco(
         value(w, &serde_json::Value::from(categories)).map_err(io_err)?;
         put(w, "\n}\n").map_err(io_err)?;
     }
-    counts.sha256 = w
-        .hash
-        .finalize()
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
+    counts.sha256 = crate::fsutil::read::hex(&w.hash.finalize());
     w.inner.commit().map_err(io_err)?;
     Ok(counts)
 }

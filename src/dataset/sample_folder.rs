@@ -31,8 +31,7 @@ pub(super) const DATASET_FILES: [&str; 6] = [
 pub type Checksums = BTreeMap<String, String>;
 
 pub(super) fn sha256_hex(bytes: &[u8]) -> String {
-    let d = Sha256::digest(bytes);
-    d.iter().map(|b| format!("{b:02x}")).collect()
+    crate::fsutil::read::hex(&Sha256::digest(bytes))
 }
 
 pub(super) fn sample_name(k: usize) -> String {

@@ -67,6 +67,18 @@ pub(super) fn open_lock_file(path: &Path) -> std::io::Result<File> {
     options.open(path)
 }
 
+/// What a held lock file says about its holder (at most 200 characters).
+pub(super) fn holder_of(mut lock: &File) -> String {
+    let mut holder = String::new();
+    let _ = lock.read_to_string(&mut holder);
+    let holder = holder.trim();
+    if holder.is_empty() {
+        "it has not said who it is yet".into()
+    } else {
+        holder.chars().take(200).collect()
+    }
+}
+
 enum LockFailure {
     Held(String),
     Io(std::io::Error),
@@ -76,18 +88,11 @@ enum LockFailure {
 /// on a file that has since been unlinked (and replaced by another process's) is retried.
 fn lock_folder(path: &Path) -> Result<File, LockFailure> {
     for _ in 0..10 {
-        let mut lock = open_lock_file(path).map_err(LockFailure::Io)?;
+        let lock = open_lock_file(path).map_err(LockFailure::Io)?;
         match lock.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
-                let mut holder = String::new();
-                let _ = lock.read_to_string(&mut holder);
-                let holder = holder.trim();
-                return Err(LockFailure::Held(if holder.is_empty() {
-                    "it has not said who it is yet".into()
-                } else {
-                    holder.chars().take(200).collect()
-                }));
+                return Err(LockFailure::Held(holder_of(&lock)))
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(LockFailure::Io(e)),
         }

@@ -3,11 +3,10 @@
 //! ([`refuse_overlap`]).
 
 use std::fs::File;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use super::outdir::{
-    io, open_lock_file, same_file, Manifest, OutputError, LOCK_FILE, MANIFEST_FILE,
+    holder_of, io, open_lock_file, same_file, Manifest, OutputError, LOCK_FILE, MANIFEST_FILE,
 };
 
 /// A shared hold on a folder an [`OutputDir`](super::OutputDir) writes, for a command that reads it (an
@@ -38,8 +37,11 @@ impl SourceLock {
             let lock = match open_lock_file(&path) {
                 Ok(f) => f,
                 Err(e)
-                    if e.kind() == std::io::ErrorKind::PermissionDenied
-                        || e.raw_os_error() == Some(libc_erofs()) =>
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::PermissionDenied
+                            | std::io::ErrorKind::ReadOnlyFilesystem
+                    ) =>
                 {
                     return Ok(SourceLock { lock: None })
                 }
@@ -48,16 +50,9 @@ impl SourceLock {
             match lock.try_lock_shared() {
                 Ok(()) => {}
                 Err(std::fs::TryLockError::WouldBlock) => {
-                    let mut holder = String::new();
-                    let _ = (&lock).read_to_string(&mut holder);
-                    let holder = holder.trim();
                     return Err(OutputError::Locked {
                         path: root.to_path_buf(),
-                        holder: if holder.is_empty() {
-                            "it has not said who it is yet".into()
-                        } else {
-                            holder.chars().take(200).collect()
-                        },
+                        holder: holder_of(&lock),
                     });
                 }
                 Err(std::fs::TryLockError::Error(e)) => return Err(io(&path)(e)),
@@ -73,16 +68,6 @@ impl SourceLock {
             holder: "the lock file keeps being replaced".into(),
         })
     }
-}
-
-#[cfg(unix)]
-fn libc_erofs() -> i32 {
-    libc::EROFS
-}
-
-#[cfg(not(unix))]
-fn libc_erofs() -> i32 {
-    -1
 }
 
 /// `path` made absolute with every symlink resolved, for a path that may not exist yet: its

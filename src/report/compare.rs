@@ -10,6 +10,8 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::scene::rules::shorten;
+
 /// The metrics compared, each with whether higher is better.
 pub const METRICS: [(&str, bool); 6] = [
     ("success_pct", true),
@@ -284,15 +286,6 @@ pub fn read_summary(path: &Path) -> Result<Summary, CompareError> {
         }
     }
     Ok(out)
-}
-
-/// At most 80 characters of `s` for a message.
-fn shorten(s: &str) -> String {
-    if s.chars().count() <= 80 {
-        s.to_string()
-    } else {
-        format!("{}...", s.chars().take(77).collect::<String>())
-    }
 }
 
 /// Compares `current` with `baseline`.
