@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::sample_folder::{read_arguments, sample_name, verify_sample, Found};
-use super::{io, DatasetError, SPLIT_NAMES};
+use super::{io, ArgumentError, DatasetError, NotADataset, SPLIT_NAMES};
 use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE_FILE};
 use crate::fsutil::{AtomicFile, OutputDir, Policy, SourceLock};
 
@@ -98,31 +98,27 @@ pub fn export_webdataset(
 ) -> Result<ExportSummary, DatasetError> {
     let shard_size = options.shard_size;
     if shard_size == 0 {
-        return Err(DatasetError::Arguments(
-            "--shard-size must be at least 1 record".into(),
-        ));
+        return Err(ArgumentError::ShardSize.into());
     }
     crate::fsutil::refuse_overlap(from, out, "the dataset being exported")?;
     if !from.is_dir() {
-        return Err(DatasetError::Arguments(format!(
-            "{} is not a folder: give a dataset folder",
-            from.display()
-        )));
+        return Err(DatasetError::NotADataset {
+            path: from.to_path_buf(),
+            why: NotADataset::NotAFolder,
+        });
     }
     // Held until the export is written: a process extending the dataset meanwhile is refused,
     // and one extending it now refuses the export, naming its pid.
     let _source = SourceLock::acquire(from)?;
-    let args = read_arguments(from)?.ok_or_else(|| {
-        DatasetError::Arguments(format!(
-            "{} holds no dataset (no arguments.json)",
-            from.display()
-        ))
+    let args = read_arguments(from)?.ok_or_else(|| DatasetError::NotADataset {
+        path: from.to_path_buf(),
+        why: NotADataset::NoArguments,
     })?;
     if !from.join("manifest.json").exists() {
-        return Err(DatasetError::Arguments(format!(
-            "{} is not finished (no manifest.json): finish or resume it first",
-            from.display()
-        )));
+        return Err(DatasetError::NotADataset {
+            path: from.to_path_buf(),
+            why: NotADataset::Unfinished,
+        });
     }
     let a = &args.arguments;
     let mine: Vec<usize> = (0..a.scenes)

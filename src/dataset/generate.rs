@@ -10,8 +10,8 @@ use super::sample_folder::{
     DATASET_FILES,
 };
 use super::{
-    coco_for_view, compact_json_bytes, io, json_bytes, sample_spec, ArgumentsFile, DatasetArgs,
-    DatasetError, Shard, ViewRecord, FORMAT,
+    coco_for_view, compact_json_bytes, io, json_bytes, sample_spec, ArgumentError, ArgumentsFile,
+    DatasetArgs, DatasetError, Shard, ViewRecord, FORMAT,
 };
 use crate::episode::{run_episode, EpisodeConfig, PerceiverPool};
 use crate::fsutil::{OutputDir, Policy};
@@ -241,27 +241,16 @@ pub fn generate(
     on_progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<GenerateSummary, DatasetError> {
     if args.scenes == 0 {
-        return Err(DatasetError::Arguments(
-            "--scenes must be at least 1".into(),
-        ));
+        return Err(ArgumentError::NoScenes.into());
     }
     if !(args.depth_noise_mm.is_finite() && (0.0..=100.0).contains(&args.depth_noise_mm)) {
-        return Err(DatasetError::Arguments(format!(
-            "--depth-noise-mm {}: the noise's standard deviation must be 0 to 100 mm",
-            args.depth_noise_mm
-        )));
+        return Err(ArgumentError::DepthNoise(args.depth_noise_mm).into());
     }
     if args.distractors > 50 {
-        return Err(DatasetError::Arguments(format!(
-            "--distractors {}: at most 50 a sample",
-            args.distractors
-        )));
+        return Err(ArgumentError::Distractors(args.distractors).into());
     }
     if !crate::scene::SIZE_RANGE_PX.contains(&args.size_px) {
-        return Err(DatasetError::Arguments(format!(
-            "--size {}: images must be 32 to 1024 pixels",
-            args.size_px
-        )));
+        return Err(ArgumentError::Size(args.size_px).into());
     }
     let t0 = std::time::Instant::now();
     let mut wanted = ArgumentsFile {

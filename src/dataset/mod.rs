@@ -31,8 +31,6 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::episode::EpisodeError;
-use crate::gpu::GpuError;
 use crate::planner::PlannerKind;
 use crate::render::{is_robot_id, Lighting, ID_FIRST_BRICK};
 use crate::scene::camera::{self, Camera};
@@ -42,6 +40,7 @@ use crate::scene::{Role, Scene};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+mod error;
 mod export;
 mod finish;
 mod generate;
@@ -49,6 +48,7 @@ mod merge;
 mod options;
 mod sample_folder;
 
+pub use error::{ArgumentError, DatasetError, NotADataset};
 pub use export::{export_webdataset, ExportOptions, ExportSummary, EXPORT_FORMAT};
 
 pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
@@ -176,86 +176,6 @@ impl ArgumentsFile {
     }
 }
 
-/// Errors of dataset generation.
-#[derive(Debug, thiserror::Error)]
-pub enum DatasetError {
-    /// A file could not be read or written (a full disk shows here).
-    #[error("{}: {source}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The output folder holds a dataset made with other arguments.
-    #[error("{} holds a dataset made with other arguments ({found}); use another --out, the same arguments to resume (or a larger --scenes to add samples), or --force to start over", path.display())]
-    OtherArguments {
-        /// The folder.
-        path: PathBuf,
-        /// What it was made with.
-        found: String,
-    },
-    /// A file of the dataset could not be read (not a regular file, a symlink, too large).
-    #[error(transparent)]
-    Read(#[from] crate::fsutil::ReadError),
-    /// The output folder refused (another process holds it, or it holds a user's files).
-    #[error(transparent)]
-    Output(#[from] crate::fsutil::OutputError),
-    /// Bad arguments.
-    #[error("{0}")]
-    Arguments(String),
-    /// Shards that do not belong together.
-    #[error("cannot merge: {0}")]
-    Merge(#[from] merge::MergeError),
-    /// An episode failed.
-    #[error("sample {sample}: {source}")]
-    Episode {
-        /// The sample.
-        sample: usize,
-        /// The cause.
-        #[source]
-        source: Box<EpisodeError>,
-    },
-    /// The GPU failed.
-    #[error(transparent)]
-    Gpu(#[from] GpuError),
-    /// A perceiver could not be made for a sample's episode.
-    #[error("making a perceiver: {0}")]
-    Vision(#[from] crate::vision::VisionError),
-    /// An image could not be encoded.
-    #[error("{}: encoding failed: {source}", path.display())]
-    Encode {
-        /// The file it was for.
-        path: PathBuf,
-        /// The cause.
-        #[source]
-        source: image::ImageError,
-    },
-    /// A sample a command needs is not there.
-    #[error("{} is missing", path.display())]
-    SampleMissing {
-        /// The sample's folder.
-        path: PathBuf,
-    },
-    /// A sample fails its checksums.
-    #[error("{} fails its checksums ({why}); resume the dataset to write it again", path.display())]
-    SampleCorrupt {
-        /// The sample's folder.
-        path: PathBuf,
-        /// What fails.
-        why: String,
-    },
-    /// A file could not be parsed.
-    #[error("{}: {message}", path.display())]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
-}
-
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
     move |source| DatasetError::Io {
         path: path.to_path_buf(),
@@ -323,7 +243,7 @@ pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, Datas
             random_scene(sample_seed, count, pattern),
         )
     };
-    let mut scene = scene.map_err(|e| DatasetError::Arguments(format!("sample {index}: {e}")))?;
+    let mut scene = scene.map_err(|source| DatasetError::SampleScene { index, source })?;
     scene.name = format!("sample-{index:06}");
     for b in &mut scene.bricks {
         let hue = rng.gen_range(-10.0..10.0);
@@ -331,16 +251,15 @@ pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, Datas
         b.colour = Some(rotate_hue(b.role.default_colour(), hue, value));
     }
     let distractors = add_distractors(&mut scene, args.distractors, &mut rng);
-    scene.validate().map_err(|problems| {
-        DatasetError::Arguments(format!(
-            "sample {index}: the drawn scene breaks the format: {}",
-            problems
-                .iter()
-                .map(ToString::to_string)
-                .collect::<Vec<_>>()
-                .join("; ")
-        ))
-    })?;
+    scene
+        .validate()
+        .map_err(|problems| DatasetError::SampleScene {
+            index,
+            source: crate::scene::SceneError::Invalid {
+                path: PathBuf::from(&scene.name),
+                problems,
+            },
+        })?;
     let mut lighting = Lighting::default();
     let az: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
     let el: f32 = rng.gen_range(45f32..75.0).to_radians();
