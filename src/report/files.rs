@@ -12,7 +12,7 @@ use std::sync::Mutex;
 use image::{Rgb, RgbImage};
 use plotters::prelude::*;
 
-use super::{EpisodeRow, ReportError, RunReport};
+use super::{columns, EpisodeRow, ReportError, RunReport};
 use crate::episode::EpisodeResult;
 use crate::fsutil::OutputDir;
 use crate::metrics::{EpisodeMetrics, PUBLISHED};
@@ -35,10 +35,10 @@ pub const RUN_FILES: [&str; 8] = [
     "results.json",
 ];
 
-fn encode_error(path: &Path, message: impl ToString) -> ReportError {
+fn encode_error(path: &Path, source: impl Into<super::DrawError>) -> ReportError {
     ReportError::Encode {
         path: path.to_path_buf(),
-        message: message.to_string(),
+        source: source.into(),
     }
 }
 
@@ -256,7 +256,7 @@ fn bar_chart(
     which: usize,
     published: f64,
     text: bool,
-) -> Result<RgbImage, String> {
+) -> Result<RgbImage, super::DrawError> {
     let (w, h) = (960u32, 420u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
     let mut scenes: Vec<String> = run.rows.iter().map(|r| r.scene.clone()).collect();
@@ -276,7 +276,7 @@ fn bar_chart(
         * 1.35;
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE)?;
         let n = scenes.len().max(1);
         let mut builder = ChartBuilder::on(&root);
         builder
@@ -289,17 +289,14 @@ fn bar_chart(
                 ("sans-serif", 18),
             );
         }
-        let mut chart = builder
-            .build_cartesian_2d(0f64..n as f64, 0f64..max)
-            .map_err(|e| e.to_string())?;
+        let mut chart = builder.build_cartesian_2d(0f64..n as f64, 0f64..max)?;
         if text {
             chart
                 .configure_mesh()
                 .disable_x_mesh()
                 .x_labels(0)
                 .label_style(("sans-serif", 13))
-                .draw()
-                .map_err(|e| e.to_string())?;
+                .draw()?;
         }
         let k = planners.len().max(1) as f64;
         for (pi, planner) in planners.iter().enumerate() {
@@ -316,21 +313,19 @@ fn bar_chart(
                     colour.filled(),
                 ))
             });
-            let series = chart.draw_series(bars).map_err(|e| e.to_string())?;
+            let series = chart.draw_series(bars)?;
             if text {
                 series.label(planner.clone()).legend(move |(x, y)| {
                     Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
                 });
             }
         }
-        chart
-            .draw_series(DashedLineSeries::new(
-                vec![(0.0, published), (n as f64, published)],
-                6,
-                4,
-                BLACK.stroke_width(2),
-            ))
-            .map_err(|e| e.to_string())?;
+        chart.draw_series(DashedLineSeries::new(
+            vec![(0.0, published), (n as f64, published)],
+            6,
+            4,
+            BLACK.stroke_width(2),
+        ))?;
         if text {
             chart
                 .configure_series_labels()
@@ -338,21 +333,20 @@ fn bar_chart(
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 14))
-                .draw()
-                .map_err(|e| e.to_string())?;
+                .draw()?;
         }
         if text {
             // Configuration names under the centre of each group of bars.
             for (i, name) in scenes.iter().enumerate() {
                 let (px, py) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
                 let label = name.trim_start_matches("paper-").to_string();
-                root.draw(&Text::new(label, (px - 8, py + 8), ("sans-serif", 14)))
-                    .map_err(|e| e.to_string())?;
+                root.draw(&Text::new(label, (px - 8, py + 8), ("sans-serif", 14)))?;
             }
         }
-        root.present().map_err(|e| e.to_string())?;
+        root.present()?;
     }
-    RgbImage::from_raw(w, h, buf).ok_or_else(|| "chart buffer size".to_string())
+    RgbImage::from_raw(w, h, buf)
+        .ok_or_else(|| super::DrawError::from("the chart buffer has the wrong size"))
 }
 
 /// Draws a line from `a` to `b` (pixels) on an RGBA frame.
@@ -374,7 +368,7 @@ fn line(frame: &mut image::RgbaImage, a: glam::Vec2, b: glam::Vec2, c: [u8; 4]) 
 /// The animated top view of an episode, cropped to the rows that show the effective
 /// workspace (the square view reaches well past its far border), 3 x, each push drawn as a
 /// red arrow from a yellow start.
-fn episode_gif(e: &EpisodeResult, camera: &Camera) -> Result<Vec<u8>, String> {
+fn episode_gif(e: &EpisodeResult, camera: &Camera) -> Result<Vec<u8>, image::ImageError> {
     let scale = 3u32;
     let s = camera.width_px;
     let ws = e.workspace;
@@ -386,9 +380,7 @@ fn episode_gif(e: &EpisodeResult, camera: &Camera) -> Result<Vec<u8>, String> {
     let mut bytes = Vec::new();
     {
         let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(&mut bytes, 10);
-        encoder
-            .set_repeat(image::codecs::gif::Repeat::Infinite)
-            .map_err(|e| e.to_string())?;
+        encoder.set_repeat(image::codecs::gif::Repeat::Infinite)?;
         for (rgba, plan) in &e.frames {
             let mut frame = image::RgbaImage::from_fn(s * scale, rows * scale, |x, y| {
                 let i = (((row0 + y / scale) * s + x / scale) * 4) as usize;
@@ -431,9 +423,7 @@ fn episode_gif(e: &EpisodeResult, camera: &Camera) -> Result<Vec<u8>, String> {
             }
             let delay =
                 image::Delay::from_numer_denom_ms(if plan.is_some() { 700 } else { 1500 }, 1);
-            encoder
-                .encode_frame(image::Frame::from_parts(frame, 0, 0, delay))
-                .map_err(|e| e.to_string())?;
+            encoder.encode_frame(image::Frame::from_parts(frame, 0, 0, delay))?;
         }
     }
     Ok(bytes)
@@ -481,70 +471,33 @@ fn report_markdown(run: &RunReport, animated: &BTreeSet<EpisodeKey>) -> String {
         );
     }
     let _ = writeln!(md, "## Averages\n");
-    let _ = writeln!(
+    let _ = write!(
         md,
-        "| method | failure % | success % | manipulations / object | s / manipulation | minutes | isolated |"
+        "{}",
+        columns::markdown_table(&columns::AVERAGE_COLUMNS, &run.average_lines(), None)
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
-    for s in &run.summary {
-        let _ = writeln!(
-            md,
-            "| {} (ours) | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} of {} |",
-            s.planner,
-            s.failure_pct,
-            s.success_pct,
-            s.manipulations_per_object,
-            s.seconds_per_manipulation,
-            s.robot_time_s / 60.0,
-            s.isolated_count,
-            s.episodes
-        );
-    }
-    for p in PUBLISHED {
-        let _ = writeln!(
-            md,
-            "| {} (published) | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | - |",
-            p.method,
-            p.failure_pct,
-            p.success_pct,
-            p.manipulations_per_object,
-            p.seconds_per_manipulation,
-            p.minutes
-        );
-    }
     let _ = writeln!(md, "\nThe paper's naive and Gupta et al. figures are for sorting, not isolation (its section 5).\n");
     let _ = writeln!(
         md,
         "![failure](failure.png)\n\n![success](success.png)\n\n![time](time.png)\n"
     );
     let _ = writeln!(md, "## Episodes\n");
-    let _ = writeln!(md, "| scene | planner | pushes | empty | lost | accidental | missed | failure % | success % | manip/object | robot s | isolated | animation |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for r in &run.rows {
-        let m = &r.metrics;
-        let has_gif = animated.contains(&(r.scene.clone(), r.planner.clone()));
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.0} | {} | {} |",
-            r.scene,
-            r.planner,
-            m.manipulations,
-            m.empty,
-            m.lost,
-            m.accidental,
-            m.missed,
-            m.failure_pct,
-            m.success_pct,
-            m.manipulations_per_object,
-            m.robot_time_s,
-            if m.isolated { "yes" } else { "**no**" },
-            if has_gif {
-                format!("[gif](episodes/{}-{}.gif)", r.scene, r.planner)
-            } else {
-                String::new()
-            }
-        );
-    }
+    let animation = |r: &EpisodeRow| {
+        if animated.contains(&(r.scene.clone(), r.planner.clone())) {
+            format!("[gif](episodes/{}-{}.gif)", r.scene, r.planner)
+        } else {
+            String::new()
+        }
+    };
+    let _ = write!(
+        md,
+        "{}",
+        columns::markdown_table(
+            &columns::EPISODE_COLUMNS,
+            &run.rows,
+            Some(("animation", &animation))
+        )
+    );
     let _ = writeln!(md, "\n## Image quality of the object of interest\n");
     let _ = writeln!(md, "score = visibility x (1 - clutter), per camera; the episode's quality is the mean over eval-1..3.\n");
     let _ = writeln!(md, "| scene | planner | before | after | top after | eval-1 after | eval-2 after | eval-3 after |");

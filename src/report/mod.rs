@@ -17,6 +17,7 @@ use crate::metrics::{summarize, EpisodeMetrics, Summary, PUBLISHED};
 use crate::planner::PlannerSpec;
 use crate::scene::Scene;
 
+pub mod columns;
 pub mod compare;
 pub mod files;
 pub mod planners;
@@ -288,94 +289,35 @@ impl RunReport {
         }
     }
 
+    /// The averages: each planner of ours, then the paper's published figures.
+    pub fn average_lines(&self) -> Vec<columns::AverageLine> {
+        self.summary
+            .iter()
+            .map(columns::AverageLine::ours)
+            .chain(PUBLISHED.iter().map(columns::AverageLine::published))
+            .collect()
+    }
+
     /// The table like the paper's Fig. 6: per configuration and planner, then averages with
     /// the published figures beside ours.
     pub fn table(&self) -> String {
-        let mut t = String::new();
-        let _ = writeln!(
-            t,
-            "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>6} {:>9} {:>9} {:>8} {:>7} {:>8} {:>9} {:>9} {:>9}",
-            "scene",
-            "planner",
-            "pushes",
-            "empty",
-            "lost",
-            "accid",
-            "missed",
-            "failure%",
-            "success%",
-            "manip/o",
-            "s/push",
-            "robot m",
-            "isolated",
-            "q before",
-            "q after"
-        );
-        for r in &self.rows {
-            let m = &r.metrics;
-            let _ = writeln!(
-                t,
-                "{:<14} {:<10} {:>6} {:>6} {:>5} {:>5} {:>6} {:>9.1} {:>9.1} {:>8.2} {:>7.2} {:>8.2} {:>9} {:>9.3} {:>9.3}",
-                r.scene,
-                r.planner,
-                m.manipulations,
-                m.empty,
-                m.lost,
-                m.accidental,
-                m.missed,
-                m.failure_pct,
-                m.success_pct,
-                m.manipulations_per_object,
-                m.seconds_per_manipulation,
-                m.robot_time_s / 60.0,
-                if m.isolated { "yes" } else { "NO" },
-                r.quality_before.score,
-                r.quality_after.score
-            );
-        }
+        let mut t = columns::text_table(&columns::EPISODE_COLUMNS, &self.rows);
         for r in &self.rows {
             if let Some(why) = &r.gave_up_reason {
                 let _ = writeln!(t, "{} with {} gave up: {why}", r.scene, r.planner);
             }
         }
         let _ = writeln!(t, "\naverages (ours) and the paper's published figures:");
-        let _ = writeln!(
+        let _ = write!(
             t,
-            "{:<22} {:>9} {:>9} {:>8} {:>7} {:>9} {:>9}",
-            "method", "failure%", "success%", "manip/o", "s/push", "minutes", "isolated"
+            "{}",
+            columns::text_table(&columns::AVERAGE_COLUMNS, &self.average_lines())
         );
-        for s in &self.summary {
-            let _ = writeln!(
-                t,
-                "{:<22} {:>9.2} {:>9.2} {:>8.2} {:>7.2} {:>9.2} {:>6}/{:<2}",
-                format!("{} (ours)", s.planner),
-                s.failure_pct,
-                s.success_pct,
-                s.manipulations_per_object,
-                s.seconds_per_manipulation,
-                s.robot_time_s / 60.0,
-                s.isolated_count,
-                s.episodes
-            );
-        }
         for p in &self.without_episodes {
             let _ = writeln!(
                 t,
-                "{:<22} no episode finished (each one's error is on standard error)",
+                "{:<31} no episode finished (each one's error is on standard error)",
                 format!("{p} (ours)")
-            );
-        }
-        for p in PUBLISHED {
-            let _ = writeln!(
-                t,
-                "{:<22} {:>9.2} {:>9.2} {:>8.2} {:>7.2} {:>9.2} {:>9}",
-                p.method,
-                p.failure_pct,
-                p.success_pct,
-                p.manipulations_per_object,
-                p.seconds_per_manipulation,
-                p.minutes,
-                "-"
             );
         }
         let _ = writeln!(
@@ -404,15 +346,20 @@ pub enum ReportError {
         #[source]
         source: std::io::Error,
     },
-    /// Encoding an image failed.
-    #[error("{}: {message}", path.display())]
+    /// Drawing or encoding an image failed.
+    #[error("{}: {source}", path.display())]
     Encode {
         /// The file.
         path: PathBuf,
-        /// What went wrong.
-        message: String,
+        /// The cause: plotters' drawing error or the image encoder's.
+        #[source]
+        source: DrawError,
     },
 }
+
+/// Why a picture could not be drawn or encoded: plotters' errors are generic over the
+/// drawing backend, so they are kept boxed, cause and all.
+pub type DrawError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 #[cfg(test)]
 mod tests {
@@ -428,7 +375,7 @@ mod tests {
         );
         let table = run.table();
         assert!(
-            table.contains("paper (ours)           no episode finished"),
+            table.contains("paper (ours)                    no episode finished"),
             "{table}"
         );
         assert!(!table.contains("-0.0") && !table.contains("0/0"), "{table}");

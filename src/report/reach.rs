@@ -15,7 +15,11 @@ const STEP_M: f64 = 0.004;
 /// `workspace`: table beige, reachable cells orange, the workspace's border blue, the base
 /// grey, joint 1's axis a black dot, the top camera's view dashed green. Axes in metres,
 /// world frame (x right, y away from the robot).
-pub fn reach_picture(robot: &Youbot, table: &Rect, workspace: &Rect) -> Result<RgbImage, String> {
+pub fn reach_picture(
+    robot: &Youbot,
+    table: &Rect,
+    workspace: &Rect,
+) -> Result<RgbImage, super::DrawError> {
     let ([bx0, bx1], [by0, by1]) = robot.base_footprint_m();
     // From the base's front half to the table's far edge, the table's width.
     let x = [table.x_m[0].min(bx0) - 0.03, table.x_m[1].max(bx1) + 0.03];
@@ -27,7 +31,7 @@ pub fn reach_picture(robot: &Youbot, table: &Rect, workspace: &Rect) -> Result<R
     let mut buf = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(
                 format!(
@@ -44,22 +48,19 @@ pub fn reach_picture(robot: &Youbot, table: &Rect, workspace: &Rect) -> Result<R
             .x_label_area_size(30)
             .y_label_area_size(45)
             .build_cartesian_2d(x[0]..x[1], y[0]..y[1])
-            .map_err(|e| e.to_string())?;
+            ?;
         chart
             .configure_mesh()
             .x_desc("x (m)")
             .y_desc("y (m)")
             .label_style(("sans-serif", 12))
             .light_line_style(WHITE.mix(0.0))
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         let rect = |r: &Rect| [(r.x_m[0], r.y_m[0]), (r.x_m[1], r.y_m[1])];
-        chart
-            .draw_series([Rectangle::new(
-                rect(table),
-                RGBColor(236, 226, 204).filled(),
-            )])
-            .map_err(|e| e.to_string())?;
+        chart.draw_series([Rectangle::new(
+            rect(table),
+            RGBColor(236, 226, 204).filled(),
+        )])?;
         let area = Rect { x_m: x, y_m: y };
         let grid = robot.reach_grid((area.x_m, area.y_m), PUSH_HEIGHT_M, STEP_M);
         let cells = grid.iter().enumerate().flat_map(|(j, row)| {
@@ -75,8 +76,7 @@ pub fn reach_picture(robot: &Youbot, table: &Rect, workspace: &Rect) -> Result<R
                 })
         });
         chart
-            .draw_series(cells)
-            .map_err(|e| e.to_string())?
+            .draw_series(cells)?
             .label("reachable, gripper pointing down")
             .legend(|(px, py)| {
                 Rectangle::new(
@@ -89,8 +89,7 @@ pub fn reach_picture(robot: &Youbot, table: &Rect, workspace: &Rect) -> Result<R
             y_m: [by0, by1],
         };
         chart
-            .draw_series([Rectangle::new(rect(&base), RGBColor(90, 90, 95).filled())])
-            .map_err(|e| e.to_string())?
+            .draw_series([Rectangle::new(rect(&base), RGBColor(90, 90, 95).filled())])?
             .label("base")
             .legend(|(px, py)| {
                 Rectangle::new(
@@ -99,8 +98,7 @@ pub fn reach_picture(robot: &Youbot, table: &Rect, workspace: &Rect) -> Result<R
                 )
             });
         chart
-            .draw_series([Rectangle::new(rect(workspace), BLUE.stroke_width(3))])
-            .map_err(|e| e.to_string())?
+            .draw_series([Rectangle::new(rect(workspace), BLUE.stroke_width(3))])?
             .label("effective workspace")
             .legend(|(px, py)| PathElement::new([(px, py), (px + 12, py)], BLUE.stroke_width(3)));
         let (centre, half) = top_view_on_table(workspace);
@@ -118,8 +116,7 @@ pub fn reach_picture(robot: &Youbot, table: &Rect, workspace: &Rect) -> Result<R
                 8,
                 5,
                 RGBColor(40, 150, 60).stroke_width(2),
-            ))
-            .map_err(|e| e.to_string())?
+            ))?
             .label("top camera's view (on the table)")
             .legend(|(px, py)| {
                 PathElement::new(
@@ -129,8 +126,7 @@ pub fn reach_picture(robot: &Youbot, table: &Rect, workspace: &Rect) -> Result<R
             });
         let [jx, jy] = robot.joint1_axis_in_world();
         chart
-            .draw_series([Circle::new((jx, jy), 4, BLACK.filled())])
-            .map_err(|e| e.to_string())?
+            .draw_series([Circle::new((jx, jy), 4, BLACK.filled())])?
             .label("joint 1's axis")
             .legend(|(px, py)| Circle::new((px + 6, py), 4, BLACK.filled()));
         chart
@@ -139,9 +135,9 @@ pub fn reach_picture(robot: &Youbot, table: &Rect, workspace: &Rect) -> Result<R
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())?;
+            .draw()?;
+        root.present()?;
     }
-    RgbImage::from_raw(w, h, buf).ok_or_else(|| "picture buffer size".to_string())
+    RgbImage::from_raw(w, h, buf)
+        .ok_or_else(|| super::DrawError::from("the picture buffer has the wrong size"))
 }

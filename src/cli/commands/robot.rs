@@ -94,7 +94,7 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
     if let Some(out) = &out {
         isolate::report::register_font();
         let picture = isolate::report::reach::reach_picture(&robot, &scene.table, &ws)
-            .map_err(|e| anyhow::anyhow!("drawing the reach: {e}"))?;
+            .map_err(|e| anyhow::anyhow!(e).context("drawing the reach"))?;
         let files = [
             (names[0], render::files::encode(picture)?),
             (
