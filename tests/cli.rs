@@ -129,6 +129,37 @@ fn bench_physics_prints_json_figures() {
     );
 }
 
+/// The shared bench flags go before or after the benchmark's name, and one a benchmark
+/// has no use for is refused by name before any work.
+#[test]
+fn bench_flags_are_shared_and_refused_where_they_do_not_apply() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(dir.path(), &["bench", "--json", "--runs", "2", "physics"]);
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(
+        (v["bench"].as_str(), v["runs"].as_u64()),
+        (Some("physics"), Some(2))
+    );
+    for (args, said) in [
+        (
+            &["bench", "physics", "--adapter", "software"][..],
+            "--adapter does not apply to bench physics",
+        ),
+        (
+            &["bench", "planners", "--suite", "none", "--runs", "3"][..],
+            "--runs does not apply to bench planners",
+        ),
+        (&["bench", "--runs", "0", "render"][..], "0 is not in 1.."),
+    ] {
+        let out = isolate(dir.path(), args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(text(&out).1.contains(said), "{args:?}: {:?}", text(&out));
+        assert!(text(&out).0.is_empty(), "{args:?}");
+    }
+}
+
 #[test]
 fn a_missing_scene_file_is_named_with_its_cause_once() {
     let dir = tempfile::tempdir().unwrap();

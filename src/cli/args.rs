@@ -288,41 +288,83 @@ pub enum ScenesCommand {
     },
 }
 
+/// `isolate bench [--json] [--runs N] [--adapter ...] <benchmark>`: the flags every
+/// benchmark shares (given before or after the benchmark's name), then which one.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// The shared flags.
+    #[command(flatten)]
+    pub common: BenchCommon,
+    /// Which benchmark.
+    #[command(subcommand)]
+    pub which: BenchCommand,
+}
+
+/// The flags of every benchmark.
+#[derive(Debug, Args, Clone, Copy)]
+pub struct BenchCommon {
+    /// Print one JSON object (`format` "isolate-bench/1", `bench` naming which).
+    #[arg(long, global = true)]
+    pub json: bool,
+    /// Timed runs after one warm-up, of the benchmarks that time runs (default 7 for
+    /// physics, 5 for episode, perceive and render); the median is reported.
+    #[arg(long, global = true, value_parser = clap::value_parser!(u64).range(1..))]
+    pub runs: Option<u64>,
+    /// auto: a GPU if there is one, else software; gpu: a GPU only; software: a CPU
+    /// adapter such as lavapipe only (every benchmark but physics renders).
+    #[arg(long, global = true, value_enum)]
+    pub adapter: Option<AdapterArg>,
+}
+
+impl BenchCommand {
+    /// The benchmark's name, as `bench` in its JSON.
+    pub fn name(&self) -> &'static str {
+        match self {
+            BenchCommand::Physics { .. } => "physics",
+            BenchCommand::Episode => "episode",
+            BenchCommand::Dataset { .. } => "dataset",
+            BenchCommand::Planners { .. } => "planners",
+            BenchCommand::Memory { .. } => "memory",
+            BenchCommand::Perceive { .. } => "perceive",
+            BenchCommand::Render { .. } => "render",
+        }
+    }
+
+    /// The timed runs when `--runs` is not given; None for a benchmark that times one run.
+    pub fn default_runs(&self) -> Option<u64> {
+        match self {
+            BenchCommand::Physics { .. } => Some(7),
+            BenchCommand::Episode | BenchCommand::Perceive { .. } | BenchCommand::Render { .. } => {
+                Some(5)
+            }
+            BenchCommand::Dataset { .. }
+            | BenchCommand::Planners { .. }
+            | BenchCommand::Memory { .. } => None,
+        }
+    }
+
+    /// Whether it renders (and so takes `--adapter`).
+    pub fn renders(&self) -> bool {
+        !matches!(self, BenchCommand::Physics { .. })
+    }
+}
+
 /// `isolate bench ...`.
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
     /// One 0.36 m sweep at 0.05 m/s through paper-01: wall time, steps/s, real-time factor.
     Physics {
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
-        /// Timed runs after one warm-up.
-        #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u64).range(1..))]
-        runs: u64,
         /// Time step in seconds (default: the program's).
         #[arg(long)]
         dt: Option<f32>,
     },
     /// The peer benchmark's episode: 10 pushes of 5.6 s at 0.1 m/s with a top perception
     /// before each and the evaluation renders at the end (57 s simulated), paper-01.
-    Episode {
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
-        /// Timed runs after one warm-up.
-        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
-        runs: u64,
-        /// Adapter choice.
-        #[command(flatten)]
-        adapter: AdapterArgs,
-    },
+    Episode,
     /// Dataset generation: episodes per second with all files written (the dataset's
     /// defaults), both cores used, for each planner in turn, resident memory along the way,
     /// and the final step's peak.
     Dataset {
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
         /// Samples to generate.
         #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
         samples: u64,
@@ -335,18 +377,12 @@ pub enum BenchCommand {
             default_value = "lookahead,paper,naive"
         )]
         planner: Vec<PlannerArg>,
-        /// Adapter choice.
-        #[command(flatten)]
-        adapter: AdapterArgs,
     },
     /// Planners side by side on scene suites (`isolate scenes suite`): per tier and
     /// family, isolated count with its 95 % Wilson interval, success, failure,
     /// manipulations per object, minutes, accidents, lost objects and planning time per
     /// push.
     Planners {
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
         /// Suite folders (or scene files); scenes named `<tier>-<family>-<seed>` are
         /// grouped by family, any other as `other`.
         #[arg(long, required = true, value_name = "DIR")]
@@ -362,17 +398,11 @@ pub enum BenchCommand {
         /// After a lost object.
         #[arg(long, value_enum, default_value_t = LostPolicyArg::Remove)]
         lost_policy: LostPolicyArg,
-        /// Adapter choice.
-        #[command(flatten)]
-        adapter: AdapterArgs,
     },
     /// Resident memory of `isolate run`'s episode loop after 100 episodes and after
     /// --episodes (the ten paper configurations over and over), with --out's files written
     /// into a temporary folder or without.
     Memory {
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
         /// Episodes to run (at least 100).
         #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u64).range(100..))]
         episodes: u64,
@@ -382,50 +412,29 @@ pub enum BenchCommand {
         /// Write the run's files (animations, final views, results.jsonl) as `--out` does.
         #[arg(long)]
         out: bool,
-        /// Adapter choice.
-        #[command(flatten)]
-        adapter: AdapterArgs,
     },
     /// Perceptions per second (top render + GPU segmentation + readback + regions), paper-01
     /// or --scene.
     Perceive {
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
         /// Scene to perceive, settled first (default: the embedded paper-01).
         #[arg(long, value_name = "FILE")]
         scene: Option<PathBuf>,
-        /// Timed runs after one warm-up.
-        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
-        runs: u64,
         /// Perceptions per run.
         #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
         frames: u64,
-        /// Adapter choice.
-        #[command(flatten)]
-        adapter: AdapterArgs,
     },
     /// Four-view sets per second (colour + IDs + depth, readback included), paper-01 or
     /// --scene, with the robot and without it in alternating runs.
     Render {
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
         /// Scene to render, settled first (default: the embedded paper-01).
         #[arg(long, value_name = "FILE")]
         scene: Option<PathBuf>,
-        /// Timed runs after one warm-up.
-        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
-        runs: u64,
         /// View sets per run.
         #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
         frames: u64,
         /// Image size in pixels.
         #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
         size: u32,
-        /// Adapter choice.
-        #[command(flatten)]
-        adapter: AdapterArgs,
     },
 }
 

@@ -1,20 +1,75 @@
-//! The `isolate bench` commands: figures, not pass/fail.
+//! The `isolate bench` commands: figures, not pass/fail. The benchmarks are
+//! [`isolate::bench`]'s; these functions check the shared flags, print and set the exit code.
 
 use std::path::Path;
 use std::process::ExitCode;
 
-use anyhow::{bail, Context};
+use anyhow::bail;
 
-use super::{bench_scene, check_size, paper_01};
+use super::values::{AdapterArg, PlannerArg};
+use super::{bench_scene, check_size, paper_01, BenchArgs, BenchCommand};
 use isolate::gpu::{AdapterChoice, GpuContext};
 use isolate::physics::PhysicsConfig;
 use isolate::planner::PlannerKind;
 
-pub(super) fn cmd_bench_physics(
-    json: bool,
-    runs: usize,
-    dt: Option<f32>,
-) -> anyhow::Result<ExitCode> {
+/// Runs `isolate bench ...`: refuses a shared flag the benchmark has no use for, then runs
+/// it.
+pub(super) fn cmd_bench(args: &BenchArgs) -> anyhow::Result<ExitCode> {
+    let which = &args.which;
+    let name = which.name();
+    let json = args.common.json;
+    let runs = match (args.common.runs, which.default_runs()) {
+        (Some(_), None) => bail!(
+            "--runs does not apply to bench {name}: it times one run (its size is its own flag)"
+        ),
+        (given, default) => given.or(default).unwrap_or(1) as usize,
+    };
+    if args.common.adapter.is_some() && !which.renders() {
+        bail!("--adapter does not apply to bench {name}: it renders nothing");
+    }
+    let choice: AdapterChoice = args.common.adapter.unwrap_or(AdapterArg::Auto).into();
+    let planners = |p: &[PlannerArg]| p.iter().map(|&p| p.into()).collect::<Vec<_>>();
+    match which {
+        BenchCommand::Physics { dt } => cmd_bench_physics(json, runs, *dt),
+        BenchCommand::Episode => cmd_bench_episode(json, runs, choice),
+        BenchCommand::Dataset { samples, planner } => {
+            cmd_bench_dataset(json, *samples as usize, &planners(planner), choice)
+        }
+        BenchCommand::Planners {
+            suite,
+            planner,
+            lost_policy,
+        } => cmd_bench_planners(
+            json,
+            suite,
+            &planners(planner),
+            (*lost_policy).into(),
+            choice,
+        ),
+        BenchCommand::Memory {
+            episodes,
+            planner,
+            out,
+        } => cmd_bench_memory(json, *episodes as usize, (*planner).into(), *out, choice),
+        BenchCommand::Perceive { scene, frames } => {
+            cmd_bench_perceive(json, scene.as_deref(), runs, *frames as usize, choice)
+        }
+        BenchCommand::Render {
+            scene,
+            frames,
+            size,
+        } => cmd_bench_render(
+            json,
+            scene.as_deref(),
+            runs,
+            *frames as usize,
+            *size,
+            choice,
+        ),
+    }
+}
+
+fn cmd_bench_physics(json: bool, runs: usize, dt: Option<f32>) -> anyhow::Result<ExitCode> {
     let mut config = PhysicsConfig::default();
     if let Some(dt) = dt {
         if !(dt.is_finite() && dt > 0.0 && dt <= 0.05) {
@@ -39,7 +94,7 @@ pub(super) fn cmd_bench_physics(
     Ok(ExitCode::SUCCESS)
 }
 
-pub(super) fn cmd_bench_planners(
+fn cmd_bench_planners(
     json: bool,
     suite: &[std::path::PathBuf],
     planners: &[PlannerKind],
@@ -73,7 +128,7 @@ pub(super) fn cmd_bench_planners(
     })
 }
 
-pub(super) fn cmd_bench_render(
+fn cmd_bench_render(
     json: bool,
     scene: Option<&Path>,
     runs: usize,
@@ -98,7 +153,7 @@ pub(super) fn cmd_bench_render(
     Ok(ExitCode::SUCCESS)
 }
 
-pub(super) fn cmd_bench_perceive(
+fn cmd_bench_perceive(
     json: bool,
     scene: Option<&Path>,
     runs: usize,
@@ -119,11 +174,7 @@ pub(super) fn cmd_bench_perceive(
     Ok(ExitCode::SUCCESS)
 }
 
-pub(super) fn cmd_bench_episode(
-    json: bool,
-    runs: usize,
-    choice: AdapterChoice,
-) -> anyhow::Result<ExitCode> {
+fn cmd_bench_episode(json: bool, runs: usize, choice: AdapterChoice) -> anyhow::Result<ExitCode> {
     let scene = paper_01()?;
     let ctx = GpuContext::new(choice)?;
     let r = isolate::bench::bench_episode(&ctx, &scene, runs)?;
@@ -151,255 +202,109 @@ fn print_json(bench: &str, report: &impl serde::Serialize) -> anyhow::Result<()>
     Ok(())
 }
 
-/// A figure of `/proc/self/status` in kB (Linux), or 0 where unknown.
-fn status_kb(key: &str) -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with(key))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
-        })
-        .unwrap_or(0)
-}
-
-/// Resident memory of this process in kB (Linux), or 0 where unknown.
-fn rss_kb() -> u64 {
-    status_kb("VmRSS:")
-}
-
-/// The peak resident memory since the process started or [`reset_peak_rss`], kB.
-fn peak_rss_kb() -> u64 {
-    status_kb("VmHWM:")
-}
-
-/// Starts the peak (`VmHWM`) again from the current resident memory (Linux 4.0 on).
-fn reset_peak_rss() -> bool {
-    std::fs::write("/proc/self/clear_refs", "5").is_ok()
-}
-
-pub(super) fn cmd_bench_memory(
+fn cmd_bench_memory(
     json: bool,
     episodes: usize,
     planner: PlannerKind,
     with_files: bool,
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
-    use isolate::episode::EpisodeConfig;
-    use isolate::fsutil::{OutputDir, Policy};
-    use isolate::report::RunWriter;
-    let scenes: Vec<isolate::scene::Scene> = isolate::paper_scenes()
-        .into_iter()
-        .map(|(name, s)| s.with_context(|| format!("embedded scene {name}")))
-        .collect::<anyhow::Result<_>>()?;
-    // Distinct names, as `isolate run` requires (the animations are named by them).
-    let scenes: Vec<isolate::scene::Scene> = (0..episodes)
-        .map(|i| {
-            let mut s = scenes[i % scenes.len()].clone();
-            s.name = format!("{}-{:04}", s.name, i / scenes.len());
-            s
-        })
-        .collect();
     let ctx = GpuContext::new(choice)?;
-    let jobs: Vec<(&isolate::scene::Scene, EpisodeConfig)> = scenes
-        .iter()
-        .map(|s| {
-            let mut config = EpisodeConfig::new(planner);
-            config.record_frames = with_files;
-            (s, config)
-        })
-        .collect();
-    let dir = std::env::temp_dir().join(format!("isolate-bench-memory-{}", std::process::id()));
-    let out = if with_files {
-        Some(OutputDir::open(
-            &dir,
-            "bench memory",
-            Policy::Refuse,
-            false,
-        )?)
-    } else {
-        None
-    };
-    let writer = out
-        .as_ref()
-        .map(|o| RunWriter::start(o, &jobs))
-        .transpose()?;
-    let start_kb = rss_kb();
-    let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());
-    let record = |done: usize| {
-        if done == 10 || done.is_multiple_of(100) || done == episodes {
-            if let Ok(mut c) = checkpoints.lock() {
-                c.push((done, rss_kb()));
-            }
-        }
-    };
-    let t0 = std::time::Instant::now();
     let progress = crate::cli::progress_bar(episodes as u64, "episodes");
-    let (results, write_error) =
-        isolate::report::run_and_record(&ctx, &jobs, writer.as_ref(), &|done| {
-            progress.set_position(done as u64);
-            record(done);
-        });
+    let r = isolate::bench::bench_memory(&ctx, episodes, planner, with_files, &|done| {
+        progress.set_position(done as u64)
+    });
     progress.finish_and_clear();
-    let seconds = t0.elapsed().as_secs_f64();
-    drop(writer);
-    drop(out);
-    let _ = std::fs::remove_dir_all(&dir);
-    if let Some(e) = write_error {
-        return Err(e.into());
-    }
-    let failed = results.iter().filter(|r| r.is_err()).count();
-    let mut rss = checkpoints.into_inner().unwrap_or_default();
-    rss.sort_unstable();
-    let at = |n: usize| rss.iter().find(|(k, _)| *k == n).map_or(0, |(_, kb)| *kb);
-    let (after_100, after_all) = (at(100), at(episodes));
-    let growth_pct = 100.0 * (after_all as f64 - after_100 as f64) / (after_100.max(1) as f64);
+    let r = r?;
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&serde_json::json!({
-                "format": isolate::bench::BENCH_FORMAT,
-                "bench": "memory",
-                "episodes": episodes,
-                "failed": failed,
-                "planner": planner,
-                "files_written": with_files,
-                "seconds": seconds,
-                "threads": rayon::current_num_threads(),
-                "adapter": ctx.summary().name,
-                "rss_kb_at_start": start_kb,
-                "rss_kb_after": rss.iter().map(|(n, kb)| serde_json::json!({"episodes": n, "rss_kb": kb})).collect::<Vec<_>>(),
-                "growth_pct_100_to_last": growth_pct,
-            }))?
-        );
-    } else {
-        println!(
-            "memory: {episodes} episodes with the {planner} planner{}, {seconds:.1} s on {} threads ({}); {failed} failed",
-            if with_files { ", files written" } else { "" },
-            rayon::current_num_threads(),
-            ctx.summary().name
-        );
-        println!(
-            "  resident memory at the start: {:.1} MB",
-            start_kb as f64 / 1024.0
-        );
-        for (n, kb) in &rss {
-            println!(
-                "  resident memory after {n} episodes: {:.1} MB",
-                *kb as f64 / 1024.0
-            );
-        }
-        println!("  growth from 100 to {episodes} episodes: {growth_pct:+.1} %");
+        return print_json("memory", &r).map(|()| ExitCode::SUCCESS);
     }
+    println!(
+        "memory: {episodes} episodes with the {planner} planner{}, {:.1} s on {} threads ({}); {} failed",
+        if with_files { ", files written" } else { "" },
+        r.seconds,
+        r.threads,
+        r.adapter,
+        r.failed
+    );
+    println!(
+        "  resident memory at the start: {:.1} MB",
+        r.rss_kb_at_start as f64 / 1024.0
+    );
+    for a in &r.rss_kb_after {
+        println!(
+            "  resident memory after {} episodes: {:.1} MB",
+            a.episodes,
+            a.rss_kb as f64 / 1024.0
+        );
+    }
+    println!(
+        "  growth from 100 to {episodes} episodes: {:+.1} %",
+        r.growth_pct_100_to_last
+    );
     Ok(ExitCode::SUCCESS)
 }
 
-pub(super) fn cmd_bench_dataset(
+fn cmd_bench_dataset(
     json: bool,
     samples: usize,
     planners: &[PlannerKind],
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
-    use isolate::dataset::{generate, DatasetArgs};
     let ctx = GpuContext::new(choice)?;
-    let mut runs = Vec::new();
-    let mut merge = None;
-    for (k, &planner) in planners.iter().enumerate() {
-        let dir = std::env::temp_dir().join(format!(
-            "isolate-bench-dataset-{}-{planner}",
-            std::process::id()
-        ));
-        let args = DatasetArgs::new(samples, 1, planner);
-        let checkpoints = std::sync::Mutex::new(Vec::<(usize, u64)>::new());
-        let progress = crate::cli::progress_bar(samples as u64, "samples");
-        let record = |p: isolate::dataset::Progress| {
-            progress.set_position(p.done as u64);
-            let done = p.done;
-            if done > 0 && (done == 10 || done.is_multiple_of(100) || done == samples) {
-                if let Ok(mut c) = checkpoints.lock() {
-                    c.push((done, rss_kb()));
-                }
+    // One bar a planner, started when its first sample is done.
+    let bar = std::sync::Mutex::new(None::<(usize, indicatif::ProgressBar)>);
+    let r = isolate::bench::bench_dataset(&ctx, samples, planners, &|k, p| {
+        let mut bar = bar
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if bar.as_ref().is_none_or(|(i, _)| *i != k) {
+            if let Some((_, old)) = bar.take() {
+                old.finish_and_clear();
             }
-        };
-        let result = generate(&ctx, &args, None, &dir, true, &record);
-        progress.finish_and_clear();
-        if k == 0 && result.is_ok() {
-            // The final step again, alone, with its peak measured: a merge of the whole
-            // dataset streams the same COCO files and manifest.
-            let merged = dir.with_extension("merged");
-            let steady_kb = rss_kb();
-            let measured = reset_peak_rss();
-            let r = isolate::dataset::merge(std::slice::from_ref(&dir), &merged, false);
-            let peak_kb = peak_rss_kb();
-            let bytes = std::fs::metadata(merged.join("annotations.json")).map_or(0, |m| m.len());
-            let _ = std::fs::remove_dir_all(&merged);
-            if let Err(e) = r {
-                let _ = std::fs::remove_dir_all(&dir);
-                return Err(e.into());
-            }
-            merge = Some((steady_kb, measured.then_some(peak_kb), bytes));
+            *bar = Some((k, crate::cli::progress_bar(samples as u64, "samples")));
         }
-        let _ = std::fs::remove_dir_all(&dir);
-        let summary = result?;
-        let mut rss = checkpoints.into_inner().unwrap_or_default();
-        rss.sort_unstable();
-        runs.push((planner, summary, rss));
+        if let Some((_, b)) = bar.as_ref() {
+            b.set_position(p.done as u64);
+        }
+    });
+    if let Some((_, b)) = bar
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+    {
+        b.finish_and_clear();
     }
-    let (steady_kb, peak_kb, annotations_bytes) = merge.unwrap_or_default();
-    let merge_peak_over_steady = peak_kb.map(|p| p as f64 / steady_kb.max(1) as f64);
-    let eps = |s: &isolate::dataset::GenerateSummary| s.samples as f64 / s.seconds;
+    let r = r?;
     if json {
+        return print_json("dataset", &r).map(|()| ExitCode::SUCCESS);
+    }
+    println!(
+        "dataset: {samples} samples a planner, the dataset's defaults, {} threads ({})",
+        r.threads, r.adapter
+    );
+    for run in &r.planners {
         println!(
-            "{}",
-            serde_json::to_string_pretty(&serde_json::json!({
-                "format": isolate::bench::BENCH_FORMAT,
-                "bench": "dataset",
-                "samples": samples,
-                "threads": rayon::current_num_threads(),
-                "adapter": ctx.summary().name,
-                "planners": runs.iter().map(|(planner, s, rss)| serde_json::json!({
-                    "planner": planner,
-                    "episodes_per_s": eps(s),
-                    "images": s.images,
-                    "images_per_s": s.images as f64 / s.seconds,
-                    "seconds": s.seconds,
-                    "rss_kb_after": rss.iter().map(|(n, kb)| serde_json::json!({"samples": n, "rss_kb": kb})).collect::<Vec<_>>(),
-                })).collect::<Vec<_>>(),
-                "annotations_bytes": annotations_bytes,
-                "rss_kb_before_merge": steady_kb,
-                "merge_peak_rss_kb": peak_kb,
-                "merge_peak_over_steady": merge_peak_over_steady,
-            }))?
+            "  {:<10} {:.2} episodes/s, {} images ({:.1}/s), {:.2} s; resident memory {}",
+            run.planner.to_string(),
+            run.episodes_per_s,
+            run.images,
+            run.images_per_s,
+            run.seconds,
+            run.rss_kb_after
+                .iter()
+                .map(|a| format!("{:.1} MB after {}", a.rss_kb as f64 / 1024.0, a.samples))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
-    } else {
-        println!(
-            "dataset: {samples} samples a planner, the dataset's defaults, {} threads ({})",
-            rayon::current_num_threads(),
-            ctx.summary().name
-        );
-        for (planner, s, rss) in &runs {
-            println!(
-                "  {:<10} {:.2} episodes/s, {} images ({:.1}/s), {:.2} s; resident memory {}",
-                planner.to_string(),
-                eps(s),
-                s.images,
-                s.images as f64 / s.seconds,
-                s.seconds,
-                rss.iter()
-                    .map(|(n, kb)| format!("{:.1} MB after {n}", *kb as f64 / 1024.0))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-        }
-        match merge_peak_over_steady {
-            Some(ratio) => println!(
-                "  merging the first ({:.1} MB annotations.json): peak {:.1} MB, {ratio:.2} x the {:.1} MB before",
-                annotations_bytes as f64 / 1e6,
-                peak_kb.unwrap_or(0) as f64 / 1024.0,
-                steady_kb as f64 / 1024.0
-            ),
-            None => println!("  merge peak not measured (no /proc/self/clear_refs)"),
-        }
+    }
+    match r.merge_peak_over_steady {
+        Some(ratio) => println!(
+            "  merging the first ({:.1} MB annotations.json): peak {:.1} MB, {ratio:.2} x the {:.1} MB before",
+            r.annotations_bytes as f64 / 1e6,
+            r.merge_peak_rss_kb.unwrap_or(0) as f64 / 1024.0,
+            r.rss_kb_before_merge as f64 / 1024.0
+        ),
+        None => println!("  merge peak not measured (no /proc/self/clear_refs)"),
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -55,8 +55,7 @@ pub enum Command {
     /// picture of the reach over the table.
     Robot(RobotArgs),
     /// Measure speed; figures, not pass/fail.
-    #[command(subcommand)]
-    Bench(BenchCommand),
+    Bench(BenchArgs),
     /// Compare two `isolate run --json` results per planner and metric; exit 1 when the
     /// current one is worse than the baseline past the tolerance (a CI regression gate).
     Compare(CompareArgs),
@@ -117,84 +116,12 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             out,
             force,
         }) => cmd_scenes_random(seed, bricks, pattern.into(), out.as_deref(), force),
-        Command::Bench(BenchCommand::Physics { json, runs, dt }) => {
-            cmd_bench_physics(json, runs as usize, dt)
-        }
+        Command::Bench(args) => cmd_bench(&args),
         Command::Render(args) => cmd_render(&args),
         Command::Robot(args) => cmd_robot(&args),
         Command::Doctor(args) => cmd_doctor(args.json, args.adapter.adapter.into()),
         Command::Perceive(args) => cmd_perceive(&args),
         Command::Dataset(cmd) => cmd_dataset(cmd),
-        Command::Bench(BenchCommand::Dataset {
-            json,
-            samples,
-            planner,
-            adapter,
-        }) => cmd_bench_dataset(
-            json,
-            samples as usize,
-            &planner.iter().map(|&p| p.into()).collect::<Vec<_>>(),
-            adapter.adapter.into(),
-        ),
-        Command::Bench(BenchCommand::Planners {
-            json,
-            suite,
-            planner,
-            lost_policy,
-            adapter,
-        }) => cmd_bench_planners(
-            json,
-            &suite,
-            &planner.iter().map(|&p| p.into()).collect::<Vec<_>>(),
-            lost_policy.into(),
-            adapter.adapter.into(),
-        ),
-        Command::Bench(BenchCommand::Memory {
-            json,
-            episodes,
-            planner,
-            out,
-            adapter,
-        }) => cmd_bench_memory(
-            json,
-            episodes as usize,
-            planner.into(),
-            out,
-            adapter.adapter.into(),
-        ),
-        Command::Bench(BenchCommand::Episode {
-            json,
-            runs,
-            adapter,
-        }) => cmd_bench_episode(json, runs as usize, adapter.adapter.into()),
-        Command::Bench(BenchCommand::Perceive {
-            json,
-            scene,
-            runs,
-            frames,
-            adapter,
-        }) => cmd_bench_perceive(
-            json,
-            scene.as_deref(),
-            runs as usize,
-            frames as usize,
-            adapter.adapter.into(),
-        ),
-        Command::Bench(BenchCommand::Render {
-            json,
-            scene,
-            runs,
-            frames,
-            size,
-            adapter,
-        }) => cmd_bench_render(
-            json,
-            scene.as_deref(),
-            runs as usize,
-            frames as usize,
-            size,
-            adapter.adapter.into(),
-        ),
     }
 }
 
