@@ -34,7 +34,7 @@ def _quiet_vulkan_loader():
 _quiet_vulkan_loader()
 
 from . import _isolate  # noqa: E402
-from ._isolate import Perception, planner_config, read_png  # noqa: E402
+from ._isolate import EnvSettings, Perception, planner_config, read_png  # noqa: E402
 from .dataset import Dataset, load_dataset
 from .env import Env, PushIsolateEnv
 from .planners import bench_planners, run
@@ -45,6 +45,7 @@ __version__ = _isolate.__version__
 
 __all__ = [
     "Dataset",
+    "EnvSettings",
     "Env",
     "Perception",
     "PushIsolateEnv",

@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from . import _isolate
-from .env import PushIsolateEnv
+from .env import PushIsolateEnv, env_settings
 from .scenes import paper_scene
 from .vector import VectorEnv
 
@@ -78,10 +78,10 @@ def main(argv=None):
     as_lists = [list(map(float, a)) for a in actions]
     # A warm-up of each, then alternating timed runs.
     python_env(scenes, actions[:5], args.size)
-    _isolate.bench_rust_steps(scenes, as_lists[:5], size_px=args.size)
+    _isolate.bench_rust_steps(scenes, as_lists[:5], env_settings(size=args.size))
     rust, py, vec = [], [], []
     for _ in range(args.runs):
-        rust.append(_isolate.bench_rust_steps(scenes, as_lists, size_px=args.size)["steps_per_s"])
+        rust.append(_isolate.bench_rust_steps(scenes, as_lists, env_settings(size=args.size))["steps_per_s"])
         py.append(python_env(scenes, actions, args.size))
         vec.append(vector_env(scenes, actions, args.size))
     env = PushIsolateEnv(size=args.size)

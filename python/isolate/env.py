@@ -87,29 +87,24 @@ def draw_scene(rng):
     return random_scene(seed, count, pattern)
 
 
-def configure(env, render_mode, size, eval_views, max_regions, scene):
-    """Checks and sets the settings the single and the vector environment share."""
+def env_settings(**settings):
+    """The environment's settings (an ``isolate.EnvSettings``), every one a keyword: ``size``
+    (pixels, 32 to 1024; 128), ``eval_views`` (observe the evaluation views too; False),
+    ``max_regions`` (rows of the region table; 32), ``scene`` (JSON text, a path or
+    ``"paper-NN"`` for every reset; None draws one from the seed), ``adapter`` (``"auto"``,
+    ``"gpu"`` or ``"software"``), ``cap_per_noise`` (3), ``lost_policy`` (``"remove"`` or
+    ``"keep"``), ``reward`` (weights by name, see the module). Each is checked here: a wrong
+    type is a ``TypeError``, a wrong value a ``ValueError``."""
+    scene = settings.get("scene")
+    if scene is not None:
+        settings["scene"] = scene_text(scene)
+    return _isolate.EnvSettings(**settings)
+
+
+def check_render_mode(render_mode):
     if render_mode not in (None, "rgb_array"):
         raise ValueError(f"render_mode {render_mode!r}: None or 'rgb_array'")
-    if int(max_regions) < 1:
-        raise ValueError("max_regions must be at least 1")
-    env.render_mode = render_mode
-    env.size = int(size)
-    env.eval_views = bool(eval_views)
-    env.max_regions = int(max_regions)
-    env.scene = None if scene is None else scene_text(scene)
-
-
-def engine_kwargs(env, adapter, cap_per_noise, lost_policy, reward):
-    """The engine's arguments (it renders the four views of every state)."""
-    return dict(
-        size_px=env.size,
-        adapter=adapter,
-        observe_views=True,
-        cap_per_noise=int(cap_per_noise),
-        lost_policy=lost_policy,
-        reward=reward,
-    )
+    return render_mode
 
 
 def check_action(action):
@@ -140,35 +135,31 @@ class PushIsolateEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
-    def __init__(
-        self,
-        render_mode=None,
-        size=128,
-        eval_views=False,
-        max_regions=32,
-        scene=None,
-        adapter="auto",
-        cap_per_noise=3,
-        lost_policy="remove",
-        reward=None,
-    ):
-        configure(self, render_mode, size, eval_views, max_regions, scene)
-        self._env = _isolate.Env(**engine_kwargs(self, adapter, cap_per_noise, lost_policy, reward))
+    def __init__(self, render_mode=None, **settings_):
+        """``render_mode``: None or ``"rgb_array"``; the other keywords are the
+        environment's settings (see ``isolate.env.env_settings``)."""
+        self.render_mode = check_render_mode(render_mode)
+        self.settings = env_settings(**settings_)
+        # The engine renders the four views of every state.
+        self._env = _isolate.Env(self.settings)
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
-        self.observation_space = observation_space(self.size, self.max_regions, self.eval_views)
+        self.observation_space = observation_space(
+            self.settings.size, self.settings.max_regions, self.settings.eval_views
+        )
         self._colours = None
 
     def _convert(self, raw):
         self._colours = [v["colour"][:, :, :3] for v in raw["views"]]
-        return convert(raw, self.size, self.max_regions, self.eval_views)
+        s = self.settings
+        return convert(raw, s.size, s.max_regions, s.eval_views)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         options = options or {}
         if "scene" in options:
             text = scene_text(options["scene"])
-        elif self.scene is not None:
-            text = self.scene
+        elif self.settings.scene is not None:
+            text = self.settings.scene
         else:
             text = draw_scene(self.np_random)
         raw = self._env.reset(text)

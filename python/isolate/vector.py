@@ -12,10 +12,10 @@ from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 from . import _isolate
 from .env import (
     check_action,
-    configure,
+    check_render_mode,
     convert,
     draw_scene,
-    engine_kwargs,
+    env_settings,
     observation_space,
     tile,
 )
@@ -27,28 +27,18 @@ class VectorEnv(gymnasium.vector.VectorEnv):
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(
-        self,
-        num_envs=2,
-        render_mode=None,
-        size=128,
-        eval_views=False,
-        max_regions=32,
-        scene=None,
-        adapter="auto",
-        cap_per_noise=3,
-        lost_policy="remove",
-        reward=None,
-    ):
+    def __init__(self, num_envs=2, render_mode=None, **settings_):
         if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral):
             raise TypeError(f"num_envs must be a whole number, not {num_envs!r}")
         if not 1 <= num_envs <= 256:
             raise ValueError(f"num_envs {num_envs}: 1 to 256")
-        configure(self, render_mode, size, eval_views, max_regions, scene)
+        self.render_mode = check_render_mode(render_mode)
+        self.settings = env_settings(**settings_)
         self.num_envs = int(num_envs)
-        self._envs = _isolate.VecEnv(self.num_envs, **engine_kwargs(self, adapter, cap_per_noise, lost_policy, reward))
+        self._envs = _isolate.VecEnv(self.num_envs, self.settings)
+        s = self.settings
         self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32)
-        self.single_observation_space = observation_space(self.size, self.max_regions, self.eval_views)
+        self.single_observation_space = observation_space(s.size, s.max_regions, s.eval_views)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs = None
@@ -59,13 +49,14 @@ class VectorEnv(gymnasium.vector.VectorEnv):
     def _scene(self, i, options):
         if options and "scene" in options:
             return scene_text(options["scene"])
-        if self.scene is not None:
-            return self.scene
+        if self.settings.scene is not None:
+            return self.settings.scene
         return draw_scene(self._rngs[i])
 
     def _keep(self, i, raw):
         self._colours[i] = [v["colour"][:, :, :3] for v in raw["views"]]
-        self._obs[i] = convert(raw, self.size, self.max_regions, self.eval_views)
+        s = self.settings
+        self._obs[i] = convert(raw, s.size, s.max_regions, s.eval_views)
 
     def _batch(self):
         out = create_empty_array(self.single_observation_space, self.num_envs)

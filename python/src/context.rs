@@ -10,16 +10,7 @@ pub(crate) type StepTuple<'py> = (Bound<'py, PyDict>, f64, bool, bool, Bound<'py
 /// One GPU context per adapter choice, shared by every environment of the process.
 pub(crate) fn context(adapter: &str) -> PyResult<Arc<GpuContext>> {
     static CONTEXTS: OnceLock<Contexts> = OnceLock::new();
-    let choice = match adapter {
-        "auto" => AdapterChoice::Auto,
-        "gpu" => AdapterChoice::Gpu,
-        "software" => AdapterChoice::Software,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "adapter {other:?}: expected \"auto\", \"gpu\" or \"software\""
-            )))
-        }
-    };
+    let choice = adapter_choice(adapter)?;
     let mut all = CONTEXTS
         .get_or_init(|| Mutex::new(Vec::new()))
         .lock()
@@ -31,6 +22,18 @@ pub(crate) fn context(adapter: &str) -> PyResult<Arc<GpuContext>> {
         Arc::new(GpuContext::new(choice).map_err(|e| PyRuntimeError::new_err(e.to_string()))?);
     all.push((choice, ctx.clone()));
     Ok(ctx)
+}
+
+/// An adapter choice by its name.
+pub(crate) fn adapter_choice(adapter: &str) -> PyResult<AdapterChoice> {
+    match adapter {
+        "auto" => Ok(AdapterChoice::Auto),
+        "gpu" => Ok(AdapterChoice::Gpu),
+        "software" => Ok(AdapterChoice::Software),
+        other => Err(PyValueError::new_err(format!(
+            "adapter {other:?}: expected \"auto\", \"gpu\" or \"software\""
+        ))),
+    }
 }
 
 pub(crate) fn runtime(e: impl std::fmt::Display) -> PyErr {

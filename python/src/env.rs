@@ -1,5 +1,6 @@
 //! The environments: one world (`Env`) or N stepped in parallel threads (`VecEnv`).
 
+use super::settings::EnvSettings;
 use super::*;
 
 /// The metrics as JSON without the wall time (which alone would differ between two runs of
@@ -29,53 +30,20 @@ pub(crate) fn episode_error(e: EpisodeError) -> PyErr {
     }
 }
 
-pub(crate) fn make_env(
-    size_px: u32,
-    adapter: &str,
-    observe_views: bool,
-    cap_per_noise: usize,
-    lost: &str,
-    reward: Option<&Bound<'_, PyDict>>,
-) -> PyResult<EnvState> {
-    if !(32..=1024).contains(&size_px) {
-        return Err(PyValueError::new_err(format!(
-            "size_px {size_px}: 32 to 1024"
-        )));
-    }
-    if cap_per_noise == 0 {
-        return Err(PyValueError::new_err("cap_per_noise must be at least 1"));
-    }
-    let mut weights = RewardWeights::default();
-    if let Some(r) = reward {
-        for (k, v) in r.iter() {
-            let k: String = k.extract()?;
-            let v: f64 = v.extract()?;
-            if !v.is_finite() {
-                return Err(PyValueError::new_err(format!(
-                    "reward weight {k} is not finite"
-                )));
-            }
-            match k.as_str() {
-                "per_noise_removed" => weights.per_noise_removed = v,
-                "interest_moved" => weights.interest_moved = v,
-                "interest_lost" => weights.interest_lost = v,
-                "per_robot_second" => weights.per_robot_second = v,
-                other => {
-                    return Err(PyValueError::new_err(format!(
-                        "reward weight {other:?}: expected per_noise_removed, interest_moved, interest_lost or per_robot_second"
-                    )))
-                }
-            }
-        }
-    }
-    let ctx = context(adapter)?;
-    let perceiver = Perceiver::new(&ctx, size_px, Lighting::default(), Thresholds::default())
-        .map_err(runtime)?;
+pub(crate) fn make_env(settings: &EnvSettings, observe_views: bool) -> PyResult<EnvState> {
+    let ctx = context(&settings.adapter)?;
+    let perceiver = Perceiver::new(
+        &ctx,
+        settings.size,
+        Lighting::default(),
+        Thresholds::default(),
+    )
+    .map_err(runtime)?;
     let config = EnvConfig {
-        lost_policy: lost_policy(lost)?,
-        cap_per_noise,
+        lost_policy: settings.lost_policy,
+        cap_per_noise: settings.cap_per_noise,
         observe_views,
-        reward: weights,
+        reward: settings.reward,
         ..EnvConfig::default()
     };
     Ok(EnvState {
@@ -173,25 +141,13 @@ pub(crate) struct PyEnv {
 
 #[pymethods]
 impl PyEnv {
+    /// An environment made from its settings; `observe_views=False` leaves the four views
+    /// out of the observation (the perception is there either way).
     #[new]
-    #[pyo3(signature = (size_px = 128, adapter = "auto", observe_views = true, cap_per_noise = 3, lost_policy = "remove", reward = None))]
-    fn new(
-        size_px: u32,
-        adapter: &str,
-        observe_views: bool,
-        cap_per_noise: usize,
-        lost_policy: &str,
-        reward: Option<Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
+    #[pyo3(signature = (settings, observe_views = true))]
+    fn new(settings: PyRef<'_, EnvSettings>, observe_views: bool) -> PyResult<Self> {
         Ok(PyEnv {
-            state: Mutex::new(make_env(
-                size_px,
-                adapter,
-                observe_views,
-                cap_per_noise,
-                lost_policy,
-                reward.as_ref(),
-            )?),
+            state: Mutex::new(make_env(&settings, observe_views)?),
         })
     }
 
@@ -260,16 +216,13 @@ pub(crate) struct PyVecEnv {
 
 #[pymethods]
 impl PyVecEnv {
+    /// `num_envs` environments made from the same settings.
     #[new]
-    #[pyo3(signature = (num_envs, size_px = 128, adapter = "auto", observe_views = true, cap_per_noise = 3, lost_policy = "remove", reward = None))]
+    #[pyo3(signature = (num_envs, settings, observe_views = true))]
     fn new(
         num_envs: usize,
-        size_px: u32,
-        adapter: &str,
+        settings: PyRef<'_, EnvSettings>,
         observe_views: bool,
-        cap_per_noise: usize,
-        lost_policy: &str,
-        reward: Option<Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         if !(1..=256).contains(&num_envs) {
             return Err(PyValueError::new_err(format!(
@@ -277,16 +230,7 @@ impl PyVecEnv {
             )));
         }
         let states = (0..num_envs)
-            .map(|_| {
-                make_env(
-                    size_px,
-                    adapter,
-                    observe_views,
-                    cap_per_noise,
-                    lost_policy,
-                    reward.as_ref(),
-                )
-            })
+            .map(|_| make_env(&settings, observe_views))
             .collect::<PyResult<_>>()?;
         Ok(PyVecEnv {
             states: Mutex::new(states),

@@ -26,6 +26,7 @@ mod convert;
 mod env;
 mod files;
 mod planner;
+mod settings;
 
 use context::*;
 use convert::*;
@@ -147,19 +148,17 @@ fn planner_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
 /// over `scenes` (JSON texts, the next one after each episode that ends): the loop the
 /// Python environment is measured against. Returns the figures as a dict.
 #[pyfunction]
-#[pyo3(signature = (scenes, actions, size_px = 128, adapter = "auto"))]
 fn bench_rust_steps<'py>(
     py: Python<'py>,
     scenes: Vec<String>,
     actions: Vec<[f32; 4]>,
-    size_px: u32,
-    adapter: &str,
+    settings: PyRef<'_, settings::EnvSettings>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let scenes: Vec<Scene> = scenes
         .iter()
         .map(|s| parse_scene(s))
         .collect::<PyResult<_>>()?;
-    let mut s = make_env(size_px, adapter, true, 3, "remove", None)?;
+    let mut s = make_env(&settings, true)?;
     let report = py
         .detach(|| isolate::bench::env_steps(&mut s.env, &scenes, &actions))
         .map_err(runtime)?;
@@ -168,6 +167,7 @@ fn bench_rust_steps<'py>(
 
 #[pymodule]
 fn _isolate(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<settings::EnvSettings>()?;
     m.add_class::<PyEnv>()?;
     m.add_class::<PyVecEnv>()?;
     m.add_class::<PyPerception>()?;

@@ -159,18 +159,39 @@ def test_the_vector_env_agrees_with_single_envs_on_the_same_seeds():
 
 
 def test_bad_arguments_are_refused_with_what_is_wrong():
-    with pytest.raises(ValueError, match="size_px"):
+    # Each message names the keyword the user gave.
+    with pytest.raises(ValueError, match="size 8"):
         isolate.PushIsolateEnv(size=8)
     with pytest.raises(ValueError, match="adapter"):
         isolate.PushIsolateEnv(adapter="quantum")
+    with pytest.raises(ValueError, match="max_regions 0"):
+        isolate.VectorEnv(num_envs=2, max_regions=0)
+    with pytest.raises(TypeError, match="colour"):
+        isolate.PushIsolateEnv(colour="green")
+    with pytest.raises(TypeError):
+        isolate.PushIsolateEnv(size=64.5)
     with pytest.raises(ValueError, match="reward weight"):
         isolate.PushIsolateEnv(reward={"bonus": 1.0})
+    with pytest.raises(ValueError, match="scene from Python"):
+        isolate.PushIsolateEnv(scene='{"format": "isolate-scene/1"')
     env = isolate.PushIsolateEnv()
     with pytest.raises(ValueError, match="scene from Python"):
         env.reset(options={"scene": '{"format": "isolate-scene/1"'})
     env.reset(seed=0)
     with pytest.raises(ValueError, match="4 numbers"):
         env.step([0.0, 0.0])
+
+
+def test_both_environments_keep_one_settings_object():
+    env = isolate.PushIsolateEnv(size=32, cap_per_noise=2, lost_policy="keep", reward={"interest_lost": -9.0})
+    venv = isolate.VectorEnv(num_envs=2, size=32, cap_per_noise=2, lost_policy="keep")
+    for s in (env.settings, venv.settings):
+        assert isinstance(s, isolate.EnvSettings)
+        assert (s.size, s.cap_per_noise, s.lost_policy, s.eval_views, s.max_regions) == (32, 2, "keep", False, 32)
+    assert env.settings.reward["interest_lost"] == -9.0
+    assert env.settings.reward["per_noise_removed"] == 1.0
+    assert env.observation_space["top_colour"].shape == (32, 32, 3)
+    assert venv.single_observation_space["top_colour"].shape == (32, 32, 3)
 
 
 def test_load_dataset_gives_arrays_that_match_the_annotations(tmp_path, isolate_bin):

@@ -1,0 +1,164 @@
+//! The settings of an environment, written once: `EnvSettings` is what both engines
+//! (`Env`, `VecEnv`) are made from and what both gymnasium wrappers (`PushIsolateEnv`,
+//! `VectorEnv`) keep, so a setting, its default and its check live here alone.
+
+use super::*;
+
+/// The reward weights by name, as `reward={...}` gives them.
+const REWARD_KEYS: [&str; 4] = [
+    "per_noise_removed",
+    "interest_moved",
+    "interest_lost",
+    "per_robot_second",
+];
+
+/// How an environment is made; every argument is a keyword, checked when it is made.
+#[pyclass(name = "EnvSettings", module = "isolate._isolate", frozen)]
+#[derive(Clone, Debug)]
+pub(crate) struct EnvSettings {
+    /// Side of the square views, pixels (32 to 1024).
+    #[pyo3(get)]
+    pub(crate) size: u32,
+    /// Observe the three evaluation views too.
+    #[pyo3(get)]
+    pub(crate) eval_views: bool,
+    /// Rows of the observation's region table.
+    #[pyo3(get)]
+    pub(crate) max_regions: usize,
+    /// The scene every reset uses (JSON text), or None to draw one from the seed.
+    #[pyo3(get)]
+    pub(crate) scene: Option<String>,
+    /// The GPU adapter ("auto", "gpu" or "software").
+    #[pyo3(get)]
+    pub(crate) adapter: String,
+    /// The push cap is this times the noise bricks at the start.
+    #[pyo3(get)]
+    pub(crate) cap_per_noise: usize,
+    pub(crate) lost_policy: LostPolicy,
+    pub(crate) reward: RewardWeights,
+}
+
+/// The most rows a region table may have (a 1024-pixel view holds fewer regions).
+const MAX_REGIONS: usize = 4096;
+
+#[pymethods]
+impl EnvSettings {
+    #[new]
+    #[pyo3(signature = (*, size = 128, eval_views = false, max_regions = 32, scene = None, adapter = "auto", cap_per_noise = 3, lost_policy = "remove", reward = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        size: u32,
+        eval_views: bool,
+        max_regions: usize,
+        scene: Option<String>,
+        adapter: &str,
+        cap_per_noise: usize,
+        lost_policy: &str,
+        reward: Option<Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        if !isolate::scene::SIZE_RANGE_PX.contains(&size) {
+            return Err(PyValueError::new_err(format!("size {size}: 32 to 1024")));
+        }
+        if !(1..=MAX_REGIONS).contains(&max_regions) {
+            return Err(PyValueError::new_err(format!(
+                "max_regions {max_regions}: 1 to {MAX_REGIONS}"
+            )));
+        }
+        if cap_per_noise == 0 {
+            return Err(PyValueError::new_err("cap_per_noise must be at least 1"));
+        }
+        if let Some(text) = &scene {
+            parse_scene(text)?;
+        }
+        adapter_choice(adapter)?;
+        Ok(EnvSettings {
+            size,
+            eval_views,
+            max_regions,
+            scene,
+            adapter: adapter.to_string(),
+            cap_per_noise,
+            lost_policy: super::lost_policy(lost_policy)?,
+            reward: reward_weights(reward.as_ref())?,
+        })
+    }
+
+    /// `"remove"` or `"keep"`.
+    #[getter]
+    fn lost_policy(&self) -> &'static str {
+        match self.lost_policy {
+            LostPolicy::Remove => "remove",
+            LostPolicy::Keep => "keep",
+        }
+    }
+
+    /// Every reward weight by name.
+    #[getter]
+    fn reward<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in REWARD_KEYS.iter().zip(weights_of(&self.reward)) {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let reward = REWARD_KEYS
+            .iter()
+            .zip(weights_of(&self.reward))
+            .map(|(k, v)| format!("'{k}': {v}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        format!(
+            "EnvSettings(size={}, eval_views={}, max_regions={}, scene={}, adapter={:?}, cap_per_noise={}, lost_policy={:?}, reward={{{reward}}})",
+            self.size,
+            if self.eval_views { "True" } else { "False" },
+            self.max_regions,
+            if self.scene.is_some() { "<scene>" } else { "None" },
+            self.adapter,
+            self.cap_per_noise,
+            self.lost_policy(),
+        )
+    }
+}
+
+/// The weights in [`REWARD_KEYS`]' order.
+fn weights_of(w: &RewardWeights) -> [f64; 4] {
+    [
+        w.per_noise_removed,
+        w.interest_moved,
+        w.interest_lost,
+        w.per_robot_second,
+    ]
+}
+
+/// The reward weights: the defaults, each named one replaced.
+fn reward_weights(reward: Option<&Bound<'_, PyDict>>) -> PyResult<RewardWeights> {
+    let mut weights = RewardWeights::default();
+    let Some(r) = reward else {
+        return Ok(weights);
+    };
+    for (k, v) in r.iter() {
+        let k: String = k.extract()?;
+        let v: f64 = v.extract()?;
+        if !v.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "reward weight {k} is not finite"
+            )));
+        }
+        let slot = match k.as_str() {
+            "per_noise_removed" => &mut weights.per_noise_removed,
+            "interest_moved" => &mut weights.interest_moved,
+            "interest_lost" => &mut weights.interest_lost,
+            "per_robot_second" => &mut weights.per_robot_second,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "reward weight {other:?}: expected {}",
+                    REWARD_KEYS.join(", ")
+                )))
+            }
+        };
+        *slot = v;
+    }
+    Ok(weights)
+}
