@@ -30,19 +30,21 @@ done
 
 # pycocotools and webdataset, for the tests that load the dataset with the COCO API and
 # read its WebDataset export; kubernetes-validate (and PyYAML), for the offline check of the
-# Kubernetes manifests against the API schemas.
+# Kubernetes manifests against the API schemas; pybullet, which loads the robot's URDF and
+# checks its forward kinematics against ours.
 if [ -z "${ISOLATE_PYTHON:-}" ]; then
   venv=target/coco-venv
-  if ! "$venv/bin/python" -c "import pycocotools, webdataset, kubernetes_validate, yaml" >/dev/null 2>&1; then
-    echo "== installing pycocotools, webdataset and kubernetes-validate into $venv"
+  if ! "$venv/bin/python" -c "import pycocotools, webdataset, kubernetes_validate, yaml, pybullet" >/dev/null 2>&1; then
+    echo "== installing pycocotools, webdataset, kubernetes-validate and pybullet into $venv"
     python3 -m venv "$venv"
-    "$venv/bin/pip" install -q pycocotools webdataset kubernetes-validate pyyaml
+    "$venv/bin/pip" install -q pycocotools webdataset kubernetes-validate pyyaml pybullet
   fi
   export ISOLATE_PYTHON="$PWD/$venv/bin/python"
 fi
 export ISOLATE_PYCOCOTOOLS="${ISOLATE_PYCOCOTOOLS:-require}"
 export ISOLATE_WEBDATASET="${ISOLATE_WEBDATASET:-require}"
 export ISOLATE_KUBERNETES_VALIDATE="${ISOLATE_KUBERNETES_VALIDATE:-require}"
+export ISOLATE_PYBULLET="${ISOLATE_PYBULLET:-require}"
 
 # A single-node SLURM cluster for the job-array test (Debian's slurm-wlm), stopped on exit;
 # ISOLATE_SLURM_TESTS=require makes that test fail, not skip, when the cluster is not up.

@@ -15,6 +15,7 @@ mod layers;
 mod outputs;
 mod physics;
 mod quality;
+mod robot;
 mod scenes;
 mod shaders;
 mod shading;

@@ -451,7 +451,12 @@ pub struct RobotArgs {
     /// robot.json into this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Overwrite existing files in --out.
+    /// Also write the robot as a URDF to this file (the youBot as simulated: links, joints,
+    /// limits, speeds, collision and visual shapes, standing where the scene puts it), for
+    /// PyBullet, rerun or ROS.
+    #[arg(long, value_name = "FILE")]
+    pub urdf: Option<PathBuf>,
+    /// Overwrite existing files in --out, and an existing --urdf file.
     #[arg(long)]
     pub force: bool,
 }

@@ -34,6 +34,7 @@
 pub mod ik;
 pub mod motion;
 pub mod reach;
+pub mod urdf;
 
 use glam::{DAffine3, DQuat, DVec3};
 

@@ -24,6 +24,15 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
         Some(out) => Some(open_out(out, "robot", args.force, &names)?),
         None => None,
     };
+    if let Some(path) = &args.urdf {
+        if path.exists() && !args.force {
+            anyhow::bail!("{} exists; pass --force to overwrite it", path.display());
+        }
+        let urdf = isolate::robot::urdf::to_urdf(scene.youbot().placement());
+        isolate::fsutil::write_atomic(path, urdf.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
     let robot = scene.youbot();
     let ws = scene
         .effective_workspace()
