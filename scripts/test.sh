@@ -31,13 +31,15 @@ done
 # pycocotools and webdataset, for the tests that load the dataset with the COCO API and
 # read its WebDataset export; kubernetes-validate (and PyYAML), for the offline check of the
 # Kubernetes manifests against the API schemas; pybullet, which loads the robot's URDF and
-# checks its forward kinematics against ours.
+# checks its forward kinematics against ours; websocket-client, which drives headless
+# Chromium (Debian's chromium, installed below) over the DevTools protocol to test
+# report.html.
 if [ -z "${ISOLATE_PYTHON:-}" ]; then
   venv=target/coco-venv
-  if ! "$venv/bin/python" -c "import pycocotools, webdataset, kubernetes_validate, yaml, pybullet" >/dev/null 2>&1; then
-    echo "== installing pycocotools, webdataset, kubernetes-validate and pybullet into $venv"
+  if ! "$venv/bin/python" -c "import pycocotools, webdataset, kubernetes_validate, yaml, pybullet, websocket" >/dev/null 2>&1; then
+    echo "== installing pycocotools, webdataset, kubernetes-validate, pybullet and websocket-client into $venv"
     python3 -m venv "$venv"
-    "$venv/bin/pip" install -q pycocotools webdataset kubernetes-validate pyyaml pybullet
+    "$venv/bin/pip" install -q pycocotools webdataset kubernetes-validate pyyaml pybullet websocket-client
   fi
   export ISOLATE_PYTHON="$PWD/$venv/bin/python"
 fi
@@ -45,6 +47,14 @@ export ISOLATE_PYCOCOTOOLS="${ISOLATE_PYCOCOTOOLS:-require}"
 export ISOLATE_WEBDATASET="${ISOLATE_WEBDATASET:-require}"
 export ISOLATE_KUBERNETES_VALIDATE="${ISOLATE_KUBERNETES_VALIDATE:-require}"
 export ISOLATE_PYBULLET="${ISOLATE_PYBULLET:-require}"
+
+# Headless Chromium for the report.html test (the page loaded as a user's browser loads it).
+if ! command -v chromium >/dev/null 2>&1 && [ "${ISOLATE_CHROMIUM:-require}" != skip ]; then
+  echo "== installing chromium"
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends chromium
+fi
+export ISOLATE_CHROMIUM="${ISOLATE_CHROMIUM:-require}"
 
 # A single-node SLURM cluster for the job-array test (Debian's slurm-wlm), stopped on exit;
 # ISOLATE_SLURM_TESTS=require makes that test fail, not skip, when the cluster is not up.

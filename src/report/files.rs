@@ -9,22 +9,20 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use image::{Rgb, RgbImage};
+use image::RgbImage;
 use plotters::prelude::*;
 
-use super::{columns, EpisodeRow, ReportError, RunReport};
+use super::{columns, pictures, EpisodeRow, ReportError, RunReport};
 use crate::episode::EpisodeResult;
 use crate::fsutil::OutputDir;
 use crate::metrics::{EpisodeMetrics, PUBLISHED};
-use crate::render::ViewSet;
-use crate::scene::camera::Camera;
 
 /// The most episodes the contact sheet `final-views.png` shows (the first by scene, then
 /// planner); every episode's final views are in `episodes/<scene>-<planner>-final.png`.
 pub const SHEET_MAX_EPISODES: usize = 40;
 
 /// The file names `isolate run --out` writes at the top of its folder.
-pub const RUN_FILES: [&str; 8] = [
+pub const RUN_FILES: [&str; 9] = [
     "results.jsonl",
     "episodes",
     "failure.png",
@@ -32,6 +30,7 @@ pub const RUN_FILES: [&str; 8] = [
     "time.png",
     "final-views.png",
     "report.md",
+    "report.html",
     "results.json",
 ];
 
@@ -46,25 +45,10 @@ fn png_bytes(img: &RgbImage, path: &Path) -> Result<Vec<u8>, ReportError> {
     crate::render::files::encode(img.clone()).map_err(|e| encode_error(path, e))
 }
 
-/// The colour images of a view set, side by side, `gap` white pixels apart.
-fn strip(views: &ViewSet, gap: u32) -> RgbImage {
-    let s = views.views.first().map_or(1, |v| v.camera.width_px);
-    let mut img = RgbImage::from_pixel(
-        views.views.len().max(1) as u32 * (s + gap) - gap,
-        s,
-        Rgb([255, 255, 255]),
-    );
-    for (col, v) in views.views.iter().enumerate() {
-        let x0 = col as u32 * (s + gap);
-        for y in 0..s {
-            for x in 0..s {
-                let i = ((y * s + x) * 4) as usize;
-                let c = &v.colour_rgba8[i..i + 3];
-                img.put_pixel(x0 + x, y, Rgb([c[0], c[1], c[2]]));
-            }
-        }
-    }
-    img
+/// The file (in `episodes/`) of push `order`'s picture (1-based) of episode `stem`
+/// (`<scene>-<planner>`): the top view before it with the push drawn.
+pub fn push_picture(stem: &str, order: usize) -> String {
+    format!("{stem}-push-{order:02}.png")
 }
 
 /// An episode by scene and planner name.
@@ -144,16 +128,26 @@ impl<'a> RunWriter<'a> {
         let stem = format!("{}-{}", e.scene, e.planner);
         if !e.frames.is_empty() {
             let rel = PathBuf::from("episodes").join(format!("{stem}.gif"));
-            let camera = &e.initial_views.views[0].camera;
-            let bytes = episode_gif(e, camera).map_err(|m| encode_error(&rel, m))?;
+            let bytes = pictures::episode_gif(e).map_err(|m| encode_error(&rel, m))?;
             self.out.write(&rel, &bytes)?;
+            if let Some(crop) = pictures::TopCrop::of(e, 2) {
+                for (k, (rgba, plan)) in e.frames.iter().enumerate() {
+                    if plan.is_none() {
+                        continue;
+                    }
+                    let rel = PathBuf::from("episodes").join(push_picture(&stem, k + 1));
+                    let png = crate::render::files::encode(crop.frame(rgba, plan.as_ref()))
+                        .map_err(|m| encode_error(&rel, m))?;
+                    self.out.write(&rel, &png)?;
+                }
+            }
             self.animated
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
                 .insert((e.scene.clone(), e.planner.to_string()));
         }
         let rel = PathBuf::from("episodes").join(format!("{stem}-final.png"));
-        let views = png_bytes(&strip(&e.final_views, 2), &rel)?;
+        let views = png_bytes(&pictures::strip(&e.final_views, 2), &rel)?;
         self.out.write(&rel, &views)?;
         let key = (e.scene.clone(), e.planner.to_string());
         let mut sheet = self
@@ -178,7 +172,7 @@ impl<'a> RunWriter<'a> {
         }))
     }
 
-    /// Writes the charts, the contact sheet, `report.md` and `results.json`.
+    /// Writes the charts, the contact sheet, `report.md`, `report.html` and `results.json`.
     pub fn finish(self, run: &RunReport) -> Result<Vec<PathBuf>, ReportError> {
         let out = self.out;
         let mut written = Vec::new();
@@ -208,18 +202,22 @@ impl<'a> RunWriter<'a> {
             .into_inner()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
         let rel = Path::new("final-views.png");
-        let mut strips = Vec::new();
-        for png in sheet.into_iter().filter_map(|(_, png)| png) {
+        let mut rows = Vec::new();
+        for ((scene, planner), png) in sheet {
+            let Some(png) = png else { continue };
             let img = image::load_from_memory(&png).map_err(|e| encode_error(rel, e))?;
-            strips.push(img.to_rgb8());
+            rows.push((scene, planner, img.to_rgb8()));
         }
-        written.push(out.write(rel, &png_bytes(&contact_sheet(&strips), rel)?)?);
+        let img = pictures::contact_sheet(&rows, font_ok).map_err(|m| encode_error(rel, m))?;
+        written.push(out.write(rel, &png_bytes(&img, rel)?)?);
         let animated = self
             .animated
             .into_inner()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
         let rel = Path::new("report.md");
         written.push(out.write(rel, report_markdown(run, &animated).as_bytes())?);
+        let rel = Path::new("report.html");
+        written.push(out.write(rel, super::html::report_html(run, &animated).as_bytes())?);
         let (path, mut file) = out.create(Path::new("results.json"))?;
         let io = |source: std::io::Error| ReportError::Io {
             path: path.clone(),
@@ -347,103 +345,6 @@ fn bar_chart(
     }
     RgbImage::from_raw(w, h, buf)
         .ok_or_else(|| super::DrawError::from("the chart buffer has the wrong size"))
-}
-
-/// Draws a line from `a` to `b` (pixels) on an RGBA frame.
-fn line(frame: &mut image::RgbaImage, a: glam::Vec2, b: glam::Vec2, c: [u8; 4]) {
-    let n = (a.distance(b).ceil() as usize).max(1);
-    for i in 0..=n {
-        let p = a.lerp(b, i as f32 / n as f32);
-        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-            let (x, y) = (p.x as i64 + dx, p.y as i64 + dy);
-            if x >= 0 && y >= 0 && (x as u32) < frame.width() && (y as u32) < frame.height() {
-                frame.put_pixel(x as u32, y as u32, image::Rgba(c));
-            }
-        }
-    }
-}
-
-/// The top view before each push, scaled 3x, with the planned push drawn as a red arrow
-/// (start dot, line to the end); the last frame is the final state.
-/// The animated top view of an episode, cropped to the rows that show the effective
-/// workspace (the square view reaches well past its far border), 3 x, each push drawn as a
-/// red arrow from a yellow start.
-fn episode_gif(e: &EpisodeResult, camera: &Camera) -> Result<Vec<u8>, image::ImageError> {
-    let scale = 3u32;
-    let s = camera.width_px;
-    let ws = e.workspace;
-    let far = glam::Vec3::new(ws.centre_m()[0] as f32, ws.y_m[1] as f32 + 0.02, 0.0);
-    let row0 = camera
-        .project(far)
-        .map_or(0, |uv| (uv.y.floor().max(0.0) as u32).min(s - 1));
-    let rows = s - row0;
-    let mut bytes = Vec::new();
-    {
-        let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(&mut bytes, 10);
-        encoder.set_repeat(image::codecs::gif::Repeat::Infinite)?;
-        for (rgba, plan) in &e.frames {
-            let mut frame = image::RgbaImage::from_fn(s * scale, rows * scale, |x, y| {
-                let i = (((row0 + y / scale) * s + x / scale) * 4) as usize;
-                image::Rgba([rgba[i], rgba[i + 1], rgba[i + 2], 255])
-            });
-            if let Some(plan) = plan {
-                let to_px = |p: glam::Vec2| {
-                    camera
-                        .project(p.extend(0.0))
-                        .map(|uv| (uv - glam::Vec2::new(0.0, row0 as f32)) * scale as f32)
-                        .unwrap_or(glam::Vec2::ZERO)
-                };
-                let (a, b) = (
-                    to_px(plan.push.start_in_world),
-                    to_px(plan.push.end_in_world),
-                );
-                line(&mut frame, a, b, [230, 30, 30, 255]);
-                let dir = (b - a).normalize_or_zero();
-                let side = glam::Vec2::new(-dir.y, dir.x);
-                line(
-                    &mut frame,
-                    b,
-                    b - dir * 12.0 + side * 7.0,
-                    [230, 30, 30, 255],
-                );
-                line(
-                    &mut frame,
-                    b,
-                    b - dir * 12.0 - side * 7.0,
-                    [230, 30, 30, 255],
-                );
-                for r in 0..4 {
-                    line(
-                        &mut frame,
-                        a - glam::Vec2::splat(r as f32),
-                        a + glam::Vec2::splat(r as f32),
-                        [255, 255, 0, 255],
-                    );
-                }
-            }
-            let delay =
-                image::Delay::from_numer_denom_ms(if plan.is_some() { 700 } else { 1500 }, 1);
-            encoder.encode_frame(image::Frame::from_parts(frame, 0, 0, delay))?;
-        }
-    }
-    Ok(bytes)
-}
-
-/// A grid: one row per episode (the first [`SHEET_MAX_EPISODES`]), its final views side
-/// by side.
-fn contact_sheet(strips: &[RgbImage]) -> RgbImage {
-    let gap = 2;
-    let w = strips.first().map_or(128, RgbImage::width);
-    let row_h = strips.first().map_or(128, RgbImage::height) + gap;
-    let mut img = RgbImage::from_pixel(
-        w,
-        (strips.len().max(1) as u32) * row_h,
-        Rgb([255, 255, 255]),
-    );
-    for (row, s) in strips.iter().enumerate() {
-        image::imageops::replace(&mut img, s, 0, i64::from(row as u32 * row_h));
-    }
-    img
 }
 
 fn report_markdown(run: &RunReport, animated: &BTreeSet<EpisodeKey>) -> String {

@@ -20,6 +20,8 @@ use crate::scene::Scene;
 pub mod columns;
 pub mod compare;
 pub mod files;
+pub mod html;
+pub mod pictures;
 pub mod planners;
 pub mod reach;
 

@@ -79,7 +79,8 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         if let (Some(out), None) = (&out, &write_error) {
             writeln!(
                 stdout,
-                "report written to {}",
+                "report written to {} (open it in a browser) and {}",
+                out.path().join("report.html").display(),
                 out.path().join("report.md").display()
             )?;
         }
