@@ -1,6 +1,6 @@
 """Steps per second from Python beside the Rust loop, measured in the same run:
 
-    python -m isolate.bench [--steps 200] [--runs 3] [--size 128] [--json]
+    python -m isolate.bench [--steps 200] [--runs 3] [--size 128] [--adapter auto] [--json]
 
 Three loops take the same random pushes (seeded) over the paper's ten configurations, the
 next one after each episode that ends: the gymnasium environment (``PushIsolateEnv``), the
@@ -24,8 +24,8 @@ from .scenes import paper_scene
 from .vector import VectorEnv
 
 
-def python_env(scenes, actions, size):
-    env = PushIsolateEnv(size=size)
+def python_env(scenes, actions, size, adapter):
+    env = PushIsolateEnv(size=size, adapter=adapter)
     k = 0
     t0 = time.perf_counter()
     env.reset(options={"scene": scenes[k]})
@@ -51,9 +51,9 @@ class _CyclingVectorEnv(VectorEnv):
         return text
 
 
-def vector_env(scenes, actions, size, n=2):
+def vector_env(scenes, actions, size, adapter, n=2):
     """Pushes per second (autoreset steps, which push nothing, not counted)."""
-    venv = _CyclingVectorEnv(scenes, num_envs=n, size=size)
+    venv = _CyclingVectorEnv(scenes, num_envs=n, size=size, adapter=adapter)
     t0 = time.perf_counter()
     venv.reset()
     pushes = 0
@@ -69,6 +69,7 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--size", type=int, default=128)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--adapter", choices=("auto", "gpu", "software"), default="auto")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if args.steps < 2 or args.runs < 1:
@@ -77,14 +78,15 @@ def main(argv=None):
     actions = np.random.default_rng(args.seed).uniform(-1, 1, (args.steps, 4)).astype(np.float32)
     as_lists = [list(map(float, a)) for a in actions]
     # A warm-up of each, then alternating timed runs.
-    python_env(scenes, actions[:5], args.size)
-    _isolate.bench_rust_steps(scenes, as_lists[:5], env_settings(size=args.size))
+    settings = env_settings(size=args.size, adapter=args.adapter)
+    python_env(scenes, actions[:5], args.size, args.adapter)
+    _isolate.bench_rust_steps(scenes, as_lists[:5], settings)
     rust, py, vec = [], [], []
     for _ in range(args.runs):
-        rust.append(_isolate.bench_rust_steps(scenes, as_lists, env_settings(size=args.size))["steps_per_s"])
-        py.append(python_env(scenes, actions, args.size))
-        vec.append(vector_env(scenes, actions, args.size))
-    env = PushIsolateEnv(size=args.size)
+        rust.append(_isolate.bench_rust_steps(scenes, as_lists, settings)["steps_per_s"])
+        py.append(python_env(scenes, actions, args.size, args.adapter))
+        vec.append(vector_env(scenes, actions, args.size, args.adapter))
+    env = PushIsolateEnv(size=args.size, adapter=args.adapter)
     report = {
         "format": "isolate-bench/1",
         "bench": "python-env",
