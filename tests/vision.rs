@@ -76,6 +76,34 @@ fn gpu_labels_equal_the_cpu_reference_on_the_ten_configurations() {
     }
 }
 
+/// The perception of the four-view set's top view (what `Env` uses, one top render a step)
+/// is the GPU perception's, labels, heights and regions, over the ten configurations and
+/// random scenes; a view of another camera is refused.
+#[test]
+fn perceiving_a_rendered_top_view_equals_the_gpu_perception() {
+    let Some(ctx) = gpu() else { return };
+    let mut perceiver =
+        Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
+    let mut scenes: Vec<Scene> = (1..=10).map(paper).collect();
+    for (seed, pattern) in [
+        (3, isolate::scene::generate::Pattern::Clusters),
+        (4, isolate::scene::generate::Pattern::Uniform),
+    ] {
+        scenes.push(isolate::scene::generate::random_scene(seed, 20, pattern).unwrap());
+    }
+    for scene in &scenes {
+        let snap = settled(scene);
+        let views = perceiver.renderer_mut().render(&ctx, &snap).unwrap();
+        let (from_view, view_labels) = perceiver.perceive_view(&views.views[0], &snap).unwrap();
+        let (gpu, gpu_labels) = perceiver.perceive(&ctx, &snap).unwrap();
+        assert_eq!(view_labels.labels, gpu_labels.labels, "{}", scene.name);
+        assert_eq!(view_labels.height_m, gpu_labels.height_m, "{}", scene.name);
+        assert_eq!(from_view, gpu, "{}", scene.name);
+        let e = perceiver.perceive_view(&views.views[1], &snap).unwrap_err();
+        assert!(e.to_string().contains("eval-1"), "{e}");
+    }
+}
+
 #[test]
 fn label_iou_is_at_least_0_98_per_class() {
     let Some(ctx) = gpu() else { return };

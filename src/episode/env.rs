@@ -236,15 +236,22 @@ where
         self.observation()
     }
 
+    /// The perception and (with [`EnvConfig::observe_views`]) the four views of a state:
+    /// one top render either way (the perception segments the four-view set's top view
+    /// when there is one).
     fn observe(&mut self, snapshot: &Snapshot) -> Result<(Perception, Vec<View>), EpisodeError> {
-        let (perception, _) = self.perceiver.perceive(&self.ctx, snapshot)?;
-        let views = if self.config.observe_views {
-            self.perceiver
-                .renderer_mut()
-                .render(&self.ctx, snapshot)?
-                .views
-        } else {
-            Vec::new()
+        if !self.config.observe_views {
+            let (perception, _) = self.perceiver.perceive(&self.ctx, snapshot)?;
+            return Ok((perception, Vec::new()));
+        }
+        let views = self
+            .perceiver
+            .renderer_mut()
+            .render(&self.ctx, snapshot)?
+            .views;
+        let (perception, _) = match views.first() {
+            Some(top) => self.perceiver.perceive_view(top, snapshot)?,
+            None => self.perceiver.perceive(&self.ctx, snapshot)?,
         };
         Ok((perception, views))
     }

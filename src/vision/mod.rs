@@ -114,6 +114,9 @@ pub enum VisionError {
     /// The GPU failed.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// A view given to perceive is not of this perceiver's top camera.
+    #[error("cannot perceive this view: {0}")]
+    Mismatch(String),
 }
 
 fn hue_in(h: i32, range: [u32; 2]) -> bool {
@@ -456,6 +459,35 @@ impl Perceiver {
         let robot = Youbot::new(snapshot.robot.map_or(Placement::PAPER, |r| r.placement));
         let perception =
             regions::find_regions(&labels, &top, &ws, &snapshot.table_m(), &robot, &brick);
+        Ok((perception, labels))
+    }
+
+    /// The perception of a top view already rendered (by [`crate::render::Renderer`], with
+    /// this perceiver's size, lighting and the snapshot's top camera): segmented on the CPU,
+    /// which labels every pixel as the GPU path does (a test holds them equal), so a caller
+    /// that renders the four views anyway perceives without drawing the top view again.
+    pub fn perceive_view(
+        &self,
+        top: &crate::render::View,
+        snapshot: &Snapshot,
+    ) -> Result<(Perception, LabelImage), VisionError> {
+        let ws = snapshot.workspace_m();
+        let camera = self.top_camera(&ws);
+        if top.camera != camera {
+            return Err(VisionError::Mismatch(format!(
+                "the view given is from camera {:?} at {} px, not this perceiver's top camera at {} px",
+                top.camera.name, top.camera.width_px, camera.width_px
+            )));
+        }
+        let labels = segment_cpu(&top.colour_rgba8, camera.width_px, &self.thresholds)
+            .with_depth(&top.depth_m, camera.eye_in_world().z);
+        let brick = BrickSpec {
+            size_m: snapshot.brick_size_m.map(|s| s as f64),
+            ..BrickSpec::default()
+        };
+        let robot = Youbot::new(snapshot.robot.map_or(Placement::PAPER, |r| r.placement));
+        let perception =
+            regions::find_regions(&labels, &camera, &ws, &snapshot.table_m(), &robot, &brick);
         Ok((perception, labels))
     }
 
