@@ -5,7 +5,8 @@
 Three loops take the same random pushes (seeded) over the paper's ten configurations, the
 next one after each episode that ends: the gymnasium environment (``PushIsolateEnv``), the
 vector environment with 2 worlds (each world its own pushes; its rate counts the steps of
-both), and the Rust loop under them (``isolate::bench::env_steps``: the same environment
+both), the gymnasium environment with ``observation="vector"`` (no views rendered), and the
+Rust loop under them (``isolate::bench::env_steps``: the same environment
 stepped from Rust, the same pushes). Each runs ``--runs`` times, alternating; the figures
 are medians.
 """
@@ -24,8 +25,8 @@ from .scenes import paper_scene
 from .vector import VectorEnv
 
 
-def python_env(scenes, actions, size, adapter):
-    env = PushIsolateEnv(size=size, adapter=adapter)
+def python_env(scenes, actions, size, adapter, observation="pixels"):
+    env = PushIsolateEnv(size=size, adapter=adapter, observation=observation)
     k = 0
     t0 = time.perf_counter()
     env.reset(options={"scene": scenes[k]})
@@ -81,11 +82,12 @@ def main(argv=None):
     settings = env_settings(size=args.size, adapter=args.adapter)
     python_env(scenes, actions[:5], args.size, args.adapter)
     _isolate.bench_rust_steps(scenes, as_lists[:5], settings)
-    rust, py, vec = [], [], []
+    rust, py, vec, py_vector = [], [], [], []
     for _ in range(args.runs):
         rust.append(_isolate.bench_rust_steps(scenes, as_lists, settings)["steps_per_s"])
         py.append(python_env(scenes, actions, args.size, args.adapter))
         vec.append(vector_env(scenes, actions, args.size, args.adapter))
+        py_vector.append(python_env(scenes, actions, args.size, args.adapter, "vector"))
     env = PushIsolateEnv(size=args.size, adapter=args.adapter)
     report = {
         "format": "isolate-bench/1",
@@ -97,9 +99,10 @@ def main(argv=None):
         "rust_steps_per_s": statistics.median(rust),
         "python_env_steps_per_s": statistics.median(py),
         "vector_env_2_steps_per_s": statistics.median(vec),
+        "python_env_vector_observation_steps_per_s": statistics.median(py_vector),
         "python_over_rust": statistics.median(py) / statistics.median(rust),
         "vector_over_single": statistics.median(vec) / statistics.median(py),
-        "all_runs": {"rust": rust, "python_env": py, "vector_env_2": vec},
+        "all_runs": {"rust": rust, "python_env": py, "vector_env_2": vec, "python_env_vector_observation": py_vector},
     }
     if args.json:
         json.dump(report, sys.stdout, indent=2)
@@ -109,6 +112,7 @@ def main(argv=None):
         print(f"Rust loop             {report['rust_steps_per_s']:8.1f} steps/s")
         print(f"PushIsolateEnv        {report['python_env_steps_per_s']:8.1f} steps/s  ({100 * report['python_over_rust']:.0f} % of the Rust loop)")
         print(f"VectorEnv, 2 worlds   {report['vector_env_2_steps_per_s']:8.1f} steps/s  ({report['vector_over_single']:.2f}x the single env)")
+        print(f"PushIsolateEnv, observation='vector' {report['python_env_vector_observation_steps_per_s']:8.1f} steps/s")
     return 0
 
 

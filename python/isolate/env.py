@@ -16,6 +16,13 @@ Observation (a ``Dict``):
   are dropped, smallest first);
 - ``robot_joints`` ``float32 [5]``: the arm's joint angles (at home between pushes), radians.
 
+With ``observation="vector"`` the observation holds no image (and the engine renders the
+views only when ``render_mode="rgb_array"`` needs them, about 15 % faster a step): ``regions``
+in the action's coordinates (``x``, ``y`` and the extents in units of half the effective
+workspace's width and depth, -1 and 1 its borders, clipped to +-4; ``area`` the share of
+the top image), ``region_count`` and ``robot_joints``. ``env.world_to_action(x_m, y_m)`` and
+``env.action_to_world(ax, ay)`` convert points.
+
 Reward per push: ``+1`` per noise brick pushed out of the effective workspace, ``-0.5`` when the
 push touched the object of interest, ``-5`` when it pushed it out, ``-0.01`` per robot second
 (the arm's motion plus the perception allowance); the weights are ``reward=`` arguments.
@@ -42,16 +49,30 @@ CAMERAS = ("top", "eval_1", "eval_2", "eval_3")
 FAR_M = 3.0
 
 
-def observation_space(size, max_regions, eval_views):
-    views = CAMERAS if eval_views else CAMERAS[:1]
+# Bounds of a vector observation's positions and extents, in the action's units (half the
+# effective workspace's width or depth): regions farther out are clipped to them.
+VECTOR_LIMIT = 4.0
+
+
+def observation_space(settings):
+    """The observation's space for the settings (an ``EnvSettings``)."""
+    size, max_regions = settings.size, settings.max_regions
     d = {}
-    for cam in views:
-        d[f"{cam}_colour"] = spaces.Box(0, 255, (size, size, 3), np.uint8)
-        d[f"{cam}_ids"] = spaces.Box(0, 65535, (size, size), np.uint32)
-        d[f"{cam}_depth"] = spaces.Box(0.0, FAR_M, (size, size), np.float32)
-    # label, x, y, area_px, bricks_estimate, top_height_m, extent_x_m, extent_y_m
-    low = np.array([0, -5, -5, 0, 0, 0, 0, 0], np.float32)
-    high = np.array([2, 5, 5, size * size, size * size, 5, 5, 5], np.float32)
+    if settings.observation == "pixels":
+        views = CAMERAS if settings.eval_views else CAMERAS[:1]
+        for cam in views:
+            d[f"{cam}_colour"] = spaces.Box(0, 255, (size, size, 3), np.uint8)
+            d[f"{cam}_ids"] = spaces.Box(0, 65535, (size, size), np.uint32)
+            d[f"{cam}_depth"] = spaces.Box(0.0, FAR_M, (size, size), np.float32)
+        # label, x, y, area_px, bricks_estimate, top_height_m, extent_x_m, extent_y_m
+        low = np.array([0, -5, -5, 0, 0, 0, 0, 0], np.float32)
+        high = np.array([2, 5, 5, size * size, size * size, 5, 5, 5], np.float32)
+    else:
+        # label, x, y (action units), area (share of the image), bricks_estimate,
+        # top_height_m, extent x and y (action units)
+        v = VECTOR_LIMIT
+        low = np.array([0, -v, -v, 0, 0, 0, 0, 0], np.float32)
+        high = np.array([2, v, v, 1, size * size, 5, 2 * v, 2 * v], np.float32)
     d["regions"] = spaces.Box(
         np.tile(low, (max_regions, 1)), np.tile(high, (max_regions, 1)), dtype=np.float32
     )
@@ -60,19 +81,42 @@ def observation_space(size, max_regions, eval_views):
     return spaces.Dict(d)
 
 
-def convert(raw, size, max_regions, eval_views):
+def world_to_action(workspace, x_m, y_m):
+    """A point on the table (world frame, metres) in the action's coordinates: -1 and 1 the
+    effective workspace's borders (``workspace`` as ``Env.workspace()`` gives it)."""
+    (x0, x1), (y0, y1) = workspace["x_m"], workspace["y_m"]
+    return (2.0 * (x_m - x0) / (x1 - x0) - 1.0, 2.0 * (y_m - y0) / (y1 - y0) - 1.0)
+
+
+def action_to_world(workspace, ax, ay):
+    """The inverse of ``world_to_action``: the point on the table, metres."""
+    (x0, x1), (y0, y1) = workspace["x_m"], workspace["y_m"]
+    return (x0 + 0.5 * (ax + 1.0) * (x1 - x0), y0 + 0.5 * (ay + 1.0) * (y1 - y0))
+
+
+def convert(raw, settings, workspace):
     """The engine's observation (views moved into numpy, no copy) as the space's dict."""
     obs = {}
-    views = raw["views"]
-    keep = 4 if eval_views else 1
-    for cam, v in zip(CAMERAS[:keep], views[:keep]):
-        obs[f"{cam}_colour"] = v["colour"][:, :, :3]  # a view of the RGBA buffer
-        obs[f"{cam}_ids"] = v["ids"]
-        obs[f"{cam}_depth"] = v["depth"]
+    if settings.observation == "pixels":
+        views = raw["views"]
+        keep = 4 if settings.eval_views else 1
+        for cam, v in zip(CAMERAS[:keep], views[:keep]):
+            obs[f"{cam}_colour"] = v["colour"][:, :, :3]  # a view of the RGBA buffer
+            obs[f"{cam}_ids"] = v["ids"]
+            obs[f"{cam}_depth"] = v["depth"]
     regions = raw["regions"]
+    max_regions = settings.max_regions
     n = min(len(regions), max_regions)
     padded = np.zeros((max_regions, _isolate.REGION_COLUMNS), np.float32)
     padded[:n] = regions[:n]
+    if settings.observation == "vector" and n:
+        (x0, x1), (y0, y1) = workspace["x_m"], workspace["y_m"]
+        half = np.array([0.5 * (x1 - x0), 0.5 * (y1 - y0)], np.float32)
+        centre = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)], np.float32)
+        rows = padded[:n]
+        rows[:, 1:3] = np.clip((rows[:, 1:3] - centre) / half, -VECTOR_LIMIT, VECTOR_LIMIT)
+        rows[:, 3] = rows[:, 3] / float(settings.size * settings.size)
+        rows[:, 6:8] = np.clip(rows[:, 6:8] / half, 0.0, 2 * VECTOR_LIMIT)
     obs["regions"] = padded
     obs["region_count"] = np.int64(n)
     obs["robot_joints"] = np.asarray(raw["robot_joints_rad"], np.float32)
@@ -99,6 +143,12 @@ def env_settings(**settings):
     if scene is not None:
         settings["scene"] = scene_text(scene)
     return _isolate.EnvSettings(**settings)
+
+
+def renders_views(settings, render_mode):
+    """Whether the engine renders the four views of every state: when the observation holds
+    them or ``render()`` shows them."""
+    return settings.observation == "pixels" or render_mode == "rgb_array"
 
 
 def check_render_mode(render_mode):
@@ -140,18 +190,17 @@ class PushIsolateEnv(gymnasium.Env):
         environment's settings (see ``isolate.env.env_settings``)."""
         self.render_mode = check_render_mode(render_mode)
         self.settings = env_settings(**settings_)
-        # The engine renders the four views of every state.
-        self._env = _isolate.Env(self.settings)
+        # The engine renders the four views of every state when the observation or
+        # render() shows them.
+        self._env = _isolate.Env(self.settings, renders_views(self.settings, self.render_mode))
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
-        self.observation_space = observation_space(
-            self.settings.size, self.settings.max_regions, self.settings.eval_views
-        )
+        self.observation_space = observation_space(self.settings)
+        self._workspace = None
         self._colours = None
 
     def _convert(self, raw):
-        self._colours = [v["colour"][:, :, :3] for v in raw["views"]]
-        s = self.settings
-        return convert(raw, s.size, s.max_regions, s.eval_views)
+        self._colours = [v["colour"][:, :, :3] for v in raw["views"]] or None
+        return convert(raw, self.settings, self._workspace)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -163,7 +212,8 @@ class PushIsolateEnv(gymnasium.Env):
         else:
             text = draw_scene(self.np_random)
         raw = self._env.reset(text)
-        return self._convert(raw), {"workspace": self._env.workspace()}
+        self._workspace = self._env.workspace()
+        return self._convert(raw), {"workspace": self._workspace}
 
     def step(self, action):
         a = check_action(action)
@@ -182,6 +232,14 @@ class PushIsolateEnv(gymnasium.Env):
     def workspace(self):
         """The effective workspace: ``{"x_m": (min, max), "y_m": (min, max)}``."""
         return self._env.workspace()
+
+    def world_to_action(self, x_m, y_m):
+        """A point on the table (world frame, metres) in the action's coordinates."""
+        return world_to_action(self._env.workspace(), x_m, y_m)
+
+    def action_to_world(self, ax, ay):
+        """A point in the action's coordinates on the table (world frame, metres)."""
+        return action_to_world(self._env.workspace(), ax, ay)
 
 
 Env = PushIsolateEnv

@@ -17,6 +17,7 @@ from .env import (
     draw_scene,
     env_settings,
     observation_space,
+    renders_views,
     tile,
 )
 from .scenes import scene_text
@@ -35,10 +36,11 @@ class VectorEnv(gymnasium.vector.VectorEnv):
         self.render_mode = check_render_mode(render_mode)
         self.settings = env_settings(**settings_)
         self.num_envs = int(num_envs)
-        self._envs = _isolate.VecEnv(self.num_envs, self.settings)
-        s = self.settings
+        self._envs = _isolate.VecEnv(
+            self.num_envs, self.settings, renders_views(self.settings, self.render_mode)
+        )
         self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32)
-        self.single_observation_space = observation_space(s.size, s.max_regions, s.eval_views)
+        self.single_observation_space = observation_space(self.settings)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs = None
@@ -54,9 +56,8 @@ class VectorEnv(gymnasium.vector.VectorEnv):
         return draw_scene(self._rngs[i])
 
     def _keep(self, i, raw):
-        self._colours[i] = [v["colour"][:, :, :3] for v in raw["views"]]
-        s = self.settings
-        self._obs[i] = convert(raw, s.size, s.max_regions, s.eval_views)
+        self._colours[i] = [v["colour"][:, :, :3] for v in raw["views"]] or None
+        self._obs[i] = convert(raw, self.settings, self._envs.workspace(i))
 
     def _batch(self):
         out = create_empty_array(self.single_observation_space, self.num_envs)

@@ -34,9 +34,17 @@ pub(crate) struct EnvSettings {
     /// The push cap is this times the noise bricks at the start.
     #[pyo3(get)]
     pub(crate) cap_per_noise: usize,
+    /// What the observation holds: "pixels" (the views, the regions, the joints) or
+    /// "vector" (the regions in the action's coordinates and the joints, no image: the
+    /// views are then not rendered unless `render()` needs them).
+    #[pyo3(get)]
+    pub(crate) observation: String,
     pub(crate) lost_policy: LostPolicy,
     pub(crate) reward: RewardWeights,
 }
+
+/// The observation kinds.
+const OBSERVATIONS: [&str; 2] = ["pixels", "vector"];
 
 /// The most rows a region table may have (a 1024-pixel view holds fewer regions).
 const MAX_REGIONS: usize = 4096;
@@ -44,7 +52,7 @@ const MAX_REGIONS: usize = 4096;
 #[pymethods]
 impl EnvSettings {
     #[new]
-    #[pyo3(signature = (*, size = 128, eval_views = false, max_regions = 32, scene = None, adapter = "auto", cap_per_noise = 3, lost_policy = "remove", reward = None))]
+    #[pyo3(signature = (*, size = 128, eval_views = false, max_regions = 32, scene = None, adapter = "auto", cap_per_noise = 3, lost_policy = "remove", reward = None, observation = "pixels"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         size: u32,
@@ -55,7 +63,18 @@ impl EnvSettings {
         cap_per_noise: usize,
         lost_policy: &str,
         reward: Option<Bound<'_, PyDict>>,
+        observation: &str,
     ) -> PyResult<Self> {
+        if !OBSERVATIONS.contains(&observation) {
+            return Err(PyValueError::new_err(format!(
+                "observation {observation:?}: expected \"pixels\" or \"vector\""
+            )));
+        }
+        if observation == "vector" && eval_views {
+            return Err(PyValueError::new_err(
+                "eval_views=True needs observation=\"pixels\" (a vector observation holds no image)",
+            ));
+        }
         if !isolate::scene::SIZE_RANGE_PX.contains(&size) {
             return Err(PyValueError::new_err(format!("size {size}: 32 to 1024")));
         }
@@ -78,6 +97,7 @@ impl EnvSettings {
             scene,
             adapter: adapter.to_string(),
             cap_per_noise,
+            observation: observation.to_string(),
             lost_policy: super::lost_policy(lost_policy)?,
             reward: reward_weights(reward.as_ref())?,
         })
@@ -110,7 +130,7 @@ impl EnvSettings {
             .collect::<Vec<_>>()
             .join(", ");
         format!(
-            "EnvSettings(size={}, eval_views={}, max_regions={}, scene={}, adapter={:?}, cap_per_noise={}, lost_policy={:?}, reward={{{reward}}})",
+            "EnvSettings(size={}, eval_views={}, max_regions={}, scene={}, adapter={:?}, cap_per_noise={}, lost_policy={:?}, reward={{{reward}}}, observation={:?})",
             self.size,
             if self.eval_views { "True" } else { "False" },
             self.max_regions,
@@ -118,6 +138,7 @@ impl EnvSettings {
             self.adapter,
             self.cap_per_noise,
             self.lost_policy(),
+            self.observation,
         )
     }
 }

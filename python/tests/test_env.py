@@ -270,3 +270,50 @@ def test_a_suite_folder_scores_a_policy_beside_the_built_in_planners(tmp_path, i
     assert sorted(e["scene"] for e in run["episodes"]) == sorted(
         e["scene"] for e in out["episodes"] if e["planner"] == "naive"
     )
+
+
+def test_a_vector_observation_is_the_pixel_one_in_action_coordinates():
+    import gymnasium
+
+    pix = isolate.PushIsolateEnv(size=64, scene="paper-02")
+    vec = isolate.PushIsolateEnv(size=64, scene="paper-02", observation="vector")
+    gymnasium.utils.env_checker.check_env(
+        isolate.PushIsolateEnv(size=64, observation="vector"), skip_render_check=True
+    )
+    assert set(vec.observation_space.spaces) == {"regions", "region_count", "robot_joints"}
+    (po, pinfo), (vo, vinfo) = pix.reset(seed=3), vec.reset(seed=3)
+    rng = np.random.default_rng(5)
+    for step in range(4):
+        ws = pinfo["workspace"] if step == 0 else pix.workspace()
+        assert po["region_count"] == vo["region_count"]
+        n = int(po["region_count"])
+        assert n > 0
+        for r_pix, r_vec in zip(po["regions"][:n], vo["regions"][:n]):
+            ax, ay = pix.world_to_action(float(r_pix[1]), float(r_pix[2]))
+            assert abs(r_vec[1] - max(-4, min(4, ax))) < 1e-5
+            assert abs(r_vec[2] - max(-4, min(4, ay))) < 1e-5
+            x, y = vec.action_to_world(float(r_vec[1]), float(r_vec[2]))
+            if abs(ax) < 4 and abs(ay) < 4:
+                assert abs(x - r_pix[1]) < 1e-5 and abs(y - r_pix[2]) < 1e-5
+            assert abs(r_vec[3] - r_pix[3] / 64**2) < 1e-7
+            assert r_vec[0] == r_pix[0] and r_vec[4] == r_pix[4] and r_vec[5] == r_pix[5]
+        assert vec.observation_space.contains(vo)
+        a = rng.uniform(-1, 1, 4).astype(np.float32)
+        po, pr, pt, ptr, _ = pix.step(a)
+        vo, vr, vt, vtr, _ = vec.step(a)
+        assert (pr, pt, ptr) == (vr, vt, vtr)
+        assert ws == vec.workspace()
+        if pt or ptr:
+            break
+    assert vec.render() is None
+    shown = isolate.PushIsolateEnv(size=64, observation="vector", render_mode="rgb_array")
+    shown.reset(seed=1)
+    assert shown.render().shape == (128, 128, 3)
+    with pytest.raises(ValueError, match="observation"):
+        isolate.PushIsolateEnv(observation="pictures")
+    with pytest.raises(ValueError, match="eval_views"):
+        isolate.PushIsolateEnv(observation="vector", eval_views=True)
+    venv = isolate.VectorEnv(num_envs=2, size=64, observation="vector")
+    obs, _ = venv.reset(seed=0)
+    assert set(obs) == {"regions", "region_count", "robot_joints"}
+    assert venv.single_observation_space.contains({k: v[0] for k, v in obs.items()})
