@@ -83,7 +83,11 @@ fn size_error(_c: &Camera) -> image::ImageError {
     ))
 }
 
-/// PNG bytes of any image buffer (the one place the program encodes PNGs).
+/// PNG bytes of any image buffer (the one place the program encodes PNGs), with the
+/// `image` crate's default settings: its fastest deflate. Measured on a dataset's 312 images
+/// (colour, 16-bit IDs and depth, 128 px): 0.06 ms an image for 1,093 kB; zlib level 3 would
+/// take 0.58 ms for 832 kB (-24 %), "balanced" 1.0 ms for 793 kB. Encoding is then about
+/// 0.2 % of a dataset image's time on lavapipe, so the speed is kept.
 pub fn encode<P, C>(img: ImageBuffer<P, C>) -> Result<Vec<u8>, image::ImageError>
 where
     P: image::Pixel + image::PixelWithColorType,
