@@ -129,6 +129,51 @@ fn bench_physics_prints_json_figures() {
     );
 }
 
+/// `bench profile` accounts for an episode's wall time: the buckets and what no timer covers
+/// add up to the total, and every phase of a push stepped the world.
+#[test]
+fn bench_profile_accounts_for_the_episodes_time() {
+    if crate::gpu::shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = isolate(
+        dir.path(),
+        &["bench", "--json", "profile", "--planner", "paper"],
+    );
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let row = &v["planners"][0];
+    assert_eq!(
+        (row["planner"].as_str(), row["episodes"].as_u64()),
+        (Some("paper"), Some(10))
+    );
+    let f = |k: &str| row[k].as_f64().unwrap();
+    let physics = &row["physics"];
+    let phases: f64 = physics["phase_wall_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .sum();
+    let parts = phases
+        + physics["settle_wall_s"].as_f64().unwrap()
+        + f("perception_s")
+        + f("planning_s")
+        + f("views_and_quality_s")
+        + f("other_s");
+    assert!((parts - f("total_s")).abs() < 1e-9, "{row}");
+    assert!(
+        f("other_s") >= 0.0 && f("other_s") < 0.5 * f("total_s"),
+        "{row}"
+    );
+    for steps in physics["phase_steps"].as_array().unwrap() {
+        assert!(steps.as_u64().unwrap() > 0, "{row}");
+    }
+    assert!(row["pushes"].as_u64().unwrap() >= 10, "{row}");
+}
+
 /// The shared bench flags go before or after the benchmark's name, and one a benchmark
 /// has no use for is refused by name before any work.
 #[test]

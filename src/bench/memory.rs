@@ -33,6 +33,9 @@ pub enum BenchError {
     /// Generating or merging the dataset failed.
     #[error(transparent)]
     Dataset(#[from] DatasetError),
+    /// An episode failed.
+    #[error(transparent)]
+    Episode(#[from] crate::episode::EpisodeError),
 }
 
 /// Resident memory after so many episodes.
@@ -116,6 +119,19 @@ pub struct DatasetBenchReport {
     pub merge_peak_over_steady: Option<f64>,
 }
 
+/// The ten embedded paper configurations.
+pub(super) fn paper_scenes() -> Result<Vec<Scene>, BenchError> {
+    crate::paper_scenes()
+        .into_iter()
+        .map(|(name, s)| {
+            s.map_err(|source| BenchError::Scene {
+                name: name.to_string(),
+                source,
+            })
+        })
+        .collect()
+}
+
 /// A figure of `/proc/self/status` in kB (Linux), or 0 where unknown.
 fn status_kb(key: &str) -> u64 {
     std::fs::read_to_string("/proc/self/status")
@@ -160,15 +176,7 @@ pub fn bench_memory(
     with_files: bool,
     on_progress: &(dyn Fn(usize) + Sync),
 ) -> Result<MemoryBenchReport, BenchError> {
-    let paper: Vec<Scene> = crate::paper_scenes()
-        .into_iter()
-        .map(|(name, s)| {
-            s.map_err(|source| BenchError::Scene {
-                name: name.to_string(),
-                source,
-            })
-        })
-        .collect::<Result<_, _>>()?;
+    let paper = paper_scenes()?;
     let scenes: Vec<Scene> = (0..episodes)
         .map(|i| {
             let mut s = paper[i % paper.len()].clone();

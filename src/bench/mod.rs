@@ -8,6 +8,7 @@ mod episode;
 mod frames;
 mod memory;
 mod physics;
+mod profile;
 
 pub use episode::{bench_episode, env_steps, EnvStepsReport, EpisodeBenchReport};
 pub use frames::{bench_perceive, bench_render, PerceiveBenchReport, RenderBenchReport};
@@ -16,6 +17,7 @@ pub use memory::{
     MemoryBenchReport, RssAfterEpisodes, RssAfterSamples,
 };
 pub use physics::{bench_physics, PhysicsBenchReport};
+pub use profile::{bench_profile, ProfileReport, ProfileRow};
 
 /// The `format` of every JSON object `isolate bench ... --json` prints.
 pub const BENCH_FORMAT: &str = "isolate-bench/1";

@@ -327,6 +327,7 @@ impl BenchCommand {
             BenchCommand::Memory { .. } => "memory",
             BenchCommand::Perceive { .. } => "perceive",
             BenchCommand::Render { .. } => "render",
+            BenchCommand::Profile { .. } => "profile",
         }
     }
 
@@ -339,7 +340,8 @@ impl BenchCommand {
             }
             BenchCommand::Dataset { .. }
             | BenchCommand::Planners { .. }
-            | BenchCommand::Memory { .. } => None,
+            | BenchCommand::Memory { .. }
+            | BenchCommand::Profile { .. } => None,
         }
     }
 
@@ -422,6 +424,22 @@ pub enum BenchCommand {
         /// Perceptions per run.
         #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
         frames: u64,
+    },
+    /// Where `isolate run`'s episodes spend their wall time (the program's own timers): the
+    /// physics by phase and settling, perception, planning, the views and their quality;
+    /// the ten paper configurations one after another on one thread, per planner.
+    Profile {
+        /// Planners, comma-separated.
+        #[arg(
+            long,
+            value_enum,
+            value_delimiter = ',',
+            default_value = "lookahead,paper,naive"
+        )]
+        planner: Vec<PlannerArg>,
+        /// Record the per-push frames `isolate run --out` draws, as it does.
+        #[arg(long)]
+        with_frames: bool,
     },
     /// Four-view sets per second (colour + IDs + depth, readback included), paper-01 or
     /// --scene, with the robot and without it in alternating runs.

@@ -66,6 +66,10 @@ pub(super) fn cmd_bench(args: &BenchArgs) -> anyhow::Result<ExitCode> {
             *size,
             choice,
         ),
+        BenchCommand::Profile {
+            planner,
+            with_frames,
+        } => cmd_bench_profile(json, &planners(planner), *with_frames, choice),
     }
 }
 
@@ -305,6 +309,60 @@ fn cmd_bench_dataset(
             r.rss_kb_before_merge as f64 / 1024.0
         ),
         None => println!("  merge peak not measured (no /proc/self/clear_refs)"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_bench_profile(
+    json: bool,
+    planners: &[PlannerKind],
+    with_frames: bool,
+    choice: AdapterChoice,
+) -> anyhow::Result<ExitCode> {
+    let ctx = GpuContext::new(choice)?;
+    let r = isolate::bench::bench_profile(&ctx, planners, with_frames)?;
+    if json {
+        return print_json("profile", &r).map(|()| ExitCode::SUCCESS);
+    }
+    println!(
+        "profile: the ten paper configurations one after another on one thread ({}){}; wall seconds and share of the episodes' total",
+        r.adapter,
+        if with_frames { ", with run --out's frames" } else { "" }
+    );
+    let names = [
+        "approach", "lower", "sweep", "lift", "return", "settle", "perceive", "plan", "views",
+        "other",
+    ];
+    print!("{:<10} {:>7} {:>6}", "planner", "total s", "pushes");
+    for n in names {
+        print!(" {n:>13}");
+    }
+    println!();
+    for row in &r.planners {
+        let p = &row.profile;
+        let mut parts: Vec<f64> = p.physics.phase_wall_s.to_vec();
+        parts.extend([
+            p.physics.settle_wall_s,
+            p.perception_s,
+            p.planning_s,
+            p.views_and_quality_s,
+            row.other_s,
+        ]);
+        print!(
+            "{:<10} {:>7.2} {:>6}",
+            row.planner.to_string(),
+            p.total_s,
+            row.pushes
+        );
+        for v in parts {
+            print!(" {:>6.2} ({:>3.0}%)", v, 100.0 * v / p.total_s.max(1e-9));
+        }
+        println!();
+        let steps = &p.physics.phase_steps;
+        println!(
+            "{:<10} physics steps: approach {}, lower {}, sweep {}, lift {}, return {}, settle {}",
+            "", steps[0], steps[1], steps[2], steps[3], steps[4], p.physics.settle_steps
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

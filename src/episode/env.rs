@@ -164,6 +164,8 @@ struct Episode {
     perception: Perception,
     views: Vec<View>,
     started: Instant,
+    /// Wall seconds spent observing (the perception and the observed views).
+    observe_wall_s: f64,
 }
 
 /// The environment: a GPU context and a perceiver (borrowed or owned: `&GpuContext` and
@@ -218,7 +220,9 @@ where
         let warnings = settle.warnings(scene);
         let snapshot = world.snapshot();
         let noise_objects = snapshot.count(Role::Noise);
+        let t0 = Instant::now();
         let (perception, views) = self.observe(&snapshot)?;
+        let observe_wall_s = t0.elapsed().as_secs_f64();
         self.episode = Some(Episode {
             scene_name: scene.name.clone(),
             world,
@@ -232,6 +236,7 @@ where
             perception,
             views,
             started,
+            observe_wall_s,
         });
         self.observation()
     }
@@ -362,8 +367,10 @@ where
         let truncated = !terminated && e.manipulations.len() >= e.cap;
         let noise_in_scene = snapshot.count(Role::Noise);
         let manipulation = e.manipulations.last().cloned();
+        let t0 = Instant::now();
         let (perception, views) = self.observe(&snapshot)?;
         let e = self.episode.as_mut().ok_or(EpisodeError::NotStarted)?;
+        e.observe_wall_s += t0.elapsed().as_secs_f64();
         e.snapshot = snapshot;
         e.perception = perception;
         e.views = views;
@@ -454,6 +461,13 @@ where
     /// Ground truth of the current state, for scoring and datasets: never a planner's input.
     pub fn snapshot(&self) -> Result<&Snapshot, EpisodeError> {
         Ok(&self.episode()?.snapshot)
+    }
+
+    /// Where the episode's wall time went so far: the physics by phase, and observing (the
+    /// perception of every state and the views observed).
+    pub fn profile(&self) -> Result<(crate::physics::PhysicsProfile, f64), EpisodeError> {
+        let e = self.episode()?;
+        Ok((e.world.profile(), e.observe_wall_s))
     }
 
     /// The effective workspace of the episode.

@@ -188,6 +188,25 @@ pub struct EpisodeResult {
     /// What is suspicious about the scene, found while settling it (see
     /// [`crate::physics::SettleReport::warnings`]).
     pub warnings: Vec<String>,
+    /// Where the episode's wall time went.
+    pub profile: EpisodeProfile,
+}
+
+/// Where an episode's wall time went (wall seconds; a figure, not a result: it differs
+/// between two runs of the same episode).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct EpisodeProfile {
+    /// The whole episode.
+    pub total_s: f64,
+    /// The physics of the episode's world, by phase and settling (building and the first
+    /// settle included).
+    pub physics: crate::physics::PhysicsProfile,
+    /// Perceiving every state (and the observed views, when the environment observes them).
+    pub perception_s: f64,
+    /// The planner (the lookahead's proxy simulations included).
+    pub planning_s: f64,
+    /// The four views before and after and their image quality, and the recorded frames.
+    pub views_and_quality_s: f64,
 }
 
 /// Perceivers (renderer + segmenter, with their GPU pipelines) for parallel episodes: one is
@@ -293,11 +312,15 @@ pub fn run_episode(
     {
         return Err(EpisodeError::Cancelled);
     }
+    let started = std::time::Instant::now();
     let mut planner = config.planner.build(&config.planner_config);
     let mut env = Env::new(ctx, perceiver, config.env_config());
     env.reset(scene)?;
+    let t_views = std::time::Instant::now();
     let initial_views = env.render_views()?;
     let quality_before = env.quality(&initial_views)?;
+    let mut views_and_quality_s = t_views.elapsed().as_secs_f64();
+    let mut all_planning_s = 0.0;
     let mut frames = Vec::new();
     let mut snapshots = Vec::new();
     let mut planning_s = Vec::new();
@@ -319,8 +342,10 @@ pub fn run_episode(
         } else {
             let t0 = std::time::Instant::now();
             let plan = planner.plan(perception);
+            let took_s = t0.elapsed().as_secs_f64();
+            all_planning_s += took_s;
             if plan.is_some() {
-                planning_s.push(t0.elapsed().as_secs_f64());
+                planning_s.push(took_s);
             }
             plan
         };
@@ -329,6 +354,7 @@ pub fn run_episode(
             snapshots.push(env.snapshot()?.clone());
         }
         if config.record_frames {
+            let t0 = std::time::Instant::now();
             let top = env
                 .render_views()?
                 .views
@@ -337,6 +363,7 @@ pub fn run_episode(
                 .map(|v| v.colour_rgba8)
                 .unwrap_or_default();
             frames.push((top, plan.clone()));
+            views_and_quality_s += t0.elapsed().as_secs_f64();
         }
         let Some(plan) = plan else {
             if ended.is_none() && !clear && !env.at_cap() {
@@ -355,9 +382,19 @@ pub fn run_episode(
         env.step(plan)?;
         ended = env.is_over()?;
     };
+    let t_views = std::time::Instant::now();
     let final_views = env.render_views()?;
     let quality_after = env.quality(&final_views)?;
+    views_and_quality_s += t_views.elapsed().as_secs_f64();
     let metrics = env.metrics()?;
+    let (physics, perception_s) = env.profile()?;
+    let profile = EpisodeProfile {
+        total_s: started.elapsed().as_secs_f64(),
+        physics,
+        perception_s,
+        planning_s: all_planning_s,
+        views_and_quality_s,
+    };
     Ok(EpisodeResult {
         scene: scene.name.clone(),
         planner: config.planner.name().to_string(),
@@ -375,5 +412,6 @@ pub fn run_episode(
         quality_after,
         warnings: env.warnings().to_vec(),
         manipulations: env.take_manipulations(),
+        profile,
     })
 }

@@ -132,6 +132,22 @@ impl World {
         if duration <= 0.0 {
             return;
         }
+        let (t0, steps0) = (std::time::Instant::now(), self.steps);
+        self.run_segment_steps(segment, phase, since_s, contacts, left, duration);
+        let k = Phase::ALL.iter().position(|p| *p == phase).unwrap_or(0);
+        self.profile.phase_wall_s[k] += t0.elapsed().as_secs_f64();
+        self.profile.phase_steps[k] += self.steps - steps0;
+    }
+
+    fn run_segment_steps(
+        &mut self,
+        segment: &Segment,
+        phase: Phase,
+        since_s: f64,
+        contacts: &mut Vec<Contact>,
+        left: &mut Vec<super::LeftScene>,
+        duration: f64,
+    ) {
         let mut q = self.arm.pose;
         if !self.config.simulate_free_motion && matches!(phase, Phase::Approach | Phase::Return) {
             q = segment.pose_at(&self.arm.robot, duration, &q);

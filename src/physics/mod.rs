@@ -219,6 +219,40 @@ pub struct World {
     contacts: ContactLog,
     time_s: f64,
     steps: u64,
+    profile: PhysicsProfile,
+}
+
+/// Where a world's wall time went since it was built: the arm's five phases (in
+/// [`crate::robot::motion::Phase::ALL`] order) and the settling after a push or a build,
+/// with the steps taken in each (a phase moved without stepping, as the lookahead's proxies
+/// move the arm through free air, counts its time and no step).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct PhysicsProfile {
+    /// Wall seconds by phase.
+    pub phase_wall_s: [f64; 5],
+    /// Steps by phase.
+    pub phase_steps: [u64; 5],
+    /// Wall seconds settling (after each push, and the build's).
+    pub settle_wall_s: f64,
+    /// Steps settling.
+    pub settle_steps: u64,
+}
+
+impl PhysicsProfile {
+    /// Adds another profile's figures to these.
+    pub fn add(&mut self, other: &PhysicsProfile) {
+        for k in 0..5 {
+            self.phase_wall_s[k] += other.phase_wall_s[k];
+            self.phase_steps[k] += other.phase_steps[k];
+        }
+        self.settle_wall_s += other.settle_wall_s;
+        self.settle_steps += other.settle_steps;
+    }
+
+    /// All the wall seconds.
+    pub fn wall_s(&self) -> f64 {
+        self.phase_wall_s.iter().sum::<f64>() + self.settle_wall_s
+    }
 }
 
 /// A contact reported by [`World::step`]: a robot part (index in `PARTS`) and a brick.
@@ -288,7 +322,13 @@ impl World {
             contacts: ContactLog::default(),
             time_s: 0.0,
             steps: 0,
+            profile: PhysicsProfile::default(),
         }
+    }
+
+    /// Where this world's wall time went since it was built.
+    pub fn profile(&self) -> PhysicsProfile {
+        self.profile
     }
 
     /// Builds the world and settles it: the state everything later starts from.
@@ -373,14 +413,19 @@ impl World {
     /// Steps until every brick sleeps or the cap, adding the bricks that leave to `left`
     /// (times from `since_s`); returns whether all fell asleep.
     fn settle_collecting(&mut self, since_s: f64, left: &mut Vec<LeftScene>) -> bool {
+        let (t0, steps0) = (std::time::Instant::now(), self.steps);
         let cap_steps = (self.config.settle_cap_s / self.config.dt_s).ceil() as u64;
+        let mut asleep = false;
         for _ in 0..cap_steps {
             self.step(since_s, left);
             if self.all_asleep() {
-                return true;
+                asleep = true;
+                break;
             }
         }
-        false
+        self.profile.settle_wall_s += t0.elapsed().as_secs_f64();
+        self.profile.settle_steps += self.steps - steps0;
+        asleep
     }
 
     /// Steps the world for `duration_s` with the arm still; returns the bricks that left
