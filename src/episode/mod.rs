@@ -83,7 +83,9 @@ impl EpisodeConfig {
             lost_policy: self.lost_policy,
             cap_per_noise: self.cap_per_noise,
             time: self.time,
-            observe_views: false,
+            // Recording frames, the environment renders the four views of every state once,
+            // for the perception and the frame both.
+            observe_views: self.record_frames,
             reward: RewardWeights::default(),
         }
     }
@@ -356,11 +358,10 @@ pub fn run_episode(
         if config.record_frames {
             let t0 = std::time::Instant::now();
             let top = env
-                .render_views()?
+                .observation()?
                 .views
-                .into_iter()
-                .next()
-                .map(|v| v.colour_rgba8)
+                .first()
+                .map(|v| v.colour_rgba8.clone())
                 .unwrap_or_default();
             frames.push((top, plan.clone()));
             views_and_quality_s += t0.elapsed().as_secs_f64();
