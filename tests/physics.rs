@@ -386,3 +386,30 @@ fn a_push_beyond_the_reach_is_cut_and_one_wholly_outside_it_refused() {
     // Only the settling after it: no motion was stepped.
     assert!(w.steps() - steps < 60, "{} steps", w.steps() - steps);
 }
+
+/// A duplicated world steps on exactly as the original does (the lookahead simulates every
+/// candidate push in a duplicate of one settled proxy world): the same outcome and the same
+/// poses, bit for bit, after the same push, on several scenes and pushes.
+#[test]
+fn a_duplicated_world_steps_on_exactly_as_the_original() {
+    for kind in [1, 4, 7] {
+        let original = settled(&paper_config(kind, PAPER_SEED).unwrap());
+        for (from, to) in [
+            (Vec2::new(-0.15, 0.0), Vec2::new(0.1, 0.0)),
+            (Vec2::new(0.0, -0.07), Vec2::new(0.02, 0.08)),
+        ] {
+            let mut a = original.duplicate();
+            let mut b = original.duplicate();
+            let push = Push::new(from, to);
+            let oa = a.execute(&push).unwrap();
+            let ob = b.execute(&push).unwrap();
+            assert_eq!(format!("{oa:?}"), format!("{ob:?}"), "paper-{kind:02}");
+            assert_eq!(a.snapshot(), b.snapshot(), "paper-{kind:02}");
+            // And as the world it was copied from.
+            let mut c = settled(&paper_config(kind, PAPER_SEED).unwrap());
+            let oc = c.execute(&push).unwrap();
+            assert_eq!(format!("{oa:?}"), format!("{oc:?}"), "paper-{kind:02}");
+            assert_eq!(a.snapshot(), c.snapshot(), "paper-{kind:02}");
+        }
+    }
+}

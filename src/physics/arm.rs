@@ -15,6 +15,7 @@ use crate::robot::{JointAngles, Shape, Youbot, PARTS};
 /// the palm and the fingers are colliders on link 5's body.
 const BODY_FRAMES: usize = 7;
 
+#[derive(Clone)]
 pub(super) struct Arm {
     pub robot: Youbot,
     pub pose: JointAngles,

@@ -143,6 +143,7 @@ impl SettleReport {
     }
 }
 
+#[derive(Clone)]
 struct BrickBody {
     role: Role,
     colour: [f32; 3],
@@ -323,6 +324,40 @@ impl World {
             time_s: 0.0,
             steps: 0,
             profile: PhysicsProfile::default(),
+        }
+    }
+
+    /// A copy of this world that steps on exactly as this one would: every body, collider,
+    /// contact and island copied (the solver's warm starts live in the contacts), the
+    /// pipelines' scratch made anew. Cheaper than building and settling the same scene again.
+    pub fn duplicate(&self) -> World {
+        let r = &self.rapier;
+        World {
+            config: self.config.clone(),
+            rapier: PhysicsWorld {
+                gravity: r.gravity,
+                integration_parameters: r.integration_parameters,
+                physics_pipeline: PhysicsPipeline::new(),
+                collision_pipeline: CollisionPipeline::new(),
+                islands: r.islands.clone(),
+                broad_phase: r.broad_phase.clone(),
+                narrow_phase: r.narrow_phase.clone(),
+                bodies: r.bodies.clone(),
+                colliders: r.colliders.clone(),
+                impulse_joints: r.impulse_joints.clone(),
+                multibody_joints: r.multibody_joints.clone(),
+                soft_bodies: r.soft_bodies.clone(),
+                ccd_solver: r.ccd_solver.clone(),
+            },
+            workspace: self.workspace,
+            table: self.table,
+            brick: self.brick,
+            bricks: self.bricks.clone(),
+            arm: self.arm.clone(),
+            contacts: ContactLog::default(),
+            time_s: self.time_s,
+            steps: self.steps,
+            profile: self.profile,
         }
     }
 

@@ -249,10 +249,12 @@ impl LookaheadPlanner {
     /// largest (and positive), judged for the best few by the worst of the nominal scene
     /// and the scene perturbed across the push.
     fn best_of<'c>(&self, scene: &Scene, ws: &Rect, pool: &[&'c Candidate]) -> Option<Scored<'c>> {
+        // Every candidate starts from the same settled proxy world.
+        let settled = self.settled_proxy(scene, ws);
         let mut scored: Vec<Scored<'c>> = pool
             .iter()
             .filter_map(|c| {
-                let (p, _) = self.simulate(scene, &c.push, ws, false)?;
+                let (p, _) = self.simulate_in(scene, settled.duplicate(), &c.push, ws, false)?;
                 (p.gain > 0.0).then(|| (score_of(&p), *c, p))
             })
             .collect();

@@ -85,6 +85,12 @@ impl LookaheadPlanner {
         ws: &Rect,
         keep_after: bool,
     ) -> Option<(Prediction, Option<Scene>)> {
+        self.simulate_in(scene, self.settled_proxy(scene, ws), push, ws, keep_after)
+    }
+
+    /// The proxy world of `scene`, settled: what every simulation of a push in it starts
+    /// from (built once and [`World::duplicate`]d for each of many pushes in one scene).
+    pub(super) fn settled_proxy(&self, scene: &Scene, ws: &Rect) -> World {
         let mut world = World::new(scene, self.proxy_physics.clone());
         let m = PROXY_BORDER_MARGIN_M;
         world.set_workspace(Rect {
@@ -92,6 +98,18 @@ impl LookaheadPlanner {
             y_m: [ws.y_m[0] - m, ws.y_m[1] + m],
         });
         world.settle();
+        world
+    }
+
+    /// [`Self::simulate`] from `scene`'s settled proxy world.
+    pub(super) fn simulate_in(
+        &self,
+        scene: &Scene,
+        mut world: World,
+        push: &Push,
+        ws: &Rect,
+        keep_after: bool,
+    ) -> Option<(Prediction, Option<Scene>)> {
         let robot = *world.robot();
         let noise = |w: &World| -> Vec<Vec2> {
             (1..w.brick_count())
