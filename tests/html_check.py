@@ -12,6 +12,7 @@ import base64
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -60,12 +61,16 @@ def main(chromium, report, screenshot, episode_shot=None):
     report = os.path.realpath(report)
     folder = os.path.dirname(report)
     profile = tempfile.mkdtemp(prefix="isolate-chromium-")
+    # The browser's log goes to a file (a pipe nobody reads could fill and stall it).
+    log_path = os.path.join(profile, "chromium.log")
+    log = open(log_path, "wb")
     browser = subprocess.Popen(
         [
             chromium,
             "--headless=new",
             "--no-sandbox",
             "--disable-gpu",
+            "--disable-dev-shm-usage",
             "--no-first-run",
             "--hide-scrollbars",
             "--remote-debugging-port=0",
@@ -74,21 +79,24 @@ def main(chromium, report, screenshot, episode_shot=None):
             "about:blank",
         ],
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
+        stderr=log,
     )
     try:
         port = None
         deadline = time.time() + 60
-        while time.time() < deadline and port is None:
-            line = browser.stderr.readline()
-            m = re.search(r"DevTools listening on ws://127\.0\.0\.1:(\d+)/", line)
+        while port is None and time.time() < deadline and browser.poll() is None:
+            with open(log_path, "rb") as f:
+                m = re.search(rb"DevTools listening on ws://127\.0\.0\.1:(\d+)/", f.read())
             if m:
                 port = int(m.group(1))
+            else:
+                time.sleep(0.1)
         if port is None:
-            print("Chromium did not start its DevTools endpoint")
+            with open(log_path, "rb") as f:
+                tail = f.read()[-2000:].decode(errors="replace")
+            print(f"Chromium did not start its DevTools endpoint within 60 s:\n{tail}")
             return 1
-        targets = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list"))
+        targets = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=30))
         target = next(t for t in targets if t["type"] == "page")
         page = Page(target["webSocketDebuggerUrl"])
         for domain in ("Page", "Runtime", "Network", "Log"):
@@ -164,6 +172,8 @@ def main(chromium, report, screenshot, episode_shot=None):
     finally:
         browser.kill()
         browser.wait()
+        log.close()
+        shutil.rmtree(profile, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -135,7 +135,9 @@ fn the_html_report_is_whole_and_works_in_a_real_browser() {
     std::fs::create_dir_all(&artefacts).unwrap();
     let first = artefacts.join("report-first-screen.png");
     let episode = artefacts.join("report-episode.png");
-    let out = std::process::Command::new(python)
+    // `timeout`: a browser that hangs fails the test instead of stalling the suite.
+    let out = std::process::Command::new("timeout")
+        .args(["600", &python])
         .arg(root().join("tests/html_check.py"))
         .args([
             Path::new(&chromium),
