@@ -53,7 +53,7 @@ pub fn bench_physics(scene: &Scene, config: &PhysicsConfig, runs: usize) -> Phys
     let (cx, cy) = (cx as f32, cy as f32);
     let push = Push::new(Vec2::new(cx - 0.18, cy), Vec2::new(cx + 0.18, cy));
     let (mut steps, mut sim_time_s, mut removed) = (0, 0.0, 0);
-    let walls = timed(runs, |_| {
+    let Ok(walls) = timed(runs, |_| {
         let (mut world, _) = World::settled(scene, config.clone());
         let t0 = Instant::now();
         let outcome = world.sweep(&push);
@@ -64,8 +64,7 @@ pub fn bench_physics(scene: &Scene, config: &PhysicsConfig, runs: usize) -> Phys
             removed = outcome.left.len();
         }
         Ok::<_, std::convert::Infallible>(wall)
-    })
-    .unwrap_or_default();
+    });
     let wall = Spread::of(&walls);
     PhysicsBenchReport {
         scene: scene.name.clone(),

@@ -287,8 +287,9 @@ pub fn text_table<T>(columns: &[Column<T>], rows: &[T]) -> String {
     t
 }
 
-/// Whether column `i` holds text (left-aligned): by its first row, else by its position.
-fn is_text<T>(columns: &[Column<T>], rows: &[T], i: usize) -> bool {
+/// Whether column `i` holds text (left-aligned, sorted as text): by its first row, else by
+/// its position.
+pub(super) fn is_text<T>(columns: &[Column<T>], rows: &[T], i: usize) -> bool {
     rows.first()
         .map_or(i == 0, |r| matches!((columns[i].cell)(r), Cell::Text(_)))
 }

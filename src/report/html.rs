@@ -45,7 +45,7 @@ fn url(path: &str) -> String {
 
 /// The id of an episode's section.
 fn anchor(r: &EpisodeRow) -> String {
-    let id: String = format!("ep-{}-{}", r.scene, r.planner)
+    format!("ep-{}-{}", r.scene, r.planner)
         .chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' {
@@ -54,8 +54,7 @@ fn anchor(r: &EpisodeRow) -> String {
                 '_'
             }
         })
-        .collect();
-    id
+        .collect()
 }
 
 /// A sortable value of a cell: numbers sort as numbers, the rest as text.
@@ -90,14 +89,15 @@ fn table<T>(
     let mut h = String::new();
     let class = if sortable { " class=\"sortable\"" } else { "" };
     let _ = write!(h, "<table id=\"{id}\"{class}><thead><tr>");
-    for c in cols {
-        let numeric = rows
-            .first()
-            .is_some_and(|r| !matches!((c.cell)(r), Cell::Text(_)));
+    for (i, c) in cols.iter().enumerate() {
         let _ = write!(
             h,
             "<th data-type=\"{}\" title=\"sort by {}\">{}</th>",
-            if numeric { "number" } else { "text" },
+            if columns::is_text(cols, rows, i) {
+                "text"
+            } else {
+                "number"
+            },
             escape(c.long),
             escape(c.long)
         );

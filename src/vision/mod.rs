@@ -219,6 +219,24 @@ impl LabelImage {
     }
 }
 
+/// The regions of a snapshot's top-view labels, as the planners see them: the robot pushing
+/// is the snapshot's (a snapshot drawn without one gets the paper's), its bricks' size too.
+fn regions_of(labels: &LabelImage, top: &Camera, snapshot: &Snapshot) -> Perception {
+    let brick = BrickSpec {
+        size_m: snapshot.brick_size_m.map(|s| s as f64),
+        ..BrickSpec::default()
+    };
+    let robot = Youbot::new(snapshot.robot.map_or(Placement::PAPER, |r| r.placement));
+    regions::find_regions(
+        labels,
+        top,
+        &snapshot.workspace_m(),
+        &snapshot.table_m(),
+        &robot,
+        &brick,
+    )
+}
+
 /// Segments an RGBA8 image on the CPU (the reference for the GPU path).
 pub fn segment_cpu(rgba: &[u8], size_px: u32, t: &Thresholds) -> LabelImage {
     let labels = rgba
@@ -451,15 +469,7 @@ impl Perceiver {
         let ws = snapshot.workspace_m();
         let top = self.top_camera(&ws);
         let labels = self.segment_gpu(ctx, snapshot, &top)?;
-        let brick = BrickSpec {
-            size_m: snapshot.brick_size_m.map(|s| s as f64),
-            ..BrickSpec::default()
-        };
-        // The robot pushing is the snapshot's; a snapshot drawn without one gets the paper's.
-        let robot = Youbot::new(snapshot.robot.map_or(Placement::PAPER, |r| r.placement));
-        let perception =
-            regions::find_regions(&labels, &top, &ws, &snapshot.table_m(), &robot, &brick);
-        Ok((perception, labels))
+        Ok((regions_of(&labels, &top, snapshot), labels))
     }
 
     /// The perception of a top view already rendered (by [`crate::render::Renderer`], with
@@ -481,14 +491,7 @@ impl Perceiver {
         }
         let labels = segment_cpu(&top.colour_rgba8, camera.width_px, &self.thresholds)
             .with_depth(&top.depth_m, camera.eye_in_world().z);
-        let brick = BrickSpec {
-            size_m: snapshot.brick_size_m.map(|s| s as f64),
-            ..BrickSpec::default()
-        };
-        let robot = Youbot::new(snapshot.robot.map_or(Placement::PAPER, |r| r.placement));
-        let perception =
-            regions::find_regions(&labels, &camera, &ws, &snapshot.table_m(), &robot, &brick);
-        Ok((perception, labels))
+        Ok((regions_of(&labels, &camera, snapshot), labels))
     }
 
     /// The GPU labels of the top view (render, segment, read back; one submission).
