@@ -413,3 +413,52 @@ fn a_duplicated_world_steps_on_exactly_as_the_original() {
         }
     }
 }
+
+/// A trace keeps a step per physics step of the push (settling included), the arm's
+/// phases in order then the settling, the moving bricks' poses ending where the snapshot
+/// has them, and does not change what the push does.
+#[test]
+fn a_trace_keeps_every_step_of_a_push_and_changes_nothing() {
+    let scene = paper_config(1, PAPER_SEED).unwrap();
+    let push = Push::new(Vec2::new(-0.15, 0.0), Vec2::new(0.1, 0.0));
+    let mut plain = settled(&scene);
+    let mut traced = settled(&scene);
+    traced.start_trace();
+    let a = plain.execute(&push).unwrap();
+    let b = traced.execute(&push).unwrap();
+    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    assert_eq!(plain.snapshot(), traced.snapshot());
+    let trace = traced.take_trace();
+    assert_eq!(trace.len() as u64, b.steps);
+    assert!(traced.take_trace().is_empty(), "taken once");
+    let phases: Vec<_> = trace.iter().map(|s| s.phase).collect();
+    let mut seen = phases.clone();
+    seen.dedup();
+    let settle_from = seen.iter().position(|p| p.is_none()).unwrap();
+    assert!(seen[settle_from..].iter().all(|p| p.is_none()), "{seen:?}");
+    assert!(settle_from >= 3, "{seen:?}");
+    assert!(trace.windows(2).all(|w| w[0].time_s < w[1].time_s));
+    // Every brick's last kept pose is the snapshot's (or it left the scene).
+    let mut last = std::collections::BTreeMap::new();
+    for step in &trace {
+        for &(i, p, q) in &step.moved_bricks {
+            last.insert(i, (p, q));
+        }
+        for i in &step.gone_bricks {
+            last.remove(i);
+        }
+    }
+    for brick in traced.snapshot().bricks {
+        if let Some((p, q)) = last.get(&brick.index) {
+            assert_eq!((*p, *q), (brick.p_in_world, brick.world_from_brick));
+        }
+    }
+    assert!(
+        !a.touched.is_empty() && !last.is_empty(),
+        "the push moved bricks"
+    );
+    assert!(
+        plain.take_trace().is_empty(),
+        "no trace without start_trace"
+    );
+}

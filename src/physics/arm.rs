@@ -153,6 +153,7 @@ impl World {
         if !self.config.simulate_free_motion && matches!(phase, Phase::Approach | Phase::Return) {
             q = segment.pose_at(&self.arm.robot, duration, &q);
             self.arm.drive(&mut self.rapier, &q, true);
+            self.trace_step(Some(phase));
             return;
         }
         let dt = self.config.dt_s as f64;
@@ -161,7 +162,9 @@ impl World {
             let t = duration * k as f64 / n as f64;
             q = segment.pose_at(&self.arm.robot, t, &q);
             self.arm.drive(&mut self.rapier, &q, false);
-            for (part, brick) in self.step(since_s, left) {
+            let touched = self.step(since_s, left);
+            self.trace_step(Some(phase));
+            for (part, brick) in touched {
                 let part = PARTS[part];
                 if !contacts.iter().any(|c| c.part == part && c.brick == brick) {
                     contacts.push(Contact {

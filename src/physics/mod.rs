@@ -18,6 +18,7 @@
 
 mod arm;
 mod push;
+mod trace;
 
 use std::sync::Mutex;
 
@@ -29,6 +30,7 @@ pub use push::{
     ArmMotion, Contact, LeftScene, PhysicsError, Push, PushOutcome, DEFAULT_PUSH_HEIGHT_M,
     DEFAULT_PUSH_SPEED_M_PER_S, MAX_PUSH_COORDINATE_M, MIN_PUSH_SPEED_M_PER_S, MIN_SWEEP_M,
 };
+pub use trace::TraceStep;
 
 use crate::robot::motion::PushSettings;
 use crate::robot::{JointAngles, Youbot};
@@ -221,6 +223,7 @@ pub struct World {
     time_s: f64,
     steps: u64,
     profile: PhysicsProfile,
+    trace: Option<trace::Trace>,
 }
 
 /// Where a world's wall time went since it was built: the arm's five phases (in
@@ -324,6 +327,7 @@ impl World {
             time_s: 0.0,
             steps: 0,
             profile: PhysicsProfile::default(),
+            trace: None,
         }
     }
 
@@ -358,6 +362,7 @@ impl World {
             time_s: self.time_s,
             steps: self.steps,
             profile: self.profile,
+            trace: None,
         }
     }
 
@@ -453,6 +458,7 @@ impl World {
         let mut asleep = false;
         for _ in 0..cap_steps {
             self.step(since_s, left);
+            self.trace_step(None);
             if self.all_asleep() {
                 asleep = true;
                 break;
@@ -471,6 +477,7 @@ impl World {
         let n = (duration_s.max(0.0) / self.config.dt_s).round() as u64;
         for _ in 0..n {
             self.step(start_s, &mut left);
+            self.trace_step(None);
         }
         left
     }
