@@ -14,6 +14,7 @@
 //! - [`planner`]: the paper's rule, a naive baseline and our lookahead planner;
 //! - [`episode`]: the perceive-plan-push loop; [`metrics`]: the paper's formulas;
 //! - [`quality`]: image quality of the object of interest from the evaluation views;
+//! - [`record`]: rerun recordings of episodes (`.rrd`, the `rerun` feature);
 //! - [`dataset`]: training-image datasets with COCO annotations, sharded and resumable;
 //! - [`report`]: tables, JSON, charts, animations and contact sheets;
 //! - [`mod@bench`]: the benchmarks behind `isolate bench`;
@@ -51,6 +52,7 @@ pub mod metrics;
 pub mod physics;
 pub mod planner;
 pub mod quality;
+pub mod record;
 pub mod render;
 pub mod report;
 pub mod robot;

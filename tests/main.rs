@@ -15,6 +15,7 @@ mod layers;
 mod outputs;
 mod physics;
 mod quality;
+mod record;
 mod report_html;
 mod robot;
 mod scenes;

@@ -123,6 +123,22 @@ fn the_urdf_read_back_with_urdf_rs_is_the_programs_robot() {
         }
     }
     assert_eq!(urdf.links.len(), PARTS.len() + 2);
+    // The tree the recordings draw is the file's: every link's parent as its joints say.
+    let mut parents: Vec<(String, Option<String>)> = urdf
+        .links
+        .iter()
+        .map(|l| {
+            let parent = urdf.joints.iter().find(|j| j.child.link == l.name);
+            (l.name.clone(), parent.map(|j| j.parent.link.clone()))
+        })
+        .collect();
+    let mut expected: Vec<(String, Option<String>)> = isolate::robot::urdf::LINK_PARENTS
+        .iter()
+        .map(|(c, p)| (c.to_string(), p.map(str::to_string)))
+        .collect();
+    parents.sort();
+    expected.sort();
+    assert_eq!(parents, expected);
 }
 
 /// PyBullet loads the URDF, and its forward kinematics over 1,000 random in-limit joint

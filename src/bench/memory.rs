@@ -211,7 +211,7 @@ pub fn bench_memory(
     let checkpoints = Mutex::new(Vec::<RssAfterEpisodes>::new());
     let t0 = std::time::Instant::now();
     let (results, write_error) =
-        crate::report::run_and_record(ctx, &jobs, writer.as_ref(), &|done| {
+        crate::report::run_and_record(ctx, &jobs, writer.as_ref(), None, &|done| {
             on_progress(done);
             if checkpoint(done, episodes) {
                 if let Ok(mut c) = checkpoints.lock() {

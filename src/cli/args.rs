@@ -111,6 +111,10 @@ pub struct DatasetGenerateArgs {
     /// other colours (COCO category `distractor`), which the planners do not see.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub distractors: usize,
+    /// Also write each sample's rerun recording (samples/NNNNNN/recording.rrd: its views as
+    /// its images show them, the arm's motion, each push). Needs the `rerun` feature.
+    #[arg(long)]
+    pub rerun: bool,
     /// Take the samples with index % N == K (K from 0), for array jobs.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<isolate::dataset::Shard>,
@@ -220,6 +224,12 @@ pub struct RunArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Write a rerun recording of every episode to FILE (one recording each, named
+    /// scene/planner: the views, the world in 3D with the arm moving, each push); inside
+    /// --out it is one of the run's files, elsewhere --force replaces an existing FILE.
+    /// Needs a build with the `rerun` feature.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
     /// After a lost object: remove the nearest noise brick by hand (the paper) or keep it.
     #[arg(long, value_enum, default_value_t = LostPolicyArg::Remove)]
     pub lost_policy: LostPolicyArg,

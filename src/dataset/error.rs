@@ -11,6 +11,15 @@ use super::merge;
 /// Errors of dataset generation.
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
+    /// A sample's recording could not be made (or this build makes none).
+    #[error("sample {sample}: the recording: {source}")]
+    Record {
+        /// The sample (`usize::MAX` before any: the build has no rerun support).
+        sample: usize,
+        /// The cause.
+        #[source]
+        source: crate::record::RecordError,
+    },
     /// A file could not be read or written (a full disk shows here).
     #[error("{}: {source}", path.display())]
     Io {

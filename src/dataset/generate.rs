@@ -31,6 +31,7 @@ fn write_sample(
     perceiver.renderer_mut().set_lighting(spec.lighting);
     let mut config = EpisodeConfig::new(args.planner);
     config.record_snapshots = true;
+    config.record_trace = args.rerun;
     let episode = run_episode(ctx, perceiver, &spec.scene, &config).map_err(|source| {
         DatasetError::Episode {
             sample: index,
@@ -43,6 +44,7 @@ fn write_sample(
     let mut annotations = Vec::new();
     let mut n_images = 0;
     let mut states = Vec::new();
+    let mut rendered: BTreeMap<usize, ViewSet> = BTreeMap::new();
     for (state_index, state) in args.states.select(episode.snapshots.len()) {
         let snapshot = &episode.snapshots[state_index];
         states.push(state_json(&state, state_index, snapshot, &spec.cameras));
@@ -84,6 +86,18 @@ fn write_sample(
             images.push(img);
             annotations.extend(anns);
         }
+        if args.rerun {
+            rendered.insert(state_index, views);
+        }
+    }
+    if args.rerun {
+        let bytes = recording(ctx, perceiver, &spec, &episode, rendered).map_err(|source| {
+            DatasetError::Record {
+                sample: index,
+                source,
+            }
+        })?;
+        folder.put(RECORDING_FILE, &bytes)?;
     }
     folder.put("scene.json", spec.scene.to_json_string().as_bytes())?;
     folder.put(
@@ -121,6 +135,44 @@ fn write_sample(
     )?;
     let checksums = folder.commit(&samples_dir.join(sample_name(index)))?;
     Ok((n_images, checksums))
+}
+
+/// The recording in a sample folder (with `--rerun`).
+pub const RECORDING_FILE: &str = "recording.rrd";
+
+/// A sample's recording: every state with the sample's cameras and lighting (the states the
+/// sample's images show with those very views, the others rendered for it).
+fn recording(
+    ctx: &GpuContext,
+    perceiver: &mut Perceiver,
+    spec: &super::SampleSpec,
+    episode: &crate::episode::EpisodeResult,
+    mut rendered: BTreeMap<usize, ViewSet>,
+) -> Result<Vec<u8>, crate::record::RecordError> {
+    let mut states = Vec::with_capacity(episode.states.len());
+    for (k, state) in episode.states.iter().enumerate() {
+        let views = match rendered.remove(&k) {
+            Some(views) => views,
+            None => {
+                perceiver
+                    .renderer_mut()
+                    .render_with_cameras(ctx, &state.snapshot, &spec.cameras)?
+            }
+        };
+        states.push(crate::episode::RecordedState {
+            views,
+            ..state.clone()
+        });
+    }
+    let log = crate::record::EpisodeLog {
+        scene: &spec.scene.name,
+        planner: &episode.planner,
+        states: &states,
+        manipulations: &episode.manipulations,
+    };
+    let writer = crate::record::RrdWriter::new(1)?;
+    writer.add(0, &log)?;
+    writer.finish()
 }
 
 /// The depth PNG of a view, with `args.depth_noise_mm` of Gaussian noise where something
@@ -251,6 +303,12 @@ pub fn generate(
     }
     if !crate::scene::SIZE_RANGE_PX.contains(&args.size_px) {
         return Err(ArgumentError::Size(args.size_px).into());
+    }
+    if args.rerun && !crate::record::RrdWriter::available() {
+        return Err(DatasetError::Record {
+            sample: usize::MAX,
+            source: crate::record::RecordError::NotBuilt,
+        });
     }
     let t0 = std::time::Instant::now();
     let mut wanted = ArgumentsFile {

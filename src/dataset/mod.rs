@@ -87,6 +87,11 @@ pub struct DatasetArgs {
     /// in other colours, category `distractor`, unseen by the planners.
     #[serde(default)]
     pub distractors: usize,
+    /// Also write each sample's rerun recording, `recording.rrd` in its folder (checksummed
+    /// with the rest): every state's views as the sample's images show them, the world in
+    /// 3D with the arm moving, each push. Needs a build with the `rerun` feature.
+    #[serde(default)]
+    pub rerun: bool,
 }
 
 impl DatasetArgs {
@@ -103,6 +108,7 @@ impl DatasetArgs {
             amodal: false,
             depth_noise_mm: 0.0,
             distractors: 0,
+            rerun: false,
         }
     }
 }

@@ -66,6 +66,8 @@ pub struct EnvConfig {
     /// Render the four views (colour, IDs, depth) of every state into the observation; the
     /// perception is there either way (it renders the top view itself).
     pub observe_views: bool,
+    /// Keep every push's physics trace in its [`Manipulation::trace`] (for recordings).
+    pub record_trace: bool,
     /// The reward.
     pub reward: RewardWeights,
 }
@@ -78,6 +80,7 @@ impl Default for EnvConfig {
             cap_per_noise: 3,
             time: RobotTime::default(),
             observe_views: true,
+            record_trace: false,
             reward: RewardWeights::default(),
         }
     }
@@ -216,7 +219,10 @@ where
     /// Starts an episode on `scene`: builds the world, settles it, observes.
     pub fn reset(&mut self, scene: &Scene) -> Result<Observation<'_>, EpisodeError> {
         let started = Instant::now();
-        let (world, settle) = World::settled(scene, self.config.physics.clone());
+        let (mut world, settle) = World::settled(scene, self.config.physics.clone());
+        if self.config.record_trace {
+            world.start_trace();
+        }
         let warnings = settle.warnings(scene);
         let snapshot = world.snapshot();
         let noise_objects = snapshot.count(Role::Noise);
@@ -353,6 +359,10 @@ where
             + f64::from(u8::from(interest_left)) * w.interest_lost
             + f64::from(events.robot_time_s) * w.per_robot_second;
         let kind = events.kind();
+        let trace = self
+            .config
+            .record_trace
+            .then(|| std::sync::Arc::new(e.world.take_trace()));
         e.manipulations.push(Manipulation {
             order: e.manipulations.len() + 1,
             planned: plan,
@@ -361,6 +371,7 @@ where
             kind,
             removed_by_hand: hand,
             noise_regions_seen: noise_seen,
+            trace,
         });
         let snapshot = e.world.snapshot();
         let terminated = is_over(&snapshot, interest_index);

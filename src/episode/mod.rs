@@ -52,6 +52,9 @@ pub struct EpisodeConfig {
     pub record_frames: bool,
     /// Keep a snapshot of the scene before each push and at the end (for datasets).
     pub record_snapshots: bool,
+    /// Keep each push's physics trace ([`Manipulation::trace`]) and every state's scene,
+    /// perception and four views ([`EpisodeResult::states`]): what a recording plays back.
+    pub record_trace: bool,
     /// Set from elsewhere (a Ctrl-C handler) to stop the episode before its next push:
     /// [`run_episode`] then returns [`EpisodeError::Cancelled`].
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
@@ -69,6 +72,7 @@ impl EpisodeConfig {
             time: RobotTime::default(),
             record_frames: false,
             record_snapshots: false,
+            record_trace: false,
             cancel: None,
         }
     }
@@ -83,9 +87,10 @@ impl EpisodeConfig {
             lost_policy: self.lost_policy,
             cap_per_noise: self.cap_per_noise,
             time: self.time,
-            // Recording frames, the environment renders the four views of every state once,
-            // for the perception and the frame both.
-            observe_views: self.record_frames,
+            // Recording frames (or states), the environment renders the four views of every
+            // state once, for the perception and the frame both.
+            observe_views: self.record_frames || self.record_trace,
+            record_trace: self.record_trace,
             reward: RewardWeights::default(),
         }
     }
@@ -131,6 +136,11 @@ pub struct Manipulation {
     pub removed_by_hand: Option<usize>,
     /// Noise regions the planner saw before planning it.
     pub noise_regions_seen: usize,
+    /// The push step by step (the arm's joints and the bricks after every physics step,
+    /// the settling and a removal by hand included), with [`EpisodeConfig::record_trace`]
+    /// ([`EnvConfig::record_trace`]); shared, so that a copy of the manipulation is cheap.
+    #[serde(skip)]
+    pub trace: Option<std::sync::Arc<Vec<crate::physics::TraceStep>>>,
 }
 
 /// Why an episode stopped. The rules are the same for a planner in `isolate run` and a
@@ -171,6 +181,9 @@ pub struct EpisodeResult {
     pub frames: Vec<(Vec<u8>, Option<PlannedPush>)>,
     /// The scene before each push and at the end (only with `record_snapshots`).
     pub snapshots: Vec<crate::scene::snapshot::Snapshot>,
+    /// Every state as a recording shows it, before each push and at the end (only with
+    /// `record_trace`).
+    pub states: Vec<RecordedState>,
     /// Wall seconds the planner took for each push it made.
     pub planning_s: Vec<f64>,
     /// When the planner gave up: why, as it says ([`crate::planner::Planner::gave_up_reason`]).
@@ -192,6 +205,38 @@ pub struct EpisodeResult {
     pub warnings: Vec<String>,
     /// Where the episode's wall time went.
     pub profile: EpisodeProfile,
+}
+
+/// One state of an episode (before a push, or the last) as a recording shows it.
+#[derive(Clone, Debug)]
+pub struct RecordedState {
+    /// The scene.
+    pub snapshot: crate::scene::snapshot::Snapshot,
+    /// What the planner saw.
+    pub perception: crate::vision::Perception,
+    /// The four views (empty when the environment does not observe them).
+    pub views: ViewSet,
+    /// The world's simulated time, seconds.
+    pub sim_time_s: f64,
+}
+
+impl RecordedState {
+    /// The environment's current state.
+    pub fn of<C, P>(env: &Env<C, P>) -> Result<RecordedState, EpisodeError>
+    where
+        C: std::ops::Deref<Target = GpuContext>,
+        P: std::ops::DerefMut<Target = Perceiver>,
+    {
+        let observation = env.observation()?;
+        Ok(RecordedState {
+            snapshot: env.snapshot()?.clone(),
+            perception: observation.perception.clone(),
+            views: ViewSet {
+                views: observation.views.to_vec(),
+            },
+            sim_time_s: env.sim_time_s()?,
+        })
+    }
 }
 
 /// Where an episode's wall time went (wall seconds; a figure, not a result: it differs
@@ -277,23 +322,25 @@ pub fn jobs<'s>(
 
 /// Runs episodes in parallel over one GPU context (rayon's threads, a perceiver each from a
 /// [`PerceiverPool`]) and hands each result (or why it failed) to `finish` as it completes,
-/// returning what `finish` made of each, in the order of `jobs`. Only what `finish` keeps
+/// with its index in `jobs`, returning what `finish` made of each, in the order of `jobs`.
+/// Only what `finish` keeps
 /// outlives an episode: its views, frames and snapshots are dropped when it returns, so
 /// memory does not grow with the number of jobs.
 pub fn run_jobs<T, F>(ctx: &GpuContext, jobs: &[(&Scene, EpisodeConfig)], finish: F) -> Vec<T>
 where
     T: Send,
-    F: Fn(&Scene, &EpisodeConfig, Result<EpisodeResult, String>) -> T + Sync,
+    F: Fn(usize, &Scene, &EpisodeConfig, Result<EpisodeResult, String>) -> T + Sync,
 {
     use rayon::prelude::*;
     let pool = PerceiverPool::new(ctx, crate::scene::DEFAULT_SIZE_PX);
     jobs.par_iter()
-        .map(|(scene, config)| {
+        .enumerate()
+        .map(|(index, (scene, config))| {
             let result = pool
                 .with(|perceiver| run_episode(ctx, perceiver, scene, config))
                 .map_err(|e| format!("setting up perception: {e}"))
                 .and_then(|r| r.map_err(|e| e.to_string()));
-            finish(scene, config, result)
+            finish(index, scene, config, result)
         })
         .collect()
 }
@@ -325,6 +372,7 @@ pub fn run_episode(
     let mut all_planning_s = 0.0;
     let mut frames = Vec::new();
     let mut snapshots = Vec::new();
+    let mut states = Vec::new();
     let mut planning_s = Vec::new();
     let mut gave_up_reason = None;
     let mut ended: Option<StopReason> = env.is_over()?;
@@ -354,6 +402,9 @@ pub fn run_episode(
         let clear = perception.is_clear();
         if config.record_snapshots {
             snapshots.push(env.snapshot()?.clone());
+        }
+        if config.record_trace {
+            states.push(RecordedState::of(&env)?);
         }
         if config.record_frames {
             let t0 = std::time::Instant::now();
@@ -403,6 +454,7 @@ pub fn run_episode(
         stop,
         frames,
         snapshots,
+        states,
         planning_s,
         gave_up_reason,
         workspace: env.workspace()?,

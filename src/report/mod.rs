@@ -158,13 +158,16 @@ fn pushes_json(e: &EpisodeResult) -> Box<serde_json::value::RawValue> {
 
 /// Runs every job (in parallel) and returns each episode's row, or why it failed, in job
 /// order; with a `writer`, each episode's files are written as it finishes (the first write
-/// error is returned beside the rows: the episodes go on). `on_done` is told how many
+/// error is returned beside the rows: the episodes go on); with a `recorder`, each
+/// episode's recording is added to it (the jobs must keep their traces:
+/// [`EpisodeConfig::record_trace`]). `on_done` is told how many
 /// episodes have finished, after each one. The one episode runner of the program: `isolate
 /// run`, the benchmarks and the Python `run` use it.
 pub fn run_and_record(
     ctx: &GpuContext,
     jobs: &[(&Scene, EpisodeConfig)],
     writer: Option<&RunWriter<'_>>,
+    recorder: Option<&crate::record::RrdWriter>,
     on_done: &(dyn Fn(usize) + Sync),
 ) -> (Vec<Result<EpisodeRow, String>>, Option<ReportError>) {
     let write_error: std::sync::Mutex<Option<ReportError>> = std::sync::Mutex::new(None);
@@ -175,7 +178,7 @@ pub fn run_and_record(
         first.get_or_insert(e);
     };
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let results = run_jobs(ctx, jobs, |scene, config, result| {
+    let results = run_jobs(ctx, jobs, |index, scene, config, result| {
         let planner = config.planner.name();
         let row = match result {
             Ok(e) => {
@@ -183,12 +186,20 @@ pub fn run_and_record(
                 if let Some(w) = writer {
                     w.episode(&e, &row).unwrap_or_else(keep_error);
                 }
+                if let Some(r) = recorder {
+                    crate::record::EpisodeLog::of(&e)
+                        .and_then(|log| r.add(index, &log))
+                        .unwrap_or_else(|err| keep_error(err.into()));
+                }
                 Ok(row)
             }
             Err(e) => {
                 if let Some(w) = writer {
                     w.failed(&scene.name, planner, &e)
                         .unwrap_or_else(keep_error);
+                }
+                if let Some(r) = recorder {
+                    r.skip(index).unwrap_or_else(|err| keep_error(err.into()));
                 }
                 Err(format!("{} with {planner}: {e}", scene.name))
             }
@@ -213,7 +224,7 @@ pub fn run_planners(
 ) -> (RunReport, Vec<String>) {
     let t0 = std::time::Instant::now();
     let jobs = crate::episode::jobs(scenes, planners, configure);
-    let (results, _) = run_and_record(ctx, &jobs, None, &|_| {});
+    let (results, _) = run_and_record(ctx, &jobs, None, None, &|_| {});
     let mut rows = Vec::new();
     let mut failed = Vec::new();
     for r in results {
@@ -357,6 +368,9 @@ pub enum ReportError {
         #[source]
         source: DrawError,
     },
+    /// A recording failed.
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
 }
 
 /// Why a picture could not be drawn or encoded: plotters' errors are generic over the

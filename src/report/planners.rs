@@ -145,7 +145,7 @@ pub fn bench_planners(
 ) -> PlannersReport {
     let t0 = std::time::Instant::now();
     let jobs = crate::episode::jobs(scenes, planners, configure);
-    let results = run_jobs(ctx, &jobs, |scene, config, result| {
+    let results = run_jobs(ctx, &jobs, |_, scene, config, result| {
         result
             .map(|e| PlannerEpisode {
                 group: group_of(&e.scene),

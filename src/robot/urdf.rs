@@ -54,7 +54,7 @@ fn palm_from_finger(part: Part) -> DVec3 {
 }
 
 /// The URDF link a part is, and its shape's pose in that link's frame.
-fn part_in_link(part: Part) -> (Shape, DVec3, DQuat) {
+pub fn part_in_link(part: Part) -> (Shape, DVec3, DQuat) {
     let (shape, offset, rotation) = part.shape();
     match part {
         // The fingers' link frames sit at their roots; their shapes' offsets are given in
@@ -63,6 +63,23 @@ fn part_in_link(part: Part) -> (Shape, DVec3, DQuat) {
         _ => (shape, offset, rotation),
     }
 }
+
+/// Every link of the URDF with its parent link (`world`, the root, has none), in the order
+/// of [`urdf_link_frames`]: parents before their children.
+pub const LINK_PARENTS: [(&str, Option<&str>); 12] = [
+    ("world", None),
+    ("base_link", Some("world")),
+    ("arm_link_0", Some("base_link")),
+    ("arm_link_1", Some("arm_link_0")),
+    ("arm_link_2", Some("arm_link_1")),
+    ("arm_link_3", Some("arm_link_2")),
+    ("arm_link_4", Some("arm_link_3")),
+    ("arm_link_5", Some("arm_link_4")),
+    ("gripper_palm_link", Some("arm_link_5")),
+    ("gripper_finger_link_l", Some("gripper_palm_link")),
+    ("gripper_finger_link_r", Some("gripper_palm_link")),
+    ("gripper_tcp", Some("gripper_palm_link")),
+];
 
 /// Every link of the URDF (the empty `world` and `gripper_tcp` included) with its frame in
 /// the world at joint angles `q`, from the model: what a URDF reader's forward kinematics

@@ -83,6 +83,7 @@ pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCod
         amodal: g.amodal,
         depth_noise_mm: g.depth_noise_mm,
         distractors: g.distractors,
+        rerun: g.rerun,
     };
     let ctx = GpuContext::new(g.adapter.adapter.into())?;
     let progress = crate::cli::progress_bar(scenes as u64, "samples");

@@ -4,10 +4,13 @@ use std::io::Write;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::bail;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
 
 use crate::cli::PlannerChoice;
 use crate::cli::RunArgs;
+use isolate::fsutil::OutputDir;
 use isolate::gpu::GpuContext;
 use isolate::planner::PlannerKind;
 
@@ -30,12 +33,22 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         Some(path) => Some(open_out(path, "run", args.force, &RUN_FILES)?),
         None => None,
     };
+    let rerun = args
+        .rerun
+        .as_deref()
+        .map(|path| RrdTarget::choose(path, out.as_ref(), args.force))
+        .transpose()?;
     let ctx = GpuContext::new(args.adapter.adapter.into())?;
     let specs: Vec<isolate::planner::PlannerSpec> = planners.iter().map(|&p| p.into()).collect();
     let jobs = isolate::episode::jobs(&scenes, &specs, |config| {
         config.record_frames = args.out.is_some();
+        config.record_trace = rerun.is_some();
         config.lost_policy = args.lost_policy.into();
     });
+    let recorder = match rerun {
+        Some(_) => Some(isolate::record::RrdWriter::new(jobs.len())?),
+        None => None,
+    };
     let writer = out
         .as_ref()
         .map(|o| RunWriter::start(o, &jobs))
@@ -43,7 +56,7 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     let t0 = Instant::now();
     let progress = crate::cli::progress_bar(jobs.len() as u64, "episodes");
     let (results, mut write_error) =
-        isolate::report::run_and_record(&ctx, &jobs, writer.as_ref(), &|done| {
+        isolate::report::run_and_record(&ctx, &jobs, writer.as_ref(), recorder.as_ref(), &|done| {
             progress.set_position(done as u64)
         });
     progress.finish_and_clear();
@@ -68,6 +81,22 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             write_error = Some(e);
         }
     }
+    let mut recorded = None;
+    if let (Some(r), Some(target), None) = (recorder, &rerun, &write_error) {
+        let t0 = Instant::now();
+        match r.finish().map_err(anyhow::Error::new).and_then(|bytes| {
+            target.write(out.as_ref(), &bytes)?;
+            Ok(bytes.len())
+        }) {
+            Ok(size) => recorded = Some((size, t0.elapsed().as_secs_f64())),
+            Err(e) => {
+                return Err(e.context(format!(
+                    "writing the recording {} (nothing was written there)",
+                    target.path.display()
+                )))
+            }
+        }
+    }
     let mut stdout = std::io::stdout().lock();
     if args.json {
         let mut w = std::io::BufWriter::new(&mut stdout);
@@ -76,6 +105,15 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         w.flush()?;
     } else {
         write!(stdout, "{}", run.table())?;
+        if let (Some((size, took_s)), Some(target)) = (recorded, &rerun) {
+            writeln!(
+                stdout,
+                "recording written to {} ({:.1} MB, encoded in {took_s:.1} s; open it with `rerun {}`)",
+                target.path.display(),
+                size as f64 / 1e6,
+                target.path.display()
+            )?;
+        }
         if let (Some(out), None) = (&out, &write_error) {
             writeln!(
                 stdout,
@@ -97,4 +135,81 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// Where `--rerun` writes: a file of the `--out` folder (claimed there like the run's other
+/// files) or a file elsewhere.
+struct RrdTarget {
+    /// As given.
+    path: PathBuf,
+    /// Its path inside the `--out` folder, when it is there.
+    in_out: Option<PathBuf>,
+}
+
+impl RrdTarget {
+    /// Checks `path` before any work: an `.rrd` name, a folder that exists, and (outside
+    /// `--out`) no file there unless `--force`.
+    fn choose(path: &Path, out: Option<&OutputDir>, force: bool) -> anyhow::Result<RrdTarget> {
+        if path.extension().is_none_or(|e| e != "rrd") {
+            bail!(
+                "--rerun {}: the file name must end in .rrd (the rerun viewer opens recordings by their suffix)",
+                path.display()
+            );
+        }
+        if !isolate::record::RrdWriter::available() {
+            return Err(anyhow::Error::new(isolate::record::RecordError::NotBuilt)
+                .context(format!("--rerun {}", path.display())));
+        }
+        let absolute =
+            std::path::absolute(path).with_context(|| format!("--rerun {}", path.display()))?;
+        let in_out = out.and_then(|o| {
+            let root = std::path::absolute(o.path()).ok()?;
+            let root = root.canonicalize().unwrap_or(root);
+            let parent = absolute.parent()?;
+            let parent = parent.canonicalize().unwrap_or(parent.to_path_buf());
+            let rel = parent.strip_prefix(&root).ok()?;
+            Some(rel.join(absolute.file_name()?))
+        });
+        match (&in_out, out) {
+            (Some(rel), Some(o)) => {
+                let first = rel
+                    .components()
+                    .next()
+                    .map(|c| c.as_os_str().to_string_lossy().into_owned());
+                o.check_free(&first.into_iter().collect::<Vec<_>>())?;
+            }
+            _ => {
+                let parent = absolute.parent().unwrap_or(Path::new("/"));
+                if !parent.is_dir() {
+                    bail!(
+                        "--rerun {}: the folder {} does not exist",
+                        path.display(),
+                        parent.display()
+                    );
+                }
+                if path.exists() && !force {
+                    bail!(
+                        "--rerun {}: the file exists; pass --force to replace it",
+                        path.display()
+                    );
+                }
+            }
+        }
+        Ok(RrdTarget {
+            path: path.to_path_buf(),
+            in_out,
+        })
+    }
+
+    /// Writes the recording, atomically.
+    fn write(&self, out: Option<&OutputDir>, bytes: &[u8]) -> anyhow::Result<()> {
+        match (&self.in_out, out) {
+            (Some(rel), Some(o)) => {
+                o.write(rel, bytes)?;
+            }
+            _ => isolate::fsutil::write_atomic(&self.path, bytes)
+                .with_context(|| format!("writing {}", self.path.display()))?,
+        }
+        Ok(())
+    }
 }
