@@ -137,7 +137,9 @@ def env_settings(**settings):
     ``max_regions`` (rows of the region table; 32), ``scene`` (JSON text, a path or
     ``"paper-NN"`` for every reset; None draws one from the seed), ``adapter`` (``"auto"``,
     ``"gpu"`` or ``"software"``), ``cap_per_noise`` (3), ``lost_policy`` (``"remove"`` or
-    ``"keep"``), ``reward`` (weights by name, see the module). Each is checked here: a wrong
+    ``"keep"``), ``reward`` (weights by name, see the module), ``observation`` (``"pixels"``
+    or ``"vector"``), ``record`` (a folder: a rerun recording of every episode,
+    ``env<i>-episode<nnnnn>.rrd``, written when it ends; None). Each is checked here: a wrong
     type is a ``TypeError``, a wrong value a ``ValueError``."""
     scene = settings.get("scene")
     if scene is not None:

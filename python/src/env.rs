@@ -18,8 +18,86 @@ pub(crate) struct EnvState {
     config: PlannerConfig,
     /// The last observation's views, until they are handed to Python.
     views: Vec<View>,
+    /// Whether the observation hands the views to Python (they are rendered for a
+    /// recording either way).
+    hand_views: bool,
     /// How the episode ended (`terminated` or `truncated`), until the next reset.
     over: Option<&'static str>,
+    /// `record=DIR`: the episode under way, recorded.
+    recording: Option<Recording>,
+}
+
+/// The recording of one environment's episodes: a file per episode in `dir`.
+struct Recording {
+    dir: std::path::PathBuf,
+    /// The environment's index (0 for `Env`; its place in a `VecEnv`).
+    env_index: usize,
+    /// Episodes written so far.
+    written: usize,
+    /// The states of the episode under way (empty once written).
+    states: Vec<isolate::episode::RecordedState>,
+}
+
+/// An engine error, or a recording's.
+#[derive(Debug)]
+pub(crate) enum EnvError {
+    Episode(EpisodeError),
+    Record(String),
+}
+
+impl From<EpisodeError> for EnvError {
+    fn from(e: EpisodeError) -> Self {
+        EnvError::Episode(e)
+    }
+}
+
+impl std::fmt::Display for EnvError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EnvError::Episode(e) => e.fmt(f),
+            EnvError::Record(e) => f.write_str(e),
+        }
+    }
+}
+
+/// An environment's error as a Python exception.
+pub(crate) fn env_error(e: EnvError) -> PyErr {
+    match e {
+        EnvError::Episode(e) => episode_error(e),
+        EnvError::Record(e) => PyRuntimeError::new_err(e),
+    }
+}
+
+impl Recording {
+    /// Writes the episode under way (if it has a state) and starts afresh.
+    fn write(&mut self, env: &RsEnv) -> Result<(), EnvError> {
+        if self.states.is_empty() {
+            return Ok(());
+        }
+        let states = std::mem::take(&mut self.states);
+        let name = format!("env{}-episode{:05}.rrd", self.env_index, self.written + 1);
+        let path = self.dir.join(&name);
+        let failed = |what: String| EnvError::Record(format!("record: {}: {what}", path.display()));
+        let log = isolate::record::EpisodeLog {
+            scene: env.scene_name().unwrap_or("scene"),
+            planner: "policy",
+            states: &states,
+            manipulations: env.manipulations(),
+        };
+        let writer = isolate::record::RrdWriter::new(1).map_err(|e| failed(e.to_string()))?;
+        writer.add(0, &log).map_err(|e| failed(e.to_string()))?;
+        let bytes = writer.finish().map_err(|e| failed(e.to_string()))?;
+        std::fs::create_dir_all(&self.dir).map_err(|e| failed(e.to_string()))?;
+        isolate::fsutil::write_atomic(&path, &bytes).map_err(|e| failed(e.to_string()))?;
+        self.written += 1;
+        Ok(())
+    }
+
+    /// Keeps the environment's current state.
+    fn keep(&mut self, env: &RsEnv) -> Result<(), EnvError> {
+        self.states.push(isolate::episode::RecordedState::of(env)?);
+        Ok(())
+    }
 }
 
 /// An engine error as a Python exception: `ValueError` for an action that is not a push.
@@ -30,7 +108,11 @@ pub(crate) fn episode_error(e: EpisodeError) -> PyErr {
     }
 }
 
-pub(crate) fn make_env(settings: &EnvSettings, observe_views: bool) -> PyResult<EnvState> {
+pub(crate) fn make_env(
+    settings: &EnvSettings,
+    observe_views: bool,
+    env_index: usize,
+) -> PyResult<EnvState> {
     let ctx = context(&settings.adapter)?;
     let perceiver = Perceiver::new(
         &ctx,
@@ -42,7 +124,8 @@ pub(crate) fn make_env(settings: &EnvSettings, observe_views: bool) -> PyResult<
     let config = EnvConfig {
         lost_policy: settings.lost_policy,
         cap_per_noise: settings.cap_per_noise,
-        observe_views,
+        observe_views: observe_views || settings.record.is_some(),
+        record_trace: settings.record.is_some(),
         reward: settings.reward,
         ..EnvConfig::default()
     };
@@ -50,7 +133,14 @@ pub(crate) fn make_env(settings: &EnvSettings, observe_views: bool) -> PyResult<
         env: Env::new(ctx, Box::new(perceiver), config),
         config: PlannerConfig::default(),
         views: Vec::new(),
+        hand_views: observe_views,
         over: None,
+        recording: settings.record.as_ref().map(|dir| Recording {
+            dir: dir.into(),
+            env_index,
+            written: 0,
+            states: Vec::new(),
+        }),
     })
 }
 
@@ -64,11 +154,25 @@ pub(crate) struct Stepped {
 }
 
 impl EnvState {
-    fn reset(&mut self, scene: &Scene) -> Result<(), EpisodeError> {
+    fn reset(&mut self, scene: &Scene) -> Result<(), EnvError> {
         self.over = None;
+        // An episode cut short by this reset is recorded as far as it went.
+        if let Some(r) = &mut self.recording {
+            r.write(&self.env)?;
+        }
         self.env.reset(scene)?;
-        self.views = self.env.take_views();
+        if let Some(r) = &mut self.recording {
+            r.keep(&self.env)?;
+        }
+        self.take_views();
         Ok(())
+    }
+
+    /// The environment's views of the current state, for the observation (when it hands
+    /// them out).
+    fn take_views(&mut self) {
+        let views = self.env.take_views();
+        self.views = if self.hand_views { views } else { Vec::new() };
     }
 
     /// Refuses a step after the episode ended (gymnasium leaves it undefined; no reward is
@@ -82,7 +186,7 @@ impl EnvState {
         }
     }
 
-    fn step(&mut self, action: [f32; 4]) -> Result<Stepped, EpisodeError> {
+    fn step(&mut self, action: [f32; 4]) -> Result<Stepped, EnvError> {
         let plan = action_push(&self.env.workspace()?, action, &self.config)?;
         let (_, out) = self.env.step(plan)?;
         self.over = if out.terminated {
@@ -114,7 +218,13 @@ impl EnvState {
             truncated: out.truncated,
             info,
         };
-        self.views = self.env.take_views();
+        if let Some(r) = &mut self.recording {
+            r.keep(&self.env)?;
+            if self.over.is_some() {
+                r.write(&self.env)?;
+            }
+        }
+        self.take_views();
         Ok(stepped)
     }
 
@@ -147,7 +257,7 @@ impl PyEnv {
     #[pyo3(signature = (settings, observe_views = true))]
     fn new(settings: PyRef<'_, EnvSettings>, observe_views: bool) -> PyResult<Self> {
         Ok(PyEnv {
-            state: Mutex::new(make_env(&settings, observe_views)?),
+            state: Mutex::new(make_env(&settings, observe_views, 0)?),
         })
     }
 
@@ -156,7 +266,7 @@ impl PyEnv {
         let scene = parse_scene(scene_json)?;
         let mut s = lock(&self.state);
         let st: &mut EnvState = &mut s;
-        py.detach(|| st.reset(&scene)).map_err(episode_error)?;
+        py.detach(|| st.reset(&scene)).map_err(env_error)?;
         s.observation(py)
     }
 
@@ -166,7 +276,7 @@ impl PyEnv {
         let mut s = lock(&self.state);
         s.check_running()?;
         let st: &mut EnvState = &mut s;
-        let stepped = py.detach(|| st.step(action)).map_err(episode_error)?;
+        let stepped = py.detach(|| st.step(action)).map_err(env_error)?;
         let obs = s.observation(py)?;
         Ok((
             obs,
@@ -230,7 +340,7 @@ impl PyVecEnv {
             )));
         }
         let states = (0..num_envs)
-            .map(|_| make_env(&settings, observe_views))
+            .map(|i| make_env(&settings, observe_views, i))
             .collect::<PyResult<_>>()?;
         Ok(PyVecEnv {
             states: Mutex::new(states),

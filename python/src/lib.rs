@@ -158,7 +158,7 @@ fn bench_rust_steps<'py>(
         .iter()
         .map(|s| parse_scene(s))
         .collect::<PyResult<_>>()?;
-    let mut s = make_env(&settings, true)?;
+    let mut s = make_env(&settings, true, 0)?;
     let report = py
         .detach(|| isolate::bench::env_steps(&mut s.env, &scenes, &actions))
         .map_err(runtime)?;
@@ -182,6 +182,8 @@ fn _isolate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(files::load_scene_json, m)?)?;
     m.add("MAX_REASON_CHARS", planner::MAX_REASON_CHARS)?;
     m.add("REGION_COLUMNS", REGION_COLUMNS)?;
+    // Whether `record=` works: the extension was built with the `rerun` feature.
+    m.add("RERUN", isolate::record::RrdWriter::available())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -39,6 +39,10 @@ pub(crate) struct EnvSettings {
     /// views are then not rendered unless `render()` needs them).
     #[pyo3(get)]
     pub(crate) observation: String,
+    /// A folder for rerun recordings, one per episode (`env<i>-episode<nnnnn>.rrd`,
+    /// written when the episode ends or the next reset cuts it short), or None.
+    #[pyo3(get)]
+    pub(crate) record: Option<String>,
     pub(crate) lost_policy: LostPolicy,
     pub(crate) reward: RewardWeights,
 }
@@ -52,7 +56,7 @@ const MAX_REGIONS: usize = 4096;
 #[pymethods]
 impl EnvSettings {
     #[new]
-    #[pyo3(signature = (*, size = 128, eval_views = false, max_regions = 32, scene = None, adapter = "auto", cap_per_noise = 3, lost_policy = "remove", reward = None, observation = "pixels"))]
+    #[pyo3(signature = (*, size = 128, eval_views = false, max_regions = 32, scene = None, adapter = "auto", cap_per_noise = 3, lost_policy = "remove", reward = None, observation = "pixels", record = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         size: u32,
@@ -64,6 +68,7 @@ impl EnvSettings {
         lost_policy: &str,
         reward: Option<Bound<'_, PyDict>>,
         observation: &str,
+        record: Option<std::path::PathBuf>,
     ) -> PyResult<Self> {
         if !OBSERVATIONS.contains(&observation) {
             return Err(PyValueError::new_err(format!(
@@ -90,6 +95,21 @@ impl EnvSettings {
             parse_scene(text)?;
         }
         adapter_choice(adapter)?;
+        if let Some(dir) = &record {
+            if !isolate::record::RrdWriter::available() {
+                return Err(PyRuntimeError::new_err(format!(
+                    "record={}: {}",
+                    dir.display(),
+                    isolate::record::RecordError::NotBuilt
+                )));
+            }
+            if dir.exists() && !dir.is_dir() {
+                return Err(PyValueError::new_err(format!(
+                    "record={}: not a folder (recordings are written into a folder, one per episode)",
+                    dir.display()
+                )));
+            }
+        }
         Ok(EnvSettings {
             size,
             eval_views,
@@ -98,6 +118,7 @@ impl EnvSettings {
             adapter: adapter.to_string(),
             cap_per_noise,
             observation: observation.to_string(),
+            record: record.map(|d| d.to_string_lossy().into_owned()),
             lost_policy: super::lost_policy(lost_policy)?,
             reward: reward_weights(reward.as_ref())?,
         })
@@ -130,7 +151,7 @@ impl EnvSettings {
             .collect::<Vec<_>>()
             .join(", ");
         format!(
-            "EnvSettings(size={}, eval_views={}, max_regions={}, scene={}, adapter={:?}, cap_per_noise={}, lost_policy={:?}, reward={{{reward}}}, observation={:?})",
+            "EnvSettings(size={}, eval_views={}, max_regions={}, scene={}, adapter={:?}, cap_per_noise={}, lost_policy={:?}, reward={{{reward}}}, observation={:?}, record={})",
             self.size,
             if self.eval_views { "True" } else { "False" },
             self.max_regions,
@@ -139,6 +160,10 @@ impl EnvSettings {
             self.cap_per_noise,
             self.lost_policy(),
             self.observation,
+            match &self.record {
+                Some(d) => format!("{d:?}"),
+                None => "None".into(),
+            },
         )
     }
 }

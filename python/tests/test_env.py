@@ -1,4 +1,5 @@
 import json
+import os
 import subprocess
 
 import gymnasium
@@ -317,3 +318,32 @@ def test_a_vector_observation_is_the_pixel_one_in_action_coordinates():
     obs, _ = venv.reset(seed=0)
     assert set(obs) == {"regions", "region_count", "robot_joints"}
     assert venv.single_observation_space.contains({k: v[0] for k, v in obs.items()})
+
+
+def test_record_writes_a_rerun_recording_per_episode(tmp_path):
+    folder = tmp_path / "recordings"
+    if not isolate._isolate.RERUN:
+        # A build without the feature says so, naming it.
+        with pytest.raises(RuntimeError, match="--features rerun"):
+            isolate.PushIsolateEnv(record=str(folder))
+        assert os.environ.get("ISOLATE_RERUN") != "require", "ISOLATE_RERUN=require: build with --features rerun"
+        pytest.skip("the extension was built without rerun recordings")
+    env = isolate.PushIsolateEnv(observation="vector", record=str(folder), scene="paper-01", cap_per_noise=1)
+    assert env.settings.record == str(folder)
+    obs, _ = env.reset(seed=0)
+    assert not any(k.endswith("_colour") for k in obs), "recording renders views, the observation still holds none"
+    env.action_space.seed(0)
+    over = False
+    while not over:
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        over = terminated or truncated
+    first = folder / "env0-episode00001.rrd"
+    assert first.read_bytes()[:4] == b"RRF2"
+    # A reset that cuts an episode short records it as far as it went.
+    env.reset(seed=1)
+    env.step(env.action_space.sample())
+    env.reset(seed=2)
+    assert (folder / "env0-episode00002.rrd").read_bytes()[:4] == b"RRF2"
+    assert sorted(p.name for p in folder.iterdir()) == ["env0-episode00001.rrd", "env0-episode00002.rrd"]
+    with pytest.raises(ValueError, match="not a folder"):
+        isolate.PushIsolateEnv(record=str(first))
