@@ -17,7 +17,7 @@ COPY shaders shaders
 COPY assets assets
 COPY tests tests
 COPY examples examples
-RUN cargo build --release --locked --bin isolate
+RUN cargo build --release --locked --features rerun --bin isolate
 
 FROM docker.io/library/debian:bookworm-slim
 RUN apt-get update \

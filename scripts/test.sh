@@ -33,13 +33,13 @@ done
 # Kubernetes manifests against the API schemas; pybullet, which loads the robot's URDF and
 # checks its forward kinematics against ours; websocket-client, which drives headless
 # Chromium (Debian's chromium, installed below) over the DevTools protocol to test
-# report.html.
+# report.html; rerun-sdk, which reads the rerun recordings back.
 if [ -z "${ISOLATE_PYTHON:-}" ]; then
   venv=target/coco-venv
-  if ! "$venv/bin/python" -c "import pycocotools, webdataset, kubernetes_validate, yaml, pybullet, websocket" >/dev/null 2>&1; then
-    echo "== installing pycocotools, webdataset, kubernetes-validate, pybullet and websocket-client into $venv"
+  if ! "$venv/bin/python" -c "import pycocotools, webdataset, kubernetes_validate, yaml, pybullet, websocket, rerun" >/dev/null 2>&1; then
+    echo "== installing pycocotools, webdataset, kubernetes-validate, pybullet, websocket-client and rerun-sdk into $venv"
     python3 -m venv "$venv"
-    "$venv/bin/pip" install -q pycocotools webdataset kubernetes-validate pyyaml pybullet websocket-client
+    "$venv/bin/pip" install -q pycocotools webdataset kubernetes-validate pyyaml pybullet websocket-client 'rerun-sdk==0.36.*'
   fi
   export ISOLATE_PYTHON="$PWD/$venv/bin/python"
 fi
@@ -47,6 +47,7 @@ export ISOLATE_PYCOCOTOOLS="${ISOLATE_PYCOCOTOOLS:-require}"
 export ISOLATE_WEBDATASET="${ISOLATE_WEBDATASET:-require}"
 export ISOLATE_KUBERNETES_VALIDATE="${ISOLATE_KUBERNETES_VALIDATE:-require}"
 export ISOLATE_PYBULLET="${ISOLATE_PYBULLET:-require}"
+export ISOLATE_RERUN="${ISOLATE_RERUN:-require}"
 
 # Headless Chromium for the report.html test (the page loaded as a user's browser loads it).
 if ! command -v chromium >/dev/null 2>&1 && [ "${ISOLATE_CHROMIUM:-require}" != skip ]; then
@@ -84,15 +85,20 @@ fi
 
 echo "== cargo fmt --check"
 cargo fmt --check
+# The default build (no rerun) and the build with rerun recordings (`--features rerun`,
+# which the tests use) are both linted; the tests run with the feature.
 echo "== cargo clippy --all-targets -- -D warnings"
 cargo clippy --all-targets -- -D warnings
+echo "== cargo clippy --all-targets --features rerun -- -D warnings"
+cargo clippy --all-targets --features rerun -- -D warnings
 echo "== cargo doc --no-deps (warnings are errors)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -q
-echo "== cargo test"
-cargo test
+echo "== cargo test --features rerun"
+cargo test --features rerun
 
 # The Python package: its Rust side checked like the crate's, built into its own virtual
-# environment (maturin develop: the dev profile, dependencies optimised), and its tests.
+# environment (maturin develop: the dev profile, dependencies optimised; with rerun
+# recordings, whose build it shares with the crate's tests), and its tests.
 pyvenv="$PWD/target/py-venv"
 if ! "$pyvenv/bin/python" -c "import maturin, gymnasium, numpy, pytest" >/dev/null 2>&1; then
   echo "== installing maturin, gymnasium, numpy and pytest into target/py-venv"
@@ -104,8 +110,8 @@ fi
 export CARGO_TARGET_DIR="$PWD/target"
 echo "== python/: cargo fmt --check, cargo clippy -D warnings"
 cargo fmt --check --manifest-path python/Cargo.toml
-cargo clippy --manifest-path python/Cargo.toml --all-targets -- -D warnings
-echo "== python/: maturin develop"
-(cd python && VIRTUAL_ENV="$pyvenv" "$pyvenv/bin/maturin" develop)
+cargo clippy --manifest-path python/Cargo.toml --all-targets --features rerun -- -D warnings
+echo "== python/: maturin develop --features rerun"
+(cd python && VIRTUAL_ENV="$pyvenv" "$pyvenv/bin/maturin" develop --features rerun)
 echo "== python/: pytest"
 ISOLATE_BIN="$PWD/target/debug/isolate" "$pyvenv/bin/python" -m pytest -q python/tests
