@@ -84,7 +84,7 @@ impl Recording {
             states: &states,
             manipulations: env.manipulations(),
         };
-        let writer = isolate::record::RrdWriter::new(1).map_err(|e| failed(e.to_string()))?;
+        let writer = isolate::record::RrdWriter::new().map_err(|e| failed(e.to_string()))?;
         writer.add(0, &log).map_err(|e| failed(e.to_string()))?;
         let bytes = writer.finish().map_err(|e| failed(e.to_string()))?;
         std::fs::create_dir_all(&self.dir).map_err(|e| failed(e.to_string()))?;

@@ -210,8 +210,12 @@ pub fn bench_memory(
     let start_kb = rss_kb();
     let checkpoints = Mutex::new(Vec::<RssAfterEpisodes>::new());
     let t0 = std::time::Instant::now();
-    let (results, write_error) =
-        crate::report::run_and_record(ctx, &jobs, writer.as_ref(), None, &|done| {
+    let (results, write_error) = crate::report::run_and_record(
+        ctx,
+        &jobs,
+        writer.as_ref(),
+        None::<&crate::record::RrdWriter>,
+        &|done| {
             on_progress(done);
             if checkpoint(done, episodes) {
                 if let Ok(mut c) = checkpoints.lock() {
@@ -221,7 +225,8 @@ pub fn bench_memory(
                     });
                 }
             }
-        });
+        },
+    );
     let seconds = t0.elapsed().as_secs_f64();
     drop(writer);
     drop(out);

@@ -170,7 +170,7 @@ fn recording(
         states: &states,
         manipulations: &episode.manipulations,
     };
-    let writer = crate::record::RrdWriter::new(1)?;
+    let writer = crate::record::RrdWriter::new()?;
     writer.add(0, &log)?;
     writer.finish()
 }

@@ -25,7 +25,7 @@
 //! ```
 //!
 //! Writing needs the `rerun` cargo feature (which brings the `rerun` crate); without it
-//! [`RrdWriter::new`] says so. The data a recording is made of is kept by an episode run
+//! [`RrdWriter::to`] says so. The data a recording is made of is kept by an episode run
 //! with [`crate::episode::EpisodeConfig::record_trace`].
 
 #[cfg(feature = "rerun")]
@@ -112,35 +112,48 @@ impl<'a> EpisodeLog<'a> {
 
 /// Writes one `.rrd` file of many recordings, one per episode, in the order of their
 /// indices whatever order they are added in (episodes run in parallel), so that the file
-/// holds the same for the same episodes; [`RrdWriter::finish`] gives its bytes.
-pub struct RrdWriter {
+/// holds the same for the same episodes. Each recording is encoded into `W` (the file's
+/// bytes in memory, `Vec<u8>`, or a file being written) as soon as those before it are in;
+/// [`RrdWriter::finish`] ends the stream and gives `W` back.
+pub struct RrdWriter<W: std::io::Write + Send = Vec<u8>> {
     #[cfg(feature = "rerun")]
-    inner: rrd::Writer,
+    inner: rrd::Writer<W>,
+    #[cfg(not(feature = "rerun"))]
+    inner: std::marker::PhantomData<fn() -> W>,
 }
 
-impl RrdWriter {
-    /// A writer for `episodes` recordings (indices `0..episodes`).
-    pub fn new(episodes: usize) -> Result<RrdWriter, RecordError> {
-        #[cfg(feature = "rerun")]
-        {
-            Ok(RrdWriter {
-                inner: rrd::Writer::new(episodes)?,
-            })
-        }
-        #[cfg(not(feature = "rerun"))]
-        {
-            let _ = episodes;
-            Err(RecordError::NotBuilt)
-        }
+impl RrdWriter<Vec<u8>> {
+    /// A writer of the file's bytes in memory.
+    pub fn new() -> Result<RrdWriter<Vec<u8>>, RecordError> {
+        RrdWriter::to(Vec::new())
     }
+}
 
+impl RrdWriter<Vec<u8>> {
     /// Whether this build writes recordings (the `rerun` feature).
     pub fn available() -> bool {
         cfg!(feature = "rerun")
     }
+}
 
-    /// Adds episode `index`'s recording (each index once). Recordings are encoded as soon
-    /// as those before them are in.
+impl<W: std::io::Write + Send> RrdWriter<W> {
+    /// A writer encoding into `write` (an [`crate::fsutil::AtomicFile`], say: only the
+    /// episodes waiting for an earlier one are then held in memory).
+    pub fn to(write: W) -> Result<RrdWriter<W>, RecordError> {
+        #[cfg(feature = "rerun")]
+        {
+            Ok(RrdWriter {
+                inner: rrd::Writer::new(write)?,
+            })
+        }
+        #[cfg(not(feature = "rerun"))]
+        {
+            let _ = write;
+            Err(RecordError::NotBuilt)
+        }
+    }
+
+    /// Adds episode `index`'s recording (each index once, counting from 0).
     pub fn add(&self, index: usize, log: &EpisodeLog<'_>) -> Result<(), RecordError> {
         log.check()?;
         #[cfg(feature = "rerun")]
@@ -168,9 +181,8 @@ impl RrdWriter {
         }
     }
 
-    /// Encodes what is left: the file's bytes (the caller writes them, atomically, where
-    /// its output goes).
-    pub fn finish(self) -> Result<Vec<u8>, RecordError> {
+    /// Encodes what is left (in index order), ends the stream and gives the writer back.
+    pub fn finish(self) -> Result<W, RecordError> {
         #[cfg(feature = "rerun")]
         {
             self.inner.finish()

@@ -163,11 +163,11 @@ fn pushes_json(e: &EpisodeResult) -> Box<serde_json::value::RawValue> {
 /// [`EpisodeConfig::record_trace`]). `on_done` is told how many
 /// episodes have finished, after each one. The one episode runner of the program: `isolate
 /// run`, the benchmarks and the Python `run` use it.
-pub fn run_and_record(
+pub fn run_and_record<W: std::io::Write + Send>(
     ctx: &GpuContext,
     jobs: &[(&Scene, EpisodeConfig)],
     writer: Option<&RunWriter<'_>>,
-    recorder: Option<&crate::record::RrdWriter>,
+    recorder: Option<&crate::record::RrdWriter<W>>,
     on_done: &(dyn Fn(usize) + Sync),
 ) -> (Vec<Result<EpisodeRow, String>>, Option<ReportError>) {
     let write_error: std::sync::Mutex<Option<ReportError>> = std::sync::Mutex::new(None);
@@ -224,7 +224,7 @@ pub fn run_planners(
 ) -> (RunReport, Vec<String>) {
     let t0 = std::time::Instant::now();
     let jobs = crate::episode::jobs(scenes, planners, configure);
-    let (results, _) = run_and_record(ctx, &jobs, None, None, &|_| {});
+    let (results, _) = run_and_record(ctx, &jobs, None, None::<&crate::record::RrdWriter>, &|_| {});
     let mut rows = Vec::new();
     let mut failed = Vec::new();
     for r in results {

@@ -10,7 +10,7 @@ use anyhow::{bail, Context};
 
 use crate::cli::PlannerChoice;
 use crate::cli::RunArgs;
-use isolate::fsutil::OutputDir;
+use isolate::fsutil::{AtomicFile, OutputDir};
 use isolate::gpu::GpuContext;
 use isolate::planner::PlannerKind;
 
@@ -45,8 +45,11 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         config.record_trace = rerun.is_some();
         config.lost_policy = args.lost_policy.into();
     });
-    let recorder = match rerun {
-        Some(_) => Some(isolate::record::RrdWriter::new(jobs.len())?),
+    // The recording is encoded into its (temporary) file as the episodes finish.
+    let recorder = match &rerun {
+        Some(target) => Some(isolate::record::RrdWriter::to(
+            target.create(out.as_ref())?,
+        )?),
         None => None,
     };
     let writer = out
@@ -83,12 +86,13 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     }
     let mut recorded = None;
     if let (Some(r), Some(target), None) = (recorder, &rerun, &write_error) {
-        let t0 = Instant::now();
-        match r.finish().map_err(anyhow::Error::new).and_then(|bytes| {
-            target.write(out.as_ref(), &bytes)?;
-            Ok(bytes.len())
-        }) {
-            Ok(size) => recorded = Some((size, t0.elapsed().as_secs_f64())),
+        let committed = r
+            .finish()
+            .map_err(anyhow::Error::new)
+            .and_then(|file| Ok(file.commit()?))
+            .and_then(|()| Ok(std::fs::metadata(&target.path)?.len()));
+        match committed {
+            Ok(size) => recorded = Some(size),
             Err(e) => {
                 return Err(e.context(format!(
                     "writing the recording {} (nothing was written there)",
@@ -105,10 +109,10 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         w.flush()?;
     } else {
         write!(stdout, "{}", run.table())?;
-        if let (Some((size, took_s)), Some(target)) = (recorded, &rerun) {
+        if let (Some(size), Some(target)) = (recorded, &rerun) {
             writeln!(
                 stdout,
-                "recording written to {} ({:.1} MB, encoded in {took_s:.1} s; open it with `rerun {}`)",
+                "recording written to {} ({:.1} MB; open it with `rerun {}`)",
                 target.path.display(),
                 size as f64 / 1e6,
                 target.path.display()
@@ -201,15 +205,13 @@ impl RrdTarget {
         })
     }
 
-    /// Writes the recording, atomically.
-    fn write(&self, out: Option<&OutputDir>, bytes: &[u8]) -> anyhow::Result<()> {
-        match (&self.in_out, out) {
-            (Some(rel), Some(o)) => {
-                o.write(rel, bytes)?;
-            }
-            _ => isolate::fsutil::write_atomic(&self.path, bytes)
+    /// Starts writing the recording: a temporary file, renamed into place by its commit
+    /// (and removed if the run fails first).
+    fn create(&self, out: Option<&OutputDir>) -> anyhow::Result<AtomicFile> {
+        Ok(match (&self.in_out, out) {
+            (Some(rel), Some(o)) => o.create(rel)?.1,
+            _ => AtomicFile::create(&self.path)
                 .with_context(|| format!("writing {}", self.path.display()))?,
-        }
-        Ok(())
+        })
     }
 }

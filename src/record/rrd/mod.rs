@@ -28,19 +28,19 @@ fn sdk(e: impl std::fmt::Display) -> RecordError {
 }
 
 /// The one encoder of a file and the recordings waiting for those before them.
-pub(super) struct Writer {
-    state: Mutex<State>,
+pub(super) struct Writer<W: std::io::Write> {
+    state: Mutex<State<W>>,
 }
 
-struct State {
-    encoder: Encoder<Vec<u8>>,
+struct State<W: std::io::Write> {
+    encoder: Encoder<W>,
     /// The next index to encode.
     next: usize,
     /// Added out of order: `None` for one skipped.
     waiting: BTreeMap<usize, Option<Vec<LogMsg>>>,
 }
 
-impl State {
+impl<W: std::io::Write> State<W> {
     fn put(&mut self, index: usize, messages: Option<Vec<LogMsg>>) -> Result<(), RecordError> {
         self.waiting.insert(index, messages);
         while let Some(messages) = self.waiting.remove(&self.next) {
@@ -53,18 +53,25 @@ impl State {
     }
 }
 
-impl Writer {
-    pub(super) fn new(_episodes: usize) -> Result<Writer, RecordError> {
+impl<W: std::io::Write> Writer<W> {
+    /// Encodes into `write` as the recordings come (the stream's header now).
+    pub(super) fn new(write: W) -> Result<Writer<W>, RecordError> {
+        let encoder = Encoder::new_eager(
+            rerun::external::re_log_encoding::CrateVersion::LOCAL,
+            rerun::external::re_log_encoding::EncodingOptions::PROTOBUF_COMPRESSED,
+            write,
+        )
+        .map_err(sdk)?;
         Ok(Writer {
             state: Mutex::new(State {
-                encoder: Encoder::local().map_err(sdk)?,
+                encoder,
                 next: 0,
                 waiting: BTreeMap::new(),
             }),
         })
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, State<W>> {
         self.state
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
@@ -79,7 +86,7 @@ impl Writer {
         self.lock().put(index, None)
     }
 
-    pub(super) fn finish(self) -> Result<Vec<u8>, RecordError> {
+    pub(super) fn finish(self) -> Result<W, RecordError> {
         let mut state = self
             .state
             .into_inner()
