@@ -22,9 +22,7 @@ fn read_back(python: &str, file: &Path, extra: &[&str]) -> serde_json::Value {
         .args(extra)
         .output()
         .expect("run the rerun-sdk checker");
-    assert!(out.status.success(), "{:?}", text(&out));
-    let stdout = String::from_utf8(out.stdout).unwrap();
-    serde_json::from_str(stdout.lines().last().unwrap()).unwrap()
+    crate::util::checker_json(&out).0
 }
 
 #[cfg(feature = "rerun")]

@@ -147,12 +147,7 @@ fn the_html_report_is_whole_and_works_in_a_real_browser() {
         ])
         .output()
         .unwrap();
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr),
-    );
-    assert!(out.status.success(), "{stdout}\n{stderr}");
-    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let (v, stdout) = crate::util::checker_json(&out);
     assert_eq!(v["rows"], 2, "{stdout}");
     let images = refs.iter().filter(|r| r.ends_with(".png")).count();
     assert_eq!(v["images"].as_u64().unwrap() as usize, images, "{stdout}");

@@ -191,17 +191,11 @@ fn pybullets_forward_kinematics_of_the_urdf_agree_with_ours() {
         .arg(&spec)
         .output()
         .unwrap();
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr),
-    );
-    assert!(out.status.success(), "{stdout}\n{stderr}");
-    let last = stdout.lines().last().unwrap_or_default();
-    let v: serde_json::Value = serde_json::from_str(last).unwrap();
+    let (v, stdout) = crate::util::checker_json(&out);
     assert_eq!(v["samples"], 1000, "{stdout}");
     assert!(
         v["links_checked"].as_u64().unwrap() >= 1000 * 11,
         "{stdout}"
     );
-    eprintln!("PyBullet against ours: {last}");
+    eprintln!("PyBullet against ours: {v}");
 }

@@ -22,6 +22,16 @@ pub fn isolate(dir: &Path, args: &[&str]) -> Output {
         .expect("run isolate")
 }
 
+/// What a checker script (`tests/*_check.py`) said: it must have succeeded, and the last
+/// line of its standard output is one JSON value; with that output, for messages.
+pub fn checker_json(out: &Output) -> (serde_json::Value, String) {
+    let (stdout, stderr) = text(out);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let last = stdout.lines().last().unwrap_or_default();
+    let v = serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    (v, stdout)
+}
+
 /// Stdout and stderr as text, for assertion messages.
 pub fn text(out: &Output) -> (String, String) {
     (

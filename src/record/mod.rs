@@ -73,17 +73,15 @@ pub struct EpisodeLog<'a> {
 }
 
 impl<'a> EpisodeLog<'a> {
-    /// The recording of a finished episode; refused when it was run without
-    /// [`crate::episode::EpisodeConfig::record_trace`].
-    pub fn of(result: &'a EpisodeResult) -> Result<EpisodeLog<'a>, RecordError> {
-        let log = EpisodeLog {
+    /// The recording of a finished episode ([`RrdWriter::add`] refuses it when the episode
+    /// ran without [`crate::episode::EpisodeConfig::record_trace`]).
+    pub fn of(result: &'a EpisodeResult) -> EpisodeLog<'a> {
+        EpisodeLog {
             scene: &result.scene,
             planner: &result.planner,
             states: &result.states,
             manipulations: &result.manipulations,
-        };
-        log.check()?;
-        Ok(log)
+        }
     }
 
     /// The recording's id: `scene/planner`.
@@ -127,9 +125,7 @@ impl RrdWriter<Vec<u8>> {
     pub fn new() -> Result<RrdWriter<Vec<u8>>, RecordError> {
         RrdWriter::to(Vec::new())
     }
-}
 
-impl RrdWriter<Vec<u8>> {
     /// Whether this build writes recordings (the `rerun` feature).
     pub fn available() -> bool {
         cfg!(feature = "rerun")

@@ -187,8 +187,7 @@ pub fn run_and_record<W: std::io::Write + Send>(
                     w.episode(&e, &row).unwrap_or_else(keep_error);
                 }
                 if let Some(r) = recorder {
-                    crate::record::EpisodeLog::of(&e)
-                        .and_then(|log| r.add(index, &log))
+                    r.add(index, &crate::record::EpisodeLog::of(&e))
                         .unwrap_or_else(|err| keep_error(err.into()));
                 }
                 Ok(row)

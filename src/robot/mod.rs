@@ -301,6 +301,17 @@ impl Part {
     }
 }
 
+/// A linear RGB channel (the renderer's, [`Part::colour`]'s) as sRGB, both in 0..1: what
+/// viewers of a URDF or a recording display.
+pub fn srgb_from_linear(linear: f32) -> f32 {
+    let c = linear.clamp(0.0, 1.0);
+    if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
 /// Parts serialize as their names.
 impl serde::Serialize for Part {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {

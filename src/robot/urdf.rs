@@ -118,15 +118,9 @@ fn triple(v: [f64; 3]) -> String {
     format!("{} {} {}", v[0], v[1], v[2])
 }
 
-/// A linear RGB channel (the renderer's) as sRGB, what viewers of a URDF display.
+/// A linear RGB channel as sRGB, to three decimals for the file.
 fn srgb(linear: f32) -> f32 {
-    let c = linear.clamp(0.0, 1.0);
-    let s = if c <= 0.003_130_8 {
-        12.92 * c
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 1000.0).round() / 1000.0
+    (super::srgb_from_linear(linear) * 1000.0).round() / 1000.0
 }
 
 fn origin(xyz: DVec3, rotation: DQuat) -> String {

@@ -122,15 +122,7 @@ fn episode_messages(log: &EpisodeLog<'_>) -> Result<Vec<LogMsg>, RecordError> {
 
 /// An sRGB colour of a linear one.
 fn srgb(linear: [f32; 3]) -> Rgba32 {
-    let c = linear.map(|c| {
-        let c = c.clamp(0.0, 1.0);
-        let s = if c <= 0.003_130_8 {
-            12.92 * c
-        } else {
-            1.055 * c.powf(1.0 / 2.4) - 0.055
-        };
-        (s * 255.0).round() as u8
-    });
+    let c = linear.map(|c| (crate::robot::srgb_from_linear(c) * 255.0).round() as u8);
     Rgba32::from_rgb(c[0], c[1], c[2])
 }
 
