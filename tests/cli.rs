@@ -172,6 +172,8 @@ fn bench_profile_accounts_for_the_episodes_time() {
         assert!(steps.as_u64().unwrap() > 0, "{row}");
     }
     assert!(row["pushes"].as_u64().unwrap() >= 10, "{row}");
+    // The paper's rule simulates nothing of its own.
+    assert!(row["planner_simulations"].is_null(), "{row}");
 }
 
 /// The shared bench flags go before or after the benchmark's name, and one a benchmark

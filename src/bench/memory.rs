@@ -36,6 +36,9 @@ pub enum BenchError {
     /// An episode failed.
     #[error(transparent)]
     Episode(#[from] crate::episode::EpisodeError),
+    /// The benchmark's own thread pool could not be made.
+    #[error("making the benchmark's thread pool: {0}")]
+    ThreadPool(#[from] rayon::ThreadPoolBuildError),
 }
 
 /// Resident memory after so many episodes.

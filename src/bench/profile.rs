@@ -43,6 +43,19 @@ pub fn bench_profile(
     planners: &[PlannerKind],
     record_frames: bool,
 ) -> Result<ProfileReport, BenchError> {
+    // One thread, the planner's parallel simulations included: every figure is the
+    // episode's own and the shares add up.
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()?
+        .install(|| profile_on_this_thread(ctx, planners, record_frames))
+}
+
+fn profile_on_this_thread(
+    ctx: &GpuContext,
+    planners: &[PlannerKind],
+    record_frames: bool,
+) -> Result<ProfileReport, BenchError> {
     let scenes = super::memory::paper_scenes()?;
     let mut perceiver = crate::vision::Perceiver::new(
         ctx,
@@ -65,6 +78,11 @@ pub fn bench_profile(
             sum.physics.add(&p.physics);
             sum.perception_s += p.perception_s;
             sum.planning_s += p.planning_s;
+            if let Some(sim) = &p.planner_simulations {
+                sum.planner_simulations
+                    .get_or_insert_with(Default::default)
+                    .add(sim);
+            }
             sum.views_and_quality_s += p.views_and_quality_s;
         }
         let covered =

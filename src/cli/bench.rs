@@ -363,6 +363,34 @@ fn cmd_bench_profile(
             "{:<10} physics steps: approach {}, lower {}, sweep {}, lift {}, return {}, settle {}",
             "", steps[0], steps[1], steps[2], steps[3], steps[4], p.physics.settle_steps
         );
+        if let Some(sim) = &p.planner_simulations {
+            let phys = &sim.push_physics;
+            let w = &phys.phase_wall_s;
+            let share = |v: f64| 100.0 * v / p.planning_s.max(1e-9);
+            println!(
+                "{:<10} of planning: {} proxy worlds settled {:.2} s ({:.0}%); {} pushes simulated: lower {:.2} s ({:.0}%), sweep {:.2} s ({:.0}%), lift {:.2} s ({:.0}%), settle {:.2} s ({:.0}%); the rest {:.2} s ({:.0}%)",
+                "",
+                sim.worlds,
+                sim.world_settle_wall_s,
+                share(sim.world_settle_wall_s),
+                sim.pushes,
+                w[1],
+                share(w[1]),
+                w[2],
+                share(w[2]),
+                w[3],
+                share(w[3]),
+                phys.settle_wall_s,
+                share(phys.settle_wall_s),
+                p.planning_s - sim.wall_s(),
+                share(p.planning_s - sim.wall_s()),
+            );
+            let steps = &phys.phase_steps;
+            println!(
+                "{:<10} proxy steps: worlds settling {}, lower {}, sweep {}, lift {}, settle {}",
+                "", sim.world_settle_steps, steps[1], steps[2], steps[3], phys.settle_steps
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

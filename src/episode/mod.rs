@@ -252,6 +252,9 @@ pub struct EpisodeProfile {
     pub perception_s: f64,
     /// The planner (the lookahead's proxy simulations included).
     pub planning_s: f64,
+    /// The planner's own simulations, part of `planning_s` (`None` for a planner that
+    /// simulates nothing).
+    pub planner_simulations: Option<crate::planner::SimulationProfile>,
     /// The four views before and after and their image quality, and the recorded frames.
     pub views_and_quality_s: f64,
 }
@@ -445,6 +448,7 @@ pub fn run_episode(
         physics,
         perception_s,
         planning_s: all_planning_s,
+        planner_simulations: planner.simulation_profile(),
         views_and_quality_s,
     };
     Ok(EpisodeResult {

@@ -253,6 +253,18 @@ impl PhysicsProfile {
         self.settle_steps += other.settle_steps;
     }
 
+    /// What was added to `earlier` (this world's profile then) to make these figures.
+    pub fn since(&self, earlier: &PhysicsProfile) -> PhysicsProfile {
+        PhysicsProfile {
+            phase_wall_s: std::array::from_fn(|k| self.phase_wall_s[k] - earlier.phase_wall_s[k]),
+            phase_steps: std::array::from_fn(|k| {
+                self.phase_steps[k].saturating_sub(earlier.phase_steps[k])
+            }),
+            settle_wall_s: self.settle_wall_s - earlier.settle_wall_s,
+            settle_steps: self.settle_steps.saturating_sub(earlier.settle_steps),
+        }
+    }
+
     /// All the wall seconds.
     pub fn wall_s(&self) -> f64 {
         self.phase_wall_s.iter().sum::<f64>() + self.settle_wall_s

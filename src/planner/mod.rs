@@ -142,6 +142,44 @@ pub trait Planner: Send {
     fn gave_up_reason(&self) -> Option<String> {
         None
     }
+
+    /// Where the planner's own simulations spent their time since it was made (the
+    /// lookahead's proxy worlds), for `isolate bench profile`; `None` for a planner that
+    /// simulates nothing.
+    fn simulation_profile(&self) -> Option<SimulationProfile> {
+        None
+    }
+}
+
+/// Where a planner's own simulations spent their wall time (a figure, not a result).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct SimulationProfile {
+    /// Worlds built and settled.
+    pub worlds: usize,
+    /// Wall seconds settling them.
+    pub world_settle_wall_s: f64,
+    /// Steps settling them.
+    pub world_settle_steps: u64,
+    /// Pushes simulated in them.
+    pub pushes: usize,
+    /// The simulated pushes' physics by phase and the settling after each.
+    pub push_physics: crate::physics::PhysicsProfile,
+}
+
+impl SimulationProfile {
+    /// Adds another profile's figures to these.
+    pub fn add(&mut self, other: &SimulationProfile) {
+        self.worlds += other.worlds;
+        self.world_settle_wall_s += other.world_settle_wall_s;
+        self.world_settle_steps += other.world_settle_steps;
+        self.pushes += other.pushes;
+        self.push_physics.add(&other.push_physics);
+    }
+
+    /// All the wall seconds the simulations' physics took.
+    pub fn wall_s(&self) -> f64 {
+        self.world_settle_wall_s + self.push_physics.wall_s()
+    }
 }
 
 type MakePlanner = dyn Fn(&PlannerConfig) -> Box<dyn Planner> + Send + Sync;

@@ -22,7 +22,9 @@
 //! 4. a quick geometric count of the bricks in each corridor orders them, and only those
 //!    the arm can carry out whole ([`super::executable`]) go on, near-duplicates dropped;
 //! 5. the best are simulated in a proxy rapier world rebuilt from perception (one brick per
-//!    estimate at its estimated yaw, the arm's links in it), and the push that most lowers
+//!    estimate at its estimated yaw, the arm's links in it; each scene's world is settled
+//!    once per decision and each push in it simulated once, a pool's pushes in parallel,
+//!    which predicts exactly what one simulation after another would), and the push that most lowers
 //!    the *cost to go* per robot second wins, provided the object of interest moves less
 //!    than 4 mm (3 mm when the push moves a brick that touches it: no chain reactions),
 //!    a push predicted to remove nothing charged [`EMPTY_PENALTY_S`] more (an empty
@@ -56,14 +58,15 @@ use glam::Vec2;
 
 use super::{
     executable, interest_location, nearest_border, push_out, PlannedPush, Planner, PlannerConfig,
+    SimulationProfile,
 };
 use crate::metrics::RobotTime;
 use crate::physics::{PhysicsConfig, Push};
-use crate::scene::{Rect, Scene, PUSH_HEIGHT_M};
+use crate::scene::{Scene, PUSH_HEIGHT_M};
 use crate::vision::Perception;
 use candidates::{Aim, Candidate, Checks};
 use geometry::{disc, Estimate, InterestBelief};
-use proxy::Prediction;
+use proxy::{Prediction, Runs, Simulated};
 
 pub use geometry::distance_to_segment;
 
@@ -133,6 +136,9 @@ pub struct LookaheadPlanner {
     fallbacks: Vec<Push>,
     /// Why the last plan made no push.
     gave_up: Option<String>,
+    /// Where the proxy simulations' time went (added to from `&self`, perhaps from
+    /// several threads).
+    simulations: std::sync::Mutex<SimulationProfile>,
 }
 
 /// A scored choice: the score (drop in the cost to go per robot second), the candidate and
@@ -172,7 +178,17 @@ impl LookaheadPlanner {
             last_interest: None,
             fallbacks: Vec::new(),
             gave_up: None,
+            simulations: std::sync::Mutex::default(),
         }
+    }
+
+    /// Adds to the proxy simulations' profile.
+    fn note_simulation(&self, note: impl FnOnce(&mut SimulationProfile)) {
+        let mut profile = self
+            .simulations
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        note(&mut profile);
     }
 
     fn checks(&self) -> Checks<'_> {
@@ -248,13 +264,18 @@ impl LookaheadPlanner {
     /// The candidate of `pool` whose predicted drop in the cost to go per robot second is
     /// largest (and positive), judged for the best few by the worst of the nominal scene
     /// and the scene perturbed across the push.
-    fn best_of<'c>(&self, scene: &Scene, ws: &Rect, pool: &[&'c Candidate]) -> Option<Scored<'c>> {
-        // Every candidate starts from the same settled proxy world.
-        let settled = self.settled_proxy(scene, ws);
+    fn best_of<'c>(
+        &self,
+        runs: &Runs,
+        scene: &Scene,
+        pool: &[&'c Candidate],
+    ) -> Option<Scored<'c>> {
+        let pushes: Vec<Push> = pool.iter().map(|c| c.push).collect();
         let mut scored: Vec<Scored<'c>> = pool
             .iter()
-            .filter_map(|c| {
-                let (p, _) = self.simulate_in(scene, settled.duplicate(), &c.push, ws, false)?;
+            .zip(runs.simulate_each(scene, &pushes))
+            .filter_map(|(c, simulated)| {
+                let (p, _) = simulated?;
                 (p.gain > 0.0).then(|| (score_of(&p), *c, p))
             })
             .collect();
@@ -266,7 +287,7 @@ impl LookaheadPlanner {
             if best.as_ref().is_some_and(|(s, _, _)| *s >= nominal_score) {
                 break;
             }
-            let Some(worst) = self.worst_case(scene, ws, c, nominal) else {
+            let Some(worst) = self.worst_case(runs, scene, c, nominal) else {
                 continue;
             };
             let score = score_of(&worst);
@@ -281,21 +302,28 @@ impl LookaheadPlanner {
     /// across the push and turned either way; `None` when one of them is not positive.
     fn worst_case(
         &self,
+        runs: &Runs,
         scene: &Scene,
-        ws: &Rect,
         c: &Candidate,
         nominal: Prediction,
     ) -> Option<Prediction> {
+        use rayon::prelude::*;
         let side = c.push.direction().perp();
-        let mut worst = nominal;
-        for (sign, turn) in [
+        let perturbed: Vec<Option<Simulated>> = [
             (-1.0, 0.0),
             (1.0, 0.0),
             (0.0, ROBUST_TURN_DEG),
             (0.0, -ROBUST_TURN_DEG),
-        ] {
+        ]
+        .par_iter()
+        .map(|&(sign, turn)| {
             let perturbed = proxy::perturb_noise(scene, side * (sign * ROBUST_SHIFT_M), turn);
-            let (p, _) = self.simulate(&perturbed, &c.push, ws, false)?;
+            runs.simulate(&perturbed, &c.push)
+        })
+        .collect();
+        let mut worst = nominal;
+        for simulated in perturbed {
+            let (p, _) = simulated?;
             if p.gain < worst.gain {
                 worst = p;
             }
@@ -340,8 +368,8 @@ impl LookaheadPlanner {
         &self,
         perception: &Perception,
         interest: &InterestBelief,
+        runs: &Runs,
         scene: &Scene,
-        ws: &Rect,
         firsts: &[&'c Candidate],
     ) -> Option<Scored<'c>> {
         let robot = &perception.robot;
@@ -351,7 +379,7 @@ impl LookaheadPlanner {
             if followed == PLAN_BEAM {
                 break;
             }
-            let Some((p1, Some(after))) = self.simulate(scene, &first.push, ws, true) else {
+            let Some((p1, after)) = runs.simulate(scene, &first.push) else {
                 continue;
             };
             followed += 1;
@@ -385,8 +413,9 @@ impl LookaheadPlanner {
                     seconds.push(c);
                 }
             }
-            for second in &seconds {
-                let Some((p2, _)) = self.simulate(&after, &second.push, ws, false) else {
+            let pushes: Vec<Push> = seconds.iter().map(|c| c.push).collect();
+            for simulated in runs.simulate_each(&after, &pushes) {
+                let Some((p2, _)) = simulated else {
                     continue;
                 };
                 let gain = p1.gain + p2.gain;
@@ -420,7 +449,7 @@ impl LookaheadPlanner {
         let side = c.push.direction().perp();
         for sign in [-1.0, 1.0] {
             let perturbed = proxy::perturb_noise(scene, side * (sign * ROBUST_SHIFT_M), 0.0);
-            self.simulate(&perturbed, &c.push, ws, false)?;
+            runs.simulate(&perturbed, &c.push)?;
         }
         Some((score, c, p))
     }
@@ -510,13 +539,13 @@ impl Planner for LookaheadPlanner {
             }
         }
         let scene = self.proxy_scene(perception, interest, &estimates);
-        let ws = perception.workspace;
+        let runs = Runs::new(self, perception.workspace);
         // Pushes that carry bricks out first; repositioning only when none of them helps as
         // much as taking one brick out.
-        let mut best = match self.best_of(&scene, &ws, &outs) {
+        let mut best = match self.best_of(&runs, &scene, &outs) {
             Some(b) if b.2.gain >= 1.0 => Some(b),
             from_outs => {
-                let from_repositions = self.best_of(&scene, &ws, &repositions);
+                let from_repositions = self.best_of(&runs, &scene, &repositions);
                 match (from_outs, from_repositions) {
                     (Some(a), Some(b)) => Some(if a.0 >= b.0 { a } else { b }),
                     (a, b) => a.or(b),
@@ -526,7 +555,7 @@ impl Planner for LookaheadPlanner {
         if best.as_ref().is_none_or(|b| b.2.removed == 0) {
             // No single push takes a brick out: a plan of two that does, if it is better.
             let firsts: Vec<&Candidate> = repositions.iter().chain(&outs).copied().collect();
-            if let Some(plan) = self.best_plan(perception, interest, &scene, &ws, &firsts) {
+            if let Some(plan) = self.best_plan(perception, interest, &runs, &scene, &firsts) {
                 if best.as_ref().is_none_or(|b| plan.0 > b.0) {
                     best = Some(plan);
                 }
@@ -555,7 +584,7 @@ impl Planner for LookaheadPlanner {
                     more.push(c);
                 }
             }
-            best = self.best_of(&scene, &ws, &more);
+            best = self.best_of(&runs, &scene, &more);
         }
         if let Some((_, c, p)) = best {
             return Some(PlannedPush {
@@ -585,25 +614,24 @@ impl Planner for LookaheadPlanner {
         }
         // Else the safe push the arm can carry out that reaches most bricks, if the proxy
         // does not see it push a brick out of reach.
-        for c in outs.iter().chain(&repositions) {
+        let kept_in_reach = outs.iter().chain(&repositions).copied().find(|c| {
             let made_before = self.fallbacks.iter().any(|f| {
                 f.start_in_world.distance(c.push.start_in_world) < 0.01
                     && f.end_in_world.distance(c.push.end_in_world) < 0.01
             });
-            if made_before {
-                continue;
-            }
-            let keeps_in_reach = self
-                .simulate(&scene, &c.push, &ws, false)
-                .is_some_and(|(p, _)| p.gain > 2.0 - OUT_OF_REACH_COST);
-            if keeps_in_reach {
-                self.fallbacks.push(c.push);
-                return Some(PlannedPush {
-                    push: c.push,
-                    target_m: c.target.to_array(),
-                    reason: format!("{}; no push predicted to help", c.reason),
-                });
-            }
+            !made_before
+                && runs
+                    .simulate(&scene, &c.push)
+                    .is_some_and(|(p, _)| p.gain > 2.0 - OUT_OF_REACH_COST)
+        });
+        drop(runs);
+        if let Some(c) = kept_in_reach {
+            self.fallbacks.push(c.push);
+            return Some(PlannedPush {
+                push: c.push,
+                target_m: c.target.to_array(),
+                reason: format!("{}; no push predicted to help", c.reason),
+            });
         }
         // Else the nearest-edge brick straight out, if that is safe; never a sweep past the
         // object of interest.
@@ -641,6 +669,15 @@ impl Planner for LookaheadPlanner {
 
     fn gave_up_reason(&self) -> Option<String> {
         self.gave_up.clone()
+    }
+
+    fn simulation_profile(&self) -> Option<SimulationProfile> {
+        Some(
+            *self
+                .simulations
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner),
+        )
     }
 }
 

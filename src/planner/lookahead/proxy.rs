@@ -2,6 +2,8 @@
 //! estimate and stack level, at its estimated yaw, the object of interest at index 0, the
 //! arm in it), the simulation of a push there, and the cost to go it scores by.
 
+use std::sync::Mutex;
+
 use glam::Vec2;
 
 use super::geometry::{Estimate, InterestBelief};
@@ -16,7 +18,7 @@ use crate::scene::{Brick, BrickSpec, Rect, Role, Scene, PUSH_HEIGHT_M};
 use crate::vision::Perception;
 
 /// What the proxy predicted of a push.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub(super) struct Prediction {
     /// Drop in the cost to go.
     pub gain: f32,
@@ -24,6 +26,87 @@ pub(super) struct Prediction {
     pub removed: usize,
     /// Robot seconds of the push.
     pub time_s: f32,
+}
+
+/// A prediction and the scene the push leaves.
+pub(super) type Simulated = (Prediction, Scene);
+
+/// The proxy simulations of one decision: each scene's world is built and settled once,
+/// each push in a scene simulated once (the physics is deterministic, and a
+/// [`World::duplicate`] of a settled world steps as that world would, so a repeated
+/// simulation would predict the same), and the pushes of a pool are simulated in parallel
+/// (their predictions in the pool's order, the same as one after another).
+pub(super) struct Runs<'p> {
+    planner: &'p LookaheadPlanner,
+    ws: Rect,
+    settled: Mutex<Vec<(Scene, World)>>,
+    done: Mutex<Vec<(Scene, Push, Option<Simulated>)>>,
+}
+
+impl<'p> Runs<'p> {
+    /// The simulations of one decision in the effective workspace `ws`.
+    pub fn new(planner: &'p LookaheadPlanner, ws: Rect) -> Self {
+        Self {
+            planner,
+            ws,
+            settled: Mutex::default(),
+            done: Mutex::default(),
+        }
+    }
+
+    /// `push` simulated in `scene`'s proxy world (see [`LookaheadPlanner::simulate_in`]).
+    pub fn simulate(&self, scene: &Scene, push: &Push) -> Option<Simulated> {
+        let known = lock(&self.done)
+            .iter()
+            .find(|(s, p, _)| p == push && s == scene)
+            .map(|(_, _, r)| r.clone());
+        if let Some(result) = known {
+            return result;
+        }
+        let cached = lock(&self.settled)
+            .iter()
+            .find(|(s, _)| s == scene)
+            .map(|(_, w)| w.duplicate());
+        let world = match cached {
+            Some(world) => world,
+            None => {
+                let world = self.planner.settled_proxy(scene, &self.ws);
+                let copy = world.duplicate();
+                lock(&self.settled).push((scene.clone(), world));
+                copy
+            }
+        };
+        let result = self.planner.simulate_in(scene, world, push, &self.ws);
+        lock(&self.done).push((scene.clone(), *push, result.clone()));
+        result
+    }
+
+    /// Each of `pushes` simulated in `scene`'s proxy world, in parallel; the results in
+    /// their order.
+    pub fn simulate_each(&self, scene: &Scene, pushes: &[Push]) -> Vec<Option<Simulated>> {
+        use rayon::prelude::*;
+        if pushes.len() > 1 {
+            // Settled first, so that the parallel simulations share one settled world.
+            self.settle(scene);
+        }
+        pushes
+            .par_iter()
+            .map(|push| self.simulate(scene, push))
+            .collect()
+    }
+
+    /// Makes sure `scene`'s settled proxy world is at hand.
+    fn settle(&self, scene: &Scene) {
+        if !lock(&self.settled).iter().any(|(s, _)| s == scene) {
+            let world = self.planner.settled_proxy(scene, &self.ws);
+            lock(&self.settled).push((scene.clone(), world));
+        }
+    }
+}
+
+/// The lock's contents (a simulation that panicked leaves them as they were).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// The brick centre distance under which the proxy takes a noise brick to touch the object
@@ -73,21 +156,6 @@ impl LookaheadPlanner {
         }
     }
 
-    /// Simulates `push` in a proxy world: the drop in the cost to go, the noise carried out
-    /// and the robot time, and (with `keep_after`) the scene it leaves; `None` when the
-    /// object of interest moved (more than [`INTEREST_MOVE_LIMIT_M`], or
-    /// [`TOUCHING_INTEREST_MOVE_LIMIT_M`] when the push moved a brick that touched it), or
-    /// the push failed.
-    pub(super) fn simulate(
-        &self,
-        scene: &Scene,
-        push: &Push,
-        ws: &Rect,
-        keep_after: bool,
-    ) -> Option<(Prediction, Option<Scene>)> {
-        self.simulate_in(scene, self.settled_proxy(scene, ws), push, ws, keep_after)
-    }
-
     /// The proxy world of `scene`, settled: what every simulation of a push in it starts
     /// from (built once and [`World::duplicate`]d for each of many pushes in one scene).
     pub(super) fn settled_proxy(&self, scene: &Scene, ws: &Rect) -> World {
@@ -98,18 +166,27 @@ impl LookaheadPlanner {
             y_m: [ws.y_m[0] - m, ws.y_m[1] + m],
         });
         world.settle();
+        let settled = world.profile();
+        self.note_simulation(|p| {
+            p.worlds += 1;
+            p.world_settle_wall_s += settled.settle_wall_s;
+            p.world_settle_steps += settled.settle_steps;
+        });
         world
     }
 
-    /// [`Self::simulate`] from `scene`'s settled proxy world.
+    /// Simulates `push` in `world`, `scene`'s settled proxy world: the drop in the cost to
+    /// go, the noise carried out, the robot time, and the scene it leaves; `None` when the
+    /// object of interest moved (more than [`INTEREST_MOVE_LIMIT_M`], or
+    /// [`TOUCHING_INTEREST_MOVE_LIMIT_M`] when the push moved a brick that touched it), or
+    /// the push failed.
     pub(super) fn simulate_in(
         &self,
         scene: &Scene,
         mut world: World,
         push: &Push,
         ws: &Rect,
-        keep_after: bool,
-    ) -> Option<(Prediction, Option<Scene>)> {
+    ) -> Option<Simulated> {
         let robot = *world.robot();
         let noise = |w: &World| -> Vec<Vec2> {
             (1..w.brick_count())
@@ -125,7 +202,13 @@ impl LookaheadPlanner {
             .iter()
             .map(|p| self.cost_to_go(&robot, ws, *p, interest_before))
             .sum();
-        let outcome = world.execute(push).ok()?;
+        let physics_before = world.profile();
+        let outcome = world.execute(push);
+        self.note_simulation(|p| {
+            p.pushes += 1;
+            p.push_physics.add(&world.profile().since(&physics_before));
+        });
+        let outcome = outcome.ok()?;
         if outcome.refused.is_some() {
             return None;
         }
@@ -158,8 +241,7 @@ impl LookaheadPlanner {
                 .count(),
             time_s,
         };
-        let after_scene = keep_after.then(|| scene_after(scene, &world));
-        Some((prediction, after_scene))
+        Some((prediction, scene_after(scene, &world)))
     }
 
     /// The cost to go of a noise brick at `p` with the object of interest at `interest`

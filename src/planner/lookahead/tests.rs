@@ -126,7 +126,7 @@ fn a_two_push_plan_beats_every_single_push_in_a_constructed_case() {
     let estimates = geometry::estimates(&p);
     let interest = visible_at(Vec2::ZERO);
     let scene = planner.proxy_scene(&p, &interest, &estimates);
-    let ws = p.workspace;
+    let runs = Runs::new(&planner, p.workspace);
     let safe = planner.safe_candidates(&p, &interest, &estimates);
     let executable_ones: Vec<&Candidate> = safe
         .iter()
@@ -137,11 +137,7 @@ fn a_two_push_plan_beats_every_single_push_in_a_constructed_case() {
     // No single push is predicted to take the brick out.
     let singles: Vec<Prediction> = executable_ones
         .iter()
-        .filter_map(|c| {
-            planner
-                .simulate(&scene, &c.push, &ws, false)
-                .map(|(p, _)| p)
-        })
+        .filter_map(|c| runs.simulate(&scene, &c.push).map(|(p, _)| p))
         .collect();
     assert!(
         singles.iter().all(|s| s.removed == 0),
@@ -158,7 +154,7 @@ fn a_two_push_plan_beats_every_single_push_in_a_constructed_case() {
         .filter(|c| c.aim == Aim::Reposition)
         .collect();
     let (score, _, plan) = planner
-        .best_plan(&p, &interest, &scene, &ws, &firsts)
+        .best_plan(&p, &interest, &runs, &scene, &firsts)
         .expect("a two-push plan that takes the brick out");
     assert!(plan.removed >= 1);
     assert!(score > best_single, "{score} <= {best_single}");
@@ -216,4 +212,41 @@ fn giving_up_says_which_bricks_remain_and_why() {
         text.contains("brick at (0.034, 0.000): every safe push through it grazes a brick"),
         "{text}"
     );
+}
+
+/// The simulations of one decision, memoised and in parallel, predict exactly what a
+/// world built and settled afresh for every push predicts, in the pool's order; a scene's
+/// world is settled once however many of its pushes are simulated, and a push asked
+/// again is not simulated again.
+#[test]
+fn parallel_memoised_simulations_predict_what_fresh_ones_do() {
+    let p = perception((0.0, 0.0), &[(0.07, 0.0), (-0.06, 0.05), (0.02, -0.08)]);
+    let planner = LookaheadPlanner::new(PlannerConfig::default());
+    let estimates = geometry::estimates(&p);
+    let interest = visible_at(Vec2::ZERO);
+    let scene = planner.proxy_scene(&p, &interest, &estimates);
+    let pushes: Vec<Push> = planner
+        .safe_candidates(&p, &interest, &estimates)
+        .iter()
+        .filter(|c| executable(&p.robot, &c.push))
+        .take(6)
+        .map(|c| c.push)
+        .collect();
+    assert!(pushes.len() >= 3, "{} pushes", pushes.len());
+    let fresh: Vec<Option<Simulated>> = pushes
+        .iter()
+        .map(|push| {
+            let world = planner.settled_proxy(&scene, &p.workspace);
+            planner.simulate_in(&scene, world, push, &p.workspace)
+        })
+        .collect();
+    assert!(fresh.iter().any(Option::is_some));
+    let before = planner.simulation_profile().unwrap();
+    let runs = Runs::new(&planner, p.workspace);
+    assert_eq!(runs.simulate_each(&scene, &pushes), fresh);
+    let after_pool = planner.simulation_profile().unwrap();
+    assert_eq!(after_pool.worlds - before.worlds, 1);
+    assert_eq!(after_pool.pushes - before.pushes, pushes.len());
+    assert_eq!(runs.simulate(&scene, &pushes[1]), fresh[1]);
+    assert_eq!(planner.simulation_profile().unwrap(), after_pool);
 }
