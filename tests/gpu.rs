@@ -222,6 +222,35 @@ fn the_same_scene_renders_identical_bytes_twice() {
     assert_eq!(a, c, "a fresh renderer gives the same bytes");
 }
 
+/// Three worlds rendered in one submission, each with its own renderer (one of them a
+/// renderer that drew another scene before): every set equals the world's own render,
+/// colour, IDs and depth, pixel for pixel; a renderer with the wrong cameras is refused.
+#[test]
+fn a_batch_of_worlds_renders_each_as_it_renders_alone() {
+    let Some(ctx) = gpu() else { return };
+    let snaps: Vec<Snapshot> = [2, 5, 9]
+        .map(|k| settled_snapshot(&paper_config(k, PAPER_SEED).unwrap()))
+        .into();
+    let alone: Vec<ViewSet> = snaps.iter().map(|s| render(&ctx, s, 128)).collect();
+    let mut renderers: Vec<Renderer> = (0..3)
+        .map(|_| Renderer::new(&ctx, 128, Lighting::default()).unwrap())
+        .collect();
+    renderers[1].render(&ctx, &snaps[0]).unwrap();
+    let mut batch: Vec<(&mut Renderer, &Snapshot)> = renderers.iter_mut().zip(&snaps).collect();
+    let batched = Renderer::render_batch(&ctx, &mut batch).unwrap();
+    assert_eq!(batched.len(), 3);
+    for (k, (b, a)) in batched.iter().zip(&alone).enumerate() {
+        assert!(
+            b == a,
+            "world {k}: the batched views differ from its own render"
+        );
+    }
+    assert_ne!(batched[0], batched[1]);
+    let mut top = Renderer::top_only(&ctx, 128, Lighting::default()).unwrap();
+    let err = Renderer::render_batch(&ctx, &mut [(&mut top, &snaps[0])]).unwrap_err();
+    assert!(err.to_string().contains("four-view"), "{err}");
+}
+
 #[test]
 fn every_size_from_32_to_1024_works_and_others_are_refused() {
     let Some(ctx) = gpu() else { return };

@@ -44,6 +44,12 @@ pub struct RenderBenchReport {
     /// What the amodal pass costs over the plain render with the robot, percent (median
     /// of the runs' ratios).
     pub amodal_cost_pct: f64,
+    /// Median four-view sets per second, robot drawn, rendered two worlds at a time in one
+    /// submission ([`crate::render::Renderer::render_batch`], each its own renderer).
+    pub view_sets_per_s_in_pairs: f64,
+    /// What rendering in pairs gains over one submission a set, percent (median of the
+    /// runs' ratios; negative: it loses).
+    pub pairs_gain_pct: f64,
 }
 
 /// Renders the settled scene `frames` times per run, with the robot, without it, and with
@@ -58,30 +64,41 @@ pub fn bench_render(
     let (world, _) = World::settled(scene, PhysicsConfig::default());
     let with = world.snapshot();
     let without = with.without_robot();
-    let mut renderer =
-        crate::render::Renderer::new(ctx, size_px, crate::render::Lighting::default())?;
+    let new_renderer =
+        || crate::render::Renderer::new(ctx, size_px, crate::render::Lighting::default());
+    let (mut renderer, mut second) = (new_renderer()?, new_renderer()?);
     let cameras = renderer.cameras(&with.workspace_m());
-    // Per timed run: the rates with the robot, without it, and with the amodal pass.
+    // Per timed run: the rates with the robot, without it, with the amodal pass, and in
+    // pairs of worlds.
     let rounds = timed(runs, |run| {
-        let mut rate = [0.0; 3];
+        let mut rate = [0.0; 4];
         // Rotate which goes first, so none always follows another.
-        for j in 0..3 {
-            let k = (run + j) % 3;
+        for j in 0..4 {
+            let k = (run + j) % 4;
             let t0 = Instant::now();
-            for _ in 0..frames {
+            let mut sets = 0;
+            while sets < frames {
                 match k {
                     0 => drop(std::hint::black_box(renderer.render(ctx, &with)?)),
                     1 => drop(std::hint::black_box(renderer.render(ctx, &without)?)),
-                    _ => drop(std::hint::black_box(
+                    2 => drop(std::hint::black_box(
                         renderer.render_with_amodal(ctx, &with, &cameras)?,
                     )),
+                    _ => {
+                        let batch = &mut [(&mut renderer, &with), (&mut second, &with)];
+                        drop(std::hint::black_box(crate::render::Renderer::render_batch(
+                            ctx, batch,
+                        )?));
+                        sets += 1;
+                    }
                 }
+                sets += 1;
             }
-            rate[k] = frames as f64 / t0.elapsed().as_secs_f64();
+            rate[k] = sets as f64 / t0.elapsed().as_secs_f64();
         }
         Ok::<_, crate::gpu::GpuError>(rate)
     })?;
-    let of = |f: fn(&[f64; 3]) -> f64| rounds.iter().map(f).collect::<Vec<f64>>();
+    let of = |f: fn(&[f64; 4]) -> f64| rounds.iter().map(f).collect::<Vec<f64>>();
     let rates = Spread::of(&of(|r| r[0]));
     let rate_without = median(&of(|r| r[1]));
     let info = ctx.summary();
@@ -101,6 +118,8 @@ pub fn bench_render(
         robot_cost_pct: median(&of(|r| 100.0 * (r[1] / r[0] - 1.0))),
         view_sets_per_s_with_amodal: median(&of(|r| r[2])),
         amodal_cost_pct: median(&of(|r| 100.0 * (r[0] / r[2] - 1.0))),
+        view_sets_per_s_in_pairs: median(&of(|r| r[3])),
+        pairs_gain_pct: median(&of(|r| 100.0 * (r[3] / r[0] - 1.0))),
     })
 }
 

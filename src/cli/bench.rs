@@ -148,10 +148,10 @@ fn cmd_bench_render(
         print_json("render", &r)?;
     } else {
         println!(
-            "render: {} at {}x{} on {}: median of {} runs of {} sets: {:.0} four-view sets/s ({:.3} ms a set) [{:.0} .. {:.0}]; without the robot {:.0} sets/s ({:.3} ms); the robot costs {:.1} %; with amodal masks {:.0} sets/s (+{:.1} %)",
+            "render: {} at {}x{} on {}: median of {} runs of {} sets: {:.0} four-view sets/s ({:.3} ms a set) [{:.0} .. {:.0}]; without the robot {:.0} sets/s ({:.3} ms); the robot costs {:.1} %; with amodal masks {:.0} sets/s (+{:.1} %); two worlds a submission {:.0} sets/s ({:+.1} %)",
             r.scene, r.size_px, r.size_px, r.adapter, r.runs, r.frames_per_run, r.view_sets_per_s, r.ms_per_view_set, r.view_sets_per_s_min, r.view_sets_per_s_max,
             r.view_sets_per_s_without_robot, r.ms_per_view_set_without_robot, r.robot_cost_pct,
-            r.view_sets_per_s_with_amodal, r.amodal_cost_pct
+            r.view_sets_per_s_with_amodal, r.amodal_cost_pct, r.view_sets_per_s_in_pairs, r.pairs_gain_pct
         );
     }
     Ok(ExitCode::SUCCESS)

@@ -480,6 +480,40 @@ impl Renderer {
         self.read_views(ctx, cameras)
     }
 
+    /// Renders the four views of every snapshot, each with its own renderer, in one
+    /// submission (one encoder, one submit; then each renderer's readback is mapped): what
+    /// several worlds stepped together need instead of a submission each. Every set is the
+    /// one [`Renderer::render`] draws for its snapshot alone, pixel for pixel.
+    pub fn render_batch(
+        ctx: &GpuContext,
+        batch: &mut [(&mut Renderer, &Snapshot)],
+    ) -> Result<Vec<ViewSet>, GpuError> {
+        let cameras: Vec<Vec<Camera>> = batch
+            .iter()
+            .map(|(r, snapshot)| r.cameras(&snapshot.workspace_m()))
+            .collect();
+        for ((r, _), c) in batch.iter().zip(&cameras) {
+            r.check_cameras(c)?;
+        }
+        ctx.scoped("rendering a batch of four-view sets", || {
+            let mut encoder = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("a batch of four-view sets"),
+                });
+            for ((r, snapshot), c) in batch.iter_mut().zip(&cameras) {
+                r.encode(ctx, &mut encoder, snapshot, c);
+                r.encode_copies(&mut encoder);
+            }
+            ctx.queue.submit(Some(encoder.finish()));
+        })?;
+        batch
+            .iter()
+            .zip(&cameras)
+            .map(|((r, _), c)| r.read_views(ctx, c))
+            .collect()
+    }
+
     /// Refuses cameras a four-view set of this renderer cannot draw.
     fn check_cameras(&self, cameras: &[Camera]) -> Result<(), GpuError> {
         if cameras.len() != N_VIEWS || self.views != N_VIEWS {
