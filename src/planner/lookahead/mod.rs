@@ -184,11 +184,7 @@ impl LookaheadPlanner {
 
     /// Adds to the proxy simulations' profile.
     fn note_simulation(&self, note: impl FnOnce(&mut SimulationProfile)) {
-        let mut profile = self
-            .simulations
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        note(&mut profile);
+        note(&mut proxy::lock(&self.simulations));
     }
 
     fn checks(&self) -> Checks<'_> {
@@ -672,12 +668,7 @@ impl Planner for LookaheadPlanner {
     }
 
     fn simulation_profile(&self) -> Option<SimulationProfile> {
-        Some(
-            *self
-                .simulations
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner),
-        )
+        Some(*proxy::lock(&self.simulations))
     }
 }
 

@@ -63,19 +63,8 @@ impl<'p> Runs<'p> {
         if let Some(result) = known {
             return result;
         }
-        let cached = lock(&self.settled)
-            .iter()
-            .find(|(s, _)| s == scene)
-            .map(|(_, w)| w.duplicate());
-        let world = match cached {
-            Some(world) => world,
-            None => {
-                let world = self.planner.settled_proxy(scene, &self.ws);
-                let copy = world.duplicate();
-                lock(&self.settled).push((scene.clone(), world));
-                copy
-            }
-        };
+        let settled = self.settle(scene);
+        let world = lock(&self.settled)[settled].1.duplicate();
         let result = self.planner.simulate_in(scene, world, push, &self.ws);
         lock(&self.done).push((scene.clone(), *push, result.clone()));
         result
@@ -95,17 +84,22 @@ impl<'p> Runs<'p> {
             .collect()
     }
 
-    /// Makes sure `scene`'s settled proxy world is at hand.
-    fn settle(&self, scene: &Scene) {
-        if !lock(&self.settled).iter().any(|(s, _)| s == scene) {
-            let world = self.planner.settled_proxy(scene, &self.ws);
-            lock(&self.settled).push((scene.clone(), world));
+    /// Where `scene`'s settled proxy world is kept (settled now if it was not; the list only
+    /// grows, so the index stays valid).
+    fn settle(&self, scene: &Scene) -> usize {
+        if let Some(i) = lock(&self.settled).iter().position(|(s, _)| s == scene) {
+            return i;
         }
+        // Settled outside the lock, so that other scenes' simulations go on meanwhile.
+        let world = self.planner.settled_proxy(scene, &self.ws);
+        let mut settled = lock(&self.settled);
+        settled.push((scene.clone(), world));
+        settled.len() - 1
     }
 }
 
 /// The lock's contents (a simulation that panicked leaves them as they were).
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+pub(super) fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
