@@ -7,6 +7,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# What the builds below may fill: said at the start and before each large build, so that a
+# run that stops on a full disk shows how much there was.
+disk_free() {
+  echo "== disk: $(df -h --output=avail . | tail -n 1 | tr -d ' ') free here, target/ holds $(du -sh target 2>/dev/null | cut -f1)"
+}
+disk_free
+
 SUDO=""
 if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
 
@@ -93,8 +100,10 @@ echo "== cargo clippy --all-targets --features rerun -- -D warnings"
 cargo clippy --all-targets --features rerun -- -D warnings
 echo "== cargo doc --no-deps (warnings are errors)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -q
+disk_free
 echo "== cargo test --features rerun"
 cargo test --features rerun
+disk_free
 
 # The Python package: its Rust side checked like the crate's, built into its own virtual
 # environment (maturin develop: the dev profile, dependencies optimised; with rerun
@@ -113,5 +122,6 @@ cargo fmt --check --manifest-path python/Cargo.toml
 cargo clippy --manifest-path python/Cargo.toml --all-targets --features rerun -- -D warnings
 echo "== python/: maturin develop --features rerun"
 (cd python && VIRTUAL_ENV="$pyvenv" "$pyvenv/bin/maturin" develop --features rerun)
+disk_free
 echo "== python/: pytest"
 ISOLATE_BIN="$PWD/target/debug/isolate" "$pyvenv/bin/python" -m pytest -q python/tests
