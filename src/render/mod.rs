@@ -466,18 +466,12 @@ impl Renderer {
         snapshot: &Snapshot,
         cameras: &[Camera],
     ) -> Result<ViewSet, GpuError> {
-        self.check_cameras(cameras)?;
-        ctx.scoped("rendering the four views", || {
-            let mut encoder = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("four views"),
-                });
-            self.encode(ctx, &mut encoder, snapshot, cameras);
-            self.encode_copies(&mut encoder);
-            ctx.queue.submit(Some(encoder.finish()));
-        })?;
-        self.read_views(ctx, cameras)
+        let mut sets = Self::render_sets(
+            ctx,
+            "rendering the four views",
+            &mut [(self, snapshot, cameras)],
+        )?;
+        Ok(sets.remove(0))
     }
 
     /// Renders the four views of every snapshot, each with its own renderer, in one
@@ -492,25 +486,37 @@ impl Renderer {
             .iter()
             .map(|(r, snapshot)| r.cameras(&snapshot.workspace_m()))
             .collect();
-        for ((r, _), c) in batch.iter().zip(&cameras) {
-            r.check_cameras(c)?;
+        let mut sets: Vec<(&mut Renderer, &Snapshot, &[Camera])> = batch
+            .iter_mut()
+            .zip(&cameras)
+            .map(|((r, snapshot), c)| (&mut **r, *snapshot, c.as_slice()))
+            .collect();
+        Self::render_sets(ctx, "rendering a batch of four-view sets", &mut sets)
+    }
+
+    /// The one way four-view sets are drawn, alone or in a batch: every renderer's cameras
+    /// checked, then all their passes and copies in one encoder and one submission (`what`
+    /// names it in a GPU error), then each renderer's readback mapped.
+    fn render_sets(
+        ctx: &GpuContext,
+        what: &'static str,
+        sets: &mut [(&mut Renderer, &Snapshot, &[Camera])],
+    ) -> Result<Vec<ViewSet>, GpuError> {
+        for (r, _, cameras) in sets.iter() {
+            r.check_cameras(cameras)?;
         }
-        ctx.scoped("rendering a batch of four-view sets", || {
+        ctx.scoped(what, || {
             let mut encoder = ctx
                 .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("a batch of four-view sets"),
-                });
-            for ((r, snapshot), c) in batch.iter_mut().zip(&cameras) {
-                r.encode(ctx, &mut encoder, snapshot, c);
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(what) });
+            for (r, snapshot, cameras) in sets.iter_mut() {
+                r.encode(ctx, &mut encoder, snapshot, cameras);
                 r.encode_copies(&mut encoder);
             }
             ctx.queue.submit(Some(encoder.finish()));
         })?;
-        batch
-            .iter()
-            .zip(&cameras)
-            .map(|((r, _), c)| r.read_views(ctx, c))
+        sets.iter()
+            .map(|(r, _, cameras)| r.read_views(ctx, cameras))
             .collect()
     }
 
