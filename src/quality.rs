@@ -10,7 +10,7 @@
 //! episode's quality is the mean score over `eval-1..3`.
 
 use crate::gpu::{GpuContext, GpuError};
-use crate::render::{Renderer, View, ViewSet, ID_FIRST_BRICK};
+use crate::render::{InstanceBits, Renderer, View, ViewSet, ID_FIRST_BRICK};
 use crate::scene::snapshot::Snapshot;
 use crate::scene::Role;
 
@@ -46,8 +46,21 @@ pub fn view_quality(
     noise_ids: &dyn Fn(u32) -> bool,
 ) -> ViewQuality {
     let id = ID_FIRST_BRICK + interest as u32;
+    let mask: Vec<bool> = alone.ids.iter().map(|&i| i == id).collect();
+    view_quality_of_mask(view, &mask, interest, noise_ids)
+}
+
+/// The figures of one view, given the pixels the object covers when nothing hides it
+/// (`mask`, row-major like the view's images).
+fn view_quality_of_mask(
+    view: &View,
+    mask: &[bool],
+    interest: usize,
+    noise_ids: &dyn Fn(u32) -> bool,
+) -> ViewQuality {
+    let id = ID_FIRST_BRICK + interest as u32;
     let (w, h) = (view.camera.width_px as i64, view.camera.height_px as i64);
-    let full = alone.ids.iter().filter(|&&i| i == id).count();
+    let full = mask.iter().filter(|&&m| m).count();
     let visible = view.ids.iter().filter(|&&i| i == id).count();
     let name = view.camera.name.clone();
     if full == 0 {
@@ -60,8 +73,8 @@ pub fn view_quality(
         };
     }
     let (mut x0, mut y0, mut x1, mut y1) = (i64::MAX, i64::MAX, i64::MIN, i64::MIN);
-    for (k, &i) in alone.ids.iter().enumerate() {
-        if i == id {
+    for (k, &covered) in mask.iter().enumerate() {
+        if covered {
             let (x, y) = (k as i64 % w, k as i64 / w);
             x0 = x0.min(x);
             y0 = y0.min(y);
@@ -117,6 +130,36 @@ pub fn score(
     };
     let cameras: Vec<_> = views.views.iter().map(|v| v.camera.clone()).collect();
     let alone = renderer.render_with_cameras(ctx, &alone_snapshot, &cameras)?;
+    let id = ID_FIRST_BRICK + interest as u32;
+    let masks: Vec<Vec<bool>> = alone
+        .views
+        .iter()
+        .map(|a| a.ids.iter().map(|&i| i == id).collect())
+        .collect();
+    Ok(quality_of_masks(snapshot, views, &masks, interest))
+}
+
+/// Scores `views` (rendered from `snapshot`) with the object of interest's amodal masks in
+/// the same views (from [`Renderer::render_with_amodal`]) in place of a render of it
+/// alone: no render at all. The mask is the object with nothing in front of it, the robot
+/// included.
+pub fn score_with_amodal(
+    snapshot: &Snapshot,
+    views: &ViewSet,
+    amodal: &[InstanceBits],
+    interest: usize,
+) -> Quality {
+    let masks: Vec<Vec<bool>> = amodal.iter().map(|a| a.brick_mask(interest)).collect();
+    quality_of_masks(snapshot, views, &masks, interest)
+}
+
+/// The quality of `views` given the object of interest's unhidden pixels in each.
+fn quality_of_masks(
+    snapshot: &Snapshot,
+    views: &ViewSet,
+    masks: &[Vec<bool>],
+    interest: usize,
+) -> Quality {
     let is_noise = |id: u32| {
         id >= ID_FIRST_BRICK
             && snapshot
@@ -126,8 +169,8 @@ pub fn score(
     let cameras: Vec<ViewQuality> = views
         .views
         .iter()
-        .zip(&alone.views)
-        .map(|(v, a)| view_quality(v, a, interest, &is_noise))
+        .zip(masks)
+        .map(|(v, m)| view_quality_of_mask(v, m, interest, &is_noise))
         .collect();
     let eval: Vec<f64> = cameras
         .iter()
@@ -139,5 +182,5 @@ pub fn score(
     } else {
         eval.iter().sum::<f64>() / eval.len() as f64
     };
-    Ok(Quality { cameras, score })
+    Quality { cameras, score }
 }

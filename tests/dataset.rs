@@ -515,3 +515,59 @@ fn the_split_is_the_same_whatever_the_sharding() {
         assert_eq!(s["split"].as_str().unwrap(), splits[k]);
     }
 }
+
+/// A sample's image quality is that of its own annotated views: `episode.json`'s quality
+/// before and after is the quality each image record of the first and last states carries
+/// (the sample's cameras, not the default rig), and each camera's visibility is the object
+/// of interest's visible fraction in that image's annotations (its visible pixels over its
+/// amodal mask's).
+#[test]
+fn a_samples_quality_is_that_of_its_annotated_views() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dataset(dir.path(), "d", &["--states", "initial,pushes,final"]);
+    assert!(out.status.success(), "{:?}", text(&out));
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+    };
+    let mut checked = 0;
+    for k in 0..6 {
+        let sample = dir.path().join("d/samples").join(format!("{k:06}"));
+        let episode = read(&sample.join("episode.json"));
+        let coco = read(&sample.join("annotations.json"));
+        let images = coco["images"].as_array().unwrap();
+        let states: Vec<&str> = images
+            .iter()
+            .map(|i| i["state"].as_str().unwrap())
+            .collect();
+        for (key, state) in [
+            ("quality_before", "initial"),
+            ("quality_after", states[states.len() - 1]),
+        ] {
+            let views: Vec<&serde_json::Value> =
+                images.iter().filter(|i| i["state"] == state).collect();
+            let cameras = episode[key]["cameras"].as_array().unwrap();
+            assert_eq!(cameras.len(), views.len(), "sample {k} {key}");
+            for (camera, image) in cameras.iter().zip(&views) {
+                assert_eq!(*camera, image["quality"], "sample {k} {key}");
+                let interest = coco["annotations"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|a| a["image_id"] == image["id"] && a["category_id"] == 1);
+                if let Some(a) = interest {
+                    let fraction = a["visible_fraction"].as_f64().unwrap();
+                    let visibility = camera["visibility"].as_f64().unwrap();
+                    assert!(
+                        (fraction - visibility).abs() < 1e-5,
+                        "sample {k} {key}: {fraction} against {visibility}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked >= 24, "{checked} views checked");
+}

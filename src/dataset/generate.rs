@@ -20,6 +20,7 @@ use crate::render::{files, ViewSet};
 use crate::vision::Perceiver;
 
 /// Runs one sample and writes its folder (atomically: temporary name, then rename).
+#[inline(never)] // scripts/instructions.py collects inside it
 fn write_sample(
     ctx: &GpuContext,
     perceiver: &mut Perceiver,
@@ -32,6 +33,9 @@ fn write_sample(
     let mut config = EpisodeConfig::new(args.planner);
     config.record_snapshots = true;
     config.record_trace = args.rerun;
+    // Each state is rendered once below, with the sample's cameras, and its quality taken
+    // from those very views: the episode renders no evaluation views of its own.
+    config.evaluation_views = false;
     let episode = run_episode(ctx, perceiver, &spec.scene, &config).map_err(|source| {
         DatasetError::Episode {
             sample: index,
@@ -45,6 +49,8 @@ fn write_sample(
     let mut n_images = 0;
     let mut states = Vec::new();
     let mut rendered: BTreeMap<usize, ViewSet> = BTreeMap::new();
+    let last = episode.snapshots.len().saturating_sub(1);
+    let (mut quality_before, mut quality_after) = (None, None);
     for (state_index, state) in args.states.select(episode.snapshots.len()) {
         let snapshot = &episode.snapshots[state_index];
         states.push(state_json(&state, state_index, snapshot, &spec.cameras));
@@ -52,8 +58,13 @@ fn write_sample(
             perceiver
                 .renderer_mut()
                 .render_with_amodal(ctx, snapshot, &spec.cameras)?;
-        let quality =
-            crate::quality::score(ctx, perceiver.renderer_mut(), snapshot, &views, interest)?;
+        let quality = crate::quality::score_with_amodal(snapshot, &views, &amodal, interest);
+        if state_index == 0 {
+            quality_before = Some(quality.clone());
+        }
+        if state_index == last {
+            quality_after = Some(quality.clone());
+        }
         for (cam_index, view) in views.views.iter().enumerate() {
             let name = &view.camera.name;
             let encoded = [
@@ -90,6 +101,33 @@ fn write_sample(
             rendered.insert(state_index, views);
         }
     }
+    // The first and last states' quality, from the sample's cameras, for the states the
+    // sample does not show too.
+    let mut quality_of = |k: usize| -> Result<crate::quality::Quality, DatasetError> {
+        // An episode records at least its first state, which is its last when no push
+        // was made; with none there is nothing to score.
+        let Some(snapshot) = episode.snapshots.get(k) else {
+            return Ok(crate::quality::Quality {
+                cameras: Vec::new(),
+                score: 0.0,
+            });
+        };
+        let (views, amodal) =
+            perceiver
+                .renderer_mut()
+                .render_with_amodal(ctx, snapshot, &spec.cameras)?;
+        Ok(crate::quality::score_with_amodal(
+            snapshot, &views, &amodal, interest,
+        ))
+    };
+    let quality_before = match quality_before {
+        Some(q) => q,
+        None => quality_of(0)?,
+    };
+    let quality_after = match quality_after {
+        Some(q) => q,
+        None => quality_of(last)?,
+    };
     if args.rerun {
         let bytes = recording(ctx, perceiver, &spec, &episode, rendered).map_err(|source| {
             DatasetError::Record {
@@ -125,8 +163,8 @@ fn write_sample(
         "pushes": pushes,
         "removed_by_hand": episode.manipulations.iter().filter_map(|m| m.removed_by_hand).collect::<Vec<_>>(),
         "metrics": metrics,
-        "quality_before": episode.quality_before,
-        "quality_after": episode.quality_after,
+        "quality_before": quality_before,
+        "quality_after": quality_after,
     });
     folder.put("episode.json", &json_bytes(&episode_json))?;
     folder.put(

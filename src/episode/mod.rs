@@ -58,6 +58,11 @@ pub struct EpisodeConfig {
     /// Set from elsewhere (a Ctrl-C handler) to stop the episode before its next push:
     /// [`run_episode`] then returns [`EpisodeError::Cancelled`].
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Render the four views before the first push and after the last, and score their
+    /// image quality ([`EpisodeResult::initial_views`], `quality_before` and the final
+    /// ones). `false` leaves those empty (no views, no cameras scored, score 0), for a
+    /// caller that renders the states itself with other cameras, as a dataset does.
+    pub evaluation_views: bool,
 }
 
 impl EpisodeConfig {
@@ -74,6 +79,7 @@ impl EpisodeConfig {
             record_snapshots: false,
             record_trace: false,
             cancel: None,
+            evaluation_views: true,
         }
     }
 }
@@ -351,6 +357,7 @@ where
 /// Runs one episode on `scene` with a perceiver (renderer + segmenter) of the caller's: an
 /// [`Env`] driven by the configuration's planner, until the planner sees the workspace clear
 /// (or gives up) or the push cap.
+#[inline(never)] // scripts/instructions.py collects inside it
 pub fn run_episode(
     ctx: &GpuContext,
     perceiver: &mut Perceiver,
@@ -369,8 +376,19 @@ pub fn run_episode(
     let mut env = Env::new(ctx, perceiver, config.env_config());
     env.reset(scene)?;
     let t_views = std::time::Instant::now();
-    let initial_views = env.render_views()?;
-    let quality_before = env.quality(&initial_views)?;
+    let evaluate = |env: &mut Env<_, _>| -> Result<(ViewSet, Quality), EpisodeError> {
+        if !config.evaluation_views {
+            let none = Quality {
+                cameras: Vec::new(),
+                score: 0.0,
+            };
+            return Ok((ViewSet { views: Vec::new() }, none));
+        }
+        let views = env.render_views()?;
+        let quality = env.quality(&views)?;
+        Ok((views, quality))
+    };
+    let (initial_views, quality_before) = evaluate(&mut env)?;
     let mut views_and_quality_s = t_views.elapsed().as_secs_f64();
     let mut all_planning_s = 0.0;
     let mut frames = Vec::new();
@@ -438,8 +456,7 @@ pub fn run_episode(
         ended = env.is_over()?;
     };
     let t_views = std::time::Instant::now();
-    let final_views = env.render_views()?;
-    let quality_after = env.quality(&final_views)?;
+    let (final_views, quality_after) = evaluate(&mut env)?;
     views_and_quality_s += t_views.elapsed().as_secs_f64();
     let metrics = env.metrics()?;
     let (physics, perception_s) = env.profile()?;

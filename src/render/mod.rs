@@ -497,6 +497,7 @@ impl Renderer {
     /// The one way four-view sets are drawn, alone or in a batch: every renderer's cameras
     /// checked, then all their passes and copies in one encoder and one submission (`what`
     /// names it in a GPU error), then each renderer's readback mapped.
+    #[inline(never)] // scripts/instructions.py names it
     fn render_sets(
         ctx: &GpuContext,
         what: &'static str,
