@@ -73,11 +73,12 @@ fn lookahead_isolates_every_paper_configuration_and_beats_the_other_planners() {
     }
     let (ours, others) = (figures[0], &figures[1..]);
     // The bar, with the robot: all ten, success at least 99 %, failure at most
-    // 6 % (the categories counted exclusively), at most 0.45 manipulations per object.
+    // 6 % (the categories counted exclusively), at most 0.40 manipulations per object
+    // (0.45 until the proxy's simulations stopped at a moved object of interest).
     assert!(ours.1 >= 99.0, "lookahead success {:.2} %", ours.1);
     assert!(ours.3 <= 6.0, "lookahead failure {:.2} %", ours.3);
     assert!(
-        ours.2 <= 0.45,
+        ours.2 <= 0.40,
         "lookahead {:.3} manipulations per object",
         ours.2
     );
@@ -594,4 +595,47 @@ fn bench_planners_reports_each_family_with_its_interval() {
         "{:?}",
         text(&out)
     );
+}
+
+/// The lookahead's proxy predicts what the real world does with its pushes: over the ten
+/// paper configurations, each push it made on a prediction ("proxy predicts N removed")
+/// against the noise the push really carried out. On the development suite (90 scenes,
+/// 516 pushes) whether it removes any agreed on 96.7 %, the exact count on 68.4 %, before
+/// and after the proxy's simulations were planned once and stopped at a moved object of
+/// interest (the same pushes).
+#[test]
+fn the_lookahead_proxy_predicts_what_its_pushes_remove() {
+    let Some(ctx) = gpu() else { return };
+    let mut p = Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
+    let (mut predicted, mut any_agrees, mut count_agrees) = (0, 0, 0);
+    for kind in 1..=10u8 {
+        let scene = paper_config(kind, PAPER_SEED).unwrap();
+        let config = EpisodeConfig::new(PlannerKind::Lookahead);
+        let e = run_episode(&ctx, &mut p, &scene, &config).unwrap();
+        for m in &e.manipulations {
+            let Some(n) = m
+                .planned
+                .reason
+                .split("proxy predicts ")
+                .nth(1)
+                .and_then(|rest| rest.split(' ').next())
+                .and_then(|n| n.parse::<usize>().ok())
+            else {
+                continue;
+            };
+            predicted += 1;
+            let removed = m.events.noise_left;
+            any_agrees += usize::from((n > 0) == (removed > 0));
+            count_agrees += usize::from(n == removed);
+        }
+    }
+    let share = |k: usize| k as f64 / predicted.max(1) as f64;
+    eprintln!(
+        "{predicted} predicted pushes: removed any agrees {:.1} %, the count {:.1} %",
+        100.0 * share(any_agrees),
+        100.0 * share(count_agrees)
+    );
+    assert!(predicted >= 30, "{predicted} pushes on a prediction");
+    assert!(share(any_agrees) >= 0.9, "{any_agrees} of {predicted}");
+    assert!(share(count_agrees) >= 0.5, "{count_agrees} of {predicted}");
 }

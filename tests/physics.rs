@@ -462,3 +462,82 @@ fn a_trace_keeps_every_step_of_a_push_and_changes_nothing() {
         "no trace without start_trace"
     );
 }
+
+/// Where each brick ends after `pushes` from `scene` settled with a step of `dt_s` (`None`:
+/// out of the scene).
+fn poses_after(scene: &Scene, pushes: &[Push], dt_s: f32) -> Vec<Option<glam::Vec3>> {
+    let config = PhysicsConfig {
+        dt_s,
+        ..PhysicsConfig::default()
+    };
+    let (mut w, _) = World::settled(scene, config);
+    for push in pushes {
+        w.execute(push).unwrap();
+    }
+    (0..w.brick_count()).map(|i| w.brick_position(i)).collect()
+}
+
+/// The step is chosen by convergence: the same pushes (two sweeps across each of the ten
+/// paper configurations) at 1/240, 1/120 and 1/60 s against the finest step. Contact
+/// dynamics are chaotic (a contact one step earlier turns a brick another way), so the
+/// measure is a share: of the bricks still in the scene at 1/240 s, the share within 5 mm
+/// of where they end there, and of all bricks, the share whose in or out agrees. Measured:
+/// 1/120 s (the default) 73.4 % and 93.3 %, 1/60 s 58.5 % and 90.6 % (94 of 180 bricks
+/// kept): the world keeps 1/120 s, and the test holds it at least 70 % and 90 %, and
+/// nearer the finest step than 1/60 s is.
+#[test]
+fn the_default_step_converges_to_the_finest() {
+    let mut within = [0usize; 3];
+    let mut same_fate = [0usize; 3];
+    let (mut kept, mut total) = (0usize, 0usize);
+    for kind in 1..=10u8 {
+        let s = paper_config(kind, PAPER_SEED).unwrap();
+        let noise: Vec<&Brick> = s.bricks.iter().filter(|b| b.role == Role::Noise).collect();
+        // Two sweeps across the workspace through the first two noise bricks, away from
+        // the robot's side of the table.
+        let pushes: Vec<Push> = noise
+            .iter()
+            .take(2)
+            .map(|b| {
+                let y = b.y_m as f32;
+                Push::new(Vec2::new(-0.20, y), Vec2::new(0.20, y))
+            })
+            .collect();
+        let runs: Vec<Vec<Option<glam::Vec3>>> = [1.0 / 240.0, 1.0 / 120.0, 1.0 / 60.0]
+            .iter()
+            .map(|dt| poses_after(&s, &pushes, *dt))
+            .collect();
+        let finest = &runs[0];
+        total += finest.len();
+        kept += finest.iter().filter(|p| p.is_some()).count();
+        for (k, run) in runs.iter().enumerate() {
+            for (a, b) in finest.iter().zip(run) {
+                match (a, b) {
+                    (Some(a), Some(b)) => {
+                        same_fate[k] += 1;
+                        if a.truncate().distance(b.truncate()) < 0.005 {
+                            within[k] += 1;
+                        }
+                    }
+                    (None, None) => same_fate[k] += 1,
+                    _ => {}
+                }
+            }
+        }
+    }
+    let share = |n: usize, of: usize| n as f64 / of.max(1) as f64;
+    for (k, dt) in ["1/240", "1/120", "1/60"].iter().enumerate() {
+        eprintln!(
+            "dt {dt} s: {:.1} % of the bricks kept at 1/240 s within 5 mm, {:.1} % of all in or out alike ({kept} kept of {total})",
+            100.0 * share(within[k], kept),
+            100.0 * share(same_fate[k], total)
+        );
+    }
+    assert_eq!(within[0], kept);
+    assert!(share(within[1], kept) >= 0.7, "{within:?} of {kept}");
+    assert!(
+        share(same_fate[1], total) >= 0.9,
+        "{same_fate:?} of {total}"
+    );
+    assert!(within[1] > within[2], "{within:?}");
+}

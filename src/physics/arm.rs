@@ -106,6 +106,26 @@ impl Arm {
     }
 }
 
+/// A push's arm motion planned from one arm pose ([`World::plan_motion`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannedMotion {
+    from: JointAngles,
+    motion: Option<crate::robot::motion::PushMotion>,
+    refused: Option<String>,
+}
+
+impl PlannedMotion {
+    /// Robot seconds of the motion (0 when the arm cannot move at all).
+    pub fn duration_s(&self) -> f64 {
+        self.motion.as_ref().map_or(0.0, |m| m.duration_s())
+    }
+
+    /// Why the push was refused (the motion is then the attempt towards it).
+    pub fn refused(&self) -> Option<&str> {
+        self.refused.as_deref()
+    }
+}
+
 /// What a joint-space move of the arm did.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct MoveOutcome {
@@ -118,6 +138,11 @@ pub struct MoveOutcome {
     /// Physics steps taken.
     pub steps: u64,
 }
+
+/// A segment to step through: the segment, the push's start time (simulated seconds) and
+/// the segment's duration (seconds).
+type SegmentRun<'s> = (&'s Segment, f64, f64);
+type Lefts = Vec<super::LeftScene>;
 
 impl World {
     /// Steps the world through one segment of a motion, the arm following it.
@@ -134,10 +159,44 @@ impl World {
             return;
         }
         let (t0, steps0) = (std::time::Instant::now(), self.steps);
-        self.run_segment_steps(segment, phase, since_s, contacts, left, duration);
+        let run = (segment, since_s, duration);
+        match phase {
+            Phase::Approach => self.stepped_approach(run, contacts, left),
+            Phase::Lower => self.stepped_lower(run, contacts, left),
+            Phase::Sweep => self.stepped_sweep(run, contacts, left),
+            Phase::Lift => self.stepped_lift(run, contacts, left),
+            Phase::Return => self.stepped_return(run, contacts, left),
+        }
         let k = Phase::ALL.iter().position(|p| *p == phase).unwrap_or(0);
         self.profile.phase_wall_s[k] += t0.elapsed().as_secs_f64();
         self.profile.phase_steps[k] += self.steps - steps0;
+    }
+
+    // One function a phase, never inlined, so that an instruction profile
+    // (scripts/instructions.py) tells the phases apart by name.
+    #[inline(never)]
+    fn stepped_approach(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
+        self.run_segment_steps(run.0, Phase::Approach, run.1, c, l, run.2);
+    }
+
+    #[inline(never)]
+    fn stepped_lower(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
+        self.run_segment_steps(run.0, Phase::Lower, run.1, c, l, run.2);
+    }
+
+    #[inline(never)]
+    fn stepped_sweep(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
+        self.run_segment_steps(run.0, Phase::Sweep, run.1, c, l, run.2);
+    }
+
+    #[inline(never)]
+    fn stepped_lift(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
+        self.run_segment_steps(run.0, Phase::Lift, run.1, c, l, run.2);
+    }
+
+    #[inline(never)]
+    fn stepped_return(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
+        self.run_segment_steps(run.0, Phase::Return, run.1, c, l, run.2);
     }
 
     fn run_segment_steps(
@@ -164,6 +223,9 @@ impl World {
             self.arm.drive(&mut self.rapier, &q, false);
             let touched = self.step(since_s, left);
             self.trace_step(Some(phase));
+            if self.watch_tripped() {
+                return;
+            }
             for (part, brick) in touched {
                 let part = PARTS[part];
                 if !contacts.iter().any(|c| c.part == part && c.brick == brick) {
@@ -196,10 +258,16 @@ impl World {
     /// attempt that sweeps nothing, with its motion and time; only when even that cannot
     /// be planned does the arm stay home.
     pub fn execute(&mut self, push: &Push) -> Result<PushOutcome, PhysicsError> {
+        let planned = self.plan_motion(push)?;
+        self.execute_planned(&planned)
+    }
+
+    /// The arm's motion for `push` from its pose now, without moving anything: what
+    /// [`World::execute`] would carry out (the push, or a refused push's attempt). It
+    /// depends only on the arm's pose and the push, so a planner simulating one push in many
+    /// worlds plans it once and hands the plan to [`World::execute_planned`] in each.
+    pub fn plan_motion(&self, push: &Push) -> Result<PlannedMotion, PhysicsError> {
         push.check()?;
-        let start_s = self.time_s;
-        let start_steps = self.steps;
-        let mut outcome = PushOutcome::default();
         let plan = if push.is_degenerate() {
             Err(format!(
                 "start and end coincide at {}: nothing to sweep",
@@ -221,46 +289,77 @@ impl World {
         // Refused, the arm still goes as far towards the push as it reaches and back (the
         // paper's lost object is an attempt that fails to touch, not no motion at all):
         // towards the point of the line nearest joint 1.
-        let plan = match plan {
-            Ok(motion) => Ok(motion),
-            Err(refusal) => {
-                outcome.refused = Some(refusal);
+        let (motion, refused) = match plan {
+            Ok(motion) => (Some(motion), None),
+            Err(mut refusal) => {
                 let j1 = glam::DVec2::from(self.arm.robot.joint1_axis_in_world());
                 let (a, b) = (push.start_in_world.as_dvec2(), push.end_in_world.as_dvec2());
                 let ab = b - a;
                 let t = ((j1 - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
-                self.arm
+                match self
+                    .arm
                     .robot
                     .plan_reach_toward(self.arm.pose, a + ab * t, &self.config.push)
+                {
+                    Ok(motion) => (Some(motion), Some(refusal)),
+                    Err(e) => {
+                        refusal.push_str(&format!(
+                            "; and the arm cannot reach towards it either: {e}"
+                        ));
+                        (None, Some(refusal))
+                    }
+                }
             }
         };
-        match plan {
-            Err(e) => {
-                if let Some(r) = &mut outcome.refused {
-                    r.push_str(&format!(
-                        "; and the arm cannot reach towards it either: {e}"
-                    ));
-                }
-            }
-            Ok(motion) => {
-                let (mut contacts, mut left) = (Vec::new(), Vec::new());
-                for (phase, segment) in &motion.segments {
-                    self.run_segment(segment, *phase, start_s, &mut contacts, &mut left);
-                }
-                outcome.contacts = contacts;
-                outcome.left = left;
-                let [a, b] = motion.swept_m;
-                outcome.motion = Some(ArmMotion {
-                    swept_from_m: [a.x as f32, a.y as f32],
-                    swept_to_m: [b.x as f32, b.y as f32],
-                    cut_by_reach: motion.cut_by_reach,
-                    duration_s: motion.duration_s(),
-                    phase_s: Phase::ALL.map(|p| motion.phase_s(p)),
-                });
-            }
+        Ok(PlannedMotion {
+            from: self.arm.pose,
+            motion,
+            refused,
+        })
+    }
+
+    /// Carries out a motion [`World::plan_motion`] planned (in this world or another whose
+    /// arm stood where this one stands), then lets the scene settle: what
+    /// [`World::execute`] does after planning.
+    pub fn execute_planned(
+        &mut self,
+        planned: &PlannedMotion,
+    ) -> Result<PushOutcome, PhysicsError> {
+        if planned.from != self.arm.pose {
+            return Err(PhysicsError::InvalidPush(
+                "the motion was planned from another arm pose than this world's".into(),
+            ));
         }
-        // Settle, still collecting bricks that leave.
-        self.settle_collecting(start_s, &mut outcome.left);
+        let start_s = self.time_s;
+        let start_steps = self.steps;
+        let mut outcome = PushOutcome {
+            refused: planned.refused.clone(),
+            ..PushOutcome::default()
+        };
+        if let Some(motion) = &planned.motion {
+            let (mut contacts, mut left) = (Vec::new(), Vec::new());
+            for (phase, segment) in &motion.segments {
+                if self.watch_tripped() {
+                    break;
+                }
+                self.run_segment(segment, *phase, start_s, &mut contacts, &mut left);
+            }
+            outcome.contacts = contacts;
+            outcome.left = left;
+            let [a, b] = motion.swept_m;
+            outcome.motion = Some(ArmMotion {
+                swept_from_m: [a.x as f32, a.y as f32],
+                swept_to_m: [b.x as f32, b.y as f32],
+                cut_by_reach: motion.cut_by_reach,
+                duration_s: motion.duration_s(),
+                phase_s: Phase::ALL.map(|p| motion.phase_s(p)),
+            });
+        }
+        // Settle, still collecting bricks that leave (not after a watched brick moved: the
+        // push is abandoned there).
+        if !self.watch_tripped() {
+            self.settle_collecting(start_s, &mut outcome.left);
+        }
         Ok(self.finish(outcome, start_s, start_steps))
     }
 

@@ -25,7 +25,7 @@ use std::sync::Mutex;
 use glam::Vec3;
 use rapier3d::prelude::*;
 
-pub use arm::MoveOutcome;
+pub use arm::{MoveOutcome, PlannedMotion};
 pub use push::{
     ArmMotion, Contact, LeftScene, PhysicsError, Push, PushOutcome, DEFAULT_PUSH_HEIGHT_M,
     DEFAULT_PUSH_SPEED_M_PER_S, MAX_PUSH_COORDINATE_M, MIN_PUSH_SPEED_M_PER_S, MIN_SWEEP_M,
@@ -224,6 +224,17 @@ pub struct World {
     steps: u64,
     profile: PhysicsProfile,
     trace: Option<trace::Trace>,
+    watch: Option<Watch>,
+}
+
+/// A brick watched during pushes: once it moves farther than `limit_m` from where it was
+/// (or leaves the scene), the world stops stepping the push ([`World::watch_brick`]).
+#[derive(Clone, Copy, Debug)]
+struct Watch {
+    brick: usize,
+    from: Vec3,
+    limit_m: f32,
+    tripped: bool,
 }
 
 /// Where a world's wall time went since it was built: the arm's five phases (in
@@ -340,6 +351,7 @@ impl World {
             steps: 0,
             profile: PhysicsProfile::default(),
             trace: None,
+            watch: None,
         }
     }
 
@@ -375,7 +387,28 @@ impl World {
             steps: self.steps,
             profile: self.profile,
             trace: None,
+            watch: None,
         }
+    }
+
+    /// Watches brick `index` from now on: as soon as its centre is more than `limit_m` from
+    /// where it is now on the table plane (or out of the scene), the push being stepped stops where it is, without
+    /// settling, and [`World::watch_tripped`] says so. A planner that discards any push
+    /// moving that brick so far need not simulate the rest. Returns whether the brick is in
+    /// the scene.
+    pub fn watch_brick(&mut self, index: usize, limit_m: f32) -> bool {
+        self.watch = self.brick_position(index).map(|from| Watch {
+            brick: index,
+            from,
+            limit_m,
+            tripped: false,
+        });
+        self.watch.is_some()
+    }
+
+    /// Whether the brick of [`World::watch_brick`] has moved past its limit.
+    pub fn watch_tripped(&self) -> bool {
+        self.watch.is_some_and(|w| w.tripped)
     }
 
     /// Where this world's wall time went since it was built.
@@ -463,7 +496,9 @@ impl World {
     }
 
     /// Steps until every brick sleeps or the cap, adding the bricks that leave to `left`
-    /// (times from `since_s`); returns whether all fell asleep.
+    /// (times from `since_s`); returns whether all fell asleep. (Never inlined: an
+    /// instruction profile names it.)
+    #[inline(never)]
     fn settle_collecting(&mut self, since_s: f64, left: &mut Vec<LeftScene>) -> bool {
         let (t0, steps0) = (std::time::Instant::now(), self.steps);
         let cap_steps = (self.config.settle_cap_s / self.config.dt_s).ceil() as u64;
@@ -471,6 +506,9 @@ impl World {
         for _ in 0..cap_steps {
             self.step(since_s, left);
             self.trace_step(None);
+            if self.watch_tripped() {
+                break;
+            }
             if self.all_asleep() {
                 asleep = true;
                 break;
@@ -502,7 +540,9 @@ impl World {
     }
 
     /// One physics step: drain contact starts between robot parts and bricks, take out the
-    /// bricks that left the effective workspace or fell below the table.
+    /// bricks that left the effective workspace or fell below the table. (Never inlined:
+    /// an instruction profile counts its calls.)
+    #[inline(never)]
     fn step(&mut self, push_start_s: f64, left: &mut Vec<LeftScene>) -> Vec<PartContact> {
         self.rapier.step_with_events(&(), &self.contacts);
         self.steps += 1;
@@ -541,6 +581,14 @@ impl World {
                     role: self.bricks[i].role,
                     at_s: (self.time_s - push_start_s) as f32,
                 });
+            }
+        }
+        if let Some(w) = self.watch {
+            let moved = self
+                .brick_position(w.brick)
+                .is_none_or(|p| p.truncate().distance(w.from.truncate()) > w.limit_m);
+            if moved {
+                self.watch = Some(Watch { tripped: true, ..w });
             }
         }
         touched

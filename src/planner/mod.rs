@@ -164,6 +164,9 @@ pub struct SimulationProfile {
     pub pushes: usize,
     /// The simulated pushes' physics by phase and the settling after each.
     pub push_physics: crate::physics::PhysicsProfile,
+    /// Of those pushes, how many each robot part touched a brick in, in
+    /// [`crate::robot::PARTS`] order.
+    pub pushes_touched_by_part: [usize; crate::robot::PARTS.len()],
 }
 
 impl SimulationProfile {
@@ -174,6 +177,13 @@ impl SimulationProfile {
         self.world_settle_steps += other.world_settle_steps;
         self.pushes += other.pushes;
         self.push_physics.add(&other.push_physics);
+        for (mine, theirs) in self
+            .pushes_touched_by_part
+            .iter_mut()
+            .zip(other.pushes_touched_by_part)
+        {
+            *mine += theirs;
+        }
     }
 
     /// All the wall seconds the simulations' physics took.

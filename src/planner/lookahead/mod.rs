@@ -51,6 +51,7 @@
 //!    interest, and says which bricks remain and why ([`Planner::gave_up_reason`]).
 
 mod candidates;
+mod explain;
 mod geometry;
 mod proxy;
 
@@ -283,7 +284,8 @@ impl LookaheadPlanner {
             if best.as_ref().is_some_and(|(s, _, _)| *s >= nominal_score) {
                 break;
             }
-            let Some(worst) = self.worst_case(runs, scene, c, nominal) else {
+            let to_beat = best.as_ref().map(|(s, _, _)| *s);
+            let Some(worst) = self.worst_case(runs, scene, c, nominal, to_beat) else {
                 continue;
             };
             let score = score_of(&worst);
@@ -295,36 +297,56 @@ impl LookaheadPlanner {
     }
 
     /// The worst of `nominal` and the predictions with the estimates shifted to either side
-    /// across the push and turned either way; `None` when one of them is not positive.
+    /// across the push and turned either way; `None` when one of them is not positive, or
+    /// when the worst cannot score above `to_beat` (the best worst case so far): then the
+    /// perturbations not yet simulated are not (they could only lower it further).
     fn worst_case(
         &self,
         runs: &Runs,
         scene: &Scene,
         c: &Candidate,
         nominal: Prediction,
+        to_beat: Option<f32>,
     ) -> Option<Prediction> {
         use rayon::prelude::*;
         let side = c.push.direction().perp();
-        let perturbed: Vec<Option<Simulated>> = [
+        let perturbations = [
             (-1.0, 0.0),
             (1.0, 0.0),
             (0.0, ROBUST_TURN_DEG),
             (0.0, -ROBUST_TURN_DEG),
-        ]
-        .par_iter()
-        .map(|&(sign, turn)| {
-            let perturbed = proxy::perturb_noise(scene, side * (sign * ROBUST_SHIFT_M), turn);
-            runs.simulate(&perturbed, &c.push)
-        })
-        .collect();
+        ];
+        // With nothing to beat, all four at once; else two at a time, stopping as soon as
+        // the candidate cannot win (its score is at most its lowest gain per robot second).
+        let batch = if to_beat.is_some() {
+            2
+        } else {
+            perturbations.len()
+        };
         let mut worst = nominal;
-        for simulated in perturbed {
-            let (p, _) = simulated?;
-            if p.gain < worst.gain {
-                worst = p;
+        for chunk in perturbations.chunks(batch) {
+            let perturbed: Vec<Option<Simulated>> = chunk
+                .par_iter()
+                .map(|&(sign, turn)| {
+                    let perturbed =
+                        proxy::perturb_noise(scene, side * (sign * ROBUST_SHIFT_M), turn);
+                    runs.simulate(&perturbed, &c.push)
+                })
+                .collect();
+            for simulated in perturbed {
+                let (p, _) = simulated?;
+                if p.gain < worst.gain {
+                    worst = p;
+                }
+            }
+            if worst.gain <= 0.0 {
+                return None;
+            }
+            if to_beat.is_some_and(|s| worst.gain / worst.time_s <= s) {
+                return None;
             }
         }
-        (worst.gain > 0.0).then_some(worst)
+        Some(worst)
     }
 
     /// Candidates for `estimates` that keep clear of the object of interest, do not graze,
@@ -449,53 +471,6 @@ impl LookaheadPlanner {
         }
         Some((score, c, p))
     }
-
-    /// Why no push: the bricks still seen, and why none of them can be taken.
-    fn explain_giving_up(
-        &self,
-        perception: &Perception,
-        interest: &InterestBelief,
-        estimates: &[Estimate],
-        candidates: &[Candidate],
-    ) -> String {
-        let robot = &perception.robot;
-        let checks = self.checks();
-        let all = candidates::candidates(&self.config, perception, interest, estimates);
-        let mut parts = Vec::new();
-        for e in estimates {
-            let mine: Vec<&Candidate> = all.iter().filter(|c| c.target == e.at).collect();
-            let why = if !robot.reachable(e.at.as_dvec2().to_array(), PUSH_HEIGHT_M) {
-                "out of the gripper's reach".to_string()
-            } else if mine
-                .iter()
-                .all(|c| !checks.is_safe_by(&c.push, interest, c.margin_m))
-            {
-                format!(
-                    "every push through it passes within {:.0} mm of the object of interest",
-                    1e3 * INTEREST_MARGIN_M
-                )
-            } else if !candidates.iter().any(|c| c.target == e.at) {
-                "every safe push through it grazes a brick".to_string()
-            } else {
-                "no safe push through it that the arm carries out whole is predicted to lower the cost to go without moving the object of interest".to_string()
-            };
-            parts.push(format!(
-                "brick at ({:.3}, {:.3}){}: {why}",
-                e.at.x,
-                e.at.y,
-                if e.levels > 1 {
-                    format!(" ({} high)", e.levels)
-                } else {
-                    String::new()
-                }
-            ));
-        }
-        format!(
-            "{} noise bricks seen: {}",
-            estimates.len(),
-            parts.join("; ")
-        )
-    }
 }
 
 impl Planner for LookaheadPlanner {
@@ -595,27 +570,37 @@ impl Planner for LookaheadPlanner {
         // Nothing predicted to help. A brick out of reach goes to the experimenter: a push
         // aimed at it, outwards from joint 1, which the arm attempts as far as it reaches
         // (the paper's lost object, removed by hand).
+        // Not twice for one brick: one the experimenter left is within reach after all.
         let [jx, jy] = robot.joint1_axis_in_world();
         let j1 = Vec2::new(jx as f32, jy as f32);
-        if let Some(e) = estimates
+        let made_before = |push: &Push| {
+            self.fallbacks.iter().any(|f| {
+                f.start_in_world.distance(push.start_in_world) < 0.01
+                    && f.end_in_world.distance(push.end_in_world) < 0.01
+            })
+        };
+        let to_experimenter = estimates
             .iter()
-            .find(|e| !robot.reachable(e.at.as_dvec2().to_array(), PUSH_HEIGHT_M))
-        {
-            let out = (e.at - j1).normalize_or_zero();
+            .filter(|e| !robot.reachable(e.at.as_dvec2().to_array(), PUSH_HEIGHT_M))
+            .map(|e| {
+                let out = (e.at - j1).normalize_or_zero();
+                let push =
+                    Push::new(e.at, e.at + out * 0.05).with_speed(self.config.push_speed_m_per_s);
+                (e.at, push)
+            })
+            .find(|(_, push)| !made_before(push));
+        if let Some((at, push)) = to_experimenter {
+            self.fallbacks.push(push);
             return Some(PlannedPush {
-                push: Push::new(e.at, e.at + out * 0.05).with_speed(self.config.push_speed_m_per_s),
-                target_m: e.at.to_array(),
+                push,
+                target_m: at.to_array(),
                 reason: "out of the gripper's reach: the experimenter takes it out by hand".into(),
             });
         }
         // Else the safe push the arm can carry out that reaches most bricks, if the proxy
         // does not see it push a brick out of reach.
         let kept_in_reach = outs.iter().chain(&repositions).copied().find(|c| {
-            let made_before = self.fallbacks.iter().any(|f| {
-                f.start_in_world.distance(c.push.start_in_world) < 0.01
-                    && f.end_in_world.distance(c.push.end_in_world) < 0.01
-            });
-            !made_before
+            !made_before(&c.push)
                 && runs
                     .simulate(&scene, &c.push)
                     .is_some_and(|(p, _)| p.gain > 2.0 - OUT_OF_REACH_COST)
@@ -642,12 +627,9 @@ impl Planner for LookaheadPlanner {
             .and_then(|target| {
                 let (_, dir) = nearest_border(perception, target);
                 let push = push_out(&self.config, perception, target, dir);
-                let made_before = self.fallbacks.iter().any(|f| {
-                    f.start_in_world.distance(push.start_in_world) < 0.01
-                        && f.end_in_world.distance(push.end_in_world) < 0.01
-                });
-                (self.checks().is_safe_by(&push, interest, INTEREST_MARGIN_M) && !made_before)
-                    .then_some((target, push))
+                (self.checks().is_safe_by(&push, interest, INTEREST_MARGIN_M)
+                    && !made_before(&push))
+                .then_some((target, push))
             });
         if let Some((target, push)) = fallback {
             self.fallbacks.push(push);

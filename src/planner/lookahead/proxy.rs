@@ -11,7 +11,7 @@ use super::{
     LookaheadPlanner, INTEREST_MOVE_LIMIT_M, OUT_OF_REACH_COST, PROXY_BORDER_MARGIN_M,
     PROXY_REACH_MARGIN_M, TOUCHING_INTEREST_MOVE_LIMIT_M,
 };
-use crate::physics::{Push, World};
+use crate::physics::{PlannedMotion, Push, World};
 use crate::planner::{behind_m, to_border_of};
 use crate::robot::Youbot;
 use crate::scene::{Brick, BrickSpec, Rect, Role, Scene, PUSH_HEIGHT_M};
@@ -31,6 +31,9 @@ pub(super) struct Prediction {
 /// A prediction and the scene the push leaves.
 pub(super) type Simulated = (Prediction, Scene);
 
+/// A push's arm motion and its robot seconds.
+type Plan = (PlannedMotion, f32);
+
 /// The proxy simulations of one decision: each scene's world is built and settled once,
 /// each push in a scene simulated once (the physics is deterministic, and a
 /// [`World::duplicate`] of a settled world steps as that world would, so a repeated
@@ -39,7 +42,11 @@ pub(super) type Simulated = (Prediction, Scene);
 pub(super) struct Runs<'p> {
     planner: &'p LookaheadPlanner,
     ws: Rect,
-    settled: Mutex<Vec<(Scene, World)>>,
+    /// Each scene's settled world and its cost to go there.
+    settled: Mutex<Vec<(Scene, World, f32)>>,
+    /// Each push's arm motion and its robot seconds (`None`: the arm cannot make it): the
+    /// same in every proxy world of a decision, whose arms all stand at home.
+    plans: Mutex<Vec<(Push, Option<Plan>)>>,
     done: Mutex<Vec<(Scene, Push, Option<Simulated>)>>,
 }
 
@@ -50,6 +57,7 @@ impl<'p> Runs<'p> {
             planner,
             ws,
             settled: Mutex::default(),
+            plans: Mutex::default(),
             done: Mutex::default(),
         }
     }
@@ -64,8 +72,14 @@ impl<'p> Runs<'p> {
             return result;
         }
         let settled = self.settle(scene);
-        let world = lock(&self.settled)[settled].1.duplicate();
-        let result = self.planner.simulate_in(scene, world, push, &self.ws);
+        let (world, before) = {
+            let settled = &lock(&self.settled)[settled];
+            (settled.1.duplicate(), settled.2)
+        };
+        let result = self.plan(&world, push).and_then(|(planned, arm_s)| {
+            self.planner
+                .simulate_in(scene, world, &planned, arm_s, before, &self.ws)
+        });
         lock(&self.done).push((scene.clone(), *push, result.clone()));
         result
     }
@@ -87,14 +101,37 @@ impl<'p> Runs<'p> {
     /// Where `scene`'s settled proxy world is kept (settled now if it was not; the list only
     /// grows, so the index stays valid).
     fn settle(&self, scene: &Scene) -> usize {
-        if let Some(i) = lock(&self.settled).iter().position(|(s, _)| s == scene) {
+        if let Some(i) = lock(&self.settled).iter().position(|(s, _, _)| s == scene) {
             return i;
         }
         // Settled outside the lock, so that other scenes' simulations go on meanwhile.
         let world = self.planner.settled_proxy(scene, &self.ws);
+        let cost = self.planner.cost_to_go_of(&world, &self.ws);
         let mut settled = lock(&self.settled);
-        settled.push((scene.clone(), world));
+        settled.push((scene.clone(), world, cost));
         settled.len() - 1
+    }
+
+    /// `push`'s arm motion planned in `world` and its robot seconds; `None` when the arm
+    /// refuses it (planned once a decision: every proxy world's arm starts at home).
+    fn plan(&self, world: &World, push: &Push) -> Option<Plan> {
+        let known = lock(&self.plans)
+            .iter()
+            .find(|(p, _)| p == push)
+            .map(|(_, r)| r.clone());
+        if let Some(plan) = known {
+            return plan;
+        }
+        let plan = world
+            .plan_motion(push)
+            .ok()
+            .filter(|p| p.refused().is_none())
+            .map(|p| {
+                let s = p.duration_s() as f32;
+                (p, s)
+            });
+        lock(&self.plans).push((*push, plan.clone()));
+        plan
     }
 }
 
@@ -152,6 +189,7 @@ impl LookaheadPlanner {
 
     /// The proxy world of `scene`, settled: what every simulation of a push in it starts
     /// from (built once and [`World::duplicate`]d for each of many pushes in one scene).
+    #[inline(never)] // scripts/instructions.py names it
     pub(super) fn settled_proxy(&self, scene: &Scene, ws: &Rect) -> World {
         let mut world = World::new(scene, self.proxy_physics.clone());
         let m = PROXY_BORDER_MARGIN_M;
@@ -169,45 +207,59 @@ impl LookaheadPlanner {
         world
     }
 
-    /// Simulates `push` in `world`, `scene`'s settled proxy world: the drop in the cost to
-    /// go, the noise carried out, the robot time, and the scene it leaves; `None` when the
-    /// object of interest moved (more than [`INTEREST_MOVE_LIMIT_M`], or
-    /// [`TOUCHING_INTEREST_MOVE_LIMIT_M`] when the push moved a brick that touched it), or
-    /// the push failed.
+    /// The cost to go of the noise in `world` (see [`LookaheadPlanner::cost_to_go`]); 0
+    /// with the object of interest out of the world.
+    pub(super) fn cost_to_go_of(&self, world: &World, ws: &Rect) -> f32 {
+        let robot = *world.robot();
+        let Some(interest) = world.brick_position(0).map(|p| p.truncate()) else {
+            return 0.0;
+        };
+        (1..world.brick_count())
+            .filter_map(|i| world.brick_position(i).map(|p| p.truncate()))
+            .map(|p| self.cost_to_go(&robot, ws, p, interest))
+            .sum()
+    }
+
+    /// Simulates the push `planned` (its arm motion; `arm_s` its robot seconds) in `world`, `scene`'s settled proxy world whose cost to go
+    /// is `before`: the drop in the cost to go, the noise carried out, the robot time, and
+    /// the scene it leaves; `None` when the object of interest moved (more than
+    /// [`INTEREST_MOVE_LIMIT_M`], or [`TOUCHING_INTEREST_MOVE_LIMIT_M`] when the push moved
+    /// a brick that touched it), or the push failed.
     pub(super) fn simulate_in(
         &self,
         scene: &Scene,
         mut world: World,
-        push: &Push,
+        planned: &PlannedMotion,
+        arm_s: f32,
+        before: f32,
         ws: &Rect,
     ) -> Option<Simulated> {
-        let robot = *world.robot();
-        let noise = |w: &World| -> Vec<Vec2> {
-            (1..w.brick_count())
-                .filter_map(|i| w.brick_position(i).map(|p| p.truncate()))
-                .collect()
-        };
         let interest_before = world.brick_position(0)?.truncate();
         let touching_before: Vec<(usize, Vec2)> = (1..world.brick_count())
             .filter_map(|i| world.brick_position(i).map(|p| (i, p.truncate())))
             .filter(|(_, p)| p.distance(interest_before) < TOUCHING_M)
             .collect();
-        let before: f32 = noise(&world)
-            .iter()
-            .map(|p| self.cost_to_go(&robot, ws, *p, interest_before))
-            .sum();
         let physics_before = world.profile();
-        let outcome = world.execute(push);
+        // A push that moves the object of interest past the larger limit is discarded
+        // below whatever else it does: its simulation stops there.
+        world.watch_brick(0, INTEREST_MOVE_LIMIT_M);
+        let outcome = world.execute_planned(planned);
+        let touched_by = outcome.as_ref().map(|o| o.touched_by()).unwrap_or_default();
         self.note_simulation(|p| {
             p.pushes += 1;
             p.push_physics.add(&world.profile().since(&physics_before));
+            for part in touched_by {
+                if let Some(k) = crate::robot::PARTS.iter().position(|q| *q == part) {
+                    p.pushes_touched_by_part[k] += 1;
+                }
+            }
         });
         let outcome = outcome.ok()?;
-        if outcome.refused.is_some() {
+        if outcome.refused.is_some() || world.watch_tripped() {
             return None;
         }
         outcome.motion.as_ref()?;
-        let time_s = self.time.push_s(&outcome);
+        let time_s = self.time.perception_s + arm_s;
         let interest_after = world.brick_position(0)?.truncate();
         let moved_a_toucher = touching_before.iter().any(|(i, p)| {
             world
@@ -222,10 +274,7 @@ impl LookaheadPlanner {
         if interest_before.distance(interest_after) >= limit {
             return None;
         }
-        let after: f32 = noise(&world)
-            .iter()
-            .map(|p| self.cost_to_go(&robot, ws, *p, interest_after))
-            .sum();
+        let after = self.cost_to_go_of(&world, ws);
         let prediction = Prediction {
             gain: before - after,
             removed: outcome

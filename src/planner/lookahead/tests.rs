@@ -235,10 +235,9 @@ fn parallel_memoised_simulations_predict_what_fresh_ones_do() {
     assert!(pushes.len() >= 3, "{} pushes", pushes.len());
     let fresh: Vec<Option<Simulated>> = pushes
         .iter()
-        .map(|push| {
-            let world = planner.settled_proxy(&scene, &p.workspace);
-            planner.simulate_in(&scene, world, push, &p.workspace)
-        })
+        // A fresh decision's simulations for each: the world built, settled and the push
+        // planned anew.
+        .map(|push| Runs::new(&planner, p.workspace).simulate(&scene, push))
         .collect();
     assert!(fresh.iter().any(Option::is_some));
     let before = planner.simulation_profile().unwrap();
