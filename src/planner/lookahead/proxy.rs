@@ -47,8 +47,14 @@ pub(super) struct Runs<'p> {
     /// Each push's arm motion and its robot seconds (`None`: the arm cannot make it): the
     /// same in every proxy world of a decision, whose arms all stand at home.
     plans: Mutex<Vec<(Push, Option<Plan>)>>,
+    /// Each noise brick's cost to go by its and the object of interest's exact positions
+    /// (a brick a push left where it was costs what it cost before).
+    costs: Costs,
     done: Mutex<Vec<(Scene, Push, Option<Simulated>)>>,
 }
+
+/// Costs to go by the bits of a noise brick's position and the object of interest's.
+pub(super) type Costs = Mutex<std::collections::HashMap<[u32; 4], f32>>;
 
 impl<'p> Runs<'p> {
     /// The simulations of one decision in the effective workspace `ws`.
@@ -58,6 +64,7 @@ impl<'p> Runs<'p> {
             ws,
             settled: Mutex::default(),
             plans: Mutex::default(),
+            costs: Mutex::default(),
             done: Mutex::default(),
         }
     }
@@ -78,7 +85,7 @@ impl<'p> Runs<'p> {
         };
         let result = self.plan(&world, push).and_then(|(planned, arm_s)| {
             self.planner
-                .simulate_in(scene, world, &planned, arm_s, before, &self.ws)
+                .simulate_in(scene, world, &planned, arm_s, before, self)
         });
         lock(&self.done).push((scene.clone(), *push, result.clone()));
         result
@@ -106,7 +113,7 @@ impl<'p> Runs<'p> {
         }
         // Settled outside the lock, so that other scenes' simulations go on meanwhile.
         let world = self.planner.settled_proxy(scene, &self.ws);
-        let cost = self.planner.cost_to_go_of(&world, &self.ws);
+        let cost = self.planner.cost_to_go_of(&world, &self.ws, &self.costs);
         let mut settled = lock(&self.settled);
         settled.push((scene.clone(), world, cost));
         settled.len() - 1
@@ -209,22 +216,33 @@ impl LookaheadPlanner {
 
     /// The cost to go of the noise in `world` (see [`LookaheadPlanner::cost_to_go`]); 0
     /// with the object of interest out of the world.
-    pub(super) fn cost_to_go_of(&self, world: &World, ws: &Rect) -> f32 {
+    /// The costs of bricks at positions seen before in `costs` are taken from there (the
+    /// cost is a function of the two positions alone within a decision).
+    pub(super) fn cost_to_go_of(&self, world: &World, ws: &Rect, costs: &Costs) -> f32 {
         let robot = *world.robot();
         let Some(interest) = world.brick_position(0).map(|p| p.truncate()) else {
             return 0.0;
         };
         (1..world.brick_count())
             .filter_map(|i| world.brick_position(i).map(|p| p.truncate()))
-            .map(|p| self.cost_to_go(&robot, ws, p, interest))
+            .map(|p| {
+                let key = [p.x, p.y, interest.x, interest.y].map(f32::to_bits);
+                if let Some(cost) = lock(costs).get(&key) {
+                    return *cost;
+                }
+                let cost = self.cost_to_go(&robot, ws, p, interest);
+                lock(costs).insert(key, cost);
+                cost
+            })
             .sum()
     }
 
-    /// Simulates the push `planned` (its arm motion; `arm_s` its robot seconds) in `world`, `scene`'s settled proxy world whose cost to go
-    /// is `before`: the drop in the cost to go, the noise carried out, the robot time, and
-    /// the scene it leaves; `None` when the object of interest moved (more than
-    /// [`INTEREST_MOVE_LIMIT_M`], or [`TOUCHING_INTEREST_MOVE_LIMIT_M`] when the push moved
-    /// a brick that touched it), or the push failed.
+    /// Simulates the push `planned` (its arm motion; `arm_s` its robot seconds) in `world`,
+    /// `scene`'s settled proxy world whose cost to go is `before`, for `runs` (its
+    /// workspace, its costs seen so far): the drop in the cost to go, the noise carried out,
+    /// the robot time, and the scene it leaves; `None` when the object of interest moved
+    /// (more than [`INTEREST_MOVE_LIMIT_M`], or [`TOUCHING_INTEREST_MOVE_LIMIT_M`] when the
+    /// push moved a brick that touched it), or the push failed.
     pub(super) fn simulate_in(
         &self,
         scene: &Scene,
@@ -232,7 +250,7 @@ impl LookaheadPlanner {
         planned: &PlannedMotion,
         arm_s: f32,
         before: f32,
-        ws: &Rect,
+        runs: &Runs,
     ) -> Option<Simulated> {
         let interest_before = world.brick_position(0)?.truncate();
         let touching_before: Vec<(usize, Vec2)> = (1..world.brick_count())
@@ -274,7 +292,7 @@ impl LookaheadPlanner {
         if interest_before.distance(interest_after) >= limit {
             return None;
         }
-        let after = self.cost_to_go_of(&world, ws);
+        let after = self.cost_to_go_of(&world, &runs.ws, &runs.costs);
         let prediction = Prediction {
             gain: before - after,
             removed: outcome
