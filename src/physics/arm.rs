@@ -92,18 +92,48 @@ impl Arm {
     /// Sets the kinematic targets of links 1-5 for the next step (`teleport`: also moves
     /// them there now, with no velocity).
     fn drive(&mut self, rapier: &mut PhysicsWorld, q: &JointAngles, teleport: bool) {
+        let step = self.step_to(q);
+        self.drive_to(rapier, &step, teleport);
+    }
+
+    /// The joint pose `q` with the poses of links 1-5's bodies there.
+    fn step_to(&self, q: &JointAngles) -> ArmStep {
         let frames = self.robot.link_frames(q);
-        for (frame, handle) in frames.iter().zip(&self.bodies).skip(2) {
+        ArmStep {
+            q: *q,
+            bodies: std::array::from_fn(|k| pose_of(&frames[k + 2])),
+        }
+    }
+
+    /// As [`Arm::drive`], to a pose [`Arm::step_to`] computed (perhaps for another world).
+    fn drive_to(&mut self, rapier: &mut PhysicsWorld, step: &ArmStep, teleport: bool) {
+        for (pose, handle) in step.bodies.iter().zip(&self.bodies[2..]) {
             if let Some(body) = rapier.bodies.get_mut(*handle) {
-                let pose = pose_of(frame);
                 if teleport {
-                    body.set_position(pose, true);
+                    body.set_position(*pose, true);
                 }
-                body.set_next_kinematic_position(pose);
+                body.set_next_kinematic_position(*pose);
             }
         }
-        self.pose = *q;
+        self.pose = step.q;
     }
+}
+
+/// One step of the arm's motion: its joints and links 1-5's body poses.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct ArmStep {
+    q: JointAngles,
+    bodies: [Pose; BODY_FRAMES - 2],
+}
+
+/// Every step of a planned motion in a world of one step length and free-motion setting:
+/// the arm's poses, computed once for the many worlds a planner carries the motion out in.
+#[derive(Debug, PartialEq)]
+struct PreparedSteps {
+    dt_s: f32,
+    simulate_free_motion: bool,
+    /// Per segment, the poses of its steps (one for a move put rather than stepped).
+    segments: Vec<Vec<ArmStep>>,
 }
 
 /// A push's arm motion planned from one arm pose ([`World::plan_motion`]).
@@ -112,6 +142,7 @@ pub struct PlannedMotion {
     from: JointAngles,
     motion: Option<crate::robot::motion::PushMotion>,
     refused: Option<String>,
+    steps: Option<std::sync::Arc<PreparedSteps>>,
 }
 
 impl PlannedMotion {
@@ -139,9 +170,9 @@ pub struct MoveOutcome {
     pub steps: u64,
 }
 
-/// A segment to step through: the segment, the push's start time (simulated seconds) and
-/// the segment's duration (seconds).
-type SegmentRun<'s> = (&'s Segment, f64, f64);
+/// A segment to step through: the segment, the push's start time (simulated seconds), the
+/// segment's duration (seconds) and, when prepared, the arm's pose at each of its steps.
+type SegmentRun<'s> = (&'s Segment, f64, f64, Option<&'s [ArmStep]>);
 type Lefts = Vec<super::LeftScene>;
 
 impl World {
@@ -151,6 +182,7 @@ impl World {
         segment: &Segment,
         phase: Phase,
         since_s: f64,
+        prepared: Option<&[ArmStep]>,
         contacts: &mut Vec<Contact>,
         left: &mut Vec<super::LeftScene>,
     ) {
@@ -159,7 +191,7 @@ impl World {
             return;
         }
         let (t0, steps0) = (std::time::Instant::now(), self.steps);
-        let run = (segment, since_s, duration);
+        let run = (segment, since_s, duration, prepared);
         match phase {
             Phase::Approach => self.stepped_approach(run, contacts, left),
             Phase::Lower => self.stepped_lower(run, contacts, left),
@@ -176,51 +208,63 @@ impl World {
     // (scripts/instructions.py) tells the phases apart by name.
     #[inline(never)]
     fn stepped_approach(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
-        self.run_segment_steps(run.0, Phase::Approach, run.1, c, l, run.2);
+        self.run_segment_steps(run, Phase::Approach, c, l);
     }
 
     #[inline(never)]
     fn stepped_lower(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
-        self.run_segment_steps(run.0, Phase::Lower, run.1, c, l, run.2);
+        self.run_segment_steps(run, Phase::Lower, c, l);
     }
 
     #[inline(never)]
     fn stepped_sweep(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
-        self.run_segment_steps(run.0, Phase::Sweep, run.1, c, l, run.2);
+        self.run_segment_steps(run, Phase::Sweep, c, l);
     }
 
     #[inline(never)]
     fn stepped_lift(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
-        self.run_segment_steps(run.0, Phase::Lift, run.1, c, l, run.2);
+        self.run_segment_steps(run, Phase::Lift, c, l);
     }
 
     #[inline(never)]
     fn stepped_return(&mut self, run: SegmentRun, c: &mut Vec<Contact>, l: &mut Lefts) {
-        self.run_segment_steps(run.0, Phase::Return, run.1, c, l, run.2);
+        self.run_segment_steps(run, Phase::Return, c, l);
     }
 
     fn run_segment_steps(
         &mut self,
-        segment: &Segment,
+        run: SegmentRun,
         phase: Phase,
-        since_s: f64,
         contacts: &mut Vec<Contact>,
         left: &mut Vec<super::LeftScene>,
-        duration: f64,
     ) {
+        let (segment, since_s, duration, prepared) = run;
         let mut q = self.arm.pose;
         if !self.config.simulate_free_motion && matches!(phase, Phase::Approach | Phase::Return) {
-            q = segment.pose_at(&self.arm.robot, duration, &q);
-            self.arm.drive(&mut self.rapier, &q, true);
+            match prepared.and_then(|p| p.first()) {
+                Some(step) => self.arm.drive_to(&mut self.rapier, step, true),
+                None => {
+                    q = segment.pose_at(&self.arm.robot, duration, &q);
+                    self.arm.drive(&mut self.rapier, &q, true);
+                }
+            }
             self.trace_step(Some(phase));
             return;
         }
         let dt = self.config.dt_s as f64;
         let n = ((duration / dt).ceil() as u64).max(1);
         for k in 1..=n {
-            let t = duration * k as f64 / n as f64;
-            q = segment.pose_at(&self.arm.robot, t, &q);
-            self.arm.drive(&mut self.rapier, &q, false);
+            match prepared.and_then(|p| p.get(k as usize - 1)) {
+                Some(step) => {
+                    q = step.q;
+                    self.arm.drive_to(&mut self.rapier, step, false);
+                }
+                None => {
+                    let t = duration * k as f64 / n as f64;
+                    q = segment.pose_at(&self.arm.robot, t, &q);
+                    self.arm.drive(&mut self.rapier, &q, false);
+                }
+            }
             let touched = self.step(since_s, left);
             self.trace_step(Some(phase));
             if self.watch_tripped() {
@@ -315,7 +359,45 @@ impl World {
             from: self.arm.pose,
             motion,
             refused,
+            steps: None,
         })
+    }
+
+    /// Computes every step's arm pose of `planned` as this world would step it (its step
+    /// length, its free motion), once: [`World::execute_planned`] then takes them from the
+    /// plan in any world of the same settings, which steps exactly as it would have.
+    pub fn prepare_steps(&self, planned: &mut PlannedMotion) {
+        let Some(motion) = &planned.motion else {
+            return;
+        };
+        let robot = &self.arm.robot;
+        let mut q = planned.from;
+        let dt = self.config.dt_s as f64;
+        let mut segments = Vec::with_capacity(motion.segments.len());
+        for (phase, segment) in &motion.segments {
+            let duration = segment.duration_s();
+            let mut steps = Vec::new();
+            if duration > 0.0 {
+                let put = !self.config.simulate_free_motion
+                    && matches!(phase, Phase::Approach | Phase::Return);
+                if put {
+                    q = segment.pose_at(robot, duration, &q);
+                    steps.push(self.arm.step_to(&q));
+                } else {
+                    let n = ((duration / dt).ceil() as u64).max(1);
+                    for k in 1..=n {
+                        q = segment.pose_at(robot, duration * k as f64 / n as f64, &q);
+                        steps.push(self.arm.step_to(&q));
+                    }
+                }
+            }
+            segments.push(steps);
+        }
+        planned.steps = Some(std::sync::Arc::new(PreparedSteps {
+            dt_s: self.config.dt_s,
+            simulate_free_motion: self.config.simulate_free_motion,
+            segments,
+        }));
     }
 
     /// Carries out a motion [`World::plan_motion`] planned (in this world or another whose
@@ -338,11 +420,16 @@ impl World {
         };
         if let Some(motion) = &planned.motion {
             let (mut contacts, mut left) = (Vec::new(), Vec::new());
-            for (phase, segment) in &motion.segments {
+            let prepared = planned.steps.as_deref().filter(|p| {
+                p.dt_s == self.config.dt_s
+                    && p.simulate_free_motion == self.config.simulate_free_motion
+            });
+            for (i, (phase, segment)) in motion.segments.iter().enumerate() {
                 if self.watch_tripped() {
                     break;
                 }
-                self.run_segment(segment, *phase, start_s, &mut contacts, &mut left);
+                let steps = prepared.and_then(|p| p.segments.get(i)).map(Vec::as_slice);
+                self.run_segment(segment, *phase, start_s, steps, &mut contacts, &mut left);
             }
             outcome.contacts = contacts;
             outcome.left = left;
@@ -422,7 +509,14 @@ impl World {
         self.arm.drive(&mut self.rapier, &q0, true);
         let mut outcome = PushOutcome::default();
         let (mut contacts, mut left) = (Vec::new(), Vec::new());
-        self.run_segment(&segment, Phase::Sweep, start_s, &mut contacts, &mut left);
+        self.run_segment(
+            &segment,
+            Phase::Sweep,
+            start_s,
+            None,
+            &mut contacts,
+            &mut left,
+        );
         outcome.contacts = contacts;
         outcome.left = left;
         Ok(self.finish(outcome, start_s, start_steps))
@@ -436,7 +530,14 @@ impl World {
         let start_steps = self.steps;
         let segment = joint_segment(self.arm.pose, to, &self.config.push.limits);
         let (mut contacts, mut left) = (Vec::new(), Vec::new());
-        self.run_segment(&segment, Phase::Approach, start_s, &mut contacts, &mut left);
+        self.run_segment(
+            &segment,
+            Phase::Approach,
+            start_s,
+            None,
+            &mut contacts,
+            &mut left,
+        );
         MoveOutcome {
             contacts,
             left,

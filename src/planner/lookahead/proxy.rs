@@ -133,7 +133,9 @@ impl<'p> Runs<'p> {
             .plan_motion(push)
             .ok()
             .filter(|p| p.refused().is_none())
-            .map(|p| {
+            .map(|mut p| {
+                // Its steps' arm poses once, for every proxy world it is simulated in.
+                world.prepare_steps(&mut p);
                 let s = p.duration_s() as f32;
                 (p, s)
             });
