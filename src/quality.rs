@@ -38,6 +38,16 @@ pub struct Quality {
     pub score: f64,
 }
 
+impl Quality {
+    /// The quality of no views: no camera scored, score 0.
+    pub fn none() -> Quality {
+        Quality {
+            cameras: Vec::new(),
+            score: 0.0,
+        }
+    }
+}
+
 /// The figures of one view, given the same camera's ID image of the object drawn alone.
 pub fn view_quality(
     view: &View,

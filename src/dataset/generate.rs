@@ -107,10 +107,7 @@ fn write_sample(
         // An episode records at least its first state, which is its last when no push
         // was made; with none there is nothing to score.
         let Some(snapshot) = episode.snapshots.get(k) else {
-            return Ok(crate::quality::Quality {
-                cameras: Vec::new(),
-                score: 0.0,
-            });
+            return Ok(crate::quality::Quality::none());
         };
         let (views, amodal) =
             perceiver

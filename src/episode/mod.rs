@@ -378,11 +378,7 @@ pub fn run_episode(
     let t_views = std::time::Instant::now();
     let evaluate = |env: &mut Env<_, _>| -> Result<(ViewSet, Quality), EpisodeError> {
         if !config.evaluation_views {
-            let none = Quality {
-                cameras: Vec::new(),
-                score: 0.0,
-            };
-            return Ok((ViewSet { views: Vec::new() }, none));
+            return Ok((ViewSet { views: Vec::new() }, Quality::none()));
         }
         let views = env.render_views()?;
         let quality = env.quality(&views)?;

@@ -170,9 +170,9 @@ pub struct MoveOutcome {
     pub steps: u64,
 }
 
-/// A segment to step through: the segment, the push's start time (simulated seconds), the
-/// segment's duration (seconds) and, when prepared, the arm's pose at each of its steps.
-type SegmentRun<'s> = (&'s Segment, f64, f64, Option<&'s [ArmStep]>);
+/// A segment to step through: the segment, the push's start time (simulated seconds) and,
+/// when prepared, the arm's pose at each of its steps.
+type SegmentRun<'s> = (&'s Segment, f64, Option<&'s [ArmStep]>);
 type Lefts = Vec<super::LeftScene>;
 
 impl World {
@@ -191,7 +191,7 @@ impl World {
             return;
         }
         let (t0, steps0) = (std::time::Instant::now(), self.steps);
-        let run = (segment, since_s, duration, prepared);
+        let run = (segment, since_s, prepared);
         match phase {
             Phase::Approach => self.stepped_approach(run, contacts, left),
             Phase::Lower => self.stepped_lower(run, contacts, left),
@@ -238,33 +238,24 @@ impl World {
         contacts: &mut Vec<Contact>,
         left: &mut Vec<super::LeftScene>,
     ) {
-        let (segment, since_s, duration, prepared) = run;
-        let mut q = self.arm.pose;
-        if !self.config.simulate_free_motion && matches!(phase, Phase::Approach | Phase::Return) {
-            match prepared.and_then(|p| p.first()) {
-                Some(step) => self.arm.drive_to(&mut self.rapier, step, true),
-                None => {
-                    q = segment.pose_at(&self.arm.robot, duration, &q);
-                    self.arm.drive(&mut self.rapier, &q, true);
-                }
+        let (segment, since_s, prepared) = run;
+        let computed;
+        let steps = match prepared {
+            Some(steps) => steps,
+            None => {
+                computed = self.segment_steps(phase, segment, &self.arm.pose);
+                &computed
+            }
+        };
+        if self.puts(phase) {
+            if let Some(step) = steps.first() {
+                self.arm.drive_to(&mut self.rapier, step, true);
             }
             self.trace_step(Some(phase));
             return;
         }
-        let dt = self.config.dt_s as f64;
-        let n = ((duration / dt).ceil() as u64).max(1);
-        for k in 1..=n {
-            match prepared.and_then(|p| p.get(k as usize - 1)) {
-                Some(step) => {
-                    q = step.q;
-                    self.arm.drive_to(&mut self.rapier, step, false);
-                }
-                None => {
-                    let t = duration * k as f64 / n as f64;
-                    q = segment.pose_at(&self.arm.robot, t, &q);
-                    self.arm.drive(&mut self.rapier, &q, false);
-                }
-            }
+        for step in steps {
+            self.arm.drive_to(&mut self.rapier, step, false);
             let touched = self.step(since_s, left);
             self.trace_step(Some(phase));
             if self.watch_tripped() {
@@ -370,26 +361,16 @@ impl World {
         let Some(motion) = &planned.motion else {
             return;
         };
-        let robot = &self.arm.robot;
         let mut q = planned.from;
-        let dt = self.config.dt_s as f64;
         let mut segments = Vec::with_capacity(motion.segments.len());
         for (phase, segment) in &motion.segments {
-            let duration = segment.duration_s();
-            let mut steps = Vec::new();
-            if duration > 0.0 {
-                let put = !self.config.simulate_free_motion
-                    && matches!(phase, Phase::Approach | Phase::Return);
-                if put {
-                    q = segment.pose_at(robot, duration, &q);
-                    steps.push(self.arm.step_to(&q));
-                } else {
-                    let n = ((duration / dt).ceil() as u64).max(1);
-                    for k in 1..=n {
-                        q = segment.pose_at(robot, duration * k as f64 / n as f64, &q);
-                        steps.push(self.arm.step_to(&q));
-                    }
-                }
+            let steps = if segment.duration_s() > 0.0 {
+                self.segment_steps(*phase, segment, &q)
+            } else {
+                Vec::new()
+            };
+            if let Some(last) = steps.last() {
+                q = last.q;
             }
             segments.push(steps);
         }
@@ -398,6 +379,30 @@ impl World {
             simulate_free_motion: self.config.simulate_free_motion,
             segments,
         }));
+    }
+
+    /// Whether this world puts the arm at the end of a `phase` segment instead of
+    /// stepping it there (a proxy's free-air approach and return).
+    fn puts(&self, phase: Phase) -> bool {
+        !self.config.simulate_free_motion && matches!(phase, Phase::Approach | Phase::Return)
+    }
+
+    /// The arm's pose at each step of `segment` (of positive duration) from joint pose
+    /// `from`: one, at its end, where the world [`World::puts`] the arm.
+    fn segment_steps(&self, phase: Phase, segment: &Segment, from: &JointAngles) -> Vec<ArmStep> {
+        let (robot, duration) = (&self.arm.robot, segment.duration_s());
+        let mut q = *from;
+        if self.puts(phase) {
+            q = segment.pose_at(robot, duration, &q);
+            return vec![self.arm.step_to(&q)];
+        }
+        let n = ((duration / self.config.dt_s as f64).ceil() as u64).max(1);
+        (1..=n)
+            .map(|k| {
+                q = segment.pose_at(robot, duration * k as f64 / n as f64, &q);
+                self.arm.step_to(&q)
+            })
+            .collect()
     }
 
     /// Carries out a motion [`World::plan_motion`] planned (in this world or another whose

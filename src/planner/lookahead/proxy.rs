@@ -2,7 +2,7 @@
 //! estimate and stack level, at its estimated yaw, the object of interest at index 0, the
 //! arm in it), the simulation of a push there, and the cost to go it scores by.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use glam::Vec2;
 
@@ -31,9 +31,6 @@ pub(super) struct Prediction {
 /// A prediction and the scene the push leaves.
 pub(super) type Simulated = (Prediction, Scene);
 
-/// A push's arm motion and its robot seconds.
-type Plan = (PlannedMotion, f32);
-
 /// The proxy simulations of one decision: each scene's world is built and settled once,
 /// each push in a scene simulated once (the physics is deterministic, and a
 /// [`World::duplicate`] of a settled world steps as that world would, so a repeated
@@ -44,9 +41,9 @@ pub(super) struct Runs<'p> {
     ws: Rect,
     /// Each scene's settled world and its cost to go there.
     settled: Mutex<Vec<(Scene, World, f32)>>,
-    /// Each push's arm motion and its robot seconds (`None`: the arm cannot make it): the
+    /// Each push's arm motion, its steps prepared (`None`: the arm cannot make it): the
     /// same in every proxy world of a decision, whose arms all stand at home.
-    plans: Mutex<Vec<(Push, Option<Plan>)>>,
+    plans: Mutex<Vec<(Push, Option<Arc<PlannedMotion>>)>>,
     /// Each noise brick's cost to go by its and the object of interest's exact positions
     /// (a brick a push left where it was costs what it cost before).
     costs: Costs,
@@ -83,9 +80,9 @@ impl<'p> Runs<'p> {
             let settled = &lock(&self.settled)[settled];
             (settled.1.duplicate(), settled.2)
         };
-        let result = self.plan(&world, push).and_then(|(planned, arm_s)| {
+        let result = self.plan(&world, push).and_then(|planned| {
             self.planner
-                .simulate_in(scene, world, &planned, arm_s, before, self)
+                .simulate_in(scene, world, &planned, before, self)
         });
         lock(&self.done).push((scene.clone(), *push, result.clone()));
         result
@@ -119,9 +116,9 @@ impl<'p> Runs<'p> {
         settled.len() - 1
     }
 
-    /// `push`'s arm motion planned in `world` and its robot seconds; `None` when the arm
+    /// `push`'s arm motion planned in `world`, its steps prepared; `None` when the arm
     /// refuses it (planned once a decision: every proxy world's arm starts at home).
-    fn plan(&self, world: &World, push: &Push) -> Option<Plan> {
+    fn plan(&self, world: &World, push: &Push) -> Option<Arc<PlannedMotion>> {
         let known = lock(&self.plans)
             .iter()
             .find(|(p, _)| p == push)
@@ -136,8 +133,7 @@ impl<'p> Runs<'p> {
             .map(|mut p| {
                 // Its steps' arm poses once, for every proxy world it is simulated in.
                 world.prepare_steps(&mut p);
-                let s = p.duration_s() as f32;
-                (p, s)
+                Arc::new(p)
             });
         lock(&self.plans).push((*push, plan.clone()));
         plan
@@ -239,7 +235,7 @@ impl LookaheadPlanner {
             .sum()
     }
 
-    /// Simulates the push `planned` (its arm motion; `arm_s` its robot seconds) in `world`,
+    /// Simulates the push `planned` (its arm motion) in `world`,
     /// `scene`'s settled proxy world whose cost to go is `before`, for `runs` (its
     /// workspace, its costs seen so far): the drop in the cost to go, the noise carried out,
     /// the robot time, and the scene it leaves; `None` when the object of interest moved
@@ -250,7 +246,6 @@ impl LookaheadPlanner {
         scene: &Scene,
         mut world: World,
         planned: &PlannedMotion,
-        arm_s: f32,
         before: f32,
         runs: &Runs,
     ) -> Option<Simulated> {
@@ -279,7 +274,7 @@ impl LookaheadPlanner {
             return None;
         }
         outcome.motion.as_ref()?;
-        let time_s = self.time.perception_s + arm_s;
+        let time_s = self.time.perception_s + planned.duration_s() as f32;
         let interest_after = world.brick_position(0)?.truncate();
         let moved_a_toucher = touching_before.iter().any(|(i, p)| {
             world
