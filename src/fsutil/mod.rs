@@ -3,6 +3,7 @@
 //! process at a time writes an output folder ([`OutputDir`]).
 
 mod error;
+mod lock;
 mod outdir;
 pub mod read;
 mod source;
@@ -45,9 +46,43 @@ pub struct AtomicFile {
     path: PathBuf,
 }
 
+/// Refuses a destination that is not a regular file: a device, a FIFO, a socket or a folder
+/// at `path`, or at the end of a symlink there. Renaming over such a node would replace it
+/// (`--urdf /dev/null`, run as root, would replace the system's `/dev/null`), so nothing
+/// isolate writes replaces anything but a regular file; a missing path is free.
+pub fn check_replaceable(path: &Path) -> std::io::Result<()> {
+    let refuse = |what: &str| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{what}, not a regular file; isolate writes only regular files and never replaces anything else (nothing was written)"),
+        )
+    };
+    let meta = match std::fs::symlink_metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(e),
+    };
+    if meta.file_type().is_symlink() {
+        return match std::fs::metadata(path) {
+            Ok(target) if !target.is_file() => Err(refuse(&format!(
+                "a symbolic link to {}",
+                read::file_kind(&target)
+            ))),
+            // A dangling link, or one to a regular file: the rename replaces the link itself.
+            _ => Ok(()),
+        };
+    }
+    if !meta.is_file() {
+        return Err(refuse(read::file_kind(&meta)));
+    }
+    Ok(())
+}
+
 impl AtomicFile {
-    /// Starts writing `path`.
+    /// Starts writing `path`; refused where something other than a regular file is there
+    /// ([`check_replaceable`]).
     pub fn create(path: &Path) -> std::io::Result<AtomicFile> {
+        check_replaceable(path)?;
         let name = path.file_name().ok_or_else(|| {
             std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path")
         })?;
@@ -69,7 +104,19 @@ impl AtomicFile {
     pub fn commit(self) -> std::io::Result<()> {
         let tmp = self.file.into_inner().map_err(|e| e.into_error())?;
         tmp.as_file().sync_all()?;
+        // Checked again: a node may have been put there while the file was written.
+        check_replaceable(&self.path)?;
         tmp.persist(&self.path).map_err(|e| e.error)?;
+        sync_dir(parent_dir(&self.path))
+    }
+
+    /// [`AtomicFile::commit`] for a file that must not exist: refused
+    /// ([`std::io::ErrorKind::AlreadyExists`], the temporary file removed) when anything is
+    /// at the destination, however it got there since [`AtomicFile::create`].
+    pub fn commit_new(self) -> std::io::Result<()> {
+        let tmp = self.file.into_inner().map_err(|e| e.into_error())?;
+        tmp.as_file().sync_all()?;
+        tmp.persist_noclobber(&self.path).map_err(|e| e.error)?;
         sync_dir(parent_dir(&self.path))
     }
 }
@@ -81,6 +128,14 @@ impl Write for AtomicFile {
     fn flush(&mut self) -> std::io::Result<()> {
         self.file.flush()
     }
+}
+
+/// Writes `bytes` to a new file `path` through an [`AtomicFile`], never replacing anything:
+/// [`std::io::ErrorKind::AlreadyExists`] when something is there.
+pub fn write_new(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes)?;
+    f.commit_new()
 }
 
 /// Writes `bytes` to `path` through an [`AtomicFile`]: a reader sees either the old content
@@ -114,6 +169,17 @@ mod tests {
     }
 
     #[test]
+    fn a_new_file_never_replaces_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.rrd");
+        write_new(&p, b"one").unwrap();
+        let e = write_new(&p, b"two").unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::AlreadyExists);
+        assert_eq!(std::fs::read(&p).unwrap(), b"one");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
     fn missing_folder_is_an_error_and_leaves_nothing() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("no/such/a.txt");
@@ -130,6 +196,37 @@ mod tests {
             f.write_all(b"partial").unwrap();
         }
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn devices_fifos_folders_and_links_to_them_are_never_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("fifo");
+        let c = std::ffi::CString::new(fifo.as_os_str().as_encoded_bytes()).unwrap();
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+        let folder = dir.path().join("folder");
+        std::fs::create_dir(&folder).unwrap();
+        let to_null = dir.path().join("to-null");
+        std::os::unix::fs::symlink("/dev/null", &to_null).unwrap();
+        for (path, what) in [
+            (Path::new("/dev/null"), "a character device"),
+            (fifo.as_path(), "a FIFO"),
+            (folder.as_path(), "a folder"),
+            (to_null.as_path(), "a symbolic link to a character device"),
+        ] {
+            let e = write_atomic(path, b"x").err().unwrap();
+            assert!(e.to_string().starts_with(what), "{}: {e}", path.display());
+        }
+        assert!(std::fs::symlink_metadata(&fifo)
+            .unwrap()
+            .file_type()
+            .is_fifo());
+        assert!(std::fs::symlink_metadata(&to_null).unwrap().is_symlink());
+        assert_eq!(std::fs::read_dir(&folder).unwrap().count(), 0);
+        // Nothing but the four nodes is left (no temporary file).
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 3);
     }
 
     #[cfg(unix)]

@@ -11,11 +11,12 @@
 
 use std::collections::BTreeSet;
 use std::fs::File;
-use std::io::{Read, Seek, Write};
+use std::io::{Seek, Write};
 use std::path::{Component, Path, PathBuf};
 use std::sync::Mutex;
 
 pub use super::error::OutputError;
+use super::lock::{lock_folder, same_file, LockFailure};
 
 /// The lock file in every output folder.
 pub const LOCK_FILE: &str = ".isolate.lock";
@@ -23,6 +24,12 @@ pub const LOCK_FILE: &str = ".isolate.lock";
 pub const MANIFEST_FILE: &str = ".isolate-output.json";
 /// The format of [`MANIFEST_FILE`].
 const MANIFEST_FORMAT: &str = "isolate-output/1";
+/// The most bytes [`MANIFEST_FILE`] may hold (it lists top-level names only: a dataset's is
+/// under 1 kB).
+const MANIFEST_LIMIT: super::read::Limit = super::read::Limit {
+    what: "an output list",
+    max_bytes: 16 << 20,
+};
 /// How many foreign names an error quotes.
 const QUOTED_NAMES: usize = 5;
 
@@ -53,70 +60,6 @@ pub(super) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_
 
 fn is_symlink(path: &Path) -> bool {
     std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink())
-}
-
-/// Opens the lock file without following a symlink planted under its name.
-pub(super) fn open_lock_file(path: &Path) -> std::io::Result<File> {
-    let mut options = std::fs::OpenOptions::new();
-    options.read(true).write(true).create(true).truncate(false);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::OpenOptionsExt;
-        options.custom_flags(libc::O_NOFOLLOW);
-    }
-    options.open(path)
-}
-
-/// What a held lock file says about its holder (at most 200 characters).
-pub(super) fn holder_of(mut lock: &File) -> String {
-    let mut holder = String::new();
-    let _ = lock.read_to_string(&mut holder);
-    let holder = holder.trim();
-    if holder.is_empty() {
-        "it has not said who it is yet".into()
-    } else {
-        holder.chars().take(200).collect()
-    }
-}
-
-enum LockFailure {
-    Held(String),
-    Io(std::io::Error),
-}
-
-/// Locks the lock file at `path`. The file is removed when a holder is done, so a lock taken
-/// on a file that has since been unlinked (and replaced by another process's) is retried.
-fn lock_folder(path: &Path) -> Result<File, LockFailure> {
-    for _ in 0..10 {
-        let lock = open_lock_file(path).map_err(LockFailure::Io)?;
-        match lock.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(LockFailure::Held(holder_of(&lock)))
-            }
-            Err(std::fs::TryLockError::Error(e)) => return Err(LockFailure::Io(e)),
-        }
-        if same_file(&lock, path) {
-            return Ok(lock);
-        }
-    }
-    Err(LockFailure::Held(
-        "the lock file keeps being replaced".into(),
-    ))
-}
-
-#[cfg(unix)]
-pub(super) fn same_file(file: &File, path: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    match (file.metadata(), std::fs::symlink_metadata(path)) {
-        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
-        _ => false,
-    }
-}
-
-#[cfg(not(unix))]
-pub(super) fn same_file(_file: &File, path: &Path) -> bool {
-    path.exists()
 }
 
 /// An output folder, locked for this process, with the list of what this program wrote.
@@ -229,7 +172,7 @@ impl OutputDir {
         written.map_err(io(&lock_path))?;
 
         let manifest_path = root.join(MANIFEST_FILE);
-        let earlier = match std::fs::read(&manifest_path) {
+        let earlier = match super::read::read_own_file(&manifest_path, MANIFEST_LIMIT) {
             Ok(bytes) => {
                 let m: Manifest =
                     serde_json::from_slice(&bytes).map_err(|e| OutputError::Manifest {
@@ -244,8 +187,13 @@ impl OutputDir {
                 }
                 Some(m)
             }
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-            Err(e) => return Err(io(&manifest_path)(e)),
+            Err(e) if e.is_not_found() => None,
+            Err(e) => {
+                return Err(OutputError::Manifest {
+                    path: manifest_path,
+                    message: e.reason(),
+                })
+            }
         };
         let listed = earlier
             .as_ref()
@@ -260,7 +208,8 @@ impl OutputDir {
             }
             // A temporary file of a listed entry, left by a process killed while writing it
             // (this process holds the lock, so no other is writing it now).
-            if temporary_of(&name).is_some_and(|of| listed.contains(of)) {
+            // The output list's own temporary files are this program's whatever it lists.
+            if temporary_of(&name).is_some_and(|of| of == MANIFEST_FILE || listed.contains(of)) {
                 let p = root.join(&name);
                 if std::fs::symlink_metadata(&p).is_ok_and(|m| m.is_file()) {
                     std::fs::remove_file(&p).map_err(io(&p))?;
@@ -474,8 +423,13 @@ impl Drop for OutputDir {
         if nothing_written && saved {
             let _ = std::fs::remove_file(self.root.join(MANIFEST_FILE));
         }
-        let _ = std::fs::remove_file(self.root.join(LOCK_FILE));
-        drop(self.lock.take());
+        let lock_path = self.root.join(LOCK_FILE);
+        if let Some(lock) = self.lock.take() {
+            // Only the file this process locked: never a node put in its place since.
+            if same_file(&lock, &lock_path) {
+                let _ = std::fs::remove_file(&lock_path);
+            }
+        }
         if nothing_written && self.created {
             let _ = std::fs::remove_dir(&self.root);
         }
@@ -523,6 +477,51 @@ mod tests {
             now.contains(".mine.abcdef.tmp"),
             "the user's file is kept: {now:?}"
         );
+    }
+
+    #[test]
+    fn a_killed_writers_temporary_output_list_is_removed_on_the_next_open() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = OutputDir::open(tmp.path(), "dataset", Policy::Resume, false).unwrap();
+        out.write(Path::new("arguments.json"), b"{}").unwrap();
+        drop(out);
+        // Killed while the output list was being written again.
+        let stray = format!(".{MANIFEST_FILE}.Qw3rTy.tmp");
+        std::fs::write(tmp.path().join(&stray), b"{\"format\"").unwrap();
+        for force in [false, true] {
+            let out = OutputDir::open(tmp.path(), "dataset", Policy::Resume, force).unwrap();
+            assert!(out.holds("arguments.json"));
+            drop(out);
+            assert!(!names(tmp.path()).contains(&stray));
+        }
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_or_device_planted_as_the_lock_or_the_list_is_refused_and_kept() {
+        use std::os::unix::fs::FileTypeExt;
+        let tmp = tempfile::tempdir().unwrap();
+        let c = |p: &Path| std::ffi::CString::new(p.as_os_str().as_encoded_bytes()).unwrap();
+        for (name, says) in [
+            (LOCK_FILE, "a FIFO, not the lock file"),
+            (MANIFEST_FILE, "not a regular file (a FIFO)"),
+        ] {
+            let dir = tmp.path().join(name.trim_start_matches('.'));
+            std::fs::create_dir(&dir).unwrap();
+            let node = dir.join(name);
+            assert_eq!(unsafe { libc::mkfifo(c(&node).as_ptr(), 0o600) }, 0);
+            let e = OutputDir::open(&dir, "run", Policy::Refuse, true).unwrap_err();
+            assert!(e.to_string().contains(says), "{name}: {e}");
+            assert!(std::fs::symlink_metadata(&node)
+                .unwrap()
+                .file_type()
+                .is_fifo());
+        }
+        let dir = tmp.path().join("zero");
+        std::fs::create_dir(&dir).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", dir.join(MANIFEST_FILE)).unwrap();
+        let e = OutputDir::open(&dir, "run", Policy::Refuse, true).unwrap_err();
+        assert!(e.to_string().contains("symbolic link"), "{e}");
     }
 
     #[test]

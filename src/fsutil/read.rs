@@ -95,6 +95,30 @@ pub enum ReadError {
 }
 
 impl ReadError {
+    /// What is wrong, without the path (for a message that names the file itself).
+    pub fn reason(&self) -> String {
+        match self {
+            ReadError::Io { source, .. } => source.to_string(),
+            ReadError::NotAFile { what, target, .. } => {
+                format!("not a regular file ({what}{})", via(target))
+            }
+            ReadError::TooLarge {
+                what,
+                bytes,
+                max,
+                target,
+                ..
+            } => format!(
+                "{bytes} bytes, more than {what} may hold ({max} bytes){}",
+                via(target)
+            ),
+            ReadError::Symlink { target, .. } => format!(
+                "a symbolic link (to {}), which isolate never writes",
+                target.display()
+            ),
+        }
+    }
+
     /// Whether the file does not exist.
     pub fn is_not_found(&self) -> bool {
         matches!(self, ReadError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)

@@ -5,9 +5,8 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use super::outdir::{
-    holder_of, io, open_lock_file, same_file, Manifest, OutputError, LOCK_FILE, MANIFEST_FILE,
-};
+use super::lock::{holder_of, open_lock_file, same_file};
+use super::outdir::{io, Manifest, OutputError, LOCK_FILE, MANIFEST_FILE};
 
 /// A shared hold on a folder an [`OutputDir`](super::OutputDir) writes, for a command that reads it (an
 /// export, a merge): readers share it, and while one holds it a writer is refused; while a
