@@ -11,10 +11,10 @@ use super::merge;
 /// Errors of dataset generation.
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
-    /// A sample's recording could not be made (or this build makes none).
+    /// A sample's recording could not be made.
     #[error("sample {sample}: the recording: {source}")]
     Record {
-        /// The sample (`usize::MAX` before any: the build has no rerun support).
+        /// The sample.
         sample: usize,
         /// The cause.
         #[source]
@@ -120,6 +120,22 @@ pub enum ArgumentError {
     /// No sample asked for.
     #[error("--scenes must be at least 1")]
     NoScenes,
+    /// More samples than a dataset may hold.
+    #[error("--scenes {0}: at most {max} samples a dataset (its annotations are read whole; shard a larger run with --shard and merge)", max = super::MAX_SCENES)]
+    TooManyScenes(usize),
+    /// More shards than samples, or than an array job has tasks.
+    #[error("--shard {index}/{count}: {why}")]
+    Shards {
+        /// The shard.
+        index: usize,
+        /// How many shards.
+        count: usize,
+        /// What is wrong.
+        why: String,
+    },
+    /// `--rerun` in a build without recordings.
+    #[error("--rerun: {0}")]
+    RerunNotBuilt(crate::record::RecordError),
     /// The depth noise out of range.
     #[error("--depth-noise-mm {0}: the noise's standard deviation must be 0 to 100 mm")]
     DepthNoise(f64),
@@ -146,4 +162,7 @@ pub enum NotADataset {
     /// It has no `manifest.json`.
     #[error("is not finished (no manifest.json): finish or resume it first")]
     Unfinished,
+    /// Its `samples` is a symbolic link or not a folder (isolate writes a folder there).
+    #[error("its `samples` is not the folder isolate writes (a symbolic link, or not a folder): samples are read only from inside the dataset")]
+    SamplesNotAFolder,
 }

@@ -12,7 +12,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::sample_folder::{read_arguments, sample_name, verify_sample, Found};
+use super::sample_folder::{
+    is_plain_name, read_arguments, sample_name, samples_folder, verify_sample, Found,
+};
 use super::{io, ArgumentError, DatasetError, NotADataset, SPLIT_NAMES};
 use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE_FILE};
 use crate::fsutil::{AtomicFile, OutputDir, Policy, SourceLock};
@@ -125,7 +127,7 @@ pub fn export_webdataset(
         .filter(|k| args.shard.is_none_or(|s| s.contains(*k)))
         .collect();
     // Every sample checked before anything is written.
-    let samples_dir = from.join("samples");
+    let samples_dir = samples_folder(from)?;
     for &k in &mine {
         let dir = samples_dir.join(sample_name(k));
         match verify_sample(&dir) {
@@ -275,6 +277,14 @@ fn export_sample(
                 message: "an image without state, camera or id".into(),
             });
         };
+        if !is_plain_name(state) || !is_plain_name(camera) {
+            return Err(DatasetError::Parse {
+                path: frag_path.clone(),
+                message: format!(
+                    "image {id}: state {state:?} and camera {camera:?} must be plain names (letters, digits, _ and -): a sample's files are read only from its own folder"
+                ),
+            });
+        }
         let read = |suffix: &str| -> Result<Vec<u8>, DatasetError> {
             let p = sample_dir.join(format!("{state}-{camera}{suffix}"));
             Ok(read_own_file(&p, SAMPLE_FILE)?)

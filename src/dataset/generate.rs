@@ -13,6 +13,7 @@ use super::{
     coco_for_view, compact_json_bytes, io, json_bytes, sample_spec, ArgumentError, ArgumentsFile,
     DatasetArgs, DatasetError, Shard, ViewRecord, FORMAT,
 };
+use super::{MAX_SCENES, MAX_SHARDS};
 use crate::episode::{run_episode, EpisodeConfig, PerceiverPool};
 use crate::fsutil::{OutputDir, Policy};
 use crate::gpu::GpuContext;
@@ -339,11 +340,31 @@ pub fn generate(
     if !crate::scene::SIZE_RANGE_PX.contains(&args.size_px) {
         return Err(ArgumentError::Size(args.size_px).into());
     }
+    if args.scenes > MAX_SCENES {
+        return Err(ArgumentError::TooManyScenes(args.scenes).into());
+    }
+    if let Some(s) = shard {
+        let why = if s.count > MAX_SHARDS {
+            Some(format!("at most {MAX_SHARDS} shards"))
+        } else if s.count > args.scenes {
+            Some(format!(
+                "more shards than the {} samples of --scenes: some would write nothing",
+                args.scenes
+            ))
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return Err(ArgumentError::Shards {
+                index: s.index,
+                count: s.count,
+                why,
+            }
+            .into());
+        }
+    }
     if args.rerun && !crate::record::RrdWriter::available() {
-        return Err(DatasetError::Record {
-            sample: usize::MAX,
-            source: crate::record::RecordError::NotBuilt,
-        });
+        return Err(ArgumentError::RerunNotBuilt(crate::record::RecordError::NotBuilt).into());
     }
     let t0 = std::time::Instant::now();
     let mut wanted = ArgumentsFile {

@@ -206,7 +206,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
             }
             _ => {}
         }
-        let samples = d.join("samples");
+        let samples = super::sample_folder::samples_folder(d)?;
         for entry in std::fs::read_dir(&samples).map_err(io(&samples))? {
             let entry = entry.map_err(io(&samples))?;
             let name = entry.file_name().to_string_lossy().into_owned();

@@ -113,6 +113,12 @@ impl DatasetArgs {
     }
 }
 
+/// The most samples a dataset holds: its COCO annotations (about 2 kB an image) are read
+/// whole by trainers; a larger run is sharded and merged.
+pub const MAX_SCENES: usize = 1_000_000;
+/// The most shards a run is split into (Kubernetes' limit on an Indexed Job's completions).
+pub const MAX_SHARDS: usize = 100_000;
+
 /// A share of the samples: those with `index % count == index_of_shard`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Shard {
@@ -136,6 +142,9 @@ impl std::str::FromStr for Shard {
             .trim()
             .parse()
             .map_err(|_| format!("--shard {s:?}: N is not a number"))?;
+        if count > MAX_SHARDS {
+            return Err(format!("--shard {s:?}: at most {MAX_SHARDS} shards"));
+        }
         if count == 0 || index >= count {
             return Err(format!(
                 "--shard {s:?}: needs 0 <= K < N (shards are numbered from 0)"

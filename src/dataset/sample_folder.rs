@@ -166,6 +166,31 @@ pub(super) fn verify_sample(dir: &Path) -> Found {
 }
 
 /// Verifies the samples `wanted` found in `samples_dir`, in parallel.
+/// The `samples` folder of the dataset `dir`, refused where it is a symbolic link (or not a
+/// folder): a reader of the dataset (export, merge) reads only what lies inside it.
+pub(super) fn samples_folder(dir: &Path) -> Result<std::path::PathBuf, DatasetError> {
+    let samples = dir.join("samples");
+    match std::fs::symlink_metadata(&samples) {
+        Ok(m) if m.is_dir() => Ok(samples),
+        Ok(_) => Err(DatasetError::NotADataset {
+            path: dir.to_path_buf(),
+            why: super::NotADataset::SamplesNotAFolder,
+        }),
+        Err(e) => Err(io(&samples)(e)),
+    }
+}
+
+/// Whether `name` (a sample's image `state` or `camera`, read from its own annotations)
+/// can be part of a file name inside the sample's folder: letters, digits, `_` and `-`
+/// only, so that no path (`/etc/passwd`, `../x`) reaches outside it.
+pub(super) fn is_plain_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 64
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+}
+
 pub(super) fn verify_all(samples_dir: &Path, wanted: &[usize]) -> Vec<(usize, Found)> {
     use rayon::prelude::*;
     wanted

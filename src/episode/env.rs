@@ -235,7 +235,7 @@ where
             warnings,
             interest_index: scene.interest_index(),
             noise_objects,
-            cap: self.config.cap_per_noise * noise_objects,
+            cap: self.config.cap_per_noise.saturating_mul(noise_objects),
             manipulations: Vec::new(),
             removed_by_hand: 0,
             snapshot,
