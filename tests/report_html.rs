@@ -108,7 +108,12 @@ fn the_html_report_is_whole_and_works_in_a_real_browser() {
             refs.contains(&format!("episodes/{stem}-final.png")),
             "{stem}"
         );
-        assert!(html.contains(&format!("id=\"ep-{stem}\"")), "{stem}");
+        let id = format!(
+            "ep-{}_-{}",
+            e["scene"].as_str().unwrap(),
+            e["planner"].as_str().unwrap()
+        );
+        assert!(html.contains(&format!("id=\"{id}\"")), "{stem}");
         for p in e["pushes"].as_array().unwrap() {
             let reason = p["reason"].as_str().unwrap();
             assert!(html.contains(&reason.replace('\'', "&#39;")), "{reason}");

@@ -233,6 +233,31 @@ impl PlannerSpec {
         &self.name
     }
 
+    /// `planners` with a name each of their own: a name given twice (two planners called
+    /// `naive`, two lambdas, one's own planner named `lookahead` beside the built-in) is
+    /// given a number from its second time on (`naive-2`), so that a run's summary keeps
+    /// them apart instead of merging their episodes into one row.
+    pub fn with_unique_names(planners: &[PlannerSpec]) -> Vec<PlannerSpec> {
+        let mut taken: std::collections::BTreeSet<String> =
+            planners.iter().map(|p| p.name.clone()).collect();
+        let mut seen = std::collections::BTreeSet::new();
+        planners
+            .iter()
+            .map(|p| {
+                let mut spec = p.clone();
+                if !seen.insert(p.name.clone()) {
+                    let name = (2..)
+                        .map(|n| format!("{}-{n}", p.name))
+                        .find(|n| !taken.contains(n))
+                        .unwrap_or_default();
+                    taken.insert(name.clone());
+                    spec.name = name;
+                }
+                spec
+            })
+            .collect()
+    }
+
     /// A fresh planner for one episode.
     pub fn build(&self, config: &PlannerConfig) -> Box<dyn Planner> {
         (self.make)(config)
@@ -464,6 +489,30 @@ mod tests {
     use super::*;
     use crate::scene::{Rect, Scene};
     use crate::vision::{BrickEstimate, Label};
+
+    #[test]
+    fn planners_given_one_name_twice_get_names_of_their_own() {
+        let specs: Vec<PlannerSpec> = [
+            PlannerKind::Naive,
+            PlannerKind::Naive,
+            PlannerKind::Lookahead,
+            PlannerKind::Naive,
+        ]
+        .into_iter()
+        .map(PlannerSpec::from)
+        .chain([PlannerSpec::boxed("naive-2", |c| {
+            PlannerKind::Paper.build(c)
+        })])
+        .collect();
+        let names: Vec<String> = PlannerSpec::with_unique_names(&specs)
+            .iter()
+            .map(|p| p.name().to_string())
+            .collect();
+        assert_eq!(
+            names,
+            ["naive", "naive-3", "lookahead", "naive-4", "naive-2"]
+        );
+    }
 
     pub(crate) fn paper_workspace() -> Rect {
         Scene::new("t", Vec::new()).effective_workspace().unwrap()

@@ -244,6 +244,11 @@ pub fn read_summary(path: &Path) -> Result<Summary, CompareError> {
     let list = v
         .summary
         .ok_or_else(|| not_a_run("no \"summary\" list".into()))?;
+    if list.is_empty() {
+        return Err(not_a_run(
+            "its \"summary\" is empty (no planner finished an episode): there is nothing to compare".into(),
+        ));
+    }
     let mut out = Summary::new();
     for (k, s) in list.iter().enumerate() {
         let planner = s
@@ -263,10 +268,16 @@ pub fn read_summary(path: &Path) -> Result<Summary, CompareError> {
                     "summary[{k}] ({planner_name}) has no number \"{m}\""
                 ))
             })?;
+            if m == "isolated_count" && x.fract() != 0.0 {
+                return Err(not_a_run(format!(
+                    "summary[{k}] ({planner_name}): \"{m}\" is {x}, not a whole number of episodes"
+                )));
+            }
             let (lo, hi) = metric_range(m, episodes);
             if !(x.is_finite() && (lo..=hi).contains(&x)) {
                 return Err(not_a_run(format!(
-                    "summary[{k}] ({planner_name}): \"{m}\" is {x}, outside {lo} to {}",
+                    "summary[{k}] ({planner_name}): \"{m}\" is {}, outside {lo} to {}",
+                    crate::scene::error::num(x),
                     if hi == f64::MAX {
                         "any finite number".to_string()
                     } else {
@@ -363,6 +374,31 @@ mod tests {
                 .to_string();
             assert!(e.contains("outside"), "{to}: {e}");
         }
+        let e = read_summary(&run_file(
+            dir.path(),
+            &ok.replace("\"isolated_count\": 8", "\"isolated_count\": 7.5"),
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("not a whole number"), "{e}");
+        let e = read_summary(&run_file(
+            dir.path(),
+            &ok.replace("\"success_pct\": 80", "\"success_pct\": 1e308"),
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("is 1e308, outside"), "{e}");
+        let empty = dir.path().join("empty.json");
+        std::fs::write(
+            &empty,
+            format!(
+                r#"{{"format": "{}", "summary": []}}"#,
+                super::super::RUN_FORMAT
+            ),
+        )
+        .unwrap();
+        let e = read_summary(&empty).unwrap_err().to_string();
+        assert!(e.contains("\"summary\" is empty"), "{e}");
         let p = dir.path().join("old.json");
         std::fs::write(&p, r#"{"format": "isolate-run/0", "summary": []}"#).unwrap();
         let e = read_summary(&p).unwrap_err().to_string();

@@ -77,7 +77,7 @@ impl<'a> RunWriter<'a> {
         out.check_free(&RUN_FILES)?;
         out.create_dir(Path::new("episodes"))?;
         let path = out.prepare(Path::new("results.jsonl"))?;
-        let file = std::fs::File::create(&path).map_err(|source| ReportError::Io {
+        let file = std::fs::File::create_new(&path).map_err(|source| ReportError::Io {
             path: path.clone(),
             source,
         })?;
@@ -361,6 +361,13 @@ fn report_markdown(run: &RunReport, animated: &BTreeSet<EpisodeKey>) -> String {
         let _ = writeln!(md, "## Warnings\n");
         for (scene, warning) in &run.warnings {
             let _ = writeln!(md, "- {scene}: {warning}");
+        }
+        let _ = writeln!(md);
+    }
+    if !run.skipped_scenes.is_empty() {
+        let _ = writeln!(md, "## Skipped scenes (not run)\n");
+        for (file, why) in &run.skipped_scenes {
+            let _ = writeln!(md, "- `{file}`: {why}");
         }
         let _ = writeln!(md);
     }

@@ -43,18 +43,27 @@ fn url(path: &str) -> String {
     out
 }
 
-/// The id of an episode's section.
-fn anchor(r: &EpisodeRow) -> String {
-    format!("ep-{}-{}", r.scene, r.planner)
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
+/// The id of an episode's section: `ep-SCENE_-PLANNER`, each name kept where it is letters,
+/// digits, `-` and `.`, with `_` written `__` and any other byte `_` and two hex digits, so
+/// that no two episodes share an id (`a.b` and `a_b`, or a scene `a-b` with a planner `c`
+/// and a scene `a` with `b-c`; `_-` appears in no name's form).
+fn anchor(scene: &str, planner: &str) -> String {
+    fn part(out: &mut String, name: &str) {
+        for b in name.bytes() {
+            match b {
+                b'_' => out.push_str("__"),
+                b if b.is_ascii_alphanumeric() || b == b'-' || b == b'.' => out.push(b as char),
+                b => {
+                    let _ = write!(out, "_{b:02x}");
+                }
             }
-        })
-        .collect()
+        }
+    }
+    let mut id = String::from("ep-");
+    part(&mut id, scene);
+    id.push_str("_-");
+    part(&mut id, planner);
+    id
 }
 
 /// A sortable value of a cell: numbers sort as numbers, the rest as text.
@@ -218,7 +227,7 @@ fn episode_section(h: &mut String, r: &EpisodeRow, animated: bool) {
     let _ = writeln!(
         h,
         "<section id=\"{}\"><h3>{} with {}</h3>",
-        anchor(r),
+        anchor(&r.scene, &r.planner),
         escape(&r.scene),
         escape(&r.planner)
     );
@@ -327,6 +336,13 @@ pub fn report_html(run: &RunReport, animated: &BTreeSet<(String, String)>) -> St
         }
         let _ = writeln!(h, "</ul>");
     }
+    if !run.skipped_scenes.is_empty() {
+        let _ = writeln!(h, "<h2>Skipped scenes (not run)</h2><ul>");
+        for (file, why) in &run.skipped_scenes {
+            let _ = writeln!(h, "<li><code>{}</code>: {}</li>", escape(file), escape(why));
+        }
+        let _ = writeln!(h, "</ul>");
+    }
     if !run.without_episodes.is_empty() {
         let _ = writeln!(
             h,
@@ -355,7 +371,7 @@ pub fn report_html(run: &RunReport, animated: &BTreeSet<(String, String)>) -> St
         &columns::EPISODE_COLUMNS,
         &run.rows,
         true,
-        Some(&anchor),
+        Some(&|r: &EpisodeRow| anchor(&r.scene, &r.planner)),
     ));
     let _ = writeln!(h, "<h2>Per configuration</h2>");
     let _ = writeln!(
@@ -387,5 +403,24 @@ mod tests {
             "&lt;a href=&quot;x&quot;&gt;&amp;&#39;"
         );
         assert_eq!(url("episodes/a b#c-d.png"), "episodes/a%20b%23c-d.png");
+    }
+
+    #[test]
+    fn no_two_episodes_share_a_section_id() {
+        let pairs = [
+            ("a.b", "naive"),
+            ("a_b", "naive"),
+            ("a b", "naive"),
+            ("a-b", "c"),
+            ("a", "b-c"),
+            ("a_", "-c"),
+            ("a", "_-c"),
+            ("paper-01", "lookahead"),
+        ];
+        let ids: std::collections::BTreeSet<String> =
+            pairs.iter().map(|(s, p)| anchor(s, p)).collect();
+        assert_eq!(ids.len(), pairs.len(), "{ids:?}");
+        assert_eq!(anchor("paper-01", "lookahead"), "ep-paper-01_-lookahead");
+        assert!(ids.iter().all(|id| !id.contains(' ')));
     }
 }

@@ -66,9 +66,16 @@ pub struct RunJson<'a> {
     summary: &'a [Summary],
     planners_without_episodes: &'a [String],
     warnings: Vec<RunWarning<'a>>,
+    skipped_scenes: Vec<SkippedScene<'a>>,
     published: &'static [crate::metrics::Published],
     wall_time_s: f64,
     adapter: &'a str,
+}
+
+#[derive(serde::Serialize)]
+struct SkippedScene<'a> {
+    file: &'a str,
+    error: &'a str,
 }
 
 #[derive(serde::Serialize)]
@@ -88,6 +95,9 @@ pub struct RunReport {
     pub without_episodes: Vec<String>,
     /// Each scene's warnings, once per scene and text: `(scene, warning)`.
     pub warnings: Vec<(String, String)>,
+    /// Scene files given to the run that were not run, and why: `(file, why)` (empty from
+    /// [`RunReport::new`]; the caller that read the files fills it).
+    pub skipped_scenes: Vec<(String, String)>,
     /// Wall seconds of the whole run.
     pub wall_time_s: f64,
     /// Adapter name.
@@ -222,6 +232,7 @@ pub fn run_planners(
     configure: impl Fn(&mut EpisodeConfig),
 ) -> (RunReport, Vec<String>) {
     let t0 = std::time::Instant::now();
+    let planners = &PlannerSpec::with_unique_names(planners);
     let jobs = crate::episode::jobs(scenes, planners, configure);
     let (results, _) = run_and_record(ctx, &jobs, None, None::<&crate::record::RrdWriter>, &|_| {});
     let mut rows = Vec::new();
@@ -277,6 +288,7 @@ impl RunReport {
             summary,
             without_episodes,
             warnings,
+            skipped_scenes: Vec::new(),
             wall_time_s,
             adapter,
         }
@@ -294,6 +306,11 @@ impl RunReport {
                 .warnings
                 .iter()
                 .map(|(scene, warning)| RunWarning { scene, warning })
+                .collect(),
+            skipped_scenes: self
+                .skipped_scenes
+                .iter()
+                .map(|(file, error)| SkippedScene { file, error })
                 .collect(),
             published: &PUBLISHED,
             wall_time_s: self.wall_time_s,

@@ -87,6 +87,16 @@ pub fn group_of(scene: &str) -> String {
     )
 }
 
+/// A planning time for the table: `-` where there was none to time (no push planned; the
+/// JSON has `null` there).
+fn milliseconds(ms: f64) -> String {
+    if ms.is_finite() {
+        format!("{ms:.1}")
+    } else {
+        "-".into()
+    }
+}
+
 /// The `q`-quantile (0-1) of `values` by the nearest rank; NaN for none.
 pub fn quantile(values: &[f64], q: f64) -> f64 {
     if values.is_empty() {
@@ -144,6 +154,7 @@ pub fn bench_planners(
     configure: impl Fn(&mut EpisodeConfig),
 ) -> PlannersReport {
     let t0 = std::time::Instant::now();
+    let planners = &PlannerSpec::with_unique_names(planners);
     let jobs = crate::episode::jobs(scenes, planners, configure);
     let results = run_jobs(ctx, &jobs, |_, scene, config, result| {
         result
@@ -234,7 +245,7 @@ impl PlannersReport {
         for g in &self.groups {
             let _ = writeln!(
                 t,
-                "{:<24} {:<10} {:>4} {:>9} {:>13} {:>9.1} {:>9.1} {:>8.2} {:>7.2} {:>6} {:>5} {:>6} {:>10.1} {:>9.1}",
+                "{:<24} {:<10} {:>4} {:>9} {:>13} {:>9.1} {:>9.1} {:>8.2} {:>7.2} {:>6} {:>5} {:>6} {:>10} {:>9}",
                 g.group,
                 g.planner,
                 g.episodes,
@@ -247,8 +258,8 @@ impl PlannersReport {
                 g.accident_episodes,
                 g.lost,
                 g.gave_up,
-                g.planning_ms_median,
-                g.planning_ms_p95,
+                milliseconds(g.planning_ms_median),
+                milliseconds(g.planning_ms_p95),
             );
         }
         let _ = writeln!(
@@ -278,6 +289,9 @@ mod tests {
         assert_eq!(quantile(&v, 0.95), 5.0);
         assert_eq!(quantile(&v, 0.0), 1.0);
         assert!(quantile(&[], 0.5).is_nan());
+        // The table says "-" where the JSON says null, not NaN.
+        assert_eq!(milliseconds(quantile(&[], 0.5)), "-");
+        assert_eq!(milliseconds(12.345), "12.3");
     }
 
     #[test]

@@ -115,7 +115,7 @@ pub enum SceneProblem {
         indices: Vec<usize>,
     },
     /// A brick's footprint centre is off the table.
-    #[error("`{key}`: ({x_m}, {y_m}) is off the table x [{}, {}], y [{}, {}]", .table.x_m[0], .table.x_m[1], .table.y_m[0], .table.y_m[1])]
+    #[error("`{key}`: ({}, {}) is off the table x [{}, {}], y [{}, {}]", num(*.x_m), num(*.y_m), num(.table.x_m[0]), num(.table.x_m[1]), num(.table.y_m[0]), num(.table.y_m[1]))]
     OutsideTable {
         /// Key path of the brick.
         key: String,
@@ -156,7 +156,7 @@ pub enum SceneProblem {
         key: String,
     },
     /// A size or mass is zero or negative.
-    #[error("`{key}`: must be positive, found {value}")]
+    #[error("`{key}`: must be positive, found {}", num(*.value))]
     NotPositive {
         /// Key path.
         key: String,
@@ -164,7 +164,7 @@ pub enum SceneProblem {
         value: f64,
     },
     /// A workspace range whose min is not below its max.
-    #[error("`{key}`: min {min} is not below max {max}")]
+    #[error("`{key}`: min {} is not below max {}", num(*.min), num(*.max))]
     EmptyRange {
         /// Key path.
         key: String,
@@ -182,7 +182,7 @@ pub enum SceneProblem {
         found: String,
     },
     /// A colour component outside 0-1.
-    #[error("`{key}`: colour component must be in 0-1, found {value}")]
+    #[error("`{key}`: colour component must be in 0-1, found {}", num(*.value))]
     Colour {
         /// Key path of the component.
         key: String,
@@ -210,7 +210,7 @@ pub enum SceneProblem {
         column: usize,
     },
     /// A number outside the format's physical limits.
-    #[error("`{key}`: {value} is outside the limits {min} to {max}{}", if unit.is_empty() { String::new() } else { format!(" {unit}") })]
+    #[error("`{key}`: {} is outside the limits {} to {}{}", num(*.value), num(*.min), num(*.max), if unit.is_empty() { String::new() } else { format!(" {unit}") })]
     OutOfLimits {
         /// Key path.
         key: String,
@@ -267,5 +267,36 @@ fn list_indices(indices: &[usize]) -> String {
     } else {
         let s: Vec<String> = indices.iter().map(|i| format!("bricks[{i}]")).collect();
         format!(" ({})", s.join(", "))
+    }
+}
+
+/// A number for a message: as written where it is short (`-0.35`, not the
+/// `-0.3499999940395355` of an `f32` bound widened to `f64`), in scientific notation where
+/// it is huge or tiny (`1e308`, not 309 digits).
+pub(crate) fn num(v: f64) -> String {
+    let a = v.abs();
+    if v != 0.0 && !(1e-4..1e9).contains(&a) {
+        return format!("{v:e}");
+    }
+    let narrow = v as f32;
+    if f64::from(narrow) == v {
+        format!("{narrow}")
+    } else {
+        format!("{v}")
+    }
+}
+
+#[cfg(test)]
+mod number_tests {
+    use super::num;
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(num(1e308), "1e308");
+        assert_eq!(num(f64::from(-0.35f32)), "-0.35");
+        assert_eq!(num(0.1), "0.1");
+        assert_eq!(num(0.0), "0");
+        assert_eq!(num(2.5e-7), "2.5e-7");
+        assert_eq!(num(-12.0), "-12");
     }
 }
