@@ -72,7 +72,7 @@ pub enum ExportFormat {
 /// Arguments of `isolate dataset` (generation).
 #[derive(Debug, Args)]
 pub struct DatasetGenerateArgs {
-    /// Number of samples (random scenes, an episode each).
+    /// Number of samples (random scenes, an episode each; 1 to 1,000,000).
     #[arg(long)]
     pub scenes: Option<usize>,
     /// Seed of everything random.
@@ -115,7 +115,8 @@ pub struct DatasetGenerateArgs {
     /// its images show them, the arm's motion, each push). Needs the `rerun` feature.
     #[arg(long)]
     pub rerun: bool,
-    /// Take the samples with index % N == K (K from 0), for array jobs.
+    /// Take the samples with index % N == K (K from 0; N at most 100,000 and at most
+    /// --scenes), for array jobs.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<isolate::dataset::Shard>,
     /// Image size in pixels (32-1024).
@@ -317,8 +318,8 @@ pub struct BenchCommon {
     #[arg(long, global = true)]
     pub json: bool,
     /// Timed runs after one warm-up, of the benchmarks that time runs (default 7 for
-    /// physics, 5 for episode, perceive and render); the median is reported.
-    #[arg(long, global = true, value_parser = clap::value_parser!(u64).range(1..))]
+    /// physics, 5 for episode, perceive and render; 1 to 1000); the median is reported.
+    #[arg(long, global = true, value_parser = clap::value_parser!(u64).range(1..=1000))]
     pub runs: Option<u64>,
     /// auto: a GPU if there is one, else software; gpu: a GPU only; software: a CPU
     /// adapter such as lavapipe only (every benchmark but physics renders).
@@ -377,8 +378,8 @@ pub enum BenchCommand {
     /// defaults), both cores used, for each planner in turn, resident memory along the way,
     /// and the final step's peak.
     Dataset {
-        /// Samples to generate.
-        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
+        /// Samples to generate (1 to 100,000).
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         samples: u64,
         /// Planners of the episodes, comma-separated: each makes the same samples in turn,
         /// side by side in one run (the dataset's default planner first).
@@ -415,8 +416,8 @@ pub enum BenchCommand {
     /// --episodes (the ten paper configurations over and over), with --out's files written
     /// into a temporary folder or without.
     Memory {
-        /// Episodes to run (at least 100).
-        #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u64).range(100..))]
+        /// Episodes to run (100 to 100,000).
+        #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u64).range(100..=100_000))]
         episodes: u64,
         /// Planner of the episodes.
         #[arg(long, value_enum, default_value_t = PlannerArg::Paper)]
@@ -431,8 +432,8 @@ pub enum BenchCommand {
         /// Scene to perceive, settled first (default: the embedded paper-01).
         #[arg(long, value_name = "FILE")]
         scene: Option<PathBuf>,
-        /// Perceptions per run.
-        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
+        /// Perceptions per run (1 to 100,000).
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         frames: u64,
     },
     /// Where `isolate run`'s episodes spend their wall time (the program's own timers): the
@@ -457,8 +458,8 @@ pub enum BenchCommand {
         /// Scene to render, settled first (default: the embedded paper-01).
         #[arg(long, value_name = "FILE")]
         scene: Option<PathBuf>,
-        /// View sets per run.
-        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
+        /// View sets per run (1 to 100,000).
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         frames: u64,
         /// Image size in pixels.
         #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]

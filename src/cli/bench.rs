@@ -105,9 +105,9 @@ fn cmd_bench_planners(
     lost_policy: isolate::episode::LostPolicy,
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
-    let (scenes, bad) = super::commands::load_scenes(suite)?;
+    let (scenes, skipped) = super::commands::load_scenes(suite)?;
     if scenes.is_empty() {
-        bail!("no valid scene in the suite ({bad} skipped)");
+        bail!("no valid scene in the suite ({} skipped)", skipped.len());
     }
     super::commands::refuse_duplicate_names(&scenes)?;
     let mut planners = planners.to_vec();
@@ -125,7 +125,7 @@ fn cmd_bench_planners(
     } else {
         print!("{}", report.table());
     }
-    Ok(if bad > 0 || !report.failed.is_empty() {
+    Ok(if !skipped.is_empty() || !report.failed.is_empty() {
         ExitCode::from(2)
     } else {
         ExitCode::SUCCESS
@@ -257,7 +257,7 @@ fn cmd_bench_dataset(
 ) -> anyhow::Result<ExitCode> {
     let ctx = GpuContext::new(choice)?;
     // One bar a planner, started when its first sample is done.
-    let bar = std::sync::Mutex::new(None::<(usize, indicatif::ProgressBar)>);
+    let bar = std::sync::Mutex::new(None::<(usize, crate::cli::progress::Progress)>);
     let r = isolate::bench::bench_dataset(&ctx, samples, planners, &|k, p| {
         let mut bar = bar
             .lock()

@@ -9,6 +9,7 @@
 pub mod args;
 mod bench;
 mod commands;
+mod progress;
 mod values;
 
 use std::path::Path;
@@ -149,18 +150,9 @@ pub(crate) fn paper_01() -> anyhow::Result<Scene> {
     scene.with_context(|| format!("embedded scene {name}"))
 }
 
-/// A progress bar on stderr when it is a terminal; hidden otherwise.
-pub(crate) fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
-    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len);
-    let style = indicatif::ProgressStyle::with_template(&format!(
-        "{{bar:40}} {{pos}}/{{len}} {what} {{per_sec}} eta {{eta}}"
-    ))
-    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
-    bar.set_style(style);
-    bar
+/// The progress of `len` `what` on standard error (see [`progress::Progress`]).
+pub(crate) fn progress_bar(len: u64, what: &str) -> progress::Progress {
+    progress::Progress::new(len, what)
 }
 
 #[cfg(test)]

@@ -25,15 +25,19 @@ pub(super) use robot::*;
 pub(super) use run::*;
 pub(super) use scenes::*;
 
+/// Scene files not run, and why: `(file, why)`.
+pub(in crate::cli) type Skipped = Vec<(String, String)>;
+
 /// Scenes named on the command line: files, and the `.json` files of folders (sorted).
-/// A bad scene is reported and skipped; it does not stop the others.
-pub(in crate::cli) fn load_scenes(paths: &[PathBuf]) -> anyhow::Result<(Vec<Scene>, usize)> {
+/// A bad scene is reported and skipped; it does not stop the others. The skipped ones are
+/// returned as `(file, why)`, for the run's report.
+pub(in crate::cli) fn load_scenes(paths: &[PathBuf]) -> anyhow::Result<(Vec<Scene>, Skipped)> {
     if paths.is_empty() {
         let mut scenes = Vec::new();
         for (name, scene) in isolate::paper_scenes() {
             scenes.push(scene.with_context(|| format!("embedded scene {name}"))?);
         }
-        return Ok((scenes, 0));
+        return Ok((scenes, Vec::new()));
     }
     let mut files = Vec::new();
     for p in paths {
@@ -59,17 +63,17 @@ pub(in crate::cli) fn load_scenes(paths: &[PathBuf]) -> anyhow::Result<(Vec<Scen
         }
     }
     let mut scenes = Vec::new();
-    let mut bad = 0;
+    let mut skipped = Vec::new();
     for f in &files {
         match Scene::load(f) {
             Ok(s) => scenes.push(s),
             Err(e) => {
                 eprintln!("skipped: {e}");
-                bad += 1;
+                skipped.push((f.display().to_string(), e.to_string()));
             }
         }
     }
-    Ok((scenes, bad))
+    Ok((scenes, skipped))
 }
 
 /// Refuses scenes that share a name: their files and rows could not be told apart.
@@ -94,6 +98,26 @@ pub(in crate::cli) fn refuse_duplicate_names(scenes: &[Scene]) -> anyhow::Result
 /// process is writing; without `--force`, a symlink, a folder holding files isolate did not
 /// write, or an earlier output; with it, a user's file under one of the `names` the command
 /// writes (those are checked now, not after the work).
+/// Refuses, before any work, a single output file `path` (`--urdf`, `scenes random --out`,
+/// `run --rerun`) that something other than a regular file holds (with or without `--force`,
+/// which replaces regular files only), or that a file holds without `--force`. `flag` names
+/// the option in the message.
+pub(in crate::cli) fn check_output_file(
+    path: &Path,
+    flag: &str,
+    force: bool,
+) -> anyhow::Result<()> {
+    isolate::fsutil::check_replaceable(path)
+        .with_context(|| format!("{flag} {}", path.display()))?;
+    if path.exists() && !force {
+        anyhow::bail!(
+            "{flag} {}: the file exists; pass --force to replace it (nothing was written)",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
 pub(in crate::cli) fn open_out<S: AsRef<str>>(
     out: &Path,
     command: &str,

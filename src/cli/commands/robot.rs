@@ -10,7 +10,7 @@ use crate::cli::RobotArgs;
 use isolate::render::{self};
 use isolate::scene::Scene;
 
-use super::open_out;
+use super::{check_output_file, open_out};
 
 pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
     use isolate::robot::{motion::MotionLimits, Part, Shape, JOINTS, PARTS};
@@ -20,14 +20,25 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
         None => Scene::new("paper", Vec::new()),
     };
     let names = ["reach.png", "robot.json"];
+    if let (Some(urdf), Some(out)) = (&args.urdf, &args.out) {
+        let urdf_abs =
+            isolate::fsutil::resolve(urdf).with_context(|| format!("--urdf {}", urdf.display()))?;
+        let out_abs =
+            isolate::fsutil::resolve(out).with_context(|| format!("--out {}", out.display()))?;
+        if urdf_abs.starts_with(&out_abs) {
+            anyhow::bail!(
+                "--urdf {} is inside --out {}, whose files this command writes and replaces; write the URDF outside the output folder (nothing was written)",
+                urdf.display(),
+                out.display()
+            );
+        }
+    }
     let out = match &args.out {
         Some(out) => Some(open_out(out, "robot", args.force, &names)?),
         None => None,
     };
     if let Some(path) = &args.urdf {
-        if path.exists() && !args.force {
-            anyhow::bail!("{} exists; pass --force to overwrite it", path.display());
-        }
+        check_output_file(path, "--urdf", args.force)?;
         let urdf = isolate::robot::urdf::to_urdf(scene.youbot().placement());
         isolate::fsutil::write_atomic(path, urdf.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;

@@ -16,13 +16,35 @@ use isolate::planner::PlannerKind;
 
 use super::{load_scenes, open_out, refuse_duplicate_names};
 
+/// Refuses an output folder that is a folder of the scenes run: its `results.json` would be
+/// read as a scene by the next run, and its scene files sit among what `--force` replaces.
+fn refuse_scene_folder_as_out(scenes: &[PathBuf], out: &Path) -> anyhow::Result<()> {
+    let out_abs =
+        isolate::fsutil::resolve(out).with_context(|| format!("--out {}", out.display()))?;
+    for dir in scenes.iter().filter(|p| p.is_dir()) {
+        let dir_abs =
+            isolate::fsutil::resolve(dir).with_context(|| format!("--scene {}", dir.display()))?;
+        if dir_abs == out_abs {
+            bail!(
+                "--out {} is the folder of the scenes given with --scene {}: the run's results.json would be read as a scene next time; write the run into another folder (nothing was run)",
+                out.display(),
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     use isolate::report::{RunReport, RunWriter, RUN_FILES};
-    let (scenes, bad) = load_scenes(&args.scenes)?;
+    let (scenes, skipped) = load_scenes(&args.scenes)?;
     if scenes.is_empty() {
-        bail!("no valid scene to run ({bad} skipped)");
+        bail!("no valid scene to run ({} skipped)", skipped.len());
     }
     refuse_duplicate_names(&scenes)?;
+    if let Some(out) = &args.out {
+        refuse_scene_folder_as_out(&args.scenes, out)?;
+    }
     let planners: Vec<PlannerKind> = match args.planner {
         PlannerChoice::All => PlannerKind::ALL.to_vec(),
         PlannerChoice::Paper => vec![PlannerKind::Paper],
@@ -75,7 +97,8 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    let run = RunReport::new(rows, &planners, wall_s, ctx.summary().name);
+    let mut run = RunReport::new(rows, &planners, wall_s, ctx.summary().name);
+    run.skipped_scenes = skipped;
     for (scene, warning) in &run.warnings {
         eprintln!("warning: {scene}: {warning}");
     }
@@ -134,7 +157,7 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             out.path().join("results.jsonl").display()
         )));
     }
-    Ok(if bad > 0 || failed > 0 {
+    Ok(if !run.skipped_scenes.is_empty() || failed > 0 {
         ExitCode::from(2)
     } else {
         ExitCode::SUCCESS
@@ -191,12 +214,7 @@ impl RrdTarget {
                         parent.display()
                     );
                 }
-                if path.exists() && !force {
-                    bail!(
-                        "--rerun {}: the file exists; pass --force to replace it",
-                        path.display()
-                    );
-                }
+                super::check_output_file(path, "--rerun", force)?;
             }
         }
         Ok(RrdTarget {

@@ -3,12 +3,12 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 
 use isolate::scene::generate::{self, Pattern};
 use isolate::scene::{Role, Scene, SceneError};
 
-use super::open_out;
+use super::{check_output_file, open_out};
 
 pub(in crate::cli) fn cmd_scenes_write(
     dir: &Path,
@@ -105,9 +105,7 @@ pub(in crate::cli) fn cmd_scenes_random(
     match out {
         None => print!("{}", scene.to_json_string()),
         Some(path) => {
-            if path.exists() && !force {
-                bail!("{} exists; pass --force to overwrite it", path.display());
-            }
+            check_output_file(path, "--out", force)?;
             scene.save(path)?;
             let interest = match scene.interest_index().map(|i| &scene.bricks[i]) {
                 Some(b) => format!("the object of interest at ({:.4}, {:.4}) m", b.x_m, b.y_m),
