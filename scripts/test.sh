@@ -82,6 +82,19 @@ if [ "$ISOLATE_SLURM_TESTS" != skip ]; then
   fi
 fi
 
+# The three-host SLURM test (network namespaces, tests/slurm_hosts.rs) must run where
+# namespaces can be made (root, `ip netns`); elsewhere it is skipped, saying so.
+if [ -z "${ISOLATE_NETNS_TESTS:-}" ]; then
+  probe="isolate-probe-$$"
+  if ip netns add "$probe" 2>/dev/null; then
+    ip netns del "$probe"
+    export ISOLATE_NETNS_TESTS=require
+  else
+    echo "== no network namespaces here: the three-host SLURM test is skipped"
+    export ISOLATE_NETNS_TESTS=skip
+  fi
+fi
+
 # GPU tests must find an adapter (lavapipe at least); set skip to run without one.
 export ISOLATE_GPU_TESTS="${ISOLATE_GPU_TESTS:-require}"
 # The Vulkan loader complains on stderr when this is unset; give it a private folder.

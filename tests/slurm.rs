@@ -274,6 +274,59 @@ fn slurm_settings_that_hide_commands_are_refused_before_anything_runs() {
     assert!(text(&o).1.contains("from 0 to 2"), "{:?}", text(&o));
 }
 
+/// `slurm-submit.sh` checks every setting the tasks check before it submits anything (no
+/// sbatch is reachable here: a refusal must come first), and a shard task never becomes a
+/// merge through an exported `MERGE=1`.
+#[test]
+fn slurm_submit_checks_every_setting_before_submitting_and_tasks_refuse_an_inherited_merge() {
+    let dir = tempfile::tempdir().unwrap();
+    for (var, value, says) in [
+        ("SCENES", "0", "SCENES=0: from 1 to 1000000"),
+        ("SCENES", "2000000", "SCENES=2000000: from 1 to 1000000"),
+        ("SEED", "-1", "SEED=-1 is not a whole number"),
+        ("MERGE_POLL_S", "0", "MERGE_POLL_S=0: from 1 to 3600"),
+        ("MERGE_WAIT_S", "x", "MERGE_WAIT_S=x is not a whole number"),
+        ("ADAPTER", "vulkan", "ADAPTER=vulkan: auto, gpu or software"),
+        (
+            "SHARDS",
+            "20",
+            "SHARDS=20: more shards than the SCENES=10 samples",
+        ),
+    ] {
+        let o = Command::new(root().join("examples/deploy/slurm-submit.sh"))
+            .current_dir(dir.path())
+            .env("PATH", "/usr/bin:/bin")
+            .env("SLURM_CONF", "/nonexistent")
+            .env("SCENES", "10")
+            .env("SHARDS", "2")
+            .env(var, value)
+            .output()
+            .unwrap();
+        let (_, stderr) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{var}={value}: {stderr}");
+        assert!(stderr.contains(says), "{var}={value}: {stderr}");
+        assert!(stderr.contains("nothing was submitted"), "{stderr}");
+    }
+    let o = Command::new(root().join("examples/deploy/slurm-array.sh"))
+        .current_dir(dir.path())
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .env("MERGE", "1")
+        .env("ISOLATE", "/nonexistent/isolate")
+        .output()
+        .unwrap();
+    let (_, stderr) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("MERGE=1 in task 1 of a job array"),
+        "{stderr}"
+    );
+    let submit = std::fs::read_to_string(root().join("examples/deploy/slurm-submit.sh")).unwrap();
+    assert!(
+        submit.contains("--array=\"$ARRAY\" --export=ALL,MERGE=0"),
+        "the shard tasks are submitted with MERGE=0"
+    );
+}
+
 /// The test cluster refuses a folder its slurm.conf cannot express, before writing anything.
 #[test]
 fn the_test_cluster_refuses_a_folder_slurm_conf_cannot_hold() {

@@ -46,12 +46,16 @@ SHARDS=${SHARDS:-16}
 OUT=${OUT:-$PWD/dataset}
 ISOLATE=${ISOLATE:-isolate}
 MERGE=${MERGE:-0}
-whole SCENES "$SCENES" 1 1000000000
+whole SCENES "$SCENES" 1 1000000
 whole SHARDS "$SHARDS" 1 100000
+[ "$SHARDS" -le "$SCENES" ] || refuse "SHARDS=$SHARDS: more shards than the SCENES=$SCENES samples"
 [[ $SEED =~ ^(0|[1-9][0-9]{0,18})$ ]] || refuse "SEED=$SEED is not a whole number"
 [[ $MERGE =~ ^[01]$ ]] || refuse "MERGE=$MERGE: 0 or 1"
 read -r -a extra <<<"${DATASET_ARGS:-}"
 
+if [ "$MERGE" = 1 ] && [ -n "${SLURM_ARRAY_TASK_ID:-}" ]; then
+  refuse "MERGE=1 in task $SLURM_ARRAY_TASK_ID of a job array: the merge is a job of its own (slurm-submit.sh submits it)"
+fi
 if [ "$MERGE" = 1 ]; then
   shards=()
   for k in $(seq 0 $((SHARDS - 1))); do shards+=("$OUT/shard-$k"); done

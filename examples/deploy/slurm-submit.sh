@@ -17,7 +17,8 @@
 # DATASET_ARGS), taken from this environment and passed on with --export=ALL; ARRAY (the
 # indices to submit, default 0-(SHARDS-1): numbers, ranges A-B and commas, each below
 # SHARDS); SBATCH_OPTS (more sbatch options for both jobs, e.g. "--partition=gpu
-# --gres=gpu:1"). Every number is checked before it is used. Prints the two job ids.
+# --gres=gpu:1"). Every setting is checked here, before anything is submitted, as the tasks
+# check it again. Prints the two job ids.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 # Every number is refused unless it is plain decimal digits within its range, before any
@@ -39,8 +40,21 @@ whole() {
     refuse "$1=$2: from $3 to $4"
   fi
 }
+# Everything the tasks will check, checked here first: a bad value is refused before the
+# array is submitted, not by every task of it.
+SCENES=${SCENES:-10000}
+SEED=${SEED:-1}
 SHARDS=${SHARDS:-16}
+whole SCENES "$SCENES" 1 1000000
 whole SHARDS "$SHARDS" 1 100000
+[ "$SHARDS" -le "$SCENES" ] || refuse "SHARDS=$SHARDS: more shards than the SCENES=$SCENES samples"
+[[ $SEED =~ ^(0|[1-9][0-9]{0,18})$ ]] || refuse "SEED=$SEED is not a whole number"
+whole MERGE_POLL_S "${MERGE_POLL_S:-30}" 1 3600
+whole MERGE_WAIT_S "${MERGE_WAIT_S:-86400}" 0 10000000
+case ${ADAPTER:-auto} in
+  auto | gpu | software) ;;
+  *) refuse "ADAPTER=$ADAPTER: auto, gpu or software" ;;
+esac
 ARRAY=${ARRAY:-0-$((SHARDS - 1))}
 if ! [[ $ARRAY =~ ^[0-9]+(-[0-9]+)?(,[0-9]+(-[0-9]+)?)*$ ]]; then
   refuse "ARRAY=$ARRAY: give indices, ranges and commas such as 3,7 or 0-15"
@@ -52,9 +66,11 @@ for r in "${ranges[@]}"; do
   done
 done
 read -r -a opts <<<"${SBATCH_OPTS:-}"
-export SHARDS
+export SCENES SEED SHARDS
 
-array=$(sbatch --parsable --array="$ARRAY" --export=ALL "${opts[@]}" "$here/slurm-array.sh")
+# MERGE=0 for the shard tasks whatever this environment holds (an exported MERGE=1 would
+# make every task a merge waiting for shards that are never made).
+array=$(sbatch --parsable --array="$ARRAY" --export=ALL,MERGE=0 "${opts[@]}" "$here/slurm-array.sh")
 array=${array%%;*}
 merge=$(sbatch --parsable --job-name=isolate-dataset-merge --dependency="afterok:$array" \
   --kill-on-invalid-dep=yes --output=isolate-dataset-merge-%j.log \
