@@ -1,6 +1,9 @@
-//! The dataset's readers and writers tried as a hostile user would: export onto its own
-//! source, devices, FIFOs and symlinks in samples, a killed export, an export during an
-//! extension, shards of another version, floats written again, exact split counts.
+//! The readers and writers tried as a hostile user would: export onto its own source,
+//! devices, FIFOs and symlinks in samples, a killed export, an export during an extension,
+//! shards of another version, floats written again, exact split counts; outputs that would
+//! replace a device, a FIFO or the command's own files, planted locks and output lists,
+//! counts beyond their range, paths in a dataset's files that lead outside it, scenes a run
+//! skipped.
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -320,4 +323,273 @@ fn devices_fifos_symlinks_locks_and_other_versions_are_refused_at_once() {
         serde_json::json!({"index": 1, "count": 2})
     );
     assert_eq!(index["samples"], 2);
+}
+
+/// Nothing isolate writes replaces a node that is not a regular file, with or without
+/// --force: a FIFO, a folder, a symlink to a device; an output that would overwrite the
+/// command's own files or read them back is refused. (A symlink to /dev/null stands in for
+/// /dev/null itself, which a broken build run as root would replace.)
+#[test]
+fn outputs_never_replace_devices_fifos_or_their_own_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let quick = Duration::from_secs(30);
+    mkfifo(&dir.join("fifo"));
+    std::fs::create_dir(dir.join("folder")).unwrap();
+    std::os::unix::fs::symlink("/dev/null", dir.join("to-null")).unwrap();
+    for (target, what) in [
+        ("fifo", "a FIFO, not a regular file"),
+        ("folder", "a folder, not a regular file"),
+        ("to-null", "a symbolic link to a character device"),
+    ] {
+        for force in [false, true] {
+            let mut args = vec!["robot", "--urdf", target];
+            let mut random = vec!["scenes", "random", "--out", target];
+            if force {
+                args.push("--force");
+                random.push("--force");
+            }
+            refused(dir, &args, what, quick);
+            refused(dir, &random, what, quick);
+        }
+    }
+    let fifo = std::fs::symlink_metadata(dir.join("fifo")).unwrap();
+    assert!(std::os::unix::fs::FileTypeExt::is_fifo(&fifo.file_type()));
+    assert!(std::fs::symlink_metadata(dir.join("to-null"))
+        .unwrap()
+        .is_symlink());
+    std::fs::create_dir(dir.join("rd")).unwrap();
+    for urdf in ["rd/robot.json", "rd/.isolate-output.json", "rd/x.urdf"] {
+        refused(
+            dir,
+            &["robot", "--out", "rd", "--urdf", urdf, "--force"],
+            "is inside --out rd",
+            quick,
+        );
+    }
+    assert_eq!(std::fs::read_dir(dir.join("rd")).unwrap().count(), 0);
+}
+
+/// A FIFO, a device or a symlink planted as an output folder's lock or list, or as the lock
+/// of a dataset being read, is refused at once, naming it, and left where it is.
+#[test]
+fn planted_locks_and_output_lists_are_refused_at_once_and_kept() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let quick = Duration::from_secs(30);
+    let scene = crate::util::root().join("assets/scenes/paper-01.json");
+    let scene = scene.to_string_lossy().into_owned();
+    for (name, plant, says) in [
+        (
+            ".isolate-output.json",
+            "fifo",
+            "not a regular file (a FIFO)",
+        ),
+        (
+            ".isolate-output.json",
+            "zero",
+            "a symbolic link (to /dev/zero)",
+        ),
+        (
+            ".isolate.lock",
+            "fifo",
+            "a FIFO, not the lock file isolate writes",
+        ),
+    ] {
+        let out = dir.join(format!("{plant}{name}"));
+        std::fs::create_dir(&out).unwrap();
+        let node = out.join(name);
+        if plant == "fifo" {
+            mkfifo(&node);
+        } else {
+            std::os::unix::fs::symlink("/dev/zero", &node).unwrap();
+        }
+        let out_s = out.to_string_lossy().into_owned();
+        for args in [
+            vec![
+                "run",
+                "--planner",
+                "paper",
+                "--scene",
+                &scene,
+                "--out",
+                &out_s,
+            ],
+            vec!["dataset", "--scenes", "1", "--size", "32", "--out", &out_s],
+        ] {
+            refused(dir, &args, says, quick);
+            assert!(
+                std::fs::symlink_metadata(&node).is_ok(),
+                "{args:?} removed the planted {name}"
+            );
+        }
+    }
+    make(dir, "d", &[]);
+    mkfifo(&dir.join("d/.isolate.lock"));
+    for _ in 0..2 {
+        refused(
+            dir,
+            &["dataset", "export", "d", "--out", "w"],
+            "a FIFO, not the lock file isolate writes",
+            quick,
+        );
+    }
+    assert!(std::fs::symlink_metadata(dir.join("d/.isolate.lock")).is_ok());
+}
+
+/// Counts are capped where they are parsed: refused at once, naming the range, with nothing
+/// allocated for them and nothing written.
+#[test]
+fn counts_beyond_their_range_are_refused_before_any_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let quick = Duration::from_secs(30);
+    let max = "18446744073709551615";
+    let shard = format!("0/{max}");
+    for (args, says) in [
+        (
+            vec!["dataset", "--scenes", "4294967296", "--out", "d"],
+            "at most 1000000 samples",
+        ),
+        (
+            vec!["dataset", "--scenes", max, "--shard", &shard, "--out", "d"],
+            "at most 100000 shards",
+        ),
+        (
+            vec!["dataset", "--scenes", "3", "--shard", "0/5", "--out", "d"],
+            "more shards than the 3 samples",
+        ),
+        (
+            vec!["bench", "physics", "--runs", max],
+            "is not in 1..=1000",
+        ),
+        (
+            vec!["bench", "memory", "--episodes", max],
+            "is not in 100..=100000",
+        ),
+        (
+            vec!["bench", "dataset", "--samples", max],
+            "is not in 1..=100000",
+        ),
+    ] {
+        refused(dir, &args, says, quick);
+    }
+    assert_eq!(
+        std::fs::read_dir(dir).unwrap().count(),
+        0,
+        "something was written"
+    );
+}
+
+/// Export reads nothing outside the dataset: an image `state` naming an absolute path (with
+/// the sample's checksum line updated to match) and a symlinked `samples` are refused.
+#[test]
+fn export_reads_nothing_outside_the_dataset() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let quick = Duration::from_secs(60);
+    make(dir, "d", &[]);
+    copy(&dir.join("d"), &dir.join("abs"));
+    let sample = dir.join("abs/samples/000000");
+    let path = sample.join("annotations.json");
+    let mut frag: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    frag["images"][0]["state"] = serde_json::Value::from("/etc/passwd#");
+    let bytes = serde_json::to_vec(&frag).unwrap();
+    std::fs::write(&path, &bytes).unwrap();
+    // The checksum record updated to the new bytes, as a forger would.
+    let record = sample.join("files.sha256");
+    let hex =
+        isolate::fsutil::read::sha256_own_file(&path, isolate::fsutil::read::SAMPLE_FILE).unwrap();
+    let text_before = std::fs::read_to_string(&record).unwrap();
+    let updated: String = text_before
+        .lines()
+        .map(|l| match l.split_once("  ") {
+            Some((_, "annotations.json")) => format!("{hex}  annotations.json\n"),
+            _ => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(&record, updated).unwrap();
+    refused(
+        dir,
+        &["dataset", "export", "abs", "--out", "abs-w"],
+        "must be plain names",
+        quick,
+    );
+
+    copy(&dir.join("d"), &dir.join("linked"));
+    std::fs::rename(dir.join("linked/samples"), dir.join("elsewhere")).unwrap();
+    std::os::unix::fs::symlink(dir.join("elsewhere"), dir.join("linked/samples")).unwrap();
+    refused(
+        dir,
+        &["dataset", "export", "linked", "--out", "linked-w"],
+        "its `samples` is not the folder isolate writes",
+        quick,
+    );
+    assert!(!dir.join("abs-w").exists() && !dir.join("linked-w").exists());
+}
+
+/// A run lists the scene files it skipped in results.json, report.md and report.html, and
+/// refuses an --out that is the folder of its scenes.
+#[test]
+fn skipped_scenes_are_reported_and_a_scene_folder_is_not_an_output() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::create_dir(dir.join("rs")).unwrap();
+    let o = isolate(
+        dir,
+        &[
+            "scenes",
+            "random",
+            "--seed",
+            "2",
+            "--bricks",
+            "4",
+            "--out",
+            "rs/a.json",
+        ],
+    );
+    assert!(o.status.success(), "{:?}", text(&o));
+    std::fs::write(dir.join("rs/b.json"), "{ not a scene").unwrap();
+    refused(
+        dir,
+        &[
+            "run",
+            "--planner",
+            "paper",
+            "--scene",
+            "rs",
+            "--out",
+            "rs",
+            "--force",
+        ],
+        "is the folder of the scenes",
+        Duration::from_secs(30),
+    );
+    let o = isolate(
+        dir,
+        &["run", "--planner", "paper", "--scene", "rs", "--out", "out"],
+    );
+    assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
+    let results: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("out/results.json")).unwrap()).unwrap();
+    let skipped = results["skipped_scenes"].as_array().unwrap();
+    assert_eq!(skipped.len(), 1, "{skipped:?}");
+    assert!(skipped[0]["file"].as_str().unwrap().ends_with("b.json"));
+    for report in ["report.md", "report.html"] {
+        let text = std::fs::read_to_string(dir.join("out").join(report)).unwrap();
+        assert!(
+            text.contains("Skipped scenes") && text.contains("b.json"),
+            "{report}"
+        );
+    }
 }

@@ -32,11 +32,24 @@ class Dataset:
         if not os.path.exists(path):
             raise FileNotFoundError(f"{path}: no such COCO file (is {self.root} a dataset made by `isolate dataset`?)")
         # Read by the engine: a regular file (a FIFO or a device is refused at once).
-        self.coco = json.loads(read_file(path, "coco"))
+        try:
+            self.coco = json.loads(read_file(path, "coco"))
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{path}: not a COCO file (not JSON: {e})") from None
+        if not isinstance(self.coco, dict):
+            raise ValueError(f"{path}: not a COCO file (not a JSON object)")
+        for key in ("images", "categories", "annotations"):
+            if not isinstance(self.coco.get(key), list):
+                raise ValueError(f"{path}: not a COCO file (no {key!r} list)")
         self.images = self.coco["images"]
-        self.categories = {c["id"]: c["name"] for c in self.coco["categories"]}
+        try:
+            self.categories = {c["id"]: c["name"] for c in self.coco["categories"]}
+        except (KeyError, TypeError):
+            raise ValueError(f"{path}: a category without \"id\" or \"name\"") from None
         by_image = {}
-        for a in self.coco["annotations"]:
+        for k, a in enumerate(self.coco["annotations"]):
+            if not isinstance(a, dict) or "image_id" not in a:
+                raise ValueError(f"{path}: annotations[{k}] has no \"image_id\"")
             by_image.setdefault(a["image_id"], []).append(a)
         self._annotations = by_image
 
@@ -58,6 +71,8 @@ class Dataset:
 
     def __getitem__(self, i):
         image = self.images[i]
+        if not isinstance(image, dict) or "id" not in image:
+            raise ValueError(f"{self.root}: images[{i}] has no \"id\"")
         colour = read_png(self._path(image, "file_name"))
         ids = read_png(self._path(image, "ids_file_name"))
         depth_mm = read_png(self._path(image, "depth_file_name"))

@@ -44,6 +44,16 @@ pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
+/// Locks an environment's mutex from a thread that holds the GIL, releasing the GIL while it
+/// waits: two Python threads stepping one environment take turns, where waiting with the
+/// GIL held would deadlock against the holder, which needs the GIL to build its
+/// observation.
+pub(crate) fn lock_env<'a, T>(py: Python<'_>, m: &'a Mutex<T>) -> MutexGuard<'a, T> {
+    use pyo3::sync::MutexExt;
+    m.lock_py_attached(py)
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// A scene from its JSON text (at most a scene file's 1 MiB).
 pub(crate) fn parse_scene(json: &str) -> PyResult<Scene> {
     let max = isolate::scene::MAX_FILE_BYTES;

@@ -32,8 +32,6 @@ struct Recording {
     dir: std::path::PathBuf,
     /// The environment's index (0 for `Env`; its place in a `VecEnv`).
     env_index: usize,
-    /// Episodes written so far.
-    written: usize,
     /// The states of the episode under way (empty once written).
     states: Vec<isolate::episode::RecordedState>,
 }
@@ -75,9 +73,8 @@ impl Recording {
             return Ok(());
         }
         let states = std::mem::take(&mut self.states);
-        let name = format!("env{}-episode{:05}.rrd", self.env_index, self.written + 1);
-        let path = self.dir.join(&name);
-        let failed = |what: String| EnvError::Record(format!("record: {}: {what}", path.display()));
+        let failed =
+            |what: String| EnvError::Record(format!("record={}: {what}", self.dir.display()));
         let log = isolate::record::EpisodeLog {
             scene: env.scene_name().unwrap_or("scene"),
             planner: "policy",
@@ -88,9 +85,41 @@ impl Recording {
         writer.add(0, &log).map_err(|e| failed(e.to_string()))?;
         let bytes = writer.finish().map_err(|e| failed(e.to_string()))?;
         std::fs::create_dir_all(&self.dir).map_err(|e| failed(e.to_string()))?;
-        isolate::fsutil::write_atomic(&path, &bytes).map_err(|e| failed(e.to_string()))?;
-        self.written += 1;
+        // Never over an earlier recording, this process's or another's: the number after
+        // the highest in the folder, and the next one if another writer took it meanwhile.
+        let mut number = self.highest_number().map_err(|e| failed(e.to_string()))? + 1;
+        loop {
+            let path = self.dir.join(self.file_name(number));
+            match isolate::fsutil::write_new(&path, &bytes) {
+                Ok(()) => break,
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => number += 1,
+                Err(e) => return Err(failed(format!("{}: {e}", path.display()))),
+            }
+        }
         Ok(())
+    }
+
+    /// The file name of this environment's recording `number`.
+    fn file_name(&self, number: u64) -> String {
+        format!("env{}-episode{number:05}.rrd", self.env_index)
+    }
+
+    /// The highest number of this environment's recordings in the folder (0 for none).
+    fn highest_number(&self) -> std::io::Result<u64> {
+        let prefix = format!("env{}-episode", self.env_index);
+        let mut highest = 0;
+        for entry in std::fs::read_dir(&self.dir)? {
+            let name = entry?.file_name();
+            let number = name
+                .to_str()
+                .and_then(|n| n.strip_prefix(&prefix))
+                .and_then(|n| n.strip_suffix(".rrd"))
+                .and_then(|n| n.parse::<u64>().ok());
+            if let Some(n) = number {
+                highest = highest.max(n);
+            }
+        }
+        Ok(highest)
     }
 
     /// Keeps the environment's current state.
@@ -138,7 +167,6 @@ pub(crate) fn make_env(
         recording: settings.record.as_ref().map(|dir| Recording {
             dir: dir.into(),
             env_index,
-            written: 0,
             states: Vec::new(),
         }),
     })
@@ -264,7 +292,7 @@ impl PyEnv {
     /// Starts an episode on a scene (its JSON text); returns the observation.
     fn reset<'py>(&self, py: Python<'py>, scene_json: &str) -> PyResult<Bound<'py, PyDict>> {
         let scene = parse_scene(scene_json)?;
-        let mut s = lock(&self.state);
+        let mut s = lock_env(py, &self.state);
         let st: &mut EnvState = &mut s;
         py.detach(|| st.reset(&scene)).map_err(env_error)?;
         s.observation(py)
@@ -273,7 +301,7 @@ impl PyEnv {
     /// Pushes along a normalised action `[x0, y0, x1, y1]` (-1..1 across the effective
     /// workspace); returns `(observation, reward, terminated, truncated, info)`.
     fn step<'py>(&self, py: Python<'py>, action: [f32; 4]) -> PyResult<StepTuple<'py>> {
-        let mut s = lock(&self.state);
+        let mut s = lock_env(py, &self.state);
         s.check_running()?;
         let st: &mut EnvState = &mut s;
         let stepped = py.detach(|| st.step(action)).map_err(env_error)?;
@@ -289,13 +317,13 @@ impl PyEnv {
 
     /// The effective workspace of the episode under way.
     fn workspace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = lock(&self.state);
+        let s = lock_env(py, &self.state);
         rect_py(py, &s.env.workspace().map_err(runtime)?)
     }
 
     /// The current perception (what the planners see).
-    fn perception(&self) -> PyResult<PyPerception> {
-        let s = lock(&self.state);
+    fn perception(&self, py: Python<'_>) -> PyResult<PyPerception> {
+        let s = lock_env(py, &self.state);
         Ok(PyPerception {
             inner: s.env.observation().map_err(runtime)?.perception.clone(),
         })
@@ -303,18 +331,18 @@ impl PyEnv {
 
     /// The paper's metrics of the episode so far.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let s = lock(&self.state);
+        let s = lock_env(py, &self.state);
         serde_py(py, &s.env.metrics().map_err(runtime)?)
     }
 
     /// The push cap of the episode.
-    fn cap(&self) -> usize {
-        lock(&self.state).env.cap()
+    fn cap(&self, py: Python<'_>) -> usize {
+        lock_env(py, &self.state).env.cap()
     }
 
     /// The name of the adapter rendering.
-    fn adapter(&self) -> String {
-        lock(&self.state).env.ctx().summary().name
+    fn adapter(&self, py: Python<'_>) -> String {
+        lock_env(py, &self.state).env.ctx().summary().name
     }
 }
 
@@ -354,7 +382,7 @@ impl PyVecEnv {
         py: Python<'py>,
         scenes: Vec<Option<String>>,
     ) -> PyResult<Vec<Option<Bound<'py, PyDict>>>> {
-        let mut states = lock(&self.states);
+        let mut states = lock_env(py, &self.states);
         if scenes.len() != states.len() {
             return Err(PyValueError::new_err(format!(
                 "{} scenes for {} environments",
@@ -403,7 +431,7 @@ impl PyVecEnv {
         py: Python<'py>,
         actions: Vec<Option<[f32; 4]>>,
     ) -> PyResult<Vec<Option<StepTuple<'py>>>> {
-        let mut states = lock(&self.states);
+        let mut states = lock_env(py, &self.states);
         if actions.len() != states.len() {
             return Err(PyValueError::new_err(format!(
                 "{} actions for {} environments",
@@ -466,7 +494,7 @@ impl PyVecEnv {
 
     /// The effective workspace of environment `i`.
     fn workspace<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
-        let states = lock(&self.states);
+        let states = lock_env(py, &self.states);
         let s = states
             .get(i)
             .ok_or_else(|| PyValueError::new_err(format!("no environment {i}")))?;

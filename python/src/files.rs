@@ -51,11 +51,29 @@ pub fn load_scene_json(py: Python<'_>, path: PathBuf) -> PyResult<String> {
 }
 
 /// The bytes of a file of `kind` (`"scene"`, `"coco"`, `"sample"`), read within its limit.
+/// The Python `bytes` object is allocated fallibly: a file too large for the memory left is
+/// a `MemoryError` naming it, not a panic.
 #[pyfunction]
-pub fn read_file(py: Python<'_>, path: PathBuf, kind: &str) -> PyResult<Vec<u8>> {
+pub fn read_file<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    kind: &str,
+) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
     let limit = limit(kind)?;
-    py.detach(|| isolate::fsutil::read_file(&path, limit))
-        .map_err(read_error)
+    let bytes = py
+        .detach(|| isolate::fsutil::read_file(&path, limit))
+        .map_err(read_error)?;
+    pyo3::types::PyBytes::new_with(py, bytes.len(), |buf| {
+        buf.copy_from_slice(&bytes);
+        Ok(())
+    })
+    .map_err(|_| {
+        pyo3::exceptions::PyMemoryError::new_err(format!(
+            "{}: {} bytes read, but no memory is left for them as a Python bytes object",
+            path.display(),
+            bytes.len()
+        ))
+    })
 }
 
 /// A PNG as a numpy array: `uint8 [H, W, 3]` (RGB), `[H, W, 4]` (RGBA), `uint16 [H, W]`

@@ -100,6 +100,16 @@ fn episodes_of(
     guard: &RunGuard,
 ) -> PyResult<(Vec<Scene>, Vec<PlannerSpec>, LostPolicy)> {
     let policy = self::lost_policy(lost_policy)?;
+    if scenes.is_empty() {
+        return Err(PyValueError::new_err(
+            "no scene to run: give scene texts, paths, \"paper-NN\" or a folder",
+        ));
+    }
+    if planners.is_empty() {
+        return Err(PyValueError::new_err(
+            "no planner to run: give a name (\"paper\", \"naive\", \"lookahead\"), a callable or a list of them",
+        ));
+    }
     let scenes: Vec<Scene> = scenes
         .iter()
         .map(|s| parse_scene(s))

@@ -28,12 +28,33 @@ pub const MAX_REASON_CHARS: usize = 1000;
 /// brick off the edge, and no brick lies further.
 pub const TABLE_MARGIN_M: f64 = 0.5;
 
+/// A piece of Python work a run's worker thread hands to the thread that started the run.
+type Call = Box<dyn FnOnce(Python<'_>) + Send>;
+
 /// What stops a run early: the first error a Python planner raised (or a signal's), and the
-/// flag every episode checks before its next push.
-#[derive(Clone, Default)]
+/// flag every episode checks before its next push; and the queue of Python calls (a
+/// planner's `plan`, a planner class made for an episode), which the run's own thread makes.
+#[derive(Clone)]
 pub struct RunGuard {
     error: Arc<Mutex<Option<PyErr>>>,
     cancel: Arc<AtomicBool>,
+    calls: std::sync::mpsc::Sender<Call>,
+    queue: Arc<Mutex<std::sync::mpsc::Receiver<Call>>>,
+    /// Whether [`RunGuard::watch`] is taking calls (otherwise a call runs where it is made).
+    watching: Arc<AtomicBool>,
+}
+
+impl Default for RunGuard {
+    fn default() -> Self {
+        let (calls, queue) = std::sync::mpsc::channel();
+        RunGuard {
+            error: Arc::default(),
+            cancel: Arc::default(),
+            calls,
+            queue: Arc::new(Mutex::new(queue)),
+            watching: Arc::default(),
+        }
+    }
 }
 
 impl RunGuard {
@@ -60,14 +81,47 @@ impl RunGuard {
         }
     }
 
-    /// Runs `work` with the GIL released while this thread checks for signals (Ctrl-C)
-    /// every 20 ms; a signal's exception stops the run ([`RunGuard::raise`] gives it).
+    /// Runs Python code `f` for a worker thread of the run: on the thread that started the
+    /// run (Python's main thread, where a Ctrl-C raises `KeyboardInterrupt` in the code
+    /// running, even in a `while True: pass` or a `time.sleep`), which [`RunGuard::watch`]
+    /// hands it to; where no run is watched, here.
+    fn call<R: Send + 'static>(
+        &self,
+        f: impl FnOnce(Python<'_>) -> PyResult<R> + Send + 'static,
+    ) -> PyResult<R> {
+        if !self.watching.load(Ordering::Acquire) {
+            return Python::attach(f);
+        }
+        let (reply, answer) = std::sync::mpsc::sync_channel(1);
+        let call: Call = Box::new(move |py| {
+            let _ = reply.send(f(py));
+        });
+        if self.calls.send(call).is_err() {
+            return Err(PyRuntimeError::new_err(
+                "the run stopped taking Python calls",
+            ));
+        }
+        answer.recv().unwrap_or_else(|_| {
+            Err(PyRuntimeError::new_err(
+                "the run stopped before the Python call was made",
+            ))
+        })
+    }
+
+    /// Runs `work` on a thread of its own while this thread, holding the GIL only to do
+    /// so, makes the run's Python calls and checks for signals (Ctrl-C) at least every
+    /// 20 ms; a signal's exception stops the run ([`RunGuard::raise`] gives it).
     pub fn watch<T: Send>(&self, py: Python<'_>, work: impl FnOnce() -> T + Send) -> PyResult<T> {
-        py.detach(|| {
+        self.watching.store(true, Ordering::Release);
+        let result = py.detach(|| {
+            let queue = lock(&self.queue);
             std::thread::scope(|scope| {
                 let handle = scope.spawn(work);
                 while !handle.is_finished() {
-                    std::thread::sleep(std::time::Duration::from_millis(20));
+                    let tick = std::time::Duration::from_millis(20);
+                    if let Ok(call) = queue.recv_timeout(tick) {
+                        Python::attach(call);
+                    }
                     if let Err(e) = Python::attach(|py| py.check_signals()) {
                         self.fail(e);
                     }
@@ -76,7 +130,9 @@ impl RunGuard {
                     .join()
                     .map_err(|_| PyRuntimeError::new_err("a run panicked"))
             })
-        })
+        });
+        self.watching.store(false, Ordering::Release);
+        result
     }
 }
 
@@ -86,8 +142,8 @@ impl RunGuard {
 /// target, the point it is sent for, defaults to the start; tuples, lists or numpy arrays)
 /// or a dict with `start`, `end` and optionally `target`, `speed_m_per_s`, `reason`.
 struct PyPlanner {
-    call: Py<PyAny>,
-    config: PlannerConfig,
+    call: Arc<Py<PyAny>>,
+    config: Arc<PlannerConfig>,
     guard: RunGuard,
 }
 
@@ -252,27 +308,24 @@ impl Planner for PyPlanner {
         if self.guard.cancelled() {
             return None;
         }
-        Python::attach(|py| {
-            let result = (|| -> PyResult<Option<PlannedPush>> {
-                py.check_signals()?;
-                let p = Py::new(
-                    py,
-                    PyPerception {
-                        inner: perception.clone(),
-                    },
-                )?;
-                let out = self.call.bind(py).call1((p,))?;
-                parse_push(&out, &self.config, &perception.table)
-            })();
-            match result {
-                Ok(push) => push,
-                Err(e) => {
-                    // The run stops; the call that started it raises `e`.
-                    self.guard.fail(e);
-                    None
-                }
+        let call = self.call.clone();
+        let config = self.config.clone();
+        let perception = perception.clone();
+        let result = self.guard.call(move |py| {
+            py.check_signals()?;
+            let table = perception.table;
+            let p = Py::new(py, PyPerception { inner: perception })?;
+            let out = call.bind(py).call1((p,))?;
+            parse_push(&out, &config, &table)
+        });
+        match result {
+            Ok(push) => push,
+            Err(e) => {
+                // The run stops; the call that started it raises `e`.
+                self.guard.fail(e);
+                None
             }
-        })
+        }
     }
 }
 
@@ -298,10 +351,11 @@ pub fn planner_spec(p: &Bound<'_, PyAny>, guard: &RunGuard) -> PyResult<PlannerS
         .getattr("__name__")
         .and_then(|n| n.extract())
         .unwrap_or_else(|_| "python".to_string());
-    let obj: Py<PyAny> = p.clone().unbind();
+    let obj: Arc<Py<PyAny>> = Arc::new(p.clone().unbind());
     let guard = guard.clone();
     Ok(PlannerSpec::boxed(name, move |config| {
-        let call = Python::attach(|py| {
+        let obj = obj.clone();
+        let call = guard.call(move |py| {
             if is_class {
                 obj.bind(py).call0().map(Bound::unbind)
             } else {
@@ -310,8 +364,8 @@ pub fn planner_spec(p: &Bound<'_, PyAny>, guard: &RunGuard) -> PyResult<PlannerS
         });
         match call {
             Ok(call) => Box::new(PyPlanner {
-                call,
-                config: config.clone(),
+                call: Arc::new(call),
+                config: Arc::new(config.clone()),
                 guard: guard.clone(),
             }),
             Err(e) => {

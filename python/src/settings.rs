@@ -88,14 +88,23 @@ impl EnvSettings {
                 "max_regions {max_regions}: 1 to {MAX_REGIONS}"
             )));
         }
-        if cap_per_noise == 0 {
-            return Err(PyValueError::new_err("cap_per_noise must be at least 1"));
+        if !CAP_PER_NOISE_RANGE.contains(&cap_per_noise) {
+            return Err(PyValueError::new_err(format!(
+                "cap_per_noise {cap_per_noise}: {} to {} pushes per noise object",
+                CAP_PER_NOISE_RANGE.start(),
+                CAP_PER_NOISE_RANGE.end()
+            )));
         }
         if let Some(text) = &scene {
             parse_scene(text)?;
         }
         adapter_choice(adapter)?;
         if let Some(dir) = &record {
+            if dir.as_os_str().is_empty() {
+                return Err(PyValueError::new_err(
+                    "record=\"\": an empty path; give the folder to write recordings into (record=\".\" for the current one)",
+                ));
+            }
             if !isolate::record::RrdWriter::available() {
                 return Err(PyRuntimeError::new_err(format!(
                     "record={}: {}",
@@ -168,6 +177,12 @@ impl EnvSettings {
     }
 }
 
+/// The pushes per noise object an episode may take before it is cut (`cap_per_noise`).
+const CAP_PER_NOISE_RANGE: std::ops::RangeInclusive<usize> = 1..=1000;
+/// The largest reward weight, in either sign: a step's reward is at most a few hundred
+/// weights (noise objects removed, robot seconds), so it stays finite.
+const MAX_REWARD_WEIGHT: f64 = 1e6;
+
 /// The weights in [`REWARD_KEYS`]' order.
 fn weights_of(w: &RewardWeights) -> [f64; 4] {
     [
@@ -187,9 +202,9 @@ fn reward_weights(reward: Option<&Bound<'_, PyDict>>) -> PyResult<RewardWeights>
     for (k, v) in r.iter() {
         let k: String = k.extract()?;
         let v: f64 = v.extract()?;
-        if !v.is_finite() {
+        if !v.is_finite() || v.abs() > MAX_REWARD_WEIGHT {
             return Err(PyValueError::new_err(format!(
-                "reward weight {k} is not finite"
+                "reward weight {k} = {v:e}: a finite number from -{MAX_REWARD_WEIGHT:e} to {MAX_REWARD_WEIGHT:e} (a step's reward sums weights times counts and seconds, which must stay finite)"
             )));
         }
         let slot = match k.as_str() {

@@ -209,3 +209,152 @@ def test_importing_prints_nothing_on_stderr():
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "XDG_RUNTIME_DIR" not in out.stderr, out.stderr
+
+
+def test_no_hostile_input_raises_a_panic():
+    """Every input of this list is refused with an ordinary exception (or accepted): none
+    raises pyo3's PanicException, which ``except Exception`` would miss."""
+    cases = [
+        lambda: isolate.Env(cap_per_noise=2**60).reset(seed=0),
+        lambda: isolate.Env(cap_per_noise=2**70),
+        lambda: isolate.Env(cap_per_noise=0),
+        lambda: isolate.Env(size=2**40),
+        lambda: isolate.Env(max_regions=2**63),
+        lambda: isolate.Env(reward={"per_noise_removed": 1e308}),
+        lambda: isolate.Env(reward={"per_noise_removed": float("inf")}),
+        lambda: isolate.Env(reward={"interest_lost": "a lot"}),
+        lambda: isolate.Env(reward={"unknown": 1.0}),
+        lambda: isolate.Env(record=""),
+        lambda: isolate.Env(scene="{"),
+        lambda: isolate.Env(scene="paper-99"),
+        lambda: isolate.Env(adapter="quantum"),
+        lambda: isolate.VectorEnv(num_envs=0),
+        lambda: isolate.VectorEnv(num_envs=2**40),
+        lambda: isolate.random_scene(seed=2**64, count=5),
+        lambda: isolate.random_scene(seed=1, count=2**40),
+        lambda: isolate.run("paper-01", []),
+        lambda: isolate.run("paper-01", [42]),
+        lambda: isolate.run([], "paper"),
+        lambda: isolate.load_dataset("/nonexistent"),
+        lambda: isolate.load_dataset("/dev"),
+    ]
+    refused = 0
+    for k, case in enumerate(cases):
+        try:
+            case()
+        except Exception:
+            refused += 1
+        except BaseException as e:  # PanicException derives from BaseException
+            pytest.fail(f"case {k} raised {type(e).__name__}: {e}")
+    assert refused == len(cases), refused
+
+
+def test_counts_and_weights_out_of_range_are_refused_naming_the_range():
+    with pytest.raises(ValueError, match="cap_per_noise 1152921504606846976: 1 to 1000"):
+        isolate.Env(cap_per_noise=2**60)
+    with pytest.raises(ValueError, match="per_noise_removed = 1e308: a finite number"):
+        isolate.Env(reward={"per_noise_removed": 1e308})
+    with pytest.raises(ValueError, match="empty path"):
+        isolate.Env(record="")
+
+
+def test_planners_of_one_name_keep_rows_of_their_own():
+    out = isolate.run("paper-01", ["naive", "naive", naive])
+    names = [s["planner"] for s in out["summary"]]
+    assert names == ["naive", "naive-2", "naive-3"], names
+    assert all(s["episodes"] == 1 for s in out["summary"])
+
+
+def test_two_threads_stepping_one_env_take_turns():
+    env = isolate.Env(size=32, observation="vector")
+    env.reset(seed=0)
+    errors = []
+
+    def work():
+        try:
+            for _ in range(3):
+                env.step(env.action_space.sample())
+        except Exception as e:  # a step after the episode ended is refused: fine
+            if "ended" not in str(e) and "reset" not in str(e):
+                errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not any(t.is_alive() for t in threads), "two threads on one Env deadlocked"
+    assert not errors, errors
+
+
+@pytest.mark.parametrize("busy", ["spin", "sleep"])
+def test_ctrl_c_stops_a_planner_that_never_returns(busy):
+    def planner(p):
+        if busy == "spin":
+            while True:
+                pass
+        time.sleep(1000)
+
+    timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            isolate.run("paper-01", planner)
+    finally:
+        timer.cancel()
+    assert time.monotonic() - t0 < 4.0, time.monotonic() - t0
+
+
+def test_recordings_never_overwrite_earlier_ones(tmp_path):
+    if not isolate._isolate.RERUN:
+        pytest.skip("the extension was built without rerun recordings")
+    folder = tmp_path / "rec"
+    for run in range(2):
+        # Two environments as two processes would make them: numbering restarts in each.
+        env = isolate.PushIsolateEnv(observation="vector", record=str(folder), scene="paper-01", cap_per_noise=1)
+        env.reset(seed=run)
+        env.step(env.action_space.sample())
+        env.reset(seed=run + 10)
+    names = sorted(p.name for p in folder.iterdir())
+    assert names == ["env0-episode00001.rrd", "env0-episode00002.rrd"], names
+
+
+def test_load_dataset_names_the_file_and_what_a_coco_file_lacks(tmp_path):
+    path = tmp_path / "annotations.json"
+    for coco, says in [
+        ({"images": [], "annotations": []}, "no 'categories' list"),
+        ({"categories": [], "annotations": []}, "no 'images' list"),
+        ({"images": [], "categories": [], "annotations": [{"id": 1}]}, 'annotations\\[0\\] has no "image_id"'),
+        ([1, 2], "not a JSON object"),
+    ]:
+        path.write_text(json.dumps(coco))
+        with pytest.raises(ValueError, match=says) as e:
+            isolate.load_dataset(tmp_path)
+        assert str(path) in str(e.value)
+    path.write_text("{")
+    with pytest.raises(ValueError, match="not JSON"):
+        isolate.load_dataset(tmp_path)
+
+
+def test_a_coco_file_too_large_for_the_memory_left_is_a_memory_error(tmp_path):
+    """The 7 GiB case on a small scale: memory capped (RLIMIT_AS) to what a 200 MB file
+    takes once, not twice. Reading it into a Python bytes object fails as a MemoryError
+    naming the file, not as a panic."""
+    import sys
+
+    with open(tmp_path / "annotations.json", "wb") as f:
+        f.truncate(200 << 20)
+    code = f"""
+import resource, isolate
+size_kb = int(next(l for l in open('/proc/self/status') if l.startswith('VmSize')).split()[1])
+limit = size_kb * 1024 + (300 << 20)
+resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+try:
+    isolate.load_dataset({str(tmp_path)!r})
+except MemoryError as e:
+    print("MemoryError:", e)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "MemoryError:" in out.stdout and "annotations.json" in out.stdout, (out.stdout, out.stderr)
