@@ -303,6 +303,16 @@ pub struct GenerateSummary {
     pub seconds: f64,
 }
 
+/// Refuses `--rerun` in a build that makes no recordings, as an argument, before any work.
+fn check_rerun(wanted: bool, built: bool) -> Result<(), ArgumentError> {
+    if wanted && !built {
+        return Err(ArgumentError::RerunNotBuilt(
+            crate::record::RecordError::NotBuilt,
+        ));
+    }
+    Ok(())
+}
+
 /// Removes the temporary sample folders a killed run left (the caller holds the lock, so
 /// no other process is writing them).
 fn remove_stale_temporaries(samples_dir: &Path) -> Result<(), DatasetError> {
@@ -363,9 +373,7 @@ pub fn generate(
             .into());
         }
     }
-    if args.rerun && !crate::record::RrdWriter::available() {
-        return Err(ArgumentError::RerunNotBuilt(crate::record::RecordError::NotBuilt).into());
-    }
+    check_rerun(args.rerun, crate::record::RrdWriter::available())?;
     let t0 = std::time::Instant::now();
     let mut wanted = ArgumentsFile {
         format: FORMAT.into(),
@@ -464,4 +472,20 @@ pub fn generate(
         images,
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rerun_in_a_build_without_recordings_is_refused_naming_the_flag() {
+        let e = check_rerun(true, false).unwrap_err().to_string();
+        assert!(
+            e.starts_with("--rerun: this isolate was built without rerun recordings"),
+            "{e}"
+        );
+        assert!(!e.contains("sample"), "{e}");
+        assert!(check_rerun(true, true).is_ok() && check_rerun(false, false).is_ok());
+    }
 }
