@@ -107,7 +107,8 @@ fn wait_gone(conf: &Path, dir: &Path, job: &str, within: Duration) {
     }
 }
 
-fn samples_in(shard: &Path) -> usize {
+/// The sample folders a shard holds (finished samples).
+pub(crate) fn samples_in(shard: &Path) -> usize {
     std::fs::read_dir(shard.join("samples")).map_or(0, |d| {
         d.filter_map(Result::ok)
             .filter(|e| {

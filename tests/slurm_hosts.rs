@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use crate::dataset::assert_same_tree;
 use crate::gpu::shared_adapter;
+use crate::slurm::samples_in;
 use crate::util::{isolate, root, text};
 
 /// Whether namespaces can be made here (root, `ip netns`).
@@ -119,18 +120,6 @@ fn squeue(c: &Cluster, cwd: &Path, job: &str, format: &str) -> Option<String> {
     let o = c.ctl(cwd, &[], "squeue", &["-h", "-j", job, "-o", format]);
     let s = String::from_utf8_lossy(&o.stdout).trim().to_string();
     (!s.is_empty()).then_some(s)
-}
-
-fn samples_in(shard: &Path) -> usize {
-    std::fs::read_dir(shard.join("samples")).map_or(0, |d| {
-        d.filter_map(Result::ok)
-            .filter(|e| {
-                let n = e.file_name();
-                let n = n.to_string_lossy();
-                n.len() == 6 && n.bytes().all(|b| b.is_ascii_digit())
-            })
-            .count()
-    })
 }
 
 #[test]
