@@ -7,6 +7,7 @@
 mod episode;
 mod frames;
 mod memory;
+mod perception_error;
 mod physics;
 mod profile;
 
@@ -15,6 +16,10 @@ pub use frames::{bench_perceive, bench_render, PerceiveBenchReport, RenderBenchR
 pub use memory::{
     bench_dataset, bench_memory, BenchError, DatasetBenchReport, DatasetPlannerRun,
     MemoryBenchReport, RssAfterEpisodes, RssAfterSamples,
+};
+pub use perception_error::{
+    perception_error, BrickError, CountErrors, ErrorGroup, PerceptionErrorError,
+    PerceptionErrorReport, Quantiles,
 };
 pub use physics::{bench_physics, PhysicsBenchReport};
 pub use profile::{bench_profile, ProfileReport, ProfileRow};

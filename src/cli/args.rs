@@ -339,6 +339,7 @@ impl BenchCommand {
             BenchCommand::Perceive { .. } => "perceive",
             BenchCommand::Render { .. } => "render",
             BenchCommand::Profile { .. } => "profile",
+            BenchCommand::PerceptionError { .. } => "perception-error",
         }
     }
 
@@ -352,7 +353,8 @@ impl BenchCommand {
             BenchCommand::Dataset { .. }
             | BenchCommand::Planners { .. }
             | BenchCommand::Memory { .. }
-            | BenchCommand::Profile { .. } => None,
+            | BenchCommand::Profile { .. }
+            | BenchCommand::PerceptionError { .. } => None,
         }
     }
 
@@ -411,6 +413,24 @@ pub enum BenchCommand {
         /// After a lost object.
         #[arg(long, value_enum, default_value_t = LostPolicyArg::Remove)]
         lost_policy: LostPolicyArg,
+    },
+    /// The perception's error against the ground truth of each settled scene: every
+    /// estimated brick's centre, yaw, stack height and levels, and each region's brick
+    /// count, by distance from the top camera and by crowding (what the lookahead's worst
+    /// case must cover).
+    PerceptionError {
+        /// Suite folders (or scene files), settled one after another.
+        #[arg(long, required = true, value_name = "DIR")]
+        suite: Vec<PathBuf>,
+        /// Top view size in pixels.
+        #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+        size: u32,
+        /// Also draw the errors against the distance from the camera into this PNG.
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
+        /// Replace --plot's file.
+        #[arg(long)]
+        force: bool,
     },
     /// Resident memory of `isolate run`'s episode loop after 100 episodes and after
     /// --episodes (the ten paper configurations over and over), with --out's files written

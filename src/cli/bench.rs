@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::ExitCode;
 
-use anyhow::bail;
+use anyhow::{bail, Context};
 
 use super::values::{AdapterArg, PlannerArg};
 use super::{bench_scene, check_size, paper_01, BenchArgs, BenchCommand};
@@ -70,7 +70,50 @@ pub(super) fn cmd_bench(args: &BenchArgs) -> anyhow::Result<ExitCode> {
             planner,
             with_frames,
         } => cmd_bench_profile(json, &planners(planner), *with_frames, choice),
+        BenchCommand::PerceptionError {
+            suite,
+            size,
+            plot,
+            force,
+        } => cmd_bench_perception_error(json, suite, *size, plot.as_deref(), *force, choice),
     }
+}
+
+fn cmd_bench_perception_error(
+    json: bool,
+    suite: &[std::path::PathBuf],
+    size: u32,
+    plot: Option<&std::path::Path>,
+    force: bool,
+    choice: AdapterChoice,
+) -> anyhow::Result<ExitCode> {
+    check_size(size)?;
+    if let Some(p) = plot {
+        super::commands::check_output_file(p, "--plot", force)?;
+    }
+    let (scenes, skipped) = super::commands::load_scenes(suite)?;
+    if scenes.is_empty() {
+        bail!("no valid scene in the suite ({} skipped)", skipped.len());
+    }
+    let ctx = GpuContext::new(choice)?;
+    let report = isolate::bench::perception_error(&ctx, &scenes, size)?;
+    if let Some(p) = plot {
+        let picture = report
+            .plot()
+            .map_err(|e| anyhow::anyhow!(e).context("drawing the plot"))?;
+        isolate::fsutil::write_atomic(p, &isolate::render::files::encode(picture)?)
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    if json {
+        print_json("perception-error", &report)?;
+    } else {
+        print!("{}", report.table());
+    }
+    Ok(if skipped.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
 }
 
 fn cmd_bench_physics(json: bool, runs: usize, dt: Option<f32>) -> anyhow::Result<ExitCode> {
