@@ -67,6 +67,8 @@ pub struct BrickError {
     pub levels_true: u32,
     /// Bricks the estimate says are stacked there.
     pub levels_seen: u32,
+    /// Estimates in the estimate's region (1: a region of one footprint).
+    pub region_bricks: usize,
 }
 
 /// Quantiles of an error's size (absolute values).
@@ -151,6 +153,8 @@ pub struct PerceptionErrorReport {
     pub by_distance: Vec<ErrorGroup>,
     /// By crowding.
     pub by_neighbours: Vec<ErrorGroup>,
+    /// By the size of the region the estimate came from (a missed column is in none).
+    pub by_region: Vec<ErrorGroup>,
     /// The regions' counts.
     pub counts: CountErrors,
     /// Every paired column (for the plot).
@@ -223,12 +227,17 @@ pub fn perception_error(
         spurious += extra;
         counts.extend(region_counts(&snapshot, &perception));
     }
-    let group = |name: &str, keep: &dyn Fn(f32, usize) -> bool| {
+    // A group keeps the pairs `keep` takes (by distance, neighbours and region size) and
+    // the missed columns it takes with no region (0).
+    let group = |name: &str, keep: &dyn Fn(f32, usize, usize) -> bool| {
         let p: Vec<&BrickError> = pairs
             .iter()
-            .filter(|e| keep(e.camera_distance_m, e.neighbours))
+            .filter(|e| keep(e.camera_distance_m, e.neighbours, e.region_bricks))
             .collect();
-        let missed = missed_columns.iter().filter(|(d, n)| keep(*d, *n)).count();
+        let missed = missed_columns
+            .iter()
+            .filter(|(d, n)| keep(*d, *n, 0))
+            .count();
         let f = |get: &dyn Fn(&BrickError) -> f32| {
             Quantiles::of(&p.iter().map(|e| f64::from(get(e))).collect::<Vec<_>>())
         };
@@ -247,7 +256,7 @@ pub fn perception_error(
             },
         }
     };
-    let all = group("all", &|_, _| true);
+    let all = group("all", &|_, _, _| true);
     let (near, far) = pairs
         .iter()
         .map(|e| e.camera_distance_m)
@@ -264,7 +273,7 @@ pub fn perception_error(
                 lo + step
             };
             let name = format!("{:.2}-{:.2} m", lo, (lo + step));
-            group(&name, &move |d, _| d >= lo && d < hi)
+            group(&name, &move |d, _, _| d >= lo && d < hi)
         })
         .collect();
     let by_neighbours = [
@@ -273,7 +282,15 @@ pub fn perception_error(
         ("3+ neighbours", 3..usize::MAX),
     ]
     .into_iter()
-    .map(|(name, r)| group(name, &move |_, n| r.contains(&n)))
+    .map(|(name, r)| group(name, &move |_, n, _| r.contains(&n)))
+    .collect();
+    let by_region = [
+        ("in a region of 1 footprint", 1..2),
+        ("in a region of 2-3", 2..4),
+        ("in a region of 4+", 4..usize::MAX),
+    ]
+    .into_iter()
+    .map(|(name, r)| group(name, &move |_, _, k| r.contains(&k)))
     .collect();
     Ok(PerceptionErrorReport {
         scenes: scenes.len(),
@@ -282,6 +299,7 @@ pub fn perception_error(
         all,
         by_distance,
         by_neighbours,
+        by_region,
         counts: count_errors(&counts),
         pairs,
     })
@@ -333,11 +351,12 @@ fn pair(
     columns: &[Column],
     perception: &Perception,
 ) -> (Vec<BrickError>, Vec<(f32, usize)>, usize) {
-    let estimates: Vec<&crate::vision::BrickEstimate> = perception
+    // Each estimate with the number of bricks its region holds.
+    let estimates: Vec<(&crate::vision::BrickEstimate, usize)> = perception
         .interest
         .iter()
         .chain(perception.noise.iter())
-        .flat_map(|r| r.bricks.iter())
+        .flat_map(|r| r.bricks.iter().map(|b| (b, r.bricks.len())))
         .collect();
     let neighbours = |i: usize| {
         columns
@@ -350,7 +369,7 @@ fn pair(
     };
     let mut candidates: Vec<(f32, usize, usize)> = Vec::new();
     for (i, c) in columns.iter().enumerate() {
-        for (j, e) in estimates.iter().enumerate() {
+        for (j, (e, _)) in estimates.iter().enumerate() {
             let d = c.centre_m.distance(Vec2::from(e.centroid_m));
             if d < MATCH_RADIUS_M {
                 candidates.push((d, i, j));
@@ -367,7 +386,7 @@ fn pair(
         }
         column_used[i] = true;
         estimate_used[j] = true;
-        let (c, e) = (&columns[i], estimates[j]);
+        let (c, (e, region_bricks)) = (&columns[i], estimates[j]);
         pairs.push(BrickError {
             scene: scene.to_string(),
             interest: c.interest,
@@ -378,6 +397,7 @@ fn pair(
             height_mm: (e.top_height_m - c.top_m) * 1000.0,
             levels_true: c.levels,
             levels_seen: e.levels,
+            region_bricks,
         });
     }
     let missed = (0..columns.len())
@@ -467,7 +487,7 @@ impl PerceptionErrorReport {
         );
         let _ = writeln!(
             t,
-            "{:<22} {:>6} {:>6} {:>16} {:>16} {:>16} {:>7}",
+            "{:<26} {:>6} {:>6} {:>16} {:>16} {:>16} {:>7}",
             "group",
             "paired",
             "missed",
@@ -480,10 +500,11 @@ impl PerceptionErrorReport {
         for g in std::iter::once(&self.all)
             .chain(&self.by_distance)
             .chain(&self.by_neighbours)
+            .chain(&self.by_region)
         {
             let _ = writeln!(
                 t,
-                "{:<22} {:>6} {:>6} {:>16} {:>16} {:>16} {:>6.1}%",
+                "{:<26} {:>6} {:>6} {:>16} {:>16} {:>16} {:>6.1}%",
                 g.group,
                 g.paired,
                 g.missed,
