@@ -19,7 +19,7 @@ pub use memory::{
 };
 pub use perception_error::{
     perception_error, BrickError, CountErrors, ErrorGroup, PerceptionErrorError,
-    PerceptionErrorReport, Quantiles,
+    PerceptionErrorReport, Quantiles, COLUMN_RADIUS_M, MATCH_RADIUS_M, NEIGHBOUR_RADIUS_M,
 };
 pub use physics::{bench_physics, PhysicsBenchReport};
 pub use profile::{bench_profile, ProfileReport, ProfileRow};
