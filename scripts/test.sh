@@ -86,11 +86,16 @@ fi
 # namespaces can be made (root, `ip netns`); elsewhere it is skipped, saying so.
 if [ -z "${ISOLATE_NETNS_TESTS:-}" ]; then
   probe="isolate-probe-$$"
-  if ip netns add "$probe" 2>/dev/null; then
+  # A namespace holding a bridge and a veth pair: what the test cluster is made of.
+  if ip netns add "$probe" 2>/dev/null &&
+    ip -n "$probe" link add br0 type bridge 2>/dev/null &&
+    ip -n "$probe" link add veth0 type veth peer name veth1 2>/dev/null &&
+    command -v nsenter >/dev/null && command -v unshare >/dev/null; then
     ip netns del "$probe"
     export ISOLATE_NETNS_TESTS=require
   else
-    echo "== no network namespaces here: the three-host SLURM test is skipped"
+    ip netns del "$probe" 2>/dev/null || true
+    echo "== no network namespaces (with bridges and veth pairs) here: the three-host SLURM test is skipped"
     export ISOLATE_NETNS_TESTS=skip
   fi
 fi

@@ -142,7 +142,15 @@ def test_keyboard_interrupt_and_system_exit_inside_a_planner_propagate():
         isolate.run("paper", oops)
 
 
+def default_sigint():
+    """Python's own SIGINT handler, whatever the test runner was started with: a shell
+    starting a command in the background without job control ignores SIGINT for it, and
+    Python then installs no handler (os.kill(SIGINT) would do nothing)."""
+    return signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def test_sigint_ends_a_run_within_a_second():
+    before = default_sigint()
     timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     t0 = time.monotonic()
@@ -151,6 +159,7 @@ def test_sigint_ends_a_run_within_a_second():
             isolate.run("paper", ["lookahead", "paper", "naive"])
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, before)
     assert time.monotonic() - t0 < 3.0
 
 
@@ -289,12 +298,17 @@ def test_two_threads_stepping_one_env_take_turns():
 
 @pytest.mark.parametrize("busy", ["spin", "sleep"])
 def test_ctrl_c_stops_a_planner_that_never_returns(busy):
+    # "Never" is 30 s here, so that a broken build fails the test instead of hanging it.
+    deadline = time.monotonic() + 30.0
+
     def planner(p):
         if busy == "spin":
-            while True:
+            while time.monotonic() < deadline:
                 pass
-        time.sleep(1000)
+        else:
+            time.sleep(30.0)
 
+    before = default_sigint()
     timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     t0 = time.monotonic()
@@ -303,6 +317,7 @@ def test_ctrl_c_stops_a_planner_that_never_returns(busy):
             isolate.run("paper-01", planner)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, before)
     assert time.monotonic() - t0 < 4.0, time.monotonic() - t0
 
 
