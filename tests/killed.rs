@@ -8,12 +8,12 @@ use crate::dataset::assert_same_tree;
 use crate::gpu::shared_adapter;
 use crate::util::{isolate, text};
 
-/// Starts `isolate args` in `dir` and kills it (SIGKILL) `after` later, or lets it finish
-/// if it is done before; whether it was killed.
-fn kill_after(dir: &Path, args: &[&str], after: Duration) -> bool {
+/// Starts `isolate ARGS` (`args` split at spaces) in `dir` and kills it (SIGKILL) `after`
+/// later, or lets it finish if it is done before; whether it was killed.
+fn kill_after(dir: &Path, args: &str, after: Duration) -> bool {
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
         .current_dir(dir)
-        .args(args)
+        .args(args.split(' '))
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -30,10 +30,11 @@ fn kill_after(dir: &Path, args: &[&str], after: Duration) -> bool {
     true
 }
 
-/// Runs `isolate args` in `dir`, which must succeed; how long it took.
-fn timed(dir: &Path, args: &[&str]) -> Duration {
+/// Runs `isolate ARGS` (`args` split at spaces) in `dir`, which must succeed; how long it
+/// took.
+fn timed(dir: &Path, args: &str) -> Duration {
     let t0 = Instant::now();
-    let o = isolate(dir, args);
+    let o = isolate(dir, &args.split(' ').collect::<Vec<_>>());
     assert!(o.status.success(), "{args:?}: {:?}", text(&o));
     t0.elapsed()
 }
@@ -67,43 +68,9 @@ fn writers_killed_at_fifty_instants_recover_byte_for_byte() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let gen = |out: &str, shard: Option<&str>| -> Vec<String> {
-        let mut a: Vec<String> = [
-            "dataset",
-            "--scenes",
-            "2",
-            "--seed",
-            "3",
-            "--size",
-            "32",
-            "--planner",
-            "paper",
-            "--out",
-            out,
-        ]
-        .map(String::from)
-        .to_vec();
-        if let Some(s) = shard {
-            a.extend(["--shard".to_string(), s.to_string()]);
-        }
-        a
-    };
-    // The uninterrupted runs, and how long each took.
-    let whole = gen("whole", None);
-    let t_dataset = timed(dir, &whole.iter().map(String::as_str).collect::<Vec<_>>());
-    for (k, s) in ["0/2", "1/2"].iter().enumerate() {
-        let a = gen(&format!("s{k}"), Some(s));
-        timed(dir, &a.iter().map(String::as_str).collect::<Vec<_>>());
-    }
-    let export = |out: &str| -> Vec<String> {
-        ["dataset", "export", "whole", "--out", out]
-            .map(String::from)
-            .to_vec()
-    };
-    let merge = |out: &str| -> Vec<String> {
-        ["dataset", "merge", "s0", "s1", "--out", out]
-            .map(String::from)
-            .to_vec()
+    let dataset = |out: &str| {
+        let a = "dataset --scenes 2 --seed 3 --size 32 --planner paper --out";
+        format!("{a} {out}")
     };
     let o = isolate(
         dir,
@@ -112,40 +79,49 @@ fn writers_killed_at_fifty_instants_recover_byte_for_byte() {
         ],
     );
     assert!(o.status.success(), "{:?}", text(&o));
-    let run = |out: &str| -> Vec<String> {
-        [
+    for k in 0..2 {
+        timed(dir, &format!("{} --shard {k}/2", dataset(&format!("s{k}"))));
+    }
+    // Each writer: its command for an output folder, the reference its output must equal,
+    // whether a second run needs --force, and how many kills.
+    type Command = Box<dyn Fn(&str) -> String>;
+    let writers: [(&str, Command, &str, bool, usize); 4] = [
+        ("dataset", Box::new(dataset), "whole", false, 20),
+        (
+            "export",
+            Box::new(|o: &str| format!("dataset export whole --out {o}")),
+            "e-whole",
+            true,
+            10,
+        ),
+        (
+            "merge",
+            Box::new(|o: &str| format!("dataset merge s0 s1 --out {o}")),
+            "whole",
+            false,
+            10,
+        ),
+        (
             "run",
-            "--planner",
-            "paper",
-            "--scene",
-            "s.json",
-            "--out",
-            out,
-        ]
-        .map(String::from)
-        .to_vec()
-    };
-    let t_export = timed(
-        dir,
-        &export("e-whole")
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
-    let t_merge = timed(
-        dir,
-        &merge("m-whole")
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
-    let t_run = timed(
-        dir,
-        &run("r-whole")
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
+            Box::new(|o: &str| format!("run --planner paper --scene s.json --out {o}")),
+            "r-whole",
+            true,
+            10,
+        ),
+    ];
+    // The uninterrupted runs (the dataset's first: export reads it), and how long each took.
+    let took: Vec<Duration> = writers
+        .iter()
+        .map(|(what, command, _, _, _)| {
+            let reference = match *what {
+                "dataset" => "whole",
+                "export" => "e-whole",
+                "merge" => "m-whole",
+                _ => "r-whole",
+            };
+            timed(dir, &command(reference))
+        })
+        .collect();
     assert_same_tree(&dir.join("m-whole"), &dir.join("whole"));
 
     // Instants from a fixed sequence (a 64-bit LCG), spread over 0-110 % of a run.
@@ -157,50 +133,28 @@ fn writers_killed_at_fifty_instants_recover_byte_for_byte() {
         (state >> 11) as f64 / (1u64 << 53) as f64 * 1.1
     };
     let mut killed = 0;
-    type Make<'a> = Box<dyn Fn(&str) -> Vec<String> + 'a>;
-    let writers: [(&str, usize, Duration, Make<'_>, bool); 4] = [
-        (
-            "dataset",
-            20,
-            t_dataset,
-            Box::new(|o: &str| gen(o, None)),
-            false,
-        ),
-        ("export", 10, t_export, Box::new(export), true),
-        ("merge", 10, t_merge, Box::new(merge), false),
-        ("run", 10, t_run, Box::new(run), true),
-    ];
-    for (what, count, took, make, force_again) in &writers {
+    for ((what, command, reference, force_again, count), took) in writers.iter().zip(&took) {
         for i in 0..*count {
             let out = format!("{what}-{i}");
-            let owned = make(&out);
-            let args: Vec<&str> = owned.iter().map(String::as_str).collect();
+            let args = command(&out);
             let at = took.mul_f64(fraction());
             killed += usize::from(kill_after(dir, &args, at));
-            let mut again = args.clone();
-            if *force_again {
-                again.push("--force");
-            }
-            let o = isolate(dir, &again);
+            let again = if *force_again {
+                format!("{args} --force")
+            } else {
+                args
+            };
+            let o = isolate(dir, &again.split(' ').collect::<Vec<_>>());
             assert!(
                 o.status.success(),
-                "{what} killed after {at:?}, run again ({}): {:?}",
-                again.join(" "),
+                "{what} killed after {at:?}, run again ({again}): {:?}",
                 text(&o)
             );
-            let reference = match *what {
-                "dataset" | "merge" => dir.join("whole"),
-                "export" => dir.join("e-whole"),
-                _ => dir.join("r-whole"),
-            };
+            let (reference, out) = (dir.join(reference), dir.join(&out));
             if *what == "run" {
-                assert_eq!(
-                    names_under(&reference),
-                    names_under(&dir.join(&out)),
-                    "{what} {i}"
-                );
+                assert_eq!(names_under(&reference), names_under(&out), "{what} {i}");
             } else {
-                assert_same_tree(&reference, &dir.join(&out));
+                assert_same_tree(&reference, &out);
             }
         }
     }
