@@ -58,6 +58,9 @@ pub struct EpisodeConfig {
     /// Set from elsewhere (a Ctrl-C handler) to stop the episode before its next push:
     /// [`run_episode`] then returns [`EpisodeError::Cancelled`].
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Counted up by one after each push, for a progress display shared by a run's
+    /// episodes (a long episode shows that it moves).
+    pub pushes_done: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>,
     /// Render the four views before the first push and after the last, and score their
     /// image quality ([`EpisodeResult::initial_views`], `quality_before` and the final
     /// ones). `false` leaves those empty (no views, no cameras scored, score 0), for a
@@ -79,6 +82,7 @@ impl EpisodeConfig {
             record_snapshots: false,
             record_trace: false,
             cancel: None,
+            pushes_done: None,
             evaluation_views: true,
         }
     }
@@ -449,6 +453,9 @@ pub fn run_episode(
             };
         };
         env.step(plan)?;
+        if let Some(pushes) = &config.pushes_done {
+            pushes.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
         ended = env.is_over()?;
     };
     let t_views = std::time::Instant::now();

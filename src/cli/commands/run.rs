@@ -62,7 +62,9 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         .transpose()?;
     let ctx = GpuContext::new(args.adapter.adapter.into())?;
     let specs: Vec<isolate::planner::PlannerSpec> = planners.iter().map(|&p| p.into()).collect();
+    let pushes = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let jobs = isolate::episode::jobs(&scenes, &specs, |config| {
+        config.pushes_done = Some(pushes.clone());
         config.record_frames = args.out.is_some();
         config.record_trace = rerun.is_some();
         config.lost_policy = args.lost_policy.into();
@@ -79,7 +81,8 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         .map(|o| RunWriter::start(o, &jobs))
         .transpose()?;
     let t0 = Instant::now();
-    let progress = crate::cli::progress_bar(jobs.len() as u64, "episodes");
+    let progress =
+        crate::cli::progress::Progress::with_pushes(jobs.len() as u64, "episodes", Some(pushes));
     let (results, mut write_error) =
         isolate::report::run_and_record(&ctx, &jobs, writer.as_ref(), recorder.as_ref(), &|done| {
             progress.set_position(done as u64)
