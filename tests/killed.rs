@@ -57,7 +57,7 @@ fn names_under(dir: &Path) -> Vec<String> {
 }
 
 /// Real writers (dataset, export, merge, run --out) killed with SIGKILL at 50 instants
-/// spread over their runs, each then run again: the dataset resumes, export and merge are
+/// spread over their runs (each killed before it finished), each then run again: the dataset resumes, export and merge are
 /// written again, a run is replaced with --force; every temporary file a killed writer
 /// left (the output list's own included) is recognised and removed, and the result equals
 /// an uninterrupted run byte for byte (a run's files, which hold wall times, by name).
@@ -124,21 +124,35 @@ fn writers_killed_at_fifty_instants_recover_byte_for_byte() {
         .collect();
     assert_same_tree(&dir.join("m-whole"), &dir.join("whole"));
 
-    // Instants from a fixed sequence (a 64-bit LCG), spread over 0-110 % of a run.
+    // Instants from a fixed sequence (a 64-bit LCG), spread over a run's measured time.
+    // A run this time may be faster than the measured one (the other tests load the
+    // machine unevenly): one that finished before its instant is removed and started again
+    // with half the instant, down to a kill at once, so that every one of the 50 is killed.
     let mut state = 0x2545_f491_4f6c_dd1d_u64;
     let mut fraction = move || {
         state = state
             .wrapping_mul(6_364_136_223_846_793_005)
             .wrapping_add(1);
-        (state >> 11) as f64 / (1u64 << 53) as f64 * 1.1
+        (state >> 11) as f64 / (1u64 << 53) as f64
     };
-    let mut killed = 0;
     for ((what, command, reference, force_again, count), took) in writers.iter().zip(&took) {
         for i in 0..*count {
             let out = format!("{what}-{i}");
             let args = command(&out);
-            let at = took.mul_f64(fraction());
-            killed += usize::from(kill_after(dir, &args, at));
+            let mut at = took.mul_f64(fraction());
+            for halving in 0.. {
+                if halving == 6 {
+                    at = Duration::ZERO;
+                }
+                if kill_after(dir, &args, at) {
+                    break;
+                }
+                match std::fs::remove_dir_all(dir.join(&out)) {
+                    Err(e) if e.kind() != std::io::ErrorKind::NotFound => panic!("{out}: {e}"),
+                    _ => {}
+                }
+                at /= 2;
+            }
             let again = if *force_again {
                 format!("{args} --force")
             } else {
@@ -158,9 +172,4 @@ fn writers_killed_at_fifty_instants_recover_byte_for_byte() {
             }
         }
     }
-    // Most instants fall inside the runs (a few after their end, on purpose).
-    assert!(
-        killed >= 30,
-        "only {killed} of 50 writers were killed before they finished"
-    );
 }
