@@ -107,6 +107,24 @@ fn wait_gone(conf: &Path, dir: &Path, job: &str, within: Duration) {
     }
 }
 
+/// The unsharded run the SLURM array's merged dataset must equal (the array's settings:
+/// SCENES=12, SEED=5, DATASET_ARGS="--size 64 --planner paper"), into `whole`.
+pub(crate) const UNSHARDED: [&str; 13] = [
+    "dataset",
+    "--scenes",
+    "12",
+    "--seed",
+    "5",
+    "--size",
+    "64",
+    "--planner",
+    "paper",
+    "--adapter",
+    "software",
+    "--out",
+    "whole",
+];
+
 /// The sample folders a shard holds (finished samples).
 pub(crate) fn samples_in(shard: &Path) -> usize {
     std::fs::read_dir(shard.join("samples")).map_or(0, |d| {
@@ -128,24 +146,7 @@ fn the_slurm_array_with_a_task_cancelled_and_resubmitted_merges_to_one_unsharded
     }
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("slurm");
-    let whole = isolate(
-        dir.path(),
-        &[
-            "dataset",
-            "--scenes",
-            "12",
-            "--seed",
-            "5",
-            "--size",
-            "64",
-            "--planner",
-            "paper",
-            "--adapter",
-            "software",
-            "--out",
-            "whole",
-        ],
-    );
+    let whole = isolate(dir.path(), &UNSHARDED);
     assert!(whole.status.success(), "{:?}", text(&whole));
 
     let (array, merge) = submit(&conf, dir.path(), &out, None);

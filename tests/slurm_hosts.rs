@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use crate::dataset::assert_same_tree;
 use crate::gpu::shared_adapter;
-use crate::slurm::samples_in;
+use crate::slurm::{samples_in, UNSHARDED};
 use crate::util::{isolate, root, text};
 
 /// Whether namespaces can be made here (root, `ip netns`).
@@ -129,22 +129,7 @@ fn a_cluster_of_three_hosts_that_loses_one_mid_array_still_delivers_the_dataset(
     }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let args = [
-        "dataset",
-        "--scenes",
-        "12",
-        "--seed",
-        "5",
-        "--size",
-        "64",
-        "--planner",
-        "paper",
-        "--adapter",
-        "software",
-        "--out",
-        "whole",
-    ];
-    let whole = isolate(dir, &args);
+    let whole = isolate(dir, &UNSHARDED);
     assert!(whole.status.success(), "{:?}", text(&whole));
 
     let cluster = Cluster::start(&dir.join("cluster"), 3);
