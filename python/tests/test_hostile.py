@@ -2,6 +2,7 @@
 signals. Every refusal is a Python exception of the expected type, quickly, with what is
 wrong."""
 
+import contextlib
 import json
 import os
 import signal
@@ -142,24 +143,26 @@ def test_keyboard_interrupt_and_system_exit_inside_a_planner_propagate():
         isolate.run("paper", oops)
 
 
-def default_sigint():
-    """Python's own SIGINT handler, whatever the test runner was started with: a shell
-    starting a command in the background without job control ignores SIGINT for it, and
-    Python then installs no handler (os.kill(SIGINT) would do nothing)."""
-    return signal.signal(signal.SIGINT, signal.default_int_handler)
-
-
-def test_sigint_ends_a_run_within_a_second():
-    before = default_sigint()
-    timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+@contextlib.contextmanager
+def sigint_after(seconds):
+    """A SIGINT to this process ``seconds`` into the block, with Python's own handler
+    installed for it whatever the test runner was started with (a shell starting a command
+    in the background without job control ignores SIGINT for it, and Python then installs
+    no handler: os.kill(SIGINT) would do nothing)."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
-    t0 = time.monotonic()
     try:
-        with pytest.raises(KeyboardInterrupt):
-            isolate.run("paper", ["lookahead", "paper", "naive"])
+        yield
     finally:
         timer.cancel()
         signal.signal(signal.SIGINT, before)
+
+
+def test_sigint_ends_a_run_within_a_second():
+    t0 = time.monotonic()
+    with sigint_after(1.0), pytest.raises(KeyboardInterrupt):
+        isolate.run("paper", ["lookahead", "paper", "naive"])
     assert time.monotonic() - t0 < 3.0
 
 
@@ -308,16 +311,9 @@ def test_ctrl_c_stops_a_planner_that_never_returns(busy):
         else:
             time.sleep(30.0)
 
-    before = default_sigint()
-    timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
     t0 = time.monotonic()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            isolate.run("paper-01", planner)
-    finally:
-        timer.cancel()
-        signal.signal(signal.SIGINT, before)
+    with sigint_after(1.0), pytest.raises(KeyboardInterrupt):
+        isolate.run("paper-01", planner)
     assert time.monotonic() - t0 < 4.0, time.monotonic() - t0
 
 

@@ -12,18 +12,20 @@ const LINE_EVERY: Duration = Duration::from_secs(30);
 
 /// The progress of `len` things (episodes, samples).
 pub(crate) struct Progress {
+    /// The bar, on a terminal; without one, lines.
     bar: Option<indicatif::ProgressBar>,
-    lines: Option<Lines>,
-    /// Stops the thread that shows the pushes on the bar.
-    stop: Arc<AtomicBool>,
-    ticker: Option<std::thread::JoinHandle<()>>,
+    counts: Arc<Counts>,
+    /// The thread that shows the pushes on the bar, or writes the lines.
+    thread: Option<std::thread::JoinHandle<()>>,
 }
 
-struct Lines {
-    done: Arc<AtomicU64>,
-    len: Arc<AtomicU64>,
-    stop: Arc<AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
+/// What the thread shows, and when it stops.
+struct Counts {
+    done: AtomicU64,
+    len: AtomicU64,
+    /// Pushes made so far by the episodes under way, where they are counted.
+    pushes: Option<Arc<AtomicUsize>>,
+    stop: AtomicBool,
 }
 
 impl Progress {
@@ -35,7 +37,7 @@ impl Progress {
     /// [`Progress::new`], showing the pushes `pushes` counts too (the episodes'
     /// `EpisodeConfig::pushes_done`).
     pub(crate) fn with_pushes(len: u64, what: &str, pushes: Option<Arc<AtomicUsize>>) -> Progress {
-        if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
             let bar = indicatif::ProgressBar::new(len);
             let style = indicatif::ProgressStyle::with_template(&format!(
                 "{{bar:40}} {{pos}}/{{len}} {what} {{msg}} {{per_sec}} {{elapsed}} elapsed, eta {{eta}}"
@@ -43,84 +45,45 @@ impl Progress {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
             bar.set_style(style);
             bar.enable_steady_tick(Duration::from_secs(1));
-            let stop = Arc::new(AtomicBool::new(false));
-            let ticker = pushes.and_then(|pushes| {
-                let (bar, stop) = (bar.clone(), stop.clone());
+            bar
+        });
+        let counts = Arc::new(Counts {
+            done: AtomicU64::new(0),
+            len: AtomicU64::new(len),
+            pushes,
+            stop: AtomicBool::new(false),
+        });
+        // A bar needs the thread only for the pushes (it redraws itself).
+        let needed = bar.is_none() || counts.pushes.is_some();
+        let thread = needed
+            .then(|| {
+                let (bar, counts, what) = (bar.clone(), counts.clone(), what.to_string());
                 std::thread::Builder::new()
                     .name("progress".into())
-                    .spawn(move || {
-                        while !stop.load(Ordering::Relaxed) {
-                            let made = pushes.load(Ordering::Relaxed);
-                            bar.set_message(format!("({made} pushes)"));
-                            std::thread::sleep(Duration::from_millis(250));
-                        }
-                    })
+                    .spawn(move || show(bar, &counts, &what))
                     .ok()
-            });
-            return Progress {
-                bar: Some(bar),
-                lines: None,
-                stop,
-                ticker,
-            };
-        }
-        let done = Arc::new(AtomicU64::new(0));
-        let total = Arc::new(AtomicU64::new(len));
-        let stop = Arc::new(AtomicBool::new(false));
-        let thread = {
-            let (done, total, stop) = (done.clone(), total.clone(), stop.clone());
-            let pushes = pushes.clone();
-            let what = what.to_string();
-            std::thread::Builder::new()
-                .name("progress".into())
-                .spawn(move || {
-                    let t0 = Instant::now();
-                    let mut next = LINE_EVERY;
-                    while !stop.load(Ordering::Relaxed) {
-                        std::thread::sleep(Duration::from_millis(100));
-                        let elapsed = t0.elapsed();
-                        if elapsed < next {
-                            continue;
-                        }
-                        next += LINE_EVERY;
-                        let (n, len) =
-                            (done.load(Ordering::Relaxed), total.load(Ordering::Relaxed));
-                        let made = pushes.as_ref().map(|p| p.load(Ordering::Relaxed));
-                        eprintln!("isolate: {}", line(n, len, &what, made, elapsed));
-                    }
-                })
-                .ok()
-        };
+            })
+            .flatten();
         Progress {
-            bar: None,
-            lines: Some(Lines {
-                done,
-                len: total,
-                stop,
-                thread,
-            }),
-            stop: Arc::new(AtomicBool::new(false)),
-            ticker: None,
+            bar,
+            counts,
+            thread,
         }
     }
 
     /// How many are done.
     pub(crate) fn set_position(&self, done: u64) {
+        self.counts.done.store(done, Ordering::Relaxed);
         if let Some(bar) = &self.bar {
             bar.set_position(done);
-        }
-        if let Some(l) = &self.lines {
-            l.done.store(done, Ordering::Relaxed);
         }
     }
 
     /// How many there are (a resumed dataset learns it once it has looked).
     pub(crate) fn set_length(&self, len: u64) {
+        self.counts.len.store(len, Ordering::Relaxed);
         if let Some(bar) = &self.bar {
             bar.set_length(len);
-        }
-        if let Some(l) = &self.lines {
-            l.len.store(len, Ordering::Relaxed);
         }
     }
 
@@ -128,20 +91,41 @@ impl Progress {
     pub(crate) fn finish_and_clear(self) {}
 }
 
+/// Until stopped: the pushes on the bar every 250 ms, or, without a bar, a line every
+/// [`LINE_EVERY`].
+fn show(bar: Option<indicatif::ProgressBar>, counts: &Counts, what: &str) {
+    let t0 = Instant::now();
+    let mut next = LINE_EVERY;
+    while !counts.stop.load(Ordering::Relaxed) {
+        let pushes = counts.pushes.as_ref().map(|p| p.load(Ordering::Relaxed));
+        match &bar {
+            Some(bar) => {
+                if let Some(made) = pushes {
+                    bar.set_message(format!("({made} pushes)"));
+                }
+            }
+            None if t0.elapsed() >= next => {
+                next += LINE_EVERY;
+                let (n, len) = (
+                    counts.done.load(Ordering::Relaxed),
+                    counts.len.load(Ordering::Relaxed),
+                );
+                eprintln!("isolate: {}", line(n, len, what, pushes, t0.elapsed()));
+            }
+            None => {}
+        }
+        std::thread::sleep(Duration::from_millis(250));
+    }
+}
+
 impl Drop for Progress {
     fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.ticker.take() {
+        self.counts.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
         if let Some(bar) = self.bar.take() {
             bar.finish_and_clear();
-        }
-        if let Some(mut l) = self.lines.take() {
-            l.stop.store(true, Ordering::Relaxed);
-            if let Some(t) = l.thread.take() {
-                let _ = t.join();
-            }
         }
     }
 }

@@ -102,21 +102,27 @@ impl AtomicFile {
     /// Flushes and syncs the file, renames it into place (replacing a file or a symlink
     /// there, never writing through one) and syncs the folder.
     pub fn commit(self) -> std::io::Result<()> {
-        let tmp = self.file.into_inner().map_err(|e| e.into_error())?;
-        tmp.as_file().sync_all()?;
-        // Checked again: a node may have been put there while the file was written.
-        check_replaceable(&self.path)?;
-        tmp.persist(&self.path).map_err(|e| e.error)?;
-        sync_dir(parent_dir(&self.path))
+        self.finish(true)
     }
 
     /// [`AtomicFile::commit`] for a file that must not exist: refused
     /// ([`std::io::ErrorKind::AlreadyExists`], the temporary file removed) when anything is
     /// at the destination, however it got there since [`AtomicFile::create`].
     pub fn commit_new(self) -> std::io::Result<()> {
+        self.finish(false)
+    }
+
+    /// Flushes, syncs and renames into place, replacing a regular file there or not.
+    fn finish(self, replace: bool) -> std::io::Result<()> {
         let tmp = self.file.into_inner().map_err(|e| e.into_error())?;
         tmp.as_file().sync_all()?;
-        tmp.persist_noclobber(&self.path).map_err(|e| e.error)?;
+        if replace {
+            // Checked again: a node may have been put there while the file was written.
+            check_replaceable(&self.path)?;
+            tmp.persist(&self.path).map_err(|e| e.error)?;
+        } else {
+            tmp.persist_noclobber(&self.path).map_err(|e| e.error)?;
+        }
         sync_dir(parent_dir(&self.path))
     }
 }
