@@ -8,7 +8,9 @@ use rapier3d::prelude::*;
 
 use super::{Contact, PhysicsConfig, PhysicsError, Push, PushOutcome, World};
 use crate::physics::ArmMotion;
-use crate::robot::motion::{joint_segment, line_segment, PathTiming, Phase, Segment};
+use crate::robot::motion::{
+    joint_segment, line_segment, PathTiming, Phase, PushMotion, PushRefusal, Segment,
+};
 use crate::robot::{JointAngles, Shape, Youbot, PARTS};
 
 /// Frames with bodies: the base, arm link 0 (both fixed) and arm links 1-5 (kinematic);
@@ -140,7 +142,7 @@ struct PreparedSteps {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlannedMotion {
     from: JointAngles,
-    motion: Option<crate::robot::motion::PushMotion>,
+    motion: Option<PushMotion>,
     refused: Option<String>,
     steps: Option<std::sync::Arc<PreparedSteps>>,
 }
@@ -302,6 +304,18 @@ impl World {
     /// depends only on the arm's pose and the push, so a planner simulating one push in many
     /// worlds plans it once and hands the plan to [`World::execute_planned`] in each.
     pub fn plan_motion(&self, push: &Push) -> Result<PlannedMotion, PhysicsError> {
+        self.plan_motion_given(push, None)
+    }
+
+    /// [`World::plan_motion`] given, in `known`, what
+    /// [`crate::robot::Youbot::plan_push`] returns for `push` from this world's arm pose
+    /// with its push settings ([`PhysicsConfig::push`]), by a caller that planned it
+    /// already: the same plan without planning the arm's path again (`None`: planned here).
+    pub fn plan_motion_given(
+        &self,
+        push: &Push,
+        known: Option<Result<PushMotion, PushRefusal>>,
+    ) -> Result<PlannedMotion, PhysicsError> {
         push.check()?;
         let plan = if push.is_degenerate() {
             Err(format!(
@@ -309,16 +323,17 @@ impl World {
                 push.start_in_world
             ))
         } else {
-            self.arm
-                .robot
-                .plan_push(
-                    self.arm.pose,
-                    push.start_in_world.as_dvec2(),
-                    push.end_in_world.as_dvec2(),
-                    push.height_m as f64,
-                    push.speed_m_per_s as f64,
-                    &self.config.push,
-                )
+            known
+                .unwrap_or_else(|| {
+                    self.arm.robot.plan_push(
+                        self.arm.pose,
+                        push.start_in_world.as_dvec2(),
+                        push.end_in_world.as_dvec2(),
+                        push.height_m as f64,
+                        push.speed_m_per_s as f64,
+                        &self.config.push,
+                    )
+                })
                 .map_err(|refusal| refusal.to_string())
         };
         // Refused, the arm still goes as far towards the push as it reaches and back (the

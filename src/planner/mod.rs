@@ -11,7 +11,7 @@ pub mod lookahead;
 use glam::Vec2;
 
 use crate::physics::Push;
-use crate::robot::motion::PushSettings;
+use crate::robot::motion::{PushMotion, PushRefusal, PushSettings};
 use crate::robot::{Youbot, FINGER_SIZE_M, FINGER_Y_M};
 use crate::vision::{Perception, Region};
 
@@ -103,16 +103,25 @@ impl Default for PlannerConfig {
 /// Whether the arm can carry out `push` whole: every point of its line within the reach
 /// at its height, the gripper able to come down onto its start and go up from its end.
 pub fn executable(robot: &Youbot, push: &Push) -> bool {
-    robot
-        .plan_push(
-            robot.home_pose(),
-            push.start_in_world.as_dvec2(),
-            push.end_in_world.as_dvec2(),
-            push.height_m as f64,
-            push.speed_m_per_s as f64,
-            &PushSettings::default(),
-        )
-        .is_ok_and(|m| !m.cut_by_reach)
+    is_whole(&motion_from_home(robot, push))
+}
+
+/// The arm's motion for `push` from home with the default settings: what
+/// [`executable`] judges.
+pub(crate) fn motion_from_home(robot: &Youbot, push: &Push) -> Result<PushMotion, PushRefusal> {
+    robot.plan_push(
+        robot.home_pose(),
+        push.start_in_world.as_dvec2(),
+        push.end_in_world.as_dvec2(),
+        push.height_m as f64,
+        push.speed_m_per_s as f64,
+        &PushSettings::default(),
+    )
+}
+
+/// Whether a planned motion carries its push out whole (see [`executable`]).
+pub(crate) fn is_whole(motion: &Result<PushMotion, PushRefusal>) -> bool {
+    motion.as_ref().is_ok_and(|m| !m.cut_by_reach)
 }
 
 /// A push with what it was planned for.

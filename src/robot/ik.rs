@@ -58,9 +58,27 @@ pub enum IkError {
     },
 }
 
+/// `x.rem_euclid(TAU)`, bit for bit, without its `fmod` (a software routine here) for the
+/// angles inverse kinematics meets, within two turns either side of zero; `fmod` for the
+/// rest.
+fn rem_turn(x: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    if (0.0..t).contains(&x) {
+        x
+    } else if x > -t && x < 0.0 {
+        // `x % t` is `x` itself here, and `rem_euclid` adds one turn.
+        x + t
+    } else if (t..2.0 * t).contains(&x) {
+        // `x % t` is `x - t`, exact (Sterbenz: x is within a factor of two of t).
+        x - t
+    } else {
+        x.rem_euclid(t)
+    }
+}
+
 fn wrap_pi(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
-    let r = (a + std::f64::consts::PI).rem_euclid(t) - std::f64::consts::PI;
+    let r = rem_turn(a + std::f64::consts::PI) - std::f64::consts::PI;
     if r <= -std::f64::consts::PI {
         r + t
     } else {
@@ -72,7 +90,7 @@ fn wrap_pi(a: f64) -> f64 {
 /// representative is outside it, radians) with that representative.
 fn into_range(q: f64, limits: [f64; 2]) -> Result<f64, (f64, f64)> {
     let t = std::f64::consts::TAU;
-    let base = limits[0] + (q - limits[0]).rem_euclid(t);
+    let base = limits[0] + rem_turn(q - limits[0]);
     if base <= limits[1] + 1e-12 {
         return Ok(base.min(limits[1]));
     }
@@ -84,6 +102,17 @@ fn into_range(q: f64, limits: [f64; 2]) -> Result<f64, (f64, f64)> {
     } else {
         Err((under, base - t))
     }
+}
+
+/// One solution of the push pose, with what the fixed preference ranks it by.
+struct Solution {
+    q: JointAngles,
+    /// The arm bent back over the base (joint 1 facing away from the point).
+    facing_away: bool,
+    /// The elbow below the shoulder-wrist line.
+    elbow_down: bool,
+    /// The palm's yaw turned half a turn from the one asked.
+    yaw_turned: bool,
 }
 
 impl Youbot {
@@ -101,11 +130,72 @@ impl Youbot {
         self.check_base(tcp_in_world, yaw_rad)?;
         let mut best: Option<(f64, JointAngles)> = None;
         let mut failure: Option<(f64, IkError)> = None;
-        let mut note_failure = |v: f64, e: IkError| {
+        let note_failure = |v: f64, e: &dyn Fn() -> IkError| {
             if failure.as_ref().is_none_or(|(w, _)| v < *w) {
-                failure = Some((v, e));
+                failure = Some((v, e()));
             }
         };
+        self.push_solutions(tcp_in_world, yaw_rad, note_failure, |s| {
+            let cost = match near {
+                Some(n) => {
+                    s.q.0
+                        .iter()
+                        .zip(&n.0)
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum::<f64>()
+                }
+                // Facing the point, elbow up (the elbow above the shoulder-wrist line), the
+                // palm's yaw as asked, in that order.
+                None => {
+                    f64::from(s.facing_away) * 4.0
+                        + f64::from(s.elbow_down) * 2.0
+                        + f64::from(s.yaw_turned)
+                }
+            };
+            if best.as_ref().is_none_or(|(b, _)| cost < *b) {
+                best = Some((cost, s.q));
+            }
+            std::ops::ControlFlow::Continue(())
+        });
+        match (best, failure) {
+            (Some((_, q)), _) => Ok(q),
+            (None, Some((_, e))) => Err(e),
+            (None, None) => Err(IkError::TooFar {
+                distance_m: f64::INFINITY,
+                max_m: LINK_2_M + LINK_3_M,
+            }),
+        }
+    }
+
+    /// Whether [`Youbot::ik_push`] finds a solution (the same answer, without choosing
+    /// among the solutions or naming why there is none).
+    pub fn push_pose_exists(&self, tcp_in_world: DVec3, yaw_rad: f64) -> bool {
+        if self.check_base(tcp_in_world, yaw_rad).is_err() {
+            return false;
+        }
+        let mut found = false;
+        self.push_solutions(
+            tcp_in_world,
+            yaw_rad,
+            |_, _| {},
+            |_| {
+                found = true;
+                std::ops::ControlFlow::Break(())
+            },
+        );
+        found
+    }
+
+    /// Hands every solution of the push pose inside the joints' limits to `solution` (until
+    /// it breaks), and every candidate that fails to `failure`, with its violation (metres
+    /// beyond the reach or radians beyond a limit) and, built on demand, the error.
+    fn push_solutions(
+        &self,
+        tcp_in_world: DVec3,
+        yaw_rad: f64,
+        mut failure: impl FnMut(f64, &dyn Fn() -> IkError),
+        mut solution: impl FnMut(Solution) -> std::ops::ControlFlow<()>,
+    ) {
         for yaw in [yaw_rad, yaw_rad + std::f64::consts::PI] {
             let (sy, cy) = yaw.sin_cos();
             let offset = DVec3::new(
@@ -136,22 +226,20 @@ impl Youbot {
                     (d2 - LINK_2_M * LINK_2_M - LINK_3_M * LINK_3_M) / (2.0 * LINK_2_M * LINK_3_M);
                 if c > 1.0 {
                     let d = d2.sqrt();
-                    note_failure(
-                        d - (LINK_2_M + LINK_3_M),
-                        IkError::TooFar {
-                            distance_m: d,
-                            max_m: LINK_2_M + LINK_3_M,
-                        },
-                    );
+                    failure(d - (LINK_2_M + LINK_3_M), &|| IkError::TooFar {
+                        distance_m: d,
+                        max_m: LINK_2_M + LINK_3_M,
+                    });
                     continue;
                 }
                 let c = c.max(-1.0);
+                let shoulder_to_wrist = ex.atan2(ez);
+                let phi5 = std::f64::consts::FRAC_PI_2 + plane + std::f64::consts::PI - yaw;
                 for elbow in [1.0, -1.0] {
                     let a3 = elbow * c.acos();
                     let beta = (LINK_3_M * a3.sin()).atan2(LINK_2_M + LINK_3_M * a3.cos());
-                    let a2 = ex.atan2(ez) - beta;
+                    let a2 = shoulder_to_wrist - beta;
                     let a4 = wrap_pi(std::f64::consts::PI - a2 - a3);
-                    let phi5 = std::f64::consts::FRAC_PI_2 + plane + std::f64::consts::PI - yaw;
                     // Undo each joint's origin rotation: q = angle + offset (joint 1 and 5
                     // turn about -z).
                     let raw = [
@@ -168,15 +256,12 @@ impl Youbot {
                             Ok(v) => q[k] = v,
                             Err((violation, nearest)) => {
                                 ok = false;
-                                note_failure(
-                                    violation,
-                                    IkError::JointLimit {
-                                        joint: j.name,
-                                        angle_deg: nearest.to_degrees(),
-                                        lo_deg: j.limits_rad[0].to_degrees(),
-                                        hi_deg: j.limits_rad[1].to_degrees(),
-                                    },
-                                );
+                                failure(violation, &|| IkError::JointLimit {
+                                    joint: j.name,
+                                    angle_deg: nearest.to_degrees(),
+                                    lo_deg: j.limits_rad[0].to_degrees(),
+                                    hi_deg: j.limits_rad[1].to_degrees(),
+                                });
                                 break;
                             }
                         }
@@ -184,35 +269,17 @@ impl Youbot {
                     if !ok {
                         continue;
                     }
-                    let q = JointAngles(q);
-                    let cost = match near {
-                        Some(n) => {
-                            q.0.iter()
-                                .zip(&n.0)
-                                .map(|(a, b)| (a - b) * (a - b))
-                                .sum::<f64>()
-                        }
-                        // Facing the point, elbow up (the elbow above the shoulder-wrist
-                        // line), the palm's yaw as asked, in that order.
-                        None => {
-                            f64::from(u < 0.0) * 4.0
-                                + f64::from(elbow * ex.signum() < 0.0) * 2.0
-                                + f64::from(yaw != yaw_rad)
-                        }
+                    let found = Solution {
+                        q: JointAngles(q),
+                        facing_away: u < 0.0,
+                        elbow_down: elbow * ex.signum() < 0.0,
+                        yaw_turned: yaw != yaw_rad,
                     };
-                    if best.as_ref().is_none_or(|(b, _)| cost < *b) {
-                        best = Some((cost, q));
+                    if solution(found).is_break() {
+                        return;
                     }
                 }
             }
-        }
-        match (best, failure) {
-            (Some((_, q)), _) => Ok(q),
-            (None, Some((_, e))) => Err(e),
-            (None, None) => Err(IkError::TooFar {
-                distance_m: f64::INFINITY,
-                max_m: LINK_2_M + LINK_3_M,
-            }),
         }
     }
 
@@ -297,6 +364,51 @@ mod tests {
             }
         }
         assert!(solved > 1000, "only {solved} poses solved");
+    }
+
+    #[test]
+    fn the_turn_remainder_is_rem_euclid_bit_for_bit() {
+        let t = std::f64::consts::TAU;
+        let mut edges = vec![
+            0.0,
+            -0.0,
+            t,
+            -t,
+            2.0 * t,
+            -2.0 * t,
+            1e-300,
+            -1e-300,
+            7.0 * t,
+        ];
+        for e in [t, -t, 2.0 * t, -2.0 * t, 0.0] {
+            edges.extend([e.next_up(), e.next_down()]);
+        }
+        let sweep = (0..200_000).map(|k| -30.0 + k as f64 * 3e-4 + 1e-7 * (k % 7) as f64);
+        for x in edges.into_iter().chain(sweep) {
+            assert_eq!(rem_turn(x).to_bits(), x.rem_euclid(t).to_bits(), "{x:e}");
+        }
+        assert!(rem_turn(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn a_push_pose_exists_exactly_where_the_solver_finds_one() {
+        let robot = Youbot::new(Placement::PAPER);
+        let (mut found, mut not) = (0, 0);
+        for ix in -40..=40 {
+            for iy in -20..=20 {
+                for (h, yaw) in [(0.002, 0.3), (0.022, -1.2), (0.041, 2.0), (0.2, 0.0)] {
+                    let p = DVec3::new(ix as f64 * 0.008, iy as f64 * 0.008, h);
+                    let exists = robot.push_pose_exists(p, yaw);
+                    assert_eq!(exists, robot.ik_push(p, yaw, None).is_ok(), "{p} {yaw}");
+                    if exists {
+                        found += 1;
+                    } else {
+                        not += 1;
+                    }
+                }
+            }
+        }
+        assert!(found > 1000 && not > 1000, "{found} found, {not} not");
     }
 
     #[test]

@@ -32,7 +32,13 @@ impl Youbot {
     /// Whether the gripper can push at `p_in_world` (table plane x, y) with its tip
     /// `height_m` above the table, in some orientation of the palm.
     pub fn reachable(&self, p_in_world: [f64; 2], height_m: f64) -> bool {
-        self.unreachable_reason(p_in_world, height_m).is_none()
+        let [jx, jy] = self.joint1_axis_in_world();
+        let radial = (p_in_world[1] - jy).atan2(p_in_world[0] - jx);
+        let p = DVec3::new(p_in_world[0], p_in_world[1], height_m);
+        // The yaws of `unreachable_reason`, which this answers as `is_none` would.
+        [radial, radial + std::f64::consts::FRAC_PI_2]
+            .into_iter()
+            .any(|yaw| self.push_pose_exists(p, yaw))
     }
 
     /// Why the gripper cannot push at `p_in_world` and `height_m` in any orientation of the
@@ -98,8 +104,7 @@ impl Youbot {
         let yaw = (b.y - a.y).atan2(b.x - a.x);
         let ok = |t: f64| {
             let p = a.lerp(b, t);
-            self.ik_push(DVec3::new(p.x, p.y, height_m), yaw, None)
-                .is_ok()
+            self.push_pose_exists(DVec3::new(p.x, p.y, height_m), yaw)
         };
         // Samples every 2 mm, then the longest run of reachable samples, its ends refined.
         let n = ((length / 0.002).ceil() as usize).max(1);

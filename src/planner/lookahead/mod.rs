@@ -58,7 +58,7 @@ mod proxy;
 use glam::Vec2;
 
 use super::{
-    executable, interest_location, nearest_border, push_out, PlannedPush, Planner, PlannerConfig,
+    interest_location, nearest_border, push_out, PlannedPush, Planner, PlannerConfig,
     SimulationProfile,
 };
 use crate::metrics::RobotTime;
@@ -426,7 +426,7 @@ impl LookaheadPlanner {
                 }
                 if c.aim == Aim::Out
                     && !seconds.iter().any(|s| similar(s, &c))
-                    && executable(robot, &c.push)
+                    && runs.executable(robot, &c.push)
                 {
                     seconds.push(c);
                 }
@@ -483,6 +483,7 @@ impl Planner for LookaheadPlanner {
         let interest = self.belief(perception, &estimates);
         let interest = &interest;
         let candidates = self.safe_candidates(perception, interest, &estimates);
+        let runs = Runs::new(self, perception.workspace);
         // The most promising the arm can carry out whole, of each aim, near-duplicates
         // (both ends within 1 cm of one chosen) left out.
         let robot = &perception.robot;
@@ -505,12 +506,11 @@ impl Planner for LookaheadPlanner {
                 continue;
             }
             checked += 1;
-            if executable(robot, &c.push) {
+            if runs.executable(robot, &c.push) {
                 pool.push(c);
             }
         }
         let scene = self.proxy_scene(perception, interest, &estimates);
-        let runs = Runs::new(self, perception.workspace);
         // Pushes that carry bricks out first; repositioning only when none of them helps as
         // much as taking one brick out.
         let mut best = match self.best_of(&runs, &scene, &outs) {
@@ -551,7 +551,7 @@ impl Planner for LookaheadPlanner {
                     continue;
                 }
                 checked += 1;
-                if executable(robot, &c.push) {
+                if runs.executable(robot, &c.push) {
                     more.push(c);
                 }
             }

@@ -12,7 +12,8 @@ use super::{
     PROXY_REACH_MARGIN_M, TOUCHING_INTEREST_MOVE_LIMIT_M,
 };
 use crate::physics::{PlannedMotion, Push, World};
-use crate::planner::{behind_m, to_border_of};
+use crate::planner::{behind_m, is_whole, motion_from_home, to_border_of};
+use crate::robot::motion::{PushMotion, PushRefusal, PushSettings};
 use crate::robot::Youbot;
 use crate::scene::{Brick, BrickSpec, Rect, Role, Scene, PUSH_HEIGHT_M};
 use crate::vision::Perception;
@@ -48,6 +49,10 @@ pub(super) struct Runs<'p> {
     /// (a brick a push left where it was costs what it cost before).
     costs: Costs,
     done: Mutex<Vec<(Scene, Push, Option<Simulated>)>>,
+    /// Each push's arm motion from home with the default settings, planned when its
+    /// executability was checked (see [`Runs::executable`]): a proxy world's arm stands
+    /// there, so its plan takes the motion from here.
+    from_home: Mutex<Vec<(Push, Result<PushMotion, PushRefusal>)>>,
 }
 
 /// Costs to go by the bits of a noise brick's position and the object of interest's.
@@ -63,7 +68,16 @@ impl<'p> Runs<'p> {
             plans: Mutex::default(),
             costs: Mutex::default(),
             done: Mutex::default(),
+            from_home: Mutex::default(),
         }
+    }
+
+    /// [`crate::planner::executable`], its motion kept for the push's simulations.
+    pub fn executable(&self, robot: &Youbot, push: &Push) -> bool {
+        let motion = motion_from_home(robot, push);
+        let whole = is_whole(&motion);
+        lock(&self.from_home).push((*push, motion));
+        whole
     }
 
     /// `push` simulated in `scene`'s proxy world (see [`LookaheadPlanner::simulate_in`]).
@@ -126,8 +140,20 @@ impl<'p> Runs<'p> {
         if let Some(plan) = known {
             return plan;
         }
+        // Planned already when its executability was checked, if the world's arm stands
+        // where, and moves as, that plan assumed.
+        let at_home = world.arm_pose() == world.robot().home_pose()
+            && world.config().push == PushSettings::default();
+        let known = at_home
+            .then(|| {
+                lock(&self.from_home)
+                    .iter()
+                    .find(|(p, _)| p == push)
+                    .map(|(_, m)| m.clone())
+            })
+            .flatten();
         let plan = world
-            .plan_motion(push)
+            .plan_motion_given(push, known)
             .ok()
             .filter(|p| p.refused().is_none())
             .map(|mut p| {

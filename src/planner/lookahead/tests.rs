@@ -1,4 +1,5 @@
 use super::*;
+use crate::planner::executable;
 use crate::planner::tests::{perception, square_outline};
 
 fn visible_at(at: Vec2) -> InterestBelief {
