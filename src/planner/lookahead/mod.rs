@@ -51,6 +51,7 @@
 //!    interest, and says which bricks remain and why ([`Planner::gave_up_reason`]).
 
 mod candidates;
+mod empty;
 mod explain;
 mod geometry;
 mod proxy;
@@ -137,6 +138,8 @@ pub struct LookaheadPlanner {
     fallbacks: Vec<Push>,
     /// Why the last plan made no push.
     gave_up: Option<String>,
+    /// The pushes in a row that removed nothing.
+    empty_run: empty::EmptyRun,
     /// Where the proxy simulations' time went (added to from `&self`, perhaps from
     /// several threads).
     simulations: std::sync::Mutex<SimulationProfile>,
@@ -179,6 +182,7 @@ impl LookaheadPlanner {
             last_interest: None,
             fallbacks: Vec::new(),
             gave_up: None,
+            empty_run: empty::EmptyRun::default(),
             simulations: std::sync::Mutex::default(),
         }
     }
@@ -480,9 +484,33 @@ impl Planner for LookaheadPlanner {
             return None;
         }
         let estimates = geometry::estimates(perception);
-        let interest = self.belief(perception, &estimates);
+        let seen = empty::bricks_seen(&estimates);
+        self.empty_run.observe(seen);
+        let planned = self.choose(perception, &estimates);
+        if let Some(p) = &planned {
+            self.empty_run.made(p.push, seen);
+        }
+        planned
+    }
+
+    fn gave_up_reason(&self) -> Option<String> {
+        self.gave_up.clone()
+    }
+
+    fn simulation_profile(&self) -> Option<SimulationProfile> {
+        Some(*proxy::lock(&self.simulations))
+    }
+}
+
+impl LookaheadPlanner {
+    /// The push to make with the noise seen as `estimates` (see the module's doc); `None`
+    /// when the planner gives up (why in `self.gave_up`).
+    fn choose(&mut self, perception: &Perception, estimates: &[Estimate]) -> Option<PlannedPush> {
+        let interest = self.belief(perception, estimates);
         let interest = &interest;
-        let candidates = self.safe_candidates(perception, interest, &estimates);
+        let mut candidates = self.safe_candidates(perception, interest, estimates);
+        // After pushes in a row that removed nothing, another brick or another side.
+        candidates.retain(|c| !self.empty_run.repeats(&c.push));
         let runs = Runs::new(self, perception.workspace);
         // The most promising the arm can carry out whole, of each aim, near-duplicates
         // (both ends within 1 cm of one chosen) left out.
@@ -510,7 +538,7 @@ impl Planner for LookaheadPlanner {
                 pool.push(c);
             }
         }
-        let scene = self.proxy_scene(perception, interest, &estimates);
+        let scene = self.proxy_scene(perception, interest, estimates);
         // Pushes that carry bricks out first; repositioning only when none of them helps as
         // much as taking one brick out.
         let mut best = match self.best_of(&runs, &scene, &outs) {
@@ -574,10 +602,11 @@ impl Planner for LookaheadPlanner {
         let [jx, jy] = robot.joint1_axis_in_world();
         let j1 = Vec2::new(jx as f32, jy as f32);
         let made_before = |push: &Push| {
-            self.fallbacks.iter().any(|f| {
-                f.start_in_world.distance(push.start_in_world) < 0.01
-                    && f.end_in_world.distance(push.end_in_world) < 0.01
-            })
+            self.empty_run.repeats(push)
+                || self.fallbacks.iter().any(|f| {
+                    f.start_in_world.distance(push.start_in_world) < 0.01
+                        && f.end_in_world.distance(push.end_in_world) < 0.01
+                })
         };
         let to_experimenter = estimates
             .iter()
@@ -641,16 +670,16 @@ impl Planner for LookaheadPlanner {
                         .into(),
             });
         }
-        self.gave_up = Some(self.explain_giving_up(perception, interest, &estimates, &candidates));
+        let why = self.explain_giving_up(perception, interest, estimates, &candidates);
+        self.gave_up = Some(if self.empty_run.is_long() {
+            format!(
+                "{} pushes in a row removed nothing and no other approach is left: {why}",
+                self.empty_run.len()
+            )
+        } else {
+            why
+        });
         None
-    }
-
-    fn gave_up_reason(&self) -> Option<String> {
-        self.gave_up.clone()
-    }
-
-    fn simulation_profile(&self) -> Option<SimulationProfile> {
-        Some(*proxy::lock(&self.simulations))
     }
 }
 

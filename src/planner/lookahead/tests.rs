@@ -250,3 +250,36 @@ fn parallel_memoised_simulations_predict_what_fresh_ones_do() {
     assert_eq!(runs.simulate(&scene, &pushes[1]), fresh[1]);
     assert_eq!(planner.simulation_profile().unwrap(), after_pool);
 }
+
+/// Issue 31's run to the cap: a scene whose pushes never remove a brick (here the same
+/// perception, over and over). After three pushes in a row that removed nothing no push
+/// takes the approach of one of them, and the planner ends by giving up with its reason
+/// instead of pushing until the episode's cap.
+#[test]
+fn pushes_that_remove_nothing_are_not_repeated_and_the_planner_gives_up_saying_why() {
+    let p = perception((0.0, 0.0), &[(0.045, 0.0), (-0.1, 0.05)]);
+    let mut planner = LookaheadPlanner::new(PlannerConfig::default());
+    let mut made: Vec<Push> = Vec::new();
+    let mut gave_up = None;
+    for _ in 0..60 {
+        let Some(plan) = planner.plan(&p) else {
+            gave_up = planner.gave_up_reason();
+            break;
+        };
+        if made.len() >= empty::EMPTY_RUN_LIMIT {
+            let repeated = made.iter().find(|m| empty::same_approach(m, &plan.push));
+            assert!(
+                repeated.is_none(),
+                "push {} repeats {repeated:?} after {} empty pushes: {plan:?}",
+                made.len() + 1,
+                made.len()
+            );
+        }
+        made.push(plan.push);
+    }
+    // Without the rule the planner makes the same push every time.
+    assert!(made.len() > empty::EMPTY_RUN_LIMIT, "{made:?}");
+    let why = gave_up.unwrap_or_else(|| panic!("still pushing after {} pushes", made.len()));
+    assert!(why.contains("in a row removed nothing"), "{why}");
+    eprintln!("gave up after {} pushes: {why}", made.len());
+}
