@@ -566,3 +566,45 @@ fn a_motion_planned_and_prepared_once_steps_as_execute_does() {
         }
     }
 }
+
+/// The proxy's lowering and lift through clear air are put, not stepped (issue 29): a
+/// world that does not simulate free motion steps neither where every moving part keeps
+/// clear of every brick, and ends where the world that steps everything ends; a lowering
+/// beside a brick is still stepped.
+#[test]
+fn a_proxy_puts_the_lowering_and_lift_through_clear_air_and_ends_as_a_stepped_world() {
+    let bricks = vec![
+        at(Role::Interest, 0.0, -0.06, 0),
+        at(Role::Noise, 0.0, 0.05, 0),
+        at(Role::Noise, 0.12, -0.02, 0),
+    ];
+    let proxy = PhysicsConfig {
+        simulate_free_motion: false,
+        ..PhysicsConfig::default()
+    };
+    let lower = 1; // Phase::ALL: approach, lower, sweep, lift, return
+                   // Clear table under the gripper at both ends: 4 cm behind the brick, and past it.
+    let push = Push::new(Vec2::new(-0.06, 0.05), Vec2::new(0.06, 0.05));
+    let (mut put, _) = World::settled(&scene(bricks.clone()), proxy.clone());
+    let (mut stepped, _) = World::settled(&scene(bricks.clone()), PhysicsConfig::default());
+    let before = put.profile();
+    let out = put.execute(&push).unwrap();
+    let steps = put.profile().since(&before).phase_steps;
+    stepped.execute(&push).unwrap();
+    assert_eq!(steps[lower], 0, "{steps:?}");
+    assert!(steps[2] > 0, "the sweep is stepped: {steps:?}");
+    assert!(out.touched.contains(&1), "{out:?}");
+    for i in 0..3 {
+        let (a, b) = (put.brick_position(i), stepped.brick_position(i));
+        let (a, b) = (a.unwrap(), b.unwrap());
+        assert!(a.distance(b) < 1e-3, "brick {i}: {a} put, {b} stepped");
+    }
+    // The lift is put only once every brick sleeps, which a pushed brick may not yet: only
+    // the lowering's count is certain. A lowering onto a brick's edge is stepped.
+    let onto_edge = Push::new(Vec2::new(-0.015, 0.05), Vec2::new(-0.015, 0.2));
+    let (mut near, _) = World::settled(&scene(bricks), proxy);
+    let before = near.profile();
+    near.execute(&onto_edge).unwrap();
+    let steps = near.profile().since(&before).phase_steps;
+    assert!(steps[lower] > 0, "{steps:?}");
+}

@@ -172,6 +172,10 @@ pub struct MoveOutcome {
     pub steps: u64,
 }
 
+/// The clearance from every brick under which a proxy world (one that does not simulate
+/// free motion) still steps the arm's lowering and lift, metres.
+const CLEAR_AIR_M: f32 = 0.002;
+
 /// A segment to step through: the segment, the push's start time (simulated seconds) and,
 /// when prepared, the arm's pose at each of its steps.
 type SegmentRun<'s> = (&'s Segment, f64, Option<&'s [ArmStep]>);
@@ -251,6 +255,19 @@ impl World {
         };
         if self.puts(phase) {
             if let Some(step) = steps.first() {
+                self.arm.drive_to(&mut self.rapier, step, true);
+            }
+            self.trace_step(Some(phase));
+            return;
+        }
+        // A proxy's lowering or lift through clear air moves nothing: put, as the approach.
+        // (Not the sweep's clear start: put there, the proxy's predictions changed enough to
+        // miss the lookahead's floor on the test seeds; see docs/benchmarks.md.)
+        if !self.config.simulate_free_motion
+            && matches!(phase, Phase::Lower | Phase::Lift)
+            && self.clear_steps(steps, CLEAR_AIR_M) == steps.len()
+        {
+            if let Some(step) = steps.last() {
                 self.arm.drive_to(&mut self.rapier, step, true);
             }
             self.trace_step(Some(phase));
@@ -394,6 +411,51 @@ impl World {
             simulate_free_motion: self.config.simulate_free_motion,
             segments,
         }));
+    }
+
+    /// How many of `steps`, from the first, move nothing: with every brick asleep, the
+    /// arm's moving parts keep `margin_m` clear of every brick's bounding box from their
+    /// poses now through those steps (each part's box swept from one step's pose to the
+    /// next). 0 while a brick is awake.
+    fn clear_steps(&self, steps: &[ArmStep], margin_m: f32) -> usize {
+        use rapier3d::parry::bounding_volume::BoundingVolume;
+        let mut bricks = Vec::with_capacity(self.bricks.len());
+        for handle in self.bricks.iter().filter_map(|b| b.body) {
+            let Some(body) = self.rapier.bodies.get(handle) else {
+                continue;
+            };
+            if !body.is_sleeping() {
+                return 0;
+            }
+            for c in body.colliders() {
+                if let Some(collider) = self.rapier.colliders.get(*c) {
+                    bricks.push(collider.compute_aabb().loosened(margin_m));
+                }
+            }
+        }
+        let mut clear = steps.len();
+        for (k, handle) in self.arm.bodies[2..].iter().enumerate() {
+            let Some(body) = self.rapier.bodies.get(*handle) else {
+                continue;
+            };
+            for c in body.colliders() {
+                let Some(collider) = self.rapier.colliders.get(*c) else {
+                    continue;
+                };
+                let in_body = collider.position_wrt_parent().copied().unwrap_or_default();
+                // From the body's pose (a collider's own follows it only at the next step).
+                let mut last = collider.shape().compute_aabb(&(*body.position() * in_body));
+                for (i, step) in steps[..clear].iter().enumerate() {
+                    let now = collider.shape().compute_aabb(&(step.bodies[k] * in_body));
+                    if bricks.iter().any(|b| b.intersects(&last.merged(&now))) {
+                        clear = i;
+                        break;
+                    }
+                    last = now;
+                }
+            }
+        }
+        clear
     }
 
     /// Whether this world puts the arm at the end of a `phase` segment instead of

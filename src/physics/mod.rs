@@ -60,7 +60,9 @@ pub struct PhysicsConfig {
     /// Step the physics through a push's approach and return (the arm moving in joint
     /// space above the bricks). `false` puts the arm at the end of each instead: what a
     /// planner's proxy world does, where only the lowering, the sweep and the lift change
-    /// the bricks enough to rank pushes by (the arm travels above them).
+    /// the bricks enough to rank pushes by (the arm travels above them); it puts the arm
+    /// at the end of a lowering or lift too where, with every brick asleep, each moving
+    /// part keeps 2 mm clear of every brick's bounding box (clear air, nothing to move).
     #[serde(default = "default_true")]
     pub simulate_free_motion: bool,
 }

@@ -31,7 +31,8 @@
 //!    manipulation to come);
 //!    the best few are judged by their worst case over the estimates shifted 3 mm to
 //!    either side across the push and turned 8 degrees either way (the proxy does not
-//!    step the arm's travel above the bricks to and from the push). The cost to go of a
+//!    step the arm's travel above the bricks to and from the push, nor its lowering and
+//!    lift through clear air). The cost to go of a
 //!    noise brick still in the workspace is 1 where one straight push can carry it out, 2
 //!    where it is within reach but needs a push to get there first, and 30 where it is out
 //!    of the gripper's reach (a lost object to come); a brick removed costs nothing. The
@@ -48,7 +49,10 @@
 //!    push aimed at it, which the arm attempts to the edge of its reach: the paper's lost
 //!    object, removed by hand), or the safe push that reaches most bricks (never the same
 //!    one twice); with no safe push at all it gives up rather than sweep past the object of
-//!    interest, and says which bricks remain and why ([`Planner::gave_up_reason`]).
+//!    interest, and says which bricks remain and why ([`Planner::gave_up_reason`]);
+//! 8. after three pushes in a row that left as many bricks in view as they found, none of
+//!    their approaches is taken again until a brick goes (`empty.rs`): another brick or
+//!    another side, else giving up, never a run to the episode's cap.
 
 mod candidates;
 mod empty;
@@ -172,7 +176,8 @@ impl LookaheadPlanner {
             time: RobotTime::default(),
             // The proxy only ranks pushes: a coarser step is enough and half as dear (1/120 s
             // predicted no better on the paper's configurations), and the arm's travel
-            // above the bricks to and from the push is not stepped.
+            // above the bricks to and from the push, and its lowering and lift through
+            // clear air, are not stepped.
             proxy_physics: PhysicsConfig {
                 dt_s: 1.0 / 60.0,
                 settle_cap_s: 1.5,
