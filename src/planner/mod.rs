@@ -7,6 +7,11 @@
 //! whole ([`executable`]).
 
 pub mod lookahead;
+mod naive;
+mod paper;
+
+pub use naive::NaivePlanner;
+pub use paper::{paper_rule, PaperPlanner};
 
 use glam::Vec2;
 
@@ -103,7 +108,19 @@ impl Default for PlannerConfig {
 /// Whether the arm can carry out `push` whole: every point of its line within the reach
 /// at its height, the gripper able to come down onto its start and go up from its end.
 pub fn executable(robot: &Youbot, push: &Push) -> bool {
-    is_whole(&motion_from_home(robot, push))
+    ends_reachable(robot, push) && is_whole(&motion_from_home(robot, push))
+}
+
+/// Whether the gripper reaches both ends of `push`'s line at its height and along it, as
+/// [`Youbot::reachable_part`] samples them: where it does not, the motion is cut by the
+/// reach (or refused), so [`executable`] says no without planning it.
+pub(crate) fn ends_reachable(robot: &Youbot, push: &Push) -> bool {
+    let (a, b) = (push.start_in_world.as_dvec2(), push.end_in_world.as_dvec2());
+    let yaw = (b.y - a.y).atan2(b.x - a.x);
+    [0.0, 1.0].into_iter().all(|t| {
+        let p = a.lerp(b, t);
+        robot.push_pose_exists(glam::DVec3::new(p.x, p.y, push.height_m as f64), yaw)
+    })
 }
 
 /// The arm's motion for `push` from home with the default settings: what
@@ -303,90 +320,6 @@ fn centroid(r: &Region) -> Vec2 {
     Vec2::from(r.centroid_m)
 }
 
-/// The paper's rule.
-pub struct PaperPlanner {
-    config: PlannerConfig,
-    last_interest: Option<Vec2>,
-}
-
-impl PaperPlanner {
-    /// A paper planner.
-    pub fn new(config: PlannerConfig) -> Self {
-        Self {
-            config,
-            last_interest: None,
-        }
-    }
-}
-
-/// The push the paper's rule makes for a region at `target` given the interest at `interest`.
-///
-/// "Y Coordinate of the Detected Noise object centroid is within -+ 0.05 units from the
-/// centroid of the object of interest: ... manipulator positions itself parallel to the
-/// noise object centroid along the y axis with the initial coordinate at y_border-min and
-/// final coordinate at y_border-max"; otherwise the same along x. We read "parallel to the
-/// noise object centroid" as: the sweep line passes through the centroid (x = x_region for
-/// a y push). It runs from border to border of the effective workspace, as the paper says;
-/// the arm cuts it to its reachable part.
-pub fn paper_rule(
-    config: &PlannerConfig,
-    perception: &Perception,
-    target: Vec2,
-    interest: Vec2,
-) -> PlannedPush {
-    let ws = perception.workspace;
-    let (start, end, reason) = if (target.y - interest.y).abs() <= config.y_band_m {
-        (
-            Vec2::new(target.x, ws.y_m[0] as f32),
-            Vec2::new(target.x, ws.y_m[1] as f32),
-            "outermost region level with the object of interest: sweep along y".to_string(),
-        )
-    } else {
-        (
-            Vec2::new(ws.x_m[0] as f32, target.y),
-            Vec2::new(ws.x_m[1] as f32, target.y),
-            "outermost region off the object of interest's row: sweep along x".to_string(),
-        )
-    };
-    PlannedPush {
-        push: Push::new(start, end).with_speed(config.push_speed_m_per_s),
-        target_m: target.to_array(),
-        reason,
-    }
-}
-
-impl Planner for PaperPlanner {
-    fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
-        let interest = interest_location(perception, &mut self.last_interest);
-        // "outermost object is designated as a target" (Fig. 1 c): farthest from the object
-        // of interest; ties (equal distance) go to the larger region, then the first found.
-        let target = perception.noise.iter().max_by(|a, b| {
-            centroid(a)
-                .distance(interest)
-                .total_cmp(&centroid(b).distance(interest))
-                .then(a.area_px.cmp(&b.area_px))
-        })?;
-        Some(paper_rule(
-            &self.config,
-            perception,
-            centroid(target),
-            interest,
-        ))
-    }
-}
-
-/// One object at a time, like the sorting methods the paper compares against.
-pub struct NaivePlanner {
-    config: PlannerConfig,
-}
-
-impl NaivePlanner {
-    /// A naive planner.
-    pub fn new(config: PlannerConfig) -> Self {
-        Self { config }
-    }
-}
-
 /// Distance from `p` to the nearest border and the outward unit direction to it.
 pub fn nearest_border(perception: &Perception, p: Vec2) -> (f32, Vec2) {
     let ws = perception.workspace;
@@ -444,53 +377,6 @@ pub fn push_out(config: &PlannerConfig, perception: &Perception, target: Vec2, d
     // gripper stops short of the brick's centre, its front face carrying it over.
     let end = target + dir * travel.max(0.01 - behind_m(config));
     Push::new(start, end).with_speed(config.push_speed_m_per_s)
-}
-
-impl Planner for NaivePlanner {
-    fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
-        // One object at a time: the noise brick estimate nearest a border it can be pushed
-        // straight over (per-brick estimates, borders by distance).
-        let ws = perception.workspace;
-        let mut options: Vec<(f32, Vec2, Vec2)> = perception
-            .noise
-            .iter()
-            .flat_map(|r| r.bricks.iter().map(|b| Vec2::from(b.centroid_m)))
-            .flat_map(|p| {
-                [
-                    (p.x - ws.x_m[0] as f32, Vec2::NEG_X),
-                    (ws.x_m[1] as f32 - p.x, Vec2::X),
-                    (p.y - ws.y_m[0] as f32, Vec2::NEG_Y),
-                    (ws.y_m[1] as f32 - p.y, Vec2::Y),
-                ]
-                .map(|(d, dir)| (d, p, dir))
-            })
-            .collect();
-        options.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (target, dir, reason) = options
-            .iter()
-            .find(|(_, p, dir)| {
-                executable(
-                    &perception.robot,
-                    &push_out(&self.config, perception, *p, *dir),
-                )
-            })
-            .map(|&(_, p, dir)| (p, dir, "noise brick nearest a border, straight out over it"))
-            .or_else(|| {
-                // None the arm can carry out whole: the nearest, cut to the reach.
-                options.first().map(|&(_, p, dir)| {
-                    (
-                        p,
-                        dir,
-                        "noise brick nearest a border, straight out (beyond the reach)",
-                    )
-                })
-            })?;
-        Some(PlannedPush {
-            push: push_out(&self.config, perception, target, dir),
-            target_m: target.to_array(),
-            reason: reason.to_string(),
-        })
-    }
 }
 
 #[cfg(test)]
