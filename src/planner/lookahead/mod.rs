@@ -144,6 +144,9 @@ pub struct LookaheadPlanner {
     gave_up: Option<String>,
     /// The pushes in a row that removed nothing.
     empty_run: empty::EmptyRun,
+    /// Whether the best few are judged by their worst case (`false` only in a test that
+    /// shows what the worst case refuses).
+    worst_case: bool,
     /// Where the proxy simulations' time went (added to from `&self`, perhaps from
     /// several threads).
     simulations: std::sync::Mutex<SimulationProfile>,
@@ -188,6 +191,7 @@ impl LookaheadPlanner {
             fallbacks: Vec::new(),
             gave_up: None,
             empty_run: empty::EmptyRun::default(),
+            worst_case: true,
             simulations: std::sync::Mutex::default(),
         }
     }
@@ -333,6 +337,9 @@ impl LookaheadPlanner {
             perturbations.len()
         };
         let mut worst = nominal;
+        if !self.worst_case {
+            return Some(worst);
+        }
         for chunk in perturbations.chunks(batch) {
             let perturbed: Vec<Option<Simulated>> = chunk
                 .par_iter()

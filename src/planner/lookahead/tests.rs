@@ -1,4 +1,5 @@
 use super::*;
+use crate::physics::Push;
 use crate::planner::executable;
 use crate::planner::tests::{perception, square_outline};
 
@@ -282,4 +283,49 @@ fn pushes_that_remove_nothing_are_not_repeated_and_the_planner_gives_up_saying_w
     let why = gave_up.unwrap_or_else(|| panic!("still pushing after {} pushes", made.len()));
     assert!(why.contains("in a row removed nothing"), "{why}");
     eprintln!("gave up after {} pushes: {why}", made.len());
+}
+
+/// Issue 31's chain reactions: a shell open on one side, 3 mm from the object of interest.
+/// The push the planner would make as perceived, without its worst case, carries a brick
+/// into the object of interest once the estimates are 2 mm off (in one of eight
+/// directions; about the perception's measured 90th percentile, docs/cameras-and-vision.md).
+/// With its worst case the planner refuses it and makes no push so fragile.
+#[test]
+fn a_push_that_a_two_millimetre_error_turns_into_a_chain_reaction_is_refused() {
+    let g = 0.035; // centre to centre: a 3 mm gap
+    let shell = [(0.0, g), (g, g), (-g, g), (g, 0.0), (-g, 0.0)];
+    let p = perception((0.0, 0.0), &shell);
+    // Whether the noise 2 mm off, in one of eight directions, makes the proxy see the object
+    // of interest move under `push`.
+    let fragile = |push: &Push| {
+        let mut planner = LookaheadPlanner::new(PlannerConfig::default());
+        let estimates = geometry::estimates(&p);
+        let interest = planner.belief(&p, &estimates);
+        let scene = planner.proxy_scene(&p, &interest, &estimates);
+        let runs = Runs::new(&planner, p.workspace);
+        assert!(
+            runs.simulate(&scene, push).is_some(),
+            "refused as perceived: {push:?}"
+        );
+        (0..8).any(|k| {
+            let towards = Vec2::from_angle(k as f32 * std::f32::consts::FRAC_PI_4);
+            let shifted = proxy::perturb_noise(&scene, towards * 0.002, 0.0);
+            runs.simulate(&shifted, push).is_none()
+        })
+    };
+    let mut nominal = LookaheadPlanner::new(PlannerConfig::default());
+    nominal.worst_case = false;
+    let as_perceived = nominal.plan(&p).expect("a push as perceived");
+    assert!(
+        fragile(&as_perceived.push),
+        "the push made as perceived is not fragile, so the test tests nothing: {as_perceived:?}"
+    );
+    let plan = LookaheadPlanner::new(PlannerConfig::default()).plan(&p);
+    if let Some(plan) = plan {
+        assert_ne!(plan.push, as_perceived.push);
+        assert!(
+            !fragile(&plan.push),
+            "made a push a 2 mm error turns into a chain reaction: {plan:?}"
+        );
+    }
 }
