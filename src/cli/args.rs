@@ -7,7 +7,9 @@ use clap::{Args, Subcommand};
 use isolate::render;
 use isolate::scene::generate;
 
-use super::values::{AdapterArg, LostPolicyArg, PatternArg, PlannerArg, RleArg, TierArg};
+use super::values::{
+    AdapterArg, FamiliesArg, LostPolicyArg, PatternArg, PlannerArg, RleArg, TierArg,
+};
 
 /// `isolate dataset ...`: generate, or `merge`.
 #[derive(Debug, Args)]
@@ -260,7 +262,8 @@ pub enum ScenesCommand {
         files: Vec<PathBuf>,
     },
     /// Draw a scene suite (families of clutter, for judging planners on scenes they were
-    /// not tuned on) into DIR: `<tier>-<family>-<seed>.json`, scene i of family i mod 9.
+    /// not tuned on) into DIR: `<tier>-<family>-<seed>.json`, scene i of family i mod the
+    /// families' count (9 classic, 7 grown).
     Suite {
         /// Target folder (created if missing).
         #[arg(long)]
@@ -268,6 +271,9 @@ pub enum ScenesCommand {
         /// How hard.
         #[arg(long, value_enum)]
         tier: TierArg,
+        /// Which families.
+        #[arg(long, value_enum, default_value = "classic")]
+        families: FamiliesArg,
         /// The first scene's seed (scene i has seed S + i). Development seeds: 0 up to
         /// 99,999; test seeds (report only, never tune): from 1,000,000.
         #[arg(long)]

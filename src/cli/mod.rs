@@ -106,10 +106,11 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Scenes(ScenesCommand::Suite {
             out,
             tier,
+            families,
             seed,
             count,
             force,
-        }) => cmd_scenes_suite(&out, tier.into(), seed, count, force),
+        }) => cmd_scenes_suite(&out, families.into(), tier.into(), seed, count, force),
         Command::Scenes(ScenesCommand::Random {
             seed,
             bricks,

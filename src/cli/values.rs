@@ -6,7 +6,7 @@ use isolate::episode::LostPolicy;
 use isolate::gpu::AdapterChoice;
 use isolate::planner::PlannerKind;
 use isolate::scene::generate::Pattern;
-use isolate::scene::suite::Tier;
+use isolate::scene::suite::{Families, Tier};
 
 /// A mirror of a library enum as a clap value enum, with `From` into the library's type.
 macro_rules! value_enum {
@@ -46,6 +46,19 @@ value_enum! {
         Moderate,
         /// 16-28 bricks packed tight, touching shells, towers of three, more distractors.
         Hard,
+    }
+}
+
+value_enum! {
+    /// Which families a suite rotates through.
+    FamiliesArg for Families {
+        /// The nine families every figure before issue 31 was measured on: dense,
+        /// shell-border, shell-corner, tower, rows, far-edge, mixed-sizes, tinted,
+        /// robot-moved.
+        Classic,
+        /// The seven issue 31 added: double-ring, walled-border, tower-four, crowd,
+        /// robot-side, walls-2x4, far-corners.
+        Grown,
     }
 }
 

@@ -32,12 +32,13 @@ pub(in crate::cli) fn cmd_scenes_write(
 
 pub(in crate::cli) fn cmd_scenes_suite(
     dir: &Path,
+    families: isolate::scene::suite::Families,
     tier: isolate::scene::suite::Tier,
     seed: u64,
     count: usize,
     force: bool,
 ) -> anyhow::Result<ExitCode> {
-    let scenes = isolate::scene::suite::suite(tier, seed, count)
+    let scenes = isolate::scene::suite::suite_of(families, tier, seed, count)
         .with_context(|| format!("drawing the {} suite from seed {seed}", tier.as_str()))?;
     let names: Vec<String> = scenes.iter().map(|s| format!("{}.json", s.name)).collect();
     let out = open_out(dir, "scenes suite", force, &names)?;

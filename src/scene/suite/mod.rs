@@ -15,11 +15,16 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::generate::{normal, Placer};
-use super::{
-    rotate_hue, Rect, Role, Scene, SceneError, DISTRACTOR_COLOURS, DISTRACTOR_SHAPES, TABLE_GAP_M,
+use super::generate::Placer;
+use super::{rotate_hue, Role, Scene, SceneError};
+
+mod grown;
+mod place;
+
+use place::{
+    distractors, far_edge, interest_xy, move_robot, near_border, near_corner, place_interest,
+    scatter, scatter_uniform, shell, try_place,
 };
-use crate::robot::{Placement, BASE_SIZE_M};
 
 /// Suite seeds planners are tuned on: `--seed 0` with a count up to 100,000.
 pub const DEVELOPMENT_SEEDS: std::ops::Range<u64> = 0..100_000;
@@ -75,6 +80,20 @@ pub enum Family {
     Tinted,
     /// The robot moved sideways and a table of another size.
     RobotMoved,
+    /// Two rings of noise around the object of interest (issue 31's grown suite).
+    DoubleRing,
+    /// The object of interest at a border, walled by noise on its three other sides.
+    WalledBorder,
+    /// Towers of four bricks beside the object of interest.
+    TowerFour,
+    /// 30-40 bricks over the whole workspace, stacking where full.
+    Crowd,
+    /// The robot moved 12-18 cm to either side of the default table's middle.
+    RobotSide,
+    /// Walls of 2x4 noise bricks on two or three sides of the object of interest.
+    Walls2x4,
+    /// Clutter in the two far corners of the reach.
+    FarCorners,
 }
 
 impl Family {
@@ -91,6 +110,18 @@ impl Family {
         Family::RobotMoved,
     ];
 
+    /// The families issue 31 grew the suite by, in their own suite order (a suite of
+    /// [`Families::Grown`]); [`Family::ALL`]'s suites stay what they were.
+    pub const GROWN: [Family; 7] = [
+        Family::DoubleRing,
+        Family::WalledBorder,
+        Family::TowerFour,
+        Family::Crowd,
+        Family::RobotSide,
+        Family::Walls2x4,
+        Family::FarCorners,
+    ];
+
     /// Its name in scene names and reports.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -103,6 +134,13 @@ impl Family {
             Family::MixedSizes => "mixed-sizes",
             Family::Tinted => "tinted",
             Family::RobotMoved => "robot-moved",
+            Family::DoubleRing => "double-ring",
+            Family::WalledBorder => "walled-border",
+            Family::TowerFour => "tower-four",
+            Family::Crowd => "crowd",
+            Family::RobotSide => "robot-side",
+            Family::Walls2x4 => "walls-2x4",
+            Family::FarCorners => "far-corners",
         }
     }
 }
@@ -120,12 +158,44 @@ pub fn family_of(name: &str) -> Option<(Tier, Family)> {
     seed.parse::<u64>().ok()?;
     let (tier, family) = rest.split_once('-')?;
     let tier = Tier::ALL.into_iter().find(|t| t.as_str() == tier)?;
-    let family = Family::ALL.into_iter().find(|f| f.as_str() == family)?;
+    let family = Family::ALL
+        .into_iter()
+        .chain(Family::GROWN)
+        .find(|f| f.as_str() == family)?;
     Some((tier, family))
+}
+
+/// Which families a suite rotates through.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Families {
+    /// The nine of [`Family::ALL`] (the suites every figure before issue 31 was measured on).
+    Classic,
+    /// The seven of [`Family::GROWN`].
+    Grown,
+}
+
+impl Families {
+    /// The families, in suite order.
+    pub fn list(self) -> &'static [Family] {
+        match self {
+            Families::Classic => &Family::ALL,
+            Families::Grown => &Family::GROWN,
+        }
+    }
 }
 
 /// The suite of `count` scenes of `tier` drawn from `seed` (see the module's doc).
 pub fn suite(tier: Tier, seed: u64, count: usize) -> Result<Vec<Scene>, SceneError> {
+    suite_of(Families::Classic, tier, seed, count)
+}
+
+/// The suite of `count` scenes of `tier` drawn from `seed`, rotating through `families`.
+pub fn suite_of(
+    families: Families,
+    tier: Tier,
+    seed: u64,
+    count: usize,
+) -> Result<Vec<Scene>, SceneError> {
     if count == 0 || count > MAX_COUNT {
         return Err(SceneError::Generate(format!(
             "suite count {count} is out of range: 1 to {MAX_COUNT} scenes"
@@ -133,7 +203,8 @@ pub fn suite(tier: Tier, seed: u64, count: usize) -> Result<Vec<Scene>, SceneErr
     }
     (0..count)
         .map(|i| {
-            let family = Family::ALL[i % Family::ALL.len()];
+            let list = families.list();
+            let family = list[i % list.len()];
             let s = seed.checked_add(i as u64).ok_or_else(|| {
                 SceneError::Generate(format!("suite seed {seed} + {i} overflows"))
             })?;
@@ -195,6 +266,9 @@ fn layout(
     let mut scene = Scene::new(name, Vec::new());
     if family == Family::RobotMoved {
         move_robot(&mut scene, rng);
+    }
+    if family == Family::RobotSide {
+        grown::move_robot_aside(&mut scene, rng);
     }
     let mut p = Placer::new(scene);
     p.max_stack_level = 1;
@@ -386,6 +460,13 @@ fn layout(
             };
             distractors(&mut p, rng, n, (ix, iy));
         }
+        Family::DoubleRing
+        | Family::WalledBorder
+        | Family::TowerFour
+        | Family::Crowd
+        | Family::RobotSide
+        | Family::Walls2x4
+        | Family::FarCorners => grown::layout(&mut p, rng, family, hard, yaw, gap)?,
         Family::RobotMoved => {
             let (ix, iy) = (
                 cx + rng.gen_range(-0.25..0.25) * w,
@@ -405,227 +486,6 @@ fn layout(
         distractors(&mut p, rng, n, (ix, iy));
     }
     Ok(p.into_scene())
-}
-
-/// The robot moved sideways by 4-12 cm and a table of another size (0.5-0.7 m wide,
-/// 0.42-0.55 m deep), its near edge where the default table's is.
-fn move_robot(scene: &mut Scene, rng: &mut ChaCha8Rng) {
-    let shift = rng.gen_range(0.04..0.12) * if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-    let [bx, by] = Placement::PAPER.base_in_world_m;
-    scene.robot = Placement {
-        base_in_world_m: [super::round_0_1_mm(bx + shift), by],
-        ..Placement::PAPER
-    };
-    let half_width = rng.gen_range(0.25..0.35);
-    let depth = rng.gen_range(0.42..0.55);
-    let front = by + 0.5 * BASE_SIZE_M[0] + TABLE_GAP_M;
-    scene.table = Rect {
-        x_m: [-half_width, half_width].map(super::round_0_1_mm),
-        y_m: [front, front + depth].map(super::round_0_1_mm),
-    };
-}
-
-fn interest_xy(p: &Placer) -> [f64; 2] {
-    p.scene
-        .interest_index()
-        .map_or(p.workspace.centre_m(), |i| {
-            [p.scene.bricks[i].x_m, p.scene.bricks[i].y_m]
-        })
-}
-
-fn place_interest(p: &mut Placer, x: f64, y: f64, yaw: f64) -> Result<(), SceneError> {
-    if try_place(p, Role::Interest, x, y, yaw) {
-        Ok(())
-    } else {
-        Err(SceneError::Generate(format!(
-            "the object of interest does not fit at ({x:.3}, {y:.3})"
-        )))
-    }
-}
-
-/// Places a brick at (x, y, yaw) if its footprint fits there.
-fn try_place(p: &mut Placer, role: Role, x: f64, y: f64, yaw: f64) -> bool {
-    let (x, y, yaw) = (
-        super::generate::round_to(x, 1e-4),
-        super::generate::round_to(y, 1e-4),
-        super::generate::round_to(yaw, 0.1),
-    );
-    let fits = p.footprint_fits(x, y, yaw);
-    if fits {
-        p.push(role, x, y, yaw, 0);
-    }
-    fits
-}
-
-/// Noise bricks where `sample` says (else anywhere, else stacked) until the scene holds
-/// `total` bricks.
-fn scatter(
-    p: &mut Placer,
-    rng: &mut ChaCha8Rng,
-    total: usize,
-    mut sample: impl FnMut(&mut ChaCha8Rng) -> (f64, f64),
-) -> Result<(), SceneError> {
-    while p.scene.bricks.len() < total {
-        p.place_or_stack(rng, &mut sample)?;
-    }
-    Ok(())
-}
-
-fn scatter_uniform(p: &mut Placer, rng: &mut ChaCha8Rng, total: usize) -> Result<(), SceneError> {
-    let ws = p.workspace;
-    scatter(p, rng, total, |rng| {
-        (
-            rng.gen_range(ws.x_m[0]..ws.x_m[1]),
-            rng.gen_range(ws.y_m[0]..ws.y_m[1]),
-        )
-    })
-}
-
-/// Up to `members` noise bricks around (x, y) in the object of interest's frame (its four
-/// sides and four corners), `gap` from it, each where it fits; how many were placed.
-fn shell(
-    p: &mut Placer,
-    rng: &mut ChaCha8Rng,
-    x: f64,
-    y: f64,
-    yaw: f64,
-    gap: f64,
-    members: usize,
-) -> usize {
-    let [sx, sy, _] = p.scene.brick.size_m;
-    let mut slots: Vec<(f64, f64)> = vec![
-        (1.0, 0.0),
-        (-1.0, 0.0),
-        (0.0, 1.0),
-        (0.0, -1.0),
-        (1.0, 1.0),
-        (-1.0, 1.0),
-        (1.0, -1.0),
-        (-1.0, -1.0),
-    ];
-    // Shuffle: which sides are taken varies.
-    for i in (1..slots.len()).rev() {
-        slots.swap(i, rng.gen_range(0..=i));
-    }
-    let (s, c) = yaw.to_radians().sin_cos();
-    let mut placed = 0;
-    for (u, v) in slots {
-        if placed == members {
-            break;
-        }
-        // Along the side, a little slid; at a corner, diagonally out.
-        let slide = if u == 0.0 || v == 0.0 {
-            normal(rng) * 0.006
-        } else {
-            0.0
-        };
-        let (du, dv) = (
-            u * (sx + gap) + if u == 0.0 { slide } else { 0.0 },
-            v * (sy + gap) + if v == 0.0 { slide } else { 0.0 },
-        );
-        let (bx, by) = (x + c * du - s * dv, y + s * du + c * dv);
-        if try_place(p, Role::Noise, bx, by, yaw + rng.gen_range(-2.0..2.0)) {
-            placed += 1;
-        }
-    }
-    placed
-}
-
-/// The object of interest 4-25 mm (its footprint's edge) from one of the four borders.
-fn near_border(p: &mut Placer, rng: &mut ChaCha8Rng, yaw: f64) -> Result<(f64, f64), SceneError> {
-    let ws = p.workspace;
-    let half = 0.5 * p.scene.brick.size_m[0] * std::f64::consts::SQRT_2;
-    for _ in 0..400 {
-        let inset = half + rng.gen_range(0.004..0.025);
-        let (x, y) = match rng.gen_range(0..4) {
-            0 => (ws.x_m[0] + inset, rng.gen_range(ws.y_m[0]..ws.y_m[1])),
-            1 => (ws.x_m[1] - inset, rng.gen_range(ws.y_m[0]..ws.y_m[1])),
-            2 => (rng.gen_range(ws.x_m[0]..ws.x_m[1]), ws.y_m[0] + inset),
-            _ => (rng.gen_range(ws.x_m[0]..ws.x_m[1]), ws.y_m[1] - inset),
-        };
-        if try_place(p, Role::Interest, x, y, yaw) {
-            return Ok((x, y));
-        }
-    }
-    Err(SceneError::Generate(
-        "no spot near a border fits the object of interest".into(),
-    ))
-}
-
-/// The object of interest in a corner of the effective workspace that the gripper reaches.
-fn near_corner(p: &mut Placer, rng: &mut ChaCha8Rng, yaw: f64) -> Result<(f64, f64), SceneError> {
-    let ws = p.workspace;
-    let half = 0.5 * p.scene.brick.size_m[0] * std::f64::consts::SQRT_2;
-    for _ in 0..400 {
-        let (fx, fy) = (rng.gen_bool(0.5), rng.gen_bool(0.5));
-        let ix = half + rng.gen_range(0.004..0.03);
-        let iy = half + rng.gen_range(0.004..0.03);
-        let x = if fx { ws.x_m[1] - ix } else { ws.x_m[0] + ix };
-        let y = if fy { ws.y_m[1] - iy } else { ws.y_m[0] + iy };
-        if try_place(p, Role::Interest, x, y, yaw) {
-            return Ok((x, y));
-        }
-    }
-    Err(SceneError::Generate(
-        "no reachable corner fits the object of interest".into(),
-    ))
-}
-
-/// The object of interest as far from the robot as it fits (within 1.5 cm of that), across
-/// the middle of the workspace.
-fn far_edge(p: &mut Placer, rng: &mut ChaCha8Rng, yaw: f64) -> Result<(f64, f64), SceneError> {
-    let ws = p.workspace;
-    let [cx, _] = ws.centre_m();
-    let [w, _] = ws.size_m();
-    for _ in 0..100 {
-        let x = cx + rng.gen_range(-0.3..0.3) * w;
-        // The farthest y that fits, by 2 mm steps from the far border.
-        let mut y = ws.y_m[1];
-        while y > ws.y_m[0] && !p.footprint_fits(x, y, yaw) {
-            y -= 0.002;
-        }
-        if y <= ws.y_m[0] {
-            continue;
-        }
-        let y = y - rng.gen_range(0.0..0.015);
-        if try_place(p, Role::Interest, x, y, yaw) {
-            return Ok((x, y));
-        }
-    }
-    Err(SceneError::Generate(
-        "no spot near the far reach edge fits the object of interest".into(),
-    ))
-}
-
-/// `n` distractors (other Duplo shapes and colours) where they fit, at least 5 cm from the
-/// object of interest.
-fn distractors(p: &mut Placer, rng: &mut ChaCha8Rng, n: usize, interest: (f64, f64)) {
-    let ws = p.workspace;
-    for _ in 0..n {
-        let (_, size) = DISTRACTOR_SHAPES[rng.gen_range(0..DISTRACTOR_SHAPES.len())];
-        let (_, colour) = DISTRACTOR_COLOURS[rng.gen_range(0..DISTRACTOR_COLOURS.len())];
-        for _ in 0..50 {
-            let x = rng.gen_range(ws.x_m[0]..ws.x_m[1]);
-            let y = rng.gen_range(ws.y_m[0]..ws.y_m[1]);
-            let yaw = rng.gen_range(0.0..180.0);
-            if (x - interest.0).hypot(y - interest.1) < 0.05 {
-                continue;
-            }
-            let (x, y, yaw) = (
-                super::generate::round_to(x, 1e-4),
-                super::generate::round_to(y, 1e-4),
-                super::generate::round_to(yaw, 0.1),
-            );
-            if p.footprint_fits_sized(x, y, yaw, size) {
-                p.push(Role::Distractor, x, y, yaw, 0);
-                if let Some(b) = p.scene.bricks.last_mut() {
-                    b.size_m = Some(size);
-                    b.colour = Some(colour);
-                }
-                break;
-            }
-        }
-    }
 }
 
 #[cfg(test)]
