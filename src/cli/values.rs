@@ -52,12 +52,11 @@ value_enum! {
 value_enum! {
     /// Which families a suite rotates through.
     FamiliesArg for Families {
-        /// The nine families every figure before issue 31 was measured on: dense,
-        /// shell-border, shell-corner, tower, rows, far-edge, mixed-sizes, tinted,
-        /// robot-moved.
+        /// The nine the published suite figures were measured on: dense, shell-border,
+        /// shell-corner, tower, rows, far-edge, mixed-sizes, tinted, robot-moved.
         Classic,
-        /// The seven issue 31 added: double-ring, walled-border, tower-four, crowd,
-        /// robot-side, walls-2x4, far-corners.
+        /// Seven harder ones, in a rotation of their own: double-ring, walled-border,
+        /// tower-four, crowd, robot-side, walls-2x4, far-corners.
         Grown,
     }
 }
