@@ -265,7 +265,7 @@ impl World {
         // miss the lookahead's floor on the test seeds; see docs/benchmarks.md.)
         if !self.config.simulate_free_motion
             && matches!(phase, Phase::Lower | Phase::Lift)
-            && self.clear_steps(steps, CLEAR_AIR_M) == steps.len()
+            && self.keeps_clear(steps, CLEAR_AIR_M)
         {
             if let Some(step) = steps.last() {
                 self.arm.drive_to(&mut self.rapier, step, true);
@@ -413,11 +413,10 @@ impl World {
         }));
     }
 
-    /// How many of `steps`, from the first, move nothing: with every brick asleep, the
-    /// arm's moving parts keep `margin_m` clear of every brick's bounding box from their
-    /// poses now through those steps (each part's box swept from one step's pose to the
-    /// next). 0 while a brick is awake.
-    fn clear_steps(&self, steps: &[ArmStep], margin_m: f32) -> usize {
+    /// Whether `steps` move nothing: every brick asleep, the arm's moving parts keep
+    /// `margin_m` clear of every brick's bounding box from their poses now through the
+    /// steps (each part's box swept from one step's pose to the next).
+    fn keeps_clear(&self, steps: &[ArmStep], margin_m: f32) -> bool {
         use rapier3d::parry::bounding_volume::BoundingVolume;
         let mut bricks = Vec::with_capacity(self.bricks.len());
         for handle in self.bricks.iter().filter_map(|b| b.body) {
@@ -425,7 +424,7 @@ impl World {
                 continue;
             };
             if !body.is_sleeping() {
-                return 0;
+                return false;
             }
             for c in body.colliders() {
                 if let Some(collider) = self.rapier.colliders.get(*c) {
@@ -433,7 +432,6 @@ impl World {
                 }
             }
         }
-        let mut clear = steps.len();
         for (k, handle) in self.arm.bodies[2..].iter().enumerate() {
             let Some(body) = self.rapier.bodies.get(*handle) else {
                 continue;
@@ -445,17 +443,16 @@ impl World {
                 let in_body = collider.position_wrt_parent().copied().unwrap_or_default();
                 // From the body's pose (a collider's own follows it only at the next step).
                 let mut last = collider.shape().compute_aabb(&(*body.position() * in_body));
-                for (i, step) in steps[..clear].iter().enumerate() {
+                for step in steps {
                     let now = collider.shape().compute_aabb(&(step.bodies[k] * in_body));
                     if bricks.iter().any(|b| b.intersects(&last.merged(&now))) {
-                        clear = i;
-                        break;
+                        return false;
                     }
                     last = now;
                 }
             }
         }
-        clear
+        true
     }
 
     /// Whether this world puts the arm at the end of a `phase` segment instead of

@@ -108,37 +108,30 @@ impl Default for PlannerConfig {
 /// Whether the arm can carry out `push` whole: every point of its line within the reach
 /// at its height, the gripper able to come down onto its start and go up from its end.
 pub fn executable(robot: &Youbot, push: &Push) -> bool {
-    ends_reachable(robot, push) && is_whole(&motion_from_home(robot, push))
+    executability(robot, push).0
 }
 
-/// Whether the gripper reaches both ends of `push`'s line at its height and along it, as
-/// [`Youbot::reachable_part`] samples them: where it does not, the motion is cut by the
-/// reach (or refused), so [`executable`] says no without planning it.
-pub(crate) fn ends_reachable(robot: &Youbot, push: &Push) -> bool {
+/// Whether the arm can carry out `push` whole ([`executable`]), with the motion from home
+/// (the default settings) that says so; no motion when the gripper does not reach both
+/// ends of the line ([`Youbot::line_ends_reachable`]): the reach then cuts it (or refuses
+/// it), and it is not planned.
+pub(crate) fn executability(
+    robot: &Youbot,
+    push: &Push,
+) -> (bool, Option<Result<PushMotion, PushRefusal>>) {
     let (a, b) = (push.start_in_world.as_dvec2(), push.end_in_world.as_dvec2());
-    let yaw = (b.y - a.y).atan2(b.x - a.x);
-    [0.0, 1.0].into_iter().all(|t| {
-        let p = a.lerp(b, t);
-        robot.push_pose_exists(glam::DVec3::new(p.x, p.y, push.height_m as f64), yaw)
-    })
-}
-
-/// The arm's motion for `push` from home with the default settings: what
-/// [`executable`] judges.
-pub(crate) fn motion_from_home(robot: &Youbot, push: &Push) -> Result<PushMotion, PushRefusal> {
-    robot.plan_push(
+    if !robot.line_ends_reachable(a.to_array(), b.to_array(), push.height_m as f64) {
+        return (false, None);
+    }
+    let motion = robot.plan_push(
         robot.home_pose(),
-        push.start_in_world.as_dvec2(),
-        push.end_in_world.as_dvec2(),
+        a,
+        b,
         push.height_m as f64,
         push.speed_m_per_s as f64,
         &PushSettings::default(),
-    )
-}
-
-/// Whether a planned motion carries its push out whole (see [`executable`]).
-pub(crate) fn is_whole(motion: &Result<PushMotion, PushRefusal>) -> bool {
-    motion.as_ref().is_ok_and(|m| !m.cut_by_reach)
+    );
+    (motion.as_ref().is_ok_and(|m| !m.cut_by_reach), Some(motion))
 }
 
 /// A push with what it was planned for.

@@ -32,25 +32,28 @@ impl Youbot {
     /// Whether the gripper can push at `p_in_world` (table plane x, y) with its tip
     /// `height_m` above the table, in some orientation of the palm.
     pub fn reachable(&self, p_in_world: [f64; 2], height_m: f64) -> bool {
+        // `unreachable_reason`'s question, answered as its `is_none` would be.
+        let (p, yaws) = self.palm_yaws_at(p_in_world, height_m);
+        yaws.into_iter().any(|yaw| self.push_pose_exists(p, yaw))
+    }
+
+    /// The push pose's point at `p_in_world` and `height_m`, and the palm's yaws that
+    /// decide whether it is reachable: radial and tangential from joint 1 (the solver tries
+    /// each yaw and the yaw plus 180 degrees, so these cover the four ways the fingers'
+    /// 4 mm offset can point).
+    fn palm_yaws_at(&self, p_in_world: [f64; 2], height_m: f64) -> (DVec3, [f64; 2]) {
         let [jx, jy] = self.joint1_axis_in_world();
         let radial = (p_in_world[1] - jy).atan2(p_in_world[0] - jx);
         let p = DVec3::new(p_in_world[0], p_in_world[1], height_m);
-        // The yaws of `unreachable_reason`, which this answers as `is_none` would.
-        [radial, radial + std::f64::consts::FRAC_PI_2]
-            .into_iter()
-            .any(|yaw| self.push_pose_exists(p, yaw))
+        (p, [radial, radial + std::f64::consts::FRAC_PI_2])
     }
 
     /// Why the gripper cannot push at `p_in_world` and `height_m` in any orientation of the
     /// palm, if it cannot (the reason for the palm's x axis pointing away from joint 1).
     pub fn unreachable_reason(&self, p_in_world: [f64; 2], height_m: f64) -> Option<IkError> {
-        let [jx, jy] = self.joint1_axis_in_world();
-        let radial = (p_in_world[1] - jy).atan2(p_in_world[0] - jx);
-        let p = DVec3::new(p_in_world[0], p_in_world[1], height_m);
-        // The solver tries each yaw and the yaw plus 180 degrees: radial and tangential
-        // cover the four ways the fingers' 4 mm offset can point.
+        let (p, yaws) = self.palm_yaws_at(p_in_world, height_m);
         let mut first = None;
-        for yaw in [radial, radial + std::f64::consts::FRAC_PI_2] {
+        for yaw in yaws {
             match self.ik_push(p, yaw, None) {
                 Ok(_) => return None,
                 Err(e) => {
@@ -101,11 +104,7 @@ impl Youbot {
     ) -> Option<[f64; 2]> {
         let (a, b) = (DVec2::from(start), DVec2::from(end));
         let length = a.distance(b);
-        let yaw = (b.y - a.y).atan2(b.x - a.x);
-        let ok = |t: f64| {
-            let p = a.lerp(b, t);
-            self.push_pose_exists(DVec3::new(p.x, p.y, height_m), yaw)
-        };
+        let ok = self.line_sampler(start, end, height_m);
         // Samples every 2 mm, then the longest run of reachable samples, its ends refined.
         let n = ((length / 0.002).ceil() as usize).max(1);
         let mut best: Option<(usize, usize)> = None;
@@ -133,14 +132,38 @@ impl Youbot {
         let t0 = if s0 == 0 {
             0.0
         } else {
-            bisect(s0 as f64 * step, (s0 - 1) as f64 * step, ok)
+            bisect(s0 as f64 * step, (s0 - 1) as f64 * step, &ok)
         };
         let t1 = if s1 == n {
             1.0
         } else {
-            bisect(s1 as f64 * step, (s1 + 1) as f64 * step, ok)
+            bisect(s1 as f64 * step, (s1 + 1) as f64 * step, &ok)
         };
         Some([t0, t1])
+    }
+
+    /// Whether the gripper reaches both ends of the line `start`-`end` at `height_m`, its
+    /// palm along the line: the two samples of [`Youbot::reachable_part`] that decide
+    /// whether the line is cut by the reach (where one fails, it is, or none is reachable).
+    pub fn line_ends_reachable(&self, start: [f64; 2], end: [f64; 2], height_m: f64) -> bool {
+        let ok = self.line_sampler(start, end, height_m);
+        ok(0.0) && ok(1.0)
+    }
+
+    /// Whether the gripper reaches the point a fraction `t` along `start`-`end` at
+    /// `height_m`, its palm along the line.
+    fn line_sampler(
+        &self,
+        start: [f64; 2],
+        end: [f64; 2],
+        height_m: f64,
+    ) -> impl Fn(f64) -> bool + '_ {
+        let (a, b) = (DVec2::from(start), DVec2::from(end));
+        let yaw = (b.y - a.y).atan2(b.x - a.x);
+        move |t: f64| {
+            let p = a.lerp(b, t);
+            self.push_pose_exists(DVec3::new(p.x, p.y, height_m), yaw)
+        }
     }
 
     /// The placement that puts the centre of the effective workspace (at push height

@@ -12,7 +12,7 @@ use super::{
     PROXY_REACH_MARGIN_M, TOUCHING_INTEREST_MOVE_LIMIT_M,
 };
 use crate::physics::{PlannedMotion, Push, World};
-use crate::planner::{behind_m, ends_reachable, is_whole, motion_from_home, to_border_of};
+use crate::planner::{behind_m, executability, to_border_of};
 use crate::robot::motion::{PushMotion, PushRefusal, PushSettings};
 use crate::robot::Youbot;
 use crate::scene::{Brick, BrickSpec, Rect, Role, Scene, PUSH_HEIGHT_M};
@@ -74,12 +74,10 @@ impl<'p> Runs<'p> {
 
     /// [`crate::planner::executable`], its motion kept for the push's simulations.
     pub fn executable(&self, robot: &Youbot, push: &Push) -> bool {
-        if !ends_reachable(robot, push) {
-            return false;
+        let (whole, motion) = executability(robot, push);
+        if let Some(motion) = motion {
+            lock(&self.from_home).push((*push, motion));
         }
-        let motion = motion_from_home(robot, push);
-        let whole = is_whole(&motion);
-        lock(&self.from_home).push((*push, motion));
         whole
     }
 

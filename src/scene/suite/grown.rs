@@ -6,10 +6,10 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::place::{place_interest, scatter_uniform, try_place};
+use super::place::{place_interest, place_sized, scatter_uniform, try_place};
 use super::{Family, Placer};
 use crate::robot::Placement;
-use crate::scene::{Role, Scene, SceneError};
+use crate::scene::{Role, Scene, SceneError, DISTRACTOR_COLOURS};
 
 /// The robot 12-18 cm to either side of the default table's middle (the table stays):
 /// the effective workspace is then the reach's side of the table, lopsided.
@@ -38,11 +38,7 @@ pub(super) fn layout(
     let pitch = p.scene.brick.size_m[0] + gap;
     match family {
         Family::DoubleRing => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.15..0.15) * w,
-                cy + rng.gen_range(-0.1..0.1) * d,
-            );
-            place_interest(p, ix, iy, yaw)?;
+            let (ix, iy) = interest_near_centre(p, rng, [0.15, 0.1], yaw)?;
             // The inner ring's eight places, then the outer ring's sixteen (the 5 x 5
             // frame around it), each taken with a chance, in the object's frame.
             let (inner, outer) = if hard { (0.85, 0.7) } else { (0.6, 0.45) };
@@ -93,19 +89,10 @@ pub(super) fn layout(
                     "the object of interest is not walled on three sides".into(),
                 ));
             }
-            let total = if hard {
-                rng.gen_range(14..=20)
-            } else {
-                rng.gen_range(8..=12)
-            };
-            scatter_uniform(p, rng, total)?;
+            fill(p, rng, if hard { 14..=20 } else { 8..=12 })?;
         }
         Family::TowerFour => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.2..0.2) * w,
-                cy + rng.gen_range(-0.1..0.1) * d,
-            );
-            place_interest(p, ix, iy, yaw)?;
+            let (ix, iy) = interest_near_centre(p, rng, [0.2, 0.1], yaw)?;
             let towers = if hard { 2 } else { 1 };
             let mut built = 0;
             for _ in 0..40 {
@@ -129,45 +116,20 @@ pub(super) fn layout(
                     "no tower of four fits beside the object of interest".into(),
                 ));
             }
-            let total = if hard {
-                rng.gen_range(14..=20)
-            } else {
-                rng.gen_range(8..=12)
-            };
-            scatter_uniform(p, rng, total)?;
+            fill(p, rng, if hard { 14..=20 } else { 8..=12 })?;
         }
-        Family::Crowd => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.25..0.25) * w,
-                cy + rng.gen_range(-0.25..0.25) * d,
-            );
-            place_interest(p, ix, iy, yaw)?;
-            let total = if hard {
-                rng.gen_range(36..=40)
-            } else {
-                rng.gen_range(30..=34)
+        Family::Crowd | Family::RobotSide => {
+            interest_near_centre(p, rng, [0.25, 0.25], yaw)?;
+            let total = match (family, hard) {
+                (Family::Crowd, true) => 36..=40,
+                (Family::Crowd, false) => 30..=34,
+                (_, true) => 16..=24,
+                (_, false) => 8..=14,
             };
-            scatter_uniform(p, rng, total)?;
-        }
-        Family::RobotSide => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.25..0.25) * w,
-                cy + rng.gen_range(-0.25..0.25) * d,
-            );
-            place_interest(p, ix, iy, yaw)?;
-            let total = if hard {
-                rng.gen_range(16..=24)
-            } else {
-                rng.gen_range(8..=14)
-            };
-            scatter_uniform(p, rng, total)?;
+            fill(p, rng, total)?;
         }
         Family::Walls2x4 => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.15..0.15) * w,
-                cy + rng.gen_range(-0.1..0.1) * d,
-            );
-            place_interest(p, ix, iy, yaw)?;
+            let (ix, iy) = interest_near_centre(p, rng, [0.15, 0.1], yaw)?;
             let [long, short, tall] = TWO_BY_FOUR_M;
             let half = 0.5 * p.scene.brick.size_m[0];
             let walls = if hard { 3 } else { 2 };
@@ -191,7 +153,7 @@ pub(super) fn layout(
                     iy + out * a.sin() + along * a.cos(),
                 );
                 let wall_yaw = yaw + side + 90.0 + rng.gen_range(-1.0..1.0);
-                if place_sized(p, Role::Noise, x, y, wall_yaw, [long, short, tall]) {
+                if place_sized(p, Role::Noise, (x, y, wall_yaw), [long, short, tall], None) {
                     built += 1;
                 }
             }
@@ -201,46 +163,11 @@ pub(super) fn layout(
                 ));
             }
             // More 2x4 noise, and 2x4 distractors in the hard tier.
-            for _ in 0..40 {
-                let x = rng.gen_range(ws.x_m[0]..ws.x_m[1]);
-                let y = rng.gen_range(ws.y_m[0]..ws.y_m[1]);
-                if (x - ix).hypot(y - iy) > 0.06
-                    && place_sized(
-                        p,
-                        Role::Noise,
-                        x,
-                        y,
-                        rng.gen_range(0.0..180.0),
-                        TWO_BY_FOUR_M,
-                    )
-                {
-                    break;
-                }
-            }
+            place_2x4_away(p, rng, Role::Noise, (ix, iy), 0.06);
             if hard {
-                for _ in 0..40 {
-                    let x = rng.gen_range(ws.x_m[0]..ws.x_m[1]);
-                    let y = rng.gen_range(ws.y_m[0]..ws.y_m[1]);
-                    if (x - ix).hypot(y - iy) > 0.05
-                        && place_sized(
-                            p,
-                            Role::Distractor,
-                            x,
-                            y,
-                            rng.gen_range(0.0..180.0),
-                            TWO_BY_FOUR_M,
-                        )
-                    {
-                        break;
-                    }
-                }
+                place_2x4_away(p, rng, Role::Distractor, (ix, iy), 0.05);
             }
-            let total = if hard {
-                rng.gen_range(14..=20)
-            } else {
-                rng.gen_range(8..=12)
-            };
-            scatter_uniform(p, rng, total)?;
+            fill(p, rng, if hard { 14..=20 } else { 8..=12 })?;
         }
         Family::FarCorners => {
             let (ix, iy) = (
@@ -278,12 +205,7 @@ pub(super) fn layout(
                     ));
                 }
             }
-            let total = if hard {
-                rng.gen_range(16..=24)
-            } else {
-                rng.gen_range(8..=14)
-            };
-            scatter_uniform(p, rng, total)?;
+            fill(p, rng, if hard { 16..=24 } else { 8..=14 })?;
         }
         _ => {
             return Err(SceneError::Generate(format!(
@@ -294,28 +216,63 @@ pub(super) fn layout(
     Ok(())
 }
 
-/// A 2x4 Duplo brick's size, metres (as the mixed-sizes family's).
-const TWO_BY_FOUR_M: [f64; 3] = [0.0636, 0.0318, 0.0192];
-
-/// Places a brick of `size` (a distractor in a distractor colour) where its footprint fits.
-fn place_sized(p: &mut Placer, role: Role, x: f64, y: f64, yaw: f64, size: [f64; 3]) -> bool {
-    let (x, y, yaw) = (
-        crate::scene::generate::round_to(x, 1e-4),
-        crate::scene::generate::round_to(y, 1e-4),
-        crate::scene::generate::round_to(yaw, 0.1),
+/// The object of interest placed at up to `share` of the workspace's width and depth from
+/// its centre, either way.
+fn interest_near_centre(
+    p: &mut Placer,
+    rng: &mut ChaCha8Rng,
+    share: [f64; 2],
+    yaw: f64,
+) -> Result<(f64, f64), SceneError> {
+    let [w, d] = p.workspace.size_m();
+    let [cx, cy] = p.workspace.centre_m();
+    let (ix, iy) = (
+        cx + rng.gen_range(-share[0]..share[0]) * w,
+        cy + rng.gen_range(-share[1]..share[1]) * d,
     );
-    if !p.footprint_fits_sized(x, y, yaw, size) {
-        return false;
-    }
-    p.push(role, x, y, yaw, 0);
-    if let Some(b) = p.scene.bricks.last_mut() {
-        b.size_m = Some(size);
-        if role == Role::Distractor {
-            b.colour = Some(crate::scene::DISTRACTOR_COLOURS[0].1);
+    place_interest(p, ix, iy, yaw)?;
+    Ok((ix, iy))
+}
+
+/// Scattered noise until the scene holds a number of bricks drawn from `total`.
+fn fill(
+    p: &mut Placer,
+    rng: &mut ChaCha8Rng,
+    total: std::ops::RangeInclusive<usize>,
+) -> Result<(), SceneError> {
+    let total = rng.gen_range(total);
+    scatter_uniform(p, rng, total)
+}
+
+/// A 2x4 brick of `role` somewhere in the workspace more than `min_m` from `interest`
+/// (40 tries, else none).
+fn place_2x4_away(
+    p: &mut Placer,
+    rng: &mut ChaCha8Rng,
+    role: Role,
+    interest: (f64, f64),
+    min_m: f64,
+) {
+    let ws = p.workspace;
+    for _ in 0..40 {
+        let x = rng.gen_range(ws.x_m[0]..ws.x_m[1]);
+        let y = rng.gen_range(ws.y_m[0]..ws.y_m[1]);
+        if (x - interest.0).hypot(y - interest.1) > min_m
+            && place_sized(
+                p,
+                role,
+                (x, y, rng.gen_range(0.0..180.0)),
+                TWO_BY_FOUR_M,
+                (role == Role::Distractor).then_some(DISTRACTOR_COLOURS[0].1),
+            )
+        {
+            return;
         }
     }
-    true
 }
+
+/// A 2x4 Duplo brick's size, metres (as the mixed-sizes family's).
+const TWO_BY_FOUR_M: [f64; 3] = [0.0636, 0.0318, 0.0192];
 
 /// Noise bricks on the table whose centres lie `from_m` to `to_m` from the object of
 /// interest's.

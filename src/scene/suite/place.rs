@@ -231,19 +231,34 @@ pub(super) fn distractors(p: &mut Placer, rng: &mut ChaCha8Rng, n: usize, intere
             if (x - interest.0).hypot(y - interest.1) < 0.05 {
                 continue;
             }
-            let (x, y, yaw) = (
-                crate::scene::generate::round_to(x, 1e-4),
-                crate::scene::generate::round_to(y, 1e-4),
-                crate::scene::generate::round_to(yaw, 0.1),
-            );
-            if p.footprint_fits_sized(x, y, yaw, size) {
-                p.push(Role::Distractor, x, y, yaw, 0);
-                if let Some(b) = p.scene.bricks.last_mut() {
-                    b.size_m = Some(size);
-                    b.colour = Some(colour);
-                }
+            if place_sized(p, Role::Distractor, (x, y, yaw), size, Some(colour)) {
                 break;
             }
         }
     }
+}
+
+/// Places a brick of `role` and `size` (and `colour`, if given) at `(x, y, yaw)` rounded
+/// as every suite brick is, if its footprint fits there.
+pub(super) fn place_sized(
+    p: &mut Placer,
+    role: Role,
+    (x, y, yaw): (f64, f64, f64),
+    size: [f64; 3],
+    colour: Option<[f64; 3]>,
+) -> bool {
+    let (x, y, yaw) = (
+        crate::scene::generate::round_to(x, 1e-4),
+        crate::scene::generate::round_to(y, 1e-4),
+        crate::scene::generate::round_to(yaw, 0.1),
+    );
+    if !p.footprint_fits_sized(x, y, yaw, size) {
+        return false;
+    }
+    p.push(role, x, y, yaw, 0);
+    if let Some(b) = p.scene.bricks.last_mut() {
+        b.size_m = Some(size);
+        b.colour = colour.or(b.colour);
+    }
+    true
 }
