@@ -407,3 +407,110 @@ fn the_perception_error_is_measured_against_the_settled_scene() {
     assert_eq!(picture.dimensions(), (1000, 440));
     assert!(isolate::bench::perception_error(&ctx, &[], 128).is_err());
 }
+
+/// 2x4 bricks (`bricks[].size`) are perceived as themselves, not as two 2x2 halves: alone
+/// at four yaws, beside a 2x2 (end on and side on), and four in a row end to end with
+/// 1 mm gaps (one region in the top view), each within the perception's measured error
+/// (docs/cameras-and-vision.md: centres within 4 mm, yaw within 8 degrees).
+#[test]
+fn two_by_four_bricks_are_perceived_as_one_brick_each() {
+    use isolate::scene::Brick;
+    let Some(ctx) = gpu() else { return };
+    let mut perceiver =
+        Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
+    const LONG: [f64; 3] = [0.0636, 0.0318, 0.0192];
+    let brick = |x: f64, y: f64, yaw_deg: f64, size_m: Option<[f64; 3]>| Brick {
+        yaw_deg,
+        size_m,
+        ..Brick::new(Role::Noise, x, y)
+    };
+    let scene_of = |name: &str, noise: Vec<Brick>| {
+        let mut s = paper(1);
+        s.name = name.into();
+        s.bricks = std::iter::once(Brick::new(Role::Interest, 0.0, 0.1))
+            .chain(noise)
+            .collect();
+        s
+    };
+    let cases = [
+        scene_of(
+            "alone",
+            vec![
+                brick(-0.12, 0.0, 0.0, Some(LONG)),
+                brick(0.12, 0.05, 37.0, Some(LONG)),
+                brick(0.0, -0.03, 90.0, Some(LONG)),
+                brick(0.15, -0.05, 120.0, Some(LONG)),
+                brick(-0.1, 0.07, 0.0, None),
+            ],
+        ),
+        scene_of(
+            "beside a 2x2",
+            vec![
+                brick(-0.1, 0.05, 0.0, Some(LONG)),
+                brick(-0.1 + 0.0318 + 0.016 + 0.001, 0.05, 0.0, None),
+                brick(0.1, 0.0, 0.0, Some(LONG)),
+                brick(0.1, 0.0318 + 0.001, 0.0, None),
+            ],
+        ),
+        scene_of(
+            "a row",
+            (0..4)
+                .map(|i| brick(-0.15 + i as f64 * 0.0646, -0.03, 0.0, Some(LONG)))
+                .collect(),
+        ),
+    ];
+    for scene in &cases {
+        let snap = settled(scene);
+        let (perception, _) = perceiver.perceive(&ctx, &snap).unwrap();
+        let seen: Vec<_> = perception.noise.iter().flat_map(|r| &r.bricks).collect();
+        let truth: Vec<_> = snap
+            .bricks
+            .iter()
+            .filter(|b| b.role == Role::Noise)
+            .collect();
+        assert_eq!(
+            seen.len(),
+            truth.len(),
+            "{}: {} bricks seen for {}: {seen:?}",
+            scene.name,
+            seen.len(),
+            truth.len()
+        );
+        for b in truth {
+            let at = b.p_in_world.truncate();
+            let e = seen
+                .iter()
+                .min_by(|p, q| {
+                    let d = |e: &&&isolate::vision::BrickEstimate| {
+                        glam::Vec2::from(e.centroid_m).distance(at)
+                    };
+                    d(p).total_cmp(&d(q))
+                })
+                .unwrap();
+            let off_mm = glam::Vec2::from(e.centroid_m).distance(at) * 1e3;
+            let size = b.size_or(snap.brick_size_m);
+            assert!(
+                (e.size_m[0] - size.x).abs() < 0.003 && (e.size_m[1] - size.y).abs() < 0.003,
+                "{}: the brick at {at} ({size}) seen as {:?}",
+                scene.name,
+                e.size_m
+            );
+            assert!(
+                off_mm < 4.0,
+                "{}: {at} seen {off_mm:.1} mm away",
+                scene.name
+            );
+            if size.x != size.y {
+                let x_axis = b.world_from_brick * glam::Vec3::X;
+                let yaw = x_axis.y.atan2(x_axis.x).to_degrees();
+                let err = (e.yaw_deg - yaw + 90.0).rem_euclid(180.0) - 90.0;
+                assert!(
+                    err.abs() < 8.0,
+                    "{}: {at} yaw {yaw} seen {}",
+                    scene.name,
+                    e.yaw_deg
+                );
+            }
+        }
+    }
+}

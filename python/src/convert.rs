@@ -109,7 +109,8 @@ impl PyPerception {
     /// The noise regions (dicts), largest first: `label`, `area_px`, `centroid_px`,
     /// `bbox_px`, `centroid_m` (world x, y), `extent_m`, `bricks_estimate`, `top_height_m`,
     /// `touches_interest`, `bricks` (per-brick estimates: `centroid_m`, `area_px`,
-    /// `top_height_m`, `levels`).
+    /// `top_height_m`, `levels`, `yaw_deg`, `size_m`: the footprint fitted, a 2x4's long
+    /// side first along `yaw_deg`).
     #[getter]
     fn noise<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         serde_py(py, &self.inner.noise)

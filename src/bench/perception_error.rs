@@ -69,6 +69,28 @@ pub struct BrickError {
     pub levels_seen: u32,
     /// Estimates in the estimate's region (1: a region of one footprint).
     pub region_bricks: usize,
+    /// The column's top brick's shape ("2x2", "2x4", or its sides in mm).
+    pub shape_true: String,
+    /// The shape the estimate was fitted with.
+    pub shape_seen: String,
+}
+
+/// A footprint's name: "2xN" for a row of standard footprints (`standard_m` wide, to
+/// 3 mm), else its sides in millimetres ("32x16 mm").
+pub fn shape_name(footprint_m: [f32; 2], standard_m: f32) -> String {
+    let (long, short) = (
+        footprint_m[0].max(footprint_m[1]),
+        footprint_m[0].min(footprint_m[1]),
+    );
+    let units = (long / standard_m).round();
+    if (short - standard_m).abs() <= 0.003
+        && units >= 1.0
+        && (long - units * standard_m).abs() <= 0.003 * units
+    {
+        format!("2x{}", 2 * units as u32)
+    } else {
+        format!("{:.0}x{:.0} mm", long * 1000.0, short * 1000.0)
+    }
 }
 
 /// Quantiles of an error's size (absolute values).
@@ -157,6 +179,9 @@ pub struct PerceptionErrorReport {
     pub by_region: Vec<ErrorGroup>,
     /// The regions' counts.
     pub counts: CountErrors,
+    /// By the true shape of the paired columns' top bricks: `(shape, paired, percent seen
+    /// as that shape)`.
+    pub shapes: Vec<(String, usize, f64)>,
     /// Every paired column (for the plot).
     #[serde(skip)]
     pub pairs: Vec<BrickError>,
@@ -177,6 +202,8 @@ type PlotPanel<'a, 'b> = (
 struct Column {
     centre_m: Vec2,
     yaw_deg: f32,
+    /// The top brick's footprint, metres.
+    footprint_m: [f32; 2],
     top_m: f32,
     levels: u32,
     interest: bool,
@@ -186,6 +213,11 @@ struct Column {
 /// Folds an angle difference into -45..45 degrees.
 fn fold_90(deg: f32) -> f32 {
     (deg + 45.0).rem_euclid(90.0) - 45.0
+}
+
+/// Folds an angle difference into -90..90 degrees (a 2x4's footprint repeats every 180).
+fn fold_180(deg: f32) -> f32 {
+    (deg + 90.0).rem_euclid(180.0) - 90.0
 }
 
 /// Measures the perception on `scenes` (each settled first), with a top view of `size_px`.
@@ -221,7 +253,8 @@ pub fn perception_error(
         let (perception, _) = perceiver.perceive(ctx, &snapshot).map_err(vision(scene))?;
         let eye = perceiver.top_camera(&snapshot.workspace_m()).eye_in_world();
         let columns = columns_of(&snapshot, eye);
-        let (scene_pairs, missed, extra) = pair(&scene.name, &columns, &perception);
+        let standard_m = snapshot.brick_size_m[0].min(snapshot.brick_size_m[1]);
+        let (scene_pairs, missed, extra) = pair(&scene.name, &columns, &perception, standard_m);
         pairs.extend(scene_pairs);
         missed_columns.extend(missed);
         spurious += extra;
@@ -301,6 +334,7 @@ pub fn perception_error(
         by_neighbours,
         by_region,
         counts: count_errors(&counts),
+        shapes: shape_accuracy(&pairs),
         pairs,
     })
 }
@@ -335,6 +369,7 @@ fn columns_of(
         columns.push(Column {
             centre_m: xy,
             yaw_deg: x_axis.y.atan2(x_axis.x).to_degrees(),
+            footprint_m: [size.x, size.y],
             top_m: top,
             levels: 1,
             interest: b.role == Role::Interest,
@@ -350,6 +385,7 @@ fn pair(
     scene: &str,
     columns: &[Column],
     perception: &Perception,
+    standard_m: f32,
 ) -> (Vec<BrickError>, Vec<(f32, usize)>, usize) {
     // Each estimate with the number of bricks its region holds.
     let estimates: Vec<(&crate::vision::BrickEstimate, usize)> = perception
@@ -387,17 +423,29 @@ fn pair(
         column_used[i] = true;
         estimate_used[j] = true;
         let (c, (e, region_bricks)) = (&columns[i], estimates[j]);
+        let (shape_true, shape_seen) = (
+            shape_name(c.footprint_m, standard_m),
+            shape_name(e.size_m, standard_m),
+        );
+        let oblong = |f: [f32; 2]| (f[0] - f[1]).abs() > 0.003;
         pairs.push(BrickError {
             scene: scene.to_string(),
             interest: c.interest,
             camera_distance_m: c.camera_distance_m,
             neighbours: neighbours(i),
             centre_mm: d * 1000.0,
-            yaw_deg: fold_90(e.yaw_deg - c.yaw_deg),
+            // Both oblong: the long sides' directions, which repeat every 180 degrees.
+            yaw_deg: if oblong(c.footprint_m) && oblong(e.size_m) {
+                fold_180(e.yaw_deg - c.yaw_deg)
+            } else {
+                fold_90(e.yaw_deg - c.yaw_deg)
+            },
             height_mm: (e.top_height_m - c.top_m) * 1000.0,
             levels_true: c.levels,
             levels_seen: e.levels,
             region_bricks,
+            shape_true,
+            shape_seen,
         });
     }
     let missed = (0..columns.len())
@@ -406,6 +454,22 @@ fn pair(
         .collect();
     let spurious = estimate_used.iter().filter(|u| !**u).count();
     (pairs, missed, spurious)
+}
+
+/// By true shape, the paired columns and the share seen as that shape (most paired first).
+fn shape_accuracy(pairs: &[BrickError]) -> Vec<(String, usize, f64)> {
+    let mut by: std::collections::BTreeMap<&str, (usize, usize)> = Default::default();
+    for p in pairs {
+        let e = by.entry(p.shape_true.as_str()).or_default();
+        e.0 += 1;
+        e.1 += usize::from(p.shape_seen == p.shape_true);
+    }
+    let mut out: Vec<(String, usize, f64)> = by
+        .into_iter()
+        .map(|(k, (n, right))| (k.to_string(), n, 100.0 * right as f64 / n as f64))
+        .collect();
+    out.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    out
 }
 
 /// Whether `p` lies inside the convex, counter-clockwise polygon `outline`.
@@ -525,6 +589,15 @@ impl PerceptionErrorReport {
             c.by_true_count
                 .iter()
                 .map(|(k, n, p)| format!("{k}: {p:.0}% of {n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(
+            t,
+            "shapes (paired columns by their top brick's shape): {}",
+            self.shapes
+                .iter()
+                .map(|(k, n, p)| format!("{k}: {p:.0}% of {n} seen as {k}"))
                 .collect::<Vec<_>>()
                 .join(", ")
         );

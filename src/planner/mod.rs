@@ -424,6 +424,7 @@ mod tests {
                 top_height_m: 0.019,
                 levels: 1,
                 yaw_deg: 0.0,
+                size_m: [0.032, 0.032],
             }],
             pixels: vec![],
             outline_m: square_outline(x, y),

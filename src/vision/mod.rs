@@ -9,6 +9,7 @@
 
 pub mod draw;
 pub mod regions;
+pub mod shapes;
 
 use bytemuck::{Pod, Zeroable};
 
@@ -18,7 +19,7 @@ use crate::render::{Lighting, Renderer};
 use crate::robot::{Placement, Youbot};
 use crate::scene::camera::{self, Camera};
 use crate::scene::snapshot::Snapshot;
-use crate::scene::{BrickSpec, Rect};
+use crate::scene::{Rect, Role};
 pub use regions::{footprint_yaw_deg, BrickEstimate, Perception, Region};
 
 /// What a pixel shows, by colour.
@@ -222,10 +223,14 @@ impl LabelImage {
 /// The regions of a snapshot's top-view labels, as the planners see them: the robot pushing
 /// is the snapshot's (a snapshot drawn without one gets the paper's), its bricks' size too.
 fn regions_of(labels: &LabelImage, top: &Camera, snapshot: &Snapshot) -> Perception {
-    let brick = BrickSpec {
-        size_m: snapshot.brick_size_m.map(|s| s as f64),
-        ..BrickSpec::default()
-    };
+    let shapes = shapes::Shapes::of_sizes(
+        snapshot.brick_size_m,
+        snapshot
+            .bricks
+            .iter()
+            .filter(|b| b.role == Role::Noise)
+            .filter_map(|b| b.size_m.map(|s| s.to_array())),
+    );
     let robot = Youbot::new(snapshot.robot.map_or(Placement::PAPER, |r| r.placement));
     regions::find_regions(
         labels,
@@ -233,7 +238,7 @@ fn regions_of(labels: &LabelImage, top: &Camera, snapshot: &Snapshot) -> Percept
         &snapshot.workspace_m(),
         &snapshot.table_m(),
         &robot,
-        &brick,
+        &shapes,
     )
 }
 

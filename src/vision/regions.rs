@@ -5,6 +5,7 @@
 
 use glam::Vec2;
 
+use super::shapes::Shapes;
 use super::{Label, LabelImage};
 use crate::robot::Youbot;
 use crate::scene::camera::Camera;
@@ -36,8 +37,12 @@ pub struct BrickEstimate {
     /// Rotation about z of its footprint, degrees in 0-90 (a 2x2 brick's square repeats
     /// every 90 degrees): the angle of the smallest rectangle around its pixels on the
     /// table plane. At 128 pixels a brick is 6-7 pixels wide, so this is good to a few
-    /// degrees for a lone brick and rougher inside clusters.
+    /// degrees for a lone brick and rougher inside clusters. For a brick of several
+    /// footprints (a 2x4) the direction of its long side, degrees in 0-180.
     pub yaw_deg: f32,
+    /// Its footprint `[along yaw_deg, across]`, metres: the standard brick's, or the
+    /// declared shape it was fitted with ([`super::shapes`]).
+    pub size_m: [f32; 2],
 }
 
 /// One connected region of a label in the top view.
@@ -146,14 +151,19 @@ pub fn brick_area_px(top: &Camera, brick: &BrickSpec) -> f32 {
 }
 
 /// Finds the regions of a label image taken by `top`.
+/// Noise regions are fitted with the footprints of `shapes` (see [`super::shapes`]).
 pub fn find_regions(
     labels: &LabelImage,
     top: &Camera,
     workspace: &Rect,
     table: &Rect,
     robot: &Youbot,
-    brick: &BrickSpec,
+    shapes: &Shapes,
 ) -> Perception {
+    let brick = &BrickSpec {
+        size_m: shapes.standard_m.map(f64::from),
+        ..BrickSpec::default()
+    };
     let size = labels.size_px as usize;
     let plane_z_m = SILHOUETTE_HEIGHT * brick.size_m[2] as f32;
     let area1 = brick_area_px(top, brick);
@@ -244,31 +254,89 @@ pub fn find_regions(
         let one = if one > 0.0 { one } else { area1 };
         let footprints = ((n / one).round() as usize).max(1);
         let outline = outline_of(pixels, size, &to_m);
-        let bricks: Vec<BrickEstimate> = if split && footprints > 1 {
-            split_into_bricks(pixels, size, footprints)
-                .into_iter()
-                .map(|(c, members)| {
-                    let h = top_of(&members);
-                    BrickEstimate {
-                        centroid_px: c.to_array(),
-                        centroid_m: to_m(c),
-                        area_px: members.len(),
-                        top_height_m: h,
-                        levels: levels_of(h),
-                        yaw_deg: footprint_yaw_deg(&outline_of(&members, size, &to_m)),
-                    }
-                })
-                .collect()
-        } else {
-            let h = whole_top_m;
-            vec![BrickEstimate {
-                centroid_px: centroid_px.to_array(),
-                centroid_m: to_m(centroid_px),
-                area_px: pixels.len(),
+        // One brick of `units` footprints over `members`, centred on their mean pixel.
+        let estimate = |members: &[usize], units: u32, yaw_deg: f32| -> BrickEstimate {
+            let c = mean_px(members, size);
+            let h = top_of(members);
+            let s = shapes.size_of(units);
+            BrickEstimate {
+                centroid_px: c.to_array(),
+                centroid_m: to_m(c),
+                area_px: members.len(),
                 top_height_m: h,
                 levels: levels_of(h),
-                yaw_deg: footprint_yaw_deg(&outline),
-            }]
+                yaw_deg,
+                size_m: [s[0], s[1]],
+            }
+        };
+        let square_yaw = |members: &[usize]| footprint_yaw_deg(&outline_of(members, size, &to_m));
+        let row = (split && footprints > 1 && !shapes.only_standard())
+            .then(|| shapes.row_of(&outline))
+            .flatten();
+        let row_bricks = row.and_then(|row| {
+            let (pieces, members, units) =
+                super::shapes::lay_row(&row, &shapes.split_row(row.units), pixels, &|p| {
+                    let centre = Vec2::new((p % size) as f32 + 0.5, (p / size) as f32 + 0.5);
+                    Vec2::from(to_m(centre))
+                });
+            // A row stands at one height: a stack in it is not a row of bricks.
+            let level = |m: &Vec<usize>| levels_of(top_of(m));
+            let flat = units
+                .iter()
+                .all(|u| !u.is_empty() && level(u) == level(&units[0]));
+            flat.then(|| {
+                pieces
+                    .iter()
+                    .zip(&members)
+                    .filter(|(_, m)| !m.is_empty())
+                    .map(|(&units, m)| {
+                        let yaw = if units > 1 {
+                            row.rect.long_yaw_deg
+                        } else {
+                            row.rect.long_yaw_deg % 90.0
+                        };
+                        estimate(m, units, yaw)
+                    })
+                    .collect::<Vec<_>>()
+            })
+        });
+        let bricks: Vec<BrickEstimate> = if let Some(row) = row_bricks {
+            row
+        } else if split && footprints > 1 {
+            let clusters = split_into_bricks(pixels, size, footprints);
+            let pairs = if shapes.size_of(2) == shapes.standard_m {
+                Vec::new()
+            } else {
+                super::shapes::two_footprint_pairs(&clusters, shapes, &|m: &[usize]| {
+                    (outline_of(m, size, &to_m), levels_of(top_of(m)))
+                })
+            };
+            let mut out = Vec::with_capacity(clusters.len());
+            let mut merged = vec![false; clusters.len()];
+            for &(a, b, yaw) in &pairs {
+                let union: Vec<usize> = clusters[a]
+                    .1
+                    .iter()
+                    .chain(&clusters[b].1)
+                    .copied()
+                    .collect();
+                out.push(estimate(&union, 2, yaw));
+                merged[a] = true;
+                merged[b] = true;
+            }
+            for (k, (_, members)) in clusters.iter().enumerate() {
+                if !merged[k] {
+                    out.push(estimate(members, 1, square_yaw(members)));
+                }
+            }
+            out
+        } else {
+            let mut only = estimate(pixels, 1, footprint_yaw_deg(&outline));
+            only.centroid_px = centroid_px.to_array();
+            only.centroid_m = to_m(centroid_px);
+            only.top_height_m = whole_top_m;
+            only.levels = levels_of(whole_top_m);
+            vec![only]
         };
         let bricks_estimate = bricks
             .iter()
@@ -410,6 +478,15 @@ fn bbox_of(pixels: &[usize], size: usize) -> Option<[u32; 4]> {
     })
 }
 
+/// The mean pixel centre of `pixels` (indices into a `size`-wide image).
+fn mean_px(pixels: &[usize], size: usize) -> Vec2 {
+    let mut sum = Vec2::ZERO;
+    for &p in pixels {
+        sum += Vec2::new((p % size) as f32 + 0.5, (p / size) as f32 + 0.5);
+    }
+    sum / pixels.len().max(1) as f32
+}
+
 /// k-means on pixel centres, seeded by farthest-point sampling (deterministic); returns
 /// each cluster's centroid (pixels) and its pixels.
 fn split_into_bricks(pixels: &[usize], size: usize, k: usize) -> Vec<(Vec2, Vec<usize>)> {
@@ -483,6 +560,10 @@ mod tests {
     use super::*;
     use crate::scene::camera::rig;
 
+    fn standard() -> Shapes {
+        Shapes::standard(crate::scene::DEFAULT_BRICK_SIZE_M.map(|v| v as f32))
+    }
+
     fn square() -> (Rect, Youbot) {
         (
             Rect {
@@ -516,7 +597,7 @@ mod tests {
                 (90, 20, 102, 32, Label::Noise),
             ],
         );
-        let p = find_regions(&img, &top, &ws, &ws, &robot, &BrickSpec::default());
+        let p = find_regions(&img, &top, &ws, &ws, &robot, &standard());
         let i = p.interest.unwrap();
         assert_eq!(i.area_px, 64);
         assert_eq!(i.centroid_px, [64.0, 64.0]);
@@ -549,7 +630,7 @@ mod tests {
                 (20 + 2 * a, 20, 22 + 2 * a, 22, Label::Interest),
             ],
         );
-        let p = find_regions(&img, &top, &ws, &ws, &robot, &BrickSpec::default());
+        let p = find_regions(&img, &top, &ws, &ws, &robot, &standard());
         let n = &p.noise[0];
         assert_eq!(n.bricks_estimate, 2);
         assert_eq!(n.bricks.len(), 2);
@@ -581,6 +662,6 @@ mod tests {
         let (ws, robot) = square();
         let top = rig(&ws, 128).swap_remove(0);
         let img = image(128, &[(5, 5, 6, 8, Label::Noise)]);
-        assert!(find_regions(&img, &top, &ws, &ws, &robot, &BrickSpec::default()).is_clear());
+        assert!(find_regions(&img, &top, &ws, &ws, &robot, &standard()).is_clear());
     }
 }

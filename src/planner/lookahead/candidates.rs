@@ -5,7 +5,8 @@
 use glam::Vec2;
 
 use super::geometry::{
-    half_extent_across, segment_polygon_distance, swept_line, Estimate, InterestBelief,
+    half_extent_across, half_extent_along, segment_polygon_distance, swept_line, Estimate,
+    InterestBelief,
 };
 use super::{INTEREST_MARGIN_M, REPOSITION_MARGIN_M, SHORT_PUSH_MAX_M};
 use crate::physics::Push;
@@ -95,10 +96,9 @@ impl Checks<'_> {
         let d = push.direction();
         estimates.iter().any(|e| {
             let (along, off) = Self::relation(push, e.at);
-            let half =
-                self.corridor_half_width() + half_extent_across(self.config.brick_m, e.yaw_deg, d);
+            let half = self.corridor_half_width() + half_extent_across(e.size_m, e.yaw_deg, d);
             along > 0.0
-                && along < push.length_m() + 0.5 * self.config.brick_m
+                && along < push.length_m() + ahead_of(self.config, e, d)
                 && off < half
                 && off > half - super::GRAZE_OVERLAP_M
         })
@@ -112,9 +112,8 @@ impl Checks<'_> {
             .iter()
             .filter(|e| {
                 let (along, off) = Self::relation(push, e.at);
-                let half = self.corridor_half_width()
-                    + half_extent_across(self.config.brick_m, e.yaw_deg, d);
-                along > 0.0 && along < push.length_m() + 0.5 * self.config.brick_m && off < half
+                let half = self.corridor_half_width() + half_extent_across(e.size_m, e.yaw_deg, d);
+                along > 0.0 && along < push.length_m() + ahead_of(self.config, e, d) && off < half
             })
             .map(|e| {
                 let below = ((push.height_m / sz).floor() as u32).min(e.levels);
@@ -124,19 +123,50 @@ impl Checks<'_> {
     }
 }
 
-/// A push that starts behind `target` and carries it along `dir` until its centre is past
-/// the border.
+/// Whether an estimate has the standard brick's footprint (not a 2x4's).
+fn is_standard(config: &PlannerConfig, e: &Estimate) -> bool {
+    e.size_m.max_element() <= config.brick_m + 0.001
+}
+
+/// How far a brick reaches ahead of its centre along `dir`, metres: half a standard
+/// brick's side (a bound the corridor checks have always used), or half a longer brick's
+/// extent along `dir`.
+fn ahead_of(config: &PlannerConfig, e: &Estimate, dir: Vec2) -> f32 {
+    if is_standard(config, e) {
+        0.5 * config.brick_m
+    } else {
+        half_extent_along(e.size_m, e.yaw_deg, dir)
+    }
+}
+
+/// How far behind `e`'s centre a push along `dir` starts: [`behind_m`] for a standard
+/// brick (half its diagonal, whatever its yaw); for a longer one (a 2x4), at least its
+/// half extent along `dir` and 4 mm for its yaw's error, so that the gripper comes down
+/// clear of its end, with the same pusher and air.
+pub(super) fn behind_of(config: &PlannerConfig, e: &Estimate, dir: Vec2) -> f32 {
+    let standard = behind_m(config);
+    if is_standard(config, e) {
+        return standard;
+    }
+    let half_diagonal = 0.5 * config.brick_m * std::f32::consts::SQRT_2;
+    standard - half_diagonal
+        + half_diagonal.max(half_extent_along(e.size_m, e.yaw_deg, dir) + 0.004)
+}
+
+/// A push that starts `behind` (metres, [`behind_of`]) behind `target` and carries it
+/// along `dir` until its centre is past the border.
 pub(super) fn push_out_along(
     config: &PlannerConfig,
     perception: &Perception,
     target: Vec2,
     dir: Vec2,
+    behind: f32,
 ) -> Push {
     let ahead = 0.5 * config.pusher_length_m + 0.5 * config.brick_m;
     let travel = to_border_m(perception, target, dir) + config.past_border_m - ahead;
     Push::new(
-        target - dir * behind_m(config),
-        target + dir * travel.max(0.01 - behind_m(config)),
+        target - dir * behind,
+        target + dir * travel.max(0.01 - behind),
     )
     .with_speed(config.push_speed_m_per_s)
 }
@@ -197,8 +227,9 @@ pub(super) fn candidates(
             let side = dir.perp();
             for shift in SHIFTS_M {
                 let at = e + side * shift;
+                let behind = behind_of(c, est, dir);
                 add(
-                    push_out_along(c, perception, at, dir),
+                    push_out_along(c, perception, at, dir, behind),
                     e,
                     reason,
                     Aim::Out,
@@ -207,7 +238,7 @@ pub(super) fn candidates(
                 // Shorter: to where a straight push can take it out (towards the robot,
                 // or towards the centre line, where the reach is deepest).
                 for travel in SHORT_TRAVELS_M {
-                    let start = at - dir * behind_m(c);
+                    let start = at - dir * behind;
                     let end = at + dir * travel;
                     add(
                         Push::new(start, end).with_speed(c.push_speed_m_per_s),
@@ -233,7 +264,14 @@ pub(super) fn candidates(
             for dir in raised_dirs {
                 for shift in [-0.008, 0.0, 0.008] {
                     add(
-                        push_out_along(c, perception, e + dir.perp() * shift, dir).at_height(h),
+                        push_out_along(
+                            c,
+                            perception,
+                            e + dir.perp() * shift,
+                            dir,
+                            behind_of(c, est, dir),
+                        )
+                        .at_height(h),
                         e,
                         "raised, over the bottom of a stack",
                         Aim::Out,
@@ -275,23 +313,23 @@ pub(super) fn candidates(
             }
         }
     }
-    for (i, a) in estimates.iter().enumerate() {
-        for b in &estimates[i + 1..] {
-            let (a, b) = (a.at, b.at);
+    for (i, ea) in estimates.iter().enumerate() {
+        for eb in &estimates[i + 1..] {
+            let (a, b) = (ea.at, eb.at);
             let d = b - a;
             if d.length() < 1e-3 || d.length() > 0.1 {
                 continue;
             }
             let dir = d.normalize();
             add(
-                push_out_along(c, perception, a, dir),
+                push_out_along(c, perception, a, dir, behind_of(c, ea, dir)),
                 a,
                 "angled through two bricks",
                 Aim::Out,
                 INTEREST_MARGIN_M,
             );
             add(
-                push_out_along(c, perception, b, -dir),
+                push_out_along(c, perception, b, -dir, behind_of(c, eb, -dir)),
                 b,
                 "angled through two bricks",
                 Aim::Out,

@@ -13,8 +13,11 @@ pub(super) struct Estimate {
     pub at: Vec2,
     /// Bricks stacked there.
     pub levels: u32,
-    /// Footprint rotation about z, degrees (modulo 90).
+    /// Footprint rotation about z, degrees: of its own x axis, along `size_m.x` (modulo
+    /// 90 for a square footprint).
     pub yaw_deg: f32,
+    /// Footprint `[along its x, along its y]`, metres (a 2x4's long side first).
+    pub size_m: Vec2,
     /// Its region touches the object of interest in the top view.
     pub touches_interest: bool,
 }
@@ -59,11 +62,21 @@ pub(super) fn square(at: Vec2, side_m: f32, yaw_deg: f32) -> Vec<Vec2> {
     vec![at - u - v, at + u - v, at + u + v, at - u + v]
 }
 
-/// Half the extent across a push along `dir` of a square brick of `side_m` turned by
-/// `yaw_deg`: how far it reaches sideways from its centre.
-pub(super) fn half_extent_across(side_m: f32, yaw_deg: f32, dir: Vec2) -> f32 {
+/// Half the extent across a push along `dir` of a brick of footprint `size_m` (along its
+/// own x and y) turned by `yaw_deg`: how far it reaches sideways from its centre.
+pub(super) fn half_extent_across(size_m: Vec2, yaw_deg: f32, dir: Vec2) -> f32 {
     let rel = yaw_deg.to_radians() - dir.y.atan2(dir.x);
-    0.5 * side_m * (rel.cos().abs() + rel.sin().abs())
+    if size_m.x == size_m.y {
+        0.5 * size_m.x * (rel.cos().abs() + rel.sin().abs())
+    } else {
+        0.5 * (size_m.x * rel.sin().abs() + size_m.y * rel.cos().abs())
+    }
+}
+
+/// Half the extent along a push along `dir` of a brick of footprint `size_m` turned by
+/// `yaw_deg`: how far it reaches ahead of (and behind) its centre.
+pub(super) fn half_extent_along(size_m: Vec2, yaw_deg: f32, dir: Vec2) -> f32 {
+    half_extent_across(size_m, yaw_deg, dir.perp())
 }
 
 /// Distance from `p` to the segment `a`-`b`.
@@ -137,6 +150,7 @@ pub(super) fn estimates(perception: &Perception) -> Vec<Estimate> {
                 at: Vec2::from(b.centroid_m),
                 levels: b.levels.max(1),
                 yaw_deg: b.yaw_deg,
+                size_m: Vec2::from(b.size_m),
                 touches_interest: r.touches_interest,
             })
         })
@@ -192,11 +206,17 @@ mod tests {
 
     #[test]
     fn extents_across_a_push() {
-        let e = half_extent_across(0.032, 0.0, Vec2::X);
+        let e = half_extent_across(Vec2::splat(0.032), 0.0, Vec2::X);
         assert!((e - 0.016).abs() < 1e-6);
-        let e = half_extent_across(0.032, 45.0, Vec2::X);
+        let e = half_extent_across(Vec2::splat(0.032), 45.0, Vec2::X);
         assert!((e - 0.016 * std::f32::consts::SQRT_2).abs() < 1e-6);
-        let e = half_extent_across(0.032, 90.0, Vec2::Y);
+        let e = half_extent_across(Vec2::splat(0.032), 90.0, Vec2::Y);
         assert!((e - 0.016).abs() < 1e-5);
+        // A 2x4 lying along x: 16 mm across a push along x, 32 ahead; turned, the other way.
+        let long = Vec2::new(0.064, 0.032);
+        assert!((half_extent_across(long, 0.0, Vec2::X) - 0.016).abs() < 1e-6);
+        assert!((half_extent_along(long, 0.0, Vec2::X) - 0.032).abs() < 1e-6);
+        assert!((half_extent_across(long, 90.0, Vec2::X) - 0.032).abs() < 1e-5);
+        assert!((half_extent_along(long, 90.0, Vec2::NEG_Y) - 0.032).abs() < 1e-5);
     }
 }

@@ -201,10 +201,15 @@ impl LookaheadPlanner {
         for e in estimates {
             let over_hidden_interest = !interest.visible && e.at.distance(interest.at) < 0.012;
             let first = u32::from(over_hidden_interest);
+            // A longer brick (a 2x4) as one rigid brick of its footprint.
+            let standard = BrickSpec::default().size_m;
+            let size_m = (e.size_m.max_element() > self.config.brick_m + 0.001)
+                .then(|| [e.size_m.x as f64, e.size_m.y as f64, standard[2]]);
             for level in first..e.levels.max(1) {
                 bricks.push(Brick {
                     level,
                     yaw_deg: e.yaw_deg as f64,
+                    size_m,
                     ..Brick::new(Role::Noise, e.at.x as f64, e.at.y as f64)
                 });
             }
@@ -376,7 +381,7 @@ impl LookaheadPlanner {
 
 /// The scene the proxy world holds now: its bricks still in the scene at their poses, the
 /// object of interest first (a `None` world index 0 never gets here: the push was refused).
-fn scene_after(scene: &Scene, world: &World) -> Scene {
+pub(super) fn scene_after(scene: &Scene, world: &World) -> Scene {
     let snapshot = world.snapshot();
     let sz = scene.brick.size_m[2] as f32;
     let bricks = snapshot
@@ -388,6 +393,7 @@ fn scene_after(scene: &Scene, world: &World) -> Scene {
             Brick {
                 level,
                 yaw_deg: (yaw.to_degrees() as f64 * 10.0).round() / 10.0,
+                size_m: b.size_m.map(|v| v.as_dvec3().to_array()),
                 ..Brick::new(b.role, b.p_in_world.x as f64, b.p_in_world.y as f64)
             }
         })
@@ -406,10 +412,12 @@ pub(super) fn estimates_of(scene: &Scene) -> Vec<Estimate> {
         if let Some(e) = out.iter_mut().find(|e| e.at.distance(at) < 0.01) {
             e.levels += 1;
         } else {
+            let size = b.size_m.unwrap_or(scene.brick.size_m);
             out.push(Estimate {
                 at,
                 levels: 1,
                 yaw_deg: b.yaw_deg as f32,
+                size_m: Vec2::new(size[0] as f32, size[1] as f32),
                 touches_interest: false,
             });
         }

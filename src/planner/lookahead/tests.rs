@@ -329,3 +329,46 @@ fn a_push_that_a_two_millimetre_error_turns_into_a_chain_reaction_is_refused() {
         );
     }
 }
+
+/// A 2x4 the perception fitted (lying along x) is one rigid brick of its footprint in the
+/// proxy, stays one through a simulated push, and every push along its long side starts
+/// far enough behind it that the gripper comes down clear of its end.
+#[test]
+fn a_two_by_four_is_one_rigid_brick_in_the_proxy_and_pushes_start_clear_of_its_end() {
+    let mut p = perception((0.0, 0.0), &[(0.1, 0.0)]);
+    p.noise[0].bricks[0].size_m = [0.0636, 0.0318];
+    let planner = LookaheadPlanner::new(PlannerConfig::default());
+    let estimates = geometry::estimates(&p);
+    let interest = visible_at(Vec2::ZERO);
+    let scene = planner.proxy_scene(&p, &interest, &estimates);
+    assert_eq!(scene.bricks.len(), 2, "{:?}", scene.bricks);
+    assert_eq!(
+        scene.bricks[1].size_m,
+        Some([0.0636f32 as f64, 0.0318f32 as f64, 0.019])
+    );
+    let world = planner.settled_proxy(&scene, &p.workspace);
+    assert_eq!(world.brick_count(), 2);
+    // Settled, it is still where it was put and lies along x.
+    let after = proxy::estimates_of(&proxy::scene_after(&scene, &world));
+    assert_eq!(after.len(), 1);
+    assert!(
+        after[0].at.distance(Vec2::new(0.1, 0.0)) < 0.002,
+        "{after:?}"
+    );
+    assert!((after[0].size_m.x - 0.0636).abs() < 1e-3, "{after:?}");
+    let c = &planner.config;
+    let along_x: Vec<Candidate> = candidates::candidates(c, &p, &interest, &estimates)
+        .into_iter()
+        .filter(|k| k.reason == "straight out through a brick" && k.push.direction().y.abs() < 1e-3)
+        .collect();
+    assert!(!along_x.is_empty());
+    for k in &along_x {
+        // The gripper's fingers end half their length ahead of its centre: clear of the
+        // brick's end (31.8 mm from its centre) by the 6 mm of air a 2x2 gets.
+        let behind = (k.push.start_in_world.x - 0.1).abs();
+        assert!(
+            behind - 0.5 * c.pusher_length_m >= 0.0318 + 0.006,
+            "{k:?} starts {behind} m behind the centre"
+        );
+    }
+}
