@@ -26,3 +26,4 @@ mod slurm;
 mod slurm_hosts;
 mod util;
 mod vision;
+mod yolo;

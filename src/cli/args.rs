@@ -39,18 +39,19 @@ pub enum DatasetSub {
         #[arg(long)]
         force: bool,
     },
-    /// Export a finished dataset in another layout: WebDataset tar shards, a record per
-    /// image (colour, IDs, depth, JSON), to stream it at scale.
+    /// Export a finished dataset in another layout: WebDataset tar shards (a record per
+    /// image: colour, IDs, depth, JSON), to stream it at scale; or ultralytics YOLO's
+    /// images, labels and data.yaml (boxes or instance polygons).
     Export {
         /// The dataset's folder.
         dir: PathBuf,
         /// The layout.
         #[arg(long, value_enum, default_value_t = ExportFormat::Webdataset)]
         format: ExportFormat,
-        /// The folder of the shards.
+        /// The export's folder.
         #[arg(long)]
         out: PathBuf,
-        /// Records (images) per shard.
+        /// Records (images) per shard (WebDataset only).
         #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..))]
         shard_size: u64,
         /// Leave out the annotations of instances with fewer visible pixels than this
@@ -69,6 +70,10 @@ pub enum DatasetSub {
 pub enum ExportFormat {
     /// WebDataset tar shards.
     Webdataset,
+    /// ultralytics YOLO, detection: `class cx cy w h` labels and data.yaml.
+    Yolo,
+    /// ultralytics YOLO, segmentation: `class x1 y1 x2 y2 ...` polygons and data.yaml.
+    YoloSeg,
 }
 
 /// Arguments of `isolate dataset` (generation).

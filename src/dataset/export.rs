@@ -91,6 +91,83 @@ impl ShardWriter<'_> {
     }
 }
 
+/// A finished dataset opened for export: every sample checked, the source locked until
+/// the export is written, the samples by split.
+pub(super) struct Source {
+    _lock: SourceLock,
+    pub args: super::ArgumentsFile,
+    pub samples_dir: PathBuf,
+    /// `(split name, sample indices)`: one group, `None`, without a split.
+    pub groups: Vec<(Option<&'static str>, Vec<usize>)>,
+    pub sample_count: usize,
+}
+
+impl Source {
+    /// Opens the finished dataset in `from` (not overlapping `out`) and checks every sample
+    /// against its checksums before anything is written.
+    pub fn open(from: &Path, out: &Path) -> Result<Source, DatasetError> {
+        crate::fsutil::refuse_overlap(from, out, "the dataset being exported")?;
+        if !from.is_dir() {
+            return Err(DatasetError::NotADataset {
+                path: from.to_path_buf(),
+                why: NotADataset::NotAFolder,
+            });
+        }
+        // Held until the export is written: a process extending the dataset meanwhile is
+        // refused, and one extending it now refuses the export, naming its pid.
+        let lock = SourceLock::acquire(from)?;
+        let args = read_arguments(from)?.ok_or_else(|| DatasetError::NotADataset {
+            path: from.to_path_buf(),
+            why: NotADataset::NoArguments,
+        })?;
+        if !from.join("manifest.json").exists() {
+            return Err(DatasetError::NotADataset {
+                path: from.to_path_buf(),
+                why: NotADataset::Unfinished,
+            });
+        }
+        let a = &args.arguments;
+        let mine: Vec<usize> = (0..a.scenes)
+            .filter(|k| args.shard.is_none_or(|s| s.contains(*k)))
+            .collect();
+        let samples_dir = samples_folder(from)?;
+        for &k in &mine {
+            let dir = samples_dir.join(sample_name(k));
+            match verify_sample(&dir) {
+                Found::Complete(_) => {}
+                Found::Missing => return Err(DatasetError::SampleMissing { path: dir }),
+                Found::Corrupt(why) => return Err(DatasetError::SampleCorrupt { path: dir, why }),
+            }
+        }
+        let sample_count = mine.len();
+        let groups = match a.split {
+            None => vec![(None, mine)],
+            Some(split) => {
+                let assigned = split.assign(a.scenes);
+                SPLIT_NAMES
+                    .iter()
+                    .enumerate()
+                    .map(|(i, name)| {
+                        let ks = mine
+                            .iter()
+                            .copied()
+                            .filter(|&k| assigned.get(k) == Some(&i))
+                            .collect();
+                        (Some(*name), ks)
+                    })
+                    .collect()
+            }
+        };
+        Ok(Source {
+            _lock: lock,
+            args,
+            samples_dir,
+            groups,
+            sample_count,
+        })
+    }
+}
+
 /// Exports the dataset in `from` as WebDataset shards of `shard_size` records into `out`.
 pub fn export_webdataset(
     from: &Path,
@@ -102,59 +179,13 @@ pub fn export_webdataset(
     if shard_size == 0 {
         return Err(ArgumentError::ShardSize.into());
     }
-    crate::fsutil::refuse_overlap(from, out, "the dataset being exported")?;
-    if !from.is_dir() {
-        return Err(DatasetError::NotADataset {
-            path: from.to_path_buf(),
-            why: NotADataset::NotAFolder,
-        });
-    }
-    // Held until the export is written: a process extending the dataset meanwhile is refused,
-    // and one extending it now refuses the export, naming its pid.
-    let _source = SourceLock::acquire(from)?;
-    let args = read_arguments(from)?.ok_or_else(|| DatasetError::NotADataset {
-        path: from.to_path_buf(),
-        why: NotADataset::NoArguments,
-    })?;
-    if !from.join("manifest.json").exists() {
-        return Err(DatasetError::NotADataset {
-            path: from.to_path_buf(),
-            why: NotADataset::Unfinished,
-        });
-    }
-    let a = &args.arguments;
-    let mine: Vec<usize> = (0..a.scenes)
-        .filter(|k| args.shard.is_none_or(|s| s.contains(*k)))
-        .collect();
-    // Every sample checked before anything is written.
-    let samples_dir = samples_folder(from)?;
-    for &k in &mine {
-        let dir = samples_dir.join(sample_name(k));
-        match verify_sample(&dir) {
-            Found::Complete(_) => {}
-            Found::Missing => return Err(DatasetError::SampleMissing { path: dir }),
-            Found::Corrupt(why) => return Err(DatasetError::SampleCorrupt { path: dir, why }),
-        }
-    }
-    let sample_count = mine.len();
-    let groups: Vec<(Option<&str>, Vec<usize>)> = match a.split {
-        None => vec![(None, mine)],
-        Some(split) => {
-            let assigned = split.assign(a.scenes);
-            SPLIT_NAMES
-                .iter()
-                .enumerate()
-                .map(|(i, name)| {
-                    let ks = mine
-                        .iter()
-                        .copied()
-                        .filter(|&k| assigned.get(k) == Some(&i))
-                        .collect();
-                    (Some(*name), ks)
-                })
-                .collect()
-        }
-    };
+    let source = Source::open(from, out)?;
+    let (a, samples_dir, sample_count) = (
+        &source.args.arguments,
+        &source.samples_dir,
+        source.sample_count,
+    );
+    let groups = source.groups.clone();
     // The shards' own names are claimed as they are written.
     let names: &[&str] = match a.split {
         None => &["index.json"],
@@ -216,7 +247,7 @@ pub fn export_webdataset(
         "seed": a.seed,
         // A shard of a sharded run holds only its own samples (those with index % count ==
         // index); null for a whole dataset.
-        "dataset_shard": args.shard,
+        "dataset_shard": source.args.shard,
         "samples": sample_count,
         "shard_size": shard_size,
         "records": records,

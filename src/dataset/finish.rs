@@ -355,7 +355,12 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
     );
     let _ = writeln!(
         t,
-        "Detectron2: `register_coco_instances(\"isolate\", {{}}, \"{coco}\", \".\")` and `cfg.INPUT.MASK_FORMAT = \"bitmask\"` (the masks are RLE, not polygons); `pycocotools.mask.decode` takes a compressed `counts` string as is (`--rle compressed`), and an uncompressed list after `pycocotools.mask.frPyObjects(seg, h, w)`."
+        "Detectron2: `register_coco_instances(\"isolate\", {{}}, \"{coco}\", \".\")` and `cfg.INPUT.MASK_FORMAT = \"bitmask\"` (the masks are RLE, not polygons); `pycocotools.mask.decode` takes a compressed `counts` string as is (`--rle compressed`), and an uncompressed list after `pycocotools.mask.frPyObjects(seg, h, w)`.\n"
+    );
+    let _ = writeln!(
+        t,
+        "ultralytics YOLO: `isolate dataset export . --format yolo --out yolo` (boxes) or `--format yolo-seg` (instance polygons) writes `images/`, `labels/` and `data.yaml` (classes 0 interest, 1 noise, 2 robot, 3 distractor), then\n\n```python\nfrom ultralytics import YOLO\nYOLO(\"yolov8n.yaml\").train(data=\"yolo/data.yaml\", imgsz={size}, epochs=10, pretrained=False)\n```",
+        size = a.size_px
     );
     t
 }

@@ -47,9 +47,11 @@ mod generate;
 mod merge;
 mod options;
 mod sample_folder;
+mod yolo;
 
 pub use error::{ArgumentError, DatasetError, NotADataset};
 pub use export::{export_webdataset, ExportOptions, ExportSummary, EXPORT_FORMAT};
+pub use yolo::{export_yolo, YoloLabels, YOLO_CLASSES};
 
 pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
 

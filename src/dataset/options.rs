@@ -223,9 +223,50 @@ pub fn rle_string(counts: &[u32]) -> String {
     s
 }
 
+/// Uncompressed counts of COCO's compressed RLE string (as pycocotools' `rleFrString`):
+/// the inverse of [`rle_string`]; `None` for a string that is not one.
+pub fn rle_counts_of_string(s: &str) -> Option<Vec<u32>> {
+    let bytes = s.as_bytes();
+    let mut counts: Vec<u32> = Vec::new();
+    let mut p = 0;
+    while p < bytes.len() {
+        let (mut x, mut k, mut more) = (0i64, 0u32, true);
+        while more {
+            let c = i64::from(*bytes.get(p)?) - 48;
+            if !(0..64).contains(&c) || k > 12 {
+                return None;
+            }
+            x |= (c & 0x1f) << (5 * k);
+            more = c & 0x20 != 0;
+            p += 1;
+            k += 1;
+            if !more && c & 0x10 != 0 {
+                x |= -1i64 << (5 * k);
+            }
+        }
+        if counts.len() > 2 {
+            x += i64::from(counts[counts.len() - 2]);
+        }
+        counts.push(u32::try_from(x).ok()?);
+    }
+    Some(counts)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn compressed_rle_strings_decode_to_their_counts() {
+        for counts in [
+            vec![0u32, 5, 3],
+            vec![7, 1, 100, 2, 3000, 40, 0, 1],
+            vec![16384, 1, 16383],
+        ] {
+            assert_eq!(rle_counts_of_string(&rle_string(&counts)), Some(counts));
+        }
+        assert_eq!(rle_counts_of_string("\u{7f}"), None);
+    }
 
     #[test]
     fn states_parse_print_and_select() {

@@ -30,36 +30,54 @@ pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCod
     }
     if let Some(DatasetSub::Export {
         dir,
-        format: crate::cli::ExportFormat::Webdataset,
+        format,
         out,
         shard_size,
         min_visible_px,
         force,
     }) = cmd.sub
     {
-        let summary = isolate::dataset::export_webdataset(
-            &dir,
-            &out,
-            &isolate::dataset::ExportOptions {
-                shard_size: shard_size as usize,
-                min_visible_px,
-            },
-            force,
-        )?;
+        use crate::cli::ExportFormat;
+        let options = isolate::dataset::ExportOptions {
+            shard_size: shard_size as usize,
+            min_visible_px,
+        };
+        let left_out = |n: usize| {
+            if min_visible_px > 0 {
+                format!(" ({n} annotations under {min_visible_px} visible pixels left out)")
+            } else {
+                String::new()
+            }
+        };
+        let labels = match format {
+            ExportFormat::Webdataset => None,
+            ExportFormat::Yolo => Some(isolate::dataset::YoloLabels::Boxes),
+            ExportFormat::YoloSeg => Some(isolate::dataset::YoloLabels::Polygons),
+        };
+        if let Some(labels) = labels {
+            let summary = isolate::dataset::export_yolo(&dir, &out, labels, &options, force)?;
+            println!(
+                "exported {} images of {} with YOLO {} into {} ({}){}",
+                summary.records,
+                dir.display(),
+                match labels {
+                    isolate::dataset::YoloLabels::Boxes => "boxes",
+                    isolate::dataset::YoloLabels::Polygons => "polygons",
+                },
+                out.display(),
+                summary.shards.join(", "),
+                left_out(summary.left_out)
+            );
+            return Ok(ExitCode::SUCCESS);
+        }
+        let summary = isolate::dataset::export_webdataset(&dir, &out, &options, force)?;
         println!(
             "exported {} records of {} into {} WebDataset shards in {}{}",
             summary.records,
             dir.display(),
             summary.shards.len(),
             out.display(),
-            if min_visible_px > 0 {
-                format!(
-                    " ({} annotations under {min_visible_px} visible pixels left out)",
-                    summary.left_out
-                )
-            } else {
-                String::new()
-            }
+            left_out(summary.left_out)
         );
         return Ok(ExitCode::SUCCESS);
     }
