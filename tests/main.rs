@@ -2,6 +2,7 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod bop;
 mod cli;
 mod dataset;
 mod deploy;
@@ -10,6 +11,7 @@ mod episodes;
 mod fuzz;
 mod fuzz_mutator;
 mod gpu;
+mod ground_truth;
 mod hostile;
 mod killed;
 mod layers;

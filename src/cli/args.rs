@@ -40,8 +40,9 @@ pub enum DatasetSub {
         force: bool,
     },
     /// Export a finished dataset in another layout: WebDataset tar shards (a record per
-    /// image: colour, IDs, depth, JSON), to stream it at scale; or ultralytics YOLO's
-    /// images, labels and data.yaml (boxes or instance polygons).
+    /// image: colour, IDs, depth, JSON), to stream it at scale; ultralytics YOLO's
+    /// images, labels and data.yaml (boxes or instance polygons); or BOP's scenes and
+    /// models for 6D pose estimation.
     Export {
         /// The dataset's folder.
         dir: PathBuf,
@@ -74,6 +75,9 @@ pub enum ExportFormat {
     Yolo,
     /// ultralytics YOLO, segmentation: `class x1 y1 x2 y2 ...` polygons and data.yaml.
     YoloSeg,
+    /// BOP (6D pose): scenes with rgb, depth, masks and scene_camera/gt/gt_info.json, and
+    /// the objects' models (needs a dataset made with --amodal).
+    Bop,
 }
 
 /// Arguments of `isolate dataset` (generation).

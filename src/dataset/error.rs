@@ -165,4 +165,7 @@ pub enum NotADataset {
     /// Its `samples` is a symbolic link or not a folder (isolate writes a folder there).
     #[error("its `samples` is not the folder isolate writes (a symbolic link, or not a folder): samples are read only from inside the dataset")]
     SamplesNotAFolder,
+    /// It was made without `--amodal`, which the BOP layout needs.
+    #[error("was made without --amodal: the BOP layout's mask/, bbox_obj and px_count_all are the amodal masks; make the dataset with --amodal")]
+    NoAmodalMasks,
 }

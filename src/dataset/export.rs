@@ -168,6 +168,26 @@ impl Source {
     }
 }
 
+/// The export's folder `out`, claiming `names` in it (`force`: replacing an earlier export).
+pub(super) fn open_export<S: AsRef<str>>(
+    out: &Path,
+    force: bool,
+    names: &[S],
+) -> Result<OutputDir, DatasetError> {
+    let policy = if force {
+        Policy::Replace
+    } else {
+        Policy::Refuse
+    };
+    Ok(OutputDir::open_for(
+        out,
+        "dataset export",
+        policy,
+        force,
+        names,
+    )?)
+}
+
 /// Exports the dataset in `from` as WebDataset shards of `shard_size` records into `out`.
 pub fn export_webdataset(
     from: &Path,
@@ -191,17 +211,7 @@ pub fn export_webdataset(
         None => &["index.json"],
         Some(_) => &["train", "val", "test", "index.json"],
     };
-    let dir = OutputDir::open_for(
-        out,
-        "dataset export",
-        if force {
-            Policy::Replace
-        } else {
-            Policy::Refuse
-        },
-        force,
-        names,
-    )?;
+    let dir = open_export(out, force, names)?;
     let mut shards = Vec::new();
     let mut index = BTreeMap::new();
     let mut records = 0;

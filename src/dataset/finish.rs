@@ -327,7 +327,7 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
          - `samples/NNNNNN/<state>-<camera>-ids.png`: instance IDs, 16-bit grey: 0 background, 1 table, 2 + brick index a brick, 65280 + part index a part of the robot.\n\
          - `samples/NNNNNN/<state>-<camera>-depth.png`: depth along each camera's optical axis, 16-bit millimetres, 0 where nothing was drawn.\n\
          - `samples/NNNNNN/scene.json` (the scene, `isolate-scene/1`, replayable with `isolate run --scene`), `episode.json` (generator, lighting, cameras, pushes, metrics), `states.json` (every written state: each brick's pose and the robot's joints, each camera's K and pose), `annotations.json` (the sample's COCO images and annotations), `files.sha256` (`sha256sum -c files.sha256` checks the sample).\n\
-         - {}: COCO, categories 1 interest, 2 noise, 3 robot, 4 distractor; ids from 1; masks as {} RLE; each image carries `k` (intrinsics, pixels) and `world_from_camera` (OpenCV camera frame to the world frame, metres). K's pixel coordinates put the origin at the top-left corner of the top-left pixel, so pixel (i, j) spans u in [i, i + 1] and its centre is u = i + 0.5 (`cx` is half the width); OpenCV puts pixel centres at whole numbers: subtract 0.5 from `cx` and `cy` before `cv2.projectPoints` or `cv2.undistort`.\n\
+         - {}: COCO, categories 1 interest, 2 noise, 3 robot, 4 distractor; ids from 1; masks as {} RLE; each image carries `k` (intrinsics, pixels) and `world_from_camera` (OpenCV camera frame to the world frame, metres). K's pixel coordinates put the origin at the top-left corner of the top-left pixel, so pixel (i, j) spans u in [i, i + 1] and its centre is u = i + 0.5 (`cx` is half the width); OpenCV puts pixel centres at whole numbers: subtract 0.5 from `cx` and `cy` before `cv2.projectPoints` or `cv2.undistort`. Each brick's annotation (and `hidden` entry) carries its pose in the camera frame as BOP writes it, `cam_R_m2c` (row-major rotation from the brick's frame, its box's centre with z up through its studs, to the camera's) and `cam_t_m2c` (millimetres), and `box_corners_px`, the eight corners of its box (studs included) through K.\n\
          - `manifest.json`: arguments, version, each sample's split and checksums.\n",
         if a.split.is_some() {
             "`annotations/train.json`, `val.json`, `test.json` (whole samples; each split holds its share of the samples rounded down or up, from the sample's index alone)"
@@ -361,6 +361,15 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
         t,
         "ultralytics YOLO: `isolate dataset export . --format yolo --out yolo` (boxes) or `--format yolo-seg` (instance polygons) writes `images/`, `labels/` and `data.yaml` (classes 0 interest, 1 noise, 2 robot, 3 distractor), then\n\n```python\nfrom ultralytics import YOLO\nYOLO(\"yolov8n.yaml\").train(data=\"yolo/data.yaml\", imgsz={size}, epochs=10, pretrained=False)\n```",
         size = a.size_px
+    );
+    let _ = writeln!(
+        t,
+        "\nBOP (6D pose): {} `isolate dataset export . --format bop --out bop` writes a scene per sample with `rgb/`, `depth/`, `mask/`, `mask_visib/`, `scene_camera.json`, `scene_gt.json` and `scene_gt_info.json`, and `models/` (a PLY mesh per object and `models_info.json`), as the BOP toolkit's format documentation lays out.",
+        if a.amodal {
+            "this dataset holds the amodal masks BOP needs:"
+        } else {
+            "this dataset was made without `--amodal`, which BOP's masks need: make it again with `--amodal`, then"
+        }
     );
     t
 }

@@ -40,17 +40,21 @@ use crate::scene::{Role, Scene};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+mod bop;
 mod error;
 mod export;
 mod finish;
 mod generate;
 mod merge;
 mod options;
+mod pose;
 mod sample_folder;
 mod yolo;
 
+pub use bop::export_bop;
 pub use error::{ArgumentError, DatasetError, NotADataset};
 pub use export::{export_webdataset, ExportOptions, ExportSummary, EXPORT_FORMAT};
+pub use pose::box_corners_in_brick;
 pub use yolo::{export_yolo, YoloLabels, YOLO_CLASSES};
 
 pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
@@ -536,6 +540,12 @@ fn coco_for_view(
         }
         if let Some(b) = brick {
             ann.insert("brick".into(), b.into());
+            if let Some(pose) = r.snapshot.brick(b) {
+                let size = pose.size_or(r.snapshot.brick_size_m);
+                if let serde_json::Value::Object(fields) = pose::pose_in_camera(cam, pose, size) {
+                    ann.extend(fields);
+                }
+            }
         }
         // Rounded to 1e-6: the same bytes on every machine.
         let fraction = (visible_area as f64 / amodal_area as f64 * 1e6).round() / 1e6;

@@ -15,11 +15,11 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::export::{ExportOptions, ExportSummary, Source};
+use super::export::{open_export, ExportOptions, ExportSummary, Source};
 use super::sample_folder::{is_plain_name, sample_name};
 use super::{DatasetError, CATEGORY_DISTRACTOR};
 use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE_FILE};
-use crate::fsutil::{OutputDir, Policy};
+use crate::fsutil::OutputDir;
 
 /// The classes, by YOLO class id (COCO category id less one).
 pub const YOLO_CLASSES: [&str; CATEGORY_DISTRACTOR as usize] =
@@ -43,17 +43,7 @@ pub fn export_yolo(
     force: bool,
 ) -> Result<ExportSummary, DatasetError> {
     let source = Source::open(from, out)?;
-    let dir = OutputDir::open_for(
-        out,
-        "dataset export",
-        if force {
-            Policy::Replace
-        } else {
-            Policy::Refuse
-        },
-        force,
-        &["data.yaml", "images", "labels"],
-    )?;
+    let dir = open_export(out, force, &["data.yaml", "images", "labels"])?;
     dir.create_dir(Path::new("images"))?;
     dir.create_dir(Path::new("labels"))?;
     let (mut records, mut left_out) = (0, 0);

@@ -49,8 +49,19 @@ pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCod
                 String::new()
             }
         };
+        if format == ExportFormat::Bop {
+            let summary = isolate::dataset::export_bop(&dir, &out, force)?;
+            println!(
+                "exported {} images of {} as BOP scenes into {} ({}, models)",
+                summary.records,
+                dir.display(),
+                out.display(),
+                summary.shards.join(", ")
+            );
+            return Ok(ExitCode::SUCCESS);
+        }
         let labels = match format {
-            ExportFormat::Webdataset => None,
+            ExportFormat::Webdataset | ExportFormat::Bop => None,
             ExportFormat::Yolo => Some(isolate::dataset::YoloLabels::Boxes),
             ExportFormat::YoloSeg => Some(isolate::dataset::YoloLabels::Polygons),
         };
