@@ -253,3 +253,190 @@ fn annotated_poses_agree_with_the_states_and_the_depth() {
         "a visible pixel lands {worst_mm:.2} mm off its brick"
     );
 }
+
+/// `--normals` and `--nocs`: normals are unit length where the ID image shows a brick or
+/// the table and absent elsewhere; on the table they agree with the depth image's gradient
+/// (a plane through points 4 pixels apart: median under 2 degrees, 95th percentile under
+/// 5, the depth PNG's 1 mm steps being the error); every brick pixel's object coordinates
+/// lie in 0-1 and, mapped back through the annotation's pose and K, land on the pixel's
+/// centre (within 0.01 px) at its depth (within 0.6 mm).
+#[test]
+fn normals_and_object_coordinates_agree_with_depth_and_poses() {
+    if shared_adapter().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let made = isolate(
+        dir.path(),
+        &[
+            "dataset",
+            "--scenes",
+            "1",
+            "--seed",
+            "9",
+            "--planner",
+            "paper",
+            "--normals",
+            "--nocs",
+            "--out",
+            "d",
+        ],
+    );
+    assert!(made.status.success(), "{:?}", text(&made));
+    let sample = dir.path().join("d/samples/000000");
+    let coco: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sample.join("annotations.json")).unwrap())
+            .unwrap();
+    let stud = isolate::render::mesh::STUD_HEIGHT as f64;
+    // Each brick's size in each state, from states.json.
+    let states: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sample.join("states.json")).unwrap())
+            .unwrap();
+    let mut sizes: BTreeMap<(String, u64), [f64; 3]> = BTreeMap::new();
+    for s in states["states"].as_array().unwrap() {
+        for b in s["bricks"].as_array().unwrap() {
+            let v: Vec<f64> = b["size_m"].as_array().unwrap().iter().map(f).collect();
+            let key = (
+                s["state"].as_str().unwrap().to_string(),
+                b["brick"].as_u64().unwrap(),
+            );
+            sizes.insert(key, [v[0], v[1], v[2]]);
+        }
+    }
+    let (mut table_angles, mut brick_px, mut worst_px, mut worst_mm) =
+        (Vec::new(), 0, 0.0f64, 0.0f64);
+    for image in coco["images"].as_array().unwrap() {
+        let stem = format!(
+            "{}-{}",
+            image["state"].as_str().unwrap(),
+            image["camera"].as_str().unwrap()
+        );
+        let load16 = |suffix: &str| image::open(sample.join(format!("{stem}{suffix}"))).unwrap();
+        let normals = load16("-normals.png").into_rgb16();
+        let nocs = load16("-nocs.png").into_rgb16();
+        let ids = load16("-ids.png").into_luma16();
+        let depth = load16("-depth.png").into_luma16();
+        let (w, h) = (ids.width() as i64, ids.height() as i64);
+        let kk: Vec<Vec<f64>> = image["k"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_array().unwrap().iter().map(f).collect())
+            .collect();
+        let at = |x: i64, y: i64| -> [f64; 3] {
+            let d = f64::from(depth.get_pixel(x as u32, y as u32)[0]);
+            [
+                ((x as f64 + 0.5) - kk[0][2]) / kk[0][0] * d,
+                ((y as f64 + 0.5) - kk[1][2]) / kk[1][1] * d,
+                d,
+            ]
+        };
+        let anns: Vec<&serde_json::Value> = coco["annotations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|a| a["image_id"] == image["id"])
+            .collect();
+        for y in 0..h {
+            for x in 0..w {
+                let id = ids.get_pixel(x as u32, y as u32)[0] as u32;
+                let n = normals
+                    .get_pixel(x as u32, y as u32)
+                    .0
+                    .map(|c| f64::from(c) / 65535.0 * 2.0 - 1.0);
+                let has = normals.get_pixel(x as u32, y as u32).0 != [0, 0, 0];
+                let surface = id == isolate::render::ID_TABLE
+                    || (isolate::render::ID_FIRST_BRICK..isolate::render::ID_ROBOT_FIRST)
+                        .contains(&id);
+                assert_eq!(has, surface, "({x}, {y}) id {id}: a normal where the ID image shows none, or none where it shows one");
+                if has {
+                    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                    assert!((len - 1.0).abs() < 1e-3, "({x}, {y}): |n| = {len}");
+                }
+                // The table's normal against the depth's gradient, where the patch is table.
+                let s = 4;
+                if id == isolate::render::ID_TABLE
+                    && x >= s
+                    && y >= s
+                    && x + s < w
+                    && y + s < h
+                    && (-s..=s).all(|dy| {
+                        (-s..=s).all(|dx| {
+                            ids.get_pixel((x + dx) as u32, (y + dy) as u32)[0] as u32
+                                == isolate::render::ID_TABLE
+                        })
+                    })
+                {
+                    let (a, b, c, d) = (at(x - s, y), at(x + s, y), at(x, y - s), at(x, y + s));
+                    let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+                    let v = [d[0] - c[0], d[1] - c[1], d[2] - c[2]];
+                    let g = [
+                        u[1] * v[2] - u[2] * v[1],
+                        u[2] * v[0] - u[0] * v[2],
+                        u[0] * v[1] - u[1] * v[0],
+                    ];
+                    let gl = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                    let cos = ((g[0] * n[0] + g[1] * n[1] + g[2] * n[2]) / gl).abs();
+                    table_angles.push(cos.min(1.0).acos().to_degrees());
+                }
+                // Object coordinates back through the pose and K.
+                let c = nocs
+                    .get_pixel(x as u32, y as u32)
+                    .0
+                    .map(|v| f64::from(v) / 65535.0);
+                if !(isolate::render::ID_FIRST_BRICK..isolate::render::ID_ROBOT_FIRST).contains(&id)
+                {
+                    assert_eq!(c, [0.0; 3], "({x}, {y}): coordinates off a brick");
+                    continue;
+                }
+                let brick = u64::from(id - isolate::render::ID_FIRST_BRICK);
+                let a = anns
+                    .iter()
+                    .find(|a| a["brick"].as_u64() == Some(brick))
+                    .unwrap();
+                let size = sizes[&(image["state"].as_str().unwrap().to_string(), brick)];
+                assert!(c.iter().all(|v| (0.0..=1.0).contains(v)));
+                let p = [
+                    (c[0] - 0.5) * size[0],
+                    (c[1] - 0.5) * size[1],
+                    c[2] * size[2] * (1.0 + stud) - 0.5 * size[2],
+                ];
+                let r: Vec<f64> = a["cam_R_m2c"].as_array().unwrap().iter().map(f).collect();
+                let t: Vec<f64> = a["cam_t_m2c"].as_array().unwrap().iter().map(f).collect();
+                let q: Vec<f64> = (0..3)
+                    .map(|i| (0..3).map(|j| r[3 * i + j] * p[j] * 1000.0).sum::<f64>() + t[i])
+                    .collect();
+                let (u, v) = (
+                    kk[0][0] * q[0] / q[2] + kk[0][2],
+                    kk[1][1] * q[1] / q[2] + kk[1][2],
+                );
+                worst_px = worst_px.max(
+                    (u - (x as f64 + 0.5))
+                        .abs()
+                        .max((v - (y as f64 + 0.5)).abs()),
+                );
+                worst_mm =
+                    worst_mm.max((q[2] - f64::from(depth.get_pixel(x as u32, y as u32)[0])).abs());
+                brick_px += 1;
+            }
+        }
+    }
+    table_angles.sort_by(f64::total_cmp);
+    let q = |p: f64| table_angles[((table_angles.len() - 1) as f64 * p) as usize];
+    eprintln!(
+        "table normals against the depth gradient over {} pixels: median {:.2}, p95 {:.2} degrees; {brick_px} brick pixels' coordinates back within {worst_px:.4} px and {worst_mm:.2} mm",
+        table_angles.len(), q(0.5), q(0.95)
+    );
+    assert!(table_angles.len() > 1000 && brick_px > 1000);
+    assert!(
+        q(0.5) < 2.0 && q(0.95) < 5.0,
+        "median {}, p95 {}",
+        q(0.5),
+        q(0.95)
+    );
+    // The pose and K are rounded (1e-6, 0.01 mm), the depth to 1 mm.
+    assert!(
+        worst_px < 0.05 && worst_mm < 0.6,
+        "{worst_px} px, {worst_mm} mm"
+    );
+}

@@ -114,6 +114,14 @@ pub struct DatasetGenerateArgs {
     /// Also write each instance's amodal (unoccluded) mask and box.
     #[arg(long)]
     pub amodal: bool,
+    /// Also write each view's surface normals in the camera frame (`-normals.png`, 16-bit
+    /// RGB, (n + 1) / 2) for the bricks and the table.
+    #[arg(long)]
+    pub normals: bool,
+    /// Also write each view's object coordinates (`-nocs.png`, 16-bit RGB): every brick
+    /// pixel's point in its brick's frame, normalised by its box to 0-1, as NOCS does.
+    #[arg(long)]
+    pub nocs: bool,
     /// Gaussian noise added to the depth images, standard deviation in millimetres (0-100;
     /// 0: none).
     #[arg(long, default_value_t = 0.0, value_name = "MM")]

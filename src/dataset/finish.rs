@@ -167,7 +167,7 @@ pub fn coco_files(args: &ArgumentsFile) -> Vec<(Option<&'static str>, PathBuf)> 
     }
 }
 
-/// Writes the COCO files, `manifest.json` and `README.md` from the complete samples.
+/// Writes the COCO files, `README.md` and, last, `manifest.json` from the complete samples.
 pub fn finish(
     dir: &OutputDir,
     args: &ArgumentsFile,
@@ -186,6 +186,9 @@ pub fn finish(
         let counts = write_coco(dir, &rel, args, split, &mine)?;
         files.insert(rel.to_string_lossy().into_owned(), counts);
     }
+    // The card before the manifest: the manifest is what marks the dataset finished (a
+    // merge run again on a folder with one returns at once), so it is written last.
+    dir.write(Path::new("README.md"), card(args, &files).as_bytes())?;
     let (manifest_path, mut m) = dir.create(Path::new("manifest.json"))?;
     let head = serde_json::json!({
         "format": FORMAT,
@@ -216,7 +219,6 @@ pub fn finish(
     })();
     written.map_err(io(&manifest_path))?;
     m.commit().map_err(io(&manifest_path))?;
-    dir.write(Path::new("README.md"), card(args, &files).as_bytes())?;
     Ok(())
 }
 
@@ -326,6 +328,7 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
         "- `samples/NNNNNN/<state>-<camera>.png`: colour, RGB 8-bit.\n\
          - `samples/NNNNNN/<state>-<camera>-ids.png`: instance IDs, 16-bit grey: 0 background, 1 table, 2 + brick index a brick, 65280 + part index a part of the robot.\n\
          - `samples/NNNNNN/<state>-<camera>-depth.png`: depth along each camera's optical axis, 16-bit millimetres, 0 where nothing was drawn.\n\
+         - with `--normals` and `--nocs`, `samples/NNNNNN/<state>-<camera>-normals.png` and `-nocs.png`: 16-bit RGB; normals in the camera frame as (n + 1) / 2 of 65535 (bricks and table; 0 elsewhere), object coordinates as each brick pixel's point in its brick's frame normalised by its box (studs included) to 0-1 of 65535 (0 off the bricks).\n\
          - `samples/NNNNNN/scene.json` (the scene, `isolate-scene/1`, replayable with `isolate run --scene`), `episode.json` (generator, lighting, cameras, pushes, metrics), `states.json` (every written state: each brick's pose and the robot's joints, each camera's K and pose), `annotations.json` (the sample's COCO images and annotations), `files.sha256` (`sha256sum -c files.sha256` checks the sample).\n\
          - {}: COCO, categories 1 interest, 2 noise, 3 robot, 4 distractor; ids from 1; masks as {} RLE; each image carries `k` (intrinsics, pixels) and `world_from_camera` (OpenCV camera frame to the world frame, metres). K's pixel coordinates put the origin at the top-left corner of the top-left pixel, so pixel (i, j) spans u in [i, i + 1] and its centre is u = i + 0.5 (`cx` is half the width); OpenCV puts pixel centres at whole numbers: subtract 0.5 from `cx` and `cy` before `cv2.projectPoints` or `cv2.undistort`. Each brick's annotation (and `hidden` entry) carries its pose in the camera frame as BOP writes it, `cam_R_m2c` (row-major rotation from the brick's frame, its box's centre with z up through its studs, to the camera's) and `cam_t_m2c` (millimetres), and `box_corners_px`, the eight corners of its box (studs included) through K.\n\
          - `manifest.json`: arguments, version, each sample's split and checksums.\n",

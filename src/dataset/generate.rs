@@ -76,6 +76,23 @@ fn write_sample(
                     depth_png_with_noise(view, args, index, state_index, cam_index),
                 ),
             ];
+            let mut encoded = Vec::from(encoded);
+            if args.normals || args.nocs {
+                let (normals, coords) = super::surface::normals_and_coordinates(view, snapshot);
+                let (w, h) = (view.camera.width_px, view.camera.height_px);
+                if args.normals {
+                    encoded.push((
+                        format!("{state}-{name}-normals.png"),
+                        super::surface::rgb16_png(&normals, w, h, |n| (n + 1.0) * 0.5),
+                    ));
+                }
+                if args.nocs {
+                    encoded.push((
+                        format!("{state}-{name}-nocs.png"),
+                        super::surface::rgb16_png(&coords, w, h, |c| c),
+                    ));
+                }
+            }
             for (file, bytes) in encoded {
                 let bytes = bytes.map_err(|source| DatasetError::Encode {
                     path: samples_dir.join(sample_name(index)).join(&file),

@@ -49,6 +49,7 @@ mod merge;
 mod options;
 mod pose;
 mod sample_folder;
+pub mod surface;
 mod yolo;
 
 pub use bop::export_bop;
@@ -85,6 +86,12 @@ pub struct DatasetArgs {
     pub split: Option<Split>,
     /// Also write each instance's amodal (unoccluded) mask and box.
     pub amodal: bool,
+    /// Also write each view's surface normals (`-normals.png`, [`surface`]).
+    #[serde(default)]
+    pub normals: bool,
+    /// Also write each view's object coordinates (`-nocs.png`, [`surface`]).
+    #[serde(default)]
+    pub nocs: bool,
     /// Standard deviation of the Gaussian noise added to the depth images, millimetres
     /// (0: none; the ID images and annotations are exact either way).
     #[serde(default)]
@@ -112,6 +119,8 @@ impl DatasetArgs {
             rle: RleFormat::Uncompressed,
             split: None,
             amodal: false,
+            normals: false,
+            nocs: false,
             depth_noise_mm: 0.0,
             distractors: 0,
             rerun: false,

@@ -110,6 +110,8 @@ pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCod
         rle: g.rle.into(),
         split: g.split,
         amodal: g.amodal,
+        normals: g.normals,
+        nocs: g.nocs,
         depth_noise_mm: g.depth_noise_mm,
         distractors: g.distractors,
         rerun: g.rerun,
