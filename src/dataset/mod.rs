@@ -128,8 +128,9 @@ impl DatasetArgs {
     }
 }
 
-/// The most samples a dataset holds: its COCO annotations (about 2 kB an image) are read
-/// whole by trainers; a larger run is sharded and merged.
+/// The most samples a dataset holds: its COCO annotations (about 6 kB an image: 3.5 kB
+/// before the poses and box corners) are read whole by trainers; a larger run is sharded
+/// and merged.
 pub const MAX_SCENES: usize = 1_000_000;
 /// The most shards a run is split into (Kubernetes' limit on an Indexed Job's completions).
 pub const MAX_SHARDS: usize = 100_000;
