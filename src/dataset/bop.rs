@@ -23,7 +23,7 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
 
-use super::export::{open_export, ExportSummary, Source};
+use super::export::{annotations_by_image, open_export, ExportSummary, Source};
 use super::sample_folder::{is_plain_name, sample_name};
 use super::yolo::mask_of;
 use super::{DatasetError, NotADataset};
@@ -241,12 +241,7 @@ fn export_scene(
         dir.create_dir(&scene.join(sub))?;
     }
     let empty = Vec::new();
-    let mut by_image: BTreeMap<u64, Vec<&serde_json::Value>> = BTreeMap::new();
-    for ann in frag["annotations"].as_array().unwrap_or(&empty) {
-        if let Some(id) = ann["image_id"].as_u64() {
-            by_image.entry(id).or_default().push(ann);
-        }
-    }
+    let (mut by_image, _) = annotations_by_image(&frag, 0);
     let (mut cameras, mut gts, mut infos) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
     for (im, image) in frag["images"]
         .as_array()

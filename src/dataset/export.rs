@@ -276,6 +276,30 @@ pub fn export_webdataset(
     })
 }
 
+/// A sample fragment's annotations by image id, leaving out those of instances with fewer
+/// visible pixels (`area`) than `min_visible_px` (0: none), and how many were left out.
+/// Only visible instances have an `area`; an amodal-only annotation is kept.
+pub(super) fn annotations_by_image(
+    frag: &serde_json::Value,
+    min_visible_px: u64,
+) -> (BTreeMap<u64, Vec<&serde_json::Value>>, usize) {
+    let mut by_image: BTreeMap<u64, Vec<&serde_json::Value>> = BTreeMap::new();
+    let mut left_out = 0;
+    for ann in frag["annotations"].as_array().into_iter().flatten() {
+        if ann["area"]
+            .as_f64()
+            .is_some_and(|a| a < min_visible_px as f64)
+        {
+            left_out += 1;
+            continue;
+        }
+        if let Some(id) = ann["image_id"].as_u64() {
+            by_image.entry(id).or_default().push(ann);
+        }
+    }
+    (by_image, left_out)
+}
+
 /// Appends the records of one sample; returns how many, and how many annotations were
 /// left out under `min_visible_px`.
 fn export_sample(
@@ -291,21 +315,7 @@ fn export_sample(
         message: e.to_string(),
     })?;
     let empty = Vec::new();
-    let mut by_image: BTreeMap<u64, Vec<serde_json::Value>> = BTreeMap::new();
-    let mut left_out = 0;
-    for ann in frag["annotations"].as_array().unwrap_or(&empty) {
-        // Only visible instances have an `area`; an amodal-only annotation (hidden) is kept.
-        if ann["area"]
-            .as_f64()
-            .is_some_and(|a| a < min_visible_px as f64)
-        {
-            left_out += 1;
-            continue;
-        }
-        if let Some(id) = ann["image_id"].as_u64() {
-            by_image.entry(id).or_default().push(ann.clone());
-        }
-    }
+    let (mut by_image, left_out) = annotations_by_image(&frag, min_visible_px);
     let mut n = 0;
     for image in frag["images"].as_array().unwrap_or(&empty) {
         let (Some(state), Some(camera), Some(id)) = (
@@ -337,7 +347,14 @@ fn export_sample(
         if let Some(o) = record.as_object_mut() {
             o.insert(
                 "annotations".into(),
-                serde_json::Value::Array(by_image.remove(&id).unwrap_or_default()),
+                serde_json::Value::Array(
+                    by_image
+                        .remove(&id)
+                        .unwrap_or_default()
+                        .into_iter()
+                        .cloned()
+                        .collect(),
+                ),
             );
         }
         let json = serde_json::to_vec(&record).unwrap_or_default();

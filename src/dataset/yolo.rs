@@ -12,10 +12,9 @@
 //! traced), so that the polygon's box is the COCO box. Without a split, train and val both
 //! name `images/all`. The same dataset exports to the same bytes.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::export::{open_export, ExportOptions, ExportSummary, Source};
+use super::export::{annotations_by_image, open_export, ExportOptions, ExportSummary, Source};
 use super::sample_folder::{is_plain_name, sample_name};
 use super::{DatasetError, CATEGORY_DISTRACTOR};
 use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE_FILE};
@@ -125,20 +124,7 @@ fn export_sample(
     let text = read_own_text(&frag_path, DATASET_METADATA)?;
     let frag: serde_json::Value = serde_json::from_str(&text).map_err(|e| parse(e.to_string()))?;
     let empty = Vec::new();
-    let mut by_image: BTreeMap<u64, Vec<&serde_json::Value>> = BTreeMap::new();
-    let mut left_out = 0;
-    for ann in frag["annotations"].as_array().unwrap_or(&empty) {
-        if ann["area"]
-            .as_f64()
-            .is_some_and(|a| a < min_visible_px as f64)
-        {
-            left_out += 1;
-            continue;
-        }
-        if let Some(id) = ann["image_id"].as_u64() {
-            by_image.entry(id).or_default().push(ann);
-        }
-    }
+    let (mut by_image, left_out) = annotations_by_image(&frag, min_visible_px);
     let mut n = 0;
     for image in frag["images"].as_array().unwrap_or(&empty) {
         let (Some(state), Some(camera), Some(id), Some(w), Some(h)) = (

@@ -438,34 +438,9 @@ pub fn convex_hull(pts: &mut [Vec2]) -> Vec<Vec2> {
 }
 
 /// The rotation (degrees in 0-90) of the smallest-area rectangle around `outline`, tried
-/// every degree; 0 for fewer than three points.
+/// every degree ([`super::shapes::min_area_rect`]); 0 for fewer than three points.
 pub fn footprint_yaw_deg(outline: &[[f32; 2]]) -> f32 {
-    if outline.len() < 3 {
-        return 0.0;
-    }
-    let mut best = (f32::INFINITY, 0.0f32);
-    for deg in 0..90 {
-        let (s, c) = (deg as f32).to_radians().sin_cos();
-        let (mut u0, mut u1, mut v0, mut v1) = (
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-        );
-        for p in outline {
-            let u = c * p[0] + s * p[1];
-            let v = -s * p[0] + c * p[1];
-            u0 = u0.min(u);
-            u1 = u1.max(u);
-            v0 = v0.min(v);
-            v1 = v1.max(v);
-        }
-        let area = (u1 - u0) * (v1 - v0);
-        if area < best.0 - 1e-9 {
-            best = (area, deg as f32);
-        }
-    }
-    best.1
+    super::shapes::min_area_rect(outline).map_or(0.0, |r| r.long_yaw_deg % 90.0)
 }
 
 /// The bounding box `[x_min, y_min, x_max, y_max]` of pixel indices in a `size`-wide image.

@@ -207,7 +207,7 @@ pub fn min_area_rect(outline: &[[f32; 2]]) -> Option<Rect2> {
             e = [e[0].min(u), e[1].max(u), e[2].min(v), e[3].max(v)];
         }
         let area = (e[1] - e[0]) * (e[3] - e[2]);
-        if best.is_none_or(|b| area < b.0 - 1e-12) {
+        if best.is_none_or(|b| area < b.0 - 1e-9) {
             best = Some((area, deg as f32, e));
         }
     }
