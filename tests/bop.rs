@@ -254,6 +254,28 @@ fn a_bop_export_agrees_with_the_coco_annotations_poses_and_k() {
         images > 20 && instances > 100,
         "{images} images, {instances} instances"
     );
+    // --min-visible-px does not apply: refused, nothing written.
+    let refused = isolate(
+        dir.path(),
+        &[
+            "dataset",
+            "export",
+            "d",
+            "--format",
+            "bop",
+            "--min-visible-px",
+            "5",
+            "--out",
+            "b4",
+        ],
+    );
+    assert_eq!(refused.status.code(), Some(2), "{:?}", text(&refused));
+    assert!(
+        text(&refused).1.contains("visib_fract"),
+        "{:?}",
+        text(&refused)
+    );
+    assert!(!dir.path().join("b4").exists());
     // Without amodal masks: refused, nothing written.
     let plain = isolate(
         dir.path(),

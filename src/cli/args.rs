@@ -57,7 +57,8 @@ pub enum DatasetSub {
         shard_size: u64,
         /// Leave out the annotations of instances with fewer visible pixels than this
         /// (slivers at an image's edge or behind another brick; `area` is the visible pixel
-        /// count). 0 keeps every annotation.
+        /// count). 0 keeps every annotation. WebDataset and YOLO only: BOP keeps every
+        /// instance, with its `visib_fract`.
         #[arg(long, value_name = "PIXELS", default_value_t = 0)]
         min_visible_px: u64,
         /// Replace an earlier export in --out.

@@ -50,6 +50,10 @@ pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCod
             }
         };
         if format == ExportFormat::Bop {
+            anyhow::ensure!(
+                min_visible_px == 0,
+                "--min-visible-px {min_visible_px}: the BOP layout keeps every instance in view (scene_gt_info.json gives each its visib_fract, which BOP's tools filter by); leave it out with --format bop"
+            );
             let summary = isolate::dataset::export_bop(&dir, &out, force)?;
             println!(
                 "exported {} images of {} as BOP scenes into {} ({}, models)",
