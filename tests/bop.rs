@@ -7,7 +7,7 @@ use std::path::Path;
 
 use crate::dataset::assert_same_tree;
 use crate::gpu::shared_adapter;
-use crate::util::{isolate, text};
+use crate::util::{isolate, isolate_ok, text};
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
@@ -47,7 +47,7 @@ fn a_bop_export_agrees_with_the_coco_annotations_poses_and_k() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let made = isolate(
+    isolate_ok(
         dir.path(),
         &[
             "dataset",
@@ -68,13 +68,11 @@ fn a_bop_export_agrees_with_the_coco_annotations_poses_and_k() {
             "d",
         ],
     );
-    assert!(made.status.success(), "{:?}", text(&made));
     for out in ["b1", "b2"] {
-        let e = isolate(
+        isolate_ok(
             dir.path(),
             &["dataset", "export", "d", "--format", "bop", "--out", out],
         );
-        assert!(e.status.success(), "{:?}", text(&e));
     }
     assert_same_tree(&dir.path().join("b1"), &dir.path().join("b2"));
     let b = dir.path().join("b1");
@@ -277,7 +275,7 @@ fn a_bop_export_agrees_with_the_coco_annotations_poses_and_k() {
     );
     assert!(!dir.path().join("b4").exists());
     // Without amodal masks: refused, nothing written.
-    let plain = isolate(
+    isolate_ok(
         dir.path(),
         &[
             "dataset",
@@ -293,7 +291,6 @@ fn a_bop_export_agrees_with_the_coco_annotations_poses_and_k() {
             "p",
         ],
     );
-    assert!(plain.status.success(), "{:?}", text(&plain));
     let refused = isolate(
         dir.path(),
         &["dataset", "export", "p", "--format", "bop", "--out", "b3"],

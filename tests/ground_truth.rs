@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 
 use crate::gpu::shared_adapter;
-use crate::util::{isolate, text};
+use crate::util::isolate_ok;
 
 type M3 = [[f64; 3]; 3];
 
@@ -92,7 +92,7 @@ fn annotated_poses_agree_with_the_states_and_the_depth() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let made = isolate(
+    isolate_ok(
         dir.path(),
         &[
             "dataset",
@@ -108,7 +108,6 @@ fn annotated_poses_agree_with_the_states_and_the_depth() {
             "d",
         ],
     );
-    assert!(made.status.success(), "{:?}", text(&made));
     let (mut checked, mut pixels, mut worst_mm) = (0, 0, 0.0f64);
     for k in 0..2 {
         let sample = dir.path().join(format!("d/samples/{k:06}"));
@@ -266,7 +265,7 @@ fn normals_and_object_coordinates_agree_with_depth_and_poses() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let made = isolate(
+    isolate_ok(
         dir.path(),
         &[
             "dataset",
@@ -282,7 +281,6 @@ fn normals_and_object_coordinates_agree_with_depth_and_poses() {
             "d",
         ],
     );
-    assert!(made.status.success(), "{:?}", text(&made));
     let sample = dir.path().join("d/samples/000000");
     let coco: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(sample.join("annotations.json")).unwrap())

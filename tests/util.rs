@@ -22,6 +22,13 @@ pub fn isolate(dir: &Path, args: &[&str]) -> Output {
         .expect("run isolate")
 }
 
+/// Runs the `isolate` binary in `dir` with `args`, which must succeed.
+pub fn isolate_ok(dir: &Path, args: &[&str]) -> Output {
+    let out = isolate(dir, args);
+    assert!(out.status.success(), "isolate {args:?}: {:?}", text(&out));
+    out
+}
+
 /// What a checker script (`tests/*_check.py`) said: it must have succeeded, and the last
 /// line of its standard output is one JSON value; with that output, for messages.
 pub fn checker_json(out: &Output) -> (serde_json::Value, String) {

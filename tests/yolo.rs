@@ -7,7 +7,7 @@ use std::path::Path;
 
 use crate::dataset::assert_same_tree;
 use crate::gpu::shared_adapter;
-use crate::util::{isolate, text};
+use crate::util::{isolate_ok, text};
 
 /// A COCO mask (uncompressed RLE, column-major) as rows of pixels.
 fn decode(seg: &serde_json::Value, w: usize, h: usize) -> Vec<bool> {
@@ -46,11 +46,10 @@ fn raster(poly: &[(f64, f64)], w: usize, h: usize) -> Vec<bool> {
 }
 
 fn export(dir: &Path, format: &str, out: &str) {
-    let exported = isolate(
+    isolate_ok(
         dir,
         &["dataset", "export", "d", "--format", format, "--out", out],
     );
-    assert!(exported.status.success(), "{:?}", text(&exported));
 }
 
 /// Every COCO image has its image (the same bytes) and its label file; a label line per
@@ -64,7 +63,7 @@ fn yolo_exports_hold_the_coco_boxes_and_masks() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let made = isolate(
+    isolate_ok(
         dir.path(),
         &[
             "dataset",
@@ -82,7 +81,6 @@ fn yolo_exports_hold_the_coco_boxes_and_masks() {
             "d",
         ],
     );
-    assert!(made.status.success(), "{:?}", text(&made));
     for (format, out) in [("yolo", "y1"), ("yolo", "y2"), ("yolo-seg", "s")] {
         export(dir.path(), format, out);
     }
@@ -221,7 +219,7 @@ fn ultralytics_loads_both_yolo_exports() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let made = isolate(
+    isolate_ok(
         dir.path(),
         &[
             "dataset",
@@ -239,7 +237,6 @@ fn ultralytics_loads_both_yolo_exports() {
             "d",
         ],
     );
-    assert!(made.status.success(), "{:?}", text(&made));
     for (format, out, task) in [("yolo", "y", "detect"), ("yolo-seg", "s", "segment")] {
         export(dir.path(), format, out);
         let check = std::process::Command::new(&python)
