@@ -1,4 +1,5 @@
-// The scene: bricks and table, lit by ambient plus one directional light with a shadow map.
+// The scene: bricks and table, lit by ambient plus one directional light with a shadow map
+// (the plain look), or with the randomised appearance's coloured lights and highlights.
 // The camera pipelines write three targets per camera: colour (RGBA8, gamma 2.0), the
 // instance ID (u32: 0 background, 1 table, 2 + brick index) and depth along the optical
 // axis in metres (0 where nothing was drawn).
@@ -26,12 +27,85 @@ struct Frame {
     table_colour: vec4<f32>,
 };
 
-// Instance ID of the table.
+// Instance ID of the table, and of the robot's first part (src/render/view.rs).
 const ID_TABLE: u32 = 1u;
+const ID_ROBOT_FIRST: u32 = 0xFF00u;
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(1) @binding(0) var shadow_map: texture_depth_2d;
 @group(1) @binding(1) var shadow_sampler: sampler_comparison;
+
+// The randomised appearance (src/render/appearance.rs). With `mode.x` 0 every entry point
+// takes the plain path, unchanged from before appearances existed.
+struct Looks {
+    // x: 1 randomised, 0 plain; y: the number of fill lights (0 to 2); z: the headroom,
+    // what the colour is divided by before it is stored (the camera response pass, which
+    // applies the white balance, multiplies it back: a channel the light's colour lifts
+    // past 1 is then not clipped before the white balance brings it down).
+    mode: vec4<f32>,
+    // rgb: the ambient light, colour times intensity.
+    ambient_rgb: vec4<f32>,
+    // rgb: the key light (the shadowed one, towards frame.to_light_in_world).
+    key_rgb: vec4<f32>,
+    // xyz: unit direction towards each fill light; rgb: its colour times intensity.
+    fill_dir: array<vec4<f32>, 2>,
+    fill_rgb: array<vec4<f32>, 2>,
+    // x: peak specular, y: Blinn-Phong exponent.
+    table_material: vec4<f32>,
+    robot_material: vec4<f32>,
+    // Brick i's material is brick_materials[i % 256].
+    brick_materials: array<vec4<f32>, 256>,
+};
+
+@group(2) @binding(0) var<uniform> looks: Looks;
+
+fn randomised() -> bool {
+    return looks.mode.x > 0.5;
+}
+
+// Where the camera is: camera_from_world is [R t], so the eye is -R^T t.
+fn eye_in_world() -> vec3<f32> {
+    let m = frame.camera_from_world;
+    let r = mat3x3<f32>(m[0].xyz, m[1].xyz, m[2].xyz);
+    return -(transpose(r) * m[3].xyz);
+}
+
+fn material_of(id: u32) -> vec2<f32> {
+    if (id >= ID_ROBOT_FIRST) {
+        return looks.robot_material.xy;
+    }
+    if (id <= ID_TABLE) {
+        return looks.table_material.xy;
+    }
+    return looks.brick_materials[(id - 2u) % 256u].xy;
+}
+
+// A Blinn-Phong highlight from a light towards l, seen from v: peak m.x, exponent m.y.
+fn highlight(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, m: vec2<f32>) -> f32 {
+    if (dot(n, l) <= 0.0 || m.x <= 0.0) {
+        return 0.0;
+    }
+    let h = normalize(l + v);
+    return m.x * pow(max(dot(n, h), 0.0), m.y);
+}
+
+// The randomised look of a surface of colour `base` at p with unit normal n: ambient, the
+// key light times `key` (its shadow: 1 lit, 0 in shadow) and the fill lights, each with
+// its highlight, which takes the light's colour and not the surface's.
+fn lit_colour(base: vec3<f32>, p_in_world: vec3<f32>, n: vec3<f32>, id: u32, key: f32) -> vec3<f32> {
+    let v = normalize(eye_in_world() - p_in_world);
+    let m = material_of(id);
+    let l = frame.to_light_in_world.xyz;
+    var diffuse = looks.ambient_rgb.rgb + looks.key_rgb.rgb * (max(dot(n, l), 0.0) * key);
+    var sheen = looks.key_rgb.rgb * (highlight(n, v, l, m) * key);
+    let fills = u32(looks.mode.y);
+    for (var i = 0u; i < fills; i++) {
+        let lf = looks.fill_dir[i].xyz;
+        diffuse += looks.fill_rgb[i].rgb * max(dot(n, lf), 0.0);
+        sheen += looks.fill_rgb[i].rgb * highlight(n, v, lf, m);
+    }
+    return base * diffuse + sheen;
+}
 
 // Vertices arrive in the world frame (src/render/geometry.rs transforms them).
 struct VertexIn {
@@ -81,7 +155,12 @@ fn shade_at(p_in_world: vec3<f32>, n: vec3<f32>) -> f32 {
 @vertex
 fn vs_stud(v: VertexIn) -> VertexOut {
     var out = scene_vertex(v);
-    out.colour = out.colour * shade_at(out.p_in_world, out.n_in_world);
+    if (randomised()) {
+        let key = shadow_factor(out.p_in_world);
+        out.colour = lit_colour(out.colour, out.p_in_world, out.n_in_world, out.instance_id, key) / looks.mode.z;
+    } else {
+        out.colour = out.colour * shade_at(out.p_in_world, out.n_in_world);
+    }
     return out;
 }
 
@@ -138,7 +217,13 @@ fn shaded(in: VertexOut, shade: f32) -> FragmentOut {
 
 @fragment
 fn fs_main(in: VertexOut) -> FragmentOut {
-    return shaded(in, shade_at(in.p_in_world, normalize(in.n_in_world)));
+    let n = normalize(in.n_in_world);
+    if (randomised()) {
+        var out = in;
+        out.colour = lit_colour(in.colour, in.p_in_world, n, in.instance_id, shadow_factor(in.p_in_world));
+        return shaded(out, 1.0 / looks.mode.z);
+    }
+    return shaded(in, shade_at(in.p_in_world, n));
 }
 
 // A surface lit in the vertex stage.
@@ -150,6 +235,11 @@ fn fs_vertex_lit(in: VertexOut) -> FragmentOut {
 // A surface no brick shadows: the table top, whose shadows are drawn over it.
 @fragment
 fn fs_unshadowed(in: VertexOut) -> FragmentOut {
+    if (randomised()) {
+        var out = with_grain(in);
+        out.colour = lit_colour(out.colour, in.p_in_world, in.n_in_world, in.instance_id, 1.0);
+        return shaded(out, 1.0 / looks.mode.z);
+    }
     let ndl = max(dot(in.n_in_world, frame.to_light_in_world.xyz), 0.0);
     return shaded(with_grain(in), frame.light.x + frame.light.y * ndl);
 }
@@ -174,6 +264,12 @@ fn fs_planar_shadow(in: VertexOut) -> FragmentOut {
     let t = frame.table_in_world;
     if (in.p_in_world.x < t.x || in.p_in_world.x > t.y || in.p_in_world.y < t.z || in.p_in_world.y > t.w) {
         discard;
+    }
+    if (randomised()) {
+        // Out of the key light; the ambient and the fill lights still reach it.
+        var out = with_grain(in);
+        out.colour = lit_colour(out.colour, in.p_in_world, in.n_in_world, in.instance_id, 0.0);
+        return shaded(out, 1.0 / looks.mode.z);
     }
     return shaded(with_grain(in), frame.light.x);
 }

@@ -2,6 +2,7 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod appearance;
 mod bop;
 mod cli;
 mod dataset;

@@ -4,6 +4,7 @@
 //! reports the median with the fastest and slowest ([`Spread`]), because the machines this
 //! runs on are shared and noisy. The command line only prints what these return.
 
+mod appearance;
 mod episode;
 mod frames;
 mod memory;
@@ -11,6 +12,9 @@ mod perception_error;
 mod physics;
 mod profile;
 
+pub use appearance::{
+    bench_appearance, AppearanceBenchReport, AppearanceRun, SegmentationAccuracy,
+};
 pub use episode::{bench_episode, env_steps, EnvStepsReport, EpisodeBenchReport};
 pub use frames::{bench_perceive, bench_render, PerceiveBenchReport, RenderBenchReport};
 pub use memory::{

@@ -8,7 +8,7 @@ use isolate::render;
 use isolate::scene::generate;
 
 use super::values::{
-    AdapterArg, FamiliesArg, LostPolicyArg, PatternArg, PlannerArg, RleArg, TierArg,
+    AdapterArg, AppearanceArg, FamiliesArg, LostPolicyArg, PatternArg, PlannerArg, RleArg, TierArg,
 };
 
 /// `isolate dataset ...`: generate, or `merge`.
@@ -131,6 +131,12 @@ pub struct DatasetGenerateArgs {
     /// other colours (COCO category `distractor`), which the planners do not see.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub distractors: usize,
+    /// How the samples look. plain (the default) keeps datasets made before appearances
+    /// existed byte for byte, and a resumed one as it began; randomised draws materials,
+    /// lights and a camera response per sample (the dataset card lists the ranges), for
+    /// detectors meant for real cameras.
+    #[arg(long, value_enum, default_value_t = AppearanceArg::Plain)]
+    pub appearance: AppearanceArg,
     /// Also write each sample's rerun recording (samples/NNNNNN/recording.rrd: its views as
     /// its images show them, the arm's motion, each push). Needs the `rerun` feature.
     #[arg(long)]
@@ -364,6 +370,7 @@ impl BenchCommand {
             BenchCommand::Render { .. } => "render",
             BenchCommand::Profile { .. } => "profile",
             BenchCommand::PerceptionError { .. } => "perception-error",
+            BenchCommand::Appearance { .. } => "appearance",
         }
     }
 
@@ -371,6 +378,7 @@ impl BenchCommand {
     pub fn default_runs(&self) -> Option<u64> {
         match self {
             BenchCommand::Physics { .. } => Some(7),
+            BenchCommand::Appearance { .. } => Some(3),
             BenchCommand::Episode | BenchCommand::Perceive { .. } | BenchCommand::Render { .. } => {
                 Some(5)
             }
@@ -455,6 +463,21 @@ pub enum BenchCommand {
         /// Replace --plot's file.
         #[arg(long)]
         force: bool,
+    },
+    /// The randomised appearance: the planner's segmentation on plain and randomised top
+    /// views (pixel IoU per class against the instance IDs, over --samples dataset samples),
+    /// and dataset images per second plain, randomised, and randomised with --normals
+    /// --nocs, side by side (--runs times each, alternating).
+    Appearance {
+        /// Samples whose top views are segmented, each appearance (1 to 10,000).
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+        samples: u64,
+        /// Samples of each timed dataset (1 to 10,000).
+        #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+        dataset_samples: u64,
+        /// Planner of the timed datasets' episodes.
+        #[arg(long, value_enum, default_value_t = PlannerArg::Lookahead)]
+        planner: PlannerArg,
     },
     /// Resident memory of `isolate run`'s episode loop after 100 episodes and after
     /// --episodes (the ten paper configurations over and over), with --out's files written

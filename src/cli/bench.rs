@@ -76,7 +76,59 @@ pub(super) fn cmd_bench(args: &BenchArgs) -> anyhow::Result<ExitCode> {
             plot,
             force,
         } => cmd_bench_perception_error(json, suite, *size, plot.as_deref(), *force, choice),
+        BenchCommand::Appearance {
+            samples,
+            dataset_samples,
+            planner,
+        } => cmd_bench_appearance(
+            json,
+            *samples as usize,
+            *dataset_samples as usize,
+            runs,
+            (*planner).into(),
+            choice,
+        ),
     }
+}
+
+fn cmd_bench_appearance(
+    json: bool,
+    samples: usize,
+    dataset_samples: usize,
+    runs: usize,
+    planner: PlannerKind,
+    choice: AdapterChoice,
+) -> anyhow::Result<ExitCode> {
+    let ctx = GpuContext::new(choice)?;
+    let r = isolate::bench::bench_appearance(&ctx, samples, dataset_samples, runs, planner)?;
+    if json {
+        print_json("appearance", &r)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("appearance on {} ({} threads):", r.adapter, r.threads);
+    for s in &r.segmentation {
+        println!(
+            "  segmentation, {:?}, {} top views: pixel IoU interest {:.3} (worst sample {:.3}, {} missed), noise {:.3}, other {:.3}",
+            s.appearance, s.samples, s.iou_interest, s.iou_interest_worst_sample, s.interest_missed, s.iou_noise, s.iou_other
+        );
+    }
+    for t in &r.throughput {
+        println!(
+            "  dataset, {}, {} samples by {}: median of {} runs {:.1} images/s [{:.1} .. {:.1}]",
+            t.config,
+            r.dataset_samples,
+            r.planner,
+            t.images_per_s.runs,
+            t.images_per_s.median,
+            t.images_per_s.min,
+            t.images_per_s.max
+        );
+    }
+    println!(
+        "  randomised / plain images per second: {:.3}",
+        r.randomised_over_plain
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_bench_perception_error(

@@ -1,7 +1,7 @@
 //! The command line's value enums: clap's derive on mirrors of the library's enums (the
 //! library knows nothing of clap), each mapped onto the library's type.
 
-use isolate::dataset::RleFormat;
+use isolate::dataset::{AppearanceMode, RleFormat};
 use isolate::episode::LostPolicy;
 use isolate::gpu::AdapterChoice;
 use isolate::planner::PlannerKind;
@@ -106,5 +106,17 @@ value_enum! {
         /// `counts` as COCO's compressed string (what `pycocotools.mask.decode` and
         /// Detectron2's `bitmask` mask format take).
         Compressed,
+    }
+}
+
+value_enum! {
+    /// How a dataset's samples look.
+    AppearanceArg for AppearanceMode {
+        /// One white light, Lambert shading, images as drawn (light direction and
+        /// intensity, table, background, brick hues and cameras still vary per sample).
+        Plain,
+        /// Also plastic highlights, coloured key, ambient and fill lights, and per camera
+        /// exposure, white balance, shot and read noise, blur, and JPEG re-encoding.
+        Randomised,
     }
 }

@@ -300,6 +300,7 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
         "Each sample is a random scene of Duplo 2x2 bricks (one green object of interest, blue noise{distractors}) isolated by the `{}` planner pushing with a simulated KUKA youBot; the states `{}` of each episode are seen by four {} x {} px cameras (`top`, `eval-1`, `eval-2`, `eval-3`). The brick colours, light, table top (colour and wood grain), background colour, camera poses and fields of view are drawn from the seed and the sample's index, and each sample's `episode.json` records them under `drawn`.{depth_noise}\n",
         a.planner, a.states, a.size_px, a.size_px
     );
+    appearance_section(&mut t, a.appearance);
     let _ = writeln!(t, "## Contents\n");
     let _ = writeln!(
         t,
@@ -375,4 +376,29 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
         }
     );
     t
+}
+
+/// The card's account of the samples' look: which appearance, and under a randomised one,
+/// what is drawn from which range.
+fn appearance_section(t: &mut String, appearance: super::AppearanceMode) {
+    use std::fmt::Write as _;
+    let _ = writeln!(t, "## Appearance\n");
+    match appearance {
+        super::AppearanceMode::Plain => {
+            let _ = writeln!(
+                t,
+                "Plain (`--appearance plain`, the default): Lambert shading under one white directional light with shadows and an ambient term; the colour images are the renderer's, without sensor noise, blur or white balance. `--appearance randomised` adds plastic highlights, coloured lights and a camera response.\n"
+            );
+        }
+        super::AppearanceMode::Randomised => {
+            let _ = writeln!(
+                t,
+                "Randomised (`--appearance randomised`): each sample draws materials, lights and a response per camera from the ranges below, from its own random stream (the scene, light direction, table, background and cameras are those of the plain dataset with the same seed), and records them in `episode.json` under `drawn.appearance`. Highlights are Blinn-Phong from every light; the key light casts the shadows, the fill lights none. Each camera's response is applied in linear RGB in the order blur, exposure and white balance, shot and read noise, then gamma. The planner's segmentation sees the same images (without the JPEG step, which is applied to the files only). Instance IDs, depth, masks, normals and object coordinates are exact: no noise, blur or JPEG touches them.\n\n| parameter | range | unit or note |\n|---|---|---|"
+            );
+            for (name, range, unit) in crate::render::appearance::RANGES {
+                let _ = writeln!(t, "| {name} | {range} | {unit} |");
+            }
+            let _ = writeln!(t);
+        }
+    }
 }

@@ -31,6 +31,8 @@ fn write_sample(
 ) -> Result<(usize, Checksums), DatasetError> {
     let spec = sample_spec(args, index)?;
     perceiver.renderer_mut().set_lighting(spec.lighting);
+    perceiver.set_appearance(spec.appearance.clone());
+    let jpeg_quality = spec.appearance.as_ref().and_then(|a| a.jpeg_quality);
     let mut config = EpisodeConfig::new(args.planner);
     config.record_snapshots = true;
     config.record_trace = args.rerun;
@@ -69,7 +71,13 @@ fn write_sample(
         for (cam_index, view) in views.views.iter().enumerate() {
             let name = &view.camera.name;
             let encoded = [
-                (format!("{state}-{name}.png"), files::colour_png(view)),
+                (
+                    format!("{state}-{name}.png"),
+                    match jpeg_quality {
+                        Some(q) => files::colour_png_via_jpeg(view, q),
+                        None => files::colour_png(view),
+                    },
+                ),
                 (format!("{state}-{name}-ids.png"), files::ids_png(view)),
                 (
                     format!("{state}-{name}-depth.png"),

@@ -32,7 +32,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::planner::PlannerKind;
-use crate::render::{is_robot_id, Lighting, ID_FIRST_BRICK};
+use crate::render::{is_robot_id, Appearance, Lighting, ID_FIRST_BRICK};
 use crate::scene::camera::{self, Camera};
 use crate::scene::generate::{paper_config, random_scene, Pattern};
 use crate::scene::snapshot::Snapshot;
@@ -58,7 +58,7 @@ pub use export::{export_webdataset, ExportOptions, ExportSummary, EXPORT_FORMAT}
 pub use pose::box_corners_in_brick;
 pub use yolo::{export_yolo, YoloLabels, YOLO_CLASSES};
 
-pub use options::{rle_string, RleFormat, Split, States, SPLIT_NAMES};
+pub use options::{rle_string, AppearanceMode, RleFormat, Split, States, SPLIT_NAMES};
 
 pub use generate::{generate, GenerateSummary, Progress};
 pub use merge::{merge, MergeError, MergeSummary};
@@ -105,6 +105,10 @@ pub struct DatasetArgs {
     /// 3D with the arm moving, each push. Needs a build with the `rerun` feature.
     #[serde(default)]
     pub rerun: bool,
+    /// How the samples look: plain, or with randomised materials, lights and camera
+    /// response ([`AppearanceMode`]).
+    #[serde(default, skip_serializing_if = "AppearanceMode::is_plain")]
+    pub appearance: AppearanceMode,
 }
 
 impl DatasetArgs {
@@ -124,6 +128,7 @@ impl DatasetArgs {
             depth_noise_mm: 0.0,
             distractors: 0,
             rerun: false,
+            appearance: AppearanceMode::Plain,
         }
     }
 }
@@ -240,9 +245,14 @@ pub struct SampleSpec {
     pub lighting: Lighting,
     /// The four cameras, poses jittered.
     pub cameras: Vec<Camera>,
+    /// The randomised appearance (`--appearance randomised`), or `None`: plain.
+    pub appearance: Option<Appearance>,
     /// What was drawn for the sample's looks, for its `episode.json`.
     pub drawn: serde_json::Value,
 }
+
+/// Mixed into a sample's seed for its appearance's own random stream.
+const APPEARANCE_STREAM: u64 = 0xA99E_A5A4_CE00_0001;
 
 /// Table tops to draw from, linear RGB: none green or blue (the segmentation's colours),
 /// none saturated enough to pass for a brick.
@@ -344,7 +354,14 @@ pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, Datas
         let jittered = glam::Mat4::from_translation(t) * m * glam::Mat4::from_quat(r);
         cam.world_from_camera = jittered.transpose().to_cols_array_2d();
     }
-    let drawn = serde_json::json!({
+    // From a stream of its own, so that a plain sample's draws are what they were.
+    let appearance = (args.appearance == AppearanceMode::Randomised).then(|| {
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            args.seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ APPEARANCE_STREAM,
+        );
+        Appearance::draw(&mut rng, scene.bricks.len())
+    });
+    let mut drawn = serde_json::json!({
         "table": table_name,
         "table_colour": lighting.table_colour,
         "table_grain": lighting.table_grain,
@@ -354,12 +371,16 @@ pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, Datas
         "depth_noise_mm": args.depth_noise_mm,
         "distractors": distractors,
     });
+    if let Some(a) = &appearance {
+        drawn["appearance"] = serde_json::json!(a);
+    }
     Ok(SampleSpec {
         index,
         generator,
         scene,
         lighting,
         cameras,
+        appearance,
         drawn,
     })
 }

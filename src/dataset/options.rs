@@ -126,6 +126,29 @@ pub enum RleFormat {
     Compressed,
 }
 
+/// How the samples look.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AppearanceMode {
+    /// Lambert shading under one white light, and images as the renderer draws them
+    /// (light direction, intensity, table, background, brick hues and cameras still drawn
+    /// per sample).
+    #[default]
+    Plain,
+    /// Also plastic highlights, coloured key, ambient and fill lights, and each camera's
+    /// response (exposure, white balance, noise, blur) and JPEG re-encoding, drawn per
+    /// sample ([`crate::render::appearance::RANGES`]).
+    Randomised,
+}
+
+impl AppearanceMode {
+    /// Whether this is the plain look (for serde's `skip_serializing_if`: a plain dataset's
+    /// `arguments.json` stays as it was before appearances existed).
+    pub fn is_plain(&self) -> bool {
+        *self == AppearanceMode::Plain
+    }
+}
+
 /// Fractions of the samples in the train, validation and test splits.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Split {

@@ -407,6 +407,24 @@ pub fn buffer_entry(
     }
 }
 
+/// A bind group layout entry for a 2D float texture read with `textureLoad` (not
+/// filtered), at `binding`, seen by `visibility`.
+pub fn loaded_texture_entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
 /// Gives the Vulkan loader a private runtime folder when `XDG_RUNTIME_DIR` is unset, so
 /// that it does not print "XDG_RUNTIME_DIR is invalid or not set" on the user's stderr.
 ///

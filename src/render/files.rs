@@ -41,14 +41,33 @@ pub fn file_names(cameras: &[&str]) -> Vec<String> {
 /// and training code expects three channels).
 pub fn colour_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
     let c = &view.camera;
-    let rgb: Vec<u8> = view
-        .colour_rgba8
+    let img: ImageBuffer<Rgb<u8>, _> =
+        ImageBuffer::from_raw(c.width_px, c.height_px, rgb8(view)).ok_or_else(|| size_error(c))?;
+    encode(img)
+}
+
+/// A view's colour as tight RGB bytes (its alpha dropped).
+fn rgb8(view: &View) -> Vec<u8> {
+    view.colour_rgba8
         .chunks_exact(4)
         .flat_map(|p| [p[0], p[1], p[2]])
-        .collect();
-    let img: ImageBuffer<Rgb<u8>, _> =
-        ImageBuffer::from_raw(c.width_px, c.height_px, rgb).ok_or_else(|| size_error(c))?;
-    encode(img)
+        .collect()
+}
+
+/// PNG bytes of a view's colour image after a JPEG round trip at `quality` (1-100): what a
+/// camera that saves JPEGs would have written, its blocks and ringing, kept in a PNG so
+/// that the dataset's layout does not change.
+pub fn colour_png_via_jpeg(view: &View, quality: u8) -> Result<Vec<u8>, image::ImageError> {
+    let c = &view.camera;
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, quality.clamp(1, 100)).encode(
+        &rgb8(view),
+        c.width_px,
+        c.height_px,
+        image::ExtendedColorType::Rgb8,
+    )?;
+    let decoded = image::load_from_memory_with_format(&jpeg, image::ImageFormat::Jpeg)?;
+    encode(decoded.to_rgb8())
 }
 
 /// PNG bytes of the ID image, 16-bit grey (IDs above 65535 saturate).

@@ -15,12 +15,14 @@
 //! the studs lit per vertex (`shaders/scene.wgsl` says why).
 
 mod amodal;
+pub mod appearance;
 mod atlas;
 pub mod files;
 mod geometry;
 mod lighting;
 pub mod mesh;
 mod pipelines;
+mod response;
 mod view;
 
 use bytemuck::{Pod, Zeroable};
@@ -35,6 +37,7 @@ use crate::scene::snapshot::Snapshot;
 use crate::scene::Rect;
 pub use crate::scene::{DEFAULT_SIZE_PX, SIZE_RANGE_PX};
 pub use amodal::InstanceBits;
+pub use appearance::Appearance;
 pub use atlas::atlas_origin_px;
 use atlas::{atlas_size_px, atlas_texture};
 pub use lighting::Lighting;
@@ -81,6 +84,16 @@ pub struct Renderer {
     /// Views the targets hold (4, or 1 for [`Renderer::top_only`]).
     views: usize,
     lighting: Lighting,
+    /// The randomised look, or `None` for the plain one.
+    appearance: Option<Appearance>,
+    /// The looks uniform no longer says what `lighting` and `appearance` do.
+    looks_stale: bool,
+    looks_buffer: wgpu::Buffer,
+    looks_bind_group: wgpu::BindGroup,
+    /// Frames encoded since the appearance was last set: each frame's noise differs.
+    frames_since_appearance: u64,
+    /// The camera response pass, made the first time an appearance needs it.
+    response: Option<response::ResponsePass>,
     scene_pipeline: wgpu::RenderPipeline,
     table_top_pipeline: wgpu::RenderPipeline,
     planar_shadow_pipeline: wgpu::RenderPipeline,
@@ -166,7 +179,24 @@ impl Renderer {
 
     /// Changes the lighting for the following frames.
     pub fn set_lighting(&mut self, lighting: Lighting) {
-        self.lighting = lighting;
+        if lighting != self.lighting {
+            self.lighting = lighting;
+            self.looks_stale = true;
+        }
+    }
+
+    /// The randomised appearance in use, `None` for the plain look.
+    pub fn appearance(&self) -> Option<&Appearance> {
+        self.appearance.as_ref()
+    }
+
+    /// Changes the appearance for the following frames (`None`: the plain look) and starts
+    /// its frame count again, so that the noise of a sample's frames depends on the sample
+    /// alone and not on what the renderer drew before.
+    pub fn set_appearance(&mut self, appearance: Option<Appearance>) {
+        self.appearance = appearance;
+        self.looks_stale = true;
+        self.frames_since_appearance = 0;
     }
 
     /// The four cameras for an effective workspace at this renderer's size.
@@ -285,6 +315,12 @@ impl Renderer {
                 .copy_from_slice(bytemuck::bytes_of(&f));
         }
         ctx.queue.write_buffer(&self.uniform_buffer, 0, &bytes);
+        if self.looks_stale {
+            let looks = appearance::LooksUniform::new(&self.lighting, self.appearance.as_ref());
+            ctx.queue
+                .write_buffer(&self.looks_buffer, 0, bytemuck::bytes_of(&looks));
+            self.looks_stale = false;
+        }
 
         self.geometry.write(ctx, snapshot, &self.lighting);
     }
@@ -329,7 +365,49 @@ impl Renderer {
                 pass.draw_indexed(casters.clone(), 0, 0..1);
             }
         }
-        let bg = self.lighting.background_colour.map(|c| (c as f64).sqrt());
+        let views = cameras.len().min(self.views);
+        self.encode_cameras(encoder, cameras, casters, n_bricks);
+        let responding = self.appearance.as_ref().filter(|a| a.has_response());
+        if let Some(a) = responding {
+            let response = self.response.get_or_insert_with(|| {
+                response::ResponsePass::new(
+                    &ctx.device,
+                    &self.targets.colour_view,
+                    atlas_size_px(self.views, self.size_px),
+                )
+            });
+            response.encode(
+                &ctx.queue,
+                encoder,
+                &self.targets.colour,
+                &a.cameras,
+                a.headroom(),
+                views,
+                self.size_px,
+                self.frames_since_appearance,
+            );
+        }
+        self.frames_since_appearance += 1;
+    }
+
+    /// The camera pass of [`Renderer::encode`].
+    fn encode_cameras(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        cameras: &[Camera],
+        casters: std::ops::Range<u32>,
+        n_bricks: u32,
+    ) {
+        let g = &self.geometry;
+        // The world beyond the table is lit by the room: under a randomised appearance it
+        // takes the key light's colour, which the cameras' white balance then all but
+        // cancels, as it does the table's.
+        let tint = self.appearance.as_ref().map_or([1.0; 3], |a| {
+            appearance::temperature_rgb(a.key_temperature_k)
+        });
+        let bg = std::array::from_fn::<f64, 3, _>(|k| {
+            ((self.lighting.background_colour[k] * tint[k]).clamp(0.0, 1.0) as f64).sqrt()
+        });
         let t = &self.targets;
         let clear_zero = wgpu::Operations {
             load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
@@ -378,6 +456,7 @@ impl Renderer {
             multiview_mask: None,
         });
         pass.set_bind_group(1, &self.shadow_bind_group, &[]);
+        pass.set_bind_group(2, &self.looks_bind_group, &[]);
         pass.set_vertex_buffer(0, g.vertex_buffer.slice(..));
         pass.set_index_buffer(g.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
         let s = self.size_px;

@@ -159,9 +159,38 @@ impl Renderer {
             ],
         });
 
+        let looks_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("looks"),
+            entries: &[buffer_entry(
+                0,
+                wgpu::ShaderStages::VERTEX_FRAGMENT,
+                wgpu::BufferBindingType::Uniform,
+                false,
+                std::mem::size_of::<appearance::LooksUniform>() as u64,
+            )],
+        });
+        // Zeroed at creation: the plain look until an appearance is set.
+        let looks_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("looks"),
+            size: std::mem::size_of::<appearance::LooksUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let looks_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("looks"),
+            layout: &looks_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: looks_buffer.as_entire_binding(),
+            }],
+        });
         let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
-            bind_group_layouts: &[Some(&frame_layout), Some(&shadow_layout)],
+            bind_group_layouts: &[
+                Some(&frame_layout),
+                Some(&shadow_layout),
+                Some(&looks_layout),
+            ],
             immediate_size: 0,
         });
         let primitive = wgpu::PrimitiveState {
@@ -246,7 +275,9 @@ impl Renderer {
             "colour",
             atlas_px,
             COLOUR_FORMAT,
-            attach | wgpu::TextureUsages::TEXTURE_BINDING,
+            // Bound by the segmentation and the camera response, whose result is copied
+            // back over it.
+            attach | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         );
         let (ids, id_view) = atlas_texture(device, "instance ids", atlas_px, ID_FORMAT, attach);
         let (depth_m, depth_m_view) =
@@ -269,6 +300,12 @@ impl Renderer {
             size_px,
             views,
             lighting,
+            appearance: None,
+            looks_stale: false,
+            looks_buffer,
+            looks_bind_group,
+            frames_since_appearance: 0,
+            response: None,
             scene_pipeline,
             table_top_pipeline,
             planar_shadow_pipeline,

@@ -14,7 +14,7 @@ pub mod shapes;
 use bytemuck::{Pod, Zeroable};
 
 use crate::gpu::readback::map_and_read;
-use crate::gpu::{buffer_entry, GpuContext, GpuError};
+use crate::gpu::{buffer_entry, loaded_texture_entry, GpuContext, GpuError};
 use crate::render::{Lighting, Renderer};
 use crate::robot::{Placement, Youbot};
 use crate::scene::camera::{self, Camera};
@@ -318,16 +318,7 @@ impl Perceiver {
                         false,
                         std::mem::size_of::<SegmentParams>() as u64,
                     ),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                            multisampled: false,
-                        },
-                        count: None,
-                    },
+                    loaded_texture_entry(1, wgpu::ShaderStages::COMPUTE),
                     buffer_entry(
                         2,
                         wgpu::ShaderStages::COMPUTE,
@@ -452,6 +443,13 @@ impl Perceiver {
     /// The thresholds in use.
     pub fn thresholds(&self) -> &Thresholds {
         &self.thresholds
+    }
+
+    /// Sets the appearance of both renderers, the four views' and the top view's the
+    /// planner sees (`None`: the plain look); each starts its frame count again.
+    pub fn set_appearance(&mut self, appearance: Option<crate::render::Appearance>) {
+        self.top.set_appearance(appearance.clone());
+        self.renderer.set_appearance(appearance);
     }
 
     /// The four-view renderer inside (to draw the evaluation views with the same GPU

@@ -119,6 +119,7 @@ pub(in crate::cli) fn cmd_dataset(cmd: DatasetCommand) -> anyhow::Result<ExitCod
         depth_noise_mm: g.depth_noise_mm,
         distractors: g.distractors,
         rerun: g.rerun,
+        appearance: g.appearance.into(),
     };
     let ctx = GpuContext::new(g.adapter.adapter.into())?;
     let progress = crate::cli::progress_bar(scenes as u64, "samples");
