@@ -76,6 +76,27 @@ fn a_bop_export_agrees_with_the_coco_annotations_poses_and_k() {
     }
     assert_same_tree(&dir.path().join("b1"), &dir.path().join("b2"));
     let b = dir.path().join("b1");
+    // camera.json: the shared image size and depth scale, and the first scene's first K.
+    let camera = json(&b.join("camera.json"));
+    assert_eq!(
+        (camera["width"].as_u64(), camera["height"].as_u64()),
+        (Some(64), Some(64))
+    );
+    assert_eq!(camera["depth_scale"].as_f64(), Some(1.0));
+    let first_split = if b.join("train").is_dir() {
+        "train"
+    } else {
+        "all"
+    };
+    let first_scene = std::fs::read_dir(b.join(first_split))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .min()
+        .unwrap();
+    let k0 = &json(&first_scene.join("scene_camera.json"))["0"]["cam_K"];
+    for (field, i) in [("fx", 0), ("cx", 2), ("fy", 4), ("cy", 5)] {
+        assert_eq!(camera[field].as_f64(), k0[i].as_f64(), "{field}");
+    }
     let models = json(&b.join("models/models_info.json"));
     // Each model's PLY spans what models_info says.
     for (id, m) in models.as_object().unwrap() {

@@ -15,6 +15,10 @@
 //!   `scene_gt_info.json` (`bbox_obj`, `bbox_visib`, `px_count_all`, `px_count_valid`,
 //!   `px_count_visib`, `visib_fract`).
 //!
+//! - `camera.json`: the image size and `depth_scale` every image shares, and the first
+//!   image's intrinsics (the fields of view are drawn per sample: each image's own K is its
+//!   `cam_K`).
+//!
 //! The instances of an image are its bricks in the camera's view, visible or wholly hidden
 //! (the COCO annotations, then the image's `hidden` entries); the robot, which has no 6D
 //! pose, is left out. The amodal masks come from a dataset made with `--amodal`.
@@ -62,7 +66,7 @@ pub fn export_bop(from: &Path, out: &Path, force: bool) -> Result<ExportSummary,
         .enumerate()
         .map(|(i, key)| (key.clone(), i + 1))
         .collect();
-    let mut names = vec!["models".to_string()];
+    let mut names = vec!["models".to_string(), "camera.json".to_string()];
     names.extend(
         source
             .groups
@@ -71,22 +75,27 @@ pub fn export_bop(from: &Path, out: &Path, force: bool) -> Result<ExportSummary,
     );
     let dir = open_export(out, force, &names)?;
     write_models(&dir, &objects)?;
-    let mut records = 0;
+    let (mut records, mut camera) = (0, None);
     for (split, ks) in &source.groups {
         let split = split.unwrap_or("all");
         dir.create_dir(Path::new(split))?;
         for &k in ks {
-            records += export_scene(
+            let (n, first) = export_scene(
                 &source.samples_dir.join(sample_name(k)),
                 &Path::new(split).join(sample_name(k)),
                 &ids,
                 &dir,
             )?;
+            records += n;
+            camera = camera.or(first);
         }
+    }
+    if let Some(first) = &camera {
+        dir.write(Path::new("camera.json"), &dataset_camera(first))?;
     }
     Ok(ExportSummary {
         records,
-        shards: names[1..].to_vec(),
+        shards: names[2..].to_vec(),
         left_out: 0,
     })
 }
@@ -224,12 +233,34 @@ fn mask_png(mask: &[bool], w: u32, h: u32) -> Vec<u8> {
 
 /// Writes one sample as a BOP scene into `scene` (relative to the export); returns its
 /// image count.
+/// The dataset's `camera.json` (BOP's `cx`, `cy`, `depth_scale`, `fx`, `fy`, `height`,
+/// `width`), from one image's `scene_camera` entry and size: the image size and depth scale
+/// every image shares; the intrinsics of that image only, as the cameras' fields of view
+/// are drawn per sample (each image's own are its `cam_K`).
+fn dataset_camera(first: &serde_json::Value) -> Vec<u8> {
+    let k = |i: usize| first["cam_K"][i].as_f64().unwrap_or(0.0);
+    let mut text = serde_json::to_string_pretty(&serde_json::json!({
+        "cx": k(2),
+        "cy": k(5),
+        "depth_scale": 1.0,
+        "fx": k(0),
+        "fy": k(4),
+        "height": first["height"],
+        "width": first["width"],
+    }))
+    .unwrap_or_default();
+    text.push('\n');
+    text.into_bytes()
+}
+
+/// Writes one sample as a BOP scene; returns its image count and its first image's camera
+/// (`cam_K` and its size), for `camera.json`.
 fn export_scene(
     sample_dir: &Path,
     scene: &Path,
     ids: &BTreeMap<ObjectKey, usize>,
     dir: &OutputDir,
-) -> Result<usize, DatasetError> {
+) -> Result<(usize, Option<serde_json::Value>), DatasetError> {
     let frag_path = sample_dir.join("annotations.json");
     let parse = |message: String| DatasetError::Parse {
         path: frag_path.clone(),
@@ -382,5 +413,11 @@ fn export_scene(
     dir.write(&scene.join("scene_camera.json"), &scene_json(&cameras)?)?;
     dir.write(&scene.join("scene_gt.json"), &scene_json(&gts)?)?;
     dir.write(&scene.join("scene_gt_info.json"), &scene_json(&infos)?)?;
-    Ok(cameras.len())
+    let first = cameras.get(&0).map(|c| {
+        let mut c = c.clone();
+        c["width"] = frag["images"][0]["width"].clone();
+        c["height"] = frag["images"][0]["height"].clone();
+        c
+    });
+    Ok((cameras.len(), first))
 }

@@ -368,7 +368,7 @@ fn card(args: &ArgumentsFile, files: &BTreeMap<String, FileCounts>) -> String {
     );
     let _ = writeln!(
         t,
-        "\nBOP (6D pose): {} `isolate dataset export . --format bop --out bop` writes a scene per sample with `rgb/`, `depth/`, `mask/`, `mask_visib/`, `scene_camera.json`, `scene_gt.json` and `scene_gt_info.json`, and `models/` (a PLY mesh per object and `models_info.json`), as the BOP toolkit's format documentation lays out.",
+        "\nBOP (6D pose): {} `isolate dataset export . --format bop --out bop` writes a scene per sample with `rgb/`, `depth/`, `mask/`, `mask_visib/`, `scene_camera.json`, `scene_gt.json` and `scene_gt_info.json`, `models/` (a PLY mesh per object and `models_info.json`) and `camera.json` (the image size and depth scale; each image's own K is its `cam_K`), as the BOP toolkit's format documentation lays out.",
         if a.amodal {
             "this dataset holds the amodal masks BOP needs:"
         } else {
