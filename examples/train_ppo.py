@@ -13,9 +13,9 @@ steps; --json writes the figures.
 --action region (the default) trains on `RegionPushes`, a wrapper that makes the action a
 choice of one of the first 8 regions the observation lists and one of four directions
 (Discrete(32)): the region is pushed from behind straight towards that border, over it. The
-environment's own action (--action raw: a push's start and end, Box(-1, 1, (4,))) is what
-the policy has to learn to aim at a region; in 60,000 steps it did not (the note in
-docs/python.md says what was measured).
+environment's own action (--action raw: a push's start and end, Box(-1, 1, (4,))) leaves the
+policy to learn to aim a push at a region from its coordinates; in 12,000 steps it had not
+begun to (docs/python.md gives the figures).
 
 The baselines: random pushes in the environment's own action space, random region pushes,
 and the naive planner's rule on the same observation (the noise region nearest a border,

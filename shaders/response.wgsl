@@ -115,7 +115,9 @@ fn respond(q: vec2<u32>, r: ViewResponse, lo: vec2<i32>, hi: vec2<i32>) {
     // Exposure and white balance, folded into `gains`, then the noise on the result.
     let exposed = c * r.gains.rgb;
     let sd = sqrt(max(r.noise.x * exposed + r.noise.y * r.noise.y, vec3<f32>(0.0)));
-    let h = pcg(r.origin.w ^ pcg(q.x + pcg(q.y)));
+    // One hash of the frame's seed and the pixel (x and y are under 65536), one more per
+    // further channel.
+    let h = pcg(r.origin.w ^ (q.y * 65536u + q.x));
     let g = vec3<f32>(normalish(h), normalish(pcg(h + 1u)), normalish(pcg(h + 2u)));
     let noisy = clamp(exposed + sd * g, vec3<f32>(0.0), vec3<f32>(1.0));
     textureStore(dst, p, vec4<f32>(sqrt(noisy), 1.0));
