@@ -1,7 +1,8 @@
 //! The crate's layers, read from ARCHITECTURE.md: no module uses one of a higher layer or
-//! another module of its own layer (outside test modules).
+//! another module of its own layer (outside test modules), no two files of a module folder
+//! import each other through any chain, and no file passes 700 lines.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 use crate::util::root;
@@ -120,4 +121,95 @@ fn no_source_file_passes_700_lines() {
         })
         .collect();
     assert!(long.is_empty(), "split along their seams: {long:?}");
+}
+
+/// The sibling modules a file names through `super::` (its code before its test module):
+/// `super::NAME` and the names in `super::{...}`, kept where they are one of `siblings`.
+fn sibling_uses(text: &str, siblings: &BTreeSet<String>) -> BTreeSet<String> {
+    let mut code = String::new();
+    for line in text.lines() {
+        let t = line.trim_start();
+        if t.starts_with("#[cfg(test)]") {
+            break;
+        }
+        if !t.starts_with("//") {
+            code.push_str(line);
+            code.push('\n');
+        }
+    }
+    let mut out = BTreeSet::new();
+    let mut rest = code.as_str();
+    while let Some(at) = rest.find("super::") {
+        let after = &rest[at + "super::".len()..];
+        let names: Vec<String> = if let Some(group) = after.strip_prefix('{') {
+            let end = group.find('}').unwrap_or(group.len());
+            group[..end]
+                .split(',')
+                .map(|n| {
+                    n.trim()
+                        .chars()
+                        .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                        .collect()
+                })
+                .collect()
+        } else {
+            vec![after
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .collect()]
+        };
+        out.extend(names.into_iter().filter(|n| siblings.contains(n)));
+        rest = after;
+    }
+    out
+}
+
+/// No two files of one module folder name each other, through any chain (`report/files.rs`
+/// and `report/html.rs` once did): each sibling file is a room with a door one way.
+#[test]
+fn no_sibling_modules_import_each_other_in_a_circle() {
+    let mut files = Vec::new();
+    rust_files(&root().join("src"), &mut files);
+    let mut folders: BTreeMap<std::path::PathBuf, Vec<std::path::PathBuf>> = BTreeMap::new();
+    for f in files {
+        let stem = f.file_stem().unwrap().to_string_lossy();
+        if stem != "mod" && stem != "lib" && stem != "main" {
+            folders
+                .entry(f.parent().unwrap().to_path_buf())
+                .or_default()
+                .push(f);
+        }
+    }
+    let mut circles = Vec::new();
+    for (folder, files) in &folders {
+        let stem = |f: &std::path::PathBuf| f.file_stem().unwrap().to_string_lossy().to_string();
+        let siblings: BTreeSet<String> = files.iter().map(stem).collect();
+        let edges: BTreeMap<String, BTreeSet<String>> = files
+            .iter()
+            .map(|f| {
+                let mut used = sibling_uses(&std::fs::read_to_string(f).unwrap(), &siblings);
+                used.remove(&stem(f));
+                (stem(f), used)
+            })
+            .collect();
+        // From each file, every file its chain reaches; a circle is a file that reaches itself.
+        for start in edges.keys() {
+            let mut seen = BTreeSet::new();
+            let mut todo: Vec<&String> = edges[start].iter().collect();
+            while let Some(n) = todo.pop() {
+                if seen.insert(n.clone()) {
+                    todo.extend(edges.get(n).into_iter().flatten());
+                }
+            }
+            if seen.contains(start) {
+                let rel = folder.strip_prefix(root()).unwrap_or(folder);
+                circles.push(format!("{}/{start}.rs", rel.display()));
+            }
+        }
+    }
+    assert!(
+        circles.is_empty(),
+        "files in an import circle with a sibling:\n{}",
+        circles.join("\n")
+    );
 }

@@ -12,14 +12,11 @@ use std::sync::Mutex;
 use image::RgbImage;
 use plotters::prelude::*;
 
+use super::pictures::{push_picture, SHEET_MAX_EPISODES};
 use super::{columns, pictures, EpisodeRow, ReportError, RunReport};
 use crate::episode::EpisodeResult;
 use crate::fsutil::OutputDir;
 use crate::metrics::{EpisodeMetrics, PUBLISHED};
-
-/// The most episodes the contact sheet `final-views.png` shows (the first by scene, then
-/// planner); every episode's final views are in `episodes/<scene>-<planner>-final.png`.
-pub const SHEET_MAX_EPISODES: usize = 40;
 
 /// The file names `isolate run --out` writes at the top of its folder.
 pub const RUN_FILES: [&str; 9] = [
@@ -43,12 +40,6 @@ fn encode_error(path: &Path, source: impl Into<super::DrawError>) -> ReportError
 
 fn png_bytes(img: &RgbImage, path: &Path) -> Result<Vec<u8>, ReportError> {
     crate::render::files::encode(img.clone()).map_err(|e| encode_error(path, e))
-}
-
-/// The file (in `episodes/`) of push `order`'s picture (1-based) of episode `stem`
-/// (`<scene>-<planner>`): the top view before it with the push drawn.
-pub fn push_picture(stem: &str, order: usize) -> String {
-    format!("{stem}-push-{order:02}.png")
 }
 
 /// An episode by scene and planner name.

@@ -9,7 +9,7 @@ use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
 use super::columns::{self, Cell, Column};
-use super::files::{push_picture, SHEET_MAX_EPISODES};
+use super::pictures::{push_picture, SHEET_MAX_EPISODES};
 use super::{EpisodeRow, RunReport};
 use crate::scene::camera::CAMERA_NAMES;
 

@@ -11,6 +11,16 @@ use crate::planner::PlannedPush;
 use crate::render::ViewSet;
 use crate::scene::camera::Camera;
 
+/// The most episodes the contact sheet `final-views.png` shows (the first by scene, then
+/// planner); every episode's final views are in `episodes/<scene>-<planner>-final.png`.
+pub const SHEET_MAX_EPISODES: usize = 40;
+
+/// The file (in `episodes/`) of push `order`'s picture (1-based) of episode `stem`
+/// (`<scene>-<planner>`): the top view before it with the push drawn.
+pub fn push_picture(stem: &str, order: usize) -> String {
+    format!("{stem}-push-{order:02}.png")
+}
+
 /// The colour images of a view set, side by side, `gap` white pixels apart.
 pub fn strip(views: &ViewSet, gap: u32) -> RgbImage {
     let s = views.views.first().map_or(1, |v| v.camera.width_px);
