@@ -5,12 +5,14 @@ use super::*;
 
 /// The metrics as JSON without the wall time (which alone would differ between two runs of
 /// the same seed and actions).
-pub(crate) fn metrics_without_wall_time(m: &isolate::metrics::EpisodeMetrics) -> serde_json::Value {
-    let mut v = serde_json::to_value(m).unwrap_or_default();
+pub(crate) fn metrics_without_wall_time(
+    m: &isolate::metrics::EpisodeMetrics,
+) -> Result<serde_json::Value, isolate::fsutil::JsonError> {
+    let mut v = isolate::fsutil::json::value("the episode's metrics", m)?;
     if let Some(o) = v.as_object_mut() {
         o.remove("wall_time_s");
     }
-    v
+    Ok(v)
 }
 
 pub(crate) struct EnvState {
@@ -41,6 +43,13 @@ struct Recording {
 pub(crate) enum EnvError {
     Episode(EpisodeError),
     Record(String),
+    Json(isolate::fsutil::JsonError),
+}
+
+impl From<isolate::fsutil::JsonError> for EnvError {
+    fn from(e: isolate::fsutil::JsonError) -> Self {
+        EnvError::Json(e)
+    }
 }
 
 impl From<EpisodeError> for EnvError {
@@ -54,6 +63,7 @@ impl std::fmt::Display for EnvError {
         match self {
             EnvError::Episode(e) => e.fmt(f),
             EnvError::Record(e) => f.write_str(e),
+            EnvError::Json(e) => e.fmt(f),
         }
     }
 }
@@ -63,6 +73,7 @@ pub(crate) fn env_error(e: EnvError) -> PyErr {
     match e {
         EnvError::Episode(e) => episode_error(e),
         EnvError::Record(e) => PyRuntimeError::new_err(e),
+        EnvError::Json(e) => PyRuntimeError::new_err(e.to_string()),
     }
 }
 
@@ -238,7 +249,7 @@ impl EnvState {
             "start_m": m.planned.push.start_in_world.to_array(),
             "end_m": m.planned.push.end_in_world.to_array(),
             "target_m": m.planned.target_m,
-            "metrics": metrics_without_wall_time(&self.env.metrics()?),
+            "metrics": metrics_without_wall_time(&self.env.metrics()?)?,
         });
         let stepped = Stepped {
             reward: out.reward,

@@ -91,7 +91,7 @@ pub fn export_bop(from: &Path, out: &Path, force: bool) -> Result<ExportSummary,
         }
     }
     if let Some(first) = &camera {
-        dir.write(Path::new("camera.json"), &dataset_camera(first))?;
+        dir.write(Path::new("camera.json"), &dataset_camera(first)?)?;
     }
     Ok(ExportSummary {
         records,
@@ -189,22 +189,16 @@ fn write_models(
             ply.as_bytes(),
         )?;
     }
-    dir.write(Path::new("models/models_info.json"), &pretty(&info)?)?;
+    dir.write(
+        Path::new("models/models_info.json"),
+        &pretty("models_info.json", &info)?,
+    )?;
     Ok(())
 }
 
-fn json_error(e: serde_json::Error) -> DatasetError {
-    DatasetError::Parse {
-        path: "BOP export".into(),
-        message: e.to_string(),
-    }
-}
-
 /// Pretty JSON text of `v`, with a newline.
-fn pretty<T: serde::Serialize>(v: &T) -> Result<Vec<u8>, DatasetError> {
-    let mut text = serde_json::to_string_pretty(v).map_err(json_error)?;
-    text.push('\n');
-    Ok(text.into_bytes())
+fn pretty<T: serde::Serialize>(what: &'static str, v: &T) -> Result<Vec<u8>, DatasetError> {
+    Ok(crate::fsutil::json::pretty(what, v)?)
 }
 
 /// A scene file: an object keyed by image id, an image a line, in image order (as BOP's own
@@ -214,7 +208,10 @@ fn scene_json<T: serde::Serialize>(by_image: &BTreeMap<usize, T>) -> Result<Vec<
     for (im, v) in by_image {
         lines.push(format!(
             "  \"{im}\": {}",
-            serde_json::to_string(v).map_err(json_error)?
+            serde_json::to_string(v).map_err(|source| crate::fsutil::JsonError {
+                what: "an image's entry of a BOP scene file",
+                source,
+            })?
         ));
     }
     Ok(format!("{{\n{}\n}}\n", lines.join(",\n")).into_bytes())
@@ -237,9 +234,9 @@ fn mask_png(mask: &[bool], w: u32, h: u32) -> Vec<u8> {
 /// `width`), from one image's `scene_camera` entry and size: the image size and depth scale
 /// every image shares; the intrinsics of that image only, as the cameras' fields of view
 /// are drawn per sample (each image's own are its `cam_K`).
-fn dataset_camera(first: &serde_json::Value) -> Vec<u8> {
+fn dataset_camera(first: &serde_json::Value) -> Result<Vec<u8>, DatasetError> {
     let k = |i: usize| first["cam_K"][i].as_f64().unwrap_or(0.0);
-    let mut text = serde_json::to_string_pretty(&serde_json::json!({
+    let camera = serde_json::json!({
         "cx": k(2),
         "cy": k(5),
         "depth_scale": 1.0,
@@ -247,10 +244,8 @@ fn dataset_camera(first: &serde_json::Value) -> Vec<u8> {
         "fy": k(4),
         "height": first["height"],
         "width": first["width"],
-    }))
-    .unwrap_or_default();
-    text.push('\n');
-    text.into_bytes()
+    });
+    pretty("camera.json", &camera)
 }
 
 /// Writes one sample as a BOP scene; returns its image count and its first image's camera

@@ -43,6 +43,9 @@ pub enum DatasetError {
     /// The output folder refused (another process holds it, or it holds a user's files).
     #[error(transparent)]
     Output(#[from] crate::fsutil::OutputError),
+    /// A file's contents could not be serialised.
+    #[error(transparent)]
+    Json(#[from] crate::fsutil::JsonError),
     /// An argument out of its range.
     #[error(transparent)]
     Argument(#[from] ArgumentError),

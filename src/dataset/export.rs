@@ -266,9 +266,10 @@ pub fn export_webdataset(
         "record_files": ["png", "ids.png", "depth.png", "json"],
         "shards": index,
     });
-    let mut text = serde_json::to_string_pretty(&index).unwrap_or_default();
-    text.push('\n');
-    dir.write(Path::new("index.json"), text.as_bytes())?;
+    dir.write(
+        Path::new("index.json"),
+        &crate::fsutil::json::pretty("the export's index.json", &index)?,
+    )?;
     Ok(ExportSummary {
         records,
         shards,
@@ -357,7 +358,10 @@ fn export_sample(
                 ),
             );
         }
-        let json = serde_json::to_vec(&record).unwrap_or_default();
+        let json = serde_json::to_vec(&record).map_err(|source| crate::fsutil::JsonError {
+            what: "a WebDataset record's json",
+            source,
+        })?;
         let key = format!("{}-{state}-{camera}", sample_name(k));
         w.append(
             &key,

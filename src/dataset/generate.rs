@@ -163,7 +163,10 @@ fn write_sample(
     folder.put("scene.json", spec.scene.to_json_string().as_bytes())?;
     folder.put(
         "states.json",
-        &compact_json_bytes(&serde_json::json!({"format": "isolate-states/1", "states": states})),
+        &compact_json_bytes(
+            "states.json",
+            &serde_json::json!({"format": "isolate-states/1", "states": states}),
+        )?,
     )?;
     let pushes: Vec<&crate::physics::Push> = episode
         .manipulations
@@ -171,7 +174,7 @@ fn write_sample(
         .map(|m| &m.planned.push)
         .collect();
     // Wall time differs from run to run: the files keep only what the seed determines.
-    let mut metrics = serde_json::to_value(&episode.metrics).unwrap_or_default();
+    let mut metrics = crate::fsutil::json::value("an episode's metrics", &episode.metrics)?;
     if let Some(m) = metrics.as_object_mut() {
         m.remove("wall_time_s");
     }
@@ -189,10 +192,13 @@ fn write_sample(
         "quality_before": quality_before,
         "quality_after": quality_after,
     });
-    folder.put("episode.json", &json_bytes(&episode_json))?;
+    folder.put("episode.json", &json_bytes("episode.json", &episode_json)?)?;
     folder.put(
         "annotations.json",
-        &compact_json_bytes(&serde_json::json!({"format": "isolate-sample-coco/1", "images": images, "annotations": annotations})),
+        &compact_json_bytes(
+            "a sample's annotations.json",
+            &serde_json::json!({"format": "isolate-sample-coco/1", "images": images, "annotations": annotations}),
+        )?,
     )?;
     let checksums = folder.commit(&samples_dir.join(sample_name(index)))?;
     Ok((n_images, checksums))
@@ -444,7 +450,10 @@ pub fn generate(
     }
     let samples_dir = dir.create_dir(Path::new("samples"))?;
     remove_stale_temporaries(&samples_dir)?;
-    dir.write(Path::new("arguments.json"), &json_bytes(&wanted))?;
+    dir.write(
+        Path::new("arguments.json"),
+        &json_bytes("arguments.json", &wanted)?,
+    )?;
     let mine: Vec<usize> = (0..args.scenes)
         .filter(|k| shard.is_none_or(|s| s.contains(*k)))
         .collect();

@@ -274,7 +274,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
     }
     dir.remove_own()?;
     let samples_dir = dir.create_dir(Path::new("samples"))?;
-    dir.write(Path::new("arguments.json"), &json_bytes(&wanted))?;
+    dir.write(
+        Path::new("arguments.json"),
+        &json_bytes("arguments.json", &wanted)?,
+    )?;
     let mut checksums = BTreeMap::new();
     for (k, from, files) in &sources {
         let mut folder = SampleFolder::new(&samples_dir, *k)?;

@@ -219,17 +219,16 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
     }
 }
 
-fn json_bytes<T: serde::Serialize>(v: &T) -> Vec<u8> {
-    let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
-    s.push('\n');
-    s.into_bytes()
+fn json_bytes<T: serde::Serialize>(what: &'static str, v: &T) -> Result<Vec<u8>, DatasetError> {
+    Ok(crate::fsutil::json::pretty(what, v)?)
 }
 
 /// One line of JSON: for the annotations, whose masks would take a line a number pretty.
-fn compact_json_bytes<T: serde::Serialize>(v: &T) -> Vec<u8> {
-    let mut s = serde_json::to_string(v).unwrap_or_default();
-    s.push('\n');
-    s.into_bytes()
+fn compact_json_bytes<T: serde::Serialize>(
+    what: &'static str,
+    v: &T,
+) -> Result<Vec<u8>, DatasetError> {
+    Ok(crate::fsutil::json::line(what, v)?)
 }
 
 /// The randomised inputs of one sample.

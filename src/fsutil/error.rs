@@ -5,6 +5,9 @@ use std::path::PathBuf;
 /// Why an output folder cannot be written.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
+    /// What was to be written could not be serialised.
+    #[error(transparent)]
+    Json(#[from] super::json::JsonError),
     /// A file-system call failed.
     #[error("{}: {source}", path.display())]
     Io {

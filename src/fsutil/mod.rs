@@ -3,11 +3,13 @@
 //! process at a time writes an output folder ([`OutputDir`]).
 
 mod error;
+pub mod json;
 mod lock;
 mod outdir;
 pub mod read;
 mod source;
 
+pub use json::JsonError;
 pub use outdir::{OutputDir, OutputError, Policy, LOCK_FILE, MANIFEST_FILE};
 pub use read::{read_file, read_own_file, ReadError};
 pub use source::{refuse_overlap, resolve, SourceLock};

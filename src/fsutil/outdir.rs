@@ -288,10 +288,9 @@ impl OutputDir {
                 entries: state.entries.clone(),
             }
         };
-        let mut text = serde_json::to_string_pretty(&manifest).unwrap_or_default();
-        text.push('\n');
+        let bytes = super::json::pretty("the output folder's manifest", &manifest)?;
         let path = self.root.join(MANIFEST_FILE);
-        super::write_atomic(&path, text.as_bytes()).map_err(io(&path))
+        super::write_atomic(&path, &bytes).map_err(io(&path))
     }
 
     /// Removes every entry this program wrote (a folder with what it holds; a symlink

@@ -23,6 +23,9 @@ pub enum WriteError {
     /// Writing failed.
     #[error(transparent)]
     Output(#[from] crate::fsutil::OutputError),
+    /// `cameras.json` could not be serialised.
+    #[error(transparent)]
+    Json(#[from] crate::fsutil::JsonError),
 }
 
 /// The files `write_view_set` makes for `cameras`, in order.
@@ -144,7 +147,7 @@ pub fn write_view_set(out: &OutputDir, set: &ViewSet) -> Result<Vec<PathBuf>, Wr
         "convention": "world_from_camera maps OpenCV camera coordinates (x right, y down, z forward) to the world frame (table top z = 0, x right, y away from the robot, z up), row-major; K is in pixels with the origin at the top-left corner of the top-left pixel",
         "cameras": cameras,
     });
-    let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
-    put("cameras.json".to_string(), Ok(text.into_bytes()))?;
+    let bytes = crate::fsutil::json::pretty("cameras.json", &json)?;
+    put("cameras.json".to_string(), Ok(bytes))?;
     Ok(written)
 }

@@ -96,11 +96,8 @@ impl<'a> RunWriter<'a> {
         let Some(file) = guard.as_mut() else {
             return Ok(());
         };
-        let mut line = serde_json::to_string(value).unwrap_or_default();
-        line.push('\n');
-        let written = file
-            .write_all(line.as_bytes())
-            .and_then(|()| file.sync_data());
+        let line = crate::fsutil::json::line("a line of results.jsonl", value)?;
+        let written = file.write_all(&line).and_then(|()| file.sync_data());
         if let Err(source) = written {
             *guard = None;
             return Err(ReportError::Io { path, source });

@@ -367,6 +367,9 @@ pub enum ReportError {
     /// The output folder refused a file.
     #[error(transparent)]
     Output(#[from] crate::fsutil::OutputError),
+    /// A record could not be serialised.
+    #[error(transparent)]
+    Json(#[from] crate::fsutil::JsonError),
     /// Writing failed.
     #[error("{}: {source}", path.display())]
     Io {
