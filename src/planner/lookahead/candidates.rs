@@ -90,7 +90,7 @@ impl Checks<'_> {
     }
 
     /// Whether `push` grazes a brick: the brick lies ahead of the start and the fingers
-    /// overlap its oriented footprint by less than [`super::GRAZE_OVERLAP_M`], so that it
+    /// overlap its oriented footprint by less than `GRAZE_OVERLAP_M`, so that it
     /// may turn and slide off as easily as go where the push goes.
     pub fn grazes(&self, push: &Push, estimates: &[Estimate]) -> bool {
         let d = push.direction();

@@ -14,8 +14,8 @@
 //!    of nearby estimates;
 //! 3. safety, from oriented footprints rather than discs: a candidate whose fingers'
 //!    corridor (their width, grown by half their length at either end) comes within
-//!    [`INTEREST_MARGIN_M`] of the object of interest's outline (within
-//!    [`REPOSITION_MARGIN_M`] for pushes of at most [`SHORT_PUSH_MAX_M`]) is dropped,
+//!    `INTEREST_MARGIN_M` of the object of interest's outline (within
+//!    `REPOSITION_MARGIN_M` for pushes of at most `SHORT_PUSH_MAX_M`) is dropped,
 //!    unless the gripper passes over it; so is one whose fingers would graze a brick
 //!    (overlap its oriented footprint by under 12 mm: turned aside, it goes where no
 //!    prediction said);
@@ -27,7 +27,7 @@
 //!    which predicts exactly what one simulation after another would), and the push that most lowers
 //!    the *cost to go* per robot second wins, provided the object of interest moves less
 //!    than 4 mm (3 mm when the push moves a brick that touches it: no chain reactions),
-//!    a push predicted to remove nothing charged [`EMPTY_PENALTY_S`] more (an empty
+//!    a push predicted to remove nothing charged `EMPTY_PENALTY_S` more (an empty
 //!    manipulation to come);
 //!    the best few are judged by their worst case over the estimates shifted 3 mm to
 //!    either side across the push and turned 8 degrees either way (the proxy does not
@@ -42,8 +42,8 @@
 //!    repositioning pushes are followed, in the proxy world they leave, by the best pushes
 //!    out from there, and a two-push plan whose total drop in the cost to go per robot
 //!    second beats every single push wins (its first push is made; the second is planned
-//!    anew from the next perception). A beam of [`PLAN_BEAM`] first pushes and
-//!    [`PLAN_SECOND`] second ones: greedy with one step of lookahead, cheap enough to run
+//!    anew from the next perception). A beam of `PLAN_BEAM` first pushes and
+//!    `PLAN_SECOND` second ones: greedy with one step of lookahead, cheap enough to run
 //!    every push, where a tree search would cost seconds a push on two cores;
 //! 7. with nothing predicted to help, a brick out of reach is left to the experimenter (a
 //!    push aimed at it, which the arm attempts to the edge of its reach: the paper's lost
@@ -77,59 +77,59 @@ use proxy::{Prediction, Runs, Simulated};
 pub use geometry::distance_to_segment;
 
 /// How many pushes that carry bricks out are simulated per decision.
-pub const SIMULATED_CANDIDATES: usize = 6;
+const SIMULATED_CANDIDATES: usize = 6;
 /// How many repositioning pushes are simulated when no push carrying bricks out helps.
-pub const SIMULATED_REPOSITIONING: usize = 4;
+const SIMULATED_REPOSITIONING: usize = 4;
 /// Most candidates checked for executability per decision (each check plans the arm's
 /// motion).
-pub const EXECUTABILITY_CHECKS: usize = 60;
+const EXECUTABILITY_CHECKS: usize = 60;
 /// Clearance kept between the fingers' corridor and the object of interest's outline,
 /// metres.
-pub const INTEREST_MARGIN_M: f32 = 0.006;
+const INTEREST_MARGIN_M: f32 = 0.006;
 /// The same for the short pushes that bring one brick to where a push can take it out.
-pub const REPOSITION_MARGIN_M: f32 = 0.004;
+const REPOSITION_MARGIN_M: f32 = 0.004;
 /// Pushes at most this long may keep the reduced margin, metres.
-pub const SHORT_PUSH_MAX_M: f32 = 0.08;
+const SHORT_PUSH_MAX_M: f32 = 0.08;
 /// A predicted move of the object of interest larger than this disqualifies a push, metres.
-pub const INTEREST_MOVE_LIMIT_M: f32 = 0.004;
+const INTEREST_MOVE_LIMIT_M: f32 = 0.004;
 /// The same for a push that moves a brick touching the object of interest, metres.
-pub const TOUCHING_INTEREST_MOVE_LIMIT_M: f32 = 0.003;
+const TOUCHING_INTEREST_MOVE_LIMIT_M: f32 = 0.003;
 /// Cost to go of a noise brick out of the gripper's reach: a lost object to come, which
 /// the success formula counts as a failed manipulation, so worth more than the pushes a
 /// push out of the way saves (a push that takes a dozen bricks out and one out of reach
 /// does not pay).
-pub const OUT_OF_REACH_COST: f32 = 30.0;
+const OUT_OF_REACH_COST: f32 = 30.0;
 /// The proxy counts a brick out of the workspace only once its centre is this far past the
 /// border, metres: a brick it sees just past may in truth stop just short (out of reach,
 /// perhaps, for good).
-pub const PROXY_BORDER_MARGIN_M: f64 = 0.008;
+const PROXY_BORDER_MARGIN_M: f64 = 0.008;
 /// A brick the proxy leaves within this of the edge of the reach counts as out of it,
 /// metres: for the same reason, and because a brick there can be pushed only outwards.
-pub const PROXY_REACH_MARGIN_M: f64 = 0.02;
+const PROXY_REACH_MARGIN_M: f64 = 0.02;
 /// How many more candidates are simulated, of either aim, when the first ones predict
 /// nothing that helps.
-pub const SIMULATED_SECOND_CHANCE: usize = 10;
+const SIMULATED_SECOND_CHANCE: usize = 10;
 /// How many of the best are simulated again with the estimates perturbed, to choose by
 /// the worst case.
-pub const ROBUST_CHECKS: usize = 3;
+const ROBUST_CHECKS: usize = 3;
 /// How far the estimates are shifted for that, metres: about a perception error.
-pub const ROBUST_SHIFT_M: f32 = 0.003;
+const ROBUST_SHIFT_M: f32 = 0.003;
 /// How far they are turned for that, degrees.
-pub const ROBUST_TURN_DEG: f64 = 8.0;
+const ROBUST_TURN_DEG: f64 = 8.0;
 /// A finger that overlaps a brick by less than this grazes it, metres: it may turn it aside
 /// as easily as push it (and, turned aside, perhaps out of reach).
-pub const GRAZE_OVERLAP_M: f32 = 0.012;
+const GRAZE_OVERLAP_M: f32 = 0.012;
 /// Robot seconds a push predicted to remove nothing is charged on top of its own when
 /// pushes are ranked: such a push is an empty manipulation to come, which the paper's
 /// failure formula counts, so it must save that much more than one that removes a brick.
-pub const EMPTY_PENALTY_S: f32 = 10.0;
+const EMPTY_PENALTY_S: f32 = 10.0;
 /// First pushes of two-push plans followed in the proxy.
-pub const PLAN_BEAM: usize = 3;
+const PLAN_BEAM: usize = 3;
 /// Second pushes simulated after each first.
-pub const PLAN_SECOND: usize = 5;
+const PLAN_SECOND: usize = 5;
 /// An interest region smaller than this share of a brick's area is a sliver under a stack,
 /// not a place to trust.
-pub const SLIVER_SHARE: f32 = 0.4;
+const SLIVER_SHARE: f32 = 0.4;
 
 /// The lookahead planner.
 pub struct LookaheadPlanner {
@@ -165,7 +165,7 @@ fn similar(a: &Candidate, b: &Candidate) -> bool {
 }
 
 /// The score of a prediction: the drop in the cost to go per robot second, a push that
-/// removes nothing charged [`EMPTY_PENALTY_S`] more.
+/// removes nothing charged `EMPTY_PENALTY_S` more.
 fn score_of(p: &Prediction) -> f32 {
     let penalty = if p.removed == 0 { EMPTY_PENALTY_S } else { 0.0 };
     p.gain / (p.time_s + penalty)

@@ -271,7 +271,7 @@ impl LookaheadPlanner {
     /// `scene`'s settled proxy world whose cost to go is `before`, for `runs` (its
     /// workspace, its costs seen so far): the drop in the cost to go, the noise carried out,
     /// the robot time, and the scene it leaves; `None` when the object of interest moved
-    /// (more than [`INTEREST_MOVE_LIMIT_M`], or [`TOUCHING_INTEREST_MOVE_LIMIT_M`] when the
+    /// (more than `INTEREST_MOVE_LIMIT_M`, or `TOUCHING_INTEREST_MOVE_LIMIT_M` when the
     /// push moved a brick that touched it), or the push failed.
     pub(super) fn simulate_in(
         &self,
@@ -335,7 +335,7 @@ impl LookaheadPlanner {
     }
 
     /// The cost to go of a noise brick at `p` with the object of interest at `interest`
-    /// (see the module's doc): within [`PROXY_REACH_MARGIN_M`] of the reach's edge counts
+    /// (see the module's doc): within `PROXY_REACH_MARGIN_M` of the reach's edge counts
     /// as out of it, and a straight push out counts only if it is safe.
     pub(super) fn cost_to_go(&self, robot: &Youbot, ws: &Rect, p: Vec2, interest: Vec2) -> f32 {
         let [jx, jy] = robot.joint1_axis_in_world();
