@@ -16,7 +16,7 @@ fn drawn(seed: u64) -> Appearance {
 
 fn render_with(
     ctx: &isolate::gpu::GpuContext,
-    snap: &isolate::physics::Snapshot,
+    snap: &isolate::scene::snapshot::Snapshot,
     appearance: Option<Appearance>,
 ) -> ViewSet {
     let mut r = Renderer::new(ctx, 128, Lighting::default()).unwrap();

@@ -9,11 +9,11 @@ use std::sync::OnceLock;
 
 use glam::Vec3;
 use isolate::gpu::{AdapterChoice, GpuContext};
-use isolate::physics::{PhysicsConfig, Snapshot, World};
-use isolate::render::{
-    is_robot_id, Lighting, Renderer, ViewSet, CAMERA_NAMES, ID_FIRST_BRICK, ID_TABLE,
-};
+use isolate::physics::{PhysicsConfig, World};
+use isolate::render::{is_robot_id, Lighting, Renderer, ViewSet, ID_FIRST_BRICK, ID_TABLE};
+use isolate::scene::camera::CAMERA_NAMES;
 use isolate::scene::generate::{paper_config, PAPER_SEED};
+use isolate::scene::snapshot::Snapshot;
 use isolate::scene::{Brick, Role, Scene};
 
 use crate::util::root;

@@ -63,7 +63,7 @@ fn a_wall_hides_the_brick_from_the_camera_behind_it_only() {
         return;
     }
     // A wall of 3 x 3 bricks between the object of interest and eval-1.
-    let az = (isolate::render::camera::EVAL_AZIMUTHS_DEG[0] as f64).to_radians();
+    let az = (isolate::scene::camera::EVAL_AZIMUTHS_DEG[0] as f64).to_radians();
     let (dir, side) = ((az.cos(), az.sin()), (-az.sin(), az.cos()));
     let mut bricks = vec![Brick::new(Role::Interest, 0.0, 0.0)];
     for k in [-1.0, 0.0, 1.0] {

@@ -1,9 +1,9 @@
 //! Lighting and shadows, the top-only renderer, the robot in the views, amodal masks.
 
 use glam::Vec3;
-use isolate::physics::Snapshot;
 use isolate::render::{is_robot_id, Lighting, Renderer, ViewSet, ID_TABLE};
 use isolate::scene::generate::{paper_config, PAPER_SEED};
+use isolate::scene::snapshot::Snapshot;
 use isolate::scene::{Brick, BrickSpec, Rect, Role, Scene};
 
 use crate::gpu::{gpu, render, settled_snapshot};
@@ -69,7 +69,7 @@ fn placed(centres: &[(f32, f32, f32)]) -> Snapshot {
         bricks: centres
             .iter()
             .enumerate()
-            .map(|(index, &(x, y, z))| isolate::physics::BrickPose {
+            .map(|(index, &(x, y, z))| isolate::scene::snapshot::BrickPose {
                 index,
                 role: Role::Noise,
                 colour: Role::Noise.default_colour().map(|c| c as f32),
@@ -203,7 +203,7 @@ fn darkened_table_px(with: &isolate::render::View, without: &isolate::render::Vi
 
 #[test]
 fn the_robot_throws_its_shadow_where_the_light_sends_it() {
-    use isolate::physics::RobotState;
+    use isolate::scene::snapshot::RobotState;
     let Some(ctx) = gpu() else { return };
     let scene = Scene::new("empty", vec![Brick::new(Role::Interest, -0.15, 0.05)]);
     let robot = scene.youbot();

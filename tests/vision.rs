@@ -2,9 +2,10 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use isolate::physics::{PhysicsConfig, Snapshot, World};
+use isolate::physics::{PhysicsConfig, World};
 use isolate::render::{Lighting, Renderer, ViewSet, ID_FIRST_BRICK};
 use isolate::scene::generate::{paper_config, PAPER_SEED};
+use isolate::scene::snapshot::Snapshot;
 use isolate::scene::{Role, Scene};
 use isolate::vision::{segment_cpu, Label, LabelImage, Perceiver, Thresholds};
 
@@ -317,7 +318,7 @@ fn segmentation_holds_under_colour_and_light_jitter() {
 }
 
 fn rotate_hue(rgb: [f64; 3], deg: f64) -> [f64; 3] {
-    isolate::dataset::rotate_hue(rgb, deg, 1.0)
+    isolate::scene::rotate_hue(rgb, deg, 1.0)
 }
 
 #[test]

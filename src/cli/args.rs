@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 
-use isolate::render;
 use isolate::scene::generate;
 
 use super::values::{
@@ -146,7 +145,7 @@ pub struct DatasetGenerateArgs {
     #[arg(long, value_name = "K/N")]
     pub shard: Option<isolate::dataset::Shard>,
     /// Image size in pixels (32-1024).
-    #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+    #[arg(long, default_value_t = isolate::scene::DEFAULT_SIZE_PX)]
     pub size: u32,
     /// Start over in an --out that holds another dataset.
     #[arg(long)]
@@ -193,7 +192,7 @@ pub struct PerceiveArgs {
     #[arg(long)]
     pub force: bool,
     /// Image size in pixels (32-1024).
-    #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+    #[arg(long, default_value_t = isolate::scene::DEFAULT_SIZE_PX)]
     pub size: u32,
     /// Adapter choice.
     #[command(flatten)]
@@ -210,7 +209,7 @@ pub struct RenderArgs {
     #[arg(long, default_value = "render")]
     pub out: PathBuf,
     /// Image size in pixels (32-1024).
-    #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+    #[arg(long, default_value_t = isolate::scene::DEFAULT_SIZE_PX)]
     pub size: u32,
     /// Overwrite existing files.
     #[arg(long)]
@@ -455,7 +454,7 @@ pub enum BenchCommand {
         #[arg(long, required = true, value_name = "DIR")]
         suite: Vec<PathBuf>,
         /// Top view size in pixels.
-        #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+        #[arg(long, default_value_t = isolate::scene::DEFAULT_SIZE_PX)]
         size: u32,
         /// Also draw the errors against the distance from the camera into this PNG.
         #[arg(long, value_name = "FILE")]
@@ -529,7 +528,7 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         frames: u64,
         /// Image size in pixels.
-        #[arg(long, default_value_t = render::DEFAULT_SIZE_PX)]
+        #[arg(long, default_value_t = isolate::scene::DEFAULT_SIZE_PX)]
         size: u32,
     },
 }

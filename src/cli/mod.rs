@@ -23,7 +23,6 @@ pub use args::*;
 use bench::*;
 use commands::*;
 
-use isolate::render;
 use isolate::scene::Scene;
 
 /// Object isolation by pushing, seen through simulated cameras.
@@ -128,7 +127,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 }
 
 pub(crate) fn check_size(size: u32) -> anyhow::Result<()> {
-    if !render::SIZE_RANGE_PX.contains(&size) {
+    if !isolate::scene::SIZE_RANGE_PX.contains(&size) {
         bail!("--size {size}: images must be 32 to 1024 pixels");
     }
     Ok(())

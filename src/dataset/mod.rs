@@ -264,7 +264,7 @@ const TABLES: [(&str, [f32; 3]); 6] = [
     ("red-brown", [0.52, 0.34, 0.30]),
 ];
 
-pub use crate::scene::rotate_hue;
+use crate::scene::rotate_hue;
 
 /// The deterministic inputs of sample `index`.
 pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, DatasetError> {

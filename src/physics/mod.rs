@@ -34,7 +34,7 @@ pub use trace::TraceStep;
 
 use crate::robot::motion::PushSettings;
 use crate::robot::{JointAngles, Youbot};
-pub use crate::scene::snapshot::{BrickPose, RobotState, Snapshot};
+use crate::scene::snapshot::{BrickPose, RobotState, Snapshot};
 use crate::scene::{BrickSpec, Rect, Role, Scene};
 
 /// Tunable parameters of the simulation.

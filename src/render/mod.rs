@@ -30,12 +30,11 @@ use glam::{Mat4, Vec3, Vec4};
 
 use crate::gpu::readback::{map_and_read, Texture2DBufferInfo};
 use crate::gpu::{buffer_entry, GpuContext, GpuError};
-/// The camera rig lives with the scene (plain geometry); re-exported where it is drawn.
-pub use crate::scene::camera;
-pub use crate::scene::camera::{Camera, CAMERA_NAMES};
+use crate::scene::camera;
+use crate::scene::camera::Camera;
 use crate::scene::snapshot::Snapshot;
 use crate::scene::Rect;
-pub use crate::scene::{DEFAULT_SIZE_PX, SIZE_RANGE_PX};
+use crate::scene::SIZE_RANGE_PX;
 pub use amodal::InstanceBits;
 pub use appearance::Appearance;
 pub use atlas::atlas_origin_px;

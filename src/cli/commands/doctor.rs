@@ -9,7 +9,7 @@ use anyhow::Context;
 use crate::cli::paper_01;
 use isolate::gpu::{AdapterChoice, GpuContext};
 use isolate::physics::{PhysicsConfig, World};
-use isolate::render::{self, Lighting, Renderer};
+use isolate::render::{Lighting, Renderer};
 
 /// The `format` of `isolate doctor --json`.
 pub const DOCTOR_FORMAT: &str = "isolate-doctor/1";
@@ -100,7 +100,7 @@ fn doctor_checks(
     let (world, _) = World::settled(&scene, PhysicsConfig::default());
     let snap = world.snapshot();
     let t0 = Instant::now();
-    let mut renderer = Renderer::new(&ctx, render::DEFAULT_SIZE_PX, Lighting::default())?;
+    let mut renderer = Renderer::new(&ctx, isolate::scene::DEFAULT_SIZE_PX, Lighting::default())?;
     let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
     let mut times = Vec::new();
     let mut views = None;
@@ -116,7 +116,7 @@ fn doctor_checks(
         "smoke_render".into(),
         serde_json::json!({
             "scene": "paper-01",
-            "size_px": render::DEFAULT_SIZE_PX,
+            "size_px": isolate::scene::DEFAULT_SIZE_PX,
             "setup_ms": setup_ms,
             "first_frame_ms": times[0],
             "median_frame_ms": isolate::bench::median(&times),

@@ -14,7 +14,7 @@ use super::open_out;
 pub(in crate::cli) fn cmd_render(args: &RenderArgs) -> anyhow::Result<ExitCode> {
     check_size(args.size)?;
     let scene = Scene::load(&args.scene)?;
-    let names = render::files::file_names(&render::CAMERA_NAMES);
+    let names = render::files::file_names(&isolate::scene::camera::CAMERA_NAMES);
     let out = open_out(&args.out, "render", args.force, &names)?;
     let ctx = GpuContext::new(args.adapter.adapter.into())?;
     let mut renderer = Renderer::new(&ctx, args.size, Lighting::default())?;
