@@ -29,7 +29,7 @@ use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
 
 use crate::gpu::readback::{map_and_read, Texture2DBufferInfo};
-use crate::gpu::{buffer_entry, GpuContext, GpuError};
+use crate::gpu::{GpuContext, GpuError};
 use crate::scene::camera;
 use crate::scene::camera::Camera;
 use crate::scene::snapshot::Snapshot;
@@ -38,7 +38,7 @@ use crate::scene::SIZE_RANGE_PX;
 pub use amodal::InstanceBits;
 pub use appearance::Appearance;
 pub use atlas::atlas_origin_px;
-use atlas::{atlas_size_px, atlas_texture};
+use atlas::atlas_size_px;
 pub use lighting::Lighting;
 pub use view::{
     is_robot_id, View, ViewSet, ID_BACKGROUND, ID_FIRST_BRICK, ID_ROBOT_FIRST, ID_TABLE,

@@ -1,6 +1,13 @@
 //! Making a renderer: its shaders, pipelines, meshes, render targets and buffers.
 
-use super::*;
+use super::atlas::{atlas_size_px, atlas_texture};
+use super::{
+    appearance, frame_bind_group, geometry, mesh, FrameUniform, Lighting, Renderer, Targets,
+    COLOUR_FORMAT, DEPTH_M_FORMAT, ID_FORMAT, N_VIEWS, SHADOW_SIZE_PX, UNIFORM_SLOT_BYTES,
+    Z_FORMAT,
+};
+use crate::gpu::readback::Texture2DBufferInfo;
+use crate::gpu::{buffer_entry, GpuContext};
 
 /// The bind group layout of the frame uniforms (a dynamic offset per camera), which every
 /// pass over the scene's geometry reads.
