@@ -38,7 +38,8 @@ const ID_ROBOT_FIRST: u32 = 0xFF00u;
 // The randomised appearance (src/render/appearance.rs). With `mode.x` 0 every entry point
 // takes the plain path, unchanged from before appearances existed.
 struct Looks {
-    // x: 1 randomised, 0 plain; y: the number of fill lights (0 to 2); z: the headroom,
+    // x: 1 randomised, 0 plain (the pipelines' RANDOMISED says which code runs); y: the
+    // number of fill lights (0 to 2); z: the headroom,
     // what the colour is divided by before it is stored (the camera response pass, which
     // applies the white balance, multiplies it back: a channel the light's colour lifts
     // past 1 is then not clipped before the white balance brings it down).
@@ -59,8 +60,13 @@ struct Looks {
 
 @group(2) @binding(0) var<uniform> looks: Looks;
 
+// Set per pipeline (src/render/pipelines.rs, camera_pipelines): the plain look's pipelines
+// compile without the randomised code, which lavapipe would otherwise pay for in every
+// fragment even untaken.
+override RANDOMISED: bool = false;
+
 fn randomised() -> bool {
-    return looks.mode.x > 0.5;
+    return RANDOMISED;
 }
 
 // Where the camera is: camera_from_world is [R t], so the eye is -R^T t.

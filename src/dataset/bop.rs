@@ -32,7 +32,7 @@ use super::sample_folder::{is_plain_name, sample_name};
 use super::yolo::mask_of;
 use super::{DatasetError, NotADataset};
 use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE_FILE};
-use crate::fsutil::OutputDir;
+use crate::fsutil::{json, OutputDir};
 
 /// An object of the export: its role's rank (interest, noise, distractor), the role, and
 /// its size in tenths of a millimetre.
@@ -191,30 +191,24 @@ fn write_models(
     }
     dir.write(
         Path::new("models/models_info.json"),
-        &pretty("models_info.json", &info)?,
+        &json::pretty("models_info.json", &info)?,
     )?;
     Ok(())
-}
-
-/// Pretty JSON text of `v`, with a newline.
-fn pretty<T: serde::Serialize>(what: &'static str, v: &T) -> Result<Vec<u8>, DatasetError> {
-    Ok(crate::fsutil::json::pretty(what, v)?)
 }
 
 /// A scene file: an object keyed by image id, an image a line, in image order (as BOP's own
 /// datasets write them).
 fn scene_json<T: serde::Serialize>(by_image: &BTreeMap<usize, T>) -> Result<Vec<u8>, DatasetError> {
-    let mut lines = Vec::with_capacity(by_image.len());
-    for (im, v) in by_image {
-        lines.push(format!(
-            "  \"{im}\": {}",
-            serde_json::to_string(v).map_err(|source| crate::fsutil::JsonError {
-                what: "an image's entry of a BOP scene file",
-                source,
-            })?
-        ));
+    let mut out = b"{\n".to_vec();
+    for (k, (im, v)) in by_image.iter().enumerate() {
+        if k > 0 {
+            out.extend_from_slice(b",\n");
+        }
+        out.extend_from_slice(format!("  \"{im}\": ").as_bytes());
+        out.extend(json::compact("an image's entry of a BOP scene file", v)?);
     }
-    Ok(format!("{{\n{}\n}}\n", lines.join(",\n")).into_bytes())
+    out.extend_from_slice(b"\n}\n");
+    Ok(out)
 }
 
 /// A mask as an 8-bit PNG, 255 inside.
@@ -245,7 +239,7 @@ fn dataset_camera(first: &serde_json::Value) -> Result<Vec<u8>, DatasetError> {
         "height": first["height"],
         "width": first["width"],
     });
-    pretty("camera.json", &camera)
+    Ok(json::pretty("camera.json", &camera)?)
 }
 
 /// Writes one sample as a BOP scene; returns its image count and its first image's camera

@@ -358,10 +358,7 @@ fn export_sample(
                 ),
             );
         }
-        let json = serde_json::to_vec(&record).map_err(|source| crate::fsutil::JsonError {
-            what: "a WebDataset record's json",
-            source,
-        })?;
+        let json = crate::fsutil::json::compact("a WebDataset record's json", &record)?;
         let key = format!("{}-{state}-{camera}", sample_name(k));
         w.append(
             &key,

@@ -10,12 +10,12 @@ use super::sample_folder::{
     DATASET_FILES,
 };
 use super::{
-    coco_for_view, compact_json_bytes, io, json_bytes, sample_spec, ArgumentError, ArgumentsFile,
-    DatasetArgs, DatasetError, Shard, ViewRecord, FORMAT,
+    coco_for_view, io, sample_spec, ArgumentError, ArgumentsFile, DatasetArgs, DatasetError, Shard,
+    ViewRecord, FORMAT,
 };
 use super::{MAX_SCENES, MAX_SHARDS};
 use crate::episode::{run_episode, EpisodeConfig, PerceiverPool};
-use crate::fsutil::{OutputDir, Policy};
+use crate::fsutil::{json, OutputDir, Policy};
 use crate::gpu::GpuContext;
 use crate::render::{files, ViewSet};
 use crate::vision::Perceiver;
@@ -163,7 +163,7 @@ fn write_sample(
     folder.put("scene.json", spec.scene.to_json_string().as_bytes())?;
     folder.put(
         "states.json",
-        &compact_json_bytes(
+        &json::line(
             "states.json",
             &serde_json::json!({"format": "isolate-states/1", "states": states}),
         )?,
@@ -192,10 +192,13 @@ fn write_sample(
         "quality_before": quality_before,
         "quality_after": quality_after,
     });
-    folder.put("episode.json", &json_bytes("episode.json", &episode_json)?)?;
+    folder.put(
+        "episode.json",
+        &json::pretty("episode.json", &episode_json)?,
+    )?;
     folder.put(
         "annotations.json",
-        &compact_json_bytes(
+        &json::line(
             "a sample's annotations.json",
             &serde_json::json!({"format": "isolate-sample-coco/1", "images": images, "annotations": annotations}),
         )?,
@@ -452,7 +455,7 @@ pub fn generate(
     remove_stale_temporaries(&samples_dir)?;
     dir.write(
         Path::new("arguments.json"),
-        &json_bytes("arguments.json", &wanted)?,
+        &json::pretty("arguments.json", &wanted)?,
     )?;
     let mine: Vec<usize> = (0..args.scenes)
         .filter(|k| shard.is_none_or(|s| s.contains(*k)))

@@ -9,7 +9,7 @@ use super::sample_folder::{
     read_arguments, sample_name, sha256_hex, verify_all, verify_sample, Checksums, Found,
     SampleFolder, DATASET_FILES,
 };
-use super::{io, json_bytes, ArgumentsFile, DatasetArgs, DatasetError, FORMAT};
+use super::{io, ArgumentsFile, DatasetArgs, DatasetError, FORMAT};
 use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE_FILE};
 use crate::fsutil::{OutputDir, Policy};
 
@@ -276,7 +276,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
     let samples_dir = dir.create_dir(Path::new("samples"))?;
     dir.write(
         Path::new("arguments.json"),
-        &json_bytes("arguments.json", &wanted)?,
+        &crate::fsutil::json::pretty("arguments.json", &wanted)?,
     )?;
     let mut checksums = BTreeMap::new();
     for (k, from, files) in &sources {

@@ -219,18 +219,6 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
     }
 }
 
-fn json_bytes<T: serde::Serialize>(what: &'static str, v: &T) -> Result<Vec<u8>, DatasetError> {
-    Ok(crate::fsutil::json::pretty(what, v)?)
-}
-
-/// One line of JSON: for the annotations, whose masks would take a line a number pretty.
-fn compact_json_bytes<T: serde::Serialize>(
-    what: &'static str,
-    v: &T,
-) -> Result<Vec<u8>, DatasetError> {
-    Ok(crate::fsutil::json::line(what, v)?)
-}
-
 /// The randomised inputs of one sample.
 #[derive(Clone, Debug)]
 pub struct SampleSpec {
@@ -268,8 +256,8 @@ use crate::scene::rotate_hue;
 
 /// The deterministic inputs of sample `index`.
 pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, DatasetError> {
-    let mut rng =
-        ChaCha8Rng::seed_from_u64(args.seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let sample_key = args.seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    let mut rng = ChaCha8Rng::seed_from_u64(sample_key);
     let sample_seed: u64 = rng.gen();
     let kind = rng.gen_range(0..14u8);
     let (generator, scene) = if kind < 10 {
@@ -355,9 +343,7 @@ pub fn sample_spec(args: &DatasetArgs, index: usize) -> Result<SampleSpec, Datas
     }
     // From a stream of its own, so that a plain sample's draws are what they were.
     let appearance = (args.appearance == AppearanceMode::Randomised).then(|| {
-        let mut rng = ChaCha8Rng::seed_from_u64(
-            args.seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ APPEARANCE_STREAM,
-        );
+        let mut rng = ChaCha8Rng::seed_from_u64(sample_key ^ APPEARANCE_STREAM);
         Appearance::draw(&mut rng, scene.bricks.len())
     });
     let mut drawn = serde_json::json!({

@@ -141,12 +141,7 @@ pub fn rgb16_png(
                 image::error::ParameterErrorKind::DimensionMismatch,
             ),
         ))?;
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )?;
-    Ok(bytes)
+    crate::render::files::encode(img)
 }
 
 #[cfg(test)]

@@ -22,9 +22,17 @@ pub fn pretty<T: serde::Serialize + ?Sized>(
     Ok(bytes)
 }
 
+/// On one line, with no final newline (a member of a larger file or archive).
+pub fn compact<T: serde::Serialize + ?Sized>(
+    what: &'static str,
+    v: &T,
+) -> Result<Vec<u8>, JsonError> {
+    serde_json::to_vec(v).map_err(|source| JsonError { what, source })
+}
+
 /// On one line, with a final newline (a JSON Lines record, or a file read whole by programs).
 pub fn line<T: serde::Serialize + ?Sized>(what: &'static str, v: &T) -> Result<Vec<u8>, JsonError> {
-    let mut bytes = serde_json::to_vec(v).map_err(|source| JsonError { what, source })?;
+    let mut bytes = compact(what, v)?;
     bytes.push(b'\n');
     Ok(bytes)
 }
@@ -54,5 +62,6 @@ mod tests {
         assert!(line("x", &map).is_err() && value("x", &map).is_err());
         assert_eq!(pretty("x", &[1, 2]).unwrap(), b"[\n  1,\n  2\n]\n");
         assert_eq!(line("x", &[1, 2]).unwrap(), b"[1,2]\n");
+        assert_eq!(compact("x", &[1, 2]).unwrap(), b"[1,2]");
     }
 }

@@ -115,6 +115,7 @@ impl AmodalPass {
                 depth_write: false,
                 depth_compare: wgpu::CompareFunction::Always,
                 bias: Default::default(),
+                constants: &[],
             },
         );
         let frame_bind_group = frame_bind_group(device, &frame_layout, &renderer.uniform_buffer);

@@ -174,6 +174,12 @@ impl Appearance {
         roughness: 0.3,
     };
 
+    /// The robot's material (the same in every appearance).
+    pub const ROBOT: Material = Material {
+        specular: 0.2,
+        roughness: 0.4,
+    };
+
     /// The plain look's lights with sheen and no camera response: white lights, default
     /// materials, cameras that add nothing. Its images differ from the plain look's only by
     /// the highlights.
@@ -187,10 +193,7 @@ impl Appearance {
                 specular: 0.0,
                 roughness: 0.8,
             },
-            robot_material: Material {
-                specular: 0.2,
-                roughness: 0.4,
-            },
+            robot_material: Self::ROBOT,
             cameras: [CameraResponse::IDENTITY; 4],
             jpeg_quality: None,
         }
@@ -260,7 +263,7 @@ impl Appearance {
             fill_lights,
             brick_materials,
             table_material,
-            robot_material: Appearance::neutral().robot_material,
+            robot_material: Self::ROBOT,
             cameras,
             jpeg_quality,
         }

@@ -93,10 +93,13 @@ pub struct Renderer {
     frames_since_appearance: u64,
     /// The camera response pass, made the first time an appearance needs it.
     response: Option<response::ResponsePass>,
-    scene_pipeline: wgpu::RenderPipeline,
-    table_top_pipeline: wgpu::RenderPipeline,
-    planar_shadow_pipeline: wgpu::RenderPipeline,
-    stud_pipeline: wgpu::RenderPipeline,
+    /// The camera pass's pipelines for the plain look, and (made the first time an
+    /// appearance is drawn) for a randomised one.
+    camera: pipelines::CameraPipelines,
+    randomised_camera: Option<pipelines::CameraPipelines>,
+    /// What the randomised pipelines are made from.
+    shader: wgpu::ShaderModule,
+    scene_layout: wgpu::PipelineLayout,
     shadow_pipeline: wgpu::RenderPipeline,
     uniform_buffer: wgpu::Buffer,
     frame_bind_group: wgpu::BindGroup,
@@ -365,6 +368,14 @@ impl Renderer {
             }
         }
         let views = cameras.len().min(self.views);
+        if self.appearance.is_some() && self.randomised_camera.is_none() {
+            self.randomised_camera = Some(pipelines::camera_pipelines(
+                &ctx.device,
+                &self.shader,
+                &self.scene_layout,
+                true,
+            ));
+        }
         self.encode_cameras(encoder, cameras, casters, n_bricks);
         let responding = self.appearance.as_ref().filter(|a| a.has_response());
         if let Some(a) = responding {
@@ -398,6 +409,10 @@ impl Renderer {
         n_bricks: u32,
     ) {
         let g = &self.geometry;
+        let pipelines = match (&self.appearance, &self.randomised_camera) {
+            (Some(_), Some(randomised)) => randomised,
+            _ => &self.camera,
+        };
         // The world beyond the table is lit by the room: under a randomised appearance it
         // takes the key light's colour, which the cameras' white balance then all but
         // cancels, as it does the table's.
@@ -474,21 +489,21 @@ impl Renderer {
             // hides of the table is then rejected by the depth test unshaded.
             let robot = g.robot();
             if !robot.is_empty() {
-                pass.set_pipeline(&self.stud_pipeline);
+                pass.set_pipeline(&pipelines.stud);
                 pass.draw_indexed(robot, 0, 0..1);
             }
-            pass.set_pipeline(&self.table_top_pipeline);
+            pass.set_pipeline(&pipelines.table_top);
             pass.draw_indexed(g.table_top(), 0, 0..1);
             if planar_shadows {
-                pass.set_pipeline(&self.planar_shadow_pipeline);
+                pass.set_pipeline(&pipelines.planar_shadow);
                 pass.draw_indexed(casters.clone(), 0, 0..1);
             }
-            pass.set_pipeline(&self.scene_pipeline);
+            pass.set_pipeline(&pipelines.scene);
             for range in g.shadowed() {
                 pass.draw_indexed(range, 0, 0..1);
             }
             if n_bricks > 0 {
-                pass.set_pipeline(&self.stud_pipeline);
+                pass.set_pipeline(&pipelines.stud);
                 pass.draw_indexed(g.studs(), 0, 0..1);
             }
         }

@@ -40,6 +40,8 @@ pub(super) struct SceneGeometryPipeline<'a> {
     pub depth_write: bool,
     pub depth_compare: wgpu::CompareFunction,
     pub bias: wgpu::DepthBiasState,
+    /// The shader's pipeline-overridable constants.
+    pub constants: &'a [(&'a str, f64)],
 }
 
 /// Builds a pipeline over the scene's geometry.
@@ -58,7 +60,10 @@ pub(super) fn scene_pipeline(
         vertex: wgpu::VertexState {
             module: p.shader,
             entry_point: Some(p.vertex_entry),
-            compilation_options: Default::default(),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: p.constants,
+                ..Default::default()
+            },
             buffers: &vertex_layouts,
         },
         primitive: wgpu::PrimitiveState {
@@ -76,12 +81,78 @@ pub(super) fn scene_pipeline(
         fragment: p.fragment_entry.map(|entry| wgpu::FragmentState {
             module: p.shader,
             entry_point: Some(entry),
-            compilation_options: Default::default(),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: p.constants,
+                ..Default::default()
+            },
             targets: p.targets,
         }),
         multiview_mask: None,
         cache: None,
     })
+}
+
+/// The camera pass's pipelines: the plain look's, or (`randomised`) those of an
+/// [`appearance::Appearance`], compiled with `shaders/scene.wgsl`'s `RANDOMISED` override so
+/// that each look's fragments carry only their own code (the plain look's shaders are what
+/// they were before appearances existed).
+pub(super) fn camera_pipelines(
+    device: &wgpu::Device,
+    shader: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    randomised: bool,
+) -> CameraPipelines {
+    let constants = [("RANDOMISED", if randomised { 1.0 } else { 0.0 })];
+    let camera_targets = [
+        Some(COLOUR_FORMAT.into()),
+        Some(ID_FORMAT.into()),
+        Some(DEPTH_M_FORMAT.into()),
+    ];
+    let cull = Some(wgpu::Face::Back);
+    let pipeline = |label: &str, vs: &str, fs: &str, depth_write: bool| {
+        scene_pipeline(
+            device,
+            &SceneGeometryPipeline {
+                label,
+                layout,
+                shader,
+                vertex_entry: vs,
+                fragment_entry: Some(fs),
+                targets: &camera_targets,
+                cull,
+                depth_write,
+                depth_compare: wgpu::CompareFunction::Less,
+                bias: Default::default(),
+                constants: &constants,
+            },
+        )
+    };
+    CameraPipelines {
+        scene: pipeline("scene", "vs_main", "fs_main", true),
+        table_top: pipeline("table top", "vs_main", "fs_unshadowed", true),
+        stud: pipeline("studs", "vs_stud", "fs_vertex_lit", true),
+        // Projected along the light onto the table and seen from above it, a face turned
+        // towards the light keeps its winding and a face turned away reverses it, so back
+        // face culling keeps the lit faces, whose shadows tile the body's shadow once.
+        // Shadows write no depth: lifted above the table top they would hide the bottom
+        // strip of the bricks' sides drawn after them (and those bricks' visible pixels
+        // would fall short of their amodal masks); tested against the table top's depth,
+        // the bricks win there as they should.
+        planar_shadow: pipeline(
+            "planar shadows",
+            "vs_planar_shadow",
+            "fs_planar_shadow",
+            false,
+        ),
+    }
+}
+
+/// The four pipelines of the camera pass.
+pub(super) struct CameraPipelines {
+    pub scene: wgpu::RenderPipeline,
+    pub table_top: wgpu::RenderPipeline,
+    pub planar_shadow: wgpu::RenderPipeline,
+    pub stud: wgpu::RenderPipeline,
 }
 
 impl Renderer {
@@ -204,51 +275,7 @@ impl Renderer {
             cull_mode: Some(wgpu::Face::Back),
             ..Default::default()
         };
-        let camera_targets = [
-            Some(COLOUR_FORMAT.into()),
-            Some(ID_FORMAT.into()),
-            Some(DEPTH_M_FORMAT.into()),
-        ];
-        let camera_pipeline_with =
-            |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>, depth_write: bool| {
-                scene_pipeline(
-                    device,
-                    &SceneGeometryPipeline {
-                        label,
-                        layout: &scene_layout,
-                        shader: &shader,
-                        vertex_entry: vs,
-                        fragment_entry: Some(fs),
-                        targets: &camera_targets,
-                        cull,
-                        depth_write,
-                        depth_compare: wgpu::CompareFunction::Less,
-                        bias: Default::default(),
-                    },
-                )
-            };
-        let camera_pipeline = |label: &str, vs: &str, fs: &str, cull: Option<wgpu::Face>| {
-            camera_pipeline_with(label, vs, fs, cull, true)
-        };
-        let scene_pipeline = camera_pipeline("scene", "vs_main", "fs_main", primitive.cull_mode);
-        let table_top_pipeline =
-            camera_pipeline("table top", "vs_main", "fs_unshadowed", primitive.cull_mode);
-        let stud_pipeline =
-            camera_pipeline("studs", "vs_stud", "fs_vertex_lit", primitive.cull_mode);
-        // Projected along the light onto the table and seen from above it, a face turned
-        // towards the light keeps its winding and a face turned away reverses it, so back
-        // face culling keeps the lit faces, whose shadows tile the body's shadow once.
-        // Shadows write no depth: lifted above the table top they would hide the bottom
-        // strip of the bricks' sides drawn after them (and those bricks' visible pixels
-        // would fall short of their amodal masks); tested against the table top's depth,
-        // the bricks win there as they should.
-        let planar_shadow_pipeline = camera_pipeline_with(
-            "planar shadows",
-            "vs_planar_shadow",
-            "fs_planar_shadow",
-            primitive.cull_mode,
-            false,
-        );
+        let camera = camera_pipelines(device, &shader, &scene_layout, false);
         let shadow_pipeline_layout =
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("shadow"),
@@ -272,6 +299,8 @@ impl Renderer {
                     slope_scale: 2.0,
                     clamp: 0.0,
                 },
+                // vs_shadow reads no override; RANDOMISED keeps its default.
+                constants: &[],
             },
         );
 
@@ -313,10 +342,10 @@ impl Renderer {
             looks_bind_group,
             frames_since_appearance: 0,
             response: None,
-            scene_pipeline,
-            table_top_pipeline,
-            planar_shadow_pipeline,
-            stud_pipeline,
+            camera,
+            randomised_camera: None,
+            shader,
+            scene_layout,
             shadow_pipeline,
             uniform_buffer,
             frame_bind_group,
