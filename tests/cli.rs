@@ -168,9 +168,12 @@ fn bench_profile_accounts_for_the_episodes_time() {
         f("other_s") >= 0.0 && f("other_s") < 0.5 * f("total_s"),
         "{row}"
     );
-    for steps in physics["phase_steps"].as_array().unwrap() {
-        assert!(steps.as_u64().unwrap() > 0, "{row}");
+    // Every phase takes time; the approach and return through clear air are glided, not
+    // stepped, so only the sweep is sure to be stepped.
+    for wall_s in physics["phase_wall_s"].as_array().unwrap() {
+        assert!(wall_s.as_f64().unwrap() > 0.0, "{row}");
     }
+    assert!(physics["phase_steps"][2].as_u64().unwrap() > 0, "{row}");
     assert!(row["pushes"].as_u64().unwrap() >= 10, "{row}");
     // The paper's rule simulates nothing of its own.
     assert!(row["planner_simulations"].is_null(), "{row}");

@@ -27,6 +27,7 @@ mod shaders;
 mod shading;
 mod slurm;
 mod slurm_hosts;
+mod stepping;
 mod util;
 mod vision;
 mod yolo;

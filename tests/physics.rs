@@ -7,11 +7,11 @@ use isolate::scene::{Brick, Role, Scene};
 
 /// A scene in the paper's setup: the robot at (0, -0.398), the effective workspace about
 /// x +-0.228, y +-0.092 m.
-fn scene(bricks: Vec<Brick>) -> Scene {
+pub(crate) fn scene(bricks: Vec<Brick>) -> Scene {
     Scene::new("t", bricks)
 }
 
-fn at(role: Role, x: f64, y: f64, level: u32) -> Brick {
+pub(crate) fn at(role: Role, x: f64, y: f64, level: u32) -> Brick {
     Brick {
         level,
         ..Brick::new(role, x, y)
@@ -414,7 +414,8 @@ fn a_duplicated_world_steps_on_exactly_as_the_original() {
     }
 }
 
-/// A trace keeps a step per physics step of the push (settling included), the arm's
+/// A trace keeps a step per step of the push's clock (settling included; a step glided
+/// through clear air as one stepped), the arm's
 /// phases in order then the settling, the moving bricks' poses ending where the snapshot
 /// has them, and does not change what the push does.
 #[test]
@@ -429,7 +430,9 @@ fn a_trace_keeps_every_step_of_a_push_and_changes_nothing() {
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
     assert_eq!(plain.snapshot(), traced.snapshot());
     let trace = traced.take_trace();
-    assert_eq!(trace.len() as u64, b.steps);
+    let dt_s = PhysicsConfig::default().dt_s;
+    assert_eq!(trace.len(), (b.sim_time_s / dt_s).round() as usize);
+    assert!(trace.len() as u64 > b.steps, "the approach glided");
     assert!(traced.take_trace().is_empty(), "taken once");
     let phases: Vec<_> = trace.iter().map(|s| s.phase).collect();
     let mut seen = phases.clone();
@@ -461,150 +464,4 @@ fn a_trace_keeps_every_step_of_a_push_and_changes_nothing() {
         plain.take_trace().is_empty(),
         "no trace without start_trace"
     );
-}
-
-/// Where each brick ends after `pushes` from `scene` settled with a step of `dt_s` (`None`:
-/// out of the scene).
-fn poses_after(scene: &Scene, pushes: &[Push], dt_s: f32) -> Vec<Option<glam::Vec3>> {
-    let config = PhysicsConfig {
-        dt_s,
-        ..PhysicsConfig::default()
-    };
-    let (mut w, _) = World::settled(scene, config);
-    for push in pushes {
-        w.execute(push).unwrap();
-    }
-    (0..w.brick_count()).map(|i| w.brick_position(i)).collect()
-}
-
-/// The step is chosen by convergence: the same pushes (two sweeps across each of the ten
-/// paper configurations) at 1/240, 1/120 and 1/60 s against the finest step. Contact
-/// dynamics are chaotic (a contact one step earlier turns a brick another way), so the
-/// measure is a share: of the bricks still in the scene at 1/240 s, the share within 5 mm
-/// of where they end there, and of all bricks, the share whose in or out agrees. Measured:
-/// 1/120 s (the default) 73.4 % and 93.3 %, 1/60 s 58.5 % and 90.6 % (94 of 180 bricks
-/// kept): the world keeps 1/120 s, and the test holds it at least 70 % and 90 %, and
-/// nearer the finest step than 1/60 s is.
-#[test]
-fn the_default_step_converges_to_the_finest() {
-    let mut within = [0usize; 3];
-    let mut same_fate = [0usize; 3];
-    let (mut kept, mut total) = (0usize, 0usize);
-    for kind in 1..=10u8 {
-        let s = paper_config(kind, PAPER_SEED).unwrap();
-        let noise: Vec<&Brick> = s.bricks.iter().filter(|b| b.role == Role::Noise).collect();
-        // Two sweeps across the workspace through the first two noise bricks, away from
-        // the robot's side of the table.
-        let pushes: Vec<Push> = noise
-            .iter()
-            .take(2)
-            .map(|b| {
-                let y = b.y_m as f32;
-                Push::new(Vec2::new(-0.20, y), Vec2::new(0.20, y))
-            })
-            .collect();
-        let runs: Vec<Vec<Option<glam::Vec3>>> = [1.0 / 240.0, 1.0 / 120.0, 1.0 / 60.0]
-            .iter()
-            .map(|dt| poses_after(&s, &pushes, *dt))
-            .collect();
-        let finest = &runs[0];
-        total += finest.len();
-        kept += finest.iter().filter(|p| p.is_some()).count();
-        for (k, run) in runs.iter().enumerate() {
-            for (a, b) in finest.iter().zip(run) {
-                match (a, b) {
-                    (Some(a), Some(b)) => {
-                        same_fate[k] += 1;
-                        if a.truncate().distance(b.truncate()) < 0.005 {
-                            within[k] += 1;
-                        }
-                    }
-                    (None, None) => same_fate[k] += 1,
-                    _ => {}
-                }
-            }
-        }
-    }
-    let share = |n: usize, of: usize| n as f64 / of.max(1) as f64;
-    for (k, dt) in ["1/240", "1/120", "1/60"].iter().enumerate() {
-        eprintln!(
-            "dt {dt} s: {:.1} % of the bricks kept at 1/240 s within 5 mm, {:.1} % of all in or out alike ({kept} kept of {total})",
-            100.0 * share(within[k], kept),
-            100.0 * share(same_fate[k], total)
-        );
-    }
-    assert_eq!(within[0], kept);
-    assert!(share(within[1], kept) >= 0.7, "{within:?} of {kept}");
-    assert!(
-        share(same_fate[1], total) >= 0.9,
-        "{same_fate:?} of {total}"
-    );
-    assert!(within[1] > within[2], "{within:?}");
-}
-
-/// A motion planned once, its steps' arm poses prepared once, and carried out in several
-/// worlds (as the lookahead's proxy does) steps each exactly as `execute` would, bit for
-/// bit, in a world of the default settings and in one that puts the arm through free air.
-#[test]
-fn a_motion_planned_and_prepared_once_steps_as_execute_does() {
-    for free_motion in [true, false] {
-        let config = PhysicsConfig {
-            simulate_free_motion: free_motion,
-            ..PhysicsConfig::default()
-        };
-        let (original, _) = World::settled(&paper_config(4, PAPER_SEED).unwrap(), config);
-        let push = Push::new(Vec2::new(-0.15, 0.0), Vec2::new(0.1, 0.0));
-        let mut planned = original.plan_motion(&push).unwrap();
-        original.prepare_steps(&mut planned);
-        let mut fresh = original.duplicate();
-        let expected = fresh.execute(&push).unwrap();
-        for _ in 0..2 {
-            let mut w = original.duplicate();
-            let got = w.execute_planned(&planned).unwrap();
-            assert_eq!(format!("{got:?}"), format!("{expected:?}"), "{free_motion}");
-            assert_eq!(w.snapshot(), fresh.snapshot(), "{free_motion}");
-        }
-    }
-}
-
-/// The proxy's lowering and lift through clear air are put, not stepped (issue 29): a
-/// world that does not simulate free motion steps neither where every moving part keeps
-/// clear of every brick, and ends where the world that steps everything ends; a lowering
-/// beside a brick is still stepped.
-#[test]
-fn a_proxy_puts_the_lowering_and_lift_through_clear_air_and_ends_as_a_stepped_world() {
-    let bricks = vec![
-        at(Role::Interest, 0.0, -0.06, 0),
-        at(Role::Noise, 0.0, 0.05, 0),
-        at(Role::Noise, 0.12, -0.02, 0),
-    ];
-    let proxy = PhysicsConfig {
-        simulate_free_motion: false,
-        ..PhysicsConfig::default()
-    };
-    let lower = 1; // Phase::ALL: approach, lower, sweep, lift, return
-                   // Clear table under the gripper at both ends: 4 cm behind the brick, and past it.
-    let push = Push::new(Vec2::new(-0.06, 0.05), Vec2::new(0.06, 0.05));
-    let (mut put, _) = World::settled(&scene(bricks.clone()), proxy.clone());
-    let (mut stepped, _) = World::settled(&scene(bricks.clone()), PhysicsConfig::default());
-    let before = put.profile();
-    let out = put.execute(&push).unwrap();
-    let steps = put.profile().since(&before).phase_steps;
-    stepped.execute(&push).unwrap();
-    assert_eq!(steps[lower], 0, "{steps:?}");
-    assert!(steps[2] > 0, "the sweep is stepped: {steps:?}");
-    assert!(out.touched.contains(&1), "{out:?}");
-    for i in 0..3 {
-        let (a, b) = (put.brick_position(i), stepped.brick_position(i));
-        let (a, b) = (a.unwrap(), b.unwrap());
-        assert!(a.distance(b) < 1e-3, "brick {i}: {a} put, {b} stepped");
-    }
-    // The lift is put only once every brick sleeps, which a pushed brick may not yet: only
-    // the lowering's count is certain. A lowering onto a brick's edge is stepped.
-    let onto_edge = Push::new(Vec2::new(-0.015, 0.05), Vec2::new(-0.015, 0.2));
-    let (mut near, _) = World::settled(&scene(bricks), proxy);
-    let before = near.profile();
-    near.execute(&onto_edge).unwrap();
-    let steps = near.profile().since(&before).phase_steps;
-    assert!(steps[lower] > 0, "{steps:?}");
 }

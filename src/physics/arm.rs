@@ -6,7 +6,7 @@
 use glam::{DAffine3, DQuat, DVec2, DVec3, Quat, Vec3};
 use rapier3d::prelude::*;
 
-use super::{Contact, PhysicsConfig, PhysicsError, Push, PushOutcome, World};
+use super::{Contact, FreeMotion, PhysicsConfig, PhysicsError, Push, PushOutcome, World};
 use crate::physics::ArmMotion;
 use crate::robot::motion::{
     joint_segment, line_segment, PathTiming, Phase, PushMotion, PushRefusal, Segment,
@@ -133,7 +133,7 @@ pub(super) struct ArmStep {
 #[derive(Debug, PartialEq)]
 struct PreparedSteps {
     dt_s: f32,
-    simulate_free_motion: bool,
+    free_motion: FreeMotion,
     /// Per segment, the poses of its steps (one for a move put rather than stepped).
     segments: Vec<Vec<ArmStep>>,
 }
@@ -172,8 +172,8 @@ pub struct MoveOutcome {
     pub steps: u64,
 }
 
-/// The clearance from every brick under which a proxy world (one that does not simulate
-/// free motion) still steps the arm's lowering and lift, metres.
+/// The clearance from every brick's bounding box under which the arm's motion is stepped,
+/// not glided or put ([`FreeMotion`]), metres.
 const CLEAR_AIR_M: f32 = 0.002;
 
 /// A segment to step through: the segment, the push's start time (simulated seconds) and,
@@ -260,18 +260,30 @@ impl World {
             self.trace_step(Some(phase));
             return;
         }
-        // A proxy's lowering or lift through clear air moves nothing: put, as the approach.
-        // (Not the sweep's clear start: put there, the proxy's predictions changed enough to
-        // miss the lookahead's floor on the test seeds; see docs/benchmarks.md.)
-        if !self.config.simulate_free_motion
-            && matches!(phase, Phase::Lower | Phase::Lift)
-            && self.keeps_clear(steps, CLEAR_AIR_M)
-        {
-            if let Some(step) = steps.last() {
-                self.arm.drive_to(&mut self.rapier, step, true);
+        // Clear air moves nothing: a proxy puts a lowering or lift there, as its approach;
+        // the real world glides any free-air segment. (Not the sweep's clear start: put
+        // there, the proxy's predictions changed enough to miss the lookahead's floor on
+        // the test seeds; see docs/benchmarks.md.)
+        let through_air = match self.config.free_motion {
+            FreeMotion::Stepped => false,
+            FreeMotion::Put => matches!(phase, Phase::Lower | Phase::Lift),
+            FreeMotion::Glided => phase != Phase::Sweep,
+        };
+        let mut steps = steps;
+        if through_air {
+            let clear = self.clear_steps(steps, CLEAR_AIR_M);
+            if self.config.free_motion == FreeMotion::Glided {
+                // As far as the arm keeps clear (a lowering, say, until the fingers near a
+                // brick), then stepped.
+                self.glide(&steps[..clear], phase);
+                steps = &steps[clear..];
+            } else if clear == steps.len() {
+                if let Some(step) = steps.last() {
+                    self.arm.drive_to(&mut self.rapier, step, true);
+                }
+                self.trace_step(Some(phase));
+                return;
             }
-            self.trace_step(Some(phase));
-            return;
         }
         for step in steps {
             self.arm.drive_to(&mut self.rapier, step, false);
@@ -408,15 +420,30 @@ impl World {
         }
         planned.steps = Some(std::sync::Arc::new(PreparedSteps {
             dt_s: self.config.dt_s,
-            simulate_free_motion: self.config.simulate_free_motion,
+            free_motion: self.config.free_motion,
             segments,
         }));
     }
 
-    /// Whether `steps` move nothing: every brick asleep, the arm's moving parts keep
-    /// `margin_m` clear of every brick's bounding box from their poses now through the
-    /// steps (each part's box swept from one step's pose to the next).
-    fn keeps_clear(&self, steps: &[ArmStep], margin_m: f32) -> bool {
+    /// Carries the arm through `steps` of clear air without stepping the physics: the clock
+    /// and any trace follow the arm step by step, as stepping would have; the arm's bodies
+    /// are put at the last step's pose (nothing they passed could have moved).
+    fn glide(&mut self, steps: &[ArmStep], phase: Phase) {
+        for step in steps {
+            self.arm.pose = step.q;
+            self.time_s += self.config.dt_s as f64;
+            self.trace_step(Some(phase));
+        }
+        if let Some(step) = steps.last() {
+            self.arm.drive_to(&mut self.rapier, step, true);
+        }
+    }
+
+    /// How many of `steps`, from the first, move nothing: none unless every brick sleeps;
+    /// else those through which the arm's moving parts keep `margin_m` clear of every
+    /// brick's bounding box from their poses now (each part's box swept from one step's
+    /// pose to the next).
+    fn clear_steps(&self, steps: &[ArmStep], margin_m: f32) -> usize {
         use rapier3d::parry::bounding_volume::BoundingVolume;
         let mut bricks = Vec::with_capacity(self.bricks.len());
         for handle in self.bricks.iter().filter_map(|b| b.body) {
@@ -424,7 +451,7 @@ impl World {
                 continue;
             };
             if !body.is_sleeping() {
-                return false;
+                return 0;
             }
             for c in body.colliders() {
                 if let Some(collider) = self.rapier.colliders.get(*c) {
@@ -432,6 +459,7 @@ impl World {
                 }
             }
         }
+        let mut clear = steps.len();
         for (k, handle) in self.arm.bodies[2..].iter().enumerate() {
             let Some(body) = self.rapier.bodies.get(*handle) else {
                 continue;
@@ -443,22 +471,24 @@ impl World {
                 let in_body = collider.position_wrt_parent().copied().unwrap_or_default();
                 // From the body's pose (a collider's own follows it only at the next step).
                 let mut last = collider.shape().compute_aabb(&(*body.position() * in_body));
-                for step in steps {
+                for (i, step) in steps[..clear].iter().enumerate() {
                     let now = collider.shape().compute_aabb(&(step.bodies[k] * in_body));
                     if bricks.iter().any(|b| b.intersects(&last.merged(&now))) {
-                        return false;
+                        clear = i;
+                        break;
                     }
                     last = now;
                 }
             }
         }
-        true
+        clear
     }
 
     /// Whether this world puts the arm at the end of a `phase` segment instead of
     /// stepping it there (a proxy's free-air approach and return).
     fn puts(&self, phase: Phase) -> bool {
-        !self.config.simulate_free_motion && matches!(phase, Phase::Approach | Phase::Return)
+        self.config.free_motion == FreeMotion::Put
+            && matches!(phase, Phase::Approach | Phase::Return)
     }
 
     /// The arm's pose at each step of `segment` (of positive duration) from joint pose
@@ -499,10 +529,10 @@ impl World {
         };
         if let Some(motion) = &planned.motion {
             let (mut contacts, mut left) = (Vec::new(), Vec::new());
-            let prepared = planned.steps.as_deref().filter(|p| {
-                p.dt_s == self.config.dt_s
-                    && p.simulate_free_motion == self.config.simulate_free_motion
-            });
+            let prepared = planned
+                .steps
+                .as_deref()
+                .filter(|p| p.dt_s == self.config.dt_s && p.free_motion == self.config.free_motion);
             for (i, (phase, segment)) in motion.segments.iter().enumerate() {
                 if self.watch_tripped() {
                     break;

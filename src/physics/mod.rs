@@ -57,18 +57,30 @@ pub struct PhysicsConfig {
     pub contact_natural_frequency: f32,
     /// Heights, speeds and acceleration limits of the arm's motions.
     pub push: PushSettings,
-    /// Step the physics through a push's approach and return (the arm moving in joint
-    /// space above the bricks). `false` puts the arm at the end of each instead: what a
-    /// planner's proxy world does, where only the lowering, the sweep and the lift change
-    /// the bricks enough to rank pushes by (the arm travels above them); it puts the arm
-    /// at the end of a lowering or lift too where, with every brick asleep, each moving
-    /// part keeps 2 mm clear of every brick's bounding box (clear air, nothing to move).
-    #[serde(default = "default_true")]
-    pub simulate_free_motion: bool,
+    /// How the arm moves where it can move nothing ([`FreeMotion`]).
+    #[serde(default)]
+    pub free_motion: FreeMotion,
 }
 
-fn default_true() -> bool {
-    true
+/// How a world moves the arm through clear air: a segment of a push's motion (the approach,
+/// the lowering, the lift or the return) during which every brick sleeps and each moving
+/// part of the arm keeps 2 mm clear of every brick's bounding box (each part's box swept
+/// from one step's pose to the next), so that stepping the physics could move nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FreeMotion {
+    /// Every step of every segment simulated: the reference the others are tested against.
+    Stepped,
+    /// The default: a segment through clear air is glided: the arm follows it step by step,
+    /// the clock and any trace with it, without stepping the physics; the bricks, the
+    /// contacts and the clock end as stepped, only fewer physics steps are taken.
+    #[default]
+    Glided,
+    /// A planner's proxy world: the approach and return are put at their end, always (the
+    /// arm travels above the bricks, and only the lowering, the sweep and the lift change
+    /// them enough to rank pushes by), and so are a lowering and lift through clear air;
+    /// the clock does not count what is put.
+    Put,
 }
 
 impl Default for PhysicsConfig {
@@ -82,7 +94,7 @@ impl Default for PhysicsConfig {
             settle_cap_s: 4.0,
             contact_natural_frequency: 240.0,
             push: PushSettings::default(),
-            simulate_free_motion: true,
+            free_motion: FreeMotion::default(),
         }
     }
 }

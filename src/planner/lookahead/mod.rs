@@ -67,7 +67,7 @@ use super::{
     SimulationProfile,
 };
 use crate::metrics::RobotTime;
-use crate::physics::{PhysicsConfig, Push};
+use crate::physics::{FreeMotion, PhysicsConfig, Push};
 use crate::scene::{Scene, PUSH_HEIGHT_M};
 use crate::vision::Perception;
 use candidates::{Aim, Candidate, Checks};
@@ -184,7 +184,7 @@ impl LookaheadPlanner {
             proxy_physics: PhysicsConfig {
                 dt_s: 1.0 / 60.0,
                 settle_cap_s: 1.5,
-                simulate_free_motion: false,
+                free_motion: FreeMotion::Put,
                 ..PhysicsConfig::default()
             },
             last_interest: None,
