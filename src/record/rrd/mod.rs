@@ -7,13 +7,15 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Mutex;
 
 use glam::{DAffine3, DQuat, Mat3, Quat, Vec3};
-use rerun::external::re_log_encoding::Encoder;
-use rerun::log::LogMsg;
-use rerun::{
-    AnnotationContext, Boxes2D, Boxes3D, ChannelDatatype, Clear, Cylinders3D, DepthImage, FillMode,
-    Image, ImageFormat, Pinhole, RecordingStream, Rgba32, Scalars, SegmentationImage, TextDocument,
-    Transform3D, ViewCoordinates,
+use re_sdk::external::re_log_encoding::{self, Encoder};
+use re_sdk::log::LogMsg;
+use re_sdk::RecordingStream;
+use re_sdk_types::archetypes::{
+    AnnotationContext, Boxes2D, Boxes3D, Clear, Cylinders3D, DepthImage, Image, Pinhole, Scalars,
+    SegmentationImage, TextDocument, Transform3D, ViewCoordinates,
 };
+use re_sdk_types::components::{self, FillMode, ImageFormat, MediaType};
+use re_sdk_types::datatypes::{ChannelDatatype, Mat3x3, Quaternion, Rgba32};
 
 use super::{EpisodeLog, RecordError};
 use crate::episode::RecordedState;
@@ -57,8 +59,8 @@ impl<W: std::io::Write> Writer<W> {
     /// Encodes into `write` as the recordings come (the stream's header now).
     pub(super) fn new(write: W) -> Result<Writer<W>, RecordError> {
         let encoder = Encoder::new_eager(
-            rerun::external::re_log_encoding::CrateVersion::LOCAL,
-            rerun::external::re_log_encoding::EncodingOptions::PROTOBUF_COMPRESSED,
+            re_log_encoding::CrateVersion::LOCAL,
+            re_log_encoding::EncodingOptions::PROTOBUF_COMPRESSED,
             write,
         )
         .map_err(sdk)?;
@@ -106,7 +108,7 @@ impl<W: std::io::Write> Writer<W> {
 /// One episode's recording, as the SDK's messages.
 fn episode_messages(log: &EpisodeLog<'_>) -> Result<Vec<LogMsg>, RecordError> {
     let id = log.recording_id();
-    let (rec, storage) = rerun::RecordingStreamBuilder::new("isolate")
+    let (rec, storage) = re_sdk::RecordingStreamBuilder::new("isolate")
         .recording_id(id.clone())
         .recording_name(id)
         // Its name and start (wall-clock) time, which an explicit id leaves out.
@@ -158,9 +160,9 @@ fn brick_path(index: usize) -> String {
     format!("world/bricks/{index:02}")
 }
 
-fn quat(q: DQuat) -> rerun::Quaternion {
+fn quat(q: DQuat) -> Quaternion {
     let q = q.normalize();
-    rerun::Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32])
+    Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32])
 }
 
 fn vec3(v: glam::DVec3) -> [f32; 3] {
@@ -265,7 +267,7 @@ impl<'r, 'a> Recorder<'r, 'a> {
             rec.log_static(
                 "urdf",
                 &TextDocument::new(to_urdf(robot.placement()))
-                    .with_media_type(rerun::MediaType::plain_text()),
+                    .with_media_type(MediaType::plain_text()),
             )
             .map_err(sdk)?;
             let home = robot.home_pose();
@@ -293,7 +295,7 @@ impl<'r, 'a> Recorder<'r, 'a> {
                 path.as_str(),
                 &Transform3D::from_translation_mat3x3(
                     m.w_axis.truncate().to_array(),
-                    rerun::datatypes::Mat3x3::from(rotation.to_cols_array()),
+                    Mat3x3::from(rotation.to_cols_array()),
                 ),
             )
             .map_err(sdk)?;
@@ -307,7 +309,7 @@ impl<'r, 'a> Recorder<'r, 'a> {
                     [k[0][2], k[1][2], k[2][2]],
                 ])
                 .with_resolution([c.width_px as f32, c.height_px as f32])
-                .with_camera_xyz(rerun::components::ViewCoordinates::RDF),
+                .with_camera_xyz(components::ViewCoordinates::RDF),
             )
             .map_err(sdk)?;
         }
@@ -549,5 +551,5 @@ impl<'r, 'a> Recorder<'r, 'a> {
 }
 
 fn brick_transform(p: Vec3, q: Quat) -> Transform3D {
-    Transform3D::from_translation_rotation(p.to_array(), rerun::Quaternion::from_xyzw(q.to_array()))
+    Transform3D::from_translation_rotation(p.to_array(), Quaternion::from_xyzw(q.to_array()))
 }

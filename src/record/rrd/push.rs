@@ -4,14 +4,17 @@
 use std::collections::BTreeMap;
 
 use glam::{DQuat, Vec3};
-use rerun::{Arrows3D, Clear, Points3D, TextLog, TextLogLevel, TimeColumn, Transform3D};
+use re_sdk::log::TimeColumn;
+use re_sdk_types::archetypes::{Arrows3D, Clear, Points3D, TextLog, Transform3D};
+use re_sdk_types::components::TextLogLevel;
+use re_sdk_types::datatypes::Quaternion;
 
 use super::{brick_path, kind_colour, quat, sdk, vec3, Recorder, MOVING_LINKS};
 use crate::episode::{Manipulation, RecordedState};
 use crate::record::RecordError;
 
 /// A brick's poses during a push: times (s), translations and rotations.
-type PoseColumns = (Vec<f64>, Vec<[f32; 3]>, Vec<rerun::Quaternion>);
+type PoseColumns = (Vec<f64>, Vec<[f32; 3]>, Vec<Quaternion>);
 
 impl Recorder<'_, '_> {
     /// Push `k` (1-based), from `before` (the state it was planned on): its lines, the
@@ -93,7 +96,7 @@ impl Recorder<'_, '_> {
         let times: Vec<f64> = trace.iter().map(|s| s.time_s).collect();
         // The arm: each moving link's transform at every step.
         if self.robot.is_some() {
-            let mut per_link: Vec<(Vec<[f32; 3]>, Vec<rerun::Quaternion>)> =
+            let mut per_link: Vec<(Vec<[f32; 3]>, Vec<Quaternion>)> =
                 vec![(Vec::new(), Vec::new()); MOVING_LINKS.len()];
             for step in trace {
                 for (j, t) in self.joint_transforms(&step.joints) {
@@ -129,7 +132,7 @@ impl Recorder<'_, '_> {
                 let e = moves.entry(index).or_default();
                 e.0.push(step.time_s);
                 e.1.push(p.to_array());
-                e.2.push(rerun::Quaternion::from_xyzw(q.to_array()));
+                e.2.push(Quaternion::from_xyzw(q.to_array()));
                 last.insert(index, p);
             }
             for &gone in &step.gone_bricks {
@@ -174,7 +177,7 @@ impl Recorder<'_, '_> {
         k: usize,
         times: Vec<f64>,
         translations: Vec<[f32; 3]>,
-        rotations: Vec<rerun::Quaternion>,
+        rotations: Vec<Quaternion>,
     ) -> Result<(), RecordError> {
         let n = times.len();
         self.rec
