@@ -77,7 +77,7 @@ impl Default for EnvConfig {
         Self {
             physics: PhysicsConfig::default(),
             lost_policy: LostPolicy::Remove,
-            cap_per_noise: 3,
+            cap_per_noise: super::DEFAULT_CAP_PER_NOISE,
             time: RobotTime::default(),
             observe_views: true,
             record_trace: false,

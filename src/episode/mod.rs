@@ -20,6 +20,10 @@ use crate::render::ViewSet;
 use crate::scene::Scene;
 use crate::vision::{Perceiver, VisionError};
 
+/// The cap on an episode's manipulations, per noise brick at its start (the paper's
+/// truncation; `isolate run`, the dataset and the environments all default to it).
+pub const DEFAULT_CAP_PER_NOISE: usize = 3;
+
 /// What happens after a lost object (the pusher touched nothing).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -76,7 +80,7 @@ impl EpisodeConfig {
             planner_config: PlannerConfig::default(),
             physics: PhysicsConfig::default(),
             lost_policy: LostPolicy::Remove,
-            cap_per_noise: 3,
+            cap_per_noise: DEFAULT_CAP_PER_NOISE,
             time: RobotTime::default(),
             record_frames: false,
             record_snapshots: false,

@@ -90,6 +90,8 @@ pub struct PlannerConfig {
     pub pusher_length_m: f32,
     /// Brick width, metres.
     pub brick_m: f32,
+    /// Brick height (a stack level) without the studs, metres.
+    pub brick_height_m: f32,
 }
 
 impl Default for PlannerConfig {
@@ -100,7 +102,8 @@ impl Default for PlannerConfig {
             past_border_m: 0.01,
             pusher_width_m: (2.0 * FINGER_Y_M + FINGER_SIZE_M[1]) as f32,
             pusher_length_m: FINGER_SIZE_M[0] as f32,
-            brick_m: 0.032,
+            brick_m: crate::scene::DEFAULT_BRICK_SIZE_M[0] as f32,
+            brick_height_m: crate::scene::DEFAULT_BRICK_SIZE_M[2] as f32,
         }
     }
 }

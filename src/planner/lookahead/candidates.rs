@@ -107,7 +107,7 @@ impl Checks<'_> {
     /// Bricks (stack levels above the push height) inside the corridor ahead of the start.
     pub fn hits(&self, push: &Push, estimates: &[Estimate]) -> usize {
         let d = push.direction();
-        let sz = 0.019;
+        let sz = self.config.brick_height_m;
         estimates
             .iter()
             .filter(|e| {
@@ -192,7 +192,7 @@ pub(super) fn candidates(
             });
         }
     };
-    let sz = 0.019;
+    let sz = c.brick_height_m;
     let axes = [Vec2::X, Vec2::NEG_X, Vec2::Y, Vec2::NEG_Y];
     for est in estimates {
         let e = est.at;

@@ -232,7 +232,7 @@ impl LookaheadPlanner {
                 at,
                 yaw_deg: crate::vision::footprint_yaw_deg(&r.outline_m),
                 visible: true,
-                top_height_m: r.top_height_m.max(0.019),
+                top_height_m: r.top_height_m.max(self.config.brick_height_m),
                 footprints: if outline.len() >= 3 {
                     vec![outline]
                 } else {
@@ -266,7 +266,7 @@ impl LookaheadPlanner {
             at,
             yaw_deg: 0.0,
             visible: false,
-            top_height_m: 0.019,
+            top_height_m: self.config.brick_height_m,
             footprints: places.iter().map(|p| disc(*p, half_diagonal)).collect(),
         }
     }

@@ -187,7 +187,7 @@ impl LookaheadPlanner {
     ) -> Scene {
         // The object of interest, on the table (or on top of its stack when seen there);
         // hidden, it is the bottom of whatever stands where it is believed.
-        let sz = 0.019;
+        let sz = self.config.brick_height_m;
         let interest_level = if interest.visible {
             ((interest.top_height_m / sz).round() as u32).max(1) - 1
         } else {
@@ -352,7 +352,7 @@ impl LookaheadPlanner {
             at: interest,
             yaw_deg: 0.0,
             visible: true,
-            top_height_m: 0.019,
+            top_height_m: c.brick_height_m,
             footprints: vec![super::geometry::disc(
                 interest,
                 0.5 * c.brick_m * std::f32::consts::SQRT_2,
