@@ -220,76 +220,9 @@ impl FromStr for Split {
     }
 }
 
-/// COCO's compressed RLE string of uncompressed counts (as pycocotools' `rleToString`):
-/// each count, less the count two before it from the third on, in 5-bit groups, low first,
-/// each group + 48 with bit 0x20 set while more follow.
-pub fn rle_string(counts: &[u32]) -> String {
-    let mut s = String::new();
-    for (i, &c) in counts.iter().enumerate() {
-        let mut x = i64::from(c);
-        if i > 2 {
-            x -= i64::from(counts[i - 2]);
-        }
-        loop {
-            let mut group = (x & 0x1f) as u8;
-            x >>= 5;
-            let more = if group & 0x10 != 0 { x != -1 } else { x != 0 };
-            if more {
-                group |= 0x20;
-            }
-            s.push(char::from(group + 48));
-            if !more {
-                break;
-            }
-        }
-    }
-    s
-}
-
-/// Uncompressed counts of COCO's compressed RLE string (as pycocotools' `rleFrString`):
-/// the inverse of [`rle_string`]; `None` for a string that is not one.
-pub fn rle_counts_of_string(s: &str) -> Option<Vec<u32>> {
-    let bytes = s.as_bytes();
-    let mut counts: Vec<u32> = Vec::new();
-    let mut p = 0;
-    while p < bytes.len() {
-        let (mut x, mut k, mut more) = (0i64, 0u32, true);
-        while more {
-            let c = i64::from(*bytes.get(p)?) - 48;
-            if !(0..64).contains(&c) || k > 12 {
-                return None;
-            }
-            x |= (c & 0x1f) << (5 * k);
-            more = c & 0x20 != 0;
-            p += 1;
-            k += 1;
-            if !more && c & 0x10 != 0 {
-                x |= -1i64 << (5 * k);
-            }
-        }
-        if counts.len() > 2 {
-            x += i64::from(counts[counts.len() - 2]);
-        }
-        counts.push(u32::try_from(x).ok()?);
-    }
-    Some(counts)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn compressed_rle_strings_decode_to_their_counts() {
-        for counts in [
-            vec![0u32, 5, 3],
-            vec![7, 1, 100, 2, 3000, 40, 0, 1],
-            vec![16384, 1, 16383],
-        ] {
-            assert_eq!(rle_counts_of_string(&rle_string(&counts)), Some(counts));
-        }
-        assert_eq!(rle_counts_of_string("\u{7f}"), None);
-    }
 
     #[test]
     fn states_parse_print_and_select() {
@@ -348,19 +281,5 @@ mod tests {
                 }
             }
         }
-    }
-
-    #[test]
-    fn compressed_rle_matches_pycocotools() {
-        // Strings from pycocotools 2 (`mask.frPyObjects` / `mask.encode`) for these counts.
-        assert_eq!(rle_string(&[1, 2, 3, 10]), "1238");
-        assert_eq!(rle_string(&[0, 16]), "0`0");
-        assert_eq!(rle_string(&[100]), "T3");
-        assert_eq!(rle_string(&[0, 1000, 3, 70000]), "0Xo03X\\S2");
-        let counts = [
-            2, 2, 1, 2, 1, 1, 1, 2, 1, 1, 1, 1, 2, 1, 4, 1, 2, 10, 1, 4, 1, 1, 6, 2, 1, 2, 1, 1, 1,
-            1, 1, 2, 1, 1,
-        ];
-        assert_eq!(rle_string(&counts), "22100O010O001020N9OJ0M51K00O00010O");
     }
 }

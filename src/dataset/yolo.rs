@@ -224,7 +224,7 @@ pub fn mask_of(seg: &serde_json::Value, w: u32, h: u32) -> Result<Vec<bool>, Str
         ));
     }
     let counts: Vec<u32> = match &seg["counts"] {
-        serde_json::Value::String(s) => super::options::rle_counts_of_string(s)
+        serde_json::Value::String(s) => super::coco::rle_counts_of_string(s)
             .ok_or("a segmentation whose counts string is not COCO RLE")?,
         serde_json::Value::Array(a) => a
             .iter()
