@@ -40,8 +40,9 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_randomised_appearance_changes_the_colour_alone_and_repeats_when_set_again() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let snap = settled_snapshot(&paper_config(4, PAPER_SEED).unwrap());
     let plain = render_with(&ctx, &snap, None);
     let mut r = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
@@ -76,8 +77,9 @@ fn a_randomised_appearance_changes_the_colour_alone_and_repeats_when_set_again()
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn highlights_brighten_bricks_and_leave_a_matte_scene_as_plain_lambert() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let snap = settled_snapshot(&paper_config(1, PAPER_SEED).unwrap());
     let plain = render_with(&ctx, &snap, None);
     let with = |specular: f32| {
@@ -141,8 +143,9 @@ fn highlights_brighten_bricks_and_leave_a_matte_scene_as_plain_lambert() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn the_noise_has_the_spread_it_was_drawn_with_and_blur_softens_edges() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let snap = settled_snapshot(&paper_config(1, PAPER_SEED).unwrap());
     let plain = render_with(&ctx, &snap, None);
     let respond = |c: CameraResponse| {
@@ -204,10 +207,8 @@ fn the_noise_has_the_spread_it_was_drawn_with_and_blur_softens_edges() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_randomised_dataset_records_its_appearance_and_repeats_byte_for_byte() {
-    if crate::gpu::shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let make = |out: &str, appearance: &str| {
         isolate_ok(

@@ -6,7 +6,6 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use crate::dataset::assert_same_tree;
-use crate::gpu::shared_adapter;
 use crate::util::{isolate, isolate_ok, text};
 
 fn json(path: &Path) -> serde_json::Value {
@@ -42,10 +41,8 @@ fn mask_pixels(path: &Path) -> Vec<bool> {
 #[test]
 // The loops index matrices by row and column, as the format's row-major lists are read.
 #[allow(clippy::needless_range_loop)]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_bop_export_agrees_with_the_coco_annotations_poses_and_k() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     isolate_ok(
         dir.path(),

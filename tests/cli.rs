@@ -132,10 +132,8 @@ fn bench_physics_prints_json_figures() {
 /// `bench profile` accounts for an episode's wall time: the buckets and what no timer covers
 /// add up to the total, and every phase of a push stepped the world.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn bench_profile_accounts_for_the_episodes_time() {
-    if crate::gpu::shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let out = isolate(
         dir.path(),
@@ -363,10 +361,8 @@ fn wgpu_environment_values_are_parsed_as_wgpu_names_them() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn adapter_advice_matches_what_was_asked_for() {
-    if crate::gpu::shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let out = isolate(dir.path(), &["doctor", "--adapter", "gpu", "--json"]);
     let (stdout, stderr) = text(&out);
@@ -414,7 +410,7 @@ fn every_json_the_program_prints_names_its_format_and_version() {
             "isolate-bench/1",
         ),
     ];
-    if crate::gpu::shared_adapter().is_some() {
+    if cfg!(not(isolate_skip_gpu)) {
         cases.extend([
             (
                 vec!["perceive", "--scene", scene, "--json"],

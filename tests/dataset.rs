@@ -3,7 +3,6 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::gpu::shared_adapter;
 use crate::util::{isolate, root, text};
 
 /// Every file under `dir`, by relative path.
@@ -51,10 +50,8 @@ fn dataset(dir: &Path, out: &str, extra: &[&str]) -> std::process::Output {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn three_shards_merged_equal_one_unsharded_run() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let whole = dataset(dir.path(), "whole", &[]);
     assert!(whole.status.success(), "{:?}", text(&whole));
@@ -107,10 +104,8 @@ fn three_shards_merged_equal_one_unsharded_run() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_run_killed_midway_and_resumed_equals_an_uninterrupted_one() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let whole = dataset(dir.path(), "whole", &[]);
     assert!(whole.status.success(), "{:?}", text(&whole));
@@ -143,10 +138,8 @@ fn a_run_killed_midway_and_resumed_equals_an_uninterrupted_one() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn another_dataset_in_out_is_refused_unless_forced() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     assert!(dataset(dir.path(), "d", &[]).status.success());
     let other = isolate(
@@ -194,40 +187,15 @@ fn another_dataset_in_out_is_refused_unless_forced() {
     assert!(text(&bad).1.contains("file/sub"), "{:?}", text(&bad));
 }
 
-/// The Python that imports `module`, or `None` (said on stderr) when it cannot and `gate`
-/// is not `require` (CI sets it: there a missing module fails the test).
-pub(crate) fn python_with(module: &str, gate: &str) -> Option<String> {
-    let python = std::env::var("ISOLATE_PYTHON").unwrap_or_else(|_| "python3".into());
-    let required = std::env::var(gate).is_ok_and(|v| v == "require");
-    let has = std::process::Command::new(&python)
-        .args(["-c", &format!("import {module}")])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !has {
-        assert!(
-            !required,
-            "{gate}=require but {python} cannot import {module}"
-        );
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr(),
-            "{module} check SKIPPED: {python} has no {module}"
-        );
-        return None;
-    }
-    Some(python)
-}
-
 /// The WebDataset export, read with the `webdataset` package, holds every image of the
 /// COCO files with the same bytes and records; the same dataset exports to the same bytes.
 #[test]
+#[cfg_attr(
+    any(isolate_skip_gpu, isolate_skip_webdataset),
+    ignore = "needs the GPU and webdataset"
+)]
 fn a_webdataset_export_round_trips_through_the_webdataset_package() {
-    if shared_adapter().is_none() {
-        return;
-    }
-    let Some(python) = python_with("webdataset", "ISOLATE_WEBDATASET") else {
-        return;
-    };
+    let python = crate::gate::python_with("webdataset", "ISOLATE_WEBDATASET");
     let dir = tempfile::tempdir().unwrap();
     let made = isolate(
         dir.path(),
@@ -287,17 +255,15 @@ fn a_webdataset_export_round_trips_through_the_webdataset_package() {
     assert!(!dir.path().join("w3").exists());
 }
 
-/// pycocotools loads the annotations and agrees on every mask area. Gated like the GPU
-/// tests: `ISOLATE_PYCOCOTOOLS=require` (CI) fails without it; otherwise a missing
-/// pycocotools is reported as skipped on stderr.
+/// pycocotools loads the annotations and agrees on every mask area. Built with
+/// `ISOLATE_PYCOCOTOOLS=require` (CI), it fails without pycocotools; otherwise it is ignored.
 #[test]
+#[cfg_attr(
+    any(isolate_skip_gpu, isolate_skip_pycocotools),
+    ignore = "needs the GPU and pycocotools"
+)]
 fn annotations_load_in_pycocotools_with_the_same_mask_areas() {
-    if shared_adapter().is_none() {
-        return;
-    }
-    let Some(python) = python_with("pycocotools", "ISOLATE_PYCOCOTOOLS") else {
-        return;
-    };
+    let python = crate::gate::python_with("pycocotools", "ISOLATE_PYCOCOTOOLS");
     let dir = tempfile::tempdir().unwrap();
     let check = |dataset: &str, file: &str| {
         let check = std::process::Command::new(&python)
@@ -380,10 +346,8 @@ fn annotations_load_in_pycocotools_with_the_same_mask_areas() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn bench_dataset_reports_the_merge_peak_against_the_steady_state() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let out = isolate(
         dir.path(),
@@ -410,10 +374,8 @@ fn bench_dataset_reports_the_merge_peak_against_the_steady_state() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_larger_scenes_adds_samples_and_a_smaller_one_is_refused() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let run = |out: &str, n: &str| {
         isolate(
@@ -460,10 +422,8 @@ fn a_larger_scenes_adds_samples_and_a_smaller_one_is_refused() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn the_split_is_the_same_whatever_the_sharding() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let run = |out: &str, shard: Option<&str>| {
         let mut args = vec![
@@ -522,10 +482,8 @@ fn the_split_is_the_same_whatever_the_sharding() {
 /// of interest's visible fraction in that image's annotations (its visible pixels over its
 /// amodal mask's).
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_samples_quality_is_that_of_its_annotated_views() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let out = dataset(dir.path(), "d", &["--states", "initial,pushes,final"]);
     assert!(out.status.success(), "{:?}", text(&out));

@@ -2,15 +2,13 @@
 //! (the merge waits for every shard), the Containerfile they name, the CI example, and the
 //! SLURM scripts' syntax, and `scripts/gpu-bench.sh`. The SLURM array itself runs in `slurm.rs`.
 
-use crate::dataset::python_with;
 use crate::util::{root, text};
 
 #[test]
+#[cfg_attr(isolate_skip_kubernetes_validate, ignore = "needs kubernetes-validate")]
 fn kubernetes_manifests_validate_offline_and_the_merge_waits_for_every_shard() {
-    let Some(python) = python_with("kubernetes_validate, yaml", "ISOLATE_KUBERNETES_VALIDATE")
-    else {
-        return;
-    };
+    let python =
+        crate::gate::python_with("kubernetes_validate, yaml", "ISOLATE_KUBERNETES_VALIDATE");
     let out = std::process::Command::new(python)
         .arg(root().join("tests/deploy_check.py"))
         .arg(root())
@@ -62,10 +60,8 @@ fn the_slurm_scripts_parse_and_take_their_settings_from_the_environment() {
 /// adapter, the smallest runs, the Python benchmark left out); an adapter that is not there
 /// fails it with the doctor's message and writes nothing.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn the_gpu_bench_script_gathers_every_benchmark_into_one_json() {
-    if crate::gpu::shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let run = |adapter: &str, out: &str| {
         std::process::Command::new(root().join("scripts/gpu-bench.sh"))

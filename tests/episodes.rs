@@ -6,12 +6,13 @@ use isolate::render::Lighting;
 use isolate::scene::generate::{paper_config, PAPER_SEED};
 use isolate::vision::{Perceiver, Thresholds};
 
-use crate::gpu::{gpu, shared_adapter};
+use crate::gpu::gpu;
 use crate::util::{data, isolate, root, text};
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn an_episode_is_deterministic() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let scene = paper_config(2, PAPER_SEED).unwrap();
     for planner in PlannerKind::ALL {
         let mut runs = Vec::new();
@@ -34,8 +35,9 @@ fn an_episode_is_deterministic() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn lookahead_isolates_every_paper_configuration_and_beats_the_other_planners() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let mut p = Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
     // Per planner: isolated count, mean success %, mean manipulations per object.
     let mut figures = Vec::new();
@@ -91,10 +93,8 @@ fn lookahead_isolates_every_paper_configuration_and_beats_the_other_planners() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn run_prints_the_documented_json_and_writes_the_report() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let s1 = root().join("assets/scenes/paper-01.json");
     let s10 = root().join("assets/scenes/paper-10.json");
@@ -198,10 +198,8 @@ fn run_prints_the_documented_json_and_writes_the_report() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn run_reports_and_skips_a_bad_scene_among_good_ones() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let good = root().join("assets/scenes/paper-02.json");
     let bad = data("bad/two-interest.json");
@@ -227,10 +225,8 @@ fn run_reports_and_skips_a_bad_scene_among_good_ones() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn bench_episode_runs_the_peer_workload() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let out = isolate(dir.path(), &["bench", "episode", "--json", "--runs", "1"]);
     let (stdout, stderr) = text(&out);
@@ -245,9 +241,10 @@ fn bench_episode_runs_the_peer_workload() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_brick_in_a_corner_out_of_reach_is_a_lost_object_removed_by_hand() {
     use isolate::scene::{Brick, Role, Scene};
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     // In the effective workspace's far right corner: in the scene, out of the gripper's
     // reach.
     let mut scene = Scene::new(
@@ -293,12 +290,11 @@ fn a_brick_in_a_corner_out_of_reach_is_a_lost_object_removed_by_hand() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn distractors_are_unseen_obstacles_and_outside_the_metrics() {
     use isolate::physics::{PhysicsConfig, World};
     use isolate::scene::{Brick, Role, DISTRACTOR_SHAPES};
-    let Some(ctx) = gpu() else {
-        return;
-    };
+    let ctx = gpu();
     let mut scene = paper_config(1, PAPER_SEED).unwrap();
     let noise = scene.noise_count();
     for (k, (x, y)) in [(-0.15, 0.05), (0.15, -0.05), (0.1, 0.06)]
@@ -350,10 +346,11 @@ fn distractors_are_unseen_obstacles_and_outside_the_metrics() {
 /// A planner of one's own plugs in as a value: here the naive planner under another name,
 /// through `PlannerSpec::custom`, gives the built-in naive planner's episode push for push.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_planner_of_ones_own_runs_through_the_same_episodes_and_report() {
     use isolate::planner::{NaivePlanner, PlannerConfig, PlannerSpec};
     use isolate::report::run_planners;
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let scenes = vec![paper_config(3, PAPER_SEED).unwrap()];
     let planners = [
         PlannerSpec::custom("mine", |c: &PlannerConfig| NaivePlanner::new(c.clone())),
@@ -378,10 +375,11 @@ fn a_planner_of_ones_own_runs_through_the_same_episodes_and_report() {
 /// observations and rewards; the reward counts the noise pushed out; the views are the
 /// four cameras; stepping before a reset is an error, not a panic.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn the_env_steps_deterministically_and_rewards_the_noise_pushed_out() {
     use isolate::episode::{Env, EnvConfig, EpisodeError};
     use isolate::planner::{NaivePlanner, Planner, PlannerConfig};
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let scene = paper_config(1, PAPER_SEED).unwrap();
     let mut p = Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
     let mut env = Env::new(&ctx, &mut p, EnvConfig::default());
@@ -428,10 +426,8 @@ fn the_env_steps_deterministically_and_rewards_the_noise_pushed_out() {
 /// with exit 1 naming each regression, a tolerance lets a small loss through, and a file
 /// that is not a run is an error (exit 2) naming it.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn compare_gates_a_deliberately_worsened_result() {
-    if gpu().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let scene = root().join("assets/scenes/paper-03.json");
     let out = isolate(
@@ -508,10 +504,8 @@ fn compare_gates_a_deliberately_worsened_result() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn bench_planners_reports_each_family_with_its_interval() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let out = isolate(
         dir.path(),
@@ -604,8 +598,9 @@ fn bench_planners_reports_each_family_with_its_interval() {
 /// and after the proxy's simulations were planned once and stopped at a moved object of
 /// interest (the same pushes).
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn the_lookahead_proxy_predicts_what_its_pushes_remove() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let mut p = Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
     let (mut predicted, mut any_agrees, mut count_agrees) = (0, 0, 0);
     for kind in 1..=10u8 {

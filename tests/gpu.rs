@@ -1,7 +1,7 @@
 //! GPU tests, on the software adapter in CI.
 //!
-//! Gated explicitly by `ISOLATE_GPU_TESTS`: `require` (the default, and what CI sets)
-//! makes a missing adapter a failure; `skip` skips these tests and says so on stderr.
+//! Gated by `ISOLATE_GPU_TESTS` when the tests are built (`tests/gate.rs`): unset or
+//! `require`, a missing adapter fails every GPU test; `skip` marks them ignored.
 //! The adapter in use is printed once, before the first GPU test.
 
 use std::io::Write;
@@ -23,46 +23,36 @@ fn say(line: &str) {
     let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
-pub(crate) fn shared_adapter() -> Option<&'static (wgpu::Instance, wgpu::Adapter)> {
-    static ADAPTER: OnceLock<Option<(wgpu::Instance, wgpu::Adapter)>> = OnceLock::new();
-    ADAPTER
-        .get_or_init(|| {
-            let mode = std::env::var("ISOLATE_GPU_TESTS").unwrap_or_else(|_| "require".into());
-            if mode == "skip" {
-                say("GPU tests SKIPPED: ISOLATE_GPU_TESTS=skip");
-                return None;
-            }
-            assert_eq!(
-                mode, "require",
-                "ISOLATE_GPU_TESTS must be require or skip, not {mode:?}"
-            );
-            isolate::gpu::quiet_vulkan_loader();
-            let backends = isolate::gpu::backends_from_env().expect("WGPU_BACKEND");
-            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
-            desc.backends = backends;
-            desc.flags |= wgpu::InstanceFlags::VALIDATION;
-            let instance = wgpu::Instance::new(desc);
-            // Software first, as rerun's select_testing_adapter does: the CI adapter.
-            let adapter =
-                isolate::gpu::select_adapter(&instance, backends, AdapterChoice::Software)
-                    .or_else(|_| {
-                        isolate::gpu::select_adapter(&instance, backends, AdapterChoice::Auto)
-                    })
-                    .unwrap_or_else(|e| panic!("ISOLATE_GPU_TESTS=require and {e}"));
-            let i = adapter.get_info();
-            say(&format!(
-                "GPU tests on adapter: {} ({:?}, {:?}, driver {} {})",
-                i.name, i.device_type, i.backend, i.driver, i.driver_info
-            ));
-            Some((instance, adapter))
-        })
-        .as_ref()
+/// The adapter every GPU test shares (software first), made once; a missing one fails the
+/// test (build with `ISOLATE_GPU_TESTS=skip` to ignore the GPU tests instead).
+pub(crate) fn shared_adapter() -> &'static (wgpu::Instance, wgpu::Adapter) {
+    static ADAPTER: OnceLock<(wgpu::Instance, wgpu::Adapter)> = OnceLock::new();
+    ADAPTER.get_or_init(|| {
+        isolate::gpu::quiet_vulkan_loader();
+        let backends = isolate::gpu::backends_from_env().expect("WGPU_BACKEND");
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
+        desc.backends = backends;
+        desc.flags |= wgpu::InstanceFlags::VALIDATION;
+        let instance = wgpu::Instance::new(desc);
+        // Software first, as rerun's select_testing_adapter does: the CI adapter.
+        let adapter = isolate::gpu::select_adapter(&instance, backends, AdapterChoice::Software)
+            .or_else(|_| isolate::gpu::select_adapter(&instance, backends, AdapterChoice::Auto))
+            .unwrap_or_else(|e| {
+                panic!("{e} (build the tests with ISOLATE_GPU_TESTS=skip to ignore the GPU tests)")
+            });
+        let i = adapter.get_info();
+        say(&format!(
+            "GPU tests on adapter: {} ({:?}, {:?}, driver {} {})",
+            i.name, i.device_type, i.backend, i.driver, i.driver_info
+        ));
+        (instance, adapter)
+    })
 }
 
-/// A fresh device on the shared adapter, or `None` when GPU tests are skipped.
-pub(crate) fn gpu() -> Option<GpuContext> {
-    let (instance, adapter) = shared_adapter()?;
-    Some(GpuContext::from_adapter(instance.clone(), adapter.clone()).expect("device"))
+/// A fresh device on the shared adapter.
+pub(crate) fn gpu() -> GpuContext {
+    let (instance, adapter) = shared_adapter();
+    GpuContext::from_adapter(instance.clone(), adapter.clone()).expect("device")
 }
 
 pub(crate) fn settled_snapshot(scene: &Scene) -> Snapshot {
@@ -75,8 +65,9 @@ pub(crate) fn render(ctx: &GpuContext, snap: &Snapshot, size: u32) -> ViewSet {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn interest_centre_projects_onto_its_own_pixels_in_every_camera() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let scene = paper_config(1, PAPER_SEED).unwrap();
     let snap = settled_snapshot(&scene);
     let interest = snap.brick(0).unwrap();
@@ -126,8 +117,9 @@ fn interest_centre_projects_onto_its_own_pixels_in_every_camera() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn every_uncovered_brick_shows_in_the_top_view_and_a_covered_one_does_not() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let scene = paper_config(1, PAPER_SEED).unwrap();
     let snap = settled_snapshot(&scene);
     let top = render(&ctx, &snap, 128);
@@ -175,8 +167,9 @@ fn every_uncovered_brick_shows_in_the_top_view_and_a_covered_one_does_not() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn depth_is_the_distance_along_the_optical_axis_in_metres() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let scene = paper_config(4, PAPER_SEED).unwrap();
     let snap = settled_snapshot(&scene);
     let set = render(&ctx, &snap, 128);
@@ -211,8 +204,9 @@ fn depth_is_the_distance_along_the_optical_axis_in_metres() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn the_same_scene_renders_identical_bytes_twice() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let snap = settled_snapshot(&paper_config(10, PAPER_SEED).unwrap());
     let mut r = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
     let a = r.render(&ctx, &snap).unwrap();
@@ -226,8 +220,9 @@ fn the_same_scene_renders_identical_bytes_twice() {
 /// renderer that drew another scene before): every set equals the world's own render,
 /// colour, IDs and depth, pixel for pixel; a renderer with the wrong cameras is refused.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_batch_of_worlds_renders_each_as_it_renders_alone() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let snaps: Vec<Snapshot> = [2, 5, 9]
         .map(|k| settled_snapshot(&paper_config(k, PAPER_SEED).unwrap()))
         .into();
@@ -252,8 +247,9 @@ fn a_batch_of_worlds_renders_each_as_it_renders_alone() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn every_size_from_32_to_1024_works_and_others_are_refused() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let snap = settled_snapshot(&paper_config(2, PAPER_SEED).unwrap());
     for size in [32, 33, 65, 1024] {
         let set = render(&ctx, &snap, size);
@@ -268,8 +264,9 @@ fn every_size_from_32_to_1024_works_and_others_are_refused() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn gpu_validation_errors_become_err_values() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let r = ctx.scoped("making an impossible buffer", || {
         ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("bad"),
@@ -291,8 +288,9 @@ fn gpu_validation_errors_become_err_values() {
 /// real GPUs); a wrong camera, light or colour moves far more than that. Set
 /// `ISOLATE_UPDATE_GOLDEN=1` to rewrite the references.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn golden_images_of_paper_01() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let snap = settled_snapshot(&paper_config(1, PAPER_SEED).unwrap());
     let set = render(&ctx, &snap, 128);
     let update = std::env::var("ISOLATE_UPDATE_GOLDEN").is_ok_and(|v| v == "1");
@@ -354,10 +352,8 @@ fn golden_images_of_paper_01() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn render_command_writes_every_file_and_refuses_to_overwrite() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let scene = root().join("assets/scenes/paper-01.json");
     let args = [
@@ -413,10 +409,8 @@ fn render_command_writes_every_file_and_refuses_to_overwrite() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn no_matching_adapter_is_a_clear_error_with_exit_code_2() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let scene = root().join("assets/scenes/paper-01.json");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
@@ -439,10 +433,8 @@ fn no_matching_adapter_is_a_clear_error_with_exit_code_2() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn doctor_reports_the_adapter_and_a_verdict() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let out = crate::util::isolate(dir.path(), &["doctor", "--adapter", "software"]);
     let (stdout, stderr) = crate::util::text(&out);
@@ -460,10 +452,8 @@ fn doctor_reports_the_adapter_and_a_verdict() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn render_and_perceive_benchmarks_take_a_scene_file() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let scene = root().join("assets/scenes/paper-02.json");
     for bench in ["render", "perceive"] {

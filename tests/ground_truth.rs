@@ -5,7 +5,6 @@
 
 use std::collections::BTreeMap;
 
-use crate::gpu::shared_adapter;
 use crate::util::isolate_ok;
 
 type M3 = [[f64; 3]; 3];
@@ -87,10 +86,8 @@ fn in_hull(pts: &[[f64; 2]], p: [f64; 2], tol: f64) -> bool {
 /// back-projected and moved into the brick's frame, lies on the brick (within 1.5 mm of its
 /// box, studs included); every visible pixel lies inside the projected box corners.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn annotated_poses_agree_with_the_states_and_the_depth() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     isolate_ok(
         dir.path(),
@@ -260,10 +257,8 @@ fn annotated_poses_agree_with_the_states_and_the_depth() {
 /// lie in 0-1 and, mapped back through the annotation's pose and K, land on the pixel's
 /// centre (within 0.01 px) at its depth (within 0.6 mm).
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn normals_and_object_coordinates_agree_with_depth_and_poses() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     isolate_ok(
         dir.path(),

@@ -9,7 +9,6 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use crate::dataset::tree;
-use crate::gpu::shared_adapter;
 use crate::util::{isolate, text};
 
 fn make(dir: &Path, out: &str, extra: &[&str]) {
@@ -77,10 +76,8 @@ fn records(dir: &Path) -> Vec<(String, Vec<u8>)> {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn export_never_destroys_its_source_and_keeps_every_float() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     make(dir, "d", &["--split", "0.5,0.25,0.25"]);
@@ -190,10 +187,8 @@ fn export_never_destroys_its_source_and_keeps_every_float() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn devices_fifos_symlinks_locks_and_other_versions_are_refused_at_once() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     make(dir, "d", &[]);
@@ -373,10 +368,8 @@ fn outputs_never_replace_devices_fifos_or_their_own_files() {
 /// A FIFO, a device or a symlink planted as an output folder's lock or list, or as the lock
 /// of a dataset being read, is refused at once, naming it, and left where it is.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn planted_locks_and_output_lists_are_refused_at_once_and_kept() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     let quick = Duration::from_secs(30);
@@ -487,10 +480,8 @@ fn counts_beyond_their_range_are_refused_before_any_work() {
 /// Export reads nothing outside the dataset: an image `state` naming an absolute path (with
 /// the sample's checksum line updated to match) and a symlinked `samples` are refused.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn export_reads_nothing_outside_the_dataset() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     let quick = Duration::from_secs(60);
@@ -538,10 +529,8 @@ fn export_reads_nothing_outside_the_dataset() {
 /// A run lists the scene files it skipped in results.json, report.md and report.html, and
 /// refuses an --out that is the folder of its scenes.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn skipped_scenes_are_reported_and_a_scene_folder_is_not_an_output() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     std::fs::create_dir(dir.join("rs")).unwrap();

@@ -5,7 +5,6 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use crate::dataset::assert_same_tree;
-use crate::gpu::shared_adapter;
 use crate::util::{isolate, text};
 
 /// Starts `isolate ARGS` (`args` split at spaces) in `dir` and kills it (SIGKILL) `after`
@@ -62,10 +61,8 @@ fn names_under(dir: &Path) -> Vec<String> {
 /// left (the output list's own included) is recognised and removed, and the result equals
 /// an uninterrupted run byte for byte (a run's files, which hold wall times, by name).
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn writers_killed_at_fifty_instants_recover_byte_for_byte() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     let dataset = |out: &str| {

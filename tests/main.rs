@@ -11,6 +11,7 @@ mod docs;
 mod episodes;
 mod fuzz;
 mod fuzz_mutator;
+mod gate;
 mod gpu;
 mod ground_truth;
 mod hostile;

@@ -6,7 +6,6 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::gpu::shared_adapter;
 use crate::util::{isolate, text};
 
 fn names(dir: &Path) -> Vec<String> {
@@ -30,10 +29,8 @@ fn wait_for(path: &Path, limit: Duration) -> bool {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_second_dataset_writer_on_one_folder_is_refused_naming_the_holder() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let args = [
         "dataset", "--scenes", "40", "--seed", "3", "--size", "32", "--out", "d",
@@ -64,10 +61,8 @@ fn a_second_dataset_writer_on_one_folder_is_refused_naming_the_holder() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn resume_redoes_a_sample_that_fails_its_checksums() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let args = [
         "dataset",
@@ -218,10 +213,8 @@ fn run_out_is_checked_before_any_work() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn run_keeps_each_finished_episode_when_it_is_killed() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_isolate"))
         .current_dir(dir.path())
@@ -291,10 +284,8 @@ pub(crate) fn assert_clean_numbers(v: &serde_json::Value, at: &str) {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_pile_of_bricks_runs_with_a_warning_and_clean_numbers() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let pile = crate::util::data("pile.json");
     let out = isolate(

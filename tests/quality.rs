@@ -12,7 +12,7 @@ fn scene(bricks: Vec<Brick>) -> Scene {
 }
 
 fn quality_of(s: &Scene) -> isolate::quality::Quality {
-    let ctx = gpu().unwrap();
+    let ctx = gpu();
     let snap = World::settled(s, PhysicsConfig::default()).0.snapshot();
     let mut r = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
     let views = r.render(&ctx, &snap).unwrap();
@@ -20,10 +20,8 @@ fn quality_of(s: &Scene) -> isolate::quality::Quality {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_lone_brick_scores_one() {
-    if gpu().is_none() {
-        return;
-    }
     let q = quality_of(&scene(vec![Brick::new(Role::Interest, 0.0, 0.0)]));
     for c in &q.cameras {
         assert_eq!(
@@ -36,10 +34,8 @@ fn a_lone_brick_scores_one() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_brick_hidden_under_others_scores_zero_from_the_top() {
-    if gpu().is_none() {
-        return;
-    }
     let q = quality_of(&scene(vec![
         Brick::new(Role::Interest, 0.0, 0.0),
         Brick {
@@ -58,10 +54,8 @@ fn a_brick_hidden_under_others_scores_zero_from_the_top() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_wall_hides_the_brick_from_the_camera_behind_it_only() {
-    if gpu().is_none() {
-        return;
-    }
     // A wall of 3 x 3 bricks between the object of interest and eval-1.
     let az = (isolate::scene::camera::EVAL_AZIMUTHS_DEG[0] as f64).to_radians();
     let (dir, side) = ((az.cos(), az.sin()), (-az.sin(), az.cos()));

@@ -8,8 +8,6 @@
 use std::path::Path;
 
 #[cfg(feature = "rerun")]
-use crate::gpu::shared_adapter;
-#[cfg(feature = "rerun")]
 use crate::util::root;
 use crate::util::{isolate, text};
 
@@ -40,13 +38,12 @@ fn paper_01() -> String {
 /// records the same content (apart from row ids and wall-clock times).
 #[cfg(feature = "rerun")]
 #[test]
+#[cfg_attr(
+    any(isolate_skip_gpu, isolate_skip_rerun),
+    ignore = "needs the GPU and rerun-sdk"
+)]
 fn a_run_recording_plays_every_push_back_step_by_step_and_is_deterministic() {
-    if shared_adapter().is_none() {
-        return;
-    }
-    let Some(python) = crate::dataset::python_with("rerun", "ISOLATE_RERUN") else {
-        return;
-    };
+    let python = crate::gate::python_with("rerun", "ISOLATE_RERUN");
     let dir = tempfile::tempdir().unwrap();
     let scene = paper_01();
     let args = |out: &[&'static str]| -> Vec<String> {
@@ -141,13 +138,12 @@ fn a_run_recording_plays_every_push_back_step_by_step_and_is_deterministic() {
 /// and the recording's top segmentation image of the first state is the sample's ID PNG.
 #[cfg(feature = "rerun")]
 #[test]
+#[cfg_attr(
+    any(isolate_skip_gpu, isolate_skip_rerun),
+    ignore = "needs the GPU and rerun-sdk"
+)]
 fn a_dataset_samples_recording_shows_its_own_id_images() {
-    if shared_adapter().is_none() {
-        return;
-    }
-    let Some(python) = crate::dataset::python_with("rerun", "ISOLATE_RERUN") else {
-        return;
-    };
+    let python = crate::gate::python_with("rerun", "ISOLATE_RERUN");
     let dir = tempfile::tempdir().unwrap();
     let out = isolate(
         dir.path(),

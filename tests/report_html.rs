@@ -6,7 +6,6 @@
 
 use std::path::Path;
 
-use crate::gpu::shared_adapter;
 use crate::util::{isolate, root, text};
 
 /// Every `src="..."` and `href="..."` of the page, in order.
@@ -40,30 +39,12 @@ fn percent_decoded(s: &str) -> String {
     String::from_utf8(out).unwrap()
 }
 
-/// The Chromium to test with, or `None` (said on stderr) when there is none and
-/// `ISOLATE_CHROMIUM` is not `require`.
-fn chromium() -> Option<String> {
-    let name = std::env::var("ISOLATE_CHROMIUM_BIN").unwrap_or_else(|_| "chromium".into());
-    let found = std::process::Command::new(&name)
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        assert!(
-            std::env::var("ISOLATE_CHROMIUM").map_or(true, |v| v != "require"),
-            "ISOLATE_CHROMIUM=require but {name} does not run"
-        );
-        eprintln!("Chromium check SKIPPED: no {name}");
-        return None;
-    }
-    Some(name)
-}
-
 #[test]
+#[cfg_attr(
+    any(isolate_skip_gpu, isolate_skip_chromium),
+    ignore = "needs the GPU and Chromium"
+)]
 fn the_html_report_is_whole_and_works_in_a_real_browser() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let s1 = root().join("assets/scenes/paper-01.json");
     let s3 = root().join("assets/scenes/paper-03.json");
@@ -130,12 +111,8 @@ fn the_html_report_is_whole_and_works_in_a_real_browser() {
         assert!(path.is_file(), "{r} is referenced but not written");
     }
     assert!(!html.contains("http://") && !html.contains("https://"));
-    let Some(chromium) = chromium() else {
-        return;
-    };
-    let Some(python) = crate::dataset::python_with("websocket", "ISOLATE_CHROMIUM") else {
-        return;
-    };
+    let chromium = crate::gate::chromium();
+    let python = crate::gate::python_with("websocket", "ISOLATE_CHROMIUM");
     let artefacts = root().join("target/test-artefacts");
     std::fs::create_dir_all(&artefacts).unwrap();
     let first = artefacts.join("report-first-screen.png");

@@ -144,10 +144,9 @@ fn the_urdf_read_back_with_urdf_rs_is_the_programs_robot() {
 /// PyBullet loads the URDF, and its forward kinematics over 1,000 random in-limit joint
 /// vectors put every link within 0.1 mm and 0.01 rad of ours.
 #[test]
+#[cfg_attr(isolate_skip_pybullet, ignore = "needs pybullet")]
 fn pybullets_forward_kinematics_of_the_urdf_agree_with_ours() {
-    let Some(python) = crate::dataset::python_with("pybullet", "ISOLATE_PYBULLET") else {
-        return;
-    };
+    let python = crate::gate::python_with("pybullet", "ISOLATE_PYBULLET");
     let dir = tempfile::tempdir().unwrap();
     // Another placement than the paper's, so that the base's pose is checked too.
     let placement = Placement {

@@ -9,8 +9,9 @@ use isolate::scene::{Brick, BrickSpec, Rect, Role, Scene};
 use crate::gpu::{gpu, render, settled_snapshot};
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn lighting_casts_shadows_on_the_table() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     // One brick: table pixels on the side away from the light are darker than the rest.
     let scene = Scene::new(
         "one",
@@ -83,8 +84,9 @@ fn placed(centres: &[(f32, f32, f32)]) -> Snapshot {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn shadows_stay_on_the_table_and_bricks_below_it_cast_none() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let ws = paper_workspace();
     let (x_min, y_mid) = (ws.x_m[0] as f32, 0.5 * (ws.y_m[0] + ws.y_m[1]) as f32);
     let h = BrickSpec::default().size_m[2] as f32;
@@ -136,8 +138,9 @@ fn shadows_stay_on_the_table_and_bricks_below_it_cast_none() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn a_top_only_renderer_encodes_the_top_view_and_refuses_four_view_sets() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let snap = settled_snapshot(&paper_config(1, PAPER_SEED).unwrap());
     let mut r = Renderer::top_only(&ctx, 128, Lighting::default()).unwrap();
     let err = r.render(&ctx, &snap).unwrap_err().to_string();
@@ -157,8 +160,9 @@ fn a_top_only_renderer_encodes_the_top_view_and_refuses_four_view_sets() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn the_robot_shows_in_the_evaluation_views_and_not_in_the_top_view_at_home() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let snap = settled_snapshot(&paper_config(1, PAPER_SEED).unwrap());
     assert_eq!(
         snap.robot.map(|r| r.joints),
@@ -202,9 +206,10 @@ fn darkened_table_px(with: &isolate::render::View, without: &isolate::render::Vi
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn the_robot_throws_its_shadow_where_the_light_sends_it() {
     use isolate::scene::snapshot::RobotState;
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let scene = Scene::new("empty", vec![Brick::new(Role::Interest, -0.15, 0.05)]);
     let robot = scene.youbot();
     let home = settled_snapshot(&scene);
@@ -248,10 +253,9 @@ fn the_robot_throws_its_shadow_where_the_light_sends_it() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn amodal_masks_hold_every_visible_pixel_and_a_lone_brick_is_whole() {
-    let Some(ctx) = gpu() else {
-        return;
-    };
+    let ctx = gpu();
     let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
     let scene = isolate::paper_scenes()[9].1.as_ref().unwrap().clone(); // stacks of 3
     let snap = settled_snapshot(&scene);

@@ -7,41 +7,24 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use crate::dataset::assert_same_tree;
-use crate::gpu::shared_adapter;
 use crate::util::{isolate, root, text};
 
-/// The cluster's configuration, or `None` when SLURM tests are skipped
-/// (`ISOLATE_SLURM_TESTS=skip`, or unset without a cluster); `require` fails without one.
-fn cluster() -> Option<PathBuf> {
-    let mode = std::env::var("ISOLATE_SLURM_TESTS").unwrap_or_default();
-    let conf = std::env::var_os("SLURM_CONF").map(PathBuf::from);
-    match (mode.as_str(), conf) {
-        ("skip", _) => {
-            eprintln!("SLURM tests SKIPPED: ISOLATE_SLURM_TESTS=skip");
-            None
-        }
-        ("require", None) => panic!(
-            "ISOLATE_SLURM_TESTS=require and no SLURM_CONF: start a cluster with scripts/slurm-cluster.sh start DIR (scripts/test.sh does)"
+/// The running cluster's configuration (`SLURM_CONF`); the test fails without one that
+/// answers (`scripts/slurm-cluster.sh start DIR` starts one; scripts/test.sh does).
+fn cluster() -> PathBuf {
+    let conf = std::env::var_os("SLURM_CONF").map(PathBuf::from).unwrap_or_else(|| {
+        panic!("no SLURM_CONF: start a cluster with scripts/slurm-cluster.sh start DIR (scripts/test.sh does), or build the tests with ISOLATE_SLURM_TESTS=skip")
+    });
+    let up = Command::new("sinfo")
+        .args(["-h", "-o", "%T"])
+        .env("SLURM_CONF", &conf)
+        .output();
+    match up {
+        Ok(o) if o.status.success() && !o.stdout.is_empty() => conf,
+        other => panic!(
+            "the cluster of {} does not answer: {other:?}",
+            conf.display()
         ),
-        ("require" | "", Some(conf)) => {
-            let up = Command::new("sinfo").args(["-h", "-o", "%T"]).env("SLURM_CONF", &conf).output();
-            match up {
-                Ok(o) if o.status.success() && !o.stdout.is_empty() => Some(conf),
-                other if mode == "require" => panic!(
-                    "ISOLATE_SLURM_TESTS=require and the cluster of {} does not answer: {other:?}",
-                    conf.display()
-                ),
-                _ => {
-                    eprintln!("SLURM tests SKIPPED: the cluster of {} does not answer", conf.display());
-                    None
-                }
-            }
-        }
-        ("", None) => {
-            eprintln!("SLURM tests SKIPPED: no SLURM_CONF (ISOLATE_SLURM_TESTS=require makes this a failure)");
-            None
-        }
-        (other, _) => panic!("ISOLATE_SLURM_TESTS must be require or skip, not {other:?}"),
     }
 }
 
@@ -139,11 +122,12 @@ pub(crate) fn samples_in(shard: &Path) -> usize {
 }
 
 #[test]
+#[cfg_attr(
+    any(isolate_skip_gpu, isolate_skip_slurm),
+    ignore = "needs the GPU and a SLURM cluster"
+)]
 fn the_slurm_array_with_a_task_cancelled_and_resubmitted_merges_to_one_unsharded_run() {
-    let Some(conf) = cluster() else { return };
-    if shared_adapter().is_none() {
-        return;
-    }
+    let conf = cluster();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("slurm");
     let whole = isolate(dir.path(), &UNSHARDED);
@@ -350,8 +334,9 @@ fn the_test_cluster_refuses_a_folder_slurm_conf_cannot_hold() {
 
 /// The test cluster's daemons (auth/none) listen on 127.0.0.1 only.
 #[test]
+#[cfg_attr(isolate_skip_slurm, ignore = "needs a SLURM cluster")]
 fn the_test_clusters_daemons_listen_on_localhost_only() {
-    let Some(conf) = cluster() else { return };
+    let conf = cluster();
     let text = std::fs::read_to_string(&conf).unwrap();
     let ports: Vec<u16> = text
         .lines()

@@ -4,16 +4,15 @@
 //! requeues its shard on another, the shard resumes, and the merged dataset equals an
 //! unsharded run byte for byte.
 //!
-//! Needs root and network namespaces: `ISOLATE_NETNS_TESTS=require` fails without them
-//! (`scripts/test.sh` sets it where `ip netns add` works), `skip` skips, unset runs where
-//! they work and skips, saying so, where they do not.
+//! Needs root and network namespaces: built with `ISOLATE_NETNS_TESTS=require`, it runs
+//! and fails without them (`scripts/test.sh` sets it where `ip netns add` works); unset or
+//! `skip`, it is ignored (`tests/gate.rs`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 use crate::dataset::assert_same_tree;
-use crate::gpu::shared_adapter;
 use crate::slurm::{samples_in, UNSHARDED};
 use crate::util::{isolate, root, text};
 
@@ -28,31 +27,6 @@ fn namespaces_work() -> bool {
         let _ = Command::new("ip").args(["netns", "del", &name]).output();
     }
     made
-}
-
-fn wanted() -> bool {
-    let mode = std::env::var("ISOLATE_NETNS_TESTS").unwrap_or_default();
-    match mode.as_str() {
-        "skip" => {
-            eprintln!("SLURM three-host test SKIPPED: ISOLATE_NETNS_TESTS=skip");
-            false
-        }
-        "require" => {
-            assert!(
-                namespaces_work(),
-                "ISOLATE_NETNS_TESTS=require and `ip netns add` fails here (root and network namespaces are needed)"
-            );
-            true
-        }
-        "" => {
-            let ok = namespaces_work();
-            if !ok {
-                eprintln!("SLURM three-host test SKIPPED: no network namespaces here (ISOLATE_NETNS_TESTS=require makes this a failure)");
-            }
-            ok
-        }
-        other => panic!("ISOLATE_NETNS_TESTS must be require or skip, not {other:?}"),
-    }
 }
 
 /// The cluster, stopped (every process killed, every namespace removed) when dropped.
@@ -123,10 +97,15 @@ fn squeue(c: &Cluster, cwd: &Path, job: &str, format: &str) -> Option<String> {
 }
 
 #[test]
+#[cfg_attr(
+    any(isolate_skip_gpu, isolate_skip_netns),
+    ignore = "needs the GPU and network namespaces"
+)]
 fn a_cluster_of_three_hosts_that_loses_one_mid_array_still_delivers_the_dataset() {
-    if !wanted() || shared_adapter().is_none() {
-        return;
-    }
+    assert!(
+        namespaces_work(),
+        "`ip netns add` fails here (root and network namespaces are needed): build the tests with ISOLATE_NETNS_TESTS=skip"
+    );
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     let whole = isolate(dir, &UNSHARDED);

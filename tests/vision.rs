@@ -57,8 +57,9 @@ fn paper(kind: u8) -> Scene {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn gpu_labels_equal_the_cpu_reference_on_the_ten_configurations() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let t = Thresholds::default();
     let mut perceiver = Perceiver::new(&ctx, 128, Lighting::default(), t).unwrap();
     let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
@@ -81,8 +82,9 @@ fn gpu_labels_equal_the_cpu_reference_on_the_ten_configurations() {
 /// is the GPU perception's, labels, heights and regions, over the ten configurations and
 /// random scenes; a view of another camera is refused.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn perceiving_a_rendered_top_view_equals_the_gpu_perception() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let mut perceiver =
         Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
     let mut scenes: Vec<Scene> = (1..=10).map(paper).collect();
@@ -106,8 +108,9 @@ fn perceiving_a_rendered_top_view_equals_the_gpu_perception() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn label_iou_is_at_least_0_98_per_class() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let mut perceiver =
         Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
     let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
@@ -169,8 +172,9 @@ fn neighbours_of(views: &ViewSet, pixels: &[usize]) -> BTreeSet<u32> {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn regions_find_every_separate_brick_and_centroids_are_within_3_mm() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let mut perceiver =
         Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
     let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
@@ -272,8 +276,9 @@ fn regions_find_every_separate_brick_and_centroids_are_within_3_mm() {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn segmentation_holds_under_colour_and_light_jitter() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let mut worst = 1.0f64;
     for (i, (hue_deg, brightness)) in [
         (-10.0f64, 0.7f32),
@@ -322,10 +327,8 @@ fn rotate_hue(rgb: [f64; 3], deg: f64) -> [f64; 3] {
 }
 
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn perceive_command_prints_regions_as_json_and_writes_pictures() {
-    if crate::gpu::shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let scene = crate::util::root().join("assets/scenes/paper-06.json");
     let args = [
@@ -372,8 +375,9 @@ fn perceive_command_prints_regions_as_json_and_writes_pictures() {
 /// found, centres within a few millimetres, stack heights and levels right, and the plot
 /// drawn.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn the_perception_error_is_measured_against_the_settled_scene() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let scenes: Vec<Scene> = (1..=10)
         .map(|k| paper_config(k, PAPER_SEED).unwrap())
         .collect();
@@ -414,9 +418,10 @@ fn the_perception_error_is_measured_against_the_settled_scene() {
 /// 1 mm gaps (one region in the top view), each within the perception's measured error
 /// (docs/cameras-and-vision.md: centres within 4 mm, yaw within 8 degrees).
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn two_by_four_bricks_are_perceived_as_one_brick_each() {
     use isolate::scene::Brick;
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu();
     let mut perceiver =
         Perceiver::new(&ctx, 128, Lighting::default(), Thresholds::default()).unwrap();
     const LONG: [f64; 3] = [0.0636, 0.0318, 0.0192];

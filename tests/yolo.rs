@@ -6,7 +6,6 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use crate::dataset::assert_same_tree;
-use crate::gpu::shared_adapter;
 use crate::util::{isolate_ok, text};
 
 /// A COCO mask (uncompressed RLE, column-major) as rows of pixels.
@@ -58,10 +57,8 @@ fn export(dir: &Path, format: &str, out: &str) {
 /// and span its box exactly; data.yaml names the splits and classes; the same dataset
 /// exports to the same bytes.
 #[test]
+#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn yolo_exports_hold_the_coco_boxes_and_masks() {
-    if shared_adapter().is_none() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     isolate_ok(
         dir.path(),
@@ -209,15 +206,14 @@ fn yolo_exports_hold_the_coco_boxes_and_masks() {
 /// ultralytics' own checker (`check_det_dataset`) accepts both exports' data.yaml and its
 /// `YOLODataset` builds every split, finding each image's labels (`tests/yolo_check.py`).
 /// ultralytics pulls torch (gigabytes), so CI's default install leaves it out:
-/// `ISOLATE_ULTRALYTICS=require` fails without it; otherwise it is reported as skipped.
+/// built with `ISOLATE_ULTRALYTICS=require` it fails without it; otherwise it is ignored.
 #[test]
+#[cfg_attr(
+    any(isolate_skip_gpu, isolate_skip_ultralytics),
+    ignore = "needs the GPU and ultralytics"
+)]
 fn ultralytics_loads_both_yolo_exports() {
-    if shared_adapter().is_none() {
-        return;
-    }
-    let Some(python) = crate::dataset::python_with("ultralytics", "ISOLATE_ULTRALYTICS") else {
-        return;
-    };
+    let python = crate::gate::python_with("ultralytics", "ISOLATE_ULTRALYTICS");
     let dir = tempfile::tempdir().unwrap();
     isolate_ok(
         dir.path(),
