@@ -162,12 +162,8 @@ pub(crate) fn make_env(
     )
     .map_err(runtime)?;
     let config = EnvConfig {
-        lost_policy: settings.lost_policy,
-        cap_per_noise: settings.cap_per_noise,
         observe_views: observe_views || settings.record.is_some(),
-        record_trace: settings.record.is_some(),
-        reward: settings.reward,
-        ..EnvConfig::default()
+        ..settings.env.clone()
     };
     Ok(EnvState {
         env: Env::new(ctx, Box::new(perceiver), config),

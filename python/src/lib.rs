@@ -52,7 +52,7 @@ fn run(
     let cancel = guard.cancel_flag();
     let (report, failed) = guard.watch(py, || {
         isolate::report::run_planners(&ctx, &scenes, &specs, |c| {
-            c.lost_policy = policy;
+            c.env.lost_policy = policy;
             c.cancel = Some(cancel.clone());
         })
     })?;
@@ -81,7 +81,7 @@ fn bench_planners(
     let cancel = guard.cancel_flag();
     let report = guard.watch(py, || {
         isolate::report::planners::bench_planners(&ctx, &scenes, &specs, |c| {
-            c.lost_policy = policy;
+            c.env.lost_policy = policy;
             c.cancel = Some(cancel.clone());
         })
     })?;

@@ -31,9 +31,6 @@ pub(crate) struct EnvSettings {
     /// The GPU adapter ("auto", "gpu" or "software").
     #[pyo3(get)]
     pub(crate) adapter: String,
-    /// The push cap is this times the noise bricks at the start.
-    #[pyo3(get)]
-    pub(crate) cap_per_noise: usize,
     /// What the observation holds: "pixels" (the views, the regions, the joints) or
     /// "vector" (the regions in the action's coordinates and the joints, no image: the
     /// views are then not rendered unless `render()` needs them).
@@ -43,8 +40,9 @@ pub(crate) struct EnvSettings {
     /// written when the episode ends or the next reset cuts it short), or None.
     #[pyo3(get)]
     pub(crate) record: Option<String>,
-    pub(crate) lost_policy: LostPolicy,
-    pub(crate) reward: RewardWeights,
+    /// The engine's settings: the push cap, the lost-object policy, the reward, and the
+    /// traces kept for a recording (the views are the engine's to ask for).
+    pub(crate) env: EnvConfig,
 }
 
 /// The observation kinds.
@@ -125,18 +123,28 @@ impl EnvSettings {
             max_regions,
             scene,
             adapter: adapter.to_string(),
-            cap_per_noise,
             observation: observation.to_string(),
+            env: EnvConfig {
+                lost_policy: super::lost_policy(lost_policy)?,
+                cap_per_noise,
+                record_trace: record.is_some(),
+                reward: reward_weights(reward.as_ref())?,
+                ..EnvConfig::default()
+            },
             record: record.map(|d| d.to_string_lossy().into_owned()),
-            lost_policy: super::lost_policy(lost_policy)?,
-            reward: reward_weights(reward.as_ref())?,
         })
+    }
+
+    /// The push cap is this times the noise bricks at the start.
+    #[getter]
+    fn cap_per_noise(&self) -> usize {
+        self.env.cap_per_noise
     }
 
     /// `"remove"` or `"keep"`.
     #[getter]
     fn lost_policy(&self) -> &'static str {
-        match self.lost_policy {
+        match self.env.lost_policy {
             LostPolicy::Remove => "remove",
             LostPolicy::Keep => "keep",
         }
@@ -146,7 +154,7 @@ impl EnvSettings {
     #[getter]
     fn reward<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (k, v) in REWARD_KEYS.iter().zip(weights_of(&self.reward)) {
+        for (k, v) in REWARD_KEYS.iter().zip(weights_of(&self.env.reward)) {
             d.set_item(k, v)?;
         }
         Ok(d)
@@ -155,7 +163,7 @@ impl EnvSettings {
     fn __repr__(&self) -> String {
         let reward = REWARD_KEYS
             .iter()
-            .zip(weights_of(&self.reward))
+            .zip(weights_of(&self.env.reward))
             .map(|(k, v)| format!("'{k}': {v}"))
             .collect::<Vec<_>>()
             .join(", ");
@@ -166,7 +174,7 @@ impl EnvSettings {
             self.max_regions,
             if self.scene.is_some() { "<scene>" } else { "None" },
             self.adapter,
-            self.cap_per_noise,
+            self.env.cap_per_noise,
             self.lost_policy(),
             self.observation,
             match &self.record {

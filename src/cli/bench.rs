@@ -210,7 +210,7 @@ fn cmd_bench_planners(
     let specs: Vec<isolate::planner::PlannerSpec> = planners.iter().map(|&p| p.into()).collect();
     let ctx = GpuContext::new(choice)?;
     let report = isolate::report::planners::bench_planners(&ctx, &scenes, &specs, |config| {
-        config.lost_policy = lost_policy;
+        config.env.lost_policy = lost_policy;
     });
     for e in &report.failed {
         eprintln!("episode failed: {e}");

@@ -35,7 +35,7 @@ fn write_sample(
     let jpeg_quality = spec.appearance.as_ref().and_then(|a| a.jpeg_quality);
     let mut config = EpisodeConfig::new(args.planner);
     config.record_snapshots = true;
-    config.record_trace = args.rerun;
+    config.env.record_trace = args.rerun;
     // Each state is rendered once below, with the sample's cameras, and its quality taken
     // from those very views: the episode renders no evaluation views of its own.
     config.evaluation_views = false;

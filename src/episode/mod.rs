@@ -12,9 +12,9 @@ mod env;
 pub use env::{action_push, Env, EnvConfig, Observation, RewardWeights, StepOutcome};
 
 use crate::gpu::{GpuContext, GpuError};
-use crate::metrics::{EpisodeMetrics, ManipulationEvents, RobotTime};
-use crate::physics::{PhysicsConfig, PushOutcome};
-use crate::planner::{PlannedPush, PlannerConfig, PlannerSpec};
+use crate::metrics::{EpisodeMetrics, ManipulationEvents};
+use crate::physics::PushOutcome;
+use crate::planner::{PlannedPush, PlannerConfig, PlannerSetup, PlannerSpec};
 use crate::quality::Quality;
 use crate::render::ViewSet;
 use crate::scene::Scene;
@@ -44,21 +44,18 @@ pub struct EpisodeConfig {
     pub planner: PlannerSpec,
     /// Its parameters.
     pub planner_config: PlannerConfig,
-    /// The physics.
-    pub physics: PhysicsConfig,
-    /// After a lost object.
-    pub lost_policy: LostPolicy,
-    /// The cap on manipulations is this times the noise bricks at the start.
-    pub cap_per_noise: usize,
-    /// Robot time: the perception allowance added to each push's motion.
-    pub time: RobotTime,
+    /// The environment the episode runs in: its physics, lost-object policy, push cap,
+    /// robot time and reward ([`EnvConfig`]; the planner is made with the same robot time
+    /// and physics). With [`EnvConfig::record_trace`], each push's physics trace
+    /// ([`Manipulation::trace`]) and every state's scene, perception and four views
+    /// ([`EpisodeResult::states`]) are kept: what a recording plays back. Its
+    /// `observe_views` is the loop's to set (the views are rendered when a frame or a
+    /// state keeps them).
+    pub env: EnvConfig,
     /// Keep the top view before each push (for animations).
     pub record_frames: bool,
     /// Keep a snapshot of the scene before each push and at the end (for datasets).
     pub record_snapshots: bool,
-    /// Keep each push's physics trace ([`Manipulation::trace`]) and every state's scene,
-    /// perception and four views ([`EpisodeResult::states`]): what a recording plays back.
-    pub record_trace: bool,
     /// Set from elsewhere (a Ctrl-C handler) to stop the episode before its next push:
     /// [`run_episode`] then returns [`EpisodeError::Cancelled`].
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
@@ -78,13 +75,9 @@ impl EpisodeConfig {
         Self {
             planner: planner.into(),
             planner_config: PlannerConfig::default(),
-            physics: PhysicsConfig::default(),
-            lost_policy: LostPolicy::Remove,
-            cap_per_noise: DEFAULT_CAP_PER_NOISE,
-            time: RobotTime::default(),
+            env: EnvConfig::default(),
             record_frames: false,
             record_snapshots: false,
-            record_trace: false,
             cancel: None,
             pushes_done: None,
             evaluation_views: true,
@@ -93,19 +86,22 @@ impl EpisodeConfig {
 }
 
 impl EpisodeConfig {
-    /// The environment's parameters of these episodes (the planner aside; its four views
-    /// rendered only when the loop asks).
+    /// The environment's parameters of these episodes: [`EpisodeConfig::env`], its four
+    /// views rendered only where a frame or a recorded state keeps them (the perception
+    /// renders the top view itself).
     pub fn env_config(&self) -> EnvConfig {
         EnvConfig {
-            physics: self.physics.clone(),
-            lost_policy: self.lost_policy,
-            cap_per_noise: self.cap_per_noise,
-            time: self.time,
-            // Recording frames (or states), the environment renders the four views of every
-            // state once, for the perception and the frame both.
-            observe_views: self.record_frames || self.record_trace,
-            record_trace: self.record_trace,
-            reward: RewardWeights::default(),
+            observe_views: self.record_frames || self.env.record_trace,
+            ..self.env.clone()
+        }
+    }
+
+    /// What the planner is made with: its parameters, the episode's robot time and physics.
+    pub fn planner_setup(&self) -> PlannerSetup<'_> {
+        PlannerSetup {
+            config: &self.planner_config,
+            time: &self.env.time,
+            physics: &self.env.physics,
         }
     }
 }
@@ -151,8 +147,8 @@ pub struct Manipulation {
     /// Noise regions the planner saw before planning it.
     pub noise_regions_seen: usize,
     /// The push step by step (the arm's joints and the bricks after every physics step,
-    /// the settling and a removal by hand included), with [`EpisodeConfig::record_trace`]
-    /// ([`EnvConfig::record_trace`]); shared, so that a copy of the manipulation is cheap.
+    /// the settling and a removal by hand included), with [`EnvConfig::record_trace`]
+    /// (in [`EpisodeConfig::env`]); shared, so that a copy of the manipulation is cheap.
     #[serde(skip)]
     pub trace: Option<std::sync::Arc<Vec<crate::physics::TraceStep>>>,
 }
@@ -380,7 +376,7 @@ pub fn run_episode(
         return Err(EpisodeError::Cancelled);
     }
     let started = std::time::Instant::now();
-    let mut planner = config.planner.build(&config.planner_config);
+    let mut planner = config.planner.build(&config.planner_setup());
     let mut env = Env::new(ctx, perceiver, config.env_config());
     env.reset(scene)?;
     let t_views = std::time::Instant::now();
@@ -428,7 +424,7 @@ pub fn run_episode(
         if config.record_snapshots {
             snapshots.push(env.snapshot()?.clone());
         }
-        if config.record_trace {
+        if config.env.record_trace {
             states.push(RecordedState::of(&env)?);
         }
         if config.record_frames {

@@ -51,12 +51,13 @@ impl PlannerKind {
         }
     }
 
-    /// A fresh planner of this kind.
-    pub fn build(self, config: &PlannerConfig) -> Box<dyn Planner> {
+    /// A fresh planner of this kind (the lookahead's cost model and proxy follow the
+    /// setup's robot time and physics).
+    pub fn build(self, setup: &PlannerSetup<'_>) -> Box<dyn Planner> {
         match self {
-            PlannerKind::Paper => Box::new(PaperPlanner::new(config.clone())),
-            PlannerKind::Naive => Box::new(NaivePlanner::new(config.clone())),
-            PlannerKind::Lookahead => Box::new(lookahead::LookaheadPlanner::new(config.clone())),
+            PlannerKind::Paper => Box::new(PaperPlanner::new(setup.config.clone())),
+            PlannerKind::Naive => Box::new(NaivePlanner::new(setup.config.clone())),
+            PlannerKind::Lookahead => Box::new(lookahead::LookaheadPlanner::with_setup(setup)),
         }
     }
 }
@@ -214,7 +215,21 @@ impl SimulationProfile {
     }
 }
 
-type MakePlanner = dyn Fn(&PlannerConfig) -> Box<dyn Planner> + Send + Sync;
+/// What a planner is made with for an episode: the planners' parameters, and the
+/// episode's robot time and physics ([`crate::episode::EpisodeConfig::planner_setup`]), so
+/// that a planner that predicts (the lookahead) costs its pushes and simulates them as the
+/// episode will.
+#[derive(Clone, Copy, Debug)]
+pub struct PlannerSetup<'a> {
+    /// Push speed, pusher and brick sizes, the bands.
+    pub config: &'a PlannerConfig,
+    /// The robot time of a push (its motion plus the perception allowance).
+    pub time: &'a crate::metrics::RobotTime,
+    /// The physics of the world the pushes are carried out in.
+    pub physics: &'a crate::physics::PhysicsConfig,
+}
+
+type MakePlanner = dyn Fn(&PlannerSetup<'_>) -> Box<dyn Planner> + Send + Sync;
 
 /// A planner as a value: its name (in reports, files and JSON) and how to make a fresh one
 /// for each episode. The built-in planners are [`PlannerKind`]s turned into specs
@@ -235,7 +250,7 @@ impl PlannerSpec {
     {
         PlannerSpec {
             name: name.into(),
-            make: std::sync::Arc::new(move |config| Box::new(make(config))),
+            make: std::sync::Arc::new(move |setup: &PlannerSetup<'_>| Box::new(make(setup.config))),
         }
     }
 
@@ -246,7 +261,7 @@ impl PlannerSpec {
     {
         PlannerSpec {
             name: name.into(),
-            make: std::sync::Arc::new(make),
+            make: std::sync::Arc::new(move |setup: &PlannerSetup<'_>| make(setup.config)),
         }
     }
 
@@ -281,14 +296,17 @@ impl PlannerSpec {
     }
 
     /// A fresh planner for one episode.
-    pub fn build(&self, config: &PlannerConfig) -> Box<dyn Planner> {
-        (self.make)(config)
+    pub fn build(&self, setup: &PlannerSetup<'_>) -> Box<dyn Planner> {
+        (self.make)(setup)
     }
 }
 
 impl From<PlannerKind> for PlannerSpec {
     fn from(kind: PlannerKind) -> PlannerSpec {
-        PlannerSpec::boxed(kind.as_str(), move |config| kind.build(config))
+        PlannerSpec {
+            name: kind.as_str().to_string(),
+            make: std::sync::Arc::new(move |setup: &PlannerSetup<'_>| kind.build(setup)),
+        }
     }
 }
 
@@ -392,7 +410,7 @@ mod tests {
         .into_iter()
         .map(PlannerSpec::from)
         .chain([PlannerSpec::boxed("naive-2", |c| {
-            PlannerKind::Paper.build(c)
+            Box::new(PaperPlanner::new(c.clone()))
         })])
         .collect();
         let names: Vec<String> = PlannerSpec::with_unique_names(&specs)

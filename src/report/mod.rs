@@ -171,7 +171,7 @@ fn pushes_json(e: &EpisodeResult) -> Box<serde_json::value::RawValue> {
 /// order; with a `writer`, each episode's files are written as it finishes (the first write
 /// error is returned beside the rows: the episodes go on); with a `recorder`, each
 /// episode's recording is added to it (the jobs must keep their traces:
-/// [`EpisodeConfig::record_trace`]). `on_done` is told how many
+/// [`crate::episode::EnvConfig::record_trace`]). `on_done` is told how many
 /// episodes have finished, after each one. The one episode runner of the program: `isolate
 /// run`, the benchmarks and the Python `run` use it.
 pub fn run_and_record<W: std::io::Write + Send>(

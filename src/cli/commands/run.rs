@@ -66,8 +66,8 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     let jobs = isolate::episode::jobs(&scenes, &specs, |config| {
         config.pushes_done = Some(pushes.clone());
         config.record_frames = args.out.is_some();
-        config.record_trace = rerun.is_some();
-        config.lost_policy = args.lost_policy.into();
+        config.env.record_trace = rerun.is_some();
+        config.env.lost_policy = args.lost_policy.into();
     });
     // The recording is encoded into its (temporary) file as the episodes finish.
     let recorder = match &rerun {

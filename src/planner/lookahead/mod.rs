@@ -125,11 +125,21 @@ fn score_of(p: &Prediction) -> f32 {
 }
 
 impl LookaheadPlanner {
-    /// A lookahead planner.
+    /// A lookahead planner for the default robot time and physics.
     pub fn new(config: PlannerConfig) -> Self {
+        Self::with_setup(&crate::planner::PlannerSetup {
+            config: &config,
+            time: &RobotTime::default(),
+            physics: &PhysicsConfig::default(),
+        })
+    }
+
+    /// A lookahead planner that costs its pushes with the setup's robot time and simulates
+    /// them in the setup's physics, made coarser for the proxy.
+    pub fn with_setup(setup: &crate::planner::PlannerSetup<'_>) -> Self {
         Self {
-            config,
-            time: RobotTime::default(),
+            config: setup.config.clone(),
+            time: *setup.time,
             // The proxy only ranks pushes: a coarser step is enough and half as dear (1/120 s
             // predicted no better on the paper's configurations), and the arm's travel
             // above the bricks to and from the push, and its lowering and lift through
@@ -138,7 +148,7 @@ impl LookaheadPlanner {
                 dt_s: 1.0 / 60.0,
                 settle_cap_s: 1.5,
                 free_motion: FreeMotion::Put,
-                ..PhysicsConfig::default()
+                ..setup.physics.clone()
             },
             last_interest: None,
             fallbacks: Vec::new(),
