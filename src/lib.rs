@@ -18,6 +18,7 @@
 //! - [`dataset`]: training-image datasets with COCO annotations, sharded and resumable;
 //! - [`report`]: tables, JSON, charts, animations and contact sheets;
 //! - [`mod@bench`]: the benchmarks behind `isolate bench`;
+//! - [`error`]: how an error reads ([`error::Chain`]: the message and its causes);
 //! - [`fsutil`]: every file read and written (bounded reads, atomic writes, one writer per
 //!   output folder).
 //!
@@ -46,6 +47,7 @@
 pub mod bench;
 pub mod dataset;
 pub mod episode;
+pub mod error;
 pub mod fsutil;
 pub mod gpu;
 pub mod metrics;

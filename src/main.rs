@@ -18,7 +18,8 @@ fn main() -> ExitCode {
     match cli::run(cli) {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("error: {}", cli::error_text(&err));
+            // anyhow's alternate form: the error, then each cause, joined by ": ".
+            eprintln!("error: {err:#}");
             ExitCode::from(2)
         }
     }

@@ -18,8 +18,7 @@ pub(crate) fn context(adapter: &str) -> PyResult<Arc<GpuContext>> {
     if let Some((_, ctx)) = all.iter().find(|(c, _)| *c == choice) {
         return Ok(ctx.clone());
     }
-    let ctx =
-        Arc::new(GpuContext::new(choice).map_err(|e| PyRuntimeError::new_err(e.to_string()))?);
+    let ctx = Arc::new(GpuContext::new(choice).map_err(runtime)?);
     all.push((choice, ctx.clone()));
     Ok(ctx)
 }
@@ -36,8 +35,9 @@ pub(crate) fn adapter_choice(adapter: &str) -> PyResult<AdapterChoice> {
     }
 }
 
-pub(crate) fn runtime(e: impl std::fmt::Display) -> PyErr {
-    PyRuntimeError::new_err(e.to_string())
+/// An error and its causes ([`isolate::error::Chain`]) as a Python `RuntimeError`.
+pub(crate) fn runtime(e: impl std::error::Error + 'static) -> PyErr {
+    PyRuntimeError::new_err(isolate::error::chain_text(&e))
 }
 
 pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -64,7 +64,7 @@ pub(crate) fn parse_scene(json: &str) -> PyResult<Scene> {
         )));
     }
     Scene::from_json_str(json, Path::new("<scene from Python>"))
-        .map_err(|e| PyValueError::new_err(e.to_string()))
+        .map_err(|e| PyValueError::new_err(isolate::error::chain_text(&e)))
 }
 
 pub(crate) fn lost_policy(s: &str) -> PyResult<LostPolicy> {

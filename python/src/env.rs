@@ -61,9 +61,9 @@ impl From<EpisodeError> for EnvError {
 impl std::fmt::Display for EnvError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            EnvError::Episode(e) => e.fmt(f),
+            EnvError::Episode(e) => isolate::error::Chain(e).fmt(f),
             EnvError::Record(e) => f.write_str(e),
-            EnvError::Json(e) => e.fmt(f),
+            EnvError::Json(e) => isolate::error::Chain(e).fmt(f),
         }
     }
 }
@@ -73,7 +73,7 @@ pub(crate) fn env_error(e: EnvError) -> PyErr {
     match e {
         EnvError::Episode(e) => episode_error(e),
         EnvError::Record(e) => PyRuntimeError::new_err(e),
-        EnvError::Json(e) => PyRuntimeError::new_err(e.to_string()),
+        EnvError::Json(e) => runtime(e),
     }
 }
 
@@ -92,13 +92,21 @@ impl Recording {
             states: &states,
             manipulations: env.manipulations(),
         };
-        let writer = isolate::record::RrdWriter::new().map_err(|e| failed(e.to_string()))?;
-        writer.add(0, &log).map_err(|e| failed(e.to_string()))?;
-        let bytes = writer.finish().map_err(|e| failed(e.to_string()))?;
-        std::fs::create_dir_all(&self.dir).map_err(|e| failed(e.to_string()))?;
+        let writer = isolate::record::RrdWriter::new()
+            .map_err(|e| failed(isolate::error::chain_text(&e)))?;
+        writer
+            .add(0, &log)
+            .map_err(|e| failed(isolate::error::chain_text(&e)))?;
+        let bytes = writer
+            .finish()
+            .map_err(|e| failed(isolate::error::chain_text(&e)))?;
+        std::fs::create_dir_all(&self.dir).map_err(|e| failed(isolate::error::chain_text(&e)))?;
         // Never over an earlier recording, this process's or another's: the number after
         // the highest in the folder, and the next one if another writer took it meanwhile.
-        let mut number = self.highest_number().map_err(|e| failed(e.to_string()))? + 1;
+        let mut number = self
+            .highest_number()
+            .map_err(|e| failed(isolate::error::chain_text(&e)))?
+            + 1;
         loop {
             let path = self.dir.join(self.file_name(number));
             match isolate::fsutil::write_new(&path, &bytes) {
@@ -143,7 +151,7 @@ impl Recording {
 /// An engine error as a Python exception: `ValueError` for an action that is not a push.
 pub(crate) fn episode_error(e: EpisodeError) -> PyErr {
     match e {
-        EpisodeError::InvalidAction(_) => PyValueError::new_err(e.to_string()),
+        EpisodeError::InvalidAction(_) => PyValueError::new_err(isolate::error::chain_text(&e)),
         other => runtime(other),
     }
 }
@@ -423,7 +431,7 @@ impl PyVecEnv {
                     .collect::<Result<Vec<()>, String>>()
             })
         })
-        .map_err(runtime)?;
+        .map_err(PyRuntimeError::new_err)?;
         states
             .iter_mut()
             .zip(&parsed)
@@ -480,7 +488,7 @@ impl PyVecEnv {
                         .collect::<Result<Vec<_>, String>>()
                 })
             })
-            .map_err(runtime)?;
+            .map_err(PyRuntimeError::new_err)?;
         states
             .iter_mut()
             .zip(stepped)

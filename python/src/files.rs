@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use isolate::error::chain_text;
 use isolate::fsutil::read::{Limit, COCO_FILE, SAMPLE_FILE, SCENE_FILE};
 use isolate::fsutil::ReadError;
 use isolate::scene::{Scene, SceneError};
@@ -16,10 +17,10 @@ use pyo3::prelude::*;
 pub fn read_error(e: ReadError) -> PyErr {
     match &e {
         ReadError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
-            PyFileNotFoundError::new_err(e.to_string())
+            PyFileNotFoundError::new_err(chain_text(&e))
         }
-        ReadError::Io { .. } => PyOSError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
+        ReadError::Io { .. } => PyOSError::new_err(chain_text(&e)),
+        _ => PyValueError::new_err(chain_text(&e)),
     }
 }
 
@@ -27,7 +28,7 @@ pub fn read_error(e: ReadError) -> PyErr {
 pub fn scene_error(e: SceneError) -> PyErr {
     match e {
         SceneError::Read(r) => read_error(r),
-        other => PyValueError::new_err(other.to_string()),
+        other => PyValueError::new_err(chain_text(&other)),
     }
 }
 

@@ -134,7 +134,7 @@ fn random_scene_json(seed: u64, count: usize, pattern: &str) -> PyResult<String>
             ))
         })?;
     Ok(random_scene(seed, count, pattern)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .map_err(|e| PyValueError::new_err(isolate::error::chain_text(&e)))?
         .to_json_string())
 }
 
@@ -143,7 +143,7 @@ fn random_scene_json(seed: u64, count: usize, pattern: &str) -> PyResult<String>
 #[pyo3(signature = (kind, seed = PAPER_SEED))]
 fn paper_scene_json(kind: u8, seed: u64) -> PyResult<String> {
     Ok(paper_config(kind, seed)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .map_err(|e| PyValueError::new_err(isolate::error::chain_text(&e)))?
         .to_json_string())
 }
 

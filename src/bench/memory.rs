@@ -16,7 +16,7 @@ use crate::scene::{Scene, SceneError};
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
     /// An embedded scene failed to load.
-    #[error("embedded scene {name}: {source}")]
+    #[error("embedded scene {name}")]
     Scene {
         /// The scene's name.
         name: String,
@@ -37,7 +37,7 @@ pub enum BenchError {
     #[error(transparent)]
     Episode(#[from] crate::episode::EpisodeError),
     /// The benchmark's own thread pool could not be made.
-    #[error("making the benchmark's thread pool: {0}")]
+    #[error("making the benchmark's thread pool")]
     ThreadPool(#[from] rayon::ThreadPoolBuildError),
 }
 

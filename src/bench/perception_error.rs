@@ -32,7 +32,7 @@ pub const NEIGHBOUR_RADIUS_M: f32 = 0.040;
 #[derive(Debug, thiserror::Error)]
 pub enum PerceptionErrorError {
     /// The perceiver could not be made or failed.
-    #[error("perceiving {scene}: {source}")]
+    #[error("perceiving {scene}")]
     Vision {
         /// The scene.
         scene: String,

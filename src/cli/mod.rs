@@ -61,24 +61,6 @@ pub enum Command {
     Compare(CompareArgs),
 }
 
-/// An error and its causes as one line, joined by ": ", leaving out each cause whose text
-/// is already in the line: many errors (ours with a path, and wgpu's) print their cause
-/// themselves, and the chain would say it twice.
-pub fn error_text(err: &anyhow::Error) -> String {
-    let mut line = String::new();
-    for cause in err.chain() {
-        let text = cause.to_string();
-        if line.contains(&text) {
-            continue;
-        }
-        if !line.is_empty() {
-            line.push_str(": ");
-        }
-        line.push_str(&text);
-    }
-    line
-}
-
 /// Restores the default action of SIGPIPE (the Rust runtime ignores it, so that a write to
 /// a closed pipe returns an error; `println!` turns that error into a panic, exit 101).
 /// With the default, a closed stdout ends the process at once, silently, with the status
@@ -157,17 +139,18 @@ pub(crate) fn progress_bar(len: u64, what: &str) -> progress::Progress {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-
     #[test]
-    fn error_text_says_each_cause_once() {
+    fn the_printed_chain_says_each_cause_once() {
         let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
-        // A cause the error prints itself, then context that does not.
+        // Context over a library error that hands its cause on (and does not print it).
         let err = anyhow::Error::new(isolate::scene::SceneError::Io {
             path: "a.json".into(),
             source: io,
         })
         .context("loading the scene");
-        assert_eq!(error_text(&err), "loading the scene: a.json: no such file");
+        assert_eq!(
+            format!("{err:#}"),
+            "loading the scene: a.json: no such file"
+        );
     }
 }

@@ -12,7 +12,7 @@ use super::merge;
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
     /// A sample's recording could not be made.
-    #[error("sample {sample}: the recording: {source}")]
+    #[error("sample {sample}: the recording")]
     Record {
         /// The sample.
         sample: usize,
@@ -21,7 +21,7 @@ pub enum DatasetError {
         source: crate::record::RecordError,
     },
     /// A file could not be read or written (a full disk shows here).
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
@@ -58,7 +58,7 @@ pub enum DatasetError {
         why: NotADataset,
     },
     /// A sample's scene could not be drawn or breaks the format.
-    #[error("sample {index}: {source}")]
+    #[error("sample {index}")]
     SampleScene {
         /// The sample.
         index: usize,
@@ -67,10 +67,10 @@ pub enum DatasetError {
         source: crate::scene::SceneError,
     },
     /// Shards that do not belong together.
-    #[error("cannot merge: {0}")]
+    #[error("cannot merge")]
     Merge(#[from] merge::MergeError),
     /// An episode failed.
-    #[error("sample {sample}: {source}")]
+    #[error("sample {sample}")]
     Episode {
         /// The sample.
         sample: usize,
@@ -82,10 +82,10 @@ pub enum DatasetError {
     #[error(transparent)]
     Gpu(#[from] GpuError),
     /// A perceiver could not be made for a sample's episode.
-    #[error("making a perceiver: {0}")]
+    #[error("making a perceiver")]
     Vision(#[from] crate::vision::VisionError),
     /// An image could not be encoded.
-    #[error("{}: encoding failed: {source}", path.display())]
+    #[error("{}: encoding failed", path.display())]
     Encode {
         /// The file it was for.
         path: PathBuf,

@@ -444,7 +444,12 @@ pub fn generate(
                         found.arguments.scenes, wanted.arguments.scenes
                     )
                 } else {
-                    serde_json::to_string(&found).unwrap_or_default()
+                    // The arguments found, as arguments.json holds them.
+                    String::from_utf8_lossy(&crate::fsutil::json::compact(
+                        "the arguments found",
+                        &found,
+                    )?)
+                    .into_owned()
                 },
             });
         }

@@ -129,7 +129,7 @@ pub(super) fn verify_sample(dir: &Path) -> Found {
     let record = match read_own_text(&dir.join(SAMPLE_RECORD), DATASET_METADATA) {
         Ok(r) => r,
         Err(e) if e.is_not_found() => return Found::Corrupt(format!("no {SAMPLE_RECORD}")),
-        Err(e) => return Found::Corrupt(e.to_string()),
+        Err(e) => return Found::Corrupt(crate::error::chain_text(&e)),
     };
     let mut checksums = Checksums::new();
     for line in record.lines() {
@@ -159,7 +159,7 @@ pub(super) fn verify_sample(dir: &Path) -> Found {
         match sha256_own_file(&dir.join(name), SAMPLE_FILE) {
             Ok(found) if found == *hex => {}
             Ok(_) => return Found::Corrupt(format!("{name}: checksum differs")),
-            Err(e) => return Found::Corrupt(e.to_string()),
+            Err(e) => return Found::Corrupt(crate::error::chain_text(&e)),
         }
     }
     Found::Complete(checksums)

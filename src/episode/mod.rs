@@ -115,6 +115,9 @@ pub enum EpisodeError {
     /// Rendering failed.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// No perceiver could be made for the episode ([`run_jobs`]' pool).
+    #[error("setting up perception")]
+    Perceiver(#[source] VisionError),
     /// A push could not be executed.
     #[error(transparent)]
     Physics(#[from] crate::physics::PhysicsError),
@@ -342,7 +345,7 @@ pub fn jobs<'s>(
 pub fn run_jobs<T, F>(ctx: &GpuContext, jobs: &[(&Scene, EpisodeConfig)], finish: F) -> Vec<T>
 where
     T: Send,
-    F: Fn(usize, &Scene, &EpisodeConfig, Result<EpisodeResult, String>) -> T + Sync,
+    F: Fn(usize, &Scene, &EpisodeConfig, Result<EpisodeResult, EpisodeError>) -> T + Sync,
 {
     use rayon::prelude::*;
     let pool = PerceiverPool::new(ctx, crate::scene::DEFAULT_SIZE_PX);
@@ -351,8 +354,8 @@ where
         .map(|(index, (scene, config))| {
             let result = pool
                 .with(|perceiver| run_episode(ctx, perceiver, scene, config))
-                .map_err(|e| format!("setting up perception: {e}"))
-                .and_then(|r| r.map_err(|e| e.to_string()));
+                .map_err(EpisodeError::Perceiver)
+                .and_then(|r| r);
             finish(index, scene, config, result)
         })
         .collect()

@@ -9,7 +9,7 @@ pub enum OutputError {
     #[error(transparent)]
     Json(#[from] super::json::JsonError),
     /// A file-system call failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Io {
         /// The path.
         path: PathBuf,

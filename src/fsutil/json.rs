@@ -3,7 +3,7 @@
 
 /// A value that could not be serialised.
 #[derive(Debug, thiserror::Error)]
-#[error("serialising {what} as JSON: {source}")]
+#[error("serialising {what} as JSON")]
 pub struct JsonError {
     /// What was being serialised ("the manifest", "a sample's states", ...).
     pub what: &'static str,
@@ -54,10 +54,12 @@ mod tests {
         // A map with non-string keys cannot be a JSON object.
         let map: std::collections::BTreeMap<(u8, u8), u8> = [((1, 2), 3)].into();
         let e = pretty("the test's map", &map).unwrap_err();
+        // The message says what; the cause follows in the chain, once.
+        assert_eq!(e.to_string(), "serialising the test's map as JSON");
+        let text = crate::error::chain_text(&e);
         assert!(
-            e.to_string()
-                .starts_with("serialising the test's map as JSON: "),
-            "{e}"
+            text.starts_with("serialising the test's map as JSON: ") && text.len() > 40,
+            "{text}"
         );
         assert!(line("x", &map).is_err() && value("x", &map).is_err());
         assert_eq!(pretty("x", &[1, 2]).unwrap(), b"[\n  1,\n  2\n]\n");

@@ -510,7 +510,8 @@ mod tests {
             let node = dir.join(name);
             assert_eq!(unsafe { libc::mkfifo(c(&node).as_ptr(), 0o600) }, 0);
             let e = OutputDir::open(&dir, "run", Policy::Refuse, true).unwrap_err();
-            assert!(e.to_string().contains(says), "{name}: {e}");
+            let text = crate::error::chain_text(&e);
+            assert!(text.contains(says), "{name}: {text}");
             assert!(std::fs::symlink_metadata(&node)
                 .unwrap()
                 .file_type()

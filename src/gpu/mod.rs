@@ -72,7 +72,7 @@ pub enum GpuError {
         value: String,
     },
     /// The adapter refused to give a device.
-    #[error("could not open a device on adapter {adapter}: {source}")]
+    #[error("could not open a device on adapter {adapter}")]
     RequestDevice {
         /// Adapter name.
         adapter: String,
@@ -89,10 +89,10 @@ pub enum GpuError {
         message: String,
     },
     /// Mapping a readback buffer failed.
-    #[error("reading back from the GPU failed: {0}")]
+    #[error("reading back from the GPU failed")]
     Readback(#[from] wgpu::BufferAsyncError),
     /// Waiting for the GPU failed (device lost, timeout).
-    #[error("waiting for the GPU failed: {0}")]
+    #[error("waiting for the GPU failed")]
     Poll(#[from] wgpu::PollError),
     /// The readback channel closed before the map finished.
     #[error("the GPU readback was abandoned before it finished")]

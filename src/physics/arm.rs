@@ -383,7 +383,8 @@ impl World {
                     Ok(motion) => (Some(motion), Some(refusal)),
                     Err(e) => {
                         refusal.push_str(&format!(
-                            "; and the arm cannot reach towards it either: {e}"
+                            "; and the arm cannot reach towards it either: {}",
+                            crate::error::Chain(&e)
                         ));
                         (None, Some(refusal))
                     }
@@ -578,7 +579,10 @@ impl World {
         let at = |p: glam::Vec2| DVec3::new(p.x as f64, p.y as f64, push.height_m as f64);
         let from = at(push.start_in_world);
         let out_of_reach = |e: crate::robot::ik::IkError| {
-            PhysicsError::InvalidPush(format!("sweep out of the arm's reach: {e}"))
+            PhysicsError::InvalidPush(format!(
+                "sweep out of the arm's reach: {}",
+                crate::error::Chain(&e)
+            ))
         };
         let q0 = self
             .arm

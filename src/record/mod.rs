@@ -26,7 +26,7 @@
 //!
 //! Writing needs the `rerun` cargo feature (which brings the `rerun` crate); without it
 //! [`RrdWriter::to`] says so. The data a recording is made of is kept by an episode run
-//! with [`crate::episode::EpisodeConfig::record_trace`].
+//! with [`crate::episode::EnvConfig::record_trace`].
 
 #[cfg(feature = "rerun")]
 mod rrd;
@@ -43,7 +43,7 @@ pub enum RecordError {
     )]
     NotBuilt,
     /// An episode was run without what a recording needs.
-    #[error("episode {episode}: {what} was not kept (run it with EpisodeConfig::record_trace)")]
+    #[error("episode {episode}: {what} was not kept (run it with EnvConfig::record_trace)")]
     Incomplete {
         /// `scene/planner`.
         episode: String,
@@ -51,7 +51,7 @@ pub enum RecordError {
         what: &'static str,
     },
     /// Rendering a state's views for the recording failed.
-    #[error("rendering the views of a state: {0}")]
+    #[error("rendering the views of a state")]
     Gpu(#[from] crate::gpu::GpuError),
     /// The rerun SDK failed.
     #[error("rerun: {0}")]
@@ -74,7 +74,7 @@ pub struct EpisodeLog<'a> {
 
 impl<'a> EpisodeLog<'a> {
     /// The recording of a finished episode ([`RrdWriter::add`] refuses it when the episode
-    /// ran without [`crate::episode::EpisodeConfig::record_trace`]).
+    /// ran without [`crate::episode::EnvConfig::record_trace`]).
     pub fn of(result: &'a EpisodeResult) -> EpisodeLog<'a> {
         EpisodeLog {
             scene: &result.scene,

@@ -12,7 +12,7 @@ use crate::fsutil::OutputDir;
 #[derive(Debug, thiserror::Error)]
 pub enum WriteError {
     /// Encoding an image failed.
-    #[error("{}: encoding failed: {source}", path.display())]
+    #[error("{}: encoding failed", path.display())]
     Encode {
         /// The file.
         path: PathBuf,

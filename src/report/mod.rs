@@ -162,7 +162,8 @@ fn pushes_json(e: &EpisodeResult) -> Box<serde_json::value::RawValue> {
                     })
                 })
                 .collect();
-    let text = serde_json::to_string(&list).unwrap_or_else(|_| "[]".into());
+    // A JSON value's text (its Display cannot fail), then as raw JSON, which that text is.
+    let text = serde_json::Value::Array(list).to_string();
     serde_json::value::RawValue::from_string(text)
         .unwrap_or_else(|_| serde_json::value::RawValue::NULL.to_owned())
 }
@@ -204,6 +205,7 @@ pub fn run_and_record<W: std::io::Write + Send>(
                 Ok(row)
             }
             Err(e) => {
+                let e = crate::error::chain_text(&e);
                 if let Some(w) = writer {
                     w.failed(&scene.name, planner, &e)
                         .unwrap_or_else(keep_error);
@@ -371,7 +373,7 @@ pub enum ReportError {
     #[error(transparent)]
     Json(#[from] crate::fsutil::JsonError),
     /// Writing failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
@@ -380,7 +382,7 @@ pub enum ReportError {
         source: std::io::Error,
     },
     /// Drawing or encoding an image failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Encode {
         /// The file.
         path: PathBuf,

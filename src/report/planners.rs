@@ -167,7 +167,10 @@ pub fn bench_planners(
                 planning_s: e.planning_s,
                 gave_up_reason: e.gave_up_reason,
             })
-            .map_err(|e| format!("{} with {}: {e}", scene.name, config.planner.name()))
+            .map_err(|e| {
+                let why = crate::error::Chain(&e);
+                format!("{} with {}: {why}", scene.name, config.planner.name())
+            })
     });
     let mut episodes = Vec::new();
     let mut failed = Vec::new();

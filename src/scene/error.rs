@@ -11,7 +11,7 @@ pub enum SceneError {
     #[error(transparent)]
     Read(#[from] crate::fsutil::ReadError),
     /// The file could not be read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Io {
         /// The file.
         path: PathBuf,

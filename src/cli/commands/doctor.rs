@@ -33,7 +33,7 @@ pub(in crate::cli) fn cmd_doctor(json: bool, choice: AdapterChoice) -> anyhow::R
     }
     report.insert("environment".into(), env.into());
     let result = doctor_checks(choice, &mut report);
-    let problem = result.as_ref().err().map(crate::cli::error_text);
+    let problem = result.as_ref().err().map(|e| format!("{e:#}"));
     let verdict_ok = matches!(result, Ok(true));
     report.insert(
         "verdict".into(),

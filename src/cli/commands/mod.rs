@@ -68,8 +68,9 @@ pub(in crate::cli) fn load_scenes(paths: &[PathBuf]) -> anyhow::Result<(Vec<Scen
         match Scene::load(f) {
             Ok(s) => scenes.push(s),
             Err(e) => {
-                eprintln!("skipped: {e}");
-                skipped.push((f.display().to_string(), e.to_string()));
+                let why = isolate::error::chain_text(&e);
+                eprintln!("skipped: {why}");
+                skipped.push((f.display().to_string(), why));
             }
         }
     }

@@ -82,7 +82,7 @@ pub(in crate::cli) fn cmd_scenes_validate(files: &[PathBuf]) -> anyhow::Result<E
             }
             Err(e @ (SceneError::Invalid { .. } | SceneError::Io { .. } | SceneError::Read(_))) => {
                 bad += 1;
-                eprintln!("{e}");
+                eprintln!("{}", isolate::error::Chain(&e));
             }
             Err(e) => return Err(e.into()),
         }

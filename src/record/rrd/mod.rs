@@ -25,8 +25,8 @@ use crate::robot::{JointAngles, Part, Shape, Youbot, PARTS};
 use crate::scene::snapshot::Snapshot;
 use crate::scene::Role;
 
-fn sdk(e: impl std::fmt::Display) -> RecordError {
-    RecordError::Rerun(e.to_string())
+fn sdk(e: impl std::error::Error + 'static) -> RecordError {
+    RecordError::Rerun(crate::error::chain_text(&e))
 }
 
 /// The one encoder of a file and the recordings waiting for those before them.

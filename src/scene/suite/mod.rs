@@ -247,7 +247,7 @@ pub fn suite_scene(tier: Tier, family: Family, seed: u64) -> Result<Scene, Scene
                     ))
                 }
             },
-            Err(e) => last = Some(e.to_string()),
+            Err(e) => last = Some(crate::error::chain_text(&e)),
         }
     }
     Err(SceneError::Generate(format!(
