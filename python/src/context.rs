@@ -1,6 +1,15 @@
 //! The GPU context every environment of the process shares, and small helpers.
 
-use super::*;
+use std::path::Path;
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
+
+use isolate::episode::{Env, LostPolicy};
+use isolate::gpu::{AdapterChoice, GpuContext};
+use isolate::scene::Scene;
+use isolate::vision::Perceiver;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 pub(crate) type RsEnv = Env<Arc<GpuContext>, Box<Perceiver>>;
 pub(crate) type Contexts = Mutex<Vec<(AdapterChoice, Arc<GpuContext>)>>;

@@ -1,7 +1,16 @@
 //! Engine values as Python objects: JSON as dicts, views and regions as numpy arrays, the
 //! perception as a class.
 
-use super::*;
+use isolate::planner::PlannerConfig;
+use isolate::render::View;
+use isolate::scene::Rect;
+use isolate::vision::{Perception, Region};
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::context::runtime;
+use crate::planner;
 
 /// A serde value as the Python object json.loads would give (numbers exact: an f32
 /// becomes the float of the same value).

@@ -1,7 +1,21 @@
 //! The environments: one world (`Env`) or N stepped in parallel threads (`VecEnv`).
 
+use std::sync::Mutex;
+
+use isolate::episode::{action_push, Env, EnvConfig, EpisodeError};
+use isolate::planner::PlannerConfig;
+use isolate::render::{Lighting, View};
+use isolate::scene::Scene;
+use isolate::vision::{Perceiver, Thresholds};
+use numpy::PyArray1;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::context::{context, lock_env, parse_scene, runtime, RsEnv, StepTuple};
+use crate::convert::{rect_py, regions_array, serde_py, to_py, view_py, PyPerception};
+
 use super::settings::EnvSettings;
-use super::*;
 
 /// The metrics as JSON without the wall time (which alone would differ between two runs of
 /// the same seed and actions).

@@ -6,20 +6,12 @@
 //! hold them. Physics and rendering run with the GIL released; a planner written in Python
 //! takes it back only while it is called.
 
-use std::path::Path;
-use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
-
-use isolate::episode::{action_push, Env, EnvConfig, EpisodeError, LostPolicy, RewardWeights};
-use isolate::gpu::{AdapterChoice, GpuContext};
+use isolate::episode::LostPolicy;
 use isolate::planner::{PlannerConfig, PlannerSpec};
-use isolate::render::{Lighting, View};
 use isolate::scene::generate::{paper_config, random_scene, Pattern, PAPER_SEED};
-use isolate::scene::{Rect, Scene};
-use isolate::vision::{Perceiver, Perception, Region, Thresholds};
-use numpy::{PyArray1, PyArrayMethods};
+use isolate::scene::Scene;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
 
 mod context;
 mod convert;
@@ -28,10 +20,9 @@ mod files;
 mod planner;
 mod settings;
 
-use context::*;
-use convert::*;
-use env::*;
-
+use context::{context, lock, lost_policy, parse_scene, runtime};
+use convert::{serde_py, PyPerception, REGION_COLUMNS};
+use env::{make_env, PyEnv, PyVecEnv};
 use planner::{planner_spec, RunGuard};
 
 /// Runs planners (names of the built-in ones, or Python callables) on scenes (JSON texts),

@@ -2,7 +2,12 @@
 //! (`Env`, `VecEnv`) are made from and what both gymnasium wrappers (`PushIsolateEnv`,
 //! `VectorEnv`) keep, so a setting, its default and its check live here alone.
 
-use super::*;
+use isolate::episode::{EnvConfig, LostPolicy, RewardWeights};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::context::{adapter_choice, parse_scene};
 
 /// The reward weights by name, as `reward={...}` gives them.
 const REWARD_KEYS: [&str; 4] = [

@@ -18,10 +18,16 @@ use std::process::ExitCode;
 use anyhow::{bail, Context};
 use clap::{Parser, Subcommand};
 
-pub use args::*;
+pub use args::{
+    BenchArgs, BenchCommand, CompareArgs, DatasetCommand, DatasetSub, DoctorArgs, ExportFormat,
+    PerceiveArgs, PlannerChoice, RenderArgs, RobotArgs, RunArgs, ScenesCommand,
+};
 
-use bench::*;
-use commands::*;
+use bench::cmd_bench;
+use commands::{
+    cmd_compare, cmd_dataset, cmd_doctor, cmd_perceive, cmd_render, cmd_robot, cmd_run,
+    cmd_scenes_random, cmd_scenes_suite, cmd_scenes_validate, cmd_scenes_write,
+};
 
 use isolate::scene::Scene;
 

@@ -57,7 +57,10 @@ pub fn check_scene_keys(
     brick_keys: &[usize],
     bricks_incomplete: bool,
 ) -> Vec<SceneProblem> {
-    use limits::*;
+    use limits::{
+        BRICK_MASS_KG, BRICK_SIZE_M, MAX_BRICKS, MAX_COORDINATE_M, MAX_LEVEL, MIN_BRICK_PX,
+        TABLE_SIDE_M, YAW_DEG,
+    };
     let mut problems = Vec::new();
     let name_ok = (1..=64).contains(&scene.name.len())
         && scene

@@ -16,14 +16,16 @@ use anyhow::{bail, Context};
 use isolate::fsutil::{OutputDir, Policy};
 use isolate::scene::Scene;
 
-pub(super) use compare::*;
-pub(super) use dataset::*;
-pub(super) use doctor::*;
-pub(super) use perceive::*;
-pub(super) use render::*;
-pub(super) use robot::*;
-pub(super) use run::*;
-pub(super) use scenes::*;
+pub(super) use compare::cmd_compare;
+pub(super) use dataset::cmd_dataset;
+pub(super) use doctor::cmd_doctor;
+pub(super) use perceive::cmd_perceive;
+pub(super) use render::cmd_render;
+pub(super) use robot::cmd_robot;
+pub(super) use run::cmd_run;
+pub(super) use scenes::{
+    cmd_scenes_random, cmd_scenes_suite, cmd_scenes_validate, cmd_scenes_write,
+};
 
 /// Scene files not run, and why: `(file, why)`.
 pub(in crate::cli) type Skipped = Vec<(String, String)>;

@@ -21,8 +21,10 @@
 mod push;
 mod timing;
 
-pub use push::*;
-pub use timing::*;
+pub use push::{PushMotion, PushRefusal, PushSettings};
+pub use timing::{
+    joint_segment, line_segment, MotionLimits, PathTiming, Phase, Segment, Trapezoid,
+};
 
 #[cfg(test)]
 mod tests {
