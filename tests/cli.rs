@@ -1,10 +1,10 @@
 //! The command line, run as a user would, each test in a fresh temporary folder.
 
-use crate::util::{data, isolate, root, text};
+use crate::util::{data, root, Ran, Sandbox};
 
 #[test]
 fn validate_accepts_the_committed_scenes() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = Sandbox::new();
     let files: Vec<String> = (1..=10)
         .map(|k| {
             root()
@@ -17,11 +17,9 @@ fn validate_accepts_the_committed_scenes() {
         .chain(std::iter::once("validate"))
         .chain(files.iter().map(String::as_str))
         .collect();
-    let out = isolate(dir.path(), &args);
-    let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let out = dir.ok(&args);
     assert_eq!(
-        stdout
+        out.stdout
             .lines()
             .filter(|l| l.ends_with("(18 bricks, 17 noise)"))
             .count(),
@@ -31,12 +29,11 @@ fn validate_accepts_the_committed_scenes() {
 
 #[test]
 fn validate_reports_every_bad_file_and_exits_1() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = Sandbox::new();
     let good = root().join("assets/scenes/paper-01.json");
     let a = data("bad/outside.json");
     let b = data("bad/syntax.json");
-    let out = isolate(
-        dir.path(),
+    let out = dir.fails(
         &[
             "scenes",
             "validate",
@@ -45,9 +42,9 @@ fn validate_reports_every_bad_file_and_exits_1() {
             b.to_str().unwrap(),
             "missing.json",
         ],
+        1,
     );
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(1), "{stdout}\n{stderr}");
+    let (stdout, stderr) = (&out.stdout, &out.stderr);
     assert!(stderr.contains("outside.json: `bricks[1]`"), "{stderr}");
     assert!(
         stderr.contains("syntax.json: line 5, column 33"),
@@ -63,69 +60,57 @@ fn validate_reports_every_bad_file_and_exits_1() {
 
 #[test]
 fn scenes_write_regenerates_the_committed_files_and_refuses_to_overwrite() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = isolate(dir.path(), &["scenes", "write", "gen"]);
-    assert!(out.status.success(), "{:?}", text(&out));
+    let dir = Sandbox::new();
+    dir.ok(&["scenes", "write", "gen"]);
     for k in 1..=10 {
         let name = format!("paper-{k:02}.json");
-        let ours = std::fs::read(dir.path().join("gen").join(&name)).unwrap();
+        let ours = std::fs::read(dir.join("gen").join(&name)).unwrap();
         let committed = std::fs::read(root().join("assets/scenes").join(&name)).unwrap();
         assert_eq!(ours, committed, "{name}");
     }
-    let again = isolate(dir.path(), &["scenes", "write", "gen"]);
-    assert_eq!(again.status.code(), Some(2));
-    assert!(text(&again).1.contains("--force"), "{:?}", text(&again));
+    let again = dir.fails(&["scenes", "write", "gen"], 2);
+    assert!(again.stderr.contains("--force"), "{}", again.said());
 }
 
 #[test]
 fn random_scene_is_valid_and_seeded() {
-    let dir = tempfile::tempdir().unwrap();
-    let a = isolate(
-        dir.path(),
-        &[
-            "scenes",
-            "random",
-            "--seed",
-            "5",
-            "--bricks",
-            "30",
-            "--pattern",
-            "clusters",
-        ],
-    );
-    let b = isolate(
-        dir.path(),
-        &[
-            "scenes",
-            "random",
-            "--seed",
-            "5",
-            "--bricks",
-            "30",
-            "--pattern",
-            "clusters",
-        ],
-    );
-    assert!(a.status.success());
+    let dir = Sandbox::new();
+    let a = dir.ok(&[
+        "scenes",
+        "random",
+        "--seed",
+        "5",
+        "--bricks",
+        "30",
+        "--pattern",
+        "clusters",
+    ]);
+    let b = dir.ok(&[
+        "scenes",
+        "random",
+        "--seed",
+        "5",
+        "--bricks",
+        "30",
+        "--pattern",
+        "clusters",
+    ]);
     assert_eq!(a.stdout, b.stdout);
-    let bad = isolate(dir.path(), &["scenes", "random", "--bricks", "41"]);
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(text(&bad).1.contains("2 to 40"), "{:?}", text(&bad));
+    let bad = dir.fails(&["scenes", "random", "--bricks", "41"], 2);
+    assert!(bad.stderr.contains("2 to 40"), "{}", bad.said());
 }
 
 #[test]
 fn bench_physics_prints_json_figures() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = isolate(dir.path(), &["bench", "physics", "--json", "--runs", "1"]);
-    let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stderr}");
-    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let out = Sandbox::new().ok(&["bench", "physics", "--json", "--runs", "1"]);
+    let v = out.json();
     for key in ["real_time_factor", "steps_per_s", "wall_s"] {
-        assert!(v[key].as_f64().unwrap() > 0.0, "{key}: {stdout}");
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}: {}", out.stdout);
     }
     assert!(
         (v["sim_time_s"].as_f64().unwrap() - 7.2).abs() < 0.01,
-        "{stdout}"
+        "{}",
+        out.stdout
     );
 }
 
@@ -134,14 +119,9 @@ fn bench_physics_prints_json_figures() {
 #[test]
 #[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn bench_profile_accounts_for_the_episodes_time() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = isolate(
-        dir.path(),
-        &["bench", "--json", "profile", "--planner", "paper"],
-    );
-    let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stderr}");
-    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let v = Sandbox::new()
+        .ok(&["bench", "--json", "profile", "--planner", "paper"])
+        .json();
     let row = &v["planners"][0];
     assert_eq!(
         (row["planner"].as_str(), row["episodes"].as_u64()),
@@ -181,11 +161,10 @@ fn bench_profile_accounts_for_the_episodes_time() {
 /// has no use for is refused by name before any work.
 #[test]
 fn bench_flags_are_shared_and_refused_where_they_do_not_apply() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = isolate(dir.path(), &["bench", "--json", "--runs", "2", "physics"]);
-    let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stderr}");
-    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let dir = Sandbox::new();
+    let v = dir
+        .ok(&["bench", "--json", "--runs", "2", "physics"])
+        .json();
     assert_eq!(
         (v["bench"].as_str(), v["runs"].as_u64()),
         (Some("physics"), Some(2))
@@ -201,32 +180,24 @@ fn bench_flags_are_shared_and_refused_where_they_do_not_apply() {
         ),
         (&["bench", "--runs", "0", "render"][..], "0 is not in 1.."),
     ] {
-        let out = isolate(dir.path(), args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        assert!(text(&out).1.contains(said), "{args:?}: {:?}", text(&out));
-        assert!(text(&out).0.is_empty(), "{args:?}");
+        let out = dir.fails(args, 2);
+        assert!(out.stderr.contains(said), "{}", out.said());
+        assert!(out.stdout.is_empty(), "{}", out.said());
     }
 }
 
 #[test]
 fn a_missing_scene_file_is_named_with_its_cause_once() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = isolate(
-        dir.path(),
-        &["bench", "render", "--scene", "no-such-scene.json"],
-    );
-    let (_, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let out = Sandbox::new().fails(&["bench", "render", "--scene", "no-such-scene.json"], 2);
+    let stderr = &out.stderr;
     assert!(stderr.contains("no-such-scene.json"), "{stderr}");
     assert_eq!(stderr.matches("os error 2").count(), 1, "{stderr}");
 }
 
 #[test]
 fn robot_prints_the_reach_and_workspace_and_draws_them() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = isolate(dir.path(), &["robot"]);
-    let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stderr}");
+    let dir = Sandbox::new();
+    let stdout = dir.ok(&["robot"]).stdout;
     for needle in [
         "arm_joint_1",
         "arm_joint_5",
@@ -235,10 +206,7 @@ fn robot_prints_the_reach_and_workspace_and_draws_them() {
     ] {
         assert!(stdout.contains(needle), "{needle}: {stdout}");
     }
-    let out = isolate(dir.path(), &["robot", "--json", "--out", "r"]);
-    let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stderr}");
-    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let v = dir.ok(&["robot", "--json", "--out", "r"]).json();
     let ws = &v["effective_workspace"];
     let (x0, x1) = (
         ws["x_border_min"].as_f64().unwrap(),
@@ -255,46 +223,41 @@ fn robot_prints_the_reach_and_workspace_and_draws_them() {
     assert_eq!(v["parts"].as_array().unwrap().len(), 10);
     let reach = v["reach_from_joint_1_m"].as_array().unwrap();
     assert!(reach[0].as_f64().unwrap() < reach[1].as_f64().unwrap());
-    let png = image::open(dir.path().join("r/reach.png")).unwrap();
+    let png = image::open(dir.join("r/reach.png")).unwrap();
     assert!(png.width() >= 800 && png.height() >= 800);
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("r/robot.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("r/robot.json")).unwrap()).unwrap();
     assert_eq!(json, v);
-    let again = isolate(dir.path(), &["robot", "--out", "r"]);
-    assert_eq!(again.status.code(), Some(2));
-    assert!(text(&again).1.contains("--force"));
+    let again = dir.fails(&["robot", "--out", "r"], 2);
+    assert!(again.stderr.contains("--force"), "{}", again.said());
 }
 
 #[test]
 fn validate_says_which_bricks_start_outside_the_effective_workspace() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = Sandbox::new();
     // On the table, beyond the arm's reach: legal, out of the scene from the start.
-    let path = dir.path().join("far.json");
-    std::fs::write(
-        &path,
+    let path = dir.write(
+        "far.json",
         r#"{"format": "isolate-scene/1", "name": "far", "bricks": [{"role": "interest", "x": 0, "y": 0}, {"role": "noise", "x": 0.0, "y": 0.2}]}"#,
-    )
-    .unwrap();
-    let out = isolate(dir.path(), &["scenes", "validate", path.to_str().unwrap()]);
-    let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stderr}");
+    );
+    let out = dir.ok(&["scenes", "validate", path.to_str().unwrap()]);
     assert!(
-        stdout.contains("1 of them outside the effective workspace"),
-        "{stdout}"
+        out.stdout
+            .contains("1 of them outside the effective workspace"),
+        "{}",
+        out.said()
     );
 }
 
 #[test]
 fn a_closed_stdout_ends_quietly_by_sigpipe() {
     use std::os::unix::process::ExitStatusExt;
-    let dir = tempfile::tempdir().unwrap();
+    let dir = Sandbox::new();
     // Over 64 KiB of output (a pipe's buffer), so the writes must meet the closed pipe.
     let scene = root().join("assets/scenes/paper-01.json");
     let files: Vec<&str> = std::iter::repeat_n(scene.to_str().unwrap(), 2000).collect();
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
-        .current_dir(dir.path())
-        .args(["scenes", "validate"])
+    let mut child = dir
+        .command(&["scenes", "validate"])
         .args(&files)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -309,32 +272,23 @@ fn a_closed_stdout_ends_quietly_by_sigpipe() {
 
 #[test]
 fn scenes_sharing_a_name_are_refused_before_running() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = Sandbox::new();
     let scene = std::fs::read_to_string(root().join("assets/scenes/paper-01.json")).unwrap();
-    std::fs::create_dir(dir.path().join("s")).unwrap();
-    std::fs::write(dir.path().join("s/a.json"), &scene).unwrap();
-    std::fs::write(dir.path().join("s/b.json"), &scene).unwrap();
-    let out = isolate(dir.path(), &["run", "--scene", "s", "--out", "o"]);
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    dir.write("s/a.json", &scene);
+    dir.write("s/b.json", &scene);
+    let out = dir.fails(&["run", "--scene", "s", "--out", "o"], 2);
     assert!(
-        stderr.contains("more than one scene is named paper-01"),
-        "{stderr}"
+        out.stderr.contains("more than one scene is named paper-01"),
+        "{}",
+        out.said()
     );
-    assert!(stdout.is_empty() && !dir.path().join("o").exists());
+    assert!(out.stdout.is_empty() && !dir.join("o").exists());
 }
 
 #[test]
 fn wgpu_environment_values_are_parsed_as_wgpu_names_them() {
-    let dir = tempfile::tempdir().unwrap();
-    let run = |var: &str, value: &str| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
-            .current_dir(dir.path())
-            .args(["doctor"])
-            .env(var, value)
-            .output()
-            .unwrap()
-    };
+    let dir = Sandbox::new();
+    let run = |var: &str, value: &str| Ran::of(dir.command(&["doctor"]).env(var, value));
     for (var, value, says) in [
         (
             "WGPU_BACKEND",
@@ -347,8 +301,8 @@ fn wgpu_environment_values_are_parsed_as_wgpu_names_them() {
         ("WGPU_BACKEND", "vulkan,gles", "OpenGL backend"),
     ] {
         let out = run(var, value);
-        let (_, stderr) = text(&out);
-        assert_eq!(out.status.code(), Some(2), "{var}={value}: {stderr}");
+        let stderr = &out.stderr;
+        assert_eq!(out.status.code(), Some(2), "{var}={value}: {}", out.said());
         assert!(
             stderr.contains(&format!("{var}={value:?}")) && stderr.contains(says),
             "{var}={value}: {stderr}"
@@ -363,10 +317,8 @@ fn wgpu_environment_values_are_parsed_as_wgpu_names_them() {
 #[test]
 #[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn adapter_advice_matches_what_was_asked_for() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = isolate(dir.path(), &["doctor", "--adapter", "gpu", "--json"]);
-    let (stdout, stderr) = text(&out);
-    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let out = Sandbox::new().run(&["doctor", "--adapter", "gpu", "--json"]);
+    let (v, stderr) = (out.json(), &out.stderr);
     assert_eq!(v["format"], "isolate-doctor/1");
     let only_software = v["adapters"]
         .as_array()
@@ -387,20 +339,15 @@ fn adapter_advice_matches_what_was_asked_for() {
 
 #[test]
 fn random_scene_written_to_a_file_says_where_the_object_is() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = isolate(
-        dir.path(),
-        &["scenes", "random", "--seed", "2", "--out", "r.json"],
-    );
-    let (_, stderr) = text(&out);
-    assert!(out.status.success(), "{stderr}");
+    let out = Sandbox::new().ok(&["scenes", "random", "--seed", "2", "--out", "r.json"]);
+    let stderr = &out.stderr;
     assert!(stderr.contains("the object of interest at ("), "{stderr}");
     assert!(!stderr.contains("Some("), "{stderr}");
 }
 
 #[test]
 fn every_json_the_program_prints_names_its_format_and_version() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = Sandbox::new();
     let scene = root().join("assets/scenes/paper-01.json");
     let scene = scene.to_str().unwrap();
     let mut cases: Vec<(Vec<&str>, &str)> = vec![
@@ -431,10 +378,7 @@ fn every_json_the_program_prints_names_its_format_and_version() {
         ]);
     }
     for (args, format) in cases {
-        let out = isolate(dir.path(), &args);
-        let (stdout, stderr) = text(&out);
-        assert!(out.status.success(), "{args:?}: {stderr}");
-        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        let v = dir.ok(&args).json();
         assert_eq!(v["format"], format, "{args:?}");
         assert_eq!(
             v.as_object().unwrap().keys().next().map(String::as_str),

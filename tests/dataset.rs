@@ -111,9 +111,7 @@ fn a_run_killed_midway_and_resumed_equals_an_uninterrupted_one() {
     assert!(whole.status.success(), "{:?}", text(&whole));
     let mut args: Vec<&str> = ARGS.to_vec();
     args.extend(["64", "--planner", "paper", "--out", "killed"]);
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
-        .current_dir(dir.path())
-        .args(&args)
+    let mut child = crate::util::command(dir.path(), &args)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()

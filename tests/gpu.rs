@@ -365,9 +365,7 @@ fn render_command_writes_every_file_and_refuses_to_overwrite() {
         "--size",
         "64",
     ];
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
-        .current_dir(dir.path())
-        .args(args)
+    let out = crate::util::command(dir.path(), &args)
         .env_remove("XDG_RUNTIME_DIR")
         .output()
         .unwrap();
@@ -413,12 +411,13 @@ fn render_command_writes_every_file_and_refuses_to_overwrite() {
 fn no_matching_adapter_is_a_clear_error_with_exit_code_2() {
     let dir = tempfile::tempdir().unwrap();
     let scene = root().join("assets/scenes/paper-01.json");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
-        .current_dir(dir.path())
-        .args(["render", "--scene", scene.to_str().unwrap(), "--out", "out"])
-        .env("WGPU_ADAPTER_NAME", "no-such-adapter-anywhere")
-        .output()
-        .unwrap();
+    let out = crate::util::command(
+        dir.path(),
+        &["render", "--scene", scene.to_str().unwrap(), "--out", "out"],
+    )
+    .env("WGPU_ADAPTER_NAME", "no-such-adapter-anywhere")
+    .output()
+    .unwrap();
     let (_, stderr) = crate::util::text(&out);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("no GPU adapter found"), "{stderr}");

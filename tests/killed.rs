@@ -10,9 +10,7 @@ use crate::util::{isolate, text};
 /// Starts `isolate ARGS` (`args` split at spaces) in `dir` and kills it (SIGKILL) `after`
 /// later, or lets it finish if it is done before; whether it was killed.
 fn kill_after(dir: &Path, args: &str, after: Duration) -> bool {
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isolate"))
-        .current_dir(dir)
-        .args(args.split(' '))
+    let mut child = crate::util::command(dir, &args.split(' ').collect::<Vec<_>>())
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()

@@ -3,7 +3,7 @@
 //! kept as it goes.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use crate::util::{isolate, text};
@@ -35,9 +35,7 @@ fn a_second_dataset_writer_on_one_folder_is_refused_naming_the_holder() {
     let args = [
         "dataset", "--scenes", "40", "--seed", "3", "--size", "32", "--out", "d",
     ];
-    let mut first = Command::new(env!("CARGO_BIN_EXE_isolate"))
-        .current_dir(dir.path())
-        .args(args)
+    let mut first = crate::util::command(dir.path(), &args)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -216,9 +214,7 @@ fn run_out_is_checked_before_any_work() {
 #[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn run_keeps_each_finished_episode_when_it_is_killed() {
     let dir = tempfile::tempdir().unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_isolate"))
-        .current_dir(dir.path())
-        .args(["run", "--planner", "all", "--out", "o"])
+    let mut child = crate::util::command(dir.path(), &["run", "--planner", "all", "--out", "o"])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
