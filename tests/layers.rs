@@ -1,6 +1,7 @@
 //! The crate's layers, read from ARCHITECTURE.md: no module uses one of a higher layer or
 //! another module of its own layer (outside test modules), no two files of a module folder
-//! import each other through any chain, and no file passes 700 lines.
+//! import each other through any chain, no file passes 700 lines, and the public modules are
+//! the ones it lists.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -211,5 +212,68 @@ fn no_sibling_modules_import_each_other_in_a_circle() {
         circles.is_empty(),
         "files in an import circle with a sibling:\n{}",
         circles.join("\n")
+    );
+}
+
+/// The public module paths declared from `file` down (`pub mod name;`, followed into
+/// `name.rs` or `name/mod.rs`), each as `a::b` under `prefix`.
+fn public_modules(file: &Path, prefix: &str, out: &mut BTreeSet<String>) {
+    let text = std::fs::read_to_string(file).unwrap();
+    let dir = if file.ends_with("mod.rs") || file.ends_with("lib.rs") {
+        file.parent().unwrap().to_path_buf()
+    } else {
+        file.with_extension("")
+    };
+    for line in text.lines() {
+        let Some(name) = line
+            .strip_prefix("pub mod ")
+            .and_then(|rest| rest.strip_suffix(';'))
+        else {
+            continue;
+        };
+        let path = if prefix.is_empty() {
+            name.to_string()
+        } else {
+            format!("{prefix}::{name}")
+        };
+        out.insert(path.clone());
+        let child = [
+            dir.join(format!("{name}.rs")),
+            dir.join(name).join("mod.rs"),
+        ]
+        .into_iter()
+        .find(|f| f.exists())
+        .unwrap_or_else(|| panic!("{}: no file for `pub mod {name}`", file.display()));
+        public_modules(&child, &path, out);
+    }
+}
+
+/// The public modules are the ones ARCHITECTURE.md lists under "Public modules": a module
+/// made public, or private, is said there.
+#[test]
+fn the_public_modules_are_the_ones_architecture_md_lists() {
+    let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).unwrap();
+    let section = text
+        .split("### Public modules")
+        .nth(1)
+        .expect("ARCHITECTURE.md has a Public modules section");
+    let listed: BTreeSet<String> = section
+        .split("```text")
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .expect("its list, in a text block")
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .map(String::from)
+        .collect();
+    let mut declared = BTreeSet::new();
+    public_modules(&root().join("src/lib.rs"), "", &mut declared);
+    assert!(declared.len() > 20, "{declared:?}");
+    let unlisted: Vec<&String> = declared.difference(&listed).collect();
+    let gone: Vec<&String> = listed.difference(&declared).collect();
+    assert!(
+        unlisted.is_empty() && gone.is_empty(),
+        "public but not in ARCHITECTURE.md: {unlisted:?}; listed but not public: {gone:?}"
     );
 }
