@@ -1,7 +1,7 @@
 //! The semantic rules of a scene: the physical limits of every value, one object of
 //! interest, bricks on the table and in view; every problem named by its key.
 
-use super::{Rect, Role, Scene, SceneProblem};
+use super::{Brick, Rect, Role, Scene, SceneProblem};
 
 /// The physical limits of a scene, each documented in `docs/scene-format.md`: outside them
 /// a scene is refused, naming the key and the limit.
@@ -57,35 +57,64 @@ pub fn check_scene_keys(
     brick_keys: &[usize],
     bricks_incomplete: bool,
 ) -> Vec<SceneProblem> {
-    use limits::{
-        BRICK_MASS_KG, BRICK_SIZE_M, MAX_BRICKS, MAX_COORDINATE_M, MAX_LEVEL, MIN_BRICK_PX,
-        TABLE_SIDE_M, YAW_DEG,
-    };
     let mut problems = Vec::new();
-    let name_ok = (1..=64).contains(&scene.name.len())
-        && scene
-            .name
+    check_name(&scene.name, &mut problems);
+    let table_ok = check_table(scene.table, table_key, &mut problems);
+    let base_ok = check_robot_base(scene.robot.base_in_world_m, &mut problems);
+    if table_ok && base_ok {
+        let footprint = Rect::from_ranges(scene.youbot().base_footprint_m());
+        if footprint.intersection(&scene.table).is_some() {
+            problems.push(SceneProblem::RobotOnTable { footprint });
+        } else if scene.effective_workspace().is_none() {
+            problems.push(SceneProblem::TableOutOfReach {
+                base_m: scene.robot.base_in_world_m,
+            });
+        }
+    }
+    let workspace = (table_ok && base_ok)
+        .then(|| scene.effective_workspace())
+        .flatten();
+    check_brick_defaults(scene, workspace, &mut problems);
+    let key_of = |k: usize| brick_keys.get(k).copied().unwrap_or(k);
+    check_brick_counts(scene, brick_keys, bricks_incomplete, key_of, &mut problems);
+    let table = table_ok.then_some(scene.table);
+    for (k, b) in scene.bricks.iter().enumerate() {
+        check_brick(b, key_of(k), table, &mut problems);
+    }
+    problems
+}
+
+/// `v` is finite, or a problem at `key` says it is not.
+fn finite(key: String, v: f64, problems: &mut Vec<SceneProblem>) -> bool {
+    if v.is_finite() {
+        true
+    } else {
+        problems.push(SceneProblem::NonFinite { key });
+        false
+    }
+}
+
+/// 1 to 64 characters of letters, digits, `.`, `_` and `-`.
+fn check_name(name: &str, problems: &mut Vec<SceneProblem>) {
+    let name_ok = (1..=64).contains(&name.len())
+        && name
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'));
     if !name_ok {
         problems.push(SceneProblem::Name {
-            found: shorten(&scene.name),
+            found: shorten(name),
         });
     }
-    let finite = |key: String, v: f64, problems: &mut Vec<SceneProblem>| -> bool {
-        if v.is_finite() {
-            true
-        } else {
-            problems.push(SceneProblem::NonFinite { key });
-            false
-        }
-    };
-    let table = scene.table;
+}
+
+/// The table's ranges, finite, not empty and within the limits; whether they are usable.
+fn check_table(table: Rect, table_key: &str, problems: &mut Vec<SceneProblem>) -> bool {
+    use limits::{MAX_COORDINATE_M, TABLE_SIDE_M};
     let mut table_ok = true;
     for (axis, range) in [("x", table.x_m), ("y", table.y_m)] {
         let key = format!("{table_key}.{axis}");
-        let ok = finite(format!("{key}[0]"), range[0], &mut problems)
-            & finite(format!("{key}[1]"), range[1], &mut problems);
+        let ok = finite(format!("{key}[0]"), range[0], problems)
+            & finite(format!("{key}[1]"), range[1], problems);
         if ok && range[0] >= range[1] {
             problems.push(SceneProblem::EmptyRange {
                 key,
@@ -97,52 +126,53 @@ pub fn check_scene_keys(
             let before = problems.len();
             for (k, v) in range.iter().enumerate() {
                 let lim = [-MAX_COORDINATE_M, MAX_COORDINATE_M];
-                out_of_limits(format!("{key}[{k}]"), *v, lim, "m", &mut problems);
+                out_of_limits(format!("{key}[{k}]"), *v, lim, "m", problems);
             }
             out_of_limits(
                 key,
                 range[1] - range[0],
                 TABLE_SIDE_M,
                 "m (its side)",
-                &mut problems,
+                problems,
             );
             table_ok &= problems.len() == before;
         }
         table_ok &= ok;
     }
-    let [bx, by] = scene.robot.base_in_world_m;
-    let mut base_ok = finite("robot.base[0]".into(), bx, &mut problems)
-        & finite("robot.base[1]".into(), by, &mut problems);
-    if base_ok {
-        let before = problems.len();
-        for (k, v) in [bx, by].iter().enumerate() {
-            let lim = [-MAX_COORDINATE_M, MAX_COORDINATE_M];
-            out_of_limits(format!("robot.base[{k}]"), *v, lim, "m", &mut problems);
-        }
-        base_ok = problems.len() == before;
+    table_ok
+}
+
+/// The robot's base position, finite and within the limits; whether it is usable.
+fn check_robot_base(base_in_world_m: [f64; 2], problems: &mut Vec<SceneProblem>) -> bool {
+    let [bx, by] = base_in_world_m;
+    let base_ok =
+        finite("robot.base[0]".into(), bx, problems) & finite("robot.base[1]".into(), by, problems);
+    if !base_ok {
+        return false;
     }
-    if table_ok && base_ok {
-        let footprint = Rect::from_ranges(scene.youbot().base_footprint_m());
-        if footprint.intersection(&table).is_some() {
-            problems.push(SceneProblem::RobotOnTable { footprint });
-        } else if scene.effective_workspace().is_none() {
-            problems.push(SceneProblem::TableOutOfReach { base_m: [bx, by] });
-        }
+    let before = problems.len();
+    for (k, v) in [bx, by].iter().enumerate() {
+        let lim = [-limits::MAX_COORDINATE_M, limits::MAX_COORDINATE_M];
+        out_of_limits(format!("robot.base[{k}]"), *v, lim, "m", problems);
     }
+    problems.len() == before
+}
+
+/// The default brick's size (within the limits, and enough pixels in the top view of the
+/// `workspace` when there is one) and mass.
+fn check_brick_defaults(scene: &Scene, workspace: Option<Rect>, problems: &mut Vec<SceneProblem>) {
+    use limits::{BRICK_MASS_KG, BRICK_SIZE_M, MIN_BRICK_PX};
     let before_size = problems.len();
     for (i, s) in scene.brick.size_m.iter().enumerate() {
         let key = format!("brick.size[{i}]");
-        if finite(key.clone(), *s, &mut problems) {
+        if finite(key.clone(), *s, problems) {
             if *s <= 0.0 {
                 problems.push(SceneProblem::NotPositive { key, value: *s });
             } else {
-                out_of_limits(key, *s, BRICK_SIZE_M, "m", &mut problems);
+                out_of_limits(key, *s, BRICK_SIZE_M, "m", problems);
             }
         }
     }
-    let workspace = (table_ok && base_ok)
-        .then(|| scene.effective_workspace())
-        .flatten();
     if let (true, Some(ws)) = (problems.len() == before_size, workspace) {
         let (_, half_view_m) = crate::scene::camera::top_view_on_table(&ws);
         let view_m = 2.0 * f64::from(half_view_m);
@@ -160,27 +190,37 @@ pub fn check_scene_keys(
         }
     }
     let m = scene.brick.mass_kg;
-    if finite("brick.mass".into(), m, &mut problems) {
+    if finite("brick.mass".into(), m, problems) {
         if m <= 0.0 {
             problems.push(SceneProblem::NotPositive {
                 key: "brick.mass".into(),
                 value: m,
             });
         } else {
-            out_of_limits("brick.mass".into(), m, BRICK_MASS_KG, "kg", &mut problems);
+            out_of_limits("brick.mass".into(), m, BRICK_MASS_KG, "kg", problems);
         }
     }
-    let key_of = |k: usize| brick_keys.get(k).copied().unwrap_or(k);
+}
+
+/// At most [`limits::MAX_BRICKS`] bricks (counting keys past the last one read), and one
+/// object of interest (unless the bricks read are incomplete and hold at most one).
+fn check_brick_counts(
+    scene: &Scene,
+    brick_keys: &[usize],
+    bricks_incomplete: bool,
+    key_of: impl Fn(usize) -> usize,
+    problems: &mut Vec<SceneProblem>,
+) {
     let total = brick_keys
         .iter()
         .map(|k| k + 1)
         .max()
         .unwrap_or(0)
         .max(scene.bricks.len());
-    if total > MAX_BRICKS {
+    if total > limits::MAX_BRICKS {
         problems.push(SceneProblem::TooManyBricks {
             count: total,
-            max: MAX_BRICKS,
+            max: limits::MAX_BRICKS,
         });
     }
     let interest: Vec<usize> = scene
@@ -197,30 +237,35 @@ pub fn check_scene_keys(
             indices: if interest.len() > 1 { interest } else { vec![] },
         });
     }
-    for (k, b) in scene.bricks.iter().enumerate() {
-        let i = key_of(k);
-        let key = format!("bricks[{i}]");
-        let xy_ok = finite(format!("{key}.x"), b.x_m, &mut problems)
-            & finite(format!("{key}.y"), b.y_m, &mut problems);
-        if finite(format!("{key}.yaw"), b.yaw_deg, &mut problems) {
-            out_of_limits(
-                format!("{key}.yaw"),
-                b.yaw_deg,
-                YAW_DEG,
-                "degrees",
-                &mut problems,
-            );
-        }
-        if b.level > MAX_LEVEL {
-            problems.push(SceneProblem::OutOfLimits {
-                key: format!("{key}.level"),
-                value: b.level as f64,
-                min: 0.0,
-                max: MAX_LEVEL as f64,
-                unit: "",
-            });
-        }
-        if xy_ok && table_ok && !table.contains(b.x_m, b.y_m) {
+}
+
+/// One brick, `bricks[i]` in the file: finite pose, yaw and level within the limits, on the
+/// `table` (when the table is usable), colour channels in 0..=1, its own size if it has one.
+fn check_brick(b: &Brick, i: usize, table: Option<Rect>, problems: &mut Vec<SceneProblem>) {
+    use limits::{BRICK_SIZE_M, MAX_LEVEL, YAW_DEG};
+    let key = format!("bricks[{i}]");
+    let xy_ok =
+        finite(format!("{key}.x"), b.x_m, problems) & finite(format!("{key}.y"), b.y_m, problems);
+    if finite(format!("{key}.yaw"), b.yaw_deg, problems) {
+        out_of_limits(
+            format!("{key}.yaw"),
+            b.yaw_deg,
+            YAW_DEG,
+            "degrees",
+            problems,
+        );
+    }
+    if b.level > MAX_LEVEL {
+        problems.push(SceneProblem::OutOfLimits {
+            key: format!("{key}.level"),
+            value: b.level as f64,
+            min: 0.0,
+            max: MAX_LEVEL as f64,
+            unit: "",
+        });
+    }
+    if let (true, Some(table)) = (xy_ok, table) {
+        if !table.contains(b.x_m, b.y_m) {
             problems.push(SceneProblem::OutsideTable {
                 key,
                 x_m: b.x_m,
@@ -228,28 +273,27 @@ pub fn check_scene_keys(
                 table,
             });
         }
-        if let Some(c) = b.colour {
-            for (j, v) in c.iter().enumerate() {
-                let key = format!("bricks[{i}].colour[{j}]");
-                if finite(key.clone(), *v, &mut problems) && !(0.0..=1.0).contains(v) {
-                    problems.push(SceneProblem::Colour { key, value: *v });
-                }
+    }
+    if let Some(c) = b.colour {
+        for (j, v) in c.iter().enumerate() {
+            let key = format!("bricks[{i}].colour[{j}]");
+            if finite(key.clone(), *v, problems) && !(0.0..=1.0).contains(v) {
+                problems.push(SceneProblem::Colour { key, value: *v });
             }
         }
-        if let Some(size) = b.size_m {
-            for (j, v) in size.iter().enumerate() {
-                let key = format!("bricks[{i}].size[{j}]");
-                if finite(key.clone(), *v, &mut problems) {
-                    if *v <= 0.0 {
-                        problems.push(SceneProblem::NotPositive { key, value: *v });
-                    } else {
-                        out_of_limits(key, *v, BRICK_SIZE_M, "m", &mut problems);
-                    }
+    }
+    if let Some(size) = b.size_m {
+        for (j, v) in size.iter().enumerate() {
+            let key = format!("bricks[{i}].size[{j}]");
+            if finite(key.clone(), *v, problems) {
+                if *v <= 0.0 {
+                    problems.push(SceneProblem::NotPositive { key, value: *v });
+                } else {
+                    out_of_limits(key, *v, BRICK_SIZE_M, "m", problems);
                 }
             }
         }
     }
-    problems
 }
 
 /// [`check_scene_keys`] for a scene built in code (every brick present, keyed by position).
