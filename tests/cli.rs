@@ -75,7 +75,7 @@ fn scenes_write_regenerates_the_committed_files_and_refuses_to_overwrite() {
 #[test]
 fn random_scene_is_valid_and_seeded() {
     let dir = Sandbox::new();
-    let a = dir.ok(&[
+    let args = [
         "scenes",
         "random",
         "--seed",
@@ -84,17 +84,8 @@ fn random_scene_is_valid_and_seeded() {
         "30",
         "--pattern",
         "clusters",
-    ]);
-    let b = dir.ok(&[
-        "scenes",
-        "random",
-        "--seed",
-        "5",
-        "--bricks",
-        "30",
-        "--pattern",
-        "clusters",
-    ]);
+    ];
+    let (a, b) = (dir.ok(&args), dir.ok(&args));
     assert_eq!(a.stdout, b.stdout);
     let bad = dir.fails(&["scenes", "random", "--bricks", "41"], 2);
     assert!(bad.stderr.contains("2 to 40"), "{}", bad.said());

@@ -94,6 +94,17 @@ fn finite(key: String, v: f64, problems: &mut Vec<SceneProblem>) -> bool {
     }
 }
 
+/// A brick's side at `key`: finite, positive and within [`limits::BRICK_SIZE_M`].
+fn check_side(key: String, side_m: f64, problems: &mut Vec<SceneProblem>) {
+    if finite(key.clone(), side_m, problems) {
+        if side_m <= 0.0 {
+            problems.push(SceneProblem::NotPositive { key, value: side_m });
+        } else {
+            out_of_limits(key, side_m, limits::BRICK_SIZE_M, "m", problems);
+        }
+    }
+}
+
 /// 1 to 64 characters of letters, digits, `.`, `_` and `-`.
 fn check_name(name: &str, problems: &mut Vec<SceneProblem>) {
     let name_ok = (1..=64).contains(&name.len())
@@ -161,17 +172,10 @@ fn check_robot_base(base_in_world_m: [f64; 2], problems: &mut Vec<SceneProblem>)
 /// The default brick's size (within the limits, and enough pixels in the top view of the
 /// `workspace` when there is one) and mass.
 fn check_brick_defaults(scene: &Scene, workspace: Option<Rect>, problems: &mut Vec<SceneProblem>) {
-    use limits::{BRICK_MASS_KG, BRICK_SIZE_M, MIN_BRICK_PX};
+    use limits::{BRICK_MASS_KG, MIN_BRICK_PX};
     let before_size = problems.len();
     for (i, s) in scene.brick.size_m.iter().enumerate() {
-        let key = format!("brick.size[{i}]");
-        if finite(key.clone(), *s, problems) {
-            if *s <= 0.0 {
-                problems.push(SceneProblem::NotPositive { key, value: *s });
-            } else {
-                out_of_limits(key, *s, BRICK_SIZE_M, "m", problems);
-            }
-        }
+        check_side(format!("brick.size[{i}]"), *s, problems);
     }
     if let (true, Some(ws)) = (problems.len() == before_size, workspace) {
         let (_, half_view_m) = crate::scene::camera::top_view_on_table(&ws);
@@ -242,7 +246,7 @@ fn check_brick_counts(
 /// One brick, `bricks[i]` in the file: finite pose, yaw and level within the limits, on the
 /// `table` (when the table is usable), colour channels in 0..=1, its own size if it has one.
 fn check_brick(b: &Brick, i: usize, table: Option<Rect>, problems: &mut Vec<SceneProblem>) {
-    use limits::{BRICK_SIZE_M, MAX_LEVEL, YAW_DEG};
+    use limits::{MAX_LEVEL, YAW_DEG};
     let key = format!("bricks[{i}]");
     let xy_ok =
         finite(format!("{key}.x"), b.x_m, problems) & finite(format!("{key}.y"), b.y_m, problems);
@@ -284,14 +288,7 @@ fn check_brick(b: &Brick, i: usize, table: Option<Rect>, problems: &mut Vec<Scen
     }
     if let Some(size) = b.size_m {
         for (j, v) in size.iter().enumerate() {
-            let key = format!("bricks[{i}].size[{j}]");
-            if finite(key.clone(), *v, problems) {
-                if *v <= 0.0 {
-                    problems.push(SceneProblem::NotPositive { key, value: *v });
-                } else {
-                    out_of_limits(key, *v, BRICK_SIZE_M, "m", problems);
-                }
-            }
+            check_side(format!("bricks[{i}].size[{j}]"), *v, problems);
         }
     }
 }
