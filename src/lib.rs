@@ -82,5 +82,5 @@ macro_rules! paper_files {
 }
 
 /// File name and text of each committed paper configuration.
-pub const PAPER_FILES: [(&str, &str); 10] =
+pub(crate) const PAPER_FILES: [(&str, &str); 10] =
     paper_files!("01", "02", "03", "04", "05", "06", "07", "08", "09", "10");

@@ -53,16 +53,16 @@ impl Default for RobotTime {
 /// Robot seconds of a push's approach, lowering, lifting and return together, roughly (at
 /// the default settings, for a push in the middle of the workspace): what
 /// [`RobotTime::estimate_s`] adds to the sweep.
-pub const MOTION_OVERHEAD_ESTIMATE_S: f32 = 6.5;
+pub(crate) const MOTION_OVERHEAD_ESTIMATE_S: f32 = 6.5;
 
 impl RobotTime {
     /// Robot seconds of a push carried out (or refused: then perception only).
-    pub fn push_s(&self, outcome: &PushOutcome) -> f32 {
+    pub(crate) fn push_s(&self, outcome: &PushOutcome) -> f32 {
         self.perception_s + outcome.motion.as_ref().map_or(0.0, |m| m.duration_s as f32)
     }
 
     /// Robot seconds of a push before its motion is planned, for ranking candidates.
-    pub fn estimate_s(&self, push: &Push) -> f32 {
+    pub(crate) fn estimate_s(&self, push: &Push) -> f32 {
         self.perception_s + MOTION_OVERHEAD_ESTIMATE_S + push.length_m() / push.speed_m_per_s
     }
 }
@@ -71,9 +71,9 @@ impl RobotTime {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ManipulationEvents {
     /// Noise bricks any part of the robot touched.
-    pub touched_noise: usize,
+    pub(crate) touched_noise: usize,
     /// Whether the gripper (palm or fingers) touched noise.
-    pub gripper_touched_noise: bool,
+    pub(crate) gripper_touched_noise: bool,
     /// Whether any part of the robot touched the object of interest.
     pub touched_interest: bool,
     /// Noise bricks that left the effective workspace during it.
@@ -86,7 +86,7 @@ pub struct ManipulationEvents {
     /// Whether the gripper touched that brick.
     pub target_touched: bool,
     /// Whether that brick left the workspace during the push (pushed by another).
-    pub target_left: bool,
+    pub(crate) target_left: bool,
     /// Whether the arm moved (the push, or for a refused one the attempt towards it).
     pub attempted: bool,
     /// Robot seconds it took.
@@ -105,12 +105,12 @@ impl ManipulationEvents {
     /// being pushed out of range of the end effector while still within the scene": the
     /// arm moved, the target out of reach was neither touched nor carried out. The raw
     /// condition; the category ([`Self::kind`]) gives way to accidental.
-    pub fn is_lost(&self) -> bool {
+    pub(crate) fn is_lost(&self) -> bool {
         self.attempted && self.target_out_of_reach && !self.target_touched && !self.target_left
     }
 
     /// Nothing came of it, for no reason the paper names (ours).
-    pub fn is_missed(&self) -> bool {
+    pub(crate) fn is_missed(&self) -> bool {
         !self.gripper_touched_noise
             && self.noise_left == 0
             && !self.interest_left
@@ -170,7 +170,7 @@ pub struct EpisodeMetrics {
 }
 
 /// Computes the paper's metrics from the manipulations' events and the final state.
-pub fn episode_metrics(
+pub(crate) fn episode_metrics(
     events: &[ManipulationEvents],
     noise_objects: usize,
     noise_on_table_at_end: usize,
@@ -266,7 +266,7 @@ pub struct Summary {
 }
 
 /// Averages episode metrics.
-pub fn summarize(planner: &str, episodes: &[&EpisodeMetrics]) -> Summary {
+pub(crate) fn summarize(planner: &str, episodes: &[&EpisodeMetrics]) -> Summary {
     let n = episodes.len().max(1) as f64;
     // fold from +0.0: `sum` of nothing is -0.0.
     let mean = |f: &dyn Fn(&EpisodeMetrics) -> f64| {
@@ -295,7 +295,7 @@ pub fn summarize(planner: &str, episodes: &[&EpisodeMetrics]) -> Summary {
 
 /// The 95 % Wilson score interval of a proportion: `successes` of `trials`, as fractions
 /// `(low, high)`; `(0, 1)` for no trials.
-pub fn wilson_interval(successes: usize, trials: usize) -> (f64, f64) {
+pub(crate) fn wilson_interval(successes: usize, trials: usize) -> (f64, f64) {
     if trials == 0 {
         return (0.0, 1.0);
     }
@@ -311,9 +311,9 @@ pub fn wilson_interval(successes: usize, trials: usize) -> (f64, f64) {
 
 /// The paper's published averages (its Fig. 6 and section 5), for the tables and charts.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
-pub struct Published {
+pub(crate) struct Published {
     /// Method name.
-    pub method: &'static str,
+    pub(crate) method: &'static str,
     /// Success percent.
     pub success_pct: f64,
     /// Failure percent.
@@ -328,7 +328,7 @@ pub struct Published {
 }
 
 /// "ours" (the paper's method), Gupta et al. and naive, as the paper reports them.
-pub const PUBLISHED: [Published; 3] = [
+pub(crate) const PUBLISHED: [Published; 3] = [
     Published {
         method: "paper (Shen et al.)",
         success_pct: 77.46,

@@ -153,7 +153,7 @@ pub fn score(
 /// the same views (from [`Renderer::render_with_amodal`]) in place of a render of it
 /// alone: no render at all. The mask is the object with nothing in front of it, the robot
 /// included.
-pub fn score_with_amodal(
+pub(crate) fn score_with_amodal(
     snapshot: &Snapshot,
     views: &ViewSet,
     amodal: &[InstanceBits],

@@ -139,7 +139,7 @@ pub struct EnvStepsReport {
     /// Steps taken.
     pub steps: usize,
     /// Episodes started (a reset at the start and after each episode that ended).
-    pub resets: usize,
+    pub(crate) resets: usize,
     /// Wall seconds, resets included.
     pub wall_s: f64,
     /// Steps per second.

@@ -15,7 +15,7 @@ pub struct RenderBenchReport {
     /// The adapter used.
     pub adapter: String,
     /// Adapter details.
-    pub adapter_info: crate::gpu::AdapterSummary,
+    pub(crate) adapter_info: crate::gpu::AdapterSummary,
     /// Image size, pixels.
     pub size_px: u32,
     /// Timed runs of each kind.
@@ -143,7 +143,7 @@ pub struct PerceiveBenchReport {
     /// Milliseconds per perception at the median.
     pub ms_per_perception: f64,
     /// Noise regions found (a check that the work was real).
-    pub noise_regions: usize,
+    pub(crate) noise_regions: usize,
 }
 
 /// Perceives the settled scene `frames` times per run; one warm-up run.

@@ -69,7 +69,7 @@ pub struct MemoryBenchReport {
     /// Their planner.
     pub planner: PlannerKind,
     /// Whether the run's files were written.
-    pub files_written: bool,
+    pub(crate) files_written: bool,
     /// Wall seconds.
     pub seconds: f64,
     /// Worker threads.
@@ -148,7 +148,7 @@ fn status_kb(key: &str) -> u64 {
 }
 
 /// Resident memory of this process in kB (Linux), or 0 where unknown.
-pub fn rss_kb() -> u64 {
+pub(crate) fn rss_kb() -> u64 {
     status_kb("VmRSS:")
 }
 

@@ -53,7 +53,7 @@ pub struct BrickError {
     /// Whether the column's top brick is the object of interest.
     pub interest: bool,
     /// Distance from the top camera's eye to the column's top, metres.
-    pub camera_distance_m: f32,
+    pub(crate) camera_distance_m: f32,
     /// Other columns within [`NEIGHBOUR_RADIUS_M`].
     pub neighbours: usize,
     /// Distance between the estimate's centre and the column's on the table plane, mm.
@@ -64,20 +64,20 @@ pub struct BrickError {
     /// The estimate's top height less the column's (the top of its studs), mm.
     pub height_mm: f32,
     /// Bricks in the column.
-    pub levels_true: u32,
+    pub(crate) levels_true: u32,
     /// Bricks the estimate says are stacked there.
-    pub levels_seen: u32,
+    pub(crate) levels_seen: u32,
     /// Estimates in the estimate's region (1: a region of one footprint).
-    pub region_bricks: usize,
+    pub(crate) region_bricks: usize,
     /// The column's top brick's shape ("2x2", "2x4", or its sides in mm).
-    pub shape_true: String,
+    pub(crate) shape_true: String,
     /// The shape the estimate was fitted with.
-    pub shape_seen: String,
+    pub(crate) shape_seen: String,
 }
 
 /// A footprint's name: "2xN" for a row of standard footprints (`standard_m` wide, to
 /// 3 mm), else its sides in millimetres ("32x16 mm").
-pub fn shape_name(footprint_m: [f32; 2], standard_m: f32) -> String {
+pub(crate) fn shape_name(footprint_m: [f32; 2], standard_m: f32) -> String {
     let (long, short) = (
         footprint_m[0].max(footprint_m[1]),
         footprint_m[0].min(footprint_m[1]),
@@ -99,9 +99,9 @@ pub struct Quantiles {
     /// Median.
     pub median: f64,
     /// 90th percentile.
-    pub p90: f64,
+    pub(crate) p90: f64,
     /// 99th percentile.
-    pub p99: f64,
+    pub(crate) p99: f64,
     /// Largest.
     pub max: f64,
 }
@@ -153,11 +153,11 @@ pub struct CountErrors {
     /// Share whose count is exact, percent.
     pub exact_pct: f64,
     /// Share counting fewer bricks than there are, percent.
-    pub under_pct: f64,
+    pub(crate) under_pct: f64,
     /// Share counting more, percent.
-    pub over_pct: f64,
+    pub(crate) over_pct: f64,
     /// By the true count: `(true bricks, regions, exact percent)` for 1, 2, 3 and 4 or more.
-    pub by_true_count: Vec<(String, usize, f64)>,
+    pub(crate) by_true_count: Vec<(String, usize, f64)>,
 }
 
 /// What `isolate bench perception-error` reports.
@@ -168,15 +168,15 @@ pub struct PerceptionErrorReport {
     /// Top view size, pixels.
     pub size_px: u32,
     /// Estimates paired with no column.
-    pub spurious: usize,
+    pub(crate) spurious: usize,
     /// Every column.
     pub all: ErrorGroup,
     /// By distance from the top camera.
-    pub by_distance: Vec<ErrorGroup>,
+    pub(crate) by_distance: Vec<ErrorGroup>,
     /// By crowding.
-    pub by_neighbours: Vec<ErrorGroup>,
+    pub(crate) by_neighbours: Vec<ErrorGroup>,
     /// By the size of the region the estimate came from (a missed column is in none).
-    pub by_region: Vec<ErrorGroup>,
+    pub(crate) by_region: Vec<ErrorGroup>,
     /// The regions' counts.
     pub counts: CountErrors,
     /// By the true shape of the paired columns' top bricks: `(shape, paired, percent seen

@@ -31,7 +31,7 @@ pub struct ProfileReport {
     /// Adapter name.
     pub adapter: String,
     /// Whether the episodes recorded the frames `isolate run --out` draws.
-    pub frames_recorded: bool,
+    pub(crate) frames_recorded: bool,
     /// Per planner.
     pub planners: Vec<ProfileRow>,
 }

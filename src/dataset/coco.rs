@@ -79,9 +79,9 @@ type Instance = (Option<usize>, u32, Vec<bool>, Vec<bool>);
 /// What the COCO records of one view are made from.
 pub(crate) struct ViewRecord<'a> {
     pub sample: usize,
-    pub state_index: usize,
+    pub(crate) state_index: usize,
     pub state: &'a str,
-    pub cam_index: usize,
+    pub(crate) cam_index: usize,
     pub view: &'a crate::render::View,
     pub amodal: &'a crate::render::InstanceBits,
     pub snapshot: &'a Snapshot,
@@ -216,7 +216,7 @@ pub fn rle_string(counts: &[u32]) -> String {
 
 /// Uncompressed counts of COCO's compressed RLE string (as pycocotools' `rleFrString`):
 /// the inverse of [`rle_string`]; `None` for a string that is not one.
-pub fn rle_counts_of_string(s: &str) -> Option<Vec<u32>> {
+pub(crate) fn rle_counts_of_string(s: &str) -> Option<Vec<u32>> {
     let bytes = s.as_bytes();
     let mut counts: Vec<u32> = Vec::new();
     let mut p = 0;

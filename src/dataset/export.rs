@@ -96,16 +96,16 @@ impl ShardWriter<'_> {
 pub(super) struct Source {
     _lock: SourceLock,
     pub args: super::ArgumentsFile,
-    pub samples_dir: PathBuf,
+    pub(crate) samples_dir: PathBuf,
     /// `(split name, sample indices)`: one group, `None`, without a split.
     pub groups: Vec<(Option<&'static str>, Vec<usize>)>,
-    pub sample_count: usize,
+    pub(crate) sample_count: usize,
 }
 
 impl Source {
     /// Opens the finished dataset in `from` (not overlapping `out`) and checks every sample
     /// against its checksums before anything is written.
-    pub fn open(from: &Path, out: &Path) -> Result<Source, DatasetError> {
+    pub(crate) fn open(from: &Path, out: &Path) -> Result<Source, DatasetError> {
         crate::fsutil::refuse_overlap(from, out, "the dataset being exported")?;
         if !from.is_dir() {
             return Err(DatasetError::NotADataset {

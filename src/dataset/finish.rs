@@ -16,7 +16,7 @@ use super::{
 use crate::fsutil::{AtomicFile, OutputDir};
 
 /// The categories, by id.
-pub const CATEGORIES: [(u32, &str, &str); 4] = [
+pub(crate) const CATEGORIES: [(u32, &str, &str); 4] = [
     (1, "interest", "brick"),
     (2, "noise", "brick"),
     (CATEGORY_ROBOT, "robot", "robot"),
@@ -42,7 +42,7 @@ impl<W: Write> Write for Hashing<W> {
 
 /// What one COCO file holds.
 #[derive(Clone, Debug, Default, serde::Serialize)]
-pub struct FileCounts {
+pub(crate) struct FileCounts {
     /// Samples.
     pub samples: usize,
     /// Images (a state seen by a camera).
@@ -152,7 +152,7 @@ fn write_coco(
 }
 
 /// The COCO files of a dataset made with `args`: `annotations.json`, or one a split.
-pub fn coco_files(args: &ArgumentsFile) -> Vec<(Option<&'static str>, PathBuf)> {
+pub(crate) fn coco_files(args: &ArgumentsFile) -> Vec<(Option<&'static str>, PathBuf)> {
     match args.arguments.split {
         None => vec![(None, PathBuf::from("annotations.json"))],
         Some(_) => SPLIT_NAMES
@@ -168,7 +168,7 @@ pub fn coco_files(args: &ArgumentsFile) -> Vec<(Option<&'static str>, PathBuf)> 
 }
 
 /// Writes the COCO files, `README.md` and, last, `manifest.json` from the complete samples.
-pub fn finish(
+pub(crate) fn finish(
     dir: &OutputDir,
     args: &ArgumentsFile,
     samples: &BTreeMap<usize, Checksums>,

@@ -208,7 +208,7 @@ fn write_sample(
 }
 
 /// The recording in a sample folder (with `--rerun`).
-pub const RECORDING_FILE: &str = "recording.rrd";
+pub(crate) const RECORDING_FILE: &str = "recording.rrd";
 
 /// A sample's recording: every state with the sample's cameras and lighting (the states the
 /// sample's images show with those very views, the others rendered for it).

@@ -63,7 +63,7 @@ pub use merge::{merge, MergeError, MergeSummary};
 pub use sample_folder::{Checksums, SAMPLE_RECORD};
 
 /// The format string of `manifest.json`.
-pub const FORMAT: &str = "isolate-dataset/2";
+pub(crate) const FORMAT: &str = "isolate-dataset/2";
 
 /// What a dataset is made from; equal arguments give identical datasets.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -134,9 +134,9 @@ impl DatasetArgs {
 /// The most samples a dataset holds: its COCO annotations (about 6 kB an image: 3.5 kB
 /// before the poses and box corners) are read whole by trainers; a larger run is sharded
 /// and merged.
-pub const MAX_SCENES: usize = 1_000_000;
+pub(crate) const MAX_SCENES: usize = 1_000_000;
 /// The most shards a run is split into (Kubernetes' limit on an Indexed Job's completions).
-pub const MAX_SHARDS: usize = 100_000;
+pub(crate) const MAX_SHARDS: usize = 100_000;
 
 /// A share of the samples: those with `index % count == index_of_shard`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

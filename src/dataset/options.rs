@@ -19,7 +19,7 @@ pub struct States {
 impl States {
     /// The default: the initial state and every state before a push. The final state,
     /// usually one green brick on an empty table, is left out unless asked for.
-    pub const DEFAULT: States = States {
+    pub(crate) const DEFAULT: States = States {
         initial: true,
         pushes: true,
         last: false,
@@ -34,7 +34,7 @@ impl States {
     /// The states of an episode with `n_snapshots` snapshots (one before each push and one
     /// at the end) to write, as (snapshot index, name): `initial`, `step-NN` (after NN
     /// pushes, before the next), `final`. A snapshot is written once, under its first name.
-    pub fn select(&self, n_snapshots: usize) -> Vec<(usize, String)> {
+    pub(crate) fn select(&self, n_snapshots: usize) -> Vec<(usize, String)> {
         let last = n_snapshots.saturating_sub(1);
         let mut out = Vec::new();
         for i in 0..n_snapshots {
@@ -144,7 +144,7 @@ pub enum AppearanceMode {
 impl AppearanceMode {
     /// Whether this is the plain look (for serde's `skip_serializing_if`: a plain dataset's
     /// `arguments.json` stays as it was before appearances existed).
-    pub fn is_plain(&self) -> bool {
+    pub(crate) fn is_plain(&self) -> bool {
         *self == AppearanceMode::Plain
     }
 }
@@ -171,7 +171,7 @@ impl Split {
     /// sample's split depends on its index alone (the same whatever the sharding, and kept
     /// when a dataset is extended), and the splits interleave along the indices (the scenes
     /// are drawn independently, so no split is a block of one kind).
-    pub fn assign(&self, n: usize) -> Vec<usize> {
+    pub(crate) fn assign(&self, n: usize) -> Vec<usize> {
         let shares = [self.train, self.val, self.test];
         let mut counts = [0usize; 3];
         (0..n)

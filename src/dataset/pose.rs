@@ -27,7 +27,7 @@ pub fn box_corners_in_brick(size_m: Vec3) -> [Vec3; 8] {
 /// `cam_t_m2c` (the brick's box centre in the camera frame, millimetres, to 0.01 mm) and
 /// `box_corners_px` (the corners of [`box_corners_in_brick`] through K, pixels, to 0.001;
 /// `None` for a corner behind the camera) of brick `b` of `size_m` seen by `camera`.
-pub fn pose_in_camera(camera: &Camera, b: &BrickPose, size_m: Vec3) -> serde_json::Value {
+pub(crate) fn pose_in_camera(camera: &Camera, b: &BrickPose, size_m: Vec3) -> serde_json::Value {
     let camera_from_brick = camera.camera_from_world()
         * Mat4::from_rotation_translation(b.world_from_brick, b.p_in_world);
     let r = Mat3::from_mat4(camera_from_brick);

@@ -24,7 +24,7 @@ const ON_STUD_M: f32 = 0.0003;
 
 /// Per pixel, the surface normal in the camera frame and the object coordinates (each
 /// `None` where there is none).
-pub fn normals_and_coordinates(
+pub(crate) fn normals_and_coordinates(
     view: &View,
     snapshot: &Snapshot,
 ) -> (Vec<Option<Vec3>>, Vec<Option<Vec3>>) {
@@ -119,7 +119,7 @@ fn normal_in_brick(p: Vec3, size: Vec3) -> Vec3 {
 
 /// A 16-bit RGB PNG of `values` (`w` x `h`), each channel `map`ped to 0-1 then scaled to
 /// 0-65535; `None` is 0.
-pub fn rgb16_png(
+pub(crate) fn rgb16_png(
     values: &[Option<Vec3>],
     w: u32,
     h: u32,

@@ -213,7 +213,7 @@ fn label_line(
 }
 
 /// The mask (row-major, `w` x `h`) of a COCO RLE segmentation, uncompressed or compressed.
-pub fn mask_of(seg: &serde_json::Value, w: u32, h: u32) -> Result<Vec<bool>, String> {
+pub(crate) fn mask_of(seg: &serde_json::Value, w: u32, h: u32) -> Result<Vec<bool>, String> {
     let size: Vec<u64> = seg["size"]
         .as_array()
         .map(|a| a.iter().filter_map(|v| v.as_u64()).collect())
@@ -254,7 +254,7 @@ pub fn mask_of(seg: &serde_json::Value, w: u32, h: u32) -> Result<Vec<bool>, Str
 /// The outer boundary of each 4-connected piece of `mask`, as polygons of pixel corners
 /// (`[x, y]`, 0..=w, 0..=h), clockwise on the image (y down), collinear corners dropped;
 /// pieces in the order of their first pixel (row by row).
-pub fn outlines(mask: &[bool], w: u32, h: u32) -> Vec<Vec<[u32; 2]>> {
+pub(crate) fn outlines(mask: &[bool], w: u32, h: u32) -> Vec<Vec<[u32; 2]>> {
     let (w, h) = (w as i64, h as i64);
     let mut piece = vec![usize::MAX; mask.len()];
     let mut out = Vec::new();
@@ -315,7 +315,7 @@ pub fn outlines(mask: &[bool], w: u32, h: u32) -> Vec<Vec<[u32; 2]>> {
 
 /// One polygon of several: each after the first joined to the first's first corner by a
 /// zero-width bridge there and back.
-pub fn joined(polygons: &[Vec<[u32; 2]>]) -> Vec<[u32; 2]> {
+pub(crate) fn joined(polygons: &[Vec<[u32; 2]>]) -> Vec<[u32; 2]> {
     let mut out: Vec<[u32; 2]> = Vec::new();
     let Some(first) = polygons.first() else {
         return out;

@@ -398,7 +398,7 @@ where
 
     /// Whether the episode is over by ground truth, and how: isolated, or the object of
     /// interest lost (what `terminated` says after a step); `None` while it goes on.
-    pub fn is_over(&self) -> Result<Option<super::StopReason>, EpisodeError> {
+    pub(crate) fn is_over(&self) -> Result<Option<super::StopReason>, EpisodeError> {
         let e = self.episode()?;
         let interest_in = e
             .interest_index
@@ -418,7 +418,7 @@ where
     }
 
     /// Whether the push cap is reached.
-    pub fn at_cap(&self) -> bool {
+    pub(crate) fn at_cap(&self) -> bool {
         self.episode
             .as_ref()
             .is_some_and(|e| e.manipulations.len() >= e.cap)
@@ -449,7 +449,7 @@ where
 
     /// The four views of the current state (rendered now, whatever
     /// [`EnvConfig::observe_views`] says).
-    pub fn render_views(&mut self) -> Result<ViewSet, EpisodeError> {
+    pub(crate) fn render_views(&mut self) -> Result<ViewSet, EpisodeError> {
         let e = self.episode.as_ref().ok_or(EpisodeError::NotStarted)?;
         Ok(self
             .perceiver
@@ -511,7 +511,7 @@ where
     }
 
     /// Ends the episode, handing back its pushes.
-    pub fn take_manipulations(&mut self) -> Vec<Manipulation> {
+    pub(crate) fn take_manipulations(&mut self) -> Vec<Manipulation> {
         self.episode
             .as_mut()
             .map(|e| std::mem::take(&mut e.manipulations))

@@ -22,7 +22,7 @@ use crate::vision::{Perceiver, VisionError};
 
 /// The cap on an episode's manipulations, per noise brick at its start (the paper's
 /// truncation; `isolate run`, the dataset and the environments all default to it).
-pub const DEFAULT_CAP_PER_NOISE: usize = 3;
+pub(crate) const DEFAULT_CAP_PER_NOISE: usize = 3;
 
 /// What happens after a lost object (the pusher touched nothing).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
@@ -55,7 +55,7 @@ pub struct EpisodeConfig {
     /// Keep the top view before each push (for animations).
     pub record_frames: bool,
     /// Keep a snapshot of the scene before each push and at the end (for datasets).
-    pub record_snapshots: bool,
+    pub(crate) record_snapshots: bool,
     /// Set from elsewhere (a Ctrl-C handler) to stop the episode before its next push:
     /// [`run_episode`] then returns [`EpisodeError::Cancelled`].
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
@@ -66,7 +66,7 @@ pub struct EpisodeConfig {
     /// image quality ([`EpisodeResult::initial_views`], `quality_before` and the final
     /// ones). `false` leaves those empty (no views, no cameras scored, score 0), for a
     /// caller that renders the states itself with other cameras, as a dataset does.
-    pub evaluation_views: bool,
+    pub(crate) evaluation_views: bool,
 }
 
 impl EpisodeConfig {
@@ -89,7 +89,7 @@ impl EpisodeConfig {
     /// The environment's parameters of these episodes: [`EpisodeConfig::env`], its four
     /// views rendered only where a frame or a recorded state keeps them (the perception
     /// renders the top view itself).
-    pub fn env_config(&self) -> EnvConfig {
+    pub(crate) fn env_config(&self) -> EnvConfig {
         EnvConfig {
             observe_views: self.record_frames || self.env.record_trace,
             ..self.env.clone()
@@ -148,7 +148,7 @@ pub struct Manipulation {
     /// After a lost object with `--lost-policy remove`: the brick taken out by hand.
     pub removed_by_hand: Option<usize>,
     /// Noise regions the planner saw before planning it.
-    pub noise_regions_seen: usize,
+    pub(crate) noise_regions_seen: usize,
     /// The push step by step (the arm's joints and the bricks after every physics step,
     /// the settling and a removal by hand included), with [`EnvConfig::record_trace`]
     /// (in [`EpisodeConfig::env`]); shared, so that a copy of the manipulation is cheap.
@@ -193,18 +193,18 @@ pub struct EpisodeResult {
     /// (only with `record_frames`).
     pub frames: Vec<(Vec<u8>, Option<PlannedPush>)>,
     /// The scene before each push and at the end (only with `record_snapshots`).
-    pub snapshots: Vec<crate::scene::snapshot::Snapshot>,
+    pub(crate) snapshots: Vec<crate::scene::snapshot::Snapshot>,
     /// Every state as a recording shows it, before each push and at the end (only with
     /// `record_trace`).
     pub states: Vec<RecordedState>,
     /// Wall seconds the planner took for each push it made.
     pub planning_s: Vec<f64>,
     /// When the planner gave up: why, as it says ([`crate::planner::Planner::gave_up_reason`]).
-    pub gave_up_reason: Option<String>,
+    pub(crate) gave_up_reason: Option<String>,
     /// The effective workspace the episode ran in.
     pub workspace: crate::scene::Rect,
     /// The four views of the settled scene before the first push.
-    pub initial_views: ViewSet,
+    pub(crate) initial_views: ViewSet,
     /// The four views at the end.
     pub final_views: ViewSet,
     /// Simulated seconds.

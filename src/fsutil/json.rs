@@ -13,7 +13,7 @@ pub struct JsonError {
 }
 
 /// Pretty-printed, with a final newline.
-pub fn pretty<T: serde::Serialize + ?Sized>(
+pub(crate) fn pretty<T: serde::Serialize + ?Sized>(
     what: &'static str,
     v: &T,
 ) -> Result<Vec<u8>, JsonError> {
@@ -23,7 +23,7 @@ pub fn pretty<T: serde::Serialize + ?Sized>(
 }
 
 /// On one line, with no final newline (a member of a larger file or archive).
-pub fn compact<T: serde::Serialize + ?Sized>(
+pub(crate) fn compact<T: serde::Serialize + ?Sized>(
     what: &'static str,
     v: &T,
 ) -> Result<Vec<u8>, JsonError> {

@@ -27,7 +27,7 @@ fn parent_dir(path: &Path) -> &Path {
 
 /// Syncs a folder, so that a rename inside it survives a power cut. Folders cannot be
 /// opened for syncing on every platform; there the rename is as durable as the OS makes it.
-pub fn sync_dir(dir: &Path) -> std::io::Result<()> {
+pub(crate) fn sync_dir(dir: &Path) -> std::io::Result<()> {
     #[cfg(unix)]
     {
         std::fs::File::open(dir)?.sync_all()
@@ -110,7 +110,7 @@ impl AtomicFile {
     /// [`AtomicFile::commit`] for a file that must not exist: refused
     /// ([`std::io::ErrorKind::AlreadyExists`], the temporary file removed) when anything is
     /// at the destination, however it got there since [`AtomicFile::create`].
-    pub fn commit_new(self) -> std::io::Result<()> {
+    pub(crate) fn commit_new(self) -> std::io::Result<()> {
         self.finish(false)
     }
 

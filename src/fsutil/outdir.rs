@@ -295,7 +295,7 @@ impl OutputDir {
 
     /// Removes every entry this program wrote (a folder with what it holds; a symlink
     /// found under an entry's name is removed, never followed).
-    pub fn remove_own(&self) -> Result<(), OutputError> {
+    pub(crate) fn remove_own(&self) -> Result<(), OutputError> {
         let entries = std::mem::take(&mut self.lock_state().entries);
         for name in &entries {
             let p = self.root.join(name);
@@ -338,7 +338,7 @@ impl OutputDir {
 
     /// Records the top-level `names` as this program's before they are written: refused,
     /// all of them, when one is taken by an entry this program did not write.
-    pub fn claim<S: AsRef<str>>(&self, names: &[S]) -> Result<(), OutputError> {
+    pub(crate) fn claim<S: AsRef<str>>(&self, names: &[S]) -> Result<(), OutputError> {
         let changed = {
             let mut state = self.lock_state();
             Self::free(&state, &self.root, names)?;
@@ -356,7 +356,7 @@ impl OutputDir {
 
     /// The full path of `rel` (a relative path of plain names) after claiming its first
     /// name and creating its folders, none of which may be a symlink.
-    pub fn prepare(&self, rel: &Path) -> Result<PathBuf, OutputError> {
+    pub(crate) fn prepare(&self, rel: &Path) -> Result<PathBuf, OutputError> {
         let mut parts = Vec::new();
         for c in rel.components() {
             match c {

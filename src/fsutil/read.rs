@@ -18,7 +18,7 @@ pub struct Limit {
     /// What the file is, for messages ("a scene file").
     pub what: &'static str,
     /// The most bytes it may hold.
-    pub max_bytes: u64,
+    pub(crate) max_bytes: u64,
 }
 
 /// A scene file: a scene of 500 bricks takes about 40 kB.
@@ -32,7 +32,7 @@ pub const RESULT_FILE: Limit = Limit {
     max_bytes: 64 << 20,
 };
 /// A dataset's own JSON files (`arguments.json`, `manifest.json`, a sample's records).
-pub const DATASET_METADATA: Limit = Limit {
+pub(crate) const DATASET_METADATA: Limit = Limit {
     what: "a dataset metadata file",
     max_bytes: 64 << 20,
 };
@@ -120,7 +120,7 @@ impl ReadError {
     }
 
     /// Whether the file does not exist.
-    pub fn is_not_found(&self) -> bool {
+    pub(crate) fn is_not_found(&self) -> bool {
         matches!(self, ReadError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
     }
 }
@@ -133,7 +133,7 @@ fn via(target: &Option<PathBuf>) -> String {
 }
 
 /// What a file-system entry is, for messages.
-pub fn file_kind(meta: &Metadata) -> &'static str {
+pub(crate) fn file_kind(meta: &Metadata) -> &'static str {
     let t = meta.file_type();
     if t.is_dir() {
         return "a folder";
@@ -254,7 +254,7 @@ pub fn read_own_file(path: &Path, limit: Limit) -> Result<Vec<u8>, ReadError> {
 }
 
 /// [`read_own_file`] as UTF-8 text.
-pub fn read_own_text(path: &Path, limit: Limit) -> Result<String, ReadError> {
+pub(crate) fn read_own_text(path: &Path, limit: Limit) -> Result<String, ReadError> {
     let bytes = read_own_file(path, limit)?;
     String::from_utf8(bytes).map_err(|e| ReadError::Io {
         path: path.to_path_buf(),

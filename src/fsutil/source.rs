@@ -30,7 +30,7 @@ impl Drop for SourceLock {
 
 impl SourceLock {
     /// Takes the hold on `root`, a folder that exists.
-    pub fn acquire(root: &Path) -> Result<SourceLock, OutputError> {
+    pub(crate) fn acquire(root: &Path) -> Result<SourceLock, OutputError> {
         let path = root.join(LOCK_FILE);
         for _ in 0..10 {
             let lock = match open_lock_file(&path) {

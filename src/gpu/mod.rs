@@ -7,7 +7,7 @@
 //! read strictly: a value wgpu does not know is refused, naming the ones it does, and so is
 //! the OpenGL backend, which cannot render the views' 32-bit float targets.
 
-pub mod readback;
+pub(crate) mod readback;
 
 use std::sync::{Arc, Mutex};
 
@@ -203,7 +203,7 @@ pub fn backends_from_env() -> Result<wgpu::Backends, GpuError> {
 
 /// `WGPU_POWER_PREF` as wgpu names it (`low`, `high`, `none`), or nothing when unset; an
 /// unknown value is refused (wgpu would ignore it).
-pub fn power_preference_from_env() -> Result<Option<wgpu::PowerPreference>, GpuError> {
+pub(crate) fn power_preference_from_env() -> Result<Option<wgpu::PowerPreference>, GpuError> {
     let Some(value) = std::env::var("WGPU_POWER_PREF")
         .ok()
         .filter(|v| !v.trim().is_empty())
@@ -388,7 +388,7 @@ impl GpuContext {
 }
 
 /// A buffer entry of a bind group layout: the one shape every pipeline here uses.
-pub fn buffer_entry(
+pub(crate) fn buffer_entry(
     binding: u32,
     visibility: wgpu::ShaderStages,
     ty: wgpu::BufferBindingType,
@@ -409,7 +409,7 @@ pub fn buffer_entry(
 
 /// A bind group layout entry for a 2D float texture read with `textureLoad` (not
 /// filtered), at `binding`, seen by `visibility`.
-pub fn loaded_texture_entry(
+pub(crate) fn loaded_texture_entry(
     binding: u32,
     visibility: wgpu::ShaderStages,
 ) -> wgpu::BindGroupLayoutEntry {

@@ -7,20 +7,20 @@ use super::GpuError;
 
 /// Layout of one 2D texture (or array layer) copied into a buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Texture2DBufferInfo {
+pub(crate) struct Texture2DBufferInfo {
     /// Width in texels.
     pub width_px: u32,
     /// Height in texels.
     pub height_px: u32,
     /// Bytes of one row of texels.
-    pub bytes_per_row_unpadded: u32,
+    pub(crate) bytes_per_row_unpadded: u32,
     /// Bytes of one row in the buffer: rounded up to `COPY_BYTES_PER_ROW_ALIGNMENT` (256).
-    pub bytes_per_row_padded: u32,
+    pub(crate) bytes_per_row_padded: u32,
 }
 
 impl Texture2DBufferInfo {
     /// The layout for a texture of `width_px` x `height_px` with `bytes_per_texel`.
-    pub fn new(width_px: u32, height_px: u32, bytes_per_texel: u32) -> Self {
+    pub(crate) fn new(width_px: u32, height_px: u32, bytes_per_texel: u32) -> Self {
         let unpadded = width_px * bytes_per_texel;
         Self {
             width_px,
@@ -34,17 +34,17 @@ impl Texture2DBufferInfo {
     }
 
     /// Bytes the padded image takes in the buffer.
-    pub fn buffer_size_padded(&self) -> u64 {
+    pub(crate) fn buffer_size_padded(&self) -> u64 {
         self.bytes_per_row_padded as u64 * self.height_px as u64
     }
 
     /// Bytes of the image without padding.
-    pub fn buffer_size_unpadded(&self) -> u64 {
+    pub(crate) fn buffer_size_unpadded(&self) -> u64 {
         self.bytes_per_row_unpadded as u64 * self.height_px as u64
     }
 
     /// The buffer layout to give `copy_texture_to_buffer`, at byte `offset`.
-    pub fn layout(&self, offset: u64) -> wgpu::TexelCopyBufferLayout {
+    pub(crate) fn layout(&self, offset: u64) -> wgpu::TexelCopyBufferLayout {
         wgpu::TexelCopyBufferLayout {
             offset,
             bytes_per_row: Some(self.bytes_per_row_padded),
@@ -53,7 +53,7 @@ impl Texture2DBufferInfo {
     }
 
     /// The tight rows of an image from its padded bytes; borrows when there is no padding.
-    pub fn remove_padding<'a>(&self, padded: &'a [u8]) -> Cow<'a, [u8]> {
+    pub(crate) fn remove_padding<'a>(&self, padded: &'a [u8]) -> Cow<'a, [u8]> {
         let size = self.buffer_size_unpadded() as usize;
         if self.bytes_per_row_padded == self.bytes_per_row_unpadded {
             return Cow::Borrowed(&padded[..size.min(padded.len())]);
@@ -69,7 +69,7 @@ impl Texture2DBufferInfo {
 
 /// Maps `buffer` (whose copies were submitted), waits, and hands its bytes to `read`.
 /// The mapping is dropped and the buffer unmapped before returning.
-pub fn map_and_read<T>(
+pub(crate) fn map_and_read<T>(
     device: &wgpu::Device,
     buffer: &wgpu::Buffer,
     read: impl FnOnce(&[u8]) -> T,

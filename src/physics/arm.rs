@@ -41,7 +41,7 @@ fn pose_of(frame: &DAffine3) -> Pose {
 
 impl Arm {
     /// Inserts the robot at home into `rapier`; part `i`'s collider carries `tag + i`.
-    pub fn insert(
+    pub(crate) fn insert(
         rapier: &mut PhysicsWorld,
         robot: Youbot,
         config: &PhysicsConfig,
@@ -340,7 +340,7 @@ impl World {
     /// [`crate::robot::Youbot::plan_push`] returns for `push` from this world's arm pose
     /// with its push settings ([`PhysicsConfig::push`]), by a caller that planned it
     /// already: the same plan without planning the arm's path again (`None`: planned here).
-    pub fn plan_motion_given(
+    pub(crate) fn plan_motion_given(
         &self,
         push: &Push,
         known: Option<Result<PushMotion, PushRefusal>>,

@@ -410,7 +410,7 @@ impl World {
     /// settling, and [`World::watch_tripped`] says so. A planner that discards any push
     /// moving that brick so far need not simulate the rest. Returns whether the brick is in
     /// the scene.
-    pub fn watch_brick(&mut self, index: usize, limit_m: f32) -> bool {
+    pub(crate) fn watch_brick(&mut self, index: usize, limit_m: f32) -> bool {
         self.watch = self.brick_position(index).map(|from| Watch {
             brick: index,
             from,
@@ -421,7 +421,7 @@ impl World {
     }
 
     /// Whether the brick of [`World::watch_brick`] has moved past its limit.
-    pub fn watch_tripped(&self) -> bool {
+    pub(crate) fn watch_tripped(&self) -> bool {
         self.watch.is_some_and(|w| w.tripped)
     }
 
@@ -454,7 +454,7 @@ impl World {
 
     /// Changes the rectangle a brick leaves the scene by (the effective workspace by
     /// default): a planner's proxy world counts a brick out only well past the border.
-    pub fn set_workspace(&mut self, workspace: Rect) {
+    pub(crate) fn set_workspace(&mut self, workspace: Rect) {
         self.workspace = workspace;
     }
 

@@ -68,7 +68,7 @@ impl Push {
     }
 
     /// Length of the sweep in metres.
-    pub fn length_m(&self) -> f32 {
+    pub(crate) fn length_m(&self) -> f32 {
         self.start_in_world.distance(self.end_in_world)
     }
 
@@ -109,7 +109,7 @@ impl Push {
 
     /// Whether the push is too short to sweep anything ([`MIN_SWEEP_M`]): start and end
     /// coincide.
-    pub fn is_degenerate(&self) -> bool {
+    pub(crate) fn is_degenerate(&self) -> bool {
         self.length_m() < MIN_SWEEP_M
     }
 }
@@ -142,7 +142,7 @@ pub struct Contact {
     /// The phase of the push it happened in.
     pub phase: Phase,
     /// Simulated seconds since the start of the push.
-    pub at_s: f32,
+    pub(crate) at_s: f32,
 }
 
 /// The swept line and the timing of a push the arm carried out.
@@ -208,7 +208,7 @@ pub struct LeftScene {
     pub role: Role,
     /// Simulated time since the start of the push when its centre was found outside the
     /// effective workspace (or below the table top).
-    pub at_s: f32,
+    pub(crate) at_s: f32,
 }
 
 #[cfg(test)]

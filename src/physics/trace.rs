@@ -28,7 +28,7 @@ pub struct TraceStep {
 
 /// What [`World::start_trace`] keeps, until [`World::take_trace`].
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Trace {
+pub(crate) struct Trace {
     /// Every step, in order.
     pub steps: Vec<TraceStep>,
     /// Each brick's last kept pose, by scene index.

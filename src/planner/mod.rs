@@ -81,18 +81,18 @@ pub struct PlannerConfig {
     pub push_speed_m_per_s: f32,
     /// The paper's alignment band: a region whose centroid y is within this of the object
     /// of interest's y is pushed along y ("within -+ 0.05 units"), metres.
-    pub y_band_m: f32,
+    pub(crate) y_band_m: f32,
     /// How far past a border the naive and lookahead planners carry a brick's centre,
     /// metres (it is out of the scene once its centre is past).
     pub past_border_m: f32,
     /// Pusher width across the push: the closed fingers, metres.
-    pub pusher_width_m: f32,
+    pub(crate) pusher_width_m: f32,
     /// Pusher length along the push: a finger's width, metres.
-    pub pusher_length_m: f32,
+    pub(crate) pusher_length_m: f32,
     /// Brick width, metres.
-    pub brick_m: f32,
+    pub(crate) brick_m: f32,
     /// Brick height (a stack level) without the studs, metres.
-    pub brick_height_m: f32,
+    pub(crate) brick_height_m: f32,
 }
 
 impl Default for PlannerConfig {
@@ -189,7 +189,7 @@ pub struct SimulationProfile {
     pub push_physics: crate::physics::PhysicsProfile,
     /// Of those pushes, how many each robot part touched a brick in, in
     /// [`crate::robot::PARTS`] order.
-    pub pushes_touched_by_part: [usize; crate::robot::PARTS.len()],
+    pub(crate) pushes_touched_by_part: [usize; crate::robot::PARTS.len()],
 }
 
 impl SimulationProfile {
@@ -274,7 +274,7 @@ impl PlannerSpec {
     /// `naive`, two lambdas, one's own planner named `lookahead` beside the built-in) is
     /// given a number from its second time on (`naive-2`), so that a run's summary keeps
     /// them apart instead of merging their episodes into one row.
-    pub fn with_unique_names(planners: &[PlannerSpec]) -> Vec<PlannerSpec> {
+    pub(crate) fn with_unique_names(planners: &[PlannerSpec]) -> Vec<PlannerSpec> {
         let mut taken: std::collections::BTreeSet<String> =
             planners.iter().map(|p| p.name.clone()).collect();
         let mut seen = std::collections::BTreeSet::new();
@@ -335,7 +335,7 @@ fn centroid(r: &Region) -> Vec2 {
 }
 
 /// Distance from `p` to the nearest border and the outward unit direction to it.
-pub fn nearest_border(perception: &Perception, p: Vec2) -> (f32, Vec2) {
+pub(crate) fn nearest_border(perception: &Perception, p: Vec2) -> (f32, Vec2) {
     let ws = perception.workspace;
     let options = [
         (p.x - ws.x_m[0] as f32, Vec2::NEG_X),
@@ -356,12 +356,12 @@ pub fn behind_m(config: &PlannerConfig) -> f32 {
 }
 
 /// How far along `dir` from `target` the effective workspace's border is (0 outside it).
-pub fn to_border_m(perception: &Perception, target: Vec2, dir: Vec2) -> f32 {
+pub(crate) fn to_border_m(perception: &Perception, target: Vec2, dir: Vec2) -> f32 {
     to_border_of(&perception.workspace, target, dir)
 }
 
 /// How far along `dir` from `p` the border of `rect` is (0 outside it).
-pub fn to_border_of(rect: &crate::scene::Rect, p: Vec2, dir: Vec2) -> f32 {
+pub(crate) fn to_border_of(rect: &crate::scene::Rect, p: Vec2, dir: Vec2) -> f32 {
     let mut t_exit = f32::INFINITY;
     for (lo, hi, v, d) in [
         (rect.x_m[0] as f32, rect.x_m[1] as f32, p.x, dir.x),

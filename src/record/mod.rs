@@ -85,7 +85,7 @@ impl<'a> EpisodeLog<'a> {
     }
 
     /// The recording's id: `scene/planner`.
-    pub fn recording_id(&self) -> String {
+    pub(crate) fn recording_id(&self) -> String {
         format!("{}/{}", self.scene, self.planner)
     }
 

@@ -23,7 +23,7 @@ pub struct InstanceBits {
     /// Image side, pixels.
     pub size_px: u32,
     /// u32 words per pixel.
-    pub words: usize,
+    pub(crate) words: usize,
     /// The bits, `size_px * size_px * words`.
     pub bits: Vec<u32>,
 }

@@ -21,10 +21,10 @@ use rand::Rng;
 
 /// How many bricks have a material of their own; brick `i` has material `i % MAX_MATERIALS`
 /// (the shader reads them from a fixed uniform array).
-pub const MAX_MATERIALS: usize = 256;
+pub(crate) const MAX_MATERIALS: usize = 256;
 
 /// The most fill lights (besides the key light).
-pub const MAX_FILL_LIGHTS: usize = 2;
+pub(crate) const MAX_FILL_LIGHTS: usize = 2;
 
 /// A surface's highlight: Blinn-Phong, its peak `specular` times the light's colour.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -37,7 +37,7 @@ pub struct Material {
 
 impl Material {
     /// The Blinn-Phong exponent of this roughness.
-    pub fn shininess(&self) -> f32 {
+    pub(crate) fn shininess(&self) -> f32 {
         let r = self.roughness.clamp(0.05, 1.0);
         (2.0 / (r * r) - 2.0).max(1.0)
     }
@@ -49,7 +49,7 @@ pub struct FillLight {
     /// Unit direction from the scene towards the light, world frame.
     pub to_light_in_world: Vec3,
     /// Colour temperature, kelvin.
-    pub temperature_k: f32,
+    pub(crate) temperature_k: f32,
     /// Intensity (the key light's is [`Lighting::diffuse`](super::Lighting::diffuse)).
     pub intensity: f32,
 }
@@ -98,27 +98,27 @@ pub struct Appearance {
     /// Colour temperature of the key light, kelvin.
     pub key_temperature_k: f32,
     /// Colour temperature of the ambient light, kelvin.
-    pub ambient_temperature_k: f32,
+    pub(crate) ambient_temperature_k: f32,
     /// Lights without shadows, at most [`MAX_FILL_LIGHTS`].
-    pub fill_lights: Vec<FillLight>,
+    pub(crate) fill_lights: Vec<FillLight>,
     /// Brick `i`'s material is `brick_materials[(i % MAX_MATERIALS) % len]` (see
     /// [`Appearance::brick_material`]); empty: every brick has [`Appearance::DEFAULT_BRICK`].
     pub brick_materials: Vec<Material>,
     /// The table top's material.
-    pub table_material: Material,
+    pub(crate) table_material: Material,
     /// The robot's material.
     pub robot_material: Material,
     /// The cameras' responses, in camera order (`top`, `eval-1`, `eval-2`, `eval-3`).
     pub cameras: [CameraResponse; 4],
     /// JPEG quality the colour files are re-encoded at (decoded back into the PNGs), or
     /// `None`. Files only: the planner's perception sees the image before it.
-    pub jpeg_quality: Option<u8>,
+    pub(crate) jpeg_quality: Option<u8>,
 }
 
 /// How far the ambient and fill lights' temperatures are drawn from the key light's, mired.
-pub const AMBIENT_MIRED: f32 = 25.0;
+pub(crate) const AMBIENT_MIRED: f32 = 25.0;
 /// How far a camera's white balance is drawn from the key light's temperature, mired.
-pub const WHITE_BALANCE_MIRED: f32 = 12.0;
+pub(crate) const WHITE_BALANCE_MIRED: f32 = 12.0;
 
 /// The ranges [`Appearance::draw`] draws from, as a table for the dataset card:
 /// (parameter, range, unit).
@@ -175,7 +175,7 @@ impl Appearance {
     };
 
     /// The robot's material (the same in every appearance).
-    pub const ROBOT: Material = Material {
+    pub(crate) const ROBOT: Material = Material {
         specular: 0.2,
         roughness: 0.4,
     };
@@ -281,7 +281,7 @@ impl Appearance {
     /// What the scene's linear colour is divided by before it is stored, and the camera
     /// response multiplies back: 2 where a response pass runs, so that light up to twice
     /// the plain look's full scale survives until the white balance; 1 where none does.
-    pub fn headroom(&self) -> f32 {
+    pub(crate) fn headroom(&self) -> f32 {
         if self.has_response() {
             HEADROOM
         } else {
@@ -291,7 +291,7 @@ impl Appearance {
 
     /// Whether any camera blurs or adds noise, or changes exposure or white balance: the
     /// response pass runs only then.
-    pub fn has_response(&self) -> bool {
+    pub(crate) fn has_response(&self) -> bool {
         self.cameras.iter().any(|c| {
             *c != CameraResponse {
                 noise_seed: c.noise_seed,
@@ -312,14 +312,14 @@ pub fn white_balance_for(kelvin: f32) -> [f32; 3] {
 const HEADROOM: f32 = 2.0;
 
 /// The temperature whose colour is white (D65's correlated colour temperature).
-pub const NEUTRAL_K: f32 = 6500.0;
+pub(crate) const NEUTRAL_K: f32 = 6500.0;
 
 /// A blackbody's colour at `kelvin`, linear RGB (sRGB primaries) relative to that of
 /// [`NEUTRAL_K`] (white, exactly) and scaled to luminance 1, so that a light's temperature
 /// changes its hue and not its brightness. From Mitchell Charity's blackbody table (CIE 1964
 /// 10-degree observer, sRGB), 3000 to 10000 K in 500 K steps, interpolated linearly and
 /// clamped at the ends.
-pub fn temperature_rgb(kelvin: f32) -> [f32; 3] {
+pub(crate) fn temperature_rgb(kelvin: f32) -> [f32; 3] {
     // sRGB-encoded 8-bit values at 3000, 3500, ..., 10000 K.
     const TABLE: [[u8; 3]; 15] = [
         [255, 180, 107],

@@ -42,7 +42,7 @@ pub fn file_names(cameras: &[&str]) -> Vec<String> {
 
 /// PNG bytes of a view's colour image, RGB (the alpha the renderer keeps is always opaque,
 /// and training code expects three channels).
-pub fn colour_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
+pub(crate) fn colour_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
     let c = &view.camera;
     let img: ImageBuffer<Rgb<u8>, _> =
         ImageBuffer::from_raw(c.width_px, c.height_px, rgb8(view)).ok_or_else(|| size_error(c))?;
@@ -60,7 +60,7 @@ fn rgb8(view: &View) -> Vec<u8> {
 /// PNG bytes of a view's colour image after a JPEG round trip at `quality` (1-100): what a
 /// camera that saves JPEGs would have written, its blocks and ringing, kept in a PNG so
 /// that the dataset's layout does not change.
-pub fn colour_png_via_jpeg(view: &View, quality: u8) -> Result<Vec<u8>, image::ImageError> {
+pub(crate) fn colour_png_via_jpeg(view: &View, quality: u8) -> Result<Vec<u8>, image::ImageError> {
     let c = &view.camera;
     let mut jpeg = Vec::new();
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, quality.clamp(1, 100)).encode(
@@ -74,7 +74,7 @@ pub fn colour_png_via_jpeg(view: &View, quality: u8) -> Result<Vec<u8>, image::I
 }
 
 /// PNG bytes of the ID image, 16-bit grey (IDs above 65535 saturate).
-pub fn ids_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
+pub(crate) fn ids_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
     let c = &view.camera;
     let data: Vec<u16> = view
         .ids
@@ -87,7 +87,7 @@ pub fn ids_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
 }
 
 /// PNG bytes of the depth image: 16-bit grey, millimetres, 0 where nothing was drawn.
-pub fn depth_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
+pub(crate) fn depth_png(view: &View) -> Result<Vec<u8>, image::ImageError> {
     let c = &view.camera;
     let data: Vec<u16> = view
         .depth_m

@@ -27,7 +27,7 @@ const CYLINDER_SEGMENTS: usize = 12;
 
 /// Which of the robot's parts cast shadows in a frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Casting {
+pub(crate) enum Casting {
     /// None of them (their shadows would miss the table).
     None,
     /// The arm, not the base.
@@ -37,26 +37,26 @@ pub enum Casting {
 }
 
 /// Thickness of the drawn table, metres (its top is z = 0).
-pub const TABLE_THICKNESS_M: f32 = 0.02;
+pub(crate) const TABLE_THICKNESS_M: f32 = 0.02;
 
 /// One vertex as the shaders read it (`VertexIn` in `shaders/scene.wgsl`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct SceneVertex {
+pub(crate) struct SceneVertex {
     /// Position, world frame, metres.
     pub p_in_world: [f32; 3],
     /// Unit normal, world frame.
-    pub n_in_world: [f32; 3],
+    pub(crate) n_in_world: [f32; 3],
     /// Linear RGB of the surface.
     pub colour: [f32; 3],
     /// Instance ID: 1 the table, 2 + brick index a brick, [`ID_ROBOT_FIRST`] + part index a
     /// part of the robot.
-    pub instance_id: u32,
+    pub(crate) instance_id: u32,
 }
 
 impl SceneVertex {
     /// The vertex buffer layout of [`SceneVertex`].
-    pub const ATTRIBUTES: [wgpu::VertexAttribute; 4] =
+    pub(crate) const ATTRIBUTES: [wgpu::VertexAttribute; 4] =
         wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Uint32];
 }
 
@@ -66,7 +66,7 @@ impl SceneVertex {
 const TABLE_INDICES: u32 = mesh::BOX_TOP_INDICES.end;
 
 /// The meshes, and the GPU buffers a frame's geometry is written into.
-pub struct Geometry {
+pub(crate) struct Geometry {
     brick_vertices: Vec<mesh::Vertex>,
     brick_indices: Vec<u32>,
     box_vertices: Vec<mesh::Vertex>,
@@ -83,9 +83,9 @@ pub struct Geometry {
     robot_drawn: bool,
     vertices: Vec<SceneVertex>,
     /// World-frame vertices: the table, the robot, then each brick.
-    pub vertex_buffer: wgpu::Buffer,
+    pub(crate) vertex_buffer: wgpu::Buffer,
     /// Indices: table top, table sides, the robot, every brick's body, every brick's studs.
-    pub index_buffer: wgpu::Buffer,
+    pub(crate) index_buffer: wgpu::Buffer,
 }
 
 /// The meshes of the robot's parts in [`PARTS`] order: their indices, offset to one vertex
@@ -109,7 +109,7 @@ fn robot_mesh(
 
 impl Geometry {
     /// Meshes with studs of `stud_segments` sides, and buffers for 64 bricks.
-    pub fn new(device: &wgpu::Device, stud_segments: usize) -> Geometry {
+    pub(crate) fn new(device: &wgpu::Device, stud_segments: usize) -> Geometry {
         let (brick_vertices, brick_indices) = mesh::brick(stud_segments);
         let (box_vertices, box_indices) = mesh::unit_box();
         let (cylinder_vertices, cylinder_indices) = mesh::unit_cylinder(CYLINDER_SEGMENTS);
@@ -204,7 +204,7 @@ impl Geometry {
     /// Writes the table, the robot (when the snapshot has one) and the bricks of
     /// `snapshot` into the vertex buffer, growing the buffers when the snapshot has more
     /// bricks than they hold.
-    pub fn write(&mut self, ctx: &GpuContext, snapshot: &Snapshot, lighting: &Lighting) {
+    pub(crate) fn write(&mut self, ctx: &GpuContext, snapshot: &Snapshot, lighting: &Lighting) {
         let n = snapshot.bricks.len();
         if n > self.capacity_bricks {
             self.grow(&ctx.device, n.next_power_of_two());
@@ -276,17 +276,17 @@ impl Geometry {
     }
 
     /// Bricks in the last frame written.
-    pub fn n_bricks(&self) -> u32 {
+    pub(crate) fn n_bricks(&self) -> u32 {
         self.n_bricks
     }
 
     /// The table's top face.
-    pub fn table_top(&self) -> Range<u32> {
+    pub(crate) fn table_top(&self) -> Range<u32> {
         0..mesh::BOX_TOP_INDICES.end - mesh::BOX_TOP_INDICES.start
     }
 
     /// The robot's parts (empty when the last frame had no robot): drawn lit per vertex.
-    pub fn robot(&self) -> Range<u32> {
+    pub(crate) fn robot(&self) -> Range<u32> {
         let start = TABLE_INDICES;
         if self.robot_drawn {
             start..start + self.robot_indices.len() as u32
@@ -303,7 +303,7 @@ impl Geometry {
 
     /// What casts shadows: the robot's parts that `casting` says and every brick's body;
     /// empty when there is none of them.
-    pub fn casters(&self, casting: Casting) -> Range<u32> {
+    pub(crate) fn casters(&self, casting: Casting) -> Range<u32> {
         let robot = self.robot();
         let start = match (self.robot_drawn, casting) {
             (true, Casting::All) => robot.start,
@@ -314,12 +314,12 @@ impl Geometry {
     }
 
     /// What the shadowed pipeline draws: the table's sides and every brick's body.
-    pub fn shadowed(&self) -> [Range<u32>; 2] {
+    pub(crate) fn shadowed(&self) -> [Range<u32>; 2] {
         [self.table_top().end..TABLE_INDICES, self.bodies()]
     }
 
     /// Every brick's studs.
-    pub fn studs(&self) -> Range<u32> {
+    pub(crate) fn studs(&self) -> Range<u32> {
         let start = self.robot().end + mesh::BRICK_BODY_INDICES.end * self.capacity_bricks as u32;
         start..start + self.stud_index_count() * self.n_bricks
     }

@@ -8,19 +8,19 @@ use bytemuck::{Pod, Zeroable};
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct Vertex {
     /// Position.
-    pub p_in_model: [f32; 3],
+    pub(crate) p_in_model: [f32; 3],
     /// Unit normal.
-    pub n_in_model: [f32; 3],
+    pub(crate) n_in_model: [f32; 3],
 }
 
 /// Duplo stud radius as a share of the brick width (9.4 mm on a 32 mm brick).
-pub const STUD_RADIUS: f32 = 0.147;
+pub(crate) const STUD_RADIUS: f32 = 0.147;
 /// Stud height as a share of the brick height (4.5 mm on 19 mm).
 pub const STUD_HEIGHT: f32 = 0.237;
 /// Indices of the unit box's top (+z) face within [`unit_box`]'s index list.
-pub const BOX_TOP_INDICES: std::ops::Range<u32> = 24..30;
+pub(crate) const BOX_TOP_INDICES: std::ops::Range<u32> = 24..30;
 /// Indices of the unit box within [`brick`]'s index list: the body comes first.
-pub const BRICK_BODY_INDICES: std::ops::Range<u32> = 0..36;
+pub(crate) const BRICK_BODY_INDICES: std::ops::Range<u32> = 0..36;
 
 /// Segments around each stud for images of `size_px`: about one segment per two pixels of
 /// the stud's outline in the top view (its outline is about 8.5 px at 128 px), even, from
@@ -28,13 +28,13 @@ pub const BRICK_BODY_INDICES: std::ops::Range<u32> = 0..36;
 /// block of fragment work however few pixels it covers: with 18 triangles a stud, the
 /// studs cost lavapipe about as much as the brick bodies and the table together (measured
 /// with a trivial fragment shader).
-pub fn stud_segments(size_px: u32) -> usize {
+pub(crate) fn stud_segments(size_px: u32) -> usize {
     let outline_px = 8.5 * size_px as f32 / 128.0;
     (((outline_px / 4.0).round() as usize) * 2).clamp(4, 16)
 }
 
 /// The box [-0.5, 0.5]^3 with flat-shaded faces (24 vertices, 36 indices).
-pub fn unit_box() -> (Vec<Vertex>, Vec<u32>) {
+pub(crate) fn unit_box() -> (Vec<Vertex>, Vec<u32>) {
     let mut vertices = Vec::with_capacity(24);
     let mut indices = Vec::with_capacity(36);
     // (normal, u axis, v axis) with u x v = normal, so quads wind counter-clockwise.
@@ -62,7 +62,7 @@ pub fn unit_box() -> (Vec<Vertex>, Vec<u32>) {
 
 /// A cylinder about z of diameter 1 and length 1 ([-0.5, 0.5] in every axis) with
 /// `segments` sides (at least 3): smooth sides, flat caps.
-pub fn unit_cylinder(segments: usize) -> (Vec<Vertex>, Vec<u32>) {
+pub(crate) fn unit_cylinder(segments: usize) -> (Vec<Vertex>, Vec<u32>) {
     let segments = segments.max(3);
     let mut vertices = Vec::new();
     let mut indices = Vec::new();

@@ -180,7 +180,7 @@ impl Renderer {
     }
 
     /// Changes the lighting for the following frames.
-    pub fn set_lighting(&mut self, lighting: Lighting) {
+    pub(crate) fn set_lighting(&mut self, lighting: Lighting) {
         if lighting != self.lighting {
             self.lighting = lighting;
             self.looks_stale = true;
@@ -516,12 +516,12 @@ impl Renderer {
     }
 
     /// The depth (metres) atlas as it lies on the GPU, same layout as the colour atlas.
-    pub fn depth_texture(&self) -> &wgpu::Texture {
+    pub(crate) fn depth_texture(&self) -> &wgpu::Texture {
         &self.targets.depth_m
     }
 
     /// A view of the whole colour atlas, for binding in a compute pass.
-    pub fn colour_view(&self) -> &wgpu::TextureView {
+    pub(crate) fn colour_view(&self) -> &wgpu::TextureView {
         &self.targets.colour_view
     }
 

@@ -32,16 +32,16 @@ pub(super) struct SceneGeometryPipeline<'a> {
     pub label: &'a str,
     pub layout: &'a wgpu::PipelineLayout,
     pub shader: &'a wgpu::ShaderModule,
-    pub vertex_entry: &'a str,
+    pub(crate) vertex_entry: &'a str,
     /// `None`: depth only.
-    pub fragment_entry: Option<&'a str>,
-    pub targets: &'a [Option<wgpu::ColorTargetState>],
-    pub cull: Option<wgpu::Face>,
-    pub depth_write: bool,
-    pub depth_compare: wgpu::CompareFunction,
-    pub bias: wgpu::DepthBiasState,
+    pub(crate) fragment_entry: Option<&'a str>,
+    pub(crate) targets: &'a [Option<wgpu::ColorTargetState>],
+    pub(crate) cull: Option<wgpu::Face>,
+    pub(crate) depth_write: bool,
+    pub(crate) depth_compare: wgpu::CompareFunction,
+    pub(crate) bias: wgpu::DepthBiasState,
     /// The shader's pipeline-overridable constants.
-    pub constants: &'a [(&'a str, f64)],
+    pub(crate) constants: &'a [(&'a str, f64)],
 }
 
 /// Builds a pipeline over the scene's geometry.
@@ -150,8 +150,8 @@ pub(super) fn camera_pipelines(
 /// The four pipelines of the camera pass.
 pub(super) struct CameraPipelines {
     pub scene: wgpu::RenderPipeline,
-    pub table_top: wgpu::RenderPipeline,
-    pub planar_shadow: wgpu::RenderPipeline,
+    pub(crate) table_top: wgpu::RenderPipeline,
+    pub(crate) planar_shadow: wgpu::RenderPipeline,
     pub stud: wgpu::RenderPipeline,
 }
 

@@ -9,7 +9,7 @@ use crate::metrics::Published;
 
 /// One cell's value, formatted by the table that shows it.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Cell {
+pub(crate) enum Cell {
     /// Text as it is.
     Text(String),
     /// A whole number.
@@ -26,7 +26,7 @@ pub enum Cell {
 
 impl Cell {
     /// As plain text.
-    pub fn text(&self) -> String {
+    pub(crate) fn text(&self) -> String {
         match self {
             Cell::Text(s) => s.clone(),
             Cell::Count(n) => n.to_string(),
@@ -39,7 +39,7 @@ impl Cell {
     }
 
     /// As Markdown (a "no" in bold).
-    pub fn markdown(&self) -> String {
+    pub(crate) fn markdown(&self) -> String {
         match self {
             Cell::Flag(false) => "**no**".into(),
             Cell::Fraction(a, b) => format!("{a} of {b}"),
@@ -49,7 +49,7 @@ impl Cell {
 }
 
 /// A column of a table over rows of `T`.
-pub struct Column<T> {
+pub(crate) struct Column<T> {
     /// Header of the text table (short).
     pub short: &'static str,
     /// Header of the Markdown and HTML tables (spelt out).
@@ -57,11 +57,11 @@ pub struct Column<T> {
     /// Width in the text table; text columns are left-aligned, the others right-aligned.
     pub width: usize,
     /// The cell of a row.
-    pub cell: fn(&T) -> Cell,
+    pub(crate) cell: fn(&T) -> Cell,
 }
 
 /// The columns of one episode's row.
-pub const EPISODE_COLUMNS: [Column<EpisodeRow>; 15] = [
+pub(crate) const EPISODE_COLUMNS: [Column<EpisodeRow>; 15] = [
     Column {
         short: "scene",
         long: "scene",
@@ -156,9 +156,9 @@ pub const EPISODE_COLUMNS: [Column<EpisodeRow>; 15] = [
 
 /// One line of the averages: a planner of ours over its episodes, or a published method.
 #[derive(Clone, Debug, PartialEq)]
-pub struct AverageLine {
+pub(crate) struct AverageLine {
     /// `<planner> (ours)` or `<method> (published)`.
-    pub method: String,
+    pub(crate) method: String,
     /// Mean failure percent.
     pub failure_pct: f64,
     /// Mean success percent.
@@ -175,7 +175,7 @@ pub struct AverageLine {
 
 impl AverageLine {
     /// Ours.
-    pub fn ours(s: &Summary) -> AverageLine {
+    pub(crate) fn ours(s: &Summary) -> AverageLine {
         AverageLine {
             method: format!("{} (ours)", s.planner),
             failure_pct: s.failure_pct,
@@ -188,7 +188,7 @@ impl AverageLine {
     }
 
     /// The paper's.
-    pub fn published(p: &Published) -> AverageLine {
+    pub(crate) fn published(p: &Published) -> AverageLine {
         AverageLine {
             method: format!("{} (published)", p.method),
             failure_pct: p.failure_pct,
@@ -202,7 +202,7 @@ impl AverageLine {
 }
 
 /// The columns of the averages.
-pub const AVERAGE_COLUMNS: [Column<AverageLine>; 7] = [
+pub(crate) const AVERAGE_COLUMNS: [Column<AverageLine>; 7] = [
     Column {
         short: "method",
         long: "method",
@@ -251,7 +251,7 @@ pub const AVERAGE_COLUMNS: [Column<AverageLine>; 7] = [
 ];
 
 /// A text table: a header line, then one line a row, the columns padded to their widths.
-pub fn text_table<T>(columns: &[Column<T>], rows: &[T]) -> String {
+pub(crate) fn text_table<T>(columns: &[Column<T>], rows: &[T]) -> String {
     let mut t = String::new();
     let line = |cells: Vec<(String, bool)>| {
         let parts: Vec<String> = cells
@@ -296,10 +296,10 @@ pub(super) fn is_text<T>(columns: &[Column<T>], rows: &[T], i: usize) -> bool {
 
 /// A last column a table adds to its columns: its header and each row's cell, already in
 /// the table's markup.
-pub type ExtraColumn<'a, T> = (&'a str, &'a dyn Fn(&T) -> String);
+pub(crate) type ExtraColumn<'a, T> = (&'a str, &'a dyn Fn(&T) -> String);
 
 /// A Markdown table; `extra` adds a last column.
-pub fn markdown_table<T>(
+pub(crate) fn markdown_table<T>(
     columns: &[Column<T>],
     rows: &[T],
     extra: Option<ExtraColumn<'_, T>>,

@@ -13,7 +13,7 @@ use std::path::Path;
 use crate::scene::rules::shorten;
 
 /// The metrics compared, each with whether higher is better.
-pub const METRICS: [(&str, bool); 6] = [
+pub(crate) const METRICS: [(&str, bool); 6] = [
     ("success_pct", true),
     ("failure_pct", false),
     ("manipulations_per_object", false),
@@ -50,7 +50,7 @@ pub struct Tolerances {
     /// For the metrics not named in `per_metric`.
     pub default: f64,
     /// By metric name.
-    pub per_metric: BTreeMap<String, f64>,
+    pub(crate) per_metric: BTreeMap<String, f64>,
 }
 
 impl Tolerances {
@@ -114,9 +114,9 @@ pub struct Delta {
     /// The current figure.
     pub current: f64,
     /// `current - baseline`.
-    pub delta: f64,
+    pub(crate) delta: f64,
     /// How much worse than the baseline (0 when as good or better).
-    pub worse_by: f64,
+    pub(crate) worse_by: f64,
     /// The tolerance applied.
     pub tolerance: f64,
     /// Worse by more than the tolerance.

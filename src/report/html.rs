@@ -14,7 +14,7 @@ use super::{EpisodeRow, RunReport};
 use crate::scene::camera::CAMERA_NAMES;
 
 /// Text for HTML (element content and quoted attributes).
-pub fn escape(s: &str) -> String {
+pub(crate) fn escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
         match c {
@@ -315,7 +315,7 @@ fn episode_section(h: &mut String, r: &EpisodeRow, animated: bool) {
 }
 
 /// The page; `animated` holds the episodes whose pictures were written.
-pub fn report_html(run: &RunReport, animated: &BTreeSet<(String, String)>) -> String {
+pub(crate) fn report_html(run: &RunReport, animated: &BTreeSet<(String, String)>) -> String {
     let mut h = String::new();
     let _ = writeln!(
         h,

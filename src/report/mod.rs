@@ -17,11 +17,11 @@ use crate::metrics::{summarize, EpisodeMetrics, Summary, PUBLISHED};
 use crate::planner::PlannerSpec;
 use crate::scene::Scene;
 
-pub mod columns;
+mod columns;
 pub mod compare;
 pub mod files;
-pub mod html;
-pub mod pictures;
+mod html;
+mod pictures;
 pub mod planners;
 pub mod reach;
 
@@ -30,7 +30,7 @@ pub use pictures::SHEET_MAX_EPISODES;
 
 /// The `format` of the JSON `isolate run` prints and writes (`results.json`, each line of
 /// `results.jsonl`).
-pub const RUN_FORMAT: &str = "isolate-run/1";
+pub(crate) const RUN_FORMAT: &str = "isolate-run/1";
 
 /// One episode's row in the JSON and tables.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -45,7 +45,7 @@ pub struct EpisodeRow {
     /// Why it stopped.
     pub stop: crate::episode::StopReason,
     /// When the planner gave up, why (the bricks left and why each cannot be taken).
-    pub gave_up_reason: Option<String>,
+    pub(crate) gave_up_reason: Option<String>,
     /// Simulated seconds.
     pub sim_time_s: f64,
     /// Image quality before the first push.
@@ -93,7 +93,7 @@ pub struct RunReport {
     /// Per planner that finished at least one episode.
     pub summary: Vec<Summary>,
     /// Planners asked for that finished no episode (every one failed).
-    pub without_episodes: Vec<String>,
+    pub(crate) without_episodes: Vec<String>,
     /// Each scene's warnings, once per scene and text: `(scene, warning)`.
     pub warnings: Vec<(String, String)>,
     /// Scene files given to the run that were not run, and why: `(file, why)` (empty from
@@ -322,7 +322,7 @@ impl RunReport {
     }
 
     /// The averages: each planner of ours, then the paper's published figures.
-    pub fn average_lines(&self) -> Vec<columns::AverageLine> {
+    pub(crate) fn average_lines(&self) -> Vec<columns::AverageLine> {
         self.summary
             .iter()
             .map(columns::AverageLine::ours)
@@ -397,7 +397,7 @@ pub enum ReportError {
 
 /// Why a picture could not be drawn or encoded: plotters' errors are generic over the
 /// drawing backend, so they are kept boxed, cause and all.
-pub type DrawError = Box<dyn std::error::Error + Send + Sync + 'static>;
+pub(crate) type DrawError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 #[cfg(test)]
 mod tests {

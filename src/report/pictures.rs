@@ -17,12 +17,12 @@ pub const SHEET_MAX_EPISODES: usize = 40;
 
 /// The file (in `episodes/`) of push `order`'s picture (1-based) of episode `stem`
 /// (`<scene>-<planner>`): the top view before it with the push drawn.
-pub fn push_picture(stem: &str, order: usize) -> String {
+pub(crate) fn push_picture(stem: &str, order: usize) -> String {
     format!("{stem}-push-{order:02}.png")
 }
 
 /// The colour images of a view set, side by side, `gap` white pixels apart.
-pub fn strip(views: &ViewSet, gap: u32) -> RgbImage {
+pub(crate) fn strip(views: &ViewSet, gap: u32) -> RgbImage {
     let s = views.views.first().map_or(1, |v| v.camera.width_px);
     let mut img = RgbImage::from_pixel(
         views.views.len().max(1) as u32 * (s + gap) - gap,
@@ -59,7 +59,7 @@ fn line(frame: &mut RgbaImage, a: glam::Vec2, b: glam::Vec2, c: [u8; 4]) {
 /// How an episode's top view is cut and scaled for its pictures: the rows that show the
 /// effective workspace (the square view reaches well past its far border), `scale` times.
 #[derive(Clone, Copy, Debug)]
-pub struct TopCrop<'a> {
+pub(crate) struct TopCrop<'a> {
     camera: &'a Camera,
     row0: u32,
     scale: u32,
@@ -67,7 +67,7 @@ pub struct TopCrop<'a> {
 
 impl<'a> TopCrop<'a> {
     /// The crop of episode `e`'s top camera.
-    pub fn of(e: &'a EpisodeResult, scale: u32) -> Option<TopCrop<'a>> {
+    pub(crate) fn of(e: &'a EpisodeResult, scale: u32) -> Option<TopCrop<'a>> {
         let camera = &e.initial_views.views.first()?.camera;
         let s = camera.width_px;
         let ws = e.workspace;
@@ -84,7 +84,7 @@ impl<'a> TopCrop<'a> {
 
     /// A top view (RGBA8, the camera's size) cut and scaled, with `plan` drawn as a red
     /// arrow from a yellow start.
-    pub fn frame(&self, rgba: &[u8], plan: Option<&PlannedPush>) -> RgbaImage {
+    pub(crate) fn frame(&self, rgba: &[u8], plan: Option<&PlannedPush>) -> RgbaImage {
         let (s, scale, row0) = (self.camera.width_px, self.scale, self.row0);
         let rows = s - row0;
         let mut frame = RgbaImage::from_fn(s * scale, rows * scale, |x, y| {
@@ -120,7 +120,7 @@ impl<'a> TopCrop<'a> {
 
 /// The animated top view of an episode, 3 x: each push's frame shown 0.7 s, the final
 /// state 1.5 s.
-pub fn episode_gif(e: &EpisodeResult) -> Result<Vec<u8>, image::ImageError> {
+pub(crate) fn episode_gif(e: &EpisodeResult) -> Result<Vec<u8>, image::ImageError> {
     let mut bytes = Vec::new();
     let Some(crop) = TopCrop::of(e, 3) else {
         return Ok(bytes);
@@ -143,7 +143,7 @@ const LABEL_W: u32 = 150;
 
 /// A grid: one row per episode, its label (scene above planner) then its final views side
 /// by side; `text` false leaves the labels out (no font).
-pub fn contact_sheet(
+pub(crate) fn contact_sheet(
     rows: &[(String, String, RgbImage)],
     text: bool,
 ) -> Result<RgbImage, DrawError> {

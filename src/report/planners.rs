@@ -28,7 +28,7 @@ pub struct PlannerEpisode {
     /// Wall seconds of each planning call that made a push.
     pub planning_s: Vec<f64>,
     /// When the planner gave up, why.
-    pub gave_up_reason: Option<String>,
+    pub(crate) gave_up_reason: Option<String>,
 }
 
 /// One planner's figures over a group of episodes.
@@ -53,15 +53,15 @@ pub struct GroupFigures {
     /// Mean robot minutes per episode.
     pub minutes: f64,
     /// Episodes in which the object of interest left the workspace.
-    pub accident_episodes: usize,
+    pub(crate) accident_episodes: usize,
     /// Lost objects, all episodes together.
     pub lost: usize,
     /// Episodes that ended with the planner giving up.
-    pub gave_up: usize,
+    pub(crate) gave_up: usize,
     /// Median planning time per push, milliseconds.
     pub planning_ms_median: f64,
     /// 95th percentile of the planning time per push, milliseconds.
-    pub planning_ms_p95: f64,
+    pub(crate) planning_ms_p95: f64,
 }
 
 /// What `isolate bench planners` reports.
@@ -80,7 +80,7 @@ pub struct PlannersReport {
 }
 
 /// The group of a scene by its name.
-pub fn group_of(scene: &str) -> String {
+pub(crate) fn group_of(scene: &str) -> String {
     family_of(scene).map_or_else(
         || "other".to_string(),
         |(tier, family)| format!("{}/{}", tier.as_str(), family.as_str()),
@@ -98,7 +98,7 @@ fn milliseconds(ms: f64) -> String {
 }
 
 /// The `q`-quantile (0-1) of `values` by the nearest rank; NaN for none.
-pub fn quantile(values: &[f64], q: f64) -> f64 {
+pub(crate) fn quantile(values: &[f64], q: f64) -> f64 {
     if values.is_empty() {
         return f64::NAN;
     }
@@ -191,7 +191,7 @@ pub fn bench_planners(
 }
 
 /// The figures per group (each family, then each tier's `all`, then `all`) and planner.
-pub fn group_figures(episodes: &[PlannerEpisode], planners: &[&str]) -> Vec<GroupFigures> {
+pub(crate) fn group_figures(episodes: &[PlannerEpisode], planners: &[&str]) -> Vec<GroupFigures> {
     let mut groups: Vec<String> = episodes.iter().map(|e| e.group.clone()).collect();
     groups.sort();
     groups.dedup();

@@ -17,12 +17,12 @@ use glam::DVec3;
 use super::{JointAngles, Youbot, FINGER_SIZE_M, JOINTS, TCP_IN_PALM_M};
 
 /// Link 2's length (joint 2 to joint 3), metres.
-pub const LINK_2_M: f64 = 0.155;
+pub(crate) const LINK_2_M: f64 = 0.155;
 /// Link 3's length (joint 3 to joint 4), metres.
-pub const LINK_3_M: f64 = 0.135;
+pub(crate) const LINK_3_M: f64 = 0.135;
 
 /// Smallest clearance kept between the gripper and the base, metres.
-pub const BASE_CLEARANCE_M: f64 = 0.005;
+pub(crate) const BASE_CLEARANCE_M: f64 = 0.005;
 
 /// Why a push pose cannot be reached.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -169,7 +169,7 @@ impl Youbot {
 
     /// Whether [`Youbot::ik_push`] finds a solution (the same answer, without choosing
     /// among the solutions or naming why there is none).
-    pub fn push_pose_exists(&self, tcp_in_world: DVec3, yaw_rad: f64) -> bool {
+    pub(crate) fn push_pose_exists(&self, tcp_in_world: DVec3, yaw_rad: f64) -> bool {
         if self.check_base(tcp_in_world, yaw_rad).is_err() {
             return false;
         }
@@ -326,9 +326,9 @@ impl Youbot {
 }
 
 /// Height of the tool centre point above the table in the home pose, metres.
-pub const HOME_HEIGHT_M: f64 = 0.15;
+pub(crate) const HOME_HEIGHT_M: f64 = 0.15;
 /// How far in front of joint 1's axis the tool centre point is in the home pose, metres.
-pub const HOME_AHEAD_M: f64 = 0.10;
+pub(crate) const HOME_AHEAD_M: f64 = 0.10;
 
 #[cfg(test)]
 mod tests {

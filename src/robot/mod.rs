@@ -7,7 +7,7 @@
 //! - [`Youbot`]: the joint table (origins, axes, limits, speeds), the collision shapes of
 //!   every part, forward kinematics of every link ([`Youbot::link_frames`],
 //!   [`Youbot::part_poses`]);
-//! - [`ik`]: the closed-form inverse kinematics of the push pose (gripper pointing straight
+//! - `ik` (private to the crate): the closed-form inverse kinematics of the push pose (gripper pointing straight
 //!   down at a given position, height and yaw): joint 1 picks the vertical plane, joints 2-4
 //!   are a planar chain, joint 5 the gripper's yaw; every joint is kept inside its limits;
 //! - [`reach`]: the reachability test, the effective workspace derived from the reach at
@@ -31,7 +31,7 @@
 //! The base stands beside the table on its -y side, facing +y, with its arm's mount plane
 //! (the base's top) [`Placement::mount_height_m`] above the table top.
 
-pub mod ik;
+pub(crate) mod ik;
 pub mod motion;
 pub mod reach;
 pub mod urdf;
@@ -105,22 +105,22 @@ pub const JOINTS: [Joint; 5] = [
 ];
 
 /// The arm's mount (`arm_link_0`) in the base frame (`base_link`), metres.
-pub const MOUNT_IN_BASE_M: [f64; 3] = [0.143, 0.0, 0.046];
+pub(crate) const MOUNT_IN_BASE_M: [f64; 3] = [0.143, 0.0, 0.046];
 /// Base footprint and height (KUKA's specification, approximate), metres.
 pub const BASE_SIZE_M: [f64; 3] = [0.58, 0.38, 0.14];
 /// Finger roots in the palm frame (both fingers; y is +-`FINGER_Y_M`), metres.
-pub const FINGER_ROOT_IN_PALM_M: [f64; 3] = [0.004, 0.0, 0.046];
+pub(crate) const FINGER_ROOT_IN_PALM_M: [f64; 3] = [0.004, 0.0, 0.046];
 /// Finger origins' offset across the palm (+ for the left finger), metres.
-pub const FINGER_Y_M: f64 = 0.008;
+pub(crate) const FINGER_Y_M: f64 = 0.008;
 /// A finger's size: width along the palm's x, thickness along its y, length along its z.
 /// The description gives the fingers only as meshes; 0.02 x 0.05 m is the figures' "fair
 /// approximation", the 0.01 m thickness ours.
-pub const FINGER_SIZE_M: [f64; 3] = [0.02, 0.01, 0.05];
+pub(crate) const FINGER_SIZE_M: [f64; 3] = [0.02, 0.01, 0.05];
 /// The tool centre point: between the closed fingers' tips, in the palm frame, metres.
-pub const TCP_IN_PALM_M: [f64; 3] = [0.004, 0.0, 0.046 + 0.05];
+pub(crate) const TCP_IN_PALM_M: [f64; 3] = [0.004, 0.0, 0.046 + 0.05];
 /// Joint angles of the "candle" pose: every link straight up (each joint's origin rotation
 /// undone).
-pub const CANDLE: JointAngles =
+pub(crate) const CANDLE: JointAngles =
     JointAngles([deg(170.0), deg(65.0), deg(-146.0), deg(102.5), deg(167.5)]);
 
 /// The five arm joint angles `q`, radians, in the robot's convention.
@@ -303,7 +303,7 @@ impl Part {
 
 /// A linear RGB channel (the renderer's, [`Part::colour`]'s) as sRGB, both in 0..1: what
 /// viewers of a URDF or a recording display.
-pub fn srgb_from_linear(linear: f32) -> f32 {
+pub(crate) fn srgb_from_linear(linear: f32) -> f32 {
     let c = linear.clamp(0.0, 1.0);
     if c <= 0.003_130_8 {
         12.92 * c
@@ -355,7 +355,7 @@ pub struct Placement {
 /// Height of the arm's mount plane above the table top by default, metres: the height at
 /// which the arm reaches farthest with the gripper pointing down at push height (the
 /// shoulder then sits level with the wrist of a push at full reach).
-pub const DEFAULT_MOUNT_HEIGHT_M: f64 = 0.10;
+pub(crate) const DEFAULT_MOUNT_HEIGHT_M: f64 = 0.10;
 
 impl Placement {
     /// The paper's setup: facing +y, with the centre of the effective workspace at the world
@@ -435,7 +435,7 @@ impl Youbot {
     }
 
     /// The base frame (`base_link`) in the world.
-    pub fn world_from_base(&self) -> DAffine3 {
+    pub(crate) fn world_from_base(&self) -> DAffine3 {
         self.world_from_base
     }
 
@@ -445,7 +445,7 @@ impl Youbot {
     }
 
     /// The world in the mount frame.
-    pub fn link0_from_world(&self) -> DAffine3 {
+    pub(crate) fn link0_from_world(&self) -> DAffine3 {
         self.link0_from_world
     }
 
@@ -461,7 +461,7 @@ impl Youbot {
 
     /// The base's footprint on the floor plan: `[x_min, x_max]`, `[y_min, y_max]`, world
     /// frame, metres (the base faces +y, so its length lies along y).
-    pub fn base_footprint_m(&self) -> ([f64; 2], [f64; 2]) {
+    pub(crate) fn base_footprint_m(&self) -> ([f64; 2], [f64; 2]) {
         let [bx, by] = self.placement.base_in_world_m;
         let (hl, hw) = (0.5 * BASE_SIZE_M[0], 0.5 * BASE_SIZE_M[1]);
         ([bx - hw, bx + hw], [by - hl, by + hl])

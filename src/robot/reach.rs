@@ -50,7 +50,11 @@ impl Youbot {
 
     /// Why the gripper cannot push at `p_in_world` and `height_m` in any orientation of the
     /// palm, if it cannot (the reason for the palm's x axis pointing away from joint 1).
-    pub fn unreachable_reason(&self, p_in_world: [f64; 2], height_m: f64) -> Option<IkError> {
+    pub(crate) fn unreachable_reason(
+        &self,
+        p_in_world: [f64; 2],
+        height_m: f64,
+    ) -> Option<IkError> {
         let (p, yaws) = self.palm_yaws_at(p_in_world, height_m);
         let mut first = None;
         for yaw in yaws {
@@ -74,7 +78,7 @@ impl Youbot {
     /// the nearest and farthest points (the table's near edge, where the table ends before
     /// the arm's reach does), then left and right along the line through their middle.
     /// Empty ranges (min not below max) when the arm reaches no part of the table.
-    pub fn effective_workspace_within(&self, height_m: f64, bounds: Rect) -> Rect {
+    pub(crate) fn effective_workspace_within(&self, height_m: f64, bounds: Rect) -> Rect {
         let [jx, jy] = self.joint1_axis_in_world();
         let (bx, by) = bounds;
         let ahead = |u: f64| self.reachable([jx, jy + u], height_m);
@@ -96,7 +100,7 @@ impl Youbot {
     /// The largest part of the line `start`-`end` (table plane) the gripper can follow at
     /// `height_m` with the palm's x axis along the line, as fractions `[t0, t1]` of it
     /// (within 0.05 mm); `None` when no point of it is reachable.
-    pub fn reachable_part(
+    pub(crate) fn reachable_part(
         &self,
         start: [f64; 2],
         end: [f64; 2],
@@ -145,7 +149,12 @@ impl Youbot {
     /// Whether the gripper reaches both ends of the line `start`-`end` at `height_m`, its
     /// palm along the line: the two samples of [`Youbot::reachable_part`] that decide
     /// whether the line is cut by the reach (where one fails, it is, or none is reachable).
-    pub fn line_ends_reachable(&self, start: [f64; 2], end: [f64; 2], height_m: f64) -> bool {
+    pub(crate) fn line_ends_reachable(
+        &self,
+        start: [f64; 2],
+        end: [f64; 2],
+        height_m: f64,
+    ) -> bool {
         let ok = self.line_sampler(start, end, height_m);
         ok(0.0) && ok(1.0)
     }
@@ -188,7 +197,7 @@ impl Youbot {
 
     /// Samples of the reach at `height_m` over `area` on a grid of `step_m`: rows from
     /// `y_min` up, each cell's centre reachable or not. For pictures of the envelope.
-    pub fn reach_grid(&self, area: Rect, height_m: f64, step_m: f64) -> Vec<Vec<bool>> {
+    pub(crate) fn reach_grid(&self, area: Rect, height_m: f64, step_m: f64) -> Vec<Vec<bool>> {
         let (x, y) = area;
         let nx = ((x[1] - x[0]) / step_m).ceil().max(1.0) as usize;
         let ny = ((y[1] - y[0]) / step_m).ceil().max(1.0) as usize;

@@ -25,11 +25,11 @@ use super::{
 };
 
 /// The robot's name in the URDF.
-pub const ROBOT_NAME: &str = "youbot";
+pub(crate) const ROBOT_NAME: &str = "youbot";
 
 /// Mass of each part, kilograms: the arm links' from the description, the others rounded
 /// figures (the base 20 kg, the palm 0.2 kg, a finger 0.01 kg).
-pub fn mass_kg(part: Part) -> f64 {
+pub(crate) fn mass_kg(part: Part) -> f64 {
     match part {
         Part::Base => 20.0,
         Part::ArmLink(0) => 0.961,
@@ -54,7 +54,7 @@ fn palm_from_finger(part: Part) -> DVec3 {
 }
 
 /// The URDF link a part is, and its shape's pose in that link's frame.
-pub fn part_in_link(part: Part) -> (Shape, DVec3, DQuat) {
+pub(crate) fn part_in_link(part: Part) -> (Shape, DVec3, DQuat) {
     let (shape, offset, rotation) = part.shape();
     match part {
         // The fingers' link frames sit at their roots; their shapes' offsets are given in

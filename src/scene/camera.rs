@@ -15,9 +15,9 @@ pub const TOP: &str = "top";
 pub const CAMERA_NAMES: [&str; 4] = [TOP, "eval-1", "eval-2", "eval-3"];
 
 /// Near and far planes of every camera, metres.
-pub const NEAR_M: f32 = 0.05;
+pub(crate) const NEAR_M: f32 = 0.05;
 /// Far plane, metres.
-pub const FAR_M: f32 = 3.0;
+pub(crate) const FAR_M: f32 = 3.0;
 
 /// One camera's intrinsics and pose.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -29,7 +29,7 @@ pub struct Camera {
     /// Image height, pixels.
     pub height_px: u32,
     /// Vertical field of view, degrees.
-    pub fov_y_deg: f32,
+    pub(crate) fov_y_deg: f32,
     /// Intrinsic matrix K, row-major: `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`, pixels.
     pub k: [[f32; 3]; 3],
     /// Pose: the camera frame (OpenCV convention) in the world frame, a row-major 4x4
@@ -40,7 +40,7 @@ pub struct Camera {
 impl Camera {
     /// A camera at `eye_in_world` looking at `target_in_world`, with world +z as up (or
     /// `up_hint` when looking straight down).
-    pub fn look_at(
+    pub(crate) fn look_at(
         name: &str,
         size_px: u32,
         fov_y_deg: f32,
@@ -80,12 +80,12 @@ impl Camera {
     }
 
     /// K as a matrix.
-    pub fn k_matrix(&self) -> Mat3 {
+    pub(crate) fn k_matrix(&self) -> Mat3 {
         Mat3::from_cols_array_2d(&self.k).transpose()
     }
 
     /// Camera position in the world frame.
-    pub fn eye_in_world(&self) -> Vec3 {
+    pub(crate) fn eye_in_world(&self) -> Vec3 {
         self.world_from_camera().w_axis.truncate()
     }
 
@@ -121,7 +121,7 @@ impl Camera {
 
     /// `clip_from_world` for wgpu (NDC x, y in -1..1 with y up, depth 0..1), built from K
     /// so that rasterised pixels agree with [`Camera::project`].
-    pub fn clip_from_world(&self) -> Mat4 {
+    pub(crate) fn clip_from_world(&self) -> Mat4 {
         let (w, h) = (self.width_px as f32, self.height_px as f32);
         let [fx, cx, fy, cy] = [self.k[0][0], self.k[0][2], self.k[1][1], self.k[1][2]];
         let (n, f) = (NEAR_M, FAR_M);
@@ -137,34 +137,34 @@ impl Camera {
 }
 
 /// Vertical field of view of the top camera, degrees.
-pub const TOP_FOV_Y_DEG: f32 = 35.0;
+pub(crate) const TOP_FOV_Y_DEG: f32 = 35.0;
 /// The top camera sees the effective workspace with this much table beside and beyond it,
 /// metres.
-pub const TOP_MARGIN_M: f32 = 0.02;
+pub(crate) const TOP_MARGIN_M: f32 = 0.02;
 /// ... and this much on its near side, towards the robot: the table's near edge meets the
 /// base about 14 mm past the workspace's, and the base stays out of view.
-pub const TOP_NEAR_MARGIN_M: f32 = 0.01;
+pub(crate) const TOP_NEAR_MARGIN_M: f32 = 0.01;
 /// Elevation of the evaluation cameras above the table plane, degrees.
-pub const EVAL_ELEVATION_DEG: f32 = 40.0;
+pub(crate) const EVAL_ELEVATION_DEG: f32 = 40.0;
 /// Azimuths of the evaluation cameras, degrees from +x towards +y: 120 apart, none from
 /// the robot's side (-y, 270), where the base and the arm would stand between the camera
 /// and the workspace.
 pub const EVAL_AZIMUTHS_DEG: [f32; 3] = [330.0, 90.0, 210.0];
 /// Distance of the evaluation cameras from the workspace centre, metres, for the paper's
 /// workspace (scaled with the workspace's larger side).
-pub const EVAL_DISTANCE_M: f32 = 0.6;
+pub(crate) const EVAL_DISTANCE_M: f32 = 0.6;
 /// The larger side of the paper's effective workspace the evaluation distance is for,
 /// metres (about 0.46 m).
-pub const EVAL_REFERENCE_SIDE_M: f32 = 0.45;
+pub(crate) const EVAL_REFERENCE_SIDE_M: f32 = 0.45;
 /// Vertical field of view of the evaluation cameras, degrees.
-pub const EVAL_FOV_Y_DEG: f32 = 34.0;
+pub(crate) const EVAL_FOV_Y_DEG: f32 = 34.0;
 
 /// Where the top camera's square view lies on the table plane: `(centre, half side)`. The
 /// view covers the effective workspace with [`TOP_MARGIN_M`] beside it and
 /// [`TOP_NEAR_MARGIN_M`] in front; the workspace is wider than deep, so the square reaches
 /// past its far border (away from the robot, whose base stays out of view) by the
 /// difference.
-pub fn top_view_on_table(workspace: &Rect) -> (glam::Vec2, f32) {
+pub(crate) fn top_view_on_table(workspace: &Rect) -> (glam::Vec2, f32) {
     let [cx, cy] = workspace.centre_m().map(|v| v as f32);
     let [w, d] = workspace.size_m().map(|v| v as f32);
     let half = 0.5 * w.max(d) + TOP_MARGIN_M;
@@ -175,24 +175,24 @@ pub fn top_view_on_table(workspace: &Rect) -> (glam::Vec2, f32) {
 
 /// Departures from the standard rig, for varied training images (all zero: the rig).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RigJitter {
+pub(crate) struct RigJitter {
     /// Added to the top camera's vertical field of view, degrees.
-    pub top_fov_deg: f32,
+    pub(crate) top_fov_deg: f32,
     /// Added to the top camera's position, metres (it still looks straight down).
-    pub top_offset_m: [f32; 3],
+    pub(crate) top_offset_m: [f32; 3],
     /// Added to each evaluation camera's azimuth, degrees.
-    pub eval_azimuth_deg: [f32; 3],
+    pub(crate) eval_azimuth_deg: [f32; 3],
     /// Added to each evaluation camera's elevation, degrees.
-    pub eval_elevation_deg: [f32; 3],
+    pub(crate) eval_elevation_deg: [f32; 3],
     /// Each evaluation camera's distance, as a multiple of the standard one.
-    pub eval_distance_scale: [f32; 3],
+    pub(crate) eval_distance_scale: [f32; 3],
     /// Added to each evaluation camera's vertical field of view, degrees.
-    pub eval_fov_deg: [f32; 3],
+    pub(crate) eval_fov_deg: [f32; 3],
 }
 
 impl RigJitter {
     /// No departure.
-    pub const NONE: RigJitter = RigJitter {
+    pub(crate) const NONE: RigJitter = RigJitter {
         top_fov_deg: 0.0,
         top_offset_m: [0.0; 3],
         eval_azimuth_deg: [0.0; 3],
@@ -208,7 +208,7 @@ pub fn rig(workspace: &Rect, size_px: u32) -> Vec<Camera> {
 }
 
 /// The four cameras, each moved and its field of view changed as `jitter` says.
-pub fn rig_jittered(workspace: &Rect, size_px: u32, jitter: &RigJitter) -> Vec<Camera> {
+pub(crate) fn rig_jittered(workspace: &Rect, size_px: u32, jitter: &RigJitter) -> Vec<Camera> {
     let [cx, cy] = workspace.centre_m().map(|v| v as f32);
     let [w, d] = workspace.size_m().map(|v| v as f32);
     let (view_centre, half_view_m) = top_view_on_table(workspace);

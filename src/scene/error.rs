@@ -33,7 +33,7 @@ pub enum SceneError {
 }
 
 /// How many problems a message lists; the rest are counted.
-pub const LISTED_PROBLEMS: usize = 20;
+pub(crate) const LISTED_PROBLEMS: usize = 20;
 
 fn format_problems(path: &Path, problems: &[SceneProblem]) -> String {
     let mut lines: Vec<String> = problems

@@ -18,16 +18,16 @@ use crate::robot::Youbot;
 /// The seed of the committed `assets/scenes/paper-NN.json` files.
 pub const PAPER_SEED: u64 = 2023;
 /// Number of bricks in each paper configuration (1 interest + 17 noise).
-pub const PAPER_BRICKS: usize = 18;
+pub(crate) const PAPER_BRICKS: usize = 18;
 /// Smallest gap between two footprints on the same level, metres.
 pub const GAP_M: f64 = 0.001;
 /// Margin kept between a generated footprint and the workspace border, metres.
-pub const BORDER_MARGIN_M: f64 = 0.004;
+pub(crate) const BORDER_MARGIN_M: f64 = 0.004;
 /// Margin by which a generated footprint lies inside the gripper's reach, metres.
-pub const REACH_MARGIN_M: f64 = 0.005;
+pub(crate) const REACH_MARGIN_M: f64 = 0.005;
 
 /// The range of brick counts the random generator accepts.
-pub const RANDOM_BRICKS: std::ops::RangeInclusive<usize> = 2..=40;
+pub(crate) const RANDOM_BRICKS: std::ops::RangeInclusive<usize> = 2..=40;
 
 /// A clutter pattern for [`random_scene`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -489,7 +489,7 @@ pub fn footprints_overlap(
 
 /// [`footprints_overlap`] for two footprints of their own sizes: (x, y, yaw in degrees,
 /// `[size_x, size_y]` in metres).
-pub fn footprints_overlap_sized(
+pub(crate) fn footprints_overlap_sized(
     a: (f64, f64, f64, [f64; 2]),
     b: (f64, f64, f64, [f64; 2]),
     gap_m: f64,

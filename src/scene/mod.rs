@@ -15,7 +15,7 @@ pub mod camera;
 pub mod error;
 pub mod format;
 pub mod generate;
-pub mod rules;
+pub(crate) mod rules;
 pub mod snapshot;
 pub mod suite;
 
@@ -27,12 +27,12 @@ pub use error::{SceneError, SceneProblem};
 use crate::robot::{Placement, Youbot, BASE_SIZE_M};
 
 /// The `format` string of version 1 of the scene format.
-pub const FORMAT: &str = "isolate-scene/1";
+pub(crate) const FORMAT: &str = "isolate-scene/1";
 
 /// Default Duplo 2x2 brick size in metres (x, y, z).
-pub const DEFAULT_BRICK_SIZE_M: [f64; 3] = [0.032, 0.032, 0.019];
+pub(crate) const DEFAULT_BRICK_SIZE_M: [f64; 3] = [0.032, 0.032, 0.019];
 /// Default brick mass in kilograms.
-pub const DEFAULT_BRICK_MASS_KG: f64 = 0.0035;
+pub(crate) const DEFAULT_BRICK_MASS_KG: f64 = 0.0035;
 /// The largest scene file read, bytes: 1 MiB (500 bricks, the most a scene may have, take
 /// about 40 kB).
 pub const MAX_FILE_BYTES: u64 = crate::fsutil::read::SCENE_FILE.max_bytes;
@@ -95,7 +95,7 @@ impl Role {
 
 /// Colours distractors are drawn in, linear RGB: none green or blue, so the segmentation
 /// never takes one for the object of interest or for noise.
-pub const DISTRACTOR_COLOURS: [(&str, [f64; 3]); 5] = [
+pub(crate) const DISTRACTOR_COLOURS: [(&str, [f64; 3]); 5] = [
     ("red", [0.80, 0.10, 0.08]),
     ("yellow", [0.85, 0.68, 0.04]),
     ("orange", [0.90, 0.35, 0.05]),
@@ -147,14 +147,14 @@ impl Rect {
     }
 
     /// The overlap of two rectangles, if they overlap with a positive area.
-    pub fn intersection(&self, other: &Rect) -> Option<Rect> {
+    pub(crate) fn intersection(&self, other: &Rect) -> Option<Rect> {
         let x = [self.x_m[0].max(other.x_m[0]), self.x_m[1].min(other.x_m[1])];
         let y = [self.y_m[0].max(other.y_m[0]), self.y_m[1].min(other.y_m[1])];
         (x[0] < x[1] && y[0] < y[1]).then_some(Rect { x_m: x, y_m: y })
     }
 
     /// From a `([x_min, x_max], [y_min, y_max])` pair.
-    pub fn from_ranges((x_m, y_m): ([f64; 2], [f64; 2])) -> Rect {
+    pub(crate) fn from_ranges((x_m, y_m): ([f64; 2], [f64; 2])) -> Rect {
         Rect { x_m, y_m }
     }
 
@@ -173,7 +173,7 @@ impl Rect {
 
 /// The robot's placement for a table given without one: the base centred on the table's
 /// near (-y) edge, [`TABLE_GAP_M`] in front of it.
-pub fn placement_at_table(table: &Rect) -> Placement {
+pub(crate) fn placement_at_table(table: &Rect) -> Placement {
     Placement {
         base_in_world_m: [
             0.5 * (table.x_m[0] + table.x_m[1]),
@@ -218,7 +218,7 @@ pub fn rotate_hue(rgb: [f64; 3], deg: f64, value_scale: f64) -> [f64; 3] {
 
 /// Rounded to 0.1 mm, without float noise (0.1083, not 0.10830000000000001), so that
 /// derived figures written to files read as written and round-trip exactly.
-pub fn round_0_1_mm(v: f64) -> f64 {
+pub(crate) fn round_0_1_mm(v: f64) -> f64 {
     ((v * 1e4).round() * 100.0).round() / 1e6
 }
 
@@ -228,7 +228,7 @@ pub struct BrickSpec {
     /// Size `[sx, sy, sz]` in metres.
     pub size_m: [f64; 3],
     /// Mass in kilograms.
-    pub mass_kg: f64,
+    pub(crate) mass_kg: f64,
 }
 
 impl Default for BrickSpec {
@@ -279,7 +279,7 @@ impl Brick {
     }
 
     /// The colour to draw this brick with.
-    pub fn colour_or_default(&self) -> [f64; 3] {
+    pub(crate) fn colour_or_default(&self) -> [f64; 3] {
         self.colour.unwrap_or_else(|| self.role.default_colour())
     }
 }

@@ -9,23 +9,23 @@ pub mod limits {
     /// Each side of a brick, metres: at least 15 mm (4 pixels in the default 128 px top
     /// view, the least the segmentation sees as a brick), at most 0.1 m (more than that
     /// fills over half the effective workspace's depth).
-    pub const BRICK_SIZE_M: [f64; 2] = [0.015, 0.1];
+    pub(crate) const BRICK_SIZE_M: [f64; 2] = [0.015, 0.1];
     /// The fewest pixels a brick's footprint side may span in the top view at the default
     /// 128 px: the effective workspace grows wider as the table gets shallower, so a brick
     /// inside [`BRICK_SIZE_M`] can still be too small to see.
-    pub const MIN_BRICK_PX: f64 = 4.0;
+    pub(crate) const MIN_BRICK_PX: f64 = 4.0;
     /// A brick's mass, kilograms: 0.1 g to 1 kg.
-    pub const BRICK_MASS_KG: [f64; 2] = [1e-4, 1.0];
+    pub(crate) const BRICK_MASS_KG: [f64; 2] = [1e-4, 1.0];
     /// A brick's yaw, degrees.
-    pub const YAW_DEG: [f64; 2] = [-360.0, 360.0];
+    pub(crate) const YAW_DEG: [f64; 2] = [-360.0, 360.0];
     /// The highest stack level (a brick at level 20 starts about 0.4 m up).
-    pub const MAX_LEVEL: u32 = 20;
+    pub(crate) const MAX_LEVEL: u32 = 20;
     /// Most bricks in a scene.
-    pub const MAX_BRICKS: usize = 500;
+    pub(crate) const MAX_BRICKS: usize = 500;
     /// Each side of the table, metres.
-    pub const TABLE_SIDE_M: [f64; 2] = [0.05, 2.0];
+    pub(crate) const TABLE_SIDE_M: [f64; 2] = [0.05, 2.0];
     /// How far from the world origin the table's edges and the robot's base may be, metres.
-    pub const MAX_COORDINATE_M: f64 = 5.0;
+    pub(crate) const MAX_COORDINATE_M: f64 = 5.0;
 }
 
 fn out_of_limits(

@@ -70,7 +70,7 @@ impl Snapshot {
     }
 
     /// The table top, metres.
-    pub fn table_m(&self) -> Rect {
+    pub(crate) fn table_m(&self) -> Rect {
         Self::rect(&self.table)
     }
 

@@ -5,11 +5,11 @@
 //! The top camera's colour image is segmented on the GPU by `shaders/segment.wgsl` in the
 //! same submission as the render ([`Perceiver`]); [`classify_rgb`] is the CPU reference of
 //! the same integer classification. Connected components, their table-plane geometry and
-//! the split of multi-brick regions into per-brick estimates ([`regions`]) run on the CPU.
+//! the split of multi-brick regions into per-brick estimates (the crate-private `regions`) run on the CPU.
 
 pub mod draw;
-pub mod regions;
-pub mod shapes;
+mod regions;
+mod shapes;
 
 use bytemuck::{Pod, Zeroable};
 
@@ -37,7 +37,7 @@ pub enum Label {
 
 impl Label {
     /// From the shader's number.
-    pub fn from_u32(v: u32) -> Label {
+    pub(crate) fn from_u32(v: u32) -> Label {
         match v {
             1 => Label::Interest,
             2 => Label::Noise,
@@ -51,13 +51,13 @@ impl Label {
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Thresholds {
     /// Hue range of the object of interest, degrees.
-    pub interest_hue_deg: [u32; 2],
+    pub(crate) interest_hue_deg: [u32; 2],
     /// Hue range of noise, degrees.
-    pub noise_hue_deg: [u32; 2],
+    pub(crate) noise_hue_deg: [u32; 2],
     /// Smallest saturation of a coloured brick (the table is greyish).
-    pub saturation_min: f32,
+    pub(crate) saturation_min: f32,
     /// Smallest value (brightness): darker pixels are background.
-    pub value_min: f32,
+    pub(crate) value_min: f32,
 }
 
 impl Default for Thresholds {
@@ -205,7 +205,7 @@ impl LabelImage {
     }
 
     /// Adds heights above the table from a straight-down camera's depth along its axis.
-    pub fn with_depth(mut self, depth_m: &[f32], camera_height_m: f32) -> LabelImage {
+    pub(crate) fn with_depth(mut self, depth_m: &[f32], camera_height_m: f32) -> LabelImage {
         self.height_m = depth_m
             .iter()
             .map(|&d| {
@@ -418,7 +418,11 @@ impl Perceiver {
     }
 
     /// Changes the thresholds for the following frames.
-    pub fn set_thresholds(&mut self, ctx: &GpuContext, t: Thresholds) -> Result<(), VisionError> {
+    pub(crate) fn set_thresholds(
+        &mut self,
+        ctx: &GpuContext,
+        t: Thresholds,
+    ) -> Result<(), VisionError> {
         t.check()?;
         // The top camera draws into the atlas quadrant at (0, 0).
         let (origin_x, origin_y) = crate::render::atlas_origin_px(0, self.size_px);

@@ -15,10 +15,10 @@ use crate::scene::{BrickSpec, Rect};
 /// table. The top camera sees a brick's top face and the side faces turned towards it, so
 /// the centroid of its silhouette lies below the top face; on the ten configurations the
 /// worst centroid error of lone bricks is 1.3 mm at 0.6 brick heights, 3.0 mm at the top face.
-pub const SILHOUETTE_HEIGHT: f32 = 0.6;
+pub(crate) const SILHOUETTE_HEIGHT: f32 = 0.6;
 
 /// Components smaller than this many pixels are specks, not bricks.
-pub const MIN_REGION_PX: usize = 4;
+pub(crate) const MIN_REGION_PX: usize = 4;
 
 /// One brick's estimated place inside a region.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -41,7 +41,7 @@ pub struct BrickEstimate {
     /// footprints (a 2x4) the direction of its long side, degrees in 0-180.
     pub yaw_deg: f32,
     /// Its footprint `[along yaw_deg, across]`, metres: the standard brick's, or the
-    /// declared shape it was fitted with ([`super::shapes`]).
+    /// declared shape it was fitted with (the crate-private `shapes`).
     pub size_m: [f32; 2],
 }
 
@@ -74,7 +74,7 @@ pub struct Region {
     pub pixels: Vec<u32>,
     /// Its outline on the table plane: the convex hull of its pixels' corners unprojected
     /// onto the centroid plane, counter-clockwise, world frame, metres.
-    pub outline_m: Vec<[f32; 2]>,
+    pub(crate) outline_m: Vec<[f32; 2]>,
 }
 
 /// Everything the planner knows: what the top camera showed, segmented.
@@ -114,7 +114,12 @@ impl Perception {
 /// (axis-aligned) with its footprint's centre at `at_in_world` on the table, seen from
 /// `top`: its top face and the side faces turned towards the camera, the convex hull of
 /// its eight projected corners. Off the camera's axis a brick shows more than its top.
-pub fn silhouette_px(top: &Camera, brick: &BrickSpec, at_in_world: Vec2, height_m: f32) -> f32 {
+pub(crate) fn silhouette_px(
+    top: &Camera,
+    brick: &BrickSpec,
+    at_in_world: Vec2,
+    height_m: f32,
+) -> f32 {
     let (hx, hy) = (0.5 * brick.size_m[0] as f32, 0.5 * brick.size_m[1] as f32);
     let mut pts: Vec<Vec2> = Vec::with_capacity(8);
     for z in [0.0, height_m] {
@@ -143,7 +148,7 @@ fn convex_hull_area(pts: &mut [Vec2]) -> f32 {
 }
 
 /// Pixel area of one brick top seen from `top` on its optical axis.
-pub fn brick_area_px(top: &Camera, brick: &BrickSpec) -> f32 {
+pub(crate) fn brick_area_px(top: &Camera, brick: &BrickSpec) -> f32 {
     let depth_m = top.eye_in_world().z - brick.size_m[2] as f32;
     let side_px = top.k[0][0] * brick.size_m[0] as f32 / depth_m;
     let side_py = top.k[1][1] * brick.size_m[1] as f32 / depth_m;
@@ -152,7 +157,7 @@ pub fn brick_area_px(top: &Camera, brick: &BrickSpec) -> f32 {
 
 /// Finds the regions of a label image taken by `top`.
 /// Noise regions are fitted with the footprints of `shapes` (see [`super::shapes`]).
-pub fn find_regions(
+pub(crate) fn find_regions(
     labels: &LabelImage,
     top: &Camera,
     workspace: &Rect,
@@ -404,7 +409,7 @@ fn outline_of(pixels: &[usize], size: usize, to_m: &dyn Fn(Vec2) -> [f32; 2]) ->
 
 /// The convex hull of `pts`, counter-clockwise (Andrew's monotone chain); fewer than three
 /// distinct points come back as they are.
-pub fn convex_hull(pts: &mut [Vec2]) -> Vec<Vec2> {
+pub(crate) fn convex_hull(pts: &mut [Vec2]) -> Vec<Vec2> {
     pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     let mut uniq: Vec<Vec2> = Vec::with_capacity(pts.len());
     for &p in pts.iter() {
@@ -438,7 +443,7 @@ pub fn convex_hull(pts: &mut [Vec2]) -> Vec<Vec2> {
 }
 
 /// The rotation (degrees in 0-90) of the smallest-area rectangle around `outline`, tried
-/// every degree ([`super::shapes::min_area_rect`]); 0 for fewer than three points.
+/// every degree (as the shape fit does); 0 for fewer than three points.
 pub fn footprint_yaw_deg(outline: &[[f32; 2]]) -> f32 {
     super::shapes::min_area_rect(outline).map_or(0.0, |r| r.long_yaw_deg % 90.0)
 }

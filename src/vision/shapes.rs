@@ -16,18 +16,18 @@ use glam::Vec2;
 /// A footprint the scene declares besides its standard brick: a row of `units` standard
 /// footprints (a 2x4 is 2, a 2x6 3).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RowShape {
+pub(crate) struct RowShape {
     /// Standard footprints in the row (2 or more).
-    pub units: u32,
+    pub(crate) units: u32,
     /// The brick's size, `[long, short, height]`, metres (its own x axis along the row).
     pub size_m: [f32; 3],
 }
 
 /// The shapes a perception fits regions with: the scene's standard brick, and rows of it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Shapes {
+pub(crate) struct Shapes {
     /// The standard brick's size `[x, y, z]`, metres.
-    pub standard_m: [f32; 3],
+    pub(crate) standard_m: [f32; 3],
     /// Row shapes, fewest units first.
     pub rows: Vec<RowShape>,
 }
@@ -40,6 +40,7 @@ const MAX_UNITS: u32 = 4;
 
 impl Shapes {
     /// The standard brick alone (every region is fitted with 2x2 footprints).
+    #[cfg(test)]
     pub fn standard(standard_m: [f32; 3]) -> Shapes {
         Shapes {
             standard_m,
@@ -50,7 +51,10 @@ impl Shapes {
     /// The standard brick and every size in `sizes` that is a row of 2 to 4 standard
     /// footprints (one standard footprint wide); other sizes are not fitted (they are seen
     /// by their area, as standard footprints).
-    pub fn of_sizes(standard_m: [f32; 3], sizes: impl IntoIterator<Item = [f32; 3]>) -> Shapes {
+    pub(crate) fn of_sizes(
+        standard_m: [f32; 3],
+        sizes: impl IntoIterator<Item = [f32; 3]>,
+    ) -> Shapes {
         let side = standard_m[0].min(standard_m[1]);
         let mut rows: Vec<RowShape> = Vec::new();
         for s in sizes {
@@ -76,7 +80,7 @@ impl Shapes {
     }
 
     /// Whether the scene declares no shape besides the standard brick.
-    pub fn only_standard(&self) -> bool {
+    pub(crate) fn only_standard(&self) -> bool {
         self.rows.is_empty()
     }
 
@@ -87,7 +91,7 @@ impl Shapes {
 
     /// The size of a row of `units` footprints: the declared shape's, the standard brick's
     /// for one.
-    pub fn size_of(&self, units: u32) -> [f32; 3] {
+    pub(crate) fn size_of(&self, units: u32) -> [f32; 3] {
         self.rows
             .iter()
             .find(|r| r.units == units)
@@ -96,7 +100,7 @@ impl Shapes {
 
     /// `n` footprints in a row split into the fewest pieces the scene declares (the
     /// longest first), each piece's units.
-    pub fn split_row(&self, n: u32) -> Vec<u32> {
+    pub(crate) fn split_row(&self, n: u32) -> Vec<u32> {
         // Fewest pieces by dynamic programming over the lengths 1 and the rows'.
         let lengths: Vec<u32> = std::iter::once(1)
             .chain(self.rows.iter().map(|r| r.units))
@@ -137,7 +141,7 @@ impl Shapes {
     /// the row's axis: `Some` when its smallest rectangle is one footprint wide (within
     /// a third of a side), 2 or more whole footprints long (at most four of the longest
     /// declared shape's), and its outline fills it.
-    pub fn row_of(&self, outline_m: &[[f32; 2]]) -> Option<Row> {
+    pub(crate) fn row_of(&self, outline_m: &[[f32; 2]]) -> Option<Row> {
         let rect = min_area_rect(outline_m)?;
         let side = self.side_m();
         let units = (rect.long_m / side).round();
@@ -158,29 +162,29 @@ impl Shapes {
 
 /// A region read as a row of standard footprints.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Row {
+pub(crate) struct Row {
     /// Its smallest rectangle on the table plane.
     pub rect: Rect2,
     /// Footprints in it.
-    pub units: u32,
+    pub(crate) units: u32,
 }
 
 /// A rectangle on the table plane.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Rect2 {
+pub(crate) struct Rect2 {
     /// Centre, world frame, metres.
     pub centre_m: Vec2,
     /// Direction of its long side, degrees in 0-180.
-    pub long_yaw_deg: f32,
+    pub(crate) long_yaw_deg: f32,
     /// Long side, metres.
-    pub long_m: f32,
+    pub(crate) long_m: f32,
     /// Short side, metres.
-    pub short_m: f32,
+    pub(crate) short_m: f32,
 }
 
 impl Rect2 {
     /// Unit vector along the long side.
-    pub fn axis(&self) -> Vec2 {
+    pub(crate) fn axis(&self) -> Vec2 {
         let (s, c) = self.long_yaw_deg.to_radians().sin_cos();
         Vec2::new(c, s)
     }
@@ -188,7 +192,7 @@ impl Rect2 {
 
 /// The smallest-area rectangle around `outline` (tried every degree), its long side's
 /// direction in 0-180 degrees; `None` for fewer than three points.
-pub fn min_area_rect(outline: &[[f32; 2]]) -> Option<Rect2> {
+pub(crate) fn min_area_rect(outline: &[[f32; 2]]) -> Option<Rect2> {
     if outline.len() < 3 {
         return None;
     }
@@ -248,7 +252,7 @@ fn polygon_area(poly: &[[f32; 2]]) -> f32 {
 /// The pairs of clusters to merge into one brick of two footprints, as index pairs:
 /// of every pair that `fits`, the most that share no cluster (searched exhaustively over
 /// up to 16 fitting pairs, greedily in order beyond).
-pub fn best_pairing(fitting: &[(usize, usize)]) -> Vec<(usize, usize)> {
+pub(crate) fn best_pairing(fitting: &[(usize, usize)]) -> Vec<(usize, usize)> {
     fn search(
         fitting: &[(usize, usize)],
         used: &mut Vec<usize>,

@@ -45,10 +45,10 @@ pub(super) struct Candidate {
     pub push: Push,
     pub target: Vec2,
     pub reason: &'static str,
-    pub aim: Aim,
+    pub(crate) aim: Aim,
     /// Margin its corridor keeps from the object of interest.
-    pub margin_m: f32,
-    pub geometric_hits: usize,
+    pub(crate) margin_m: f32,
+    pub(crate) geometric_hits: usize,
 }
 
 /// The geometric checks, with the planner's sizes.
@@ -63,7 +63,7 @@ impl Checks<'_> {
 
     /// How far the fingers' corridor passes from the object of interest's footprints
     /// (negative: it overlaps them), metres; infinite when the gripper passes over it.
-    pub fn clearance_m(&self, push: &Push, interest: &InterestBelief) -> f32 {
+    pub(crate) fn clearance_m(&self, push: &Push, interest: &InterestBelief) -> f32 {
         if push.height_m > interest.top_height_m + 0.002 {
             return f32::INFINITY;
         }
@@ -78,7 +78,7 @@ impl Checks<'_> {
 
     /// Whether `push` keeps at least `margin_m` between the fingers' corridor and the
     /// object of interest's footprints, or passes over it.
-    pub fn is_safe_by(&self, push: &Push, interest: &InterestBelief, margin_m: f32) -> bool {
+    pub(crate) fn is_safe_by(&self, push: &Push, interest: &InterestBelief, margin_m: f32) -> bool {
         self.clearance_m(push, interest) > margin_m
     }
 
@@ -92,7 +92,7 @@ impl Checks<'_> {
     /// Whether `push` grazes a brick: the brick lies ahead of the start and the fingers
     /// overlap its oriented footprint by less than `GRAZE_OVERLAP_M`, so that it
     /// may turn and slide off as easily as go where the push goes.
-    pub fn grazes(&self, push: &Push, estimates: &[Estimate]) -> bool {
+    pub(crate) fn grazes(&self, push: &Push, estimates: &[Estimate]) -> bool {
         let d = push.direction();
         estimates.iter().any(|e| {
             let (along, off) = Self::relation(push, e.at);
@@ -105,7 +105,7 @@ impl Checks<'_> {
     }
 
     /// Bricks (stack levels above the push height) inside the corridor ahead of the start.
-    pub fn hits(&self, push: &Push, estimates: &[Estimate]) -> usize {
+    pub(crate) fn hits(&self, push: &Push, estimates: &[Estimate]) -> usize {
         let d = push.direction();
         let sz = self.config.brick_height_m;
         estimates

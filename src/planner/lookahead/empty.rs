@@ -36,7 +36,7 @@ pub(super) fn bricks_seen(estimates: &[Estimate]) -> usize {
 
 impl EmptyRun {
     /// Takes in what the top view shows now, `seen` bricks, after the last push.
-    pub fn observe(&mut self, seen: usize) {
+    pub(crate) fn observe(&mut self, seen: usize) {
         if let Some((push, before)) = self.last.take() {
             if seen >= before {
                 self.empty.push(push);
@@ -47,22 +47,22 @@ impl EmptyRun {
     }
 
     /// Notes the push about to be made, with `seen` bricks in view before it.
-    pub fn made(&mut self, push: Push, seen: usize) {
+    pub(crate) fn made(&mut self, push: Push, seen: usize) {
         self.last = Some((push, seen));
     }
 
     /// Whether the run is long enough for its approaches to be left out.
-    pub fn is_long(&self) -> bool {
+    pub(crate) fn is_long(&self) -> bool {
         self.empty.len() >= EMPTY_RUN_LIMIT
     }
 
     /// The pushes in a row that removed nothing.
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.empty.len()
     }
 
     /// Whether `push` repeats an approach of a long run (see [`EmptyRun::is_long`]).
-    pub fn repeats(&self, push: &Push) -> bool {
+    pub(crate) fn repeats(&self, push: &Push) -> bool {
         self.is_long() && self.empty.iter().any(|e| same_approach(e, push))
     }
 }

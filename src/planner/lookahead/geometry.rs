@@ -37,7 +37,7 @@ pub(super) struct InterestBelief {
     /// Footprints a push at the table must keep clear of, counter-clockwise polygons: its
     /// outline when seen; when hidden, a disc of a brick's half diagonal around every place
     /// it may hide.
-    pub footprints: Vec<Vec<Vec2>>,
+    pub(crate) footprints: Vec<Vec<Vec2>>,
 }
 
 /// A polygon approximating a disc of `radius_m` around `at` (16 sides, circumscribed).

@@ -22,7 +22,7 @@ use crate::vision::Perception;
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct Prediction {
     /// Drop in the cost to go.
-    pub gain: f32,
+    pub(crate) gain: f32,
     /// Noise bricks carried out.
     pub removed: usize,
     /// Robot seconds of the push.
@@ -60,7 +60,7 @@ pub(super) type Costs = Mutex<std::collections::HashMap<[u32; 4], f32>>;
 
 impl<'p> Runs<'p> {
     /// The simulations of one decision in the effective workspace `ws`.
-    pub fn new(planner: &'p LookaheadPlanner, ws: Rect) -> Self {
+    pub(crate) fn new(planner: &'p LookaheadPlanner, ws: Rect) -> Self {
         Self {
             planner,
             ws,
@@ -73,7 +73,7 @@ impl<'p> Runs<'p> {
     }
 
     /// [`crate::planner::executable`], its motion kept for the push's simulations.
-    pub fn executable(&self, robot: &Youbot, push: &Push) -> bool {
+    pub(crate) fn executable(&self, robot: &Youbot, push: &Push) -> bool {
         let (whole, motion) = executability(robot, push);
         if let Some(motion) = motion {
             lock(&self.from_home).push((*push, motion));
@@ -82,7 +82,7 @@ impl<'p> Runs<'p> {
     }
 
     /// `push` simulated in `scene`'s proxy world (see [`LookaheadPlanner::simulate_in`]).
-    pub fn simulate(&self, scene: &Scene, push: &Push) -> Option<Simulated> {
+    pub(crate) fn simulate(&self, scene: &Scene, push: &Push) -> Option<Simulated> {
         let known = lock(&self.done)
             .iter()
             .find(|(s, p, _)| p == push && s == scene)
@@ -105,7 +105,7 @@ impl<'p> Runs<'p> {
 
     /// Each of `pushes` simulated in `scene`'s proxy world, in parallel; the results in
     /// their order.
-    pub fn simulate_each(&self, scene: &Scene, pushes: &[Push]) -> Vec<Option<Simulated>> {
+    pub(crate) fn simulate_each(&self, scene: &Scene, pushes: &[Push]) -> Vec<Option<Simulated>> {
         use rayon::prelude::*;
         if pushes.len() > 1 {
             // Settled first, so that the parallel simulations share one settled world.

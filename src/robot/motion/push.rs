@@ -13,11 +13,11 @@ use super::timing::{joint_segment, line_segment, MotionLimits, Phase, Segment};
 pub struct PushSettings {
     /// Height of the gripper's tip above the table while travelling to and from a push,
     /// metres: above a stack of three 19 mm bricks with 23 mm to spare.
-    pub travel_height_m: f64,
+    pub(crate) travel_height_m: f64,
     /// Lowering and lifting speed, m/s.
-    pub vertical_speed_m_per_s: f64,
+    pub(crate) vertical_speed_m_per_s: f64,
     /// Sweeps shorter than this after cutting to the reach are refused, metres.
-    pub min_sweep_m: f64,
+    pub(crate) min_sweep_m: f64,
     /// Acceleration limits.
     pub limits: MotionLimits,
 }
@@ -37,9 +37,9 @@ impl Default for PushSettings {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PushMotion {
     /// The segments in order, with their phase.
-    pub segments: Vec<(Phase, Segment)>,
+    pub(crate) segments: Vec<(Phase, Segment)>,
     /// The swept line's start and end on the table plane, world frame, metres.
-    pub swept_m: [DVec2; 2],
+    pub(crate) swept_m: [DVec2; 2],
     /// Whether the line asked for was cut to its reachable part.
     pub cut_by_reach: bool,
 }
@@ -117,7 +117,7 @@ impl Youbot {
     /// Plans a push from pose `from` (the home pose, normally): the line `start`-`end` on
     /// the table plane at `height_m`, swept at `speed_m_per_s` with the palm's x axis along
     /// it, cut to its reachable part; returns home at the end.
-    pub fn plan_push(
+    pub(crate) fn plan_push(
         &self,
         from: JointAngles,
         start: DVec2,

@@ -32,7 +32,7 @@ pub struct Trapezoid {
     /// Distance covered.
     pub distance: f64,
     /// Top speed.
-    pub v_max: f64,
+    pub(crate) v_max: f64,
     /// Acceleration (and deceleration).
     pub a_max: f64,
 }
@@ -133,7 +133,7 @@ pub enum Segment {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PathTiming {
     /// Cumulative seconds at each sample, from 0.
-    pub times_s: Vec<f64>,
+    pub(crate) times_s: Vec<f64>,
 }
 
 impl PathTiming {
@@ -147,7 +147,7 @@ impl PathTiming {
 
     /// From rest to rest over `n` intervals of `ds_m`, each no faster than its cap (m/s),
     /// accelerating and braking at no more than `accel_m_per_s2`.
-    pub fn limited(caps_m_per_s: &[f64], ds_m: f64, accel_m_per_s2: f64) -> PathTiming {
+    pub(crate) fn limited(caps_m_per_s: &[f64], ds_m: f64, accel_m_per_s2: f64) -> PathTiming {
         let n = caps_m_per_s.len().max(1);
         let cap = |k: usize| caps_m_per_s.get(k).copied().unwrap_or(0.0);
         // Speeds at the samples: at rest at both ends, within the caps on either side.
@@ -183,7 +183,7 @@ impl PathTiming {
     }
 
     /// The path parameter `s` (0 to 1) at `t_s`.
-    pub fn s_at(&self, t_s: f64) -> f64 {
+    pub(crate) fn s_at(&self, t_s: f64) -> f64 {
         let n = self.times_s.len().saturating_sub(1);
         if n == 0 || t_s >= self.duration_s() {
             return 1.0;
@@ -209,7 +209,7 @@ impl Segment {
 
     /// The pose at `t_s` into the segment; `previous` (the pose a step before) keeps the
     /// inverse kinematics on the same branch.
-    pub fn pose_at(&self, robot: &Youbot, t_s: f64, previous: &JointAngles) -> JointAngles {
+    pub(crate) fn pose_at(&self, robot: &Youbot, t_s: f64, previous: &JointAngles) -> JointAngles {
         match self {
             Segment::Joints { from, to, profile } => {
                 let s = profile.position(t_s);

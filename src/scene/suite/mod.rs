@@ -31,7 +31,7 @@ pub const DEVELOPMENT_SEEDS: std::ops::Range<u64> = 0..100_000;
 /// Suite seeds planners are only reported on, never tuned on: `--seed 1000000`.
 pub const TEST_SEEDS: std::ops::Range<u64> = 1_000_000..1_100_000;
 /// Most scenes one suite command draws.
-pub const MAX_COUNT: usize = 10_000;
+pub(crate) const MAX_COUNT: usize = 10_000;
 
 /// How hard a suite is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -217,7 +217,7 @@ pub fn suite_of(
 const LAYOUT_ATTEMPTS: u64 = 30;
 
 /// One scene of `family` in `tier`, drawn with `seed`.
-pub fn suite_scene(tier: Tier, family: Family, seed: u64) -> Result<Scene, SceneError> {
+pub(crate) fn suite_scene(tier: Tier, family: Family, seed: u64) -> Result<Scene, SceneError> {
     let name = format!("{}-{}-{seed}", tier.as_str(), family.as_str());
     let mut last = None;
     for attempt in 0..LAYOUT_ATTEMPTS {
