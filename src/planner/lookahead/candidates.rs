@@ -8,7 +8,7 @@ use super::geometry::{
     half_extent_across, half_extent_along, segment_polygon_distance, swept_line, Estimate,
     InterestBelief,
 };
-use super::{INTEREST_MARGIN_M, REPOSITION_MARGIN_M, SHORT_PUSH_MAX_M};
+use super::LookaheadConfig;
 use crate::physics::Push;
 use crate::planner::{behind_m, to_border_m, PlannerConfig};
 use crate::scene::PUSH_HEIGHT_M;
@@ -54,6 +54,7 @@ pub(super) struct Candidate {
 /// The geometric checks, with the planner's sizes.
 pub(super) struct Checks<'a> {
     pub config: &'a PlannerConfig,
+    pub tuning: &'a LookaheadConfig,
 }
 
 impl Checks<'_> {
@@ -90,7 +91,7 @@ impl Checks<'_> {
     }
 
     /// Whether `push` grazes a brick: the brick lies ahead of the start and the fingers
-    /// overlap its oriented footprint by less than `GRAZE_OVERLAP_M`, so that it
+    /// overlap its oriented footprint by less than `graze_overlap_m`, so that it
     /// may turn and slide off as easily as go where the push goes.
     pub(crate) fn grazes(&self, push: &Push, estimates: &[Estimate]) -> bool {
         let d = push.direction();
@@ -100,7 +101,7 @@ impl Checks<'_> {
             along > 0.0
                 && along < push.length_m() + ahead_of(self.config, e, d)
                 && off < half
-                && off > half - super::GRAZE_OVERLAP_M
+                && off > half - self.tuning.graze_overlap_m
         })
     }
 
@@ -174,6 +175,7 @@ pub(super) fn push_out_along(
 /// Every candidate for the perception (see the module doc of the lookahead).
 pub(super) fn candidates(
     config: &PlannerConfig,
+    tuning: &LookaheadConfig,
     perception: &Perception,
     interest: &InterestBelief,
     estimates: &[Estimate],
@@ -233,7 +235,7 @@ pub(super) fn candidates(
                     e,
                     reason,
                     Aim::Out,
-                    INTEREST_MARGIN_M,
+                    tuning.interest_margin_m,
                 );
                 // Shorter: to where a straight push can take it out (towards the robot,
                 // or towards the centre line, where the reach is deepest).
@@ -245,10 +247,10 @@ pub(super) fn candidates(
                         e,
                         "short, to where a straight push reaches it",
                         Aim::Reposition,
-                        if travel <= SHORT_PUSH_MAX_M {
-                            REPOSITION_MARGIN_M
+                        if travel <= tuning.short_push_max_m {
+                            tuning.reposition_margin_m
                         } else {
-                            INTEREST_MARGIN_M
+                            tuning.interest_margin_m
                         },
                     );
                 }
@@ -275,7 +277,7 @@ pub(super) fn candidates(
                         e,
                         "raised, over the bottom of a stack",
                         Aim::Out,
-                        INTEREST_MARGIN_M,
+                        tuning.interest_margin_m,
                     );
                 }
             }
@@ -308,7 +310,7 @@ pub(super) fn candidates(
                     p,
                     "sweep through a region, as far as the arm reaches",
                     Aim::Reposition,
-                    INTEREST_MARGIN_M,
+                    tuning.interest_margin_m,
                 );
             }
         }
@@ -326,14 +328,14 @@ pub(super) fn candidates(
                 a,
                 "angled through two bricks",
                 Aim::Out,
-                INTEREST_MARGIN_M,
+                tuning.interest_margin_m,
             );
             add(
                 push_out_along(c, perception, b, -dir, behind_of(c, eb, -dir)),
                 b,
                 "angled through two bricks",
                 Aim::Out,
-                INTEREST_MARGIN_M,
+                tuning.interest_margin_m,
             );
         }
     }

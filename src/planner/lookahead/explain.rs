@@ -2,7 +2,7 @@
 
 use super::candidates::{self, Candidate};
 use super::geometry::{Estimate, InterestBelief};
-use super::{LookaheadPlanner, INTEREST_MARGIN_M};
+use super::LookaheadPlanner;
 use crate::scene::PUSH_HEIGHT_M;
 use crate::vision::Perception;
 
@@ -17,7 +17,8 @@ impl LookaheadPlanner {
     ) -> String {
         let robot = &perception.robot;
         let checks = self.checks();
-        let all = candidates::candidates(&self.config, perception, interest, estimates);
+        let all =
+            candidates::candidates(&self.config, &self.tuning, perception, interest, estimates);
         let mut parts = Vec::new();
         for e in estimates {
             let mine: Vec<&Candidate> = all.iter().filter(|c| c.target == e.at).collect();
@@ -29,7 +30,7 @@ impl LookaheadPlanner {
             {
                 format!(
                     "every push through it passes within {:.0} mm of the object of interest",
-                    1e3 * INTEREST_MARGIN_M
+                    1e3 * self.tuning.interest_margin_m
                 )
             } else if !candidates.iter().any(|c| c.target == e.at) {
                 "every safe push through it grazes a brick".to_string()

@@ -14,8 +14,8 @@
 //!    of nearby estimates;
 //! 3. safety, from oriented footprints rather than discs: a candidate whose fingers'
 //!    corridor (their width, grown by half their length at either end) comes within
-//!    `INTEREST_MARGIN_M` of the object of interest's outline (within
-//!    `REPOSITION_MARGIN_M` for pushes of at most `SHORT_PUSH_MAX_M`) is dropped,
+//!    `interest_margin_m` of the object of interest's outline (within
+//!    `reposition_margin_m` for pushes of at most `short_push_max_m`) is dropped,
 //!    unless the gripper passes over it; so is one whose fingers would graze a brick
 //!    (overlap its oriented footprint by under 12 mm: turned aside, it goes where no
 //!    prediction said);
@@ -27,7 +27,7 @@
 //!    which predicts exactly what one simulation after another would), and the push that most lowers
 //!    the *cost to go* per robot second wins, provided the object of interest moves less
 //!    than 4 mm (3 mm when the push moves a brick that touches it: no chain reactions),
-//!    a push predicted to remove nothing charged `EMPTY_PENALTY_S` more (an empty
+//!    a push predicted to remove nothing charged `empty_penalty_s` more (an empty
 //!    manipulation to come);
 //!    the best few are judged by their worst case over the estimates shifted 3 mm to
 //!    either side across the push and turned 8 degrees either way (the proxy does not
@@ -42,8 +42,8 @@
 //!    repositioning pushes are followed, in the proxy world they leave, by the best pushes
 //!    out from there, and a two-push plan whose total drop in the cost to go per robot
 //!    second beats every single push wins (its first push is made; the second is planned
-//!    anew from the next perception). A beam of `PLAN_BEAM` first pushes and
-//!    `PLAN_SECOND` second ones: greedy with one step of lookahead, cheap enough to run
+//!    anew from the next perception). A beam of `plan_beam` first pushes and
+//!    `plan_second` second ones: greedy with one step of lookahead, cheap enough to run
 //!    every push, where a tree search would cost seconds a push on two cores;
 //! 7. with nothing predicted to help, a brick out of reach is left to the experimenter (a
 //!    push aimed at it, which the arm attempts to the edge of its reach: the paper's lost
@@ -74,19 +74,14 @@ use crate::vision::Perception;
 use candidates::{Aim, Candidate, Checks};
 use geometry::{disc, Estimate, InterestBelief};
 use proxy::{Prediction, Runs, Simulated};
-use tuning::{
-    EMPTY_PENALTY_S, EXECUTABILITY_CHECKS, GRAZE_OVERLAP_M, INTEREST_MARGIN_M,
-    INTEREST_MOVE_LIMIT_M, OUT_OF_REACH_COST, PLAN_BEAM, PLAN_SECOND, PROXY_BORDER_MARGIN_M,
-    PROXY_REACH_MARGIN_M, REPOSITION_MARGIN_M, ROBUST_CHECKS, ROBUST_SHIFT_M, ROBUST_TURN_DEG,
-    SHORT_PUSH_MAX_M, SIMULATED_CANDIDATES, SIMULATED_REPOSITIONING, SIMULATED_SECOND_CHANCE,
-    SLIVER_SHARE, TOUCHING_INTEREST_MOVE_LIMIT_M,
-};
+pub use tuning::LookaheadConfig;
 
 pub use geometry::distance_to_segment;
 
 /// The lookahead planner.
 pub struct LookaheadPlanner {
     config: PlannerConfig,
+    tuning: LookaheadConfig,
     time: RobotTime,
     proxy_physics: PhysicsConfig,
     last_interest: Option<Vec2>,
@@ -118,9 +113,9 @@ fn similar(a: &Candidate, b: &Candidate) -> bool {
 }
 
 /// The score of a prediction: the drop in the cost to go per robot second, a push that
-/// removes nothing charged `EMPTY_PENALTY_S` more.
-fn score_of(p: &Prediction) -> f32 {
-    let penalty = if p.removed == 0 { EMPTY_PENALTY_S } else { 0.0 };
+/// removes nothing charged `empty_penalty_s` more.
+fn score_of(p: &Prediction, empty_penalty_s: f32) -> f32 {
+    let penalty = if p.removed == 0 { empty_penalty_s } else { 0.0 };
     p.gain / (p.time_s + penalty)
 }
 
@@ -139,6 +134,7 @@ impl LookaheadPlanner {
     pub fn with_setup(setup: &crate::planner::PlannerSetup<'_>) -> Self {
         Self {
             config: setup.config.clone(),
+            tuning: LookaheadConfig::default(),
             time: *setup.time,
             // The proxy only ranks pushes: a coarser step is enough and half as dear (1/120 s
             // predicted no better on the paper's configurations), and the arm's travel
@@ -159,6 +155,17 @@ impl LookaheadPlanner {
         }
     }
 
+    /// This planner with `tuning` instead of the default (the one every published figure
+    /// was measured with).
+    pub fn with_tuning(self, tuning: LookaheadConfig) -> Self {
+        Self { tuning, ..self }
+    }
+
+    /// The tuning in use.
+    pub fn tuning(&self) -> &LookaheadConfig {
+        &self.tuning
+    }
+
     /// Adds to the proxy simulations' profile.
     fn note_simulation(&self, note: impl FnOnce(&mut SimulationProfile)) {
         note(&mut proxy::lock(&self.simulations));
@@ -167,6 +174,7 @@ impl LookaheadPlanner {
     fn checks(&self) -> Checks<'_> {
         Checks {
             config: &self.config,
+            tuning: &self.tuning,
         }
     }
 
@@ -186,7 +194,8 @@ impl LookaheadPlanner {
                 .min_by(|a, b| a.distance(p).total_cmp(&b.distance(p)))
         };
         let seen = perception.interest.as_ref();
-        let whole = seen.filter(|r| r.area_px as f32 >= SLIVER_SHARE * perception.brick_area_px);
+        let whole = seen
+            .filter(|r| r.area_px as f32 >= self.tuning.sliver_share * perception.brick_area_px);
         if let Some(r) = whole {
             let at = Vec2::from(r.centroid_m);
             self.last_interest = Some(at);
@@ -249,12 +258,12 @@ impl LookaheadPlanner {
             .zip(runs.simulate_each(scene, &pushes))
             .filter_map(|(c, simulated)| {
                 let (p, _) = simulated?;
-                (p.gain > 0.0).then(|| (score_of(&p), *c, p))
+                (p.gain > 0.0).then(|| (score_of(&p, self.tuning.empty_penalty_s), *c, p))
             })
             .collect();
         scored.sort_by(|a, b| b.0.total_cmp(&a.0));
         let mut best: Option<Scored<'c>> = None;
-        for (nominal_score, c, nominal) in scored.into_iter().take(ROBUST_CHECKS) {
+        for (nominal_score, c, nominal) in scored.into_iter().take(self.tuning.robust_checks) {
             // A worst case is never better than its nominal: once the best worst case beats
             // the next nominal score, no later one can win.
             if best.as_ref().is_some_and(|(s, _, _)| *s >= nominal_score) {
@@ -264,7 +273,7 @@ impl LookaheadPlanner {
             let Some(worst) = self.worst_case(runs, scene, c, nominal, to_beat) else {
                 continue;
             };
-            let score = score_of(&worst);
+            let score = score_of(&worst, self.tuning.empty_penalty_s);
             if best.as_ref().is_none_or(|(s, _, _)| score > *s) {
                 best = Some((score, c, worst));
             }
@@ -289,8 +298,8 @@ impl LookaheadPlanner {
         let perturbations = [
             (-1.0, 0.0),
             (1.0, 0.0),
-            (0.0, ROBUST_TURN_DEG),
-            (0.0, -ROBUST_TURN_DEG),
+            (0.0, self.tuning.robust_turn_deg),
+            (0.0, -self.tuning.robust_turn_deg),
         ];
         // With nothing to beat, all four at once; else two at a time, stopping as soon as
         // the candidate cannot win (its score is at most its lowest gain per robot second).
@@ -307,8 +316,11 @@ impl LookaheadPlanner {
             let perturbed: Vec<Option<Simulated>> = chunk
                 .par_iter()
                 .map(|&(sign, turn)| {
-                    let perturbed =
-                        proxy::perturb_noise(scene, side * (sign * ROBUST_SHIFT_M), turn);
+                    let perturbed = proxy::perturb_noise(
+                        scene,
+                        side * (sign * self.tuning.robust_shift_m),
+                        turn,
+                    );
                     runs.simulate(&perturbed, &c.push)
                 })
                 .collect();
@@ -338,7 +350,7 @@ impl LookaheadPlanner {
     ) -> Vec<Candidate> {
         let checks = self.checks();
         let mut out: Vec<Candidate> =
-            candidates::candidates(&self.config, perception, interest, estimates)
+            candidates::candidates(&self.config, &self.tuning, perception, interest, estimates)
                 .into_iter()
                 .filter(|c| {
                     checks.is_safe_by(&c.push, interest, c.margin_m)
@@ -373,7 +385,7 @@ impl LookaheadPlanner {
         let mut best: Option<Scored<'c>> = None;
         let mut followed = 0;
         for first in firsts {
-            if followed == PLAN_BEAM {
+            if followed == self.tuning.plan_beam {
                 break;
             }
             let Some((p1, after)) = runs.simulate(scene, &first.push) else {
@@ -400,7 +412,7 @@ impl LookaheadPlanner {
             };
             let mut seconds: Vec<Candidate> = Vec::new();
             for c in self.safe_candidates(perception, &belief, &estimates) {
-                if seconds.len() == PLAN_SECOND {
+                if seconds.len() == self.tuning.plan_second {
                     break;
                 }
                 if c.aim == Aim::Out
@@ -422,7 +434,7 @@ impl LookaheadPlanner {
                 }
                 // The first push removing nothing is an empty manipulation.
                 let penalty = if p1.removed == 0 {
-                    EMPTY_PENALTY_S
+                    self.tuning.empty_penalty_s
                 } else {
                     0.0
                 };
@@ -445,7 +457,8 @@ impl LookaheadPlanner {
         let (score, c, p) = best?;
         let side = c.push.direction().perp();
         for sign in [-1.0, 1.0] {
-            let perturbed = proxy::perturb_noise(scene, side * (sign * ROBUST_SHIFT_M), 0.0);
+            let perturbed =
+                proxy::perturb_noise(scene, side * (sign * self.tuning.robust_shift_m), 0.0);
             runs.simulate(&perturbed, &c.push)?;
         }
         Some((score, c, p))
@@ -494,15 +507,17 @@ impl LookaheadPlanner {
         let mut outs: Vec<&Candidate> = Vec::new();
         let mut repositions: Vec<&Candidate> = Vec::new();
         for c in &candidates {
-            if checked == EXECUTABILITY_CHECKS
-                || (outs.len() == SIMULATED_CANDIDATES
-                    && repositions.len() == SIMULATED_REPOSITIONING)
+            if checked == self.tuning.executability_checks
+                || (outs.len() == self.tuning.simulated_candidates
+                    && repositions.len() == self.tuning.simulated_repositioning)
             {
                 break;
             }
             let pool = match c.aim {
-                Aim::Out if outs.len() < SIMULATED_CANDIDATES => &mut outs,
-                Aim::Reposition if repositions.len() < SIMULATED_REPOSITIONING => &mut repositions,
+                Aim::Out if outs.len() < self.tuning.simulated_candidates => &mut outs,
+                Aim::Reposition if repositions.len() < self.tuning.simulated_repositioning => {
+                    &mut repositions
+                }
                 _ => continue,
             };
             if pool.iter().any(|p| similar(p, c)) {
@@ -545,8 +560,10 @@ impl LookaheadPlanner {
                 .collect();
             let mut more: Vec<&Candidate> = Vec::new();
             for c in &candidates {
-                if more.len() == SIMULATED_SECOND_CHANCE
-                    || checked >= EXECUTABILITY_CHECKS + SIMULATED_SECOND_CHANCE * 3
+                if more.len() == self.tuning.simulated_second_chance
+                    || checked
+                        >= self.tuning.executability_checks
+                            + self.tuning.simulated_second_chance * 3
                 {
                     break;
                 }
@@ -607,7 +624,7 @@ impl LookaheadPlanner {
             !made_before(&c.push)
                 && runs
                     .simulate(&scene, &c.push)
-                    .is_some_and(|(p, _)| p.gain > 2.0 - OUT_OF_REACH_COST)
+                    .is_some_and(|(p, _)| p.gain > 2.0 - self.tuning.out_of_reach_cost)
         });
         drop(runs);
         if let Some(c) = kept_in_reach {
@@ -631,7 +648,9 @@ impl LookaheadPlanner {
             .and_then(|target| {
                 let (_, dir) = nearest_border(perception, target);
                 let push = push_out(&self.config, perception, target, dir);
-                (self.checks().is_safe_by(&push, interest, INTEREST_MARGIN_M)
+                (self
+                    .checks()
+                    .is_safe_by(&push, interest, self.tuning.interest_margin_m)
                     && !made_before(&push))
                 .then_some((target, push))
             });

@@ -7,10 +7,7 @@ use std::sync::{Arc, Mutex};
 use glam::Vec2;
 
 use super::geometry::{Estimate, InterestBelief};
-use super::{
-    LookaheadPlanner, INTEREST_MOVE_LIMIT_M, OUT_OF_REACH_COST, PROXY_BORDER_MARGIN_M,
-    PROXY_REACH_MARGIN_M, TOUCHING_INTEREST_MOVE_LIMIT_M,
-};
+use super::LookaheadPlanner;
 use crate::physics::{PlannedMotion, Push, World};
 use crate::planner::{behind_m, executability, to_border_of};
 use crate::robot::motion::{PushMotion, PushRefusal, PushSettings};
@@ -229,7 +226,7 @@ impl LookaheadPlanner {
     #[inline(never)] // scripts/instructions.py names it
     pub(super) fn settled_proxy(&self, scene: &Scene, ws: &Rect) -> World {
         let mut world = World::new(scene, self.proxy_physics.clone());
-        let m = PROXY_BORDER_MARGIN_M;
+        let m = self.tuning.proxy_border_margin_m;
         world.set_workspace(Rect {
             x_m: [ws.x_m[0] - m, ws.x_m[1] + m],
             y_m: [ws.y_m[0] - m, ws.y_m[1] + m],
@@ -271,7 +268,7 @@ impl LookaheadPlanner {
     /// `scene`'s settled proxy world whose cost to go is `before`, for `runs` (its
     /// workspace, its costs seen so far): the drop in the cost to go, the noise carried out,
     /// the robot time, and the scene it leaves; `None` when the object of interest moved
-    /// (more than `INTEREST_MOVE_LIMIT_M`, or `TOUCHING_INTEREST_MOVE_LIMIT_M` when the
+    /// (more than `interest_move_limit_m`, or `touching_interest_move_limit_m` when the
     /// push moved a brick that touched it), or the push failed.
     pub(super) fn simulate_in(
         &self,
@@ -289,7 +286,7 @@ impl LookaheadPlanner {
         let physics_before = world.profile();
         // A push that moves the object of interest past the larger limit is discarded
         // below whatever else it does: its simulation stops there.
-        world.watch_brick(0, INTEREST_MOVE_LIMIT_M);
+        world.watch_brick(0, self.tuning.interest_move_limit_m);
         let outcome = world.execute_planned(planned);
         let touched_by = outcome.as_ref().map(|o| o.touched_by()).unwrap_or_default();
         self.note_simulation(|p| {
@@ -314,9 +311,9 @@ impl LookaheadPlanner {
                 .is_none_or(|q| q.truncate().distance(*p) > 0.002)
         });
         let limit = if moved_a_toucher {
-            TOUCHING_INTEREST_MOVE_LIMIT_M
+            self.tuning.touching_interest_move_limit_m
         } else {
-            INTEREST_MOVE_LIMIT_M
+            self.tuning.interest_move_limit_m
         };
         if interest_before.distance(interest_after) >= limit {
             return None;
@@ -335,16 +332,16 @@ impl LookaheadPlanner {
     }
 
     /// The cost to go of a noise brick at `p` with the object of interest at `interest`
-    /// (see the module's doc): within `PROXY_REACH_MARGIN_M` of the reach's edge counts
+    /// (see the module's doc): within `proxy_reach_margin_m` of the reach's edge counts
     /// as out of it, and a straight push out counts only if it is safe.
     pub(super) fn cost_to_go(&self, robot: &Youbot, ws: &Rect, p: Vec2, interest: Vec2) -> f32 {
         let [jx, jy] = robot.joint1_axis_in_world();
         let outwards = (p - Vec2::new(jx as f32, jy as f32)).normalize_or_zero();
-        let margin = p + outwards * PROXY_REACH_MARGIN_M as f32;
+        let margin = p + outwards * self.tuning.proxy_reach_margin_m as f32;
         if !robot.reachable(p.as_dvec2().to_array(), PUSH_HEIGHT_M)
             || !robot.reachable(margin.as_dvec2().to_array(), PUSH_HEIGHT_M)
         {
-            return OUT_OF_REACH_COST;
+            return self.tuning.out_of_reach_cost;
         }
         let c = &self.config;
         // A disc for the object of interest: the cost to go is a rough count of pushes.
@@ -358,7 +355,10 @@ impl LookaheadPlanner {
                 0.5 * c.brick_m * std::f32::consts::SQRT_2,
             )],
         };
-        let checks = super::candidates::Checks { config: c };
+        let checks = super::candidates::Checks {
+            config: c,
+            tuning: &self.tuning,
+        };
         let one_push = [Vec2::X, Vec2::NEG_X, Vec2::Y, Vec2::NEG_Y]
             .into_iter()
             .any(|dir| {
@@ -368,7 +368,7 @@ impl LookaheadPlanner {
                 let start = p - dir * behind_m(c);
                 let end = p + dir * travel.max(0.01 - behind_m(c));
                 let push = Push::new(start, end);
-                checks.is_safe_by(&push, &belief, super::INTEREST_MARGIN_M)
+                checks.is_safe_by(&push, &belief, self.tuning.interest_margin_m)
                     && line_reachable(robot, start, end)
             });
         if one_push {

@@ -24,9 +24,11 @@ fn never_sweeps_through_the_object_of_interest_and_the_arm_can_do_it() {
     let mut planner = LookaheadPlanner::new(PlannerConfig::default());
     let plan = planner.plan(&p).unwrap();
     assert!(
-        planner
-            .checks()
-            .is_safe_by(&plan.push, &visible_at(Vec2::ZERO), INTEREST_MARGIN_M),
+        planner.checks().is_safe_by(
+            &plan.push,
+            &visible_at(Vec2::ZERO),
+            LookaheadConfig::default().interest_margin_m
+        ),
         "{plan:?}"
     );
     assert!(executable(&p.robot, &plan.push), "{plan:?}");
@@ -43,7 +45,7 @@ fn a_push_across_a_touching_neighbour_is_generated_and_safe_where_the_disc_refus
     let planner = LookaheadPlanner::new(PlannerConfig::default());
     let estimates = geometry::estimates(&p);
     let interest = visible_at(Vec2::ZERO);
-    let all = candidates::candidates(&planner.config, &p, &interest, &estimates);
+    let all = candidates::candidates(&planner.config, &planner.tuning, &p, &interest, &estimates);
     let across: Vec<&Candidate> = all
         .iter()
         .filter(|c| {
@@ -75,15 +77,19 @@ fn a_push_across_a_touching_neighbour_is_generated_and_safe_where_the_disc_refus
         "every safe push would have passed the disc test"
     );
     for c in &safe {
-        assert!(checks.clearance_m(&c.push, &interest) > INTEREST_MARGIN_M);
+        assert!(
+            checks.clearance_m(&c.push, &interest) > LookaheadConfig::default().interest_margin_m
+        );
     }
     // And the planner takes one of the pushes that clear it (whatever its kind).
     let mut planner = LookaheadPlanner::new(PlannerConfig::default());
     let plan = planner.plan(&p).expect("a push for the touching brick");
     assert!(
-        planner
-            .checks()
-            .is_safe_by(&plan.push, &interest, REPOSITION_MARGIN_M),
+        planner.checks().is_safe_by(
+            &plan.push,
+            &interest,
+            LookaheadConfig::default().reposition_margin_m
+        ),
         "{plan:?}"
     );
 }
@@ -99,13 +105,13 @@ fn cost_to_go_tells_one_push_from_two_and_from_out_of_reach() {
     // Off to the side beyond the middle, within reach but less than 2 cm from its edge:
     // as good as out of it.
     assert!(p.robot.reachable([0.12, 0.04], PUSH_HEIGHT_M));
-    assert_eq!(at(0.12, 0.04), OUT_OF_REACH_COST);
+    assert_eq!(at(0.12, 0.04), LookaheadConfig::default().out_of_reach_cost);
     // Right behind the object of interest: the push out would start on top of it.
     assert_eq!(at(0.0, 0.042), 2.0);
     // A far corner of the workspace.
     assert_eq!(
         at(ws.x_m[1] as f32 - 0.02, ws.y_m[1] as f32 - 0.02),
-        OUT_OF_REACH_COST
+        LookaheadConfig::default().out_of_reach_cost
     );
 }
 
@@ -148,7 +154,7 @@ fn a_two_push_plan_beats_every_single_push_in_a_constructed_case() {
     );
     let best_single = singles
         .iter()
-        .map(score_of)
+        .map(|p| score_of(p, planner.tuning.empty_penalty_s))
         .fold(f32::NEG_INFINITY, f32::max);
     let firsts: Vec<&Candidate> = executable_ones
         .iter()
@@ -357,10 +363,13 @@ fn a_two_by_four_is_one_rigid_brick_in_the_proxy_and_pushes_start_clear_of_its_e
     );
     assert!((after[0].size_m.x - 0.0636).abs() < 1e-3, "{after:?}");
     let c = &planner.config;
-    let along_x: Vec<Candidate> = candidates::candidates(c, &p, &interest, &estimates)
-        .into_iter()
-        .filter(|k| k.reason == "straight out through a brick" && k.push.direction().y.abs() < 1e-3)
-        .collect();
+    let along_x: Vec<Candidate> =
+        candidates::candidates(c, &LookaheadConfig::default(), &p, &interest, &estimates)
+            .into_iter()
+            .filter(|k| {
+                k.reason == "straight out through a brick" && k.push.direction().y.abs() < 1e-3
+            })
+            .collect();
     assert!(!along_x.is_empty());
     for k in &along_x {
         // The gripper's fingers end half their length ahead of its centre: clear of the
@@ -371,4 +380,31 @@ fn a_two_by_four_is_one_rigid_brick_in_the_proxy_and_pushes_start_clear_of_its_e
             "{k:?} starts {behind} m behind the centre"
         );
     }
+}
+
+#[test]
+fn a_planner_keeps_the_margin_its_tuning_says() {
+    // The brick beside the interest of the test above, alone: the default tuning's push
+    // passes within 2 cm of the interest; a tuning that asks for 2 cm keeps it.
+    let p = perception((0.0, 0.0), &[(0.045, 0.0)]);
+    let interest = visible_at(Vec2::ZERO);
+    let mut default = LookaheadPlanner::new(PlannerConfig::default());
+    let nominal = default.plan(&p).expect("the default tuning pushes");
+    let wide_m = 0.02;
+    assert!(
+        default.checks().clearance_m(&nominal.push, &interest) < wide_m,
+        "the case does not tell the tunings apart: {nominal:?}"
+    );
+    let mut wide = LookaheadPlanner::new(PlannerConfig::default()).with_tuning(LookaheadConfig {
+        interest_margin_m: wide_m,
+        reposition_margin_m: wide_m,
+        ..LookaheadConfig::default()
+    });
+    assert_eq!(wide.tuning().interest_margin_m, wide_m);
+    // A push along the brick's far edge takes it out and keeps the 2 cm.
+    let plan = wide.plan(&p).expect("the wide tuning pushes too");
+    assert!(
+        wide.checks().clearance_m(&plan.push, &interest) >= wide_m,
+        "{plan:?}"
+    );
 }
