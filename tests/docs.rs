@@ -83,3 +83,51 @@ fn every_relative_link_in_the_docs_resolves() {
     assert!(checked > 20, "{checked} links checked");
     assert!(bad.is_empty(), "broken links:\n{}", bad.join("\n"));
 }
+
+/// The `<!-- figures:NAME ... -->` blocks of a Markdown text, by name: what lies between
+/// that marker's line and `<!-- /figures:NAME -->`.
+fn figure_blocks(text: &str) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let mut rest = text;
+    while let Some(at) = rest.find("<!-- figures:") {
+        let after = &rest[at + "<!-- figures:".len()..];
+        let name: String = after
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+            .collect();
+        let body_at = after.find("-->\n").map_or(after.len(), |i| i + 4);
+        let end_marker = format!("<!-- /figures:{name} -->");
+        let Some(end) = after.find(&end_marker) else {
+            panic!("the figure block {name} has no {end_marker}");
+        };
+        out.push((name, after[body_at..end].to_string()));
+        rest = &after[end + end_marker.len()..];
+    }
+    out
+}
+
+#[test]
+fn the_readmes_figures_are_those_of_the_benchmarks_page() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let page = std::fs::read_to_string(root().join("docs/benchmarks.md")).unwrap();
+    let source = figure_blocks(&page);
+    let copies = figure_blocks(&readme);
+    assert!(
+        !copies.is_empty(),
+        "the README includes no figure block of docs/benchmarks.md"
+    );
+    for (name, copy) in &copies {
+        let Some((_, original)) = source.iter().find(|(n, _)| n == name) else {
+            panic!("README.md includes the figure block {name}, which docs/benchmarks.md lacks");
+        };
+        assert!(
+            copy == original,
+            "README.md's figure block {name} differs from docs/benchmarks.md's: edit the \
+             figures there and run scripts/readme-figures.py"
+        );
+        assert!(
+            original.contains("| lookahead (ours) |"),
+            "{name}: {original}"
+        );
+    }
+}
