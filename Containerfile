@@ -17,6 +17,8 @@ COPY shaders shaders
 COPY assets assets
 COPY tests tests
 COPY examples examples
+# The workspace's other member (the Python package): cargo reads its manifest.
+COPY python python
 RUN cargo build --release --locked --features rerun --bin isolate
 
 FROM docker.io/library/debian:bookworm-slim

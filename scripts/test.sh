@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite, the same locally and in CI (like rapier's run-ci-checks.sh):
 # install what is missing (the software Vulkan driver, rustfmt, clippy, pycocotools), then
-# cargo fmt --check, cargo clippy -D warnings, cargo doc -D warnings, and the tests; then the
-# Python package (python/): built into a virtual environment with maturin, its fmt and
-# clippy, and its tests (pytest).
+# cargo fmt --check, cargo clippy -D warnings (the crate and the Python package, one
+# workspace), cargo doc -D warnings, and the tests; then the Python package (python/):
+# built into a virtual environment with maturin, and its tests (pytest).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -108,36 +108,34 @@ if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
   export XDG_RUNTIME_DIR
 fi
 
-echo "== cargo fmt --check"
-cargo fmt --check
+# The workspace is the crate and the Python package (python/): one lock, one target folder.
+# Its members are checked together, so that the dependencies' features are the same in
+# every build below and each dependency is built once.
+FEATURES="isolate/rerun,isolate-python/rerun"
+echo "== cargo fmt --all --check"
+cargo fmt --all --check
 # The default build (no rerun) and the build with rerun recordings (`--features rerun`,
 # which the tests use) are both linted; the tests run with the feature.
-echo "== cargo clippy --all-targets -- -D warnings"
-cargo clippy --all-targets -- -D warnings
-echo "== cargo clippy --all-targets --features rerun -- -D warnings"
-cargo clippy --all-targets --features rerun -- -D warnings
+echo "== cargo clippy --workspace --all-targets -- -D warnings"
+cargo clippy --workspace --all-targets -- -D warnings
+echo "== cargo clippy --workspace --all-targets --features $FEATURES -- -D warnings"
+cargo clippy --workspace --all-targets --features "$FEATURES" -- -D warnings
 echo "== cargo doc --no-deps (warnings are errors)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -q
 disk_free
-echo "== cargo test --features rerun"
-cargo test --features rerun
+echo "== cargo test --workspace --features $FEATURES"
+cargo test --workspace --features "$FEATURES"
 disk_free
 
-# The Python package: its Rust side checked like the crate's, built into its own virtual
-# environment (maturin develop: the dev profile, dependencies optimised; with rerun
-# recordings, whose build it shares with the crate's tests), and its tests.
+# The Python package, its Rust side linted above with the workspace: built into its own
+# virtual environment (maturin develop: the dev profile, the dependencies the tests built
+# above reused, with rerun recordings), and its tests.
 pyvenv="$PWD/target/py-venv"
 if ! "$pyvenv/bin/python" -c "import maturin, gymnasium, numpy, pytest" >/dev/null 2>&1; then
   echo "== installing maturin, gymnasium, numpy and pytest into target/py-venv"
   python3 -m venv "$pyvenv"
   "$pyvenv/bin/pip" install -q maturin gymnasium numpy pytest
 fi
-# The crate's own target folder: its dependencies, already built above by the same profile,
-# are reused (python/Cargo.lock starts from the crate's Cargo.lock).
-export CARGO_TARGET_DIR="$PWD/target"
-echo "== python/: cargo fmt --check, cargo clippy -D warnings"
-cargo fmt --check --manifest-path python/Cargo.toml
-cargo clippy --manifest-path python/Cargo.toml --all-targets --features rerun -- -D warnings
 echo "== python/: maturin develop --features rerun"
 (cd python && VIRTUAL_ENV="$pyvenv" "$pyvenv/bin/maturin" develop --features rerun)
 disk_free
