@@ -16,15 +16,13 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::generate::Placer;
-use super::{rotate_hue, Role, Scene, SceneError};
+use super::{Scene, SceneError};
 
+mod classic;
 mod grown;
 mod place;
 
-use place::{
-    distractors, far_edge, interest_xy, move_robot, near_border, near_corner, place_interest,
-    scatter, scatter_uniform, shell, try_place,
-};
+use place::{distractors, interest_xy, move_robot};
 
 /// Suite seeds planners are tuned on: `--seed 0` with a count up to 100,000.
 pub const DEVELOPMENT_SEEDS: std::ops::Range<u64> = 0..100_000;
@@ -272,9 +270,6 @@ fn layout(
     }
     let mut p = Placer::new(scene);
     p.max_stack_level = 1;
-    let ws = p.workspace;
-    let [w, d] = ws.size_m();
-    let [cx, cy] = ws.centre_m();
     // Bricks in all (the object of interest included) the family fills up to.
     let total = if hard {
         rng.gen_range(16..=24)
@@ -289,196 +284,24 @@ fn layout(
     };
     let yaw = rng.gen_range(0.0..90.0);
     match family {
-        Family::Dense => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.2..0.2) * w,
-                cy + rng.gen_range(-0.2..0.2) * d,
-            );
-            place_interest(&mut p, ix, iy, yaw)?;
-            let total = if hard {
-                rng.gen_range(20..=28)
-            } else {
-                rng.gen_range(12..=16)
-            };
-            let spread = if hard { 0.07 } else { 0.10 };
-            scatter(&mut p, rng, total, |rng| {
-                let r = 0.036 + spread * rng.gen::<f64>().powf(1.2);
-                let a = rng.gen_range(0.0..std::f64::consts::TAU);
-                (ix + r * a.cos(), iy + r * a.sin())
-            })?;
-        }
+        Family::Dense => classic::dense(&mut p, rng, hard, yaw)?,
         Family::ShellBorder | Family::ShellCorner => {
-            let (ix, iy) = if family == Family::ShellBorder {
-                near_border(&mut p, rng, yaw)?
-            } else {
-                near_corner(&mut p, rng, yaw)?
-            };
-            let members = if hard {
-                rng.gen_range(5..=8)
-            } else {
-                rng.gen_range(2..=4)
-            };
-            if shell(&mut p, rng, ix, iy, yaw, gap, members) < 2 {
-                return Err(SceneError::Generate(
-                    "fewer than two shell bricks fit".into(),
-                ));
-            }
-            scatter_uniform(&mut p, rng, total)?;
+            classic::shell_around(&mut p, rng, family, hard, total, yaw, gap)?
         }
-        Family::Tower => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.25..0.25) * w,
-                cy + rng.gen_range(-0.25..0.25) * d,
-            );
-            place_interest(&mut p, ix, iy, yaw)?;
-            let above = if hard { 2 } else { 1 };
-            for level in 1..=above {
-                p.force_jittered(rng, Role::Noise, ix, iy, level);
-            }
-            let towers = if hard {
-                rng.gen_range(3..=5)
-            } else {
-                rng.gen_range(1..=3)
-            };
-            for _ in 0..towers {
-                let (x, y, _) = p.place_or_stack(rng, |rng| {
-                    (
-                        rng.gen_range(ws.x_m[0]..ws.x_m[1]),
-                        rng.gen_range(ws.y_m[0]..ws.y_m[1]),
-                    )
-                })?;
-                let height = if hard { rng.gen_range(2..=3) } else { 2 };
-                for level in 1..height {
-                    p.force_jittered(rng, Role::Noise, x, y, level);
-                }
-            }
-            scatter_uniform(&mut p, rng, total)?;
+        Family::Tower => classic::tower(&mut p, rng, hard, total, yaw)?,
+        Family::Rows => classic::rows(&mut p, rng, hard, total, gap)?,
+        Family::FarEdge => classic::far_edge_shell(&mut p, rng, hard, total, yaw, gap)?,
+        Family::MixedSizes => classic::mixed_sizes(&mut p, rng, total, yaw)?,
+        Family::Tinted => classic::tinted(&mut p, rng, hard, total, yaw)?,
+        Family::RobotMoved => classic::robot_moved(&mut p, rng, total, yaw)?,
+        Family::DoubleRing => grown::double_ring(&mut p, rng, hard, yaw, gap)?,
+        Family::WalledBorder => grown::walled_border(&mut p, rng, hard, gap)?,
+        Family::TowerFour => grown::tower_four(&mut p, rng, hard, yaw)?,
+        Family::Crowd | Family::RobotSide => {
+            grown::crowd_or_robot_side(&mut p, rng, family, hard, yaw)?
         }
-        Family::Rows => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.2..0.2) * w,
-                cy + rng.gen_range(-0.15..0.15) * d,
-            );
-            place_interest(&mut p, ix, iy, 0.0)?;
-            let pitch = p.scene.brick.size_m[0] + gap;
-            let row_gap = if hard { gap } else { rng.gen_range(0.01..0.03) };
-            let rows: &[f64] = if hard {
-                &[-1.0, 1.0]
-            } else if rng.gen_bool(0.5) {
-                &[-1.0]
-            } else {
-                &[1.0]
-            };
-            for &side in rows {
-                let y = iy + side * (p.scene.brick.size_m[1] + row_gap);
-                let n = if hard {
-                    rng.gen_range(3..=5)
-                } else {
-                    rng.gen_range(2..=4)
-                };
-                let first = -(n as f64 - 1.0) / 2.0 + rng.gen_range(-0.5..0.5);
-                for k in 0..n {
-                    let x = ix + (first + k as f64) * pitch;
-                    try_place(&mut p, Role::Noise, x, y, rng.gen_range(-3.0..3.0));
-                }
-            }
-            scatter_uniform(&mut p, rng, total)?;
-        }
-        Family::FarEdge => {
-            let (ix, iy) = far_edge(&mut p, rng, yaw)?;
-            // Beside and behind it (between it and the reach's edge, where one fits).
-            let members = if hard {
-                rng.gen_range(3..=5)
-            } else {
-                rng.gen_range(1..=3)
-            };
-            if shell(&mut p, rng, ix, iy, yaw, gap.max(0.002), members) == 0 {
-                return Err(SceneError::Generate(
-                    "no brick fits beside the object of interest".into(),
-                ));
-            }
-            scatter_uniform(&mut p, rng, total)?;
-        }
-        Family::MixedSizes => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.2..0.2) * w,
-                cy + rng.gen_range(-0.2..0.2) * d,
-            );
-            place_interest(&mut p, ix, iy, yaw)?;
-            let mut placed = 1;
-            let mut tries = 0;
-            while placed < total && tries < 400 {
-                tries += 1;
-                let shapes = [
-                    [0.032, 0.032, 0.019],
-                    [0.0636, 0.0318, 0.0192],
-                    [0.0318, 0.0159, 0.0192],
-                    [0.0318, 0.0318, 0.0384],
-                ];
-                let size = shapes[rng.gen_range(0..shapes.len())];
-                let r = 0.04 + 0.12 * rng.gen::<f64>();
-                let a = rng.gen_range(0.0..std::f64::consts::TAU);
-                let (x, y, yaw) = (
-                    ix + r * a.cos(),
-                    iy + r * a.sin(),
-                    rng.gen_range(0.0..180.0),
-                );
-                if p.footprint_fits_sized(x, y, yaw, size) {
-                    p.push(Role::Noise, x, y, yaw, 0);
-                    if size != p.scene.brick.size_m {
-                        if let Some(b) = p.scene.bricks.last_mut() {
-                            b.size_m = Some(size);
-                        }
-                    }
-                    placed += 1;
-                }
-            }
-        }
-        Family::Tinted => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.2..0.2) * w,
-                cy + rng.gen_range(-0.2..0.2) * d,
-            );
-            place_interest(&mut p, ix, iy, yaw)?;
-            scatter(&mut p, rng, total, |rng| {
-                let r = 0.036 + 0.12 * rng.gen::<f64>();
-                let a = rng.gen_range(0.0..std::f64::consts::TAU);
-                (ix + r * a.cos(), iy + r * a.sin())
-            })?;
-            let (hue, value) = if hard { (12.0, 0.2) } else { (8.0, 0.12) };
-            for b in &mut p.scene.bricks {
-                b.colour = Some(rotate_hue(
-                    b.role.default_colour(),
-                    rng.gen_range(-hue..hue),
-                    rng.gen_range(1.0 - value..1.0 + value),
-                ));
-            }
-            let n = if hard {
-                rng.gen_range(2..=5)
-            } else {
-                rng.gen_range(1..=3)
-            };
-            distractors(&mut p, rng, n, (ix, iy));
-        }
-        Family::DoubleRing
-        | Family::WalledBorder
-        | Family::TowerFour
-        | Family::Crowd
-        | Family::RobotSide
-        | Family::Walls2x4
-        | Family::FarCorners => grown::layout(&mut p, rng, family, hard, yaw, gap)?,
-        Family::RobotMoved => {
-            let (ix, iy) = (
-                cx + rng.gen_range(-0.25..0.25) * w,
-                cy + rng.gen_range(-0.25..0.25) * d,
-            );
-            place_interest(&mut p, ix, iy, yaw)?;
-            scatter(&mut p, rng, total, |rng| {
-                let r = 0.036 + 0.13 * rng.gen::<f64>().powf(1.3);
-                let a = rng.gen_range(0.0..std::f64::consts::TAU);
-                (ix + r * a.cos(), iy + r * a.sin())
-            })?;
-        }
+        Family::Walls2x4 => grown::walls_2x4(&mut p, rng, hard, yaw, gap)?,
+        Family::FarCorners => grown::far_corners(&mut p, rng, hard, yaw)?,
     }
     if family != Family::Tinted && hard && rng.gen_bool(0.3) {
         let [ix, iy] = interest_xy(&p);
