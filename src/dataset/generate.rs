@@ -69,43 +69,15 @@ fn write_sample(
             quality_after = Some(quality.clone());
         }
         for (cam_index, view) in views.views.iter().enumerate() {
-            let name = &view.camera.name;
-            let encoded = [
-                (
-                    format!("{state}-{name}.png"),
-                    match jpeg_quality {
-                        Some(q) => files::colour_png_via_jpeg(view, q),
-                        None => files::colour_png(view),
-                    },
-                ),
-                (format!("{state}-{name}-ids.png"), files::ids_png(view)),
-                (
-                    format!("{state}-{name}-depth.png"),
-                    depth_png_with_noise(view, args, index, state_index, cam_index),
-                ),
-            ];
-            let mut encoded = Vec::from(encoded);
-            if args.normals || args.nocs {
-                let (normals, coords) = super::surface::normals_and_coordinates(view, snapshot);
-                let (w, h) = (view.camera.width_px, view.camera.height_px);
-                if args.normals {
-                    encoded.push((
-                        format!("{state}-{name}-normals.png"),
-                        super::surface::rgb16_png(&normals, w, h, |n| (n + 1.0) * 0.5),
-                    ));
-                }
-                if args.nocs {
-                    encoded.push((
-                        format!("{state}-{name}-nocs.png"),
-                        super::surface::rgb16_png(&coords, w, h, |c| c),
-                    ));
-                }
-            }
-            for (file, bytes) in encoded {
-                let bytes = bytes.map_err(|source| DatasetError::Encode {
-                    path: samples_dir.join(sample_name(index)).join(&file),
-                    source,
-                })?;
+            for (file, bytes) in view_files(
+                view,
+                snapshot,
+                args,
+                jpeg_quality,
+                &state,
+                (index, state_index, cam_index),
+                samples_dir,
+            )? {
                 folder.put(&file, &bytes)?;
             }
             n_images += 1;
@@ -168,30 +140,14 @@ fn write_sample(
             &serde_json::json!({"format": "isolate-states/1", "states": states}),
         )?,
     )?;
-    let pushes: Vec<&crate::physics::Push> = episode
-        .manipulations
-        .iter()
-        .map(|m| &m.planned.push)
-        .collect();
-    // Wall time differs from run to run: the files keep only what the seed determines.
-    let mut metrics = crate::fsutil::json::value("an episode's metrics", &episode.metrics)?;
-    if let Some(m) = metrics.as_object_mut() {
-        m.remove("wall_time_s");
-    }
-    let episode_json = serde_json::json!({
-        "format": "isolate-sample/1",
-        "sample": index,
-        "generator": spec.generator,
-        "drawn": spec.drawn,
-        "planner": args.planner,
-        "lighting": spec.lighting,
-        "cameras": spec.cameras,
-        "pushes": pushes,
-        "removed_by_hand": episode.manipulations.iter().filter_map(|m| m.removed_by_hand).collect::<Vec<_>>(),
-        "metrics": metrics,
-        "quality_before": quality_before,
-        "quality_after": quality_after,
-    });
+    let episode_json = episode_json(
+        index,
+        &spec,
+        args,
+        &episode,
+        &quality_before,
+        &quality_after,
+    )?;
     folder.put(
         "episode.json",
         &json::pretty("episode.json", &episode_json)?,
@@ -205,6 +161,98 @@ fn write_sample(
     )?;
     let checksums = folder.commit(&samples_dir.join(sample_name(index)))?;
     Ok((n_images, checksums))
+}
+
+/// The files of one view of a state: colour (through JPEG when the appearance says so), IDs,
+/// depth (with the dataset's noise) and, when asked, normals and object coordinates;
+/// `at` is the sample, the state and the camera, for the depth noise's seed.
+fn view_files(
+    view: &crate::render::View,
+    snapshot: &crate::scene::snapshot::Snapshot,
+    args: &DatasetArgs,
+    jpeg_quality: Option<u8>,
+    state: &str,
+    at: (usize, usize, usize),
+    samples_dir: &Path,
+) -> Result<Vec<(String, Vec<u8>)>, DatasetError> {
+    let (index, state_index, cam_index) = at;
+    let name = &view.camera.name;
+    let mut encoded = vec![
+        (
+            format!("{state}-{name}.png"),
+            match jpeg_quality {
+                Some(q) => files::colour_png_via_jpeg(view, q),
+                None => files::colour_png(view),
+            },
+        ),
+        (format!("{state}-{name}-ids.png"), files::ids_png(view)),
+        (
+            format!("{state}-{name}-depth.png"),
+            depth_png_with_noise(view, args, index, state_index, cam_index),
+        ),
+    ];
+    if args.normals || args.nocs {
+        let (normals, coords) = super::surface::normals_and_coordinates(view, snapshot);
+        let (w, h) = (view.camera.width_px, view.camera.height_px);
+        if args.normals {
+            encoded.push((
+                format!("{state}-{name}-normals.png"),
+                super::surface::rgb16_png(&normals, w, h, |n| (n + 1.0) * 0.5),
+            ));
+        }
+        if args.nocs {
+            encoded.push((
+                format!("{state}-{name}-nocs.png"),
+                super::surface::rgb16_png(&coords, w, h, |c| c),
+            ));
+        }
+    }
+    encoded
+        .into_iter()
+        .map(|(file, bytes)| {
+            let bytes = bytes.map_err(|source| DatasetError::Encode {
+                path: samples_dir.join(sample_name(index)).join(&file),
+                source,
+            })?;
+            Ok((file, bytes))
+        })
+        .collect()
+}
+
+/// A sample's `episode.json`: how it was drawn, the pushes, the metrics (without wall
+/// times, which differ from run to run: the files keep only what the seed determines) and
+/// the quality before and after.
+fn episode_json(
+    index: usize,
+    spec: &super::SampleSpec,
+    args: &DatasetArgs,
+    episode: &crate::episode::EpisodeResult,
+    quality_before: &crate::quality::Quality,
+    quality_after: &crate::quality::Quality,
+) -> Result<serde_json::Value, DatasetError> {
+    let pushes: Vec<&crate::physics::Push> = episode
+        .manipulations
+        .iter()
+        .map(|m| &m.planned.push)
+        .collect();
+    let mut metrics = crate::fsutil::json::value("an episode's metrics", &episode.metrics)?;
+    if let Some(m) = metrics.as_object_mut() {
+        m.remove("wall_time_s");
+    }
+    Ok(serde_json::json!({
+        "format": "isolate-sample/1",
+        "sample": index,
+        "generator": spec.generator,
+        "drawn": spec.drawn,
+        "planner": args.planner,
+        "lighting": spec.lighting,
+        "cameras": spec.cameras,
+        "pushes": pushes,
+        "removed_by_hand": episode.manipulations.iter().filter_map(|m| m.removed_by_hand).collect::<Vec<_>>(),
+        "metrics": metrics,
+        "quality_before": quality_before,
+        "quality_after": quality_after,
+    }))
 }
 
 /// The recording in a sample folder (with `--rerun`).
