@@ -166,28 +166,6 @@ impl Renderer {
         let device = &ctx.device;
         let shader = device.create_shader_module(wgpu::include_wgsl!("../../shaders/scene.wgsl"));
         let frame_layout = frame_uniform_layout(device, "frame uniforms");
-        let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("shadow map"),
-            entries: &[
-                // Studs look the shadow map up per vertex, everything else per fragment.
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Depth,
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-                    count: None,
-                },
-            ],
-        });
         let uniform_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame uniforms"),
             size: UNIFORM_SLOT_BYTES * (N_VIEWS as u64 + 1),
@@ -195,73 +173,8 @@ impl Renderer {
             mapped_at_creation: false,
         });
         let frame_bind_group = frame_bind_group(device, &frame_layout, &uniform_buffer);
-        let shadow_texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("shadow map"),
-            size: wgpu::Extent3d {
-                width: SHADOW_SIZE_PX,
-                height: SHADOW_SIZE_PX,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: Z_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let shadow_view = shadow_texture.create_view(&wgpu::TextureViewDescriptor {
-            label: Some("shadow map"),
-            ..Default::default()
-        });
-        let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("shadow comparison"),
-            address_mode_u: wgpu::AddressMode::ClampToEdge,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            compare: Some(wgpu::CompareFunction::LessEqual),
-            ..Default::default()
-        });
-        let shadow_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("shadow map"),
-            layout: &shadow_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&shadow_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::Sampler(&shadow_sampler),
-                },
-            ],
-        });
-
-        let looks_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("looks"),
-            entries: &[buffer_entry(
-                0,
-                wgpu::ShaderStages::VERTEX_FRAGMENT,
-                wgpu::BufferBindingType::Uniform,
-                false,
-                std::mem::size_of::<appearance::LooksUniform>() as u64,
-            )],
-        });
-        // Zeroed at creation: the plain look until an appearance is set.
-        let looks_buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("looks"),
-            size: std::mem::size_of::<appearance::LooksUniform>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let looks_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("looks"),
-            layout: &looks_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: looks_buffer.as_entire_binding(),
-            }],
-        });
+        let (shadow_layout, shadow_view, shadow_bind_group) = shadow_map(device);
+        let (looks_layout, looks_buffer, looks_bind_group) = looks(device);
         let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
             bind_group_layouts: &[
@@ -276,55 +189,9 @@ impl Renderer {
             ..Default::default()
         };
         let camera = camera_pipelines(device, &shader, &scene_layout, false);
-        let shadow_pipeline_layout =
-            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("shadow"),
-                bind_group_layouts: &[Some(&frame_layout)],
-                immediate_size: 0,
-            });
-        let shadow_pipeline = self::scene_pipeline(
-            device,
-            &SceneGeometryPipeline {
-                label: "shadow",
-                layout: &shadow_pipeline_layout,
-                shader: &shader,
-                vertex_entry: "vs_shadow",
-                fragment_entry: None,
-                targets: &[],
-                cull: primitive.cull_mode,
-                depth_write: true,
-                depth_compare: wgpu::CompareFunction::Less,
-                bias: wgpu::DepthBiasState {
-                    constant: 2,
-                    slope_scale: 2.0,
-                    clamp: 0.0,
-                },
-                // vs_shadow reads no override; RANDOMISED keeps its default.
-                constants: &[],
-            },
-        );
-
+        let shadow_pipeline = shadow_pipeline(device, &shader, &frame_layout, primitive.cull_mode);
         let geometry = geometry::Geometry::new(device, mesh::stud_segments(size_px));
-        let attach = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-        let (colour, colour_view) = atlas_texture(
-            device,
-            "colour",
-            atlas_px,
-            COLOUR_FORMAT,
-            // Bound by the segmentation and the camera response, whose result is copied
-            // back over it.
-            attach | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        );
-        let (ids, id_view) = atlas_texture(device, "instance ids", atlas_px, ID_FORMAT, attach);
-        let (depth_m, depth_m_view) =
-            atlas_texture(device, "depth (m)", atlas_px, DEPTH_M_FORMAT, attach);
-        let (z, z_view) = atlas_texture(
-            device,
-            "z buffer",
-            atlas_px,
-            Z_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
-        );
+        let targets = targets(device, atlas_px);
         let layout = Texture2DBufferInfo::new(atlas_px.0, atlas_px.1, 4);
         let readback = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
@@ -352,19 +219,184 @@ impl Renderer {
             shadow_bind_group,
             shadow_view,
             geometry,
-            targets: Targets {
-                colour,
-                ids,
-                depth_m,
-                colour_view,
-                id_view,
-                depth_m_view,
-                z_view,
-                _z: z,
-            },
+            targets,
             layout,
             readback,
             amodal: None,
         }
+    }
+}
+
+/// The shadow map: its bind group's layout (the depth texture and its comparison sampler,
+/// read by vertices for studs and by fragments for everything else), its view (the shadow
+/// pass's target) and its bind group.
+fn shadow_map(
+    device: &wgpu::Device,
+) -> (wgpu::BindGroupLayout, wgpu::TextureView, wgpu::BindGroup) {
+    let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("shadow map"),
+        entries: &[
+            // Studs look the shadow map up per vertex, everything else per fragment.
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                count: None,
+            },
+        ],
+    });
+    let shadow_texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("shadow map"),
+        size: wgpu::Extent3d {
+            width: SHADOW_SIZE_PX,
+            height: SHADOW_SIZE_PX,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: Z_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    });
+    let shadow_view = shadow_texture.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("shadow map"),
+        ..Default::default()
+    });
+    let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("shadow comparison"),
+        address_mode_u: wgpu::AddressMode::ClampToEdge,
+        address_mode_v: wgpu::AddressMode::ClampToEdge,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        compare: Some(wgpu::CompareFunction::LessEqual),
+        ..Default::default()
+    });
+    let shadow_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("shadow map"),
+        layout: &shadow_layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&shadow_view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&shadow_sampler),
+            },
+        ],
+    });
+
+    (shadow_layout, shadow_view, shadow_bind_group)
+}
+
+/// The looks uniform (the appearance's materials, lights and camera response): its bind
+/// group's layout, its buffer and its bind group.
+fn looks(device: &wgpu::Device) -> (wgpu::BindGroupLayout, wgpu::Buffer, wgpu::BindGroup) {
+    let looks_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("looks"),
+        entries: &[buffer_entry(
+            0,
+            wgpu::ShaderStages::VERTEX_FRAGMENT,
+            wgpu::BufferBindingType::Uniform,
+            false,
+            std::mem::size_of::<appearance::LooksUniform>() as u64,
+        )],
+    });
+    // Zeroed at creation: the plain look until an appearance is set.
+    let looks_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("looks"),
+        size: std::mem::size_of::<appearance::LooksUniform>() as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let looks_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("looks"),
+        layout: &looks_layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: looks_buffer.as_entire_binding(),
+        }],
+    });
+    (looks_layout, looks_buffer, looks_bind_group)
+}
+
+/// The pipeline drawing the shadow map (depth only, biased), culling `cull`.
+fn shadow_pipeline(
+    device: &wgpu::Device,
+    shader: &wgpu::ShaderModule,
+    frame_layout: &wgpu::BindGroupLayout,
+    cull: Option<wgpu::Face>,
+) -> wgpu::RenderPipeline {
+    let shadow_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("shadow"),
+        bind_group_layouts: &[Some(frame_layout)],
+        immediate_size: 0,
+    });
+    self::scene_pipeline(
+        device,
+        &SceneGeometryPipeline {
+            label: "shadow",
+            layout: &shadow_pipeline_layout,
+            shader,
+            vertex_entry: "vs_shadow",
+            fragment_entry: None,
+            targets: &[],
+            cull,
+            depth_write: true,
+            depth_compare: wgpu::CompareFunction::Less,
+            bias: wgpu::DepthBiasState {
+                constant: 2,
+                slope_scale: 2.0,
+                clamp: 0.0,
+            },
+            // vs_shadow reads no override; RANDOMISED keeps its default.
+            constants: &[],
+        },
+    )
+}
+
+/// The camera pass's targets over an atlas of `atlas_px`: colour, instance IDs, depth in
+/// metres (each copied out after a frame) and the z buffer.
+fn targets(device: &wgpu::Device, atlas_px: (u32, u32)) -> Targets {
+    let attach = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+    let (colour, colour_view) = atlas_texture(
+        device,
+        "colour",
+        atlas_px,
+        COLOUR_FORMAT,
+        // Bound by the segmentation and the camera response, whose result is copied
+        // back over it.
+        attach | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+    );
+    let (ids, id_view) = atlas_texture(device, "instance ids", atlas_px, ID_FORMAT, attach);
+    let (depth_m, depth_m_view) =
+        atlas_texture(device, "depth (m)", atlas_px, DEPTH_M_FORMAT, attach);
+    let (z, z_view) = atlas_texture(
+        device,
+        "z buffer",
+        atlas_px,
+        Z_FORMAT,
+        wgpu::TextureUsages::RENDER_ATTACHMENT,
+    );
+    Targets {
+        colour,
+        ids,
+        depth_m,
+        colour_view,
+        id_view,
+        depth_m_view,
+        z_view,
+        _z: z,
     }
 }
