@@ -69,6 +69,7 @@ use super::{
 };
 use crate::metrics::RobotTime;
 use crate::physics::{FreeMotion, PhysicsConfig, Push};
+use crate::robot::Youbot;
 use crate::scene::{Scene, PUSH_HEIGHT_M};
 use crate::vision::Perception;
 use candidates::{Aim, Candidate, Checks};
@@ -500,83 +501,9 @@ impl LookaheadPlanner {
         // After pushes in a row that removed nothing, another brick or another side.
         candidates.retain(|c| !self.empty_run.repeats(&c.push));
         let runs = Runs::new(self, perception.workspace);
-        // The most promising the arm can carry out whole, of each aim, near-duplicates
-        // (both ends within 1 cm of one chosen) left out.
-        let robot = &perception.robot;
-        let mut checked = 0;
-        let mut outs: Vec<&Candidate> = Vec::new();
-        let mut repositions: Vec<&Candidate> = Vec::new();
-        for c in &candidates {
-            if checked == self.tuning.executability_checks
-                || (outs.len() == self.tuning.simulated_candidates
-                    && repositions.len() == self.tuning.simulated_repositioning)
-            {
-                break;
-            }
-            let pool = match c.aim {
-                Aim::Out if outs.len() < self.tuning.simulated_candidates => &mut outs,
-                Aim::Reposition if repositions.len() < self.tuning.simulated_repositioning => {
-                    &mut repositions
-                }
-                _ => continue,
-            };
-            if pool.iter().any(|p| similar(p, c)) {
-                continue;
-            }
-            checked += 1;
-            if runs.executable(robot, &c.push) {
-                pool.push(c);
-            }
-        }
+        let pools = self.pools(&runs, &perception.robot, &candidates);
         let scene = self.proxy_scene(perception, interest, estimates);
-        // Pushes that carry bricks out first; repositioning only when none of them helps as
-        // much as taking one brick out.
-        let mut best = match self.best_of(&runs, &scene, &outs) {
-            Some(b) if b.2.gain >= 1.0 => Some(b),
-            from_outs => {
-                let from_repositions = self.best_of(&runs, &scene, &repositions);
-                match (from_outs, from_repositions) {
-                    (Some(a), Some(b)) => Some(if a.0 >= b.0 { a } else { b }),
-                    (a, b) => a.or(b),
-                }
-            }
-        };
-        if best.as_ref().is_none_or(|b| b.2.removed == 0) {
-            // No single push takes a brick out: a plan of two that does, if it is better.
-            let firsts: Vec<&Candidate> = repositions.iter().chain(&outs).copied().collect();
-            if let Some(plan) = self.best_plan(perception, interest, &runs, &scene, &firsts) {
-                if best.as_ref().is_none_or(|b| plan.0 > b.0) {
-                    best = Some(plan);
-                }
-            }
-        }
-        if best.is_none() {
-            // A second chance: more of the safe candidates, of either aim, before any
-            // push without a prediction.
-            let tried: Vec<*const Candidate> = outs
-                .iter()
-                .chain(&repositions)
-                .map(|c| *c as *const Candidate)
-                .collect();
-            let mut more: Vec<&Candidate> = Vec::new();
-            for c in &candidates {
-                if more.len() == self.tuning.simulated_second_chance
-                    || checked
-                        >= self.tuning.executability_checks
-                            + self.tuning.simulated_second_chance * 3
-                {
-                    break;
-                }
-                if tried.contains(&(c as *const Candidate)) || more.iter().any(|m| similar(m, c)) {
-                    continue;
-                }
-                checked += 1;
-                if runs.executable(robot, &c.push) {
-                    more.push(c);
-                }
-            }
-            best = self.best_of(&runs, &scene, &more);
-        }
+        let best = self.best_predicted(perception, interest, &runs, &scene, &candidates, &pools);
         if let Some((_, c, p)) = best {
             return Some(PlannedPush {
                 push: c.push,
@@ -587,9 +514,141 @@ impl LookaheadPlanner {
                 ),
             });
         }
-        // Nothing predicted to help. A brick out of reach goes to the experimenter: a push
-        // aimed at it, outwards from joint 1, which the arm attempts as far as it reaches
-        // (the paper's lost object, removed by hand).
+        let fallback = self.fallback(perception, interest, estimates, &runs, &scene, &pools);
+        drop(runs);
+        if let Some(planned) = fallback {
+            self.fallbacks.push(planned.push);
+            return Some(planned);
+        }
+        let why = self.explain_giving_up(perception, interest, estimates, &candidates);
+        self.gave_up = Some(if self.empty_run.is_long() {
+            format!(
+                "{} pushes in a row removed nothing and no other approach is left: {why}",
+                self.empty_run.len()
+            )
+        } else {
+            why
+        });
+        None
+    }
+
+    /// The most promising candidates the arm can carry out whole, of each aim (in the
+    /// candidates' order, up to the tuning's counts), near-duplicates (both ends within 1 cm
+    /// of one chosen) left out.
+    fn pools<'c>(&self, runs: &Runs, robot: &Youbot, candidates: &'c [Candidate]) -> Pools<'c> {
+        let mut pools = Pools {
+            outs: Vec::new(),
+            repositions: Vec::new(),
+            checked: 0,
+        };
+        for c in candidates {
+            if pools.checked == self.tuning.executability_checks
+                || (pools.outs.len() == self.tuning.simulated_candidates
+                    && pools.repositions.len() == self.tuning.simulated_repositioning)
+            {
+                break;
+            }
+            let pool = match c.aim {
+                Aim::Out if pools.outs.len() < self.tuning.simulated_candidates => &mut pools.outs,
+                Aim::Reposition
+                    if pools.repositions.len() < self.tuning.simulated_repositioning =>
+                {
+                    &mut pools.repositions
+                }
+                _ => continue,
+            };
+            if pool.iter().any(|p| similar(p, c)) {
+                continue;
+            }
+            pools.checked += 1;
+            if runs.executable(robot, &c.push) {
+                pool.push(c);
+            }
+        }
+        pools
+    }
+
+    /// The best push the proxy predicts to help: pushes that carry bricks out first,
+    /// repositioning only when none of them helps as much as taking one brick out; a plan
+    /// of two when no single push takes a brick out; else a second chance with more of the
+    /// safe candidates, of either aim.
+    fn best_predicted<'c>(
+        &self,
+        perception: &Perception,
+        interest: &InterestBelief,
+        runs: &Runs,
+        scene: &Scene,
+        candidates: &'c [Candidate],
+        pools: &Pools<'c>,
+    ) -> Option<Scored<'c>> {
+        let (outs, repositions) = (&pools.outs, &pools.repositions);
+        let mut best = match self.best_of(runs, scene, outs) {
+            Some(b) if b.2.gain >= 1.0 => Some(b),
+            from_outs => {
+                let from_repositions = self.best_of(runs, scene, repositions);
+                match (from_outs, from_repositions) {
+                    (Some(a), Some(b)) => Some(if a.0 >= b.0 { a } else { b }),
+                    (a, b) => a.or(b),
+                }
+            }
+        };
+        if best.as_ref().is_none_or(|b| b.2.removed == 0) {
+            // No single push takes a brick out: a plan of two that does, if it is better.
+            let firsts: Vec<&Candidate> = repositions.iter().chain(outs).copied().collect();
+            if let Some(plan) = self.best_plan(perception, interest, runs, scene, &firsts) {
+                if best.as_ref().is_none_or(|b| plan.0 > b.0) {
+                    best = Some(plan);
+                }
+            }
+        }
+        if best.is_some() {
+            return best;
+        }
+        // A second chance: more of the safe candidates, of either aim, before any push
+        // without a prediction.
+        let tried: Vec<*const Candidate> = outs
+            .iter()
+            .chain(repositions)
+            .map(|c| *c as *const Candidate)
+            .collect();
+        let mut checked = pools.checked;
+        let mut more: Vec<&Candidate> = Vec::new();
+        for c in candidates {
+            if more.len() == self.tuning.simulated_second_chance
+                || checked
+                    >= self.tuning.executability_checks + self.tuning.simulated_second_chance * 3
+            {
+                break;
+            }
+            if tried.contains(&(c as *const Candidate)) || more.iter().any(|m| similar(m, c)) {
+                continue;
+            }
+            checked += 1;
+            if runs.executable(&perception.robot, &c.push) {
+                more.push(c);
+            }
+        }
+        self.best_of(runs, scene, &more)
+    }
+
+    /// A push when nothing is predicted to help (the caller records it among the
+    /// fallbacks, not to be made again): a brick out of reach handed to the experimenter,
+    /// else the safe push that reaches most bricks if the proxy does not see it push one out
+    /// of reach, else the nearest-edge brick straight out if that is safe; `None` when none
+    /// of them is left.
+    fn fallback(
+        &self,
+        perception: &Perception,
+        interest: &InterestBelief,
+        estimates: &[Estimate],
+        runs: &Runs,
+        scene: &Scene,
+        pools: &Pools<'_>,
+    ) -> Option<PlannedPush> {
+        let robot = &perception.robot;
+        // A brick out of reach goes to the experimenter: a push aimed at it, outwards from
+        // joint 1, which the arm attempts as far as it reaches (the paper's lost object,
+        // removed by hand).
         // Not twice for one brick: one the experimenter left is within reach after all.
         let [jx, jy] = robot.joint1_axis_in_world();
         let j1 = Vec2::new(jx as f32, jy as f32);
@@ -611,7 +670,6 @@ impl LookaheadPlanner {
             })
             .find(|(_, push)| !made_before(push));
         if let Some((at, push)) = to_experimenter {
-            self.fallbacks.push(push);
             return Some(PlannedPush {
                 push,
                 target_m: at.to_array(),
@@ -620,15 +678,18 @@ impl LookaheadPlanner {
         }
         // Else the safe push the arm can carry out that reaches most bricks, if the proxy
         // does not see it push a brick out of reach.
-        let kept_in_reach = outs.iter().chain(&repositions).copied().find(|c| {
-            !made_before(&c.push)
-                && runs
-                    .simulate(&scene, &c.push)
-                    .is_some_and(|(p, _)| p.gain > 2.0 - self.tuning.out_of_reach_cost)
-        });
-        drop(runs);
+        let kept_in_reach = pools
+            .outs
+            .iter()
+            .chain(&pools.repositions)
+            .copied()
+            .find(|c| {
+                !made_before(&c.push)
+                    && runs
+                        .simulate(scene, &c.push)
+                        .is_some_and(|(p, _)| p.gain > 2.0 - self.tuning.out_of_reach_cost)
+            });
         if let Some(c) = kept_in_reach {
-            self.fallbacks.push(c.push);
             return Some(PlannedPush {
                 push: c.push,
                 target_m: c.target.to_array(),
@@ -637,7 +698,7 @@ impl LookaheadPlanner {
         }
         // Else the nearest-edge brick straight out, if that is safe; never a sweep past the
         // object of interest.
-        let fallback = estimates
+        let (target, push) = estimates
             .iter()
             .map(|e| e.at)
             .min_by(|a, b| {
@@ -653,28 +714,23 @@ impl LookaheadPlanner {
                     .is_safe_by(&push, interest, self.tuning.interest_margin_m)
                     && !made_before(&push))
                 .then_some((target, push))
-            });
-        if let Some((target, push)) = fallback {
-            self.fallbacks.push(push);
-            return Some(PlannedPush {
-                push,
-                target_m: target.to_array(),
-                reason:
-                    "no safe candidate the arm can carry out whole: nearest-edge brick straight out"
-                        .into(),
-            });
-        }
-        let why = self.explain_giving_up(perception, interest, estimates, &candidates);
-        self.gave_up = Some(if self.empty_run.is_long() {
-            format!(
-                "{} pushes in a row removed nothing and no other approach is left: {why}",
-                self.empty_run.len()
-            )
-        } else {
-            why
-        });
-        None
+            })?;
+        Some(PlannedPush {
+            push,
+            target_m: target.to_array(),
+            reason:
+                "no safe candidate the arm can carry out whole: nearest-edge brick straight out"
+                    .into(),
+        })
     }
+}
+
+/// The candidates of a decision that are simulated first: pushes that carry bricks out and
+/// repositioning pushes, and how many candidates' executability was checked for them.
+struct Pools<'c> {
+    outs: Vec<&'c Candidate>,
+    repositions: Vec<&'c Candidate>,
+    checked: usize,
 }
 
 #[cfg(test)]
