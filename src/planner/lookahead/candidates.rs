@@ -172,19 +172,13 @@ pub(super) fn push_out_along(
     .with_speed(config.push_speed_m_per_s)
 }
 
-/// Every candidate for the perception (see the module doc of the lookahead).
-pub(super) fn candidates(
-    config: &PlannerConfig,
-    tuning: &LookaheadConfig,
-    perception: &Perception,
-    interest: &InterestBelief,
-    estimates: &[Estimate],
-) -> Vec<Candidate> {
-    let c = config;
-    let mut out = Vec::new();
-    let mut add = |push: Push, target: Vec2, reason: &'static str, aim: Aim, margin_m: f32| {
+/// Candidates as they are made, in order (pushes shorter than a millimetre left out).
+struct Made(Vec<Candidate>);
+
+impl Made {
+    fn add(&mut self, push: Push, target: Vec2, reason: &'static str, aim: Aim, margin_m: f32) {
         if push.length_m() > 1e-3 {
-            out.push(Candidate {
+            self.0.push(Candidate {
                 push,
                 target,
                 reason,
@@ -193,96 +187,149 @@ pub(super) fn candidates(
                 geometric_hits: 0,
             });
         }
-    };
-    let sz = c.brick_height_m;
-    let axes = [Vec2::X, Vec2::NEG_X, Vec2::Y, Vec2::NEG_Y];
+    }
+}
+
+/// The four axis directions.
+const AXES: [Vec2; 4] = [Vec2::X, Vec2::NEG_X, Vec2::Y, Vec2::NEG_Y];
+
+/// Every candidate for the perception (see the module doc of the lookahead), in the order
+/// they are ranked from: each brick's pushes (straight, shifted, short, then raised over a
+/// stack's bottom), the sweeps through each region, then the pushes angled through two
+/// bricks.
+pub(super) fn candidates(
+    config: &PlannerConfig,
+    tuning: &LookaheadConfig,
+    perception: &Perception,
+    interest: &InterestBelief,
+    estimates: &[Estimate],
+) -> Vec<Candidate> {
+    let mut made = Made(Vec::new());
     for est in estimates {
-        let e = est.at;
-        let away = e - interest.at;
-        let near = away.length() < NEAR_INTEREST_M && away.length() > 1e-3;
-        let mut dirs: Vec<(Vec2, &'static str)> = axes
-            .iter()
-            .map(|&d| (d, "straight out through a brick"))
-            .collect();
-        if away.length() > 1e-3 {
-            dirs.push((
-                away.normalize(),
-                "radially away from the object of interest",
-            ));
-        }
-        if near {
-            // Across the line to the object of interest, both ways: the brick slides past
-            // it instead of towards it or over where it stands.
-            let across = away.normalize().perp();
-            dirs.push((across, "across the line to the object of interest"));
-            dirs.push((-across, "across the line to the object of interest"));
-            for k in 0..EXTRA_DIRECTIONS {
-                let a = k as f32 * std::f32::consts::TAU / EXTRA_DIRECTIONS as f32;
-                let d = Vec2::new(a.cos(), a.sin());
-                // Never towards the object of interest.
-                if d.dot(away.normalize()) > -0.2 {
-                    dirs.push((d, "out at an angle, beside the object of interest"));
-                }
-            }
-        }
-        for &(dir, reason) in &dirs {
-            let side = dir.perp();
-            for shift in SHIFTS_M {
-                let at = e + side * shift;
-                let behind = behind_of(c, est, dir);
-                add(
-                    push_out_along(c, perception, at, dir, behind),
-                    e,
-                    reason,
-                    Aim::Out,
-                    tuning.interest_margin_m,
-                );
-                // Shorter: to where a straight push can take it out (towards the robot,
-                // or towards the centre line, where the reach is deepest).
-                for travel in SHORT_TRAVELS_M {
-                    let start = at - dir * behind;
-                    let end = at + dir * travel;
-                    add(
-                        Push::new(start, end).with_speed(c.push_speed_m_per_s),
-                        e,
-                        "short, to where a straight push reaches it",
-                        Aim::Reposition,
-                        if travel <= tuning.short_push_max_m {
-                            tuning.reposition_margin_m
-                        } else {
-                            tuning.interest_margin_m
-                        },
-                    );
-                }
-            }
-        }
-        // Raised pushes take the top of a stack and leave what is below.
-        for keep in 1..est.levels {
-            let h = keep as f32 * sz + 0.003;
-            let mut raised_dirs: Vec<Vec2> = axes.to_vec();
-            if away.length() > 1e-3 {
-                raised_dirs.push(away.normalize());
-            }
-            for dir in raised_dirs {
-                for shift in [-0.008, 0.0, 0.008] {
-                    add(
-                        push_out_along(
-                            c,
-                            perception,
-                            e + dir.perp() * shift,
-                            dir,
-                            behind_of(c, est, dir),
-                        )
-                        .at_height(h),
-                        e,
-                        "raised, over the bottom of a stack",
-                        Aim::Out,
-                        tuning.interest_margin_m,
-                    );
-                }
+        around_brick(&mut made, config, tuning, perception, interest, est);
+        raised(&mut made, config, tuning, perception, interest, est);
+    }
+    sweeps(&mut made, config, tuning, perception);
+    angled_pairs(&mut made, config, tuning, perception, estimates);
+    made.0
+}
+
+/// A brick's pushes at the push height: straight out along the axes and radially away
+/// from the object of interest (and, near it, across the line to it and at angles beside
+/// it), each shifted across the brick, in full and short.
+fn around_brick(
+    made: &mut Made,
+    c: &PlannerConfig,
+    tuning: &LookaheadConfig,
+    perception: &Perception,
+    interest: &InterestBelief,
+    est: &Estimate,
+) {
+    let axes = AXES;
+    let e = est.at;
+    let away = e - interest.at;
+    let near = away.length() < NEAR_INTEREST_M && away.length() > 1e-3;
+    let mut dirs: Vec<(Vec2, &'static str)> = axes
+        .iter()
+        .map(|&d| (d, "straight out through a brick"))
+        .collect();
+    if away.length() > 1e-3 {
+        dirs.push((
+            away.normalize(),
+            "radially away from the object of interest",
+        ));
+    }
+    if near {
+        // Across the line to the object of interest, both ways: the brick slides past
+        // it instead of towards it or over where it stands.
+        let across = away.normalize().perp();
+        dirs.push((across, "across the line to the object of interest"));
+        dirs.push((-across, "across the line to the object of interest"));
+        for k in 0..EXTRA_DIRECTIONS {
+            let a = k as f32 * std::f32::consts::TAU / EXTRA_DIRECTIONS as f32;
+            let d = Vec2::new(a.cos(), a.sin());
+            // Never towards the object of interest.
+            if d.dot(away.normalize()) > -0.2 {
+                dirs.push((d, "out at an angle, beside the object of interest"));
             }
         }
     }
+    for &(dir, reason) in &dirs {
+        let side = dir.perp();
+        for shift in SHIFTS_M {
+            let at = e + side * shift;
+            let behind = behind_of(c, est, dir);
+            made.add(
+                push_out_along(c, perception, at, dir, behind),
+                e,
+                reason,
+                Aim::Out,
+                tuning.interest_margin_m,
+            );
+            // Shorter: to where a straight push can take it out (towards the robot,
+            // or towards the centre line, where the reach is deepest).
+            for travel in SHORT_TRAVELS_M {
+                let start = at - dir * behind;
+                let end = at + dir * travel;
+                made.add(
+                    Push::new(start, end).with_speed(c.push_speed_m_per_s),
+                    e,
+                    "short, to where a straight push reaches it",
+                    Aim::Reposition,
+                    if travel <= tuning.short_push_max_m {
+                        tuning.reposition_margin_m
+                    } else {
+                        tuning.interest_margin_m
+                    },
+                );
+            }
+        }
+    }
+}
+
+/// Raised pushes over the bottom of a stack: they take its top and leave what is below.
+fn raised(
+    made: &mut Made,
+    c: &PlannerConfig,
+    tuning: &LookaheadConfig,
+    perception: &Perception,
+    interest: &InterestBelief,
+    est: &Estimate,
+) {
+    let axes = AXES;
+    let sz = c.brick_height_m;
+    let e = est.at;
+    let away = e - interest.at;
+    // Raised pushes take the top of a stack and leave what is below.
+    for keep in 1..est.levels {
+        let h = keep as f32 * sz + 0.003;
+        let mut raised_dirs: Vec<Vec2> = axes.to_vec();
+        if away.length() > 1e-3 {
+            raised_dirs.push(away.normalize());
+        }
+        for dir in raised_dirs {
+            for shift in [-0.008, 0.0, 0.008] {
+                made.add(
+                    push_out_along(
+                        c,
+                        perception,
+                        e + dir.perp() * shift,
+                        dir,
+                        behind_of(c, est, dir),
+                    )
+                    .at_height(h),
+                    e,
+                    "raised, over the bottom of a stack",
+                    Aim::Out,
+                    tuning.interest_margin_m,
+                );
+            }
+        }
+    }
+}
+
+/// Sweeps through each noise region along both axes, as far as the arm reaches.
+fn sweeps(made: &mut Made, c: &PlannerConfig, tuning: &LookaheadConfig, perception: &Perception) {
     let ws = perception.workspace;
     let robot = &perception.robot;
     for r in &perception.noise {
@@ -305,7 +352,7 @@ pub(super) fn candidates(
             };
             let (a, b) = (s.lerp(e, t0 as f32), s.lerp(e, t1 as f32));
             if a.distance(b) > 0.05 {
-                add(
+                made.add(
                     Push::new(a, b).with_speed(c.push_speed_m_per_s),
                     p,
                     "sweep through a region, as far as the arm reaches",
@@ -315,6 +362,16 @@ pub(super) fn candidates(
             }
         }
     }
+}
+
+/// Pushes angled through two bricks at most 10 cm apart, from either end.
+fn angled_pairs(
+    made: &mut Made,
+    c: &PlannerConfig,
+    tuning: &LookaheadConfig,
+    perception: &Perception,
+    estimates: &[Estimate],
+) {
     for (i, ea) in estimates.iter().enumerate() {
         for eb in &estimates[i + 1..] {
             let (a, b) = (ea.at, eb.at);
@@ -323,14 +380,14 @@ pub(super) fn candidates(
                 continue;
             }
             let dir = d.normalize();
-            add(
+            made.add(
                 push_out_along(c, perception, a, dir, behind_of(c, ea, dir)),
                 a,
                 "angled through two bricks",
                 Aim::Out,
                 tuning.interest_margin_m,
             );
-            add(
+            made.add(
                 push_out_along(c, perception, b, -dir, behind_of(c, eb, -dir)),
                 b,
                 "angled through two bricks",
@@ -339,5 +396,4 @@ pub(super) fn candidates(
             );
         }
     }
-    out
 }
