@@ -304,50 +304,7 @@ fn export_scene(
         let depth = image::load_from_memory(&depth_png)
             .map_err(|e| parse(format!("image {id}: its depth PNG: {e}")))?
             .into_luma16();
-        // cam_K row-major; the world in the camera frame (mm).
-        let k: Vec<f64> = image["k"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .flat_map(|r| {
-                r.as_array()
-                    .into_iter()
-                    .flatten()
-                    .filter_map(|v| v.as_f64())
-            })
-            .collect();
-        let m: Vec<Vec<f64>> = image["world_from_camera"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .map(|r| {
-                r.as_array()
-                    .into_iter()
-                    .flatten()
-                    .filter_map(|v| v.as_f64())
-                    .collect()
-            })
-            .collect();
-        if k.len() != 9 || m.len() < 3 || m.iter().take(3).any(|r| r.len() != 4) {
-            return Err(parse(format!(
-                "image {id}: k or world_from_camera is not 3x3 / 4x4"
-            )));
-        }
-        // camera_from_world: R^T, -R^T t.
-        let r_w2c: Vec<f64> = (0..3)
-            .flat_map(|i| (0..3).map(move |j| (i, j)))
-            .map(|(i, j)| m[j][i])
-            .collect();
-        let t_w2c: Vec<f64> = (0..3)
-            .map(|i| -(0..3).map(|j| m[j][i] * m[j][3]).sum::<f64>() * 1e3)
-            .collect();
-        let r6 = |v: f64| (v * 1e6).round() / 1e6;
-        cameras.insert(im, serde_json::json!({
-            "cam_K": k,
-            "depth_scale": 1.0,
-            "cam_R_w2c": r_w2c.into_iter().map(r6).collect::<Vec<_>>(),
-            "cam_t_w2c": t_w2c.into_iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>(),
-        }));
+        cameras.insert(im, camera_of(image, id, &parse)?);
         let instances = by_image
             .remove(&id)
             .unwrap_or_default()
@@ -368,27 +325,8 @@ fn export_scene(
                 "cam_R_m2c": a["cam_R_m2c"],
                 "cam_t_m2c": a["cam_t_m2c"],
             }));
-            let full = mask_of(&a["amodal_segmentation"], w, h)
-                .map_err(|why| parse(format!("image {id}: {why}")))?;
-            let visible = if a.get("segmentation").is_some() {
-                mask_of(&a["segmentation"], w, h)
-                    .map_err(|why| parse(format!("image {id}: {why}")))?
-            } else {
-                vec![false; full.len()]
-            };
-            let valid = full
-                .iter()
-                .enumerate()
-                .filter(|(i, &m)| m && depth.as_raw().get(*i).is_some_and(|&d| d > 0))
-                .count();
-            info.push(serde_json::json!({
-                "bbox_obj": a["amodal_bbox"],
-                "bbox_visib": if a.get("bbox").is_some() { a["bbox"].clone() } else { serde_json::json!([-1, -1, -1, -1]) },
-                "px_count_all": a["amodal_area"],
-                "px_count_valid": valid,
-                "px_count_visib": a.get("area").cloned().unwrap_or(serde_json::json!(0)),
-                "visib_fract": a["visible_fraction"],
-            }));
+            let (full, visible, instance_info) = masks_and_info(a, (w, h), &depth, id, &parse)?;
+            info.push(instance_info);
             let mask_name = format!("{im:06}_{g:06}.png");
             dir.write(&scene.join("mask").join(&mask_name), &mask_png(&full, w, h))?;
             dir.write(
@@ -409,4 +347,89 @@ fn export_scene(
         c
     });
     Ok((cameras.len(), first))
+}
+
+/// An image's entry of `scene_camera.json`: `cam_K` row-major, the world in the camera
+/// frame (`cam_R_w2c`, `cam_t_w2c` in mm) from the image's `k` and `world_from_camera`.
+fn camera_of(
+    image: &serde_json::Value,
+    id: u64,
+    parse: &dyn Fn(String) -> DatasetError,
+) -> Result<serde_json::Value, DatasetError> {
+    // cam_K row-major; the world in the camera frame (mm).
+    let k: Vec<f64> = image["k"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .flat_map(|r| {
+            r.as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|v| v.as_f64())
+        })
+        .collect();
+    let m: Vec<Vec<f64>> = image["world_from_camera"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|r| {
+            r.as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|v| v.as_f64())
+                .collect()
+        })
+        .collect();
+    if k.len() != 9 || m.len() < 3 || m.iter().take(3).any(|r| r.len() != 4) {
+        return Err(parse(format!(
+            "image {id}: k or world_from_camera is not 3x3 / 4x4"
+        )));
+    }
+    // camera_from_world: R^T, -R^T t.
+    let r_w2c: Vec<f64> = (0..3)
+        .flat_map(|i| (0..3).map(move |j| (i, j)))
+        .map(|(i, j)| m[j][i])
+        .collect();
+    let t_w2c: Vec<f64> = (0..3)
+        .map(|i| -(0..3).map(|j| m[j][i] * m[j][3]).sum::<f64>() * 1e3)
+        .collect();
+    let r6 = |v: f64| (v * 1e6).round() / 1e6;
+    Ok(serde_json::json!({
+        "cam_K": k,
+        "depth_scale": 1.0,
+        "cam_R_w2c": r_w2c.into_iter().map(r6).collect::<Vec<_>>(),
+        "cam_t_w2c": t_w2c.into_iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>(),
+    }))
+}
+
+/// An instance's amodal and visible masks (`w` x `h`) and its `scene_gt_info.json` entry
+/// (the valid pixels: those of the amodal mask with a depth in `depth`).
+fn masks_and_info(
+    a: &serde_json::Value,
+    (w, h): (u32, u32),
+    depth: &image::ImageBuffer<image::Luma<u16>, Vec<u16>>,
+    id: u64,
+    parse: &dyn Fn(String) -> DatasetError,
+) -> Result<(Vec<bool>, Vec<bool>, serde_json::Value), DatasetError> {
+    let full = mask_of(&a["amodal_segmentation"], w, h)
+        .map_err(|why| parse(format!("image {id}: {why}")))?;
+    let visible = if a.get("segmentation").is_some() {
+        mask_of(&a["segmentation"], w, h).map_err(|why| parse(format!("image {id}: {why}")))?
+    } else {
+        vec![false; full.len()]
+    };
+    let valid = full
+        .iter()
+        .enumerate()
+        .filter(|(i, &m)| m && depth.as_raw().get(*i).is_some_and(|&d| d > 0))
+        .count();
+    let info = serde_json::json!({
+        "bbox_obj": a["amodal_bbox"],
+        "bbox_visib": if a.get("bbox").is_some() { a["bbox"].clone() } else { serde_json::json!([-1, -1, -1, -1]) },
+        "px_count_all": a["amodal_area"],
+        "px_count_valid": valid,
+        "px_count_visib": a.get("area").cloned().unwrap_or(serde_json::json!(0)),
+        "visib_fract": a["visible_fraction"],
+    });
+    Ok((full, visible, info))
 }
