@@ -13,7 +13,6 @@ use isolate::scene::Scene;
 use super::{check_output_file, open_out};
 
 pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
-    use isolate::robot::{motion::MotionLimits, Part, Shape, JOINTS, PARTS};
     use isolate::scene::PUSH_HEIGHT_M;
     let scene = match &args.scene {
         Some(path) => Scene::load(path)?,
@@ -48,10 +47,50 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
     let ws = scene
         .effective_workspace()
         .context("the arm reaches no part of the table")?;
-    let placement = robot.placement();
-    let [jx, jy] = robot.joint1_axis_in_world();
+    let [_, jy] = robot.joint1_axis_in_world();
     let (_, reach_y) = robot.effective_workspace(PUSH_HEIGHT_M);
     let reach_m = [reach_y[0] - jy, reach_y[1] - jy];
+    let out_of_reach = corners_out_of_reach(&robot, &ws);
+    let json = robot_json(&scene, &ws, reach_m, &out_of_reach);
+    if let Some(out) = &out {
+        isolate::report::register_font();
+        let picture = isolate::report::reach::reach_picture(&robot, &scene.table, &ws)
+            .map_err(|e| anyhow::anyhow!(e).context("drawing the reach"))?;
+        let files = [
+            (names[0], render::files::encode(picture)?),
+            (
+                names[1],
+                (serde_json::to_string_pretty(&json)? + "\n").into_bytes(),
+            ),
+        ];
+        for (name, bytes) in files {
+            out.write(Path::new(name), &bytes)?;
+        }
+    }
+    let mut stdout = std::io::stdout().lock();
+    if args.json {
+        writeln!(stdout, "{}", serde_json::to_string_pretty(&json)?)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    write_text(&mut stdout, &scene, &ws, reach_m, &out_of_reach)?;
+    if let Some(out) = &out {
+        writeln!(
+            stdout,
+            "wrote {} and {}",
+            out.path().join(names[0]).display(),
+            out.path().join(names[1]).display()
+        )?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The effective workspace's corners (each 1 mm inside) the gripper cannot reach at the
+/// push height.
+fn corners_out_of_reach(
+    robot: &isolate::robot::Youbot,
+    ws: &isolate::scene::Rect,
+) -> Vec<&'static str> {
+    use isolate::scene::PUSH_HEIGHT_M;
     let corners = [
         ("near left", ws.x_m[0], ws.y_m[0]),
         ("near right", ws.x_m[1], ws.y_m[0]),
@@ -59,7 +98,7 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
         ("far right", ws.x_m[1], ws.y_m[1]),
     ];
     let inset = 0.001;
-    let out_of_reach: Vec<&str> = corners
+    corners
         .iter()
         .filter(|(_, x, y)| {
             let px = x + inset * (-x).signum();
@@ -67,7 +106,22 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
             !robot.reachable([px, py], PUSH_HEIGHT_M)
         })
         .map(|(name, _, _)| *name)
-        .collect();
+        .collect()
+}
+
+/// `robot.json`: the placement, joints, parts, reach, table, effective workspace, the
+/// corners out of reach, the home pose and the motion limits.
+fn robot_json(
+    scene: &Scene,
+    ws: &isolate::scene::Rect,
+    reach_m: [f64; 2],
+    out_of_reach: &[&str],
+) -> serde_json::Value {
+    use isolate::robot::{motion::MotionLimits, Part, Shape, JOINTS, PARTS};
+    use isolate::scene::PUSH_HEIGHT_M;
+    let robot = scene.youbot();
+    let placement = robot.placement();
+    let [jx, jy] = robot.joint1_axis_in_world();
     let home = robot.home_pose();
     let limits = MotionLimits::default();
     let shape = |p: Part| match p.shape().0 {
@@ -79,7 +133,7 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
             serde_json::json!({"cylinder_radius_m": radius_m, "cylinder_length_m": 2.0 * half_length_m})
         }
     };
-    let json = serde_json::json!({
+    serde_json::json!({
         "format": "isolate-robot/1",
         "scene": scene.name,
         "placement": {
@@ -110,27 +164,24 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
             "joint_accel_rad_per_s2": limits.joint_accel_rad_per_s2,
             "tcp_accel_m_per_s2": limits.tcp_accel_m_per_s2,
         },
-    });
-    if let Some(out) = &out {
-        isolate::report::register_font();
-        let picture = isolate::report::reach::reach_picture(&robot, &scene.table, &ws)
-            .map_err(|e| anyhow::anyhow!(e).context("drawing the reach"))?;
-        let files = [
-            (names[0], render::files::encode(picture)?),
-            (
-                names[1],
-                (serde_json::to_string_pretty(&json)? + "\n").into_bytes(),
-            ),
-        ];
-        for (name, bytes) in files {
-            out.write(Path::new(name), &bytes)?;
-        }
-    }
-    let mut stdout = std::io::stdout().lock();
-    if args.json {
-        writeln!(stdout, "{}", serde_json::to_string_pretty(&json)?)?;
-        return Ok(ExitCode::SUCCESS);
-    }
+    })
+}
+
+/// The same as text, a line each.
+fn write_text(
+    stdout: &mut impl Write,
+    scene: &Scene,
+    ws: &isolate::scene::Rect,
+    reach_m: [f64; 2],
+    out_of_reach: &[&str],
+) -> std::io::Result<()> {
+    use isolate::robot::{motion::MotionLimits, JOINTS};
+    use isolate::scene::PUSH_HEIGHT_M;
+    let robot = scene.youbot();
+    let placement = robot.placement();
+    let [jx, jy] = robot.joint1_axis_in_world();
+    let home = robot.home_pose();
+    let limits = MotionLimits::default();
     let [bx, by] = placement.base_in_world_m;
     writeln!(
         stdout,
@@ -190,13 +241,5 @@ pub(in crate::cli) fn cmd_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
         "motion: joint speed {:.3} rad/s (figures), joint acceleration {} rad/s^2 and gripper acceleration {} m/s^2 (ours)",
         JOINTS[0].max_speed_rad_per_s, limits.joint_accel_rad_per_s2, limits.tcp_accel_m_per_s2
     )?;
-    if let Some(out) = &out {
-        writeln!(
-            stdout,
-            "wrote {} and {}",
-            out.path().join(names[0]).display(),
-            out.path().join(names[1]).display()
-        )?;
-    }
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
