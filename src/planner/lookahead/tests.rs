@@ -2,6 +2,7 @@ use super::*;
 use crate::physics::Push;
 use crate::planner::executable;
 use crate::planner::tests::{perception, square_outline};
+use crate::scene::PUSH_HEIGHT_M;
 
 fn visible_at(at: Vec2) -> InterestBelief {
     InterestBelief {
