@@ -7,8 +7,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::place::{
-    distractors, far_edge, near_border, near_corner, place_interest, scatter, scatter_uniform,
-    shell, try_place,
+    distractors, far_edge, interest_near_centre, near_border, near_corner, scatter,
+    scatter_uniform, shell, try_place,
 };
 use super::{Family, Placer};
 use crate::scene::{rotate_hue, Role, SceneError};
@@ -20,14 +20,7 @@ pub(super) fn dense(
     hard: bool,
     yaw: f64,
 ) -> Result<(), SceneError> {
-    let ws = p.workspace;
-    let [w, d] = ws.size_m();
-    let [cx, cy] = ws.centre_m();
-    let (ix, iy) = (
-        cx + rng.gen_range(-0.2..0.2) * w,
-        cy + rng.gen_range(-0.2..0.2) * d,
-    );
-    place_interest(p, ix, iy, yaw)?;
+    let (ix, iy) = interest_near_centre(p, rng, [0.2, 0.2], yaw)?;
     let total = if hard {
         rng.gen_range(20..=28)
     } else {
@@ -80,13 +73,7 @@ pub(super) fn tower(
     yaw: f64,
 ) -> Result<(), SceneError> {
     let ws = p.workspace;
-    let [w, d] = ws.size_m();
-    let [cx, cy] = ws.centre_m();
-    let (ix, iy) = (
-        cx + rng.gen_range(-0.25..0.25) * w,
-        cy + rng.gen_range(-0.25..0.25) * d,
-    );
-    place_interest(p, ix, iy, yaw)?;
+    let (ix, iy) = interest_near_centre(p, rng, [0.25, 0.25], yaw)?;
     let above = if hard { 2 } else { 1 };
     for level in 1..=above {
         p.force_jittered(rng, Role::Noise, ix, iy, level);
@@ -120,14 +107,7 @@ pub(super) fn rows(
     total: usize,
     gap: f64,
 ) -> Result<(), SceneError> {
-    let ws = p.workspace;
-    let [w, d] = ws.size_m();
-    let [cx, cy] = ws.centre_m();
-    let (ix, iy) = (
-        cx + rng.gen_range(-0.2..0.2) * w,
-        cy + rng.gen_range(-0.15..0.15) * d,
-    );
-    place_interest(p, ix, iy, 0.0)?;
+    let (ix, iy) = interest_near_centre(p, rng, [0.2, 0.15], 0.0)?;
     let pitch = p.scene.brick.size_m[0] + gap;
     let row_gap = if hard { gap } else { rng.gen_range(0.01..0.03) };
     let rows: &[f64] = if hard {
@@ -186,14 +166,7 @@ pub(super) fn mixed_sizes(
     total: usize,
     yaw: f64,
 ) -> Result<(), SceneError> {
-    let ws = p.workspace;
-    let [w, d] = ws.size_m();
-    let [cx, cy] = ws.centre_m();
-    let (ix, iy) = (
-        cx + rng.gen_range(-0.2..0.2) * w,
-        cy + rng.gen_range(-0.2..0.2) * d,
-    );
-    place_interest(p, ix, iy, yaw)?;
+    let (ix, iy) = interest_near_centre(p, rng, [0.2, 0.2], yaw)?;
     let mut placed = 1;
     let mut tries = 0;
     while placed < total && tries < 400 {
@@ -233,14 +206,7 @@ pub(super) fn tinted(
     total: usize,
     yaw: f64,
 ) -> Result<(), SceneError> {
-    let ws = p.workspace;
-    let [w, d] = ws.size_m();
-    let [cx, cy] = ws.centre_m();
-    let (ix, iy) = (
-        cx + rng.gen_range(-0.2..0.2) * w,
-        cy + rng.gen_range(-0.2..0.2) * d,
-    );
-    place_interest(p, ix, iy, yaw)?;
+    let (ix, iy) = interest_near_centre(p, rng, [0.2, 0.2], yaw)?;
     scatter(p, rng, total, |rng| {
         let r = 0.036 + 0.12 * rng.gen::<f64>();
         let a = rng.gen_range(0.0..std::f64::consts::TAU);
@@ -270,14 +236,7 @@ pub(super) fn robot_moved(
     total: usize,
     yaw: f64,
 ) -> Result<(), SceneError> {
-    let ws = p.workspace;
-    let [w, d] = ws.size_m();
-    let [cx, cy] = ws.centre_m();
-    let (ix, iy) = (
-        cx + rng.gen_range(-0.25..0.25) * w,
-        cy + rng.gen_range(-0.25..0.25) * d,
-    );
-    place_interest(p, ix, iy, yaw)?;
+    let (ix, iy) = interest_near_centre(p, rng, [0.25, 0.25], yaw)?;
     scatter(p, rng, total, |rng| {
         let r = 0.036 + 0.13 * rng.gen::<f64>().powf(1.3);
         let a = rng.gen_range(0.0..std::f64::consts::TAU);

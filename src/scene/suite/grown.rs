@@ -6,7 +6,7 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::place::{place_interest, place_sized, scatter_uniform, try_place};
+use super::place::{interest_near_centre, place_interest, place_sized, scatter_uniform, try_place};
 use super::{Family, Placer};
 use crate::robot::Placement;
 use crate::scene::{Role, Scene, SceneError, DISTRACTOR_COLOURS};
@@ -246,24 +246,6 @@ pub(super) fn far_corners(
     }
     fill(p, rng, if hard { 16..=24 } else { 8..=14 })?;
     Ok(())
-}
-
-/// The object of interest placed at up to `share` of the workspace's width and depth from
-/// its centre, either way.
-fn interest_near_centre(
-    p: &mut Placer,
-    rng: &mut ChaCha8Rng,
-    share: [f64; 2],
-    yaw: f64,
-) -> Result<(f64, f64), SceneError> {
-    let [w, d] = p.workspace.size_m();
-    let [cx, cy] = p.workspace.centre_m();
-    let (ix, iy) = (
-        cx + rng.gen_range(-share[0]..share[0]) * w,
-        cy + rng.gen_range(-share[1]..share[1]) * d,
-    );
-    place_interest(p, ix, iy, yaw)?;
-    Ok((ix, iy))
 }
 
 /// Scattered noise until the scene holds a number of bricks drawn from `total`.

@@ -262,3 +262,21 @@ pub(super) fn place_sized(
     }
     true
 }
+
+/// The object of interest placed at up to `share` of the workspace's width and depth from
+/// its centre, either way.
+pub(super) fn interest_near_centre(
+    p: &mut Placer,
+    rng: &mut ChaCha8Rng,
+    share: [f64; 2],
+    yaw: f64,
+) -> Result<(f64, f64), SceneError> {
+    let [w, d] = p.workspace.size_m();
+    let [cx, cy] = p.workspace.centre_m();
+    let (ix, iy) = (
+        cx + rng.gen_range(-share[0]..share[0]) * w,
+        cy + rng.gen_range(-share[1]..share[1]) * d,
+    );
+    place_interest(p, ix, iy, yaw)?;
+    Ok((ix, iy))
+}
