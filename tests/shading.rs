@@ -2,6 +2,7 @@
 
 use glam::Vec3;
 use isolate::render::{is_robot_id, Lighting, Renderer, ViewSet, ID_TABLE};
+use isolate::scene::camera::CameraRig;
 use isolate::scene::generate::{paper_config, PAPER_SEED};
 use isolate::scene::snapshot::Snapshot;
 use isolate::scene::{Brick, BrickSpec, Rect, Role, Scene};
@@ -153,10 +154,15 @@ fn a_top_only_renderer_encodes_the_top_view_and_refuses_four_view_sets() {
     let mut cameras = four.cameras(&paper_workspace());
     cameras[2].width_px = 64;
     let err = four
-        .render_with_cameras(&ctx, &snap, &cameras)
+        .set_rig(CameraRig::Fixed(cameras))
         .unwrap_err()
         .to_string();
     assert!(err.contains("eval-2") && err.contains("64 x 128"), "{err}");
+    assert_eq!(
+        four.rig(),
+        &CameraRig::Standard,
+        "a refused rig is not kept"
+    );
 }
 
 #[test]
@@ -259,12 +265,8 @@ fn amodal_masks_hold_every_visible_pixel_and_a_lone_brick_is_whole() {
     let mut renderer = Renderer::new(&ctx, 128, Lighting::default()).unwrap();
     let scene = isolate::paper_scenes()[9].1.as_ref().unwrap().clone(); // stacks of 3
     let snap = settled_snapshot(&scene);
-    let cameras = renderer.cameras(&snap.workspace_m());
-    let (views, bits) = renderer.render_with_amodal(&ctx, &snap, &cameras).unwrap();
-    assert_eq!(
-        views,
-        renderer.render_with_cameras(&ctx, &snap, &cameras).unwrap()
-    );
+    let (views, bits) = renderer.render_with_amodal(&ctx, &snap).unwrap();
+    assert_eq!(views, renderer.render(&ctx, &snap).unwrap());
     let mut occluded = 0;
     for (view, bits) in views.views.iter().zip(&bits) {
         for b in &snap.bricks {
@@ -301,8 +303,13 @@ fn amodal_masks_hold_every_visible_pixel_and_a_lone_brick_is_whole() {
             0.0,
         )],
     );
+    // Seen by the cameras of the stacks' workspace, held by the renderer.
+    let cameras = renderer.cameras(&snap.workspace_m());
+    renderer.set_rig(CameraRig::Fixed(cameras.clone())).unwrap();
     let snap = settled_snapshot(&lone).without_robot();
-    let (views, bits) = renderer.render_with_amodal(&ctx, &snap, &cameras).unwrap();
+    let (views, bits) = renderer.render_with_amodal(&ctx, &snap).unwrap();
+    let drawn_by: Vec<_> = views.views.iter().map(|v| v.camera.clone()).collect();
+    assert_eq!(drawn_by, cameras, "the views are the held rig's");
     for (view, bits) in views.views.iter().zip(&bits) {
         let seen: Vec<bool> = view
             .ids

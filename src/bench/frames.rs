@@ -67,7 +67,6 @@ pub fn bench_render(
     let new_renderer =
         || crate::render::Renderer::new(ctx, size_px, crate::render::Lighting::default());
     let (mut renderer, mut second) = (new_renderer()?, new_renderer()?);
-    let cameras = renderer.cameras(&with.workspace_m());
     // Per timed run: the rates with the robot, without it, with the amodal pass, and in
     // pairs of worlds.
     let rounds = timed(runs, |run| {
@@ -82,7 +81,7 @@ pub fn bench_render(
                     0 => drop(std::hint::black_box(renderer.render(ctx, &with)?)),
                     1 => drop(std::hint::black_box(renderer.render(ctx, &without)?)),
                     2 => drop(std::hint::black_box(
-                        renderer.render_with_amodal(ctx, &with, &cameras)?,
+                        renderer.render_with_amodal(ctx, &with)?,
                     )),
                     _ => {
                         let batch = &mut [(&mut renderer, &with), (&mut second, &with)];

@@ -18,6 +18,7 @@ use crate::episode::{run_episode, EpisodeConfig, PerceiverPool};
 use crate::fsutil::{json, OutputDir, Policy};
 use crate::gpu::GpuContext;
 use crate::render::{files, ViewSet};
+use crate::scene::camera::CameraRig;
 use crate::vision::Perceiver;
 
 /// Runs one sample and writes its folder (atomically: temporary name, then rename).
@@ -30,26 +31,26 @@ fn write_sample(
     samples_dir: &Path,
 ) -> Result<(usize, Checksums), DatasetError> {
     let spec = sample_spec(args, index)?;
+    // The sample's lighting and look from the start, its cameras once the episode is run:
+    // the episode's own views (when it draws any) stand where an episode's stand.
     perceiver.renderer_mut().set_lighting(spec.lighting);
+    perceiver.renderer_mut().set_rig(CameraRig::Standard)?;
     perceiver.set_appearance(spec.appearance.clone());
     let jpeg_quality = spec.appearance.as_ref().and_then(|a| a.jpeg_quality);
-    let mut config = EpisodeConfig::new(args.planner);
-    config.record_snapshots = true;
-    config.env.record_trace = args.rerun;
-    // Each state is rendered once below, with the sample's cameras, and its quality taken
-    // from those very views: the episode renders no evaluation views of its own.
-    config.evaluation_views = false;
-    let episode = run_episode(ctx, perceiver, &spec.scene, &config).map_err(|source| {
-        DatasetError::Episode {
-            sample: index,
-            source: Box::new(source),
-        }
-    })?;
+    let episode =
+        run_episode(ctx, perceiver, &spec.scene, &episode_config(args)).map_err(|source| {
+            DatasetError::Episode {
+                sample: index,
+                source: Box::new(source),
+            }
+        })?;
+    perceiver
+        .renderer_mut()
+        .set_rig(CameraRig::Fixed(spec.cameras.clone()))?;
     let mut folder = SampleFolder::new(samples_dir, index)?;
     let interest = spec.scene.interest_index().unwrap_or(usize::MAX);
     let mut images = Vec::new();
     let mut annotations = Vec::new();
-    let mut n_images = 0;
     let mut states = Vec::new();
     let mut rendered: BTreeMap<usize, ViewSet> = BTreeMap::new();
     let last = episode.snapshots.len().saturating_sub(1);
@@ -58,9 +59,7 @@ fn write_sample(
         let snapshot = &episode.snapshots[state_index];
         states.push(state_json(&state, state_index, snapshot, &spec.cameras));
         let (views, amodal): (ViewSet, _) =
-            perceiver
-                .renderer_mut()
-                .render_with_amodal(ctx, snapshot, &spec.cameras)?;
+            perceiver.renderer_mut().render_with_amodal(ctx, snapshot)?;
         let quality = crate::quality::score_with_amodal(snapshot, &views, &amodal, interest);
         if state_index == 0 {
             quality_before = Some(quality.clone());
@@ -80,7 +79,6 @@ fn write_sample(
             )? {
                 folder.put(&file, &bytes)?;
             }
-            n_images += 1;
             let record = ViewRecord {
                 sample: index,
                 state_index,
@@ -101,28 +99,10 @@ fn write_sample(
     }
     // The first and last states' quality, from the sample's cameras, for the states the
     // sample does not show too.
-    let mut quality_of = |k: usize| -> Result<crate::quality::Quality, DatasetError> {
-        // An episode records at least its first state, which is its last when no push
-        // was made; with none there is nothing to score.
-        let Some(snapshot) = episode.snapshots.get(k) else {
-            return Ok(crate::quality::Quality::none());
-        };
-        let (views, amodal) =
-            perceiver
-                .renderer_mut()
-                .render_with_amodal(ctx, snapshot, &spec.cameras)?;
-        Ok(crate::quality::score_with_amodal(
-            snapshot, &views, &amodal, interest,
-        ))
-    };
-    let quality_before = match quality_before {
-        Some(q) => q,
-        None => quality_of(0)?,
-    };
-    let quality_after = match quality_after {
-        Some(q) => q,
-        None => quality_of(last)?,
-    };
+    let quality_before =
+        quality_before.map_or_else(|| quality_at(ctx, perceiver, &episode, 0, interest), Ok)?;
+    let quality_after =
+        quality_after.map_or_else(|| quality_at(ctx, perceiver, &episode, last, interest), Ok)?;
     if args.rerun {
         let bytes = recording(ctx, perceiver, &spec, &episode, rendered).map_err(|source| {
             DatasetError::Record {
@@ -160,7 +140,37 @@ fn write_sample(
         )?,
     )?;
     let checksums = folder.commit(&samples_dir.join(sample_name(index)))?;
-    Ok((n_images, checksums))
+    Ok((images.len(), checksums))
+}
+
+/// A sample's episode: every state's snapshot kept (and its trace, for a recording), and no
+/// evaluation views of its own: each state is rendered once by [`write_sample`], with the
+/// sample's cameras, and its quality taken from those very views.
+fn episode_config(args: &DatasetArgs) -> EpisodeConfig {
+    let mut config = EpisodeConfig::new(args.planner);
+    config.record_snapshots = true;
+    config.env.record_trace = args.rerun;
+    config.evaluation_views = false;
+    config
+}
+
+/// The image quality of state `k` of `episode` from the renderer's cameras (the sample's).
+/// An episode records at least its first state, which is its last when no push was made;
+/// with none there is nothing to score.
+fn quality_at(
+    ctx: &GpuContext,
+    perceiver: &mut Perceiver,
+    episode: &crate::episode::EpisodeResult,
+    k: usize,
+    interest: usize,
+) -> Result<crate::quality::Quality, DatasetError> {
+    let Some(snapshot) = episode.snapshots.get(k) else {
+        return Ok(crate::quality::Quality::none());
+    };
+    let (views, amodal) = perceiver.renderer_mut().render_with_amodal(ctx, snapshot)?;
+    Ok(crate::quality::score_with_amodal(
+        snapshot, &views, &amodal, interest,
+    ))
 }
 
 /// The files of one view of a state: colour (through JPEG when the appearance says so), IDs,
@@ -271,11 +281,7 @@ fn recording(
     for (k, state) in episode.states.iter().enumerate() {
         let views = match rendered.remove(&k) {
             Some(views) => views,
-            None => {
-                perceiver
-                    .renderer_mut()
-                    .render_with_cameras(ctx, &state.snapshot, &spec.cameras)?
-            }
+            None => perceiver.renderer_mut().render(ctx, &state.snapshot)?,
         };
         states.push(crate::episode::RecordedState {
             views,
@@ -408,18 +414,8 @@ fn remove_stale_temporaries(samples_dir: &Path) -> Result<(), DatasetError> {
     Ok(())
 }
 
-/// Generates (or resumes) a dataset in `out`.
-///
-/// The folder is locked for the whole run (a second process is refused); a sample found
-/// on disk is kept only if every checksum in its record holds, and written again otherwise.
-pub fn generate(
-    ctx: &GpuContext,
-    args: &DatasetArgs,
-    shard: Option<Shard>,
-    out: &Path,
-    force: bool,
-    on_progress: &(dyn Fn(Progress) + Sync),
-) -> Result<GenerateSummary, DatasetError> {
+/// Refuses arguments no dataset can be made of, naming the flag.
+fn check_arguments(args: &DatasetArgs, shard: Option<Shard>) -> Result<(), DatasetError> {
     if args.scenes == 0 {
         return Err(ArgumentError::NoScenes.into());
     }
@@ -455,23 +451,27 @@ pub fn generate(
             .into());
         }
     }
-    check_rerun(args.rerun, crate::record::RrdWriter::available())?;
-    let t0 = std::time::Instant::now();
-    let mut wanted = ArgumentsFile {
-        format: FORMAT.into(),
-        arguments: args.clone(),
-        shard,
-        extended_from: Vec::new(),
-    };
-    let dir = OutputDir::open_for(out, "dataset", Policy::Resume, force, &DATASET_FILES)?;
+    Ok(())
+}
+
+/// The arguments an earlier run in `dir` left, against those `wanted`: the same dataset is
+/// resumed, a smaller one of the same arguments extended (`wanted` says which sizes it
+/// extends), and other arguments refused unless `force` (then, as after an earlier run
+/// stopped before it wrote its arguments, what it wrote is removed).
+fn settle_arguments(
+    dir: &OutputDir,
+    out: &Path,
+    wanted: &mut ArgumentsFile,
+    force: bool,
+) -> Result<(), DatasetError> {
     let found = if dir.holds("arguments.json") {
         read_arguments(out)?
     } else {
         None
     };
     match found {
-        Some(found) if found.same_dataset(&wanted) => wanted.extended_from = found.extended_from,
-        Some(found) if found.extends_to(&wanted) => {
+        Some(found) if found.same_dataset(wanted) => wanted.extended_from = found.extended_from,
+        Some(found) if found.extends_to(wanted) => {
             // More samples of the same dataset: the ones there are kept, the rest added.
             wanted.extended_from = found.extended_from;
             wanted.extended_from.push(found.arguments.scenes);
@@ -504,6 +504,32 @@ pub fn generate(
         // Other arguments with --force, or an earlier run stopped before arguments.json.
         _ => dir.remove_own()?,
     }
+    Ok(())
+}
+
+/// Generates (or resumes) a dataset in `out`.
+///
+/// The folder is locked for the whole run (a second process is refused); a sample found
+/// on disk is kept only if every checksum in its record holds, and written again otherwise.
+pub fn generate(
+    ctx: &GpuContext,
+    args: &DatasetArgs,
+    shard: Option<Shard>,
+    out: &Path,
+    force: bool,
+    on_progress: &(dyn Fn(Progress) + Sync),
+) -> Result<GenerateSummary, DatasetError> {
+    check_arguments(args, shard)?;
+    check_rerun(args.rerun, crate::record::RrdWriter::available())?;
+    let t0 = std::time::Instant::now();
+    let mut wanted = ArgumentsFile {
+        format: FORMAT.into(),
+        arguments: args.clone(),
+        shard,
+        extended_from: Vec::new(),
+    };
+    let dir = OutputDir::open_for(out, "dataset", Policy::Resume, force, &DATASET_FILES)?;
+    settle_arguments(&dir, out, &mut wanted, force)?;
     let samples_dir = dir.create_dir(Path::new("samples"))?;
     remove_stale_temporaries(&samples_dir)?;
     dir.write(

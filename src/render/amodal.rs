@@ -9,7 +9,7 @@
 //! where `words` = (bricks + 1) / 32 rounded up.
 
 use super::{
-    atlas_origin_px, atlas_size_px, frame_bind_group, Camera, Renderer, ViewSet, ID_FIRST_BRICK,
+    atlas_origin_px, atlas_size_px, frame_bind_group, Renderer, ViewSet, ID_FIRST_BRICK,
     ID_ROBOT_FIRST, N_VIEWS, UNIFORM_SLOT_BYTES,
 };
 use crate::gpu::readback::map_and_read;
@@ -180,14 +180,15 @@ impl AmodalPass {
 }
 
 impl Renderer {
-    /// As [`Renderer::render_with_cameras`], and every instance's amodal mask in each view
-    /// (from one more pass in the same submission; see the module's documentation).
+    /// As [`Renderer::render`], and every instance's amodal mask in each view (from one more
+    /// pass in the same submission; see the module's documentation).
     pub fn render_with_amodal(
         &mut self,
         ctx: &GpuContext,
         snapshot: &Snapshot,
-        cameras: &[Camera],
     ) -> Result<(ViewSet, Vec<InstanceBits>), GpuError> {
+        let cameras = self.cameras(&snapshot.workspace_m());
+        let cameras = cameras.as_slice();
         self.check_cameras(cameras)?;
         let flags = ctx.adapter.get_downlevel_capabilities().flags;
         if !flags.contains(wgpu::DownlevelFlags::FRAGMENT_WRITABLE_STORAGE) {

@@ -8,6 +8,7 @@ use super::{
 };
 use crate::gpu::readback::Texture2DBufferInfo;
 use crate::gpu::{buffer_entry, GpuContext};
+use crate::scene::camera::CameraRig;
 
 /// The bind group layout of the frame uniforms (a dynamic offset per camera), which every
 /// pass over the scene's geometry reads.
@@ -200,6 +201,7 @@ impl Renderer {
             mapped_at_creation: false,
         });
         Renderer {
+            rig: CameraRig::Standard,
             size_px,
             views,
             lighting,

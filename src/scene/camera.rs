@@ -202,6 +202,27 @@ impl RigJitter {
     };
 }
 
+/// Where a renderer's four cameras stand, held by the renderer as it holds its lighting.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum CameraRig {
+    /// The standard rig ([`rig`]) around each snapshot's effective workspace.
+    #[default]
+    Standard,
+    /// These four cameras whatever is drawn: a dataset sample's jittered poses, say.
+    Fixed(Vec<Camera>),
+}
+
+impl CameraRig {
+    /// The four cameras for an effective workspace at `size_px` x `size_px` (a fixed rig's
+    /// own, whatever the workspace).
+    pub fn cameras(&self, workspace: &Rect, size_px: u32) -> Vec<Camera> {
+        match self {
+            CameraRig::Standard => rig(workspace, size_px),
+            CameraRig::Fixed(cameras) => cameras.clone(),
+        }
+    }
+}
+
 /// The four cameras for an effective workspace at `size_px` x `size_px`.
 pub fn rig(workspace: &Rect, size_px: u32) -> Vec<Camera> {
     rig_jittered(workspace, size_px, &RigJitter::NONE)
