@@ -19,8 +19,9 @@ use anyhow::{bail, Context};
 use clap::{Parser, Subcommand};
 
 pub use args::{
-    BenchArgs, BenchCommand, CompareArgs, DatasetCommand, DatasetSub, DoctorArgs, ExportFormat,
-    PerceiveArgs, PlannerChoice, RenderArgs, RobotArgs, RunArgs, ScenesCommand,
+    BenchArgs, BenchCommand, CompareArgs, DatasetCommand, DatasetGenerateArgs, DatasetSub,
+    DoctorArgs, ExportFormat, PerceiveArgs, PlannerChoice, RenderArgs, RobotArgs, RunArgs,
+    ScenesCommand,
 };
 
 use bench::cmd_bench;

@@ -173,6 +173,31 @@ fn check_manifest_version(d: &Path) -> Result<(), DatasetError> {
     Ok(())
 }
 
+/// Every shard sample verified (in parallel), with its checksums; the first corrupt or
+/// missing one refused, naming it.
+fn verified_sources(
+    seen: &BTreeMap<usize, PathBuf>,
+) -> Result<Vec<(usize, PathBuf, Checksums)>, DatasetError> {
+    use rayon::prelude::*;
+    let found: Vec<(usize, PathBuf, Found)> = seen
+        .par_iter()
+        .map(|(k, p)| (*k, p.clone(), verify_sample(p)))
+        .collect();
+    let mut sources = Vec::new();
+    for (k, from, f) in found {
+        let why = match f {
+            Found::Complete(files) => {
+                sources.push((k, from, files));
+                continue;
+            }
+            Found::Missing => "missing".to_string(),
+            Found::Corrupt(why) => why,
+        };
+        return Err(MergeError::Corrupt { path: from, why }.into());
+    }
+    Ok(sources)
+}
+
 /// Merges shard outputs into one dataset equal to an unsharded run. Run again on its own
 /// complete output, it verifies it and writes nothing.
 pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, DatasetError> {
@@ -228,26 +253,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeSummary, 
         return Err(MergeError::MissingSamples { samples: missing }.into());
     }
     // Every shard sample is checked before anything is written.
-    let sources: Vec<(usize, PathBuf, Checksums)> = {
-        use rayon::prelude::*;
-        let found: Vec<(usize, PathBuf, Found)> = seen
-            .par_iter()
-            .map(|(k, p)| (*k, p.clone(), verify_sample(p)))
-            .collect();
-        let mut sources = Vec::new();
-        for (k, from, f) in found {
-            let why = match f {
-                Found::Complete(files) => {
-                    sources.push((k, from, files));
-                    continue;
-                }
-                Found::Missing => "missing".to_string(),
-                Found::Corrupt(why) => why,
-            };
-            return Err(MergeError::Corrupt { path: from, why }.into());
-        }
-        sources
-    };
+    let sources = verified_sources(&seen)?;
     let wanted = ArgumentsFile {
         format: FORMAT.into(),
         arguments: args.clone(),

@@ -361,6 +361,49 @@ where
         .collect()
 }
 
+/// What an episode keeps of each state it passes, as its configuration asks.
+#[derive(Default)]
+struct Kept {
+    frames: Vec<(Vec<u8>, Option<PlannedPush>)>,
+    snapshots: Vec<crate::scene::snapshot::Snapshot>,
+    states: Vec<RecordedState>,
+    /// Wall seconds spent keeping the frames (counted with the views and the quality).
+    frames_s: f64,
+}
+
+impl Kept {
+    /// Keeps the environment's current state, whose plan is `plan`.
+    fn keep<C, P>(
+        &mut self,
+        env: &Env<C, P>,
+        config: &EpisodeConfig,
+        plan: &Option<PlannedPush>,
+    ) -> Result<(), EpisodeError>
+    where
+        C: std::ops::Deref<Target = GpuContext>,
+        P: std::ops::DerefMut<Target = Perceiver>,
+    {
+        if config.record_snapshots {
+            self.snapshots.push(env.snapshot()?.clone());
+        }
+        if config.env.record_trace {
+            self.states.push(RecordedState::of(env)?);
+        }
+        if config.record_frames {
+            let t0 = std::time::Instant::now();
+            let top = env
+                .observation()?
+                .views
+                .first()
+                .map(|v| v.colour_rgba8.clone())
+                .unwrap_or_default();
+            self.frames.push((top, plan.clone()));
+            self.frames_s += t0.elapsed().as_secs_f64();
+        }
+        Ok(())
+    }
+}
+
 /// Runs one episode on `scene` with a perceiver (renderer + segmenter) of the caller's: an
 /// [`Env`] driven by the configuration's planner, until the planner sees the workspace clear
 /// (or gives up) or the push cap.
@@ -394,9 +437,7 @@ pub fn run_episode(
     let (initial_views, quality_before) = evaluate(&mut env)?;
     let mut views_and_quality_s = t_views.elapsed().as_secs_f64();
     let mut all_planning_s = 0.0;
-    let mut frames = Vec::new();
-    let mut snapshots = Vec::new();
-    let mut states = Vec::new();
+    let mut kept = Kept::default();
     let mut planning_s = Vec::new();
     let mut gave_up_reason = None;
     let mut ended: Option<StopReason> = env.is_over()?;
@@ -424,23 +465,7 @@ pub fn run_episode(
             plan
         };
         let clear = perception.is_clear();
-        if config.record_snapshots {
-            snapshots.push(env.snapshot()?.clone());
-        }
-        if config.env.record_trace {
-            states.push(RecordedState::of(&env)?);
-        }
-        if config.record_frames {
-            let t0 = std::time::Instant::now();
-            let top = env
-                .observation()?
-                .views
-                .first()
-                .map(|v| v.colour_rgba8.clone())
-                .unwrap_or_default();
-            frames.push((top, plan.clone()));
-            views_and_quality_s += t0.elapsed().as_secs_f64();
-        }
+        kept.keep(&env, config, &plan)?;
         let Some(plan) = plan else {
             if ended.is_none() && !clear && !env.at_cap() {
                 gave_up_reason = planner.gave_up_reason();
@@ -463,7 +488,7 @@ pub fn run_episode(
     };
     let t_views = std::time::Instant::now();
     let (final_views, quality_after) = evaluate(&mut env)?;
-    views_and_quality_s += t_views.elapsed().as_secs_f64();
+    views_and_quality_s += t_views.elapsed().as_secs_f64() + kept.frames_s;
     let metrics = env.metrics()?;
     let (physics, perception_s) = env.profile()?;
     let profile = EpisodeProfile {
@@ -479,9 +504,9 @@ pub fn run_episode(
         planner: config.planner.name().to_string(),
         metrics,
         stop,
-        frames,
-        snapshots,
-        states,
+        frames: kept.frames,
+        snapshots: kept.snapshots,
+        states: kept.states,
         planning_s,
         gave_up_reason,
         workspace: env.workspace()?,

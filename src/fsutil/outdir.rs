@@ -88,6 +88,73 @@ impl std::fmt::Debug for OutputDir {
     }
 }
 
+/// Says in the lock file who holds the folder (read by a process refused it).
+fn write_holder(lock: &mut File, command: &str) -> std::io::Result<()> {
+    let since_s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let holder = format!(
+        "pid {} running `isolate {command}`, since {since_s} s after the Unix epoch\n",
+        std::process::id()
+    );
+    lock.set_len(0)?;
+    lock.rewind()?;
+    lock.write_all(holder.as_bytes())?;
+    lock.sync_all()
+}
+
+/// The output list an earlier run left at `path`, `None` when there is none.
+fn read_manifest(path: &Path) -> Result<Option<Manifest>, OutputError> {
+    match super::read::read_own_file(path, MANIFEST_LIMIT) {
+        Ok(bytes) => {
+            let m: Manifest =
+                serde_json::from_slice(&bytes).map_err(|e| OutputError::Manifest {
+                    path: path.to_path_buf(),
+                    message: format!("not an isolate output list ({e})"),
+                })?;
+            if m.format != MANIFEST_FORMAT {
+                return Err(OutputError::Manifest {
+                    path: path.to_path_buf(),
+                    message: format!("format {:?}, expected {MANIFEST_FORMAT:?}", m.format),
+                });
+            }
+            Ok(Some(m))
+        }
+        Err(e) if e.is_not_found() => Ok(None),
+        Err(e) => Err(OutputError::Manifest {
+            path: path.to_path_buf(),
+            message: e.reason(),
+        }),
+    }
+}
+
+/// The top-level entries of `root` but the lock and the output list, once the temporary
+/// files of `listed` entries are removed: each left by a process killed while writing it
+/// (the caller holds the lock, so no other is writing it now). The output list's own
+/// temporary files are this program's whatever it lists.
+fn present_entries(
+    root: &Path,
+    listed: &BTreeSet<String>,
+) -> Result<BTreeSet<String>, OutputError> {
+    let mut present = BTreeSet::new();
+    for entry in std::fs::read_dir(root).map_err(io(root))? {
+        let name = entry.map_err(io(root))?.file_name();
+        let name = name.to_string_lossy().into_owned();
+        if name == LOCK_FILE || name == MANIFEST_FILE {
+            continue;
+        }
+        if temporary_of(&name).is_some_and(|of| of == MANIFEST_FILE || listed.contains(of)) {
+            let p = root.join(&name);
+            if std::fs::symlink_metadata(&p).is_ok_and(|m| m.is_file()) {
+                std::fs::remove_file(&p).map_err(io(&p))?;
+                continue;
+            }
+        }
+        present.insert(name);
+    }
+    Ok(present)
+}
+
 impl OutputDir {
     /// Opens (creating it if missing) `root` for `command` (as in `isolate <command>`).
     ///
@@ -154,70 +221,17 @@ impl OutputDir {
                 saved: false,
             }),
         };
-        let since_s = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
-        let holder = format!(
-            "pid {} running `isolate {command}`, since {since_s} s after the Unix epoch\n",
-            std::process::id()
-        );
-        let written = (|| {
-            lock.set_len(0)?;
-            lock.rewind()?;
-            lock.write_all(holder.as_bytes())?;
-            lock.sync_all()
-        })();
+        let written = write_holder(&mut lock, command);
         let mut dir = dir;
         dir.lock = Some(lock);
         written.map_err(io(&lock_path))?;
 
-        let manifest_path = root.join(MANIFEST_FILE);
-        let earlier = match super::read::read_own_file(&manifest_path, MANIFEST_LIMIT) {
-            Ok(bytes) => {
-                let m: Manifest =
-                    serde_json::from_slice(&bytes).map_err(|e| OutputError::Manifest {
-                        path: manifest_path.clone(),
-                        message: format!("not an isolate output list ({e})"),
-                    })?;
-                if m.format != MANIFEST_FORMAT {
-                    return Err(OutputError::Manifest {
-                        path: manifest_path,
-                        message: format!("format {:?}, expected {MANIFEST_FORMAT:?}", m.format),
-                    });
-                }
-                Some(m)
-            }
-            Err(e) if e.is_not_found() => None,
-            Err(e) => {
-                return Err(OutputError::Manifest {
-                    path: manifest_path,
-                    message: e.reason(),
-                })
-            }
-        };
+        let earlier = read_manifest(&root.join(MANIFEST_FILE))?;
         let listed = earlier
             .as_ref()
             .map(|m| m.entries.clone())
             .unwrap_or_default();
-        let mut present = BTreeSet::new();
-        for entry in std::fs::read_dir(root).map_err(io(root))? {
-            let name = entry.map_err(io(root))?.file_name();
-            let name = name.to_string_lossy().into_owned();
-            if name == LOCK_FILE || name == MANIFEST_FILE {
-                continue;
-            }
-            // A temporary file of a listed entry, left by a process killed while writing it
-            // (this process holds the lock, so no other is writing it now).
-            // The output list's own temporary files are this program's whatever it lists.
-            if temporary_of(&name).is_some_and(|of| of == MANIFEST_FILE || listed.contains(of)) {
-                let p = root.join(&name);
-                if std::fs::symlink_metadata(&p).is_ok_and(|m| m.is_file()) {
-                    std::fs::remove_file(&p).map_err(io(&p))?;
-                    continue;
-                }
-            }
-            present.insert(name);
-        }
+        let present = present_entries(root, &listed)?;
         let own: BTreeSet<String> = present.intersection(&listed).cloned().collect();
         let foreign: BTreeSet<String> = present.difference(&listed).cloned().collect();
         let taken: Vec<String> = names

@@ -15,6 +15,9 @@ const STEP_M: f64 = 0.004;
 /// `workspace`: table beige, reachable cells orange, the workspace's border blue, the base
 /// grey, joint 1's axis a black dot, the top camera's view dashed green. Axes in metres,
 /// world frame (x right, y away from the robot).
+// Long (about 125 lines) for a reason: one chart drawn layer by layer, back to front, each
+// layer a few lines that read in the order the picture is built; split, each part would
+// take the chart and the layers' shared ranges and say no more.
 pub fn reach_picture(
     robot: &Youbot,
     table: &Rect,

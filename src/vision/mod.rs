@@ -293,6 +293,53 @@ fn depth_offset(size_px: u32) -> u64 {
     (label_bytes + STATS_BYTES).div_ceil(256) * 256
 }
 
+/// The segmentation's compute pipeline and its bind group layout (the parameters, the top
+/// view's colour, the labels and the label sums).
+fn segment_pipeline(device: &wgpu::Device) -> (wgpu::BindGroupLayout, wgpu::ComputePipeline) {
+    let module = device.create_shader_module(wgpu::include_wgsl!("../../shaders/segment.wgsl"));
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("segment"),
+        entries: &[
+            buffer_entry(
+                0,
+                wgpu::ShaderStages::COMPUTE,
+                wgpu::BufferBindingType::Uniform,
+                false,
+                std::mem::size_of::<SegmentParams>() as u64,
+            ),
+            loaded_texture_entry(1, wgpu::ShaderStages::COMPUTE),
+            buffer_entry(
+                2,
+                wgpu::ShaderStages::COMPUTE,
+                wgpu::BufferBindingType::Storage { read_only: false },
+                false,
+                4,
+            ),
+            buffer_entry(
+                3,
+                wgpu::ShaderStages::COMPUTE,
+                wgpu::BufferBindingType::Storage { read_only: false },
+                false,
+                STATS_BYTES,
+            ),
+        ],
+    });
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("segment"),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("segment"),
+        layout: Some(&pipeline_layout),
+        module: &module,
+        entry_point: Some("cs_segment"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    (layout, pipeline)
+}
+
 impl Perceiver {
     /// Builds the renderer and the segmentation pipeline for `size_px` top views.
     pub fn new(
@@ -306,48 +353,7 @@ impl Perceiver {
         let top = Renderer::top_only(ctx, size_px, lighting)?;
         let built = ctx.scoped("creating the segmentation pipeline", || {
             let device = &ctx.device;
-            let module =
-                device.create_shader_module(wgpu::include_wgsl!("../../shaders/segment.wgsl"));
-            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("segment"),
-                entries: &[
-                    buffer_entry(
-                        0,
-                        wgpu::ShaderStages::COMPUTE,
-                        wgpu::BufferBindingType::Uniform,
-                        false,
-                        std::mem::size_of::<SegmentParams>() as u64,
-                    ),
-                    loaded_texture_entry(1, wgpu::ShaderStages::COMPUTE),
-                    buffer_entry(
-                        2,
-                        wgpu::ShaderStages::COMPUTE,
-                        wgpu::BufferBindingType::Storage { read_only: false },
-                        false,
-                        4,
-                    ),
-                    buffer_entry(
-                        3,
-                        wgpu::ShaderStages::COMPUTE,
-                        wgpu::BufferBindingType::Storage { read_only: false },
-                        false,
-                        STATS_BYTES,
-                    ),
-                ],
-            });
-            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("segment"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("segment"),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some("cs_segment"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+            let (layout, pipeline) = segment_pipeline(device);
             let params = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("segment params"),
                 size: std::mem::size_of::<SegmentParams>() as u64,

@@ -112,47 +112,21 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     }
     let mut recorded = None;
     if let (Some(r), Some(target), None) = (recorder, &rerun, &write_error) {
-        let committed = r
+        let size = r
             .finish()
             .map_err(anyhow::Error::new)
             .and_then(|file| Ok(file.commit()?))
-            .and_then(|()| Ok(std::fs::metadata(&target.path)?.len()));
-        match committed {
-            Ok(size) => recorded = Some(size),
-            Err(e) => {
-                return Err(e.context(format!(
+            .and_then(|()| Ok(std::fs::metadata(&target.path)?.len()))
+            .with_context(|| {
+                format!(
                     "writing the recording {} (nothing was written there)",
                     target.path.display()
-                )))
-            }
-        }
+                )
+            })?;
+        recorded = Some((size, target));
     }
-    let mut stdout = std::io::stdout().lock();
-    if args.json {
-        let mut w = std::io::BufWriter::new(&mut stdout);
-        serde_json::to_writer_pretty(&mut w, &run.json())?;
-        writeln!(w)?;
-        w.flush()?;
-    } else {
-        write!(stdout, "{}", run.table())?;
-        if let (Some(size), Some(target)) = (recorded, &rerun) {
-            writeln!(
-                stdout,
-                "recording written to {} ({:.1} MB; open it with `rerun {}`)",
-                target.path.display(),
-                size as f64 / 1e6,
-                target.path.display()
-            )?;
-        }
-        if let (Some(out), None) = (&out, &write_error) {
-            writeln!(
-                stdout,
-                "report written to {} (open it in a browser) and {}",
-                out.path().join("report.html").display(),
-                out.path().join("report.md").display()
-            )?;
-        }
-    }
+    let report = out.as_ref().filter(|_| write_error.is_none());
+    print_run(&run, args.json, recorded, report)?;
     if let (Some(e), Some(out)) = (write_error, &out) {
         return Err(anyhow::Error::new(e).context(format!(
             "writing the run's files in {} (the results are on standard output above; {} holds every episode finished before the failure)",
@@ -165,6 +139,43 @@ pub(in crate::cli) fn cmd_run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// The run on standard output: its JSON, or its table and where its recording (its size in
+/// bytes) and its report were written.
+fn print_run(
+    run: &isolate::report::RunReport,
+    json: bool,
+    recorded: Option<(u64, &RrdTarget)>,
+    report: Option<&OutputDir>,
+) -> anyhow::Result<()> {
+    let mut stdout = std::io::stdout().lock();
+    if json {
+        let mut w = std::io::BufWriter::new(&mut stdout);
+        serde_json::to_writer_pretty(&mut w, &run.json())?;
+        writeln!(w)?;
+        w.flush()?;
+        return Ok(());
+    }
+    write!(stdout, "{}", run.table())?;
+    if let Some((size, target)) = recorded {
+        writeln!(
+            stdout,
+            "recording written to {} ({:.1} MB; open it with `rerun {}`)",
+            target.path.display(),
+            size as f64 / 1e6,
+            target.path.display()
+        )?;
+    }
+    if let Some(out) = report {
+        writeln!(
+            stdout,
+            "report written to {} (open it in a browser) and {}",
+            out.path().join("report.html").display(),
+            out.path().join("report.md").display()
+        )?;
+    }
+    Ok(())
 }
 
 /// Where `--rerun` writes: a file of the `--out` folder (claimed there like the run's other

@@ -193,17 +193,7 @@ pub(super) fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Op
     let mut complete = true;
     // The robot first: a table given without a robot puts the robot at its near edge, a
     // robot given without a table puts the default table in front of it.
-    let robot = match root.get("robot", false, problems) {
-        None => Some(None),
-        Some(v) => ObjectReader::new(v, "robot", &["base"], problems).and_then(|r| {
-            r.numbers::<2>("base", true, problems).map(|base| {
-                Some(Placement {
-                    base_in_world_m: base,
-                    ..Placement::PAPER
-                })
-            })
-        }),
-    };
+    let robot = parse_robot(&root, problems);
     complete &= robot.is_some();
     let robot = robot.flatten();
 
@@ -221,16 +211,7 @@ pub(super) fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Op
         (false, true) => "workspace",
         _ => "table",
     };
-    let table = match root.get(table_key, false, problems) {
-        None => Some(None),
-        Some(v) => ObjectReader::new(v, table_key, &["x", "y"], problems).and_then(|t| {
-            let x = t.numbers::<2>("x", false, problems);
-            let y = t.numbers::<2>("y", false, problems);
-            let x_ok = x.is_some() || !t.map.contains_key("x");
-            let y_ok = y.is_some() || !t.map.contains_key("y");
-            (x_ok && y_ok).then_some(Some((x, y)))
-        }),
-    };
+    let table = parse_table(&root, table_key, problems);
     complete &= table.is_some();
     let (robot, table) = match (robot, table.flatten()) {
         (Some(robot), None) => (robot, Rect::table_in_front_of(&robot)),
@@ -246,47 +227,12 @@ pub(super) fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Op
         (None, None) => (Placement::PAPER, Rect::table_in_front_of(&Placement::PAPER)),
     };
 
-    let brick = match root.get("brick", false, problems) {
-        None => Some(BrickSpec::default()),
-        Some(v) => ObjectReader::new(v, "brick", &["size", "mass"], problems).and_then(|b| {
-            let size = b.numbers::<3>("size", false, problems);
-            let mass = b.number("mass", false, problems);
-            let size_ok = size.is_some() || !b.map.contains_key("size");
-            let mass_ok = mass.is_some() || !b.map.contains_key("mass");
-            (size_ok && mass_ok).then(|| BrickSpec {
-                size_m: size.unwrap_or(DEFAULT_BRICK_SIZE_M),
-                mass_kg: mass.unwrap_or(DEFAULT_BRICK_MASS_KG),
-            })
-        }),
-    };
+    let brick = parse_brick_spec(&root, problems);
     complete &= brick.is_some();
 
-    let mut bricks = Vec::new();
-    let mut brick_keys = Vec::new();
-    let mut bricks_incomplete = false;
-    match root.get("bricks", true, problems) {
-        None => complete = false,
-        Some(Value::Array(items)) => {
-            // A brick that cannot be read is left out, and the others still checked.
-            for (i, item) in items.iter().enumerate() {
-                match parse_brick(item, &format!("bricks[{i}]"), problems) {
-                    Some(b) => {
-                        bricks.push(b);
-                        brick_keys.push(i);
-                    }
-                    None => bricks_incomplete = true,
-                }
-            }
-        }
-        Some(other) => {
-            problems.push(SceneProblem::WrongType {
-                key: "bricks".into(),
-                expected: "an array",
-                found: type_name(other),
-            });
-            complete = false;
-        }
-    }
+    let listed = parse_bricks(&root, problems);
+    complete &= listed.is_some();
+    let (bricks, brick_keys, bricks_incomplete) = listed.unwrap_or_default();
 
     let name = name?;
     if !complete {
@@ -304,6 +250,101 @@ pub(super) fn parse_scene(value: &Value, problems: &mut Vec<SceneProblem>) -> Op
         brick_keys,
         bricks_incomplete,
     })
+}
+
+/// The `robot` object: `Some(None)` when there is none, `None` when it cannot be read.
+fn parse_robot(
+    root: &ObjectReader<'_>,
+    problems: &mut Vec<SceneProblem>,
+) -> Option<Option<Placement>> {
+    match root.get("robot", false, problems) {
+        None => Some(None),
+        Some(v) => ObjectReader::new(v, "robot", &["base"], problems).and_then(|r| {
+            r.numbers::<2>("base", true, problems).map(|base| {
+                Some(Placement {
+                    base_in_world_m: base,
+                    ..Placement::PAPER
+                })
+            })
+        }),
+    }
+}
+
+/// The table object under `key`: each range as given (`None` where missing), `Some(None)`
+/// when there is none, `None` when it cannot be read.
+fn parse_table(
+    root: &ObjectReader<'_>,
+    key: &'static str,
+    problems: &mut Vec<SceneProblem>,
+) -> Option<Option<TableRanges>> {
+    match root.get(key, false, problems) {
+        None => Some(None),
+        Some(v) => ObjectReader::new(v, key, &["x", "y"], problems).and_then(|t| {
+            let x = t.numbers::<2>("x", false, problems);
+            let y = t.numbers::<2>("y", false, problems);
+            let x_ok = x.is_some() || !t.map.contains_key("x");
+            let y_ok = y.is_some() || !t.map.contains_key("y");
+            (x_ok && y_ok).then_some(Some((x, y)))
+        }),
+    }
+}
+
+/// A table's x and y ranges as a file gives them, metres.
+type TableRanges = (Option<[f64; 2]>, Option<[f64; 2]>);
+
+/// The `brick` object (the bricks' size and mass): the default when there is none, `None`
+/// when it cannot be read.
+fn parse_brick_spec(
+    root: &ObjectReader<'_>,
+    problems: &mut Vec<SceneProblem>,
+) -> Option<BrickSpec> {
+    match root.get("brick", false, problems) {
+        None => Some(BrickSpec::default()),
+        Some(v) => ObjectReader::new(v, "brick", &["size", "mass"], problems).and_then(|b| {
+            let size = b.numbers::<3>("size", false, problems);
+            let mass = b.number("mass", false, problems);
+            let size_ok = size.is_some() || !b.map.contains_key("size");
+            let mass_ok = mass.is_some() || !b.map.contains_key("mass");
+            (size_ok && mass_ok).then(|| BrickSpec {
+                size_m: size.unwrap_or(DEFAULT_BRICK_SIZE_M),
+                mass_kg: mass.unwrap_or(DEFAULT_BRICK_MASS_KG),
+            })
+        }),
+    }
+}
+
+/// The `bricks` array: the bricks read, the file's index of each, and whether any could
+/// not be read (left out, the others still checked); `None` when there is no array.
+fn parse_bricks(
+    root: &ObjectReader<'_>,
+    problems: &mut Vec<SceneProblem>,
+) -> Option<(Vec<Brick>, Vec<usize>, bool)> {
+    let mut bricks = Vec::new();
+    let mut brick_keys = Vec::new();
+    let mut bricks_incomplete = false;
+    match root.get("bricks", true, problems) {
+        None => return None,
+        Some(Value::Array(items)) => {
+            for (i, item) in items.iter().enumerate() {
+                match parse_brick(item, &format!("bricks[{i}]"), problems) {
+                    Some(b) => {
+                        bricks.push(b);
+                        brick_keys.push(i);
+                    }
+                    None => bricks_incomplete = true,
+                }
+            }
+        }
+        Some(other) => {
+            problems.push(SceneProblem::WrongType {
+                key: "bricks".into(),
+                expected: "an array",
+                found: type_name(other),
+            });
+            return None;
+        }
+    }
+    Some((bricks, brick_keys, bricks_incomplete))
 }
 
 /// A scene as far as it could be read, and what the checks need to know of that.
