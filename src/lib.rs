@@ -17,12 +17,12 @@
 //! - [`record`]: rerun recordings of episodes (`.rrd`, the `rerun` feature);
 //! - [`dataset`]: training-image datasets with COCO annotations, sharded and resumable;
 //! - [`report`]: tables, JSON, charts, animations and contact sheets;
-//! - [`mod@bench`]: the benchmarks behind `isolate bench`;
 //! - [`error`]: how an error reads ([`error::Chain`]: the message and its causes);
 //! - [`fsutil`]: every file read and written (bounded reads, atomic writes, one writer per
 //!   output folder).
 //!
-//! The command line (`isolate ...`) is the binary's own; `ARCHITECTURE.md` gives the layers
+//! The command line (`isolate ...`) and its benchmarks (`isolate bench ...`) are the
+//! binary's own; `ARCHITECTURE.md` gives the layers
 //! and the data flow. A push on a paper configuration, without a GPU:
 //!
 //! ```
@@ -44,7 +44,6 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod bench;
 pub mod dataset;
 pub mod episode;
 pub mod error;

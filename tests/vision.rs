@@ -371,48 +371,6 @@ fn perceive_command_prints_regions_as_json_and_writes_pictures() {
     );
 }
 
-/// The perception's measured error on the ten paper configurations: nearly every stack is
-/// found, centres within a few millimetres, stack heights and levels right, and the plot
-/// drawn.
-#[test]
-#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
-fn the_perception_error_is_measured_against_the_settled_scene() {
-    let ctx = gpu();
-    let scenes: Vec<Scene> = (1..=10)
-        .map(|k| paper_config(k, PAPER_SEED).unwrap())
-        .collect();
-    let r = isolate::bench::perception_error(&ctx, &scenes, 128).unwrap();
-    assert_eq!(r.scenes, 10);
-    let bricks: usize = scenes
-        .iter()
-        .map(|s| {
-            s.bricks
-                .iter()
-                .filter(|b| b.role != Role::Distractor)
-                .count()
-        })
-        .sum();
-    assert!(r.all.paired + r.all.missed <= bricks, "{r:?}");
-    assert!(r.all.missed * 20 <= r.all.paired, "{}", r.table());
-    assert!(r.all.centre_mm.median < 2.0, "{}", r.table());
-    assert!(r.all.yaw_deg.median < 5.0, "{}", r.table());
-    assert!(r.all.height_mm.median.abs() < 2.0, "{}", r.table());
-    assert!(r.all.levels_right_pct > 90.0, "{}", r.table());
-    assert!(
-        r.counts.regions > 0 && r.counts.exact_pct > 80.0,
-        "{}",
-        r.table()
-    );
-    assert_eq!(
-        r.pairs.len(),
-        r.all.paired,
-        "every paired column is kept for the plot"
-    );
-    let picture = r.plot().unwrap();
-    assert_eq!(picture.dimensions(), (1000, 440));
-    assert!(isolate::bench::perception_error(&ctx, &[], 128).is_err());
-}
-
 /// 2x4 bricks (`bricks[].size`) are perceived as themselves, not as two 2x2 halves: alone
 /// at four yaws, beside a 2x2 (end on and side on), and four in a row end to end with
 /// 1 mm gaps (one region in the top view), each within the perception's measured error

@@ -6,7 +6,7 @@ Three loops take the same random pushes (seeded) over the paper's ten configurat
 next one after each episode that ends: the gymnasium environment (``PushIsolateEnv``), the
 vector environment with 2 worlds (each world its own pushes; its rate counts the steps of
 both), the gymnasium environment with ``observation="vector"`` (no views rendered), and the
-Rust loop under them (``isolate::bench::env_steps``: the same environment
+Rust loop under them (``env_steps`` in ``python/src/steps.rs``: the same environment
 stepped from Rust, the same pushes). Each runs ``--runs`` times, alternating; the figures
 are medians.
 """

@@ -19,6 +19,7 @@ mod env;
 mod files;
 mod planner;
 mod settings;
+mod steps;
 
 use context::{context, lock, lost_policy, parse_scene, runtime};
 use convert::{serde_py, PyPerception, REGION_COLUMNS};
@@ -161,7 +162,7 @@ fn bench_rust_steps<'py>(
         .collect::<PyResult<_>>()?;
     let mut s = make_env(&settings, true, 0)?;
     let report = py
-        .detach(|| isolate::bench::env_steps(&mut s.env, &scenes, &actions))
+        .detach(|| steps::env_steps(&mut s.env, &scenes, &actions))
         .map_err(runtime)?;
     serde_py(py, &report)
 }

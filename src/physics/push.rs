@@ -68,7 +68,7 @@ impl Push {
     }
 
     /// Length of the sweep in metres.
-    pub(crate) fn length_m(&self) -> f32 {
+    pub fn length_m(&self) -> f32 {
         self.start_in_world.distance(self.end_in_world)
     }
 

@@ -182,7 +182,7 @@ impl Renderer {
     }
 
     /// Changes the lighting for the following frames.
-    pub(crate) fn set_lighting(&mut self, lighting: Lighting) {
+    pub fn set_lighting(&mut self, lighting: Lighting) {
         if lighting != self.lighting {
             self.lighting = lighting;
             self.looks_stale = true;

@@ -397,7 +397,7 @@ pub enum ReportError {
 
 /// Why a picture could not be drawn or encoded: plotters' errors are generic over the
 /// drawing backend, so they are kept boxed, cause and all.
-pub(crate) type DrawError = Box<dyn std::error::Error + Send + Sync + 'static>;
+pub type DrawError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 #[cfg(test)]
 mod tests {

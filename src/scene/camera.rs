@@ -85,7 +85,7 @@ impl Camera {
     }
 
     /// Camera position in the world frame.
-    pub(crate) fn eye_in_world(&self) -> Vec3 {
+    pub fn eye_in_world(&self) -> Vec3 {
         self.world_from_camera().w_axis.truncate()
     }
 

@@ -77,7 +77,7 @@ pub struct Region {
     pub pixels: Vec<u32>,
     /// Its outline on the table plane: the convex hull of its pixels' corners unprojected
     /// onto the centroid plane, counter-clockwise, world frame, metres.
-    pub(crate) outline_m: Vec<[f32; 2]>,
+    pub outline_m: Vec<[f32; 2]>,
 }
 
 /// Everything the planner knows: what the top camera showed, segmented.

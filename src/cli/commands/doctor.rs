@@ -119,7 +119,7 @@ fn doctor_checks(
             "size_px": isolate::scene::DEFAULT_SIZE_PX,
             "setup_ms": setup_ms,
             "first_frame_ms": times[0],
-            "median_frame_ms": isolate::bench::median(&times),
+            "median_frame_ms": crate::cli::bench::median(&times),
             "frames": times.len(),
             "interest_pixels_per_camera": interest_px,
         }),

@@ -1,5 +1,16 @@
-//! The `isolate bench` commands: figures, not pass/fail. The benchmarks are
-//! [`isolate::bench`]'s; these functions check the shared flags, print and set the exit code.
+//! The `isolate bench` commands: figures, not pass/fail. Each benchmark (one module per
+//! family) measures and returns its report; the commands here check the shared flags, print
+//! and set the exit code. The measurements are the binary's own: the library's users get
+//! the same figures from the command line.
+
+mod appearance;
+mod episode;
+mod frames;
+mod memory;
+mod perception_error;
+mod physics;
+mod profile;
+mod spread;
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -11,6 +22,16 @@ use super::{bench_scene, check_size, paper_01, BenchArgs, BenchCommand};
 use isolate::gpu::{AdapterChoice, GpuContext};
 use isolate::physics::PhysicsConfig;
 use isolate::planner::PlannerKind;
+
+use appearance::bench_appearance;
+use episode::bench_episode;
+use frames::{bench_perceive, bench_render};
+use memory::{bench_dataset, bench_memory};
+use perception_error::perception_error;
+use physics::bench_physics;
+use profile::bench_profile;
+pub(super) use spread::median;
+use spread::{timed, Spread, BENCH_FORMAT};
 
 /// Runs `isolate bench ...`: refuses a shared flag the benchmark has no use for, then runs
 /// it.
@@ -100,7 +121,7 @@ fn cmd_bench_appearance(
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
     let ctx = GpuContext::new(choice)?;
-    let r = isolate::bench::bench_appearance(&ctx, samples, dataset_samples, runs, planner)?;
+    let r = bench_appearance(&ctx, samples, dataset_samples, runs, planner)?;
     if json {
         print_json("appearance", &r)?;
         return Ok(ExitCode::SUCCESS);
@@ -148,7 +169,7 @@ fn cmd_bench_perception_error(
         bail!("no valid scene in the suite ({} skipped)", skipped.len());
     }
     let ctx = GpuContext::new(choice)?;
-    let report = isolate::bench::perception_error(&ctx, &scenes, size)?;
+    let report = perception_error(&ctx, &scenes, size)?;
     if let Some(p) = plot {
         let picture = report
             .plot()
@@ -177,7 +198,7 @@ fn cmd_bench_physics(json: bool, runs: usize, dt: Option<f32>) -> anyhow::Result
         config.dt_s = dt;
     }
     let scene = paper_01()?;
-    let r = isolate::bench::bench_physics(&scene, &config, runs);
+    let r = bench_physics(&scene, &config, runs);
     if json {
         print_json("physics", &r)?;
     } else {
@@ -238,7 +259,7 @@ fn cmd_bench_render(
     check_size(size)?;
     let scene = bench_scene(scene)?;
     let ctx = GpuContext::new(choice)?;
-    let r = isolate::bench::bench_render(&ctx, &scene, size, runs, frames)?;
+    let r = bench_render(&ctx, &scene, size, runs, frames)?;
     if json {
         print_json("render", &r)?;
     } else {
@@ -261,7 +282,7 @@ fn cmd_bench_perceive(
 ) -> anyhow::Result<ExitCode> {
     let scene = bench_scene(scene)?;
     let ctx = GpuContext::new(choice)?;
-    let r = isolate::bench::bench_perceive(&ctx, &scene, runs, frames)?;
+    let r = bench_perceive(&ctx, &scene, runs, frames)?;
     if json {
         print_json("perceive", &r)?;
     } else {
@@ -276,7 +297,7 @@ fn cmd_bench_perceive(
 fn cmd_bench_episode(json: bool, runs: usize, choice: AdapterChoice) -> anyhow::Result<ExitCode> {
     let scene = paper_01()?;
     let ctx = GpuContext::new(choice)?;
-    let r = isolate::bench::bench_episode(&ctx, &scene, runs)?;
+    let r = bench_episode(&ctx, &scene, runs)?;
     if json {
         print_json("episode", &r)?;
     } else {
@@ -292,7 +313,7 @@ fn cmd_bench_episode(json: bool, runs: usize, choice: AdapterChoice) -> anyhow::
 /// Prints a benchmark's report as one JSON object, `format` and `bench` first.
 fn print_json(bench: &str, report: &impl serde::Serialize) -> anyhow::Result<()> {
     let mut object = serde_json::Map::new();
-    object.insert("format".into(), isolate::bench::BENCH_FORMAT.into());
+    object.insert("format".into(), BENCH_FORMAT.into());
     object.insert("bench".into(), bench.into());
     if let serde_json::Value::Object(fields) = serde_json::to_value(report)? {
         object.extend(fields);
@@ -310,7 +331,7 @@ fn cmd_bench_memory(
 ) -> anyhow::Result<ExitCode> {
     let ctx = GpuContext::new(choice)?;
     let progress = crate::cli::progress_bar(episodes as u64, "episodes");
-    let r = isolate::bench::bench_memory(&ctx, episodes, planner, with_files, &|done| {
+    let r = bench_memory(&ctx, episodes, planner, with_files, &|done| {
         progress.set_position(done as u64)
     });
     progress.finish_and_clear();
@@ -353,7 +374,7 @@ fn cmd_bench_dataset(
     let ctx = GpuContext::new(choice)?;
     // One bar a planner, started when its first sample is done.
     let bar = std::sync::Mutex::new(None::<(usize, crate::cli::progress::Progress)>);
-    let r = isolate::bench::bench_dataset(&ctx, samples, planners, &|k, p| {
+    let r = bench_dataset(&ctx, samples, planners, &|k, p| {
         let mut bar = bar
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -415,7 +436,7 @@ fn cmd_bench_profile(
     choice: AdapterChoice,
 ) -> anyhow::Result<ExitCode> {
     let ctx = GpuContext::new(choice)?;
-    let r = isolate::bench::bench_profile(&ctx, planners, with_frames)?;
+    let r = bench_profile(&ctx, planners, with_frames)?;
     if json {
         return print_json("profile", &r).map(|()| ExitCode::SUCCESS);
     }

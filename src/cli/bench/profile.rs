@@ -3,11 +3,11 @@
 //! and their quality), the ten paper configurations one after another on one thread so that
 //! each figure is the episode's own.
 
-use crate::episode::{run_episode, EpisodeConfig, EpisodeError, EpisodeProfile};
-use crate::gpu::GpuContext;
-use crate::planner::PlannerKind;
+use isolate::episode::{run_episode, EpisodeConfig, EpisodeError, EpisodeProfile};
+use isolate::gpu::GpuContext;
+use isolate::planner::PlannerKind;
 
-use super::BenchError;
+use super::memory::BenchError;
 
 /// One planner's episodes, their profiles summed.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -57,11 +57,11 @@ fn profile_on_this_thread(
     record_frames: bool,
 ) -> Result<ProfileReport, BenchError> {
     let scenes = super::memory::paper_scenes()?;
-    let mut perceiver = crate::vision::Perceiver::new(
+    let mut perceiver = isolate::vision::Perceiver::new(
         ctx,
-        crate::scene::DEFAULT_SIZE_PX,
-        crate::render::Lighting::default(),
-        crate::vision::Thresholds::default(),
+        isolate::scene::DEFAULT_SIZE_PX,
+        isolate::render::Lighting::default(),
+        isolate::vision::Thresholds::default(),
     )
     .map_err(EpisodeError::from)?;
     let mut rows = Vec::new();

@@ -12,15 +12,16 @@
 //!   randomised with normals and object coordinates, in turn, `runs` times, images per
 //!   second each.
 
-use crate::dataset::{generate, sample_spec, AppearanceMode, DatasetArgs, DatasetError};
-use crate::gpu::GpuContext;
-use crate::physics::{PhysicsConfig, World};
-use crate::planner::PlannerKind;
-use crate::render::ID_FIRST_BRICK;
-use crate::scene::Role;
-use crate::vision::{Label, Perceiver, Thresholds};
+use isolate::dataset::{generate, sample_spec, AppearanceMode, DatasetArgs, DatasetError};
+use isolate::gpu::GpuContext;
+use isolate::physics::{PhysicsConfig, World};
+use isolate::planner::PlannerKind;
+use isolate::render::ID_FIRST_BRICK;
+use isolate::scene::Role;
+use isolate::vision::{Label, Perceiver, Thresholds};
 
-use super::{BenchError, Spread};
+use super::memory::BenchError;
+use super::Spread;
 
 /// Pixel IoU of one appearance.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]

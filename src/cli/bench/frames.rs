@@ -4,8 +4,8 @@
 use std::time::Instant;
 
 use super::{median, timed, Spread};
-use crate::physics::{PhysicsConfig, World};
-use crate::scene::Scene;
+use isolate::physics::{PhysicsConfig, World};
+use isolate::scene::Scene;
 
 /// Figures from `isolate bench render`.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -15,7 +15,7 @@ pub struct RenderBenchReport {
     /// The adapter used.
     pub adapter: String,
     /// Adapter details.
-    pub(crate) adapter_info: crate::gpu::AdapterSummary,
+    pub(crate) adapter_info: isolate::gpu::AdapterSummary,
     /// Image size, pixels.
     pub size_px: u32,
     /// Timed runs of each kind.
@@ -45,7 +45,7 @@ pub struct RenderBenchReport {
     /// of the runs' ratios).
     pub amodal_cost_pct: f64,
     /// Median four-view sets per second, robot drawn, rendered two worlds at a time in one
-    /// submission ([`crate::render::Renderer::render_batch`], each its own renderer).
+    /// submission ([`isolate::render::Renderer::render_batch`], each its own renderer).
     pub view_sets_per_s_in_pairs: f64,
     /// What rendering in pairs gains over one submission a set, percent (median of the
     /// runs' ratios; negative: it loses).
@@ -55,17 +55,17 @@ pub struct RenderBenchReport {
 /// Renders the settled scene `frames` times per run, with the robot, without it, and with
 /// the robot and the amodal pass, in rotating order (one warm-up round first).
 pub fn bench_render(
-    ctx: &crate::gpu::GpuContext,
+    ctx: &isolate::gpu::GpuContext,
     scene: &Scene,
     size_px: u32,
     runs: usize,
     frames: usize,
-) -> Result<RenderBenchReport, crate::gpu::GpuError> {
+) -> Result<RenderBenchReport, isolate::gpu::GpuError> {
     let (world, _) = World::settled(scene, PhysicsConfig::default());
     let with = world.snapshot();
     let without = with.without_robot();
     let new_renderer =
-        || crate::render::Renderer::new(ctx, size_px, crate::render::Lighting::default());
+        || isolate::render::Renderer::new(ctx, size_px, isolate::render::Lighting::default());
     let (mut renderer, mut second) = (new_renderer()?, new_renderer()?);
     // Per timed run: the rates with the robot, without it, with the amodal pass, and in
     // pairs of worlds.
@@ -85,9 +85,9 @@ pub fn bench_render(
                     )),
                     _ => {
                         let batch = &mut [(&mut renderer, &with), (&mut second, &with)];
-                        drop(std::hint::black_box(crate::render::Renderer::render_batch(
-                            ctx, batch,
-                        )?));
+                        drop(std::hint::black_box(
+                            isolate::render::Renderer::render_batch(ctx, batch)?,
+                        ));
                         sets += 1;
                     }
                 }
@@ -95,7 +95,7 @@ pub fn bench_render(
             }
             rate[k] = sets as f64 / t0.elapsed().as_secs_f64();
         }
-        Ok::<_, crate::gpu::GpuError>(rate)
+        Ok::<_, isolate::gpu::GpuError>(rate)
     })?;
     let of = |f: fn(&[f64; 4]) -> f64| rounds.iter().map(f).collect::<Vec<f64>>();
     let rates = Spread::of(&of(|r| r[0]));
@@ -147,18 +147,18 @@ pub struct PerceiveBenchReport {
 
 /// Perceives the settled scene `frames` times per run; one warm-up run.
 pub fn bench_perceive(
-    ctx: &crate::gpu::GpuContext,
+    ctx: &isolate::gpu::GpuContext,
     scene: &Scene,
     runs: usize,
     frames: usize,
-) -> Result<PerceiveBenchReport, crate::vision::VisionError> {
+) -> Result<PerceiveBenchReport, isolate::vision::VisionError> {
     let (world, _) = World::settled(scene, PhysicsConfig::default());
     let snap = world.snapshot();
-    let mut p = crate::vision::Perceiver::new(
+    let mut p = isolate::vision::Perceiver::new(
         ctx,
-        crate::scene::DEFAULT_SIZE_PX,
-        crate::render::Lighting::default(),
-        crate::vision::Thresholds::default(),
+        isolate::scene::DEFAULT_SIZE_PX,
+        isolate::render::Lighting::default(),
+        isolate::vision::Thresholds::default(),
     )?;
     let mut noise_regions = 0;
     let rates = Spread::of(&timed(runs, |_| {
@@ -167,7 +167,7 @@ pub fn bench_perceive(
             let (perception, _) = p.perceive(ctx, &snap)?;
             noise_regions = perception.noise.len();
         }
-        Ok::<_, crate::vision::VisionError>(frames as f64 / t0.elapsed().as_secs_f64())
+        Ok::<_, isolate::vision::VisionError>(frames as f64 / t0.elapsed().as_secs_f64())
     })?);
     Ok(PerceiveBenchReport {
         scene: scene.name.clone(),

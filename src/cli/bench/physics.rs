@@ -5,8 +5,8 @@ use std::time::Instant;
 use glam::Vec2;
 
 use super::{timed, Spread};
-use crate::physics::{PhysicsConfig, Push, World};
-use crate::scene::Scene;
+use isolate::physics::{PhysicsConfig, Push, World};
+use isolate::scene::Scene;
 
 /// Figures from `isolate bench physics`.
 #[derive(Clone, Debug, serde::Serialize)]

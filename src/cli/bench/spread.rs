@@ -1,32 +1,6 @@
-//! Benchmarks behind `isolate bench`: figures, not pass/fail tests.
-//!
-//! Each timing benchmark does one warm-up run and then `runs` timed runs ([`timed`]), and
-//! reports the median with the fastest and slowest ([`Spread`]), because the machines this
-//! runs on are shared and noisy. The command line only prints what these return.
-
-mod appearance;
-mod episode;
-mod frames;
-mod memory;
-mod perception_error;
-mod physics;
-mod profile;
-
-pub use appearance::{
-    bench_appearance, AppearanceBenchReport, AppearanceRun, SegmentationAccuracy,
-};
-pub use episode::{bench_episode, env_steps, EnvStepsReport, EpisodeBenchReport};
-pub use frames::{bench_perceive, bench_render, PerceiveBenchReport, RenderBenchReport};
-pub use memory::{
-    bench_dataset, bench_memory, BenchError, DatasetBenchReport, DatasetPlannerRun,
-    MemoryBenchReport, RssAfterEpisodes, RssAfterSamples,
-};
-pub use perception_error::{
-    perception_error, BrickError, CountErrors, ErrorGroup, PerceptionErrorError,
-    PerceptionErrorReport, Quantiles, COLUMN_RADIUS_M, MATCH_RADIUS_M, NEIGHBOUR_RADIUS_M,
-};
-pub use physics::{bench_physics, PhysicsBenchReport};
-pub use profile::{bench_profile, ProfileReport, ProfileRow};
+//! What every timing benchmark shares: one warm-up run and then `runs` timed runs
+//! ([`timed`]), reported as the median with the fastest and slowest ([`Spread`]), because
+//! the machines this runs on are shared and noisy.
 
 /// The `format` of every JSON object `isolate bench ... --json` prints.
 pub const BENCH_FORMAT: &str = "isolate-bench/1";

@@ -4,13 +4,13 @@
 use std::path::Path;
 use std::sync::Mutex;
 
-use crate::dataset::{generate, DatasetArgs, DatasetError, GenerateSummary, Progress};
-use crate::episode::EpisodeConfig;
-use crate::fsutil::{OutputDir, OutputError, Policy};
-use crate::gpu::GpuContext;
-use crate::planner::PlannerKind;
-use crate::report::{ReportError, RunWriter};
-use crate::scene::{Scene, SceneError};
+use isolate::dataset::{generate, DatasetArgs, DatasetError, GenerateSummary, Progress};
+use isolate::episode::EpisodeConfig;
+use isolate::fsutil::{OutputDir, OutputError, Policy};
+use isolate::gpu::GpuContext;
+use isolate::planner::PlannerKind;
+use isolate::report::{ReportError, RunWriter};
+use isolate::scene::{Scene, SceneError};
 
 /// Why a memory or dataset benchmark could not run.
 #[derive(Debug, thiserror::Error)]
@@ -35,7 +35,7 @@ pub enum BenchError {
     Dataset(#[from] DatasetError),
     /// An episode failed.
     #[error(transparent)]
-    Episode(#[from] crate::episode::EpisodeError),
+    Episode(#[from] isolate::episode::EpisodeError),
     /// The benchmark's own thread pool could not be made.
     #[error("making the benchmark's thread pool")]
     ThreadPool(#[from] rayon::ThreadPoolBuildError),
@@ -124,7 +124,7 @@ pub struct DatasetBenchReport {
 
 /// The ten embedded paper configurations.
 pub(super) fn paper_scenes() -> Result<Vec<Scene>, BenchError> {
-    crate::paper_scenes()
+    isolate::paper_scenes()
         .into_iter()
         .map(|(name, s)| {
             s.map_err(|source| BenchError::Scene {
@@ -213,11 +213,11 @@ pub fn bench_memory(
     let start_kb = rss_kb();
     let checkpoints = Mutex::new(Vec::<RssAfterEpisodes>::new());
     let t0 = std::time::Instant::now();
-    let (results, write_error) = crate::report::run_and_record(
+    let (results, write_error) = isolate::report::run_and_record(
         ctx,
         &jobs,
         writer.as_ref(),
-        None::<&crate::record::RrdWriter>,
+        None::<&isolate::record::RrdWriter>,
         &|done| {
             on_progress(done);
             if checkpoint(done, episodes) {
@@ -328,7 +328,7 @@ fn measure_merge(dir: &Path) -> Result<(u64, Option<u64>, u64), BenchError> {
     let merged = dir.with_extension("merged");
     let steady_kb = rss_kb();
     let measured = reset_peak_rss();
-    let r = crate::dataset::merge(&[dir.to_path_buf()], &merged, false);
+    let r = isolate::dataset::merge(&[dir.to_path_buf()], &merged, false);
     let peak_kb = peak_rss_kb();
     let bytes = std::fs::metadata(merged.join("annotations.json")).map_or(0, |m| m.len());
     let _ = std::fs::remove_dir_all(&merged);

@@ -14,10 +14,12 @@
 
 use glam::Vec2;
 
-use crate::gpu::GpuContext;
-use crate::physics::{PhysicsConfig, World};
-use crate::scene::{Role, Scene};
-use crate::vision::{Perceiver, Perception, VisionError};
+use isolate::gpu::GpuContext;
+use isolate::physics::{PhysicsConfig, World};
+use isolate::scene::{Role, Scene};
+use isolate::vision::{Perceiver, Perception, VisionError};
+
+mod show;
 
 /// Bricks whose centres are this close on the table plane are one stack, metres.
 pub const COLUMN_RADIUS_M: f32 = 0.008;
@@ -187,17 +189,6 @@ pub struct PerceptionErrorReport {
     pub pairs: Vec<BrickError>,
 }
 
-/// One panel of the plot: where, its axis label, the top of its axis, what it draws.
-type PlotPanel<'a, 'b> = (
-    &'a plotters::drawing::DrawingArea<
-        plotters::backend::BitMapBackend<'b>,
-        plotters::coord::Shift,
-    >,
-    &'static str,
-    f32,
-    &'a dyn Fn(&BrickError) -> f32,
-);
-
 /// A stack of ground-truth bricks seen from above.
 struct Column {
     centre_m: Vec2,
@@ -239,8 +230,8 @@ pub fn perception_error(
     let mut perceiver = Perceiver::new(
         ctx,
         size_px,
-        crate::render::Lighting::default(),
-        crate::vision::Thresholds::default(),
+        isolate::render::Lighting::default(),
+        isolate::vision::Thresholds::default(),
     )
     .map_err(vision(&scenes[0]))?;
     let mut pairs = Vec::new();
@@ -342,10 +333,10 @@ pub fn perception_error(
 /// The scene's columns: bricks (not distractors) grouped by their centres on the table
 /// plane, each seen as its top brick.
 fn columns_of(
-    snapshot: &crate::scene::snapshot::Snapshot,
+    snapshot: &isolate::scene::snapshot::Snapshot,
     eye_in_world: glam::Vec3,
 ) -> Vec<Column> {
-    let mut bricks: Vec<&crate::scene::snapshot::BrickPose> = snapshot
+    let mut bricks: Vec<&isolate::scene::snapshot::BrickPose> = snapshot
         .bricks
         .iter()
         .filter(|b| b.role != Role::Distractor)
@@ -365,7 +356,7 @@ fn columns_of(
         }
         let x_axis = b.world_from_brick * glam::Vec3::X;
         // The top of its studs, which is what the top camera's depth sees.
-        let top = b.p_in_world.z + (0.5 + crate::render::mesh::STUD_HEIGHT) * size.z;
+        let top = b.p_in_world.z + (0.5 + isolate::render::mesh::STUD_HEIGHT) * size.z;
         columns.push(Column {
             centre_m: xy,
             yaw_deg: x_axis.y.atan2(x_axis.x).to_degrees(),
@@ -388,7 +379,7 @@ fn pair(
     standard_m: f32,
 ) -> (Vec<BrickError>, Vec<(f32, usize)>, usize) {
     // Each estimate with the number of bricks its region holds.
-    let estimates: Vec<(&crate::vision::BrickEstimate, usize)> = perception
+    let estimates: Vec<(&isolate::vision::BrickEstimate, usize)> = perception
         .interest
         .iter()
         .chain(perception.noise.iter())
@@ -484,7 +475,7 @@ fn inside(outline: &[[f32; 2]], p: Vec2) -> bool {
 
 /// Each region's `(estimated bricks, bricks whose centre lies inside its outline)`.
 fn region_counts(
-    snapshot: &crate::scene::snapshot::Snapshot,
+    snapshot: &isolate::scene::snapshot::Snapshot,
     perception: &Perception,
 ) -> Vec<(usize, usize)> {
     perception
@@ -539,144 +530,11 @@ fn count_errors(counts: &[(usize, usize)]) -> CountErrors {
     }
 }
 
-impl PerceptionErrorReport {
-    /// The report as a table.
-    pub fn table(&self) -> String {
-        use std::fmt::Write as _;
-        let mut t = String::new();
-        let _ = writeln!(
-            t,
-            "{} scenes, {} px top view: {} columns paired, {} missed, {} estimates paired with no column",
-            self.scenes, self.size_px, self.all.paired, self.all.missed, self.spurious
-        );
-        let _ = writeln!(
-            t,
-            "{:<26} {:>6} {:>6} {:>16} {:>16} {:>16} {:>7}",
-            "group",
-            "paired",
-            "missed",
-            "centre mm 50/90/99",
-            "yaw deg 50/90/99",
-            "height mm 50/90",
-            "levels"
-        );
-        let q3 = |q: &Quantiles| format!("{:.1}/{:.1}/{:.1}", q.median, q.p90, q.p99);
-        for g in std::iter::once(&self.all)
-            .chain(&self.by_distance)
-            .chain(&self.by_neighbours)
-            .chain(&self.by_region)
-        {
-            let _ = writeln!(
-                t,
-                "{:<26} {:>6} {:>6} {:>16} {:>16} {:>16} {:>6.1}%",
-                g.group,
-                g.paired,
-                g.missed,
-                q3(&g.centre_mm),
-                q3(&g.yaw_deg),
-                format!("{:.1}/{:.1}", g.height_mm.median, g.height_mm.p90),
-                g.levels_right_pct
-            );
-        }
-        let c = &self.counts;
-        let _ = writeln!(
-            t,
-            "region counts ({} regions): {:.1}% exact, {:.1}% under, {:.1}% over; exact by true count: {}",
-            c.regions,
-            c.exact_pct,
-            c.under_pct,
-            c.over_pct,
-            c.by_true_count
-                .iter()
-                .map(|(k, n, p)| format!("{k}: {p:.0}% of {n}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        let _ = writeln!(
-            t,
-            "shapes (paired columns by their top brick's shape): {}",
-            self.shapes
-                .iter()
-                .map(|(k, n, p)| format!("{k}: {p:.0}% of {n} seen as {k}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        t
-    }
-
-    /// A picture of the paired columns: centre error against distance from the camera,
-    /// and yaw error against it, coloured by crowding.
-    pub fn plot(&self) -> Result<image::RgbImage, crate::report::DrawError> {
-        use plotters::prelude::*;
-        crate::report::register_font();
-        let (w, h) = (1000u32, 440u32);
-        let mut buf = vec![255u8; (w * h * 3) as usize];
-        {
-            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-            root.fill(&WHITE)?;
-            let (charts, legend) = root.split_vertically(h - 24);
-            let (left, right) = charts.split_horizontally(w / 2);
-            let (d0, d1) = self.pairs.iter().fold((f32::INFINITY, 0f32), |(a, b), e| {
-                (a.min(e.camera_distance_m), b.max(e.camera_distance_m))
-            });
-            let (d0, d1) = if d0.is_finite() {
-                (d0 - 0.01, d1 + 0.01)
-            } else {
-                (0.0, 1.0)
-            };
-            let colour = |n: usize| match n {
-                0 => RGBColor(30, 120, 200),
-                1 | 2 => RGBColor(240, 150, 20),
-                _ => RGBColor(200, 40, 40),
-            };
-            let yaw = |e: &BrickError| e.yaw_deg.abs();
-            let centre = |e: &BrickError| e.centre_mm;
-            let panels: [PlotPanel<'_, '_>; 2] = [
-                (&left, "centre error, mm", 12.0, &centre),
-                (&right, "|yaw error|, degrees", 45.0, &yaw),
-            ];
-            for (area, label, top, value) in panels {
-                let mut chart = ChartBuilder::on(area)
-                    .margin(12)
-                    .caption(
-                        format!("{label} by distance from the top camera"),
-                        ("sans-serif", 16),
-                    )
-                    .x_label_area_size(36)
-                    .y_label_area_size(44)
-                    .build_cartesian_2d(d0..d1, 0f32..top)?;
-                chart
-                    .configure_mesh()
-                    .x_desc("distance, m")
-                    .y_desc(label)
-                    .draw()?;
-                chart.draw_series(self.pairs.iter().map(|e| {
-                    Circle::new(
-                        (e.camera_distance_m, value(e).min(top)),
-                        2,
-                        colour(e.neighbours).filled(),
-                    )
-                }))?;
-            }
-            legend.draw(&Text::new(
-                format!(
-                    "{} bricks of {} scenes; blue: alone, orange: 1-2 neighbours within {:.0} mm, red: 3 or more; errors past the top drawn at the top",
-                    self.pairs.len(),
-                    self.scenes,
-                    NEIGHBOUR_RADIUS_M * 1000.0
-                ),
-                (20, 4),
-                ("sans-serif", 13),
-            ))?;
-            root.present()?;
-        }
-        image::RgbImage::from_raw(w, h, buf).ok_or_else(|| "the plot's buffer".into())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use isolate::gpu::AdapterChoice;
+    use isolate::scene::generate::{paper_config, PAPER_SEED};
 
     #[test]
     fn angles_fold_into_a_quarter_turn_and_quantiles_take_sizes() {
@@ -688,5 +546,49 @@ mod tests {
         let square = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
         assert!(inside(&square, Vec2::new(0.5, 0.5)));
         assert!(!inside(&square, Vec2::new(1.5, 0.5)));
+    }
+
+    /// The perception's measured error on the ten paper configurations: nearly every stack is
+    /// found, centres within a few millimetres, stack heights and levels right, and the plot
+    /// drawn.
+    #[test]
+    #[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
+    fn the_perception_error_is_measured_against_the_settled_scene() {
+        let ctx = GpuContext::new(AdapterChoice::Auto).expect(
+            "a GPU adapter (build the tests with ISOLATE_GPU_TESTS=skip to ignore the GPU tests)",
+        );
+        let scenes: Vec<Scene> = (1..=10)
+            .map(|k| paper_config(k, PAPER_SEED).unwrap())
+            .collect();
+        let r = perception_error(&ctx, &scenes, 128).unwrap();
+        assert_eq!(r.scenes, 10);
+        let bricks: usize = scenes
+            .iter()
+            .map(|s| {
+                s.bricks
+                    .iter()
+                    .filter(|b| b.role != Role::Distractor)
+                    .count()
+            })
+            .sum();
+        assert!(r.all.paired + r.all.missed <= bricks, "{r:?}");
+        assert!(r.all.missed * 20 <= r.all.paired, "{}", r.table());
+        assert!(r.all.centre_mm.median < 2.0, "{}", r.table());
+        assert!(r.all.yaw_deg.median < 5.0, "{}", r.table());
+        assert!(r.all.height_mm.median.abs() < 2.0, "{}", r.table());
+        assert!(r.all.levels_right_pct > 90.0, "{}", r.table());
+        assert!(
+            r.counts.regions > 0 && r.counts.exact_pct > 80.0,
+            "{}",
+            r.table()
+        );
+        assert_eq!(
+            r.pairs.len(),
+            r.all.paired,
+            "every paired column is kept for the plot"
+        );
+        let picture = r.plot().unwrap();
+        assert_eq!(picture.dimensions(), (1000, 440));
+        assert!(perception_error(&ctx, &[], 128).is_err());
     }
 }

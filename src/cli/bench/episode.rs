@@ -6,8 +6,8 @@ use std::time::Instant;
 use glam::Vec2;
 
 use super::{median, timed, Spread};
-use crate::physics::{PhysicsConfig, Push, World};
-use crate::scene::Scene;
+use isolate::physics::{PhysicsConfig, Push, World};
+use isolate::scene::Scene;
 
 /// Figures from `isolate bench episode`.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -49,16 +49,16 @@ pub struct EpisodeBenchReport {
 /// sweeps 0.56 m at 0.1 m/s; the arm cannot reach that far, so here it carries the gripper
 /// 0.28 m at 0.05 m/s along lanes it reaches, the same simulated time and step count.
 pub fn bench_episode(
-    ctx: &crate::gpu::GpuContext,
+    ctx: &isolate::gpu::GpuContext,
     scene: &Scene,
     runs: usize,
-) -> Result<EpisodeBenchReport, crate::episode::EpisodeError> {
-    use crate::scene::Role;
-    let mut perceiver = crate::vision::Perceiver::new(
+) -> Result<EpisodeBenchReport, isolate::episode::EpisodeError> {
+    use isolate::scene::Role;
+    let mut perceiver = isolate::vision::Perceiver::new(
         ctx,
-        crate::scene::DEFAULT_SIZE_PX,
-        crate::render::Lighting::default(),
-        crate::vision::Thresholds::default(),
+        isolate::scene::DEFAULT_SIZE_PX,
+        isolate::render::Lighting::default(),
+        isolate::vision::Thresholds::default(),
     )?;
     let ws = scene.effective_workspace().unwrap_or(scene.table);
     let [cx, cy] = ws.centre_m().map(|v| v as f32);
@@ -110,7 +110,7 @@ pub fn bench_episode(
             scene.noise_count() - snap.count(Role::Noise),
             snap.count(Role::Interest) == 1,
         );
-        Ok::<_, crate::episode::EpisodeError>([wall, t_phys, t_perc, t_render])
+        Ok::<_, isolate::episode::EpisodeError>([wall, t_phys, t_perc, t_render])
     })?;
     let of = |k: usize| times.iter().map(|t| t[k]).collect::<Vec<f64>>();
     let wall = Spread::of(&of(0));
@@ -129,67 +129,5 @@ pub fn bench_episode(
         pushes: 10,
         noise_removed: last.2,
         interest_kept: last.3,
-    })
-}
-
-/// Figures of the environment stepped from Rust: the loop the Python environment is
-/// compared with.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct EnvStepsReport {
-    /// Steps taken.
-    pub steps: usize,
-    /// Episodes started (a reset at the start and after each episode that ended).
-    pub(crate) resets: usize,
-    /// Wall seconds, resets included.
-    pub wall_s: f64,
-    /// Steps per second.
-    pub steps_per_s: f64,
-}
-
-/// Steps an [`crate::episode::Env`] with `actions` (normalised pushes, see
-/// [`crate::episode::action_push`]) in order, starting on `scenes[0]` and moving to the next
-/// scene (round) whenever an episode is terminated or truncated: the same work, push for
-/// push, that the Python environment does when given the same actions and scenes.
-pub fn env_steps<C, P>(
-    env: &mut crate::episode::Env<C, P>,
-    scenes: &[Scene],
-    actions: &[[f32; 4]],
-) -> Result<EnvStepsReport, crate::episode::EpisodeError>
-where
-    C: std::ops::Deref<Target = crate::gpu::GpuContext>,
-    P: std::ops::DerefMut<Target = crate::vision::Perceiver>,
-{
-    if scenes.is_empty() {
-        return Ok(EnvStepsReport {
-            steps: 0,
-            resets: 0,
-            wall_s: 0.0,
-            steps_per_s: 0.0,
-        });
-    }
-    let config = crate::planner::PlannerConfig::default();
-    let t0 = Instant::now();
-    let mut resets = 0;
-    let mut next_scene = 0;
-    let mut reset = |env: &mut crate::episode::Env<C, P>| {
-        let scene = &scenes[next_scene % scenes.len()];
-        next_scene += 1;
-        resets += 1;
-        env.reset(scene).map(|_| ())
-    };
-    reset(env)?;
-    for action in actions {
-        let plan = crate::episode::action_push(&env.workspace()?, *action, &config)?;
-        let (_, out) = env.step(plan)?;
-        if out.terminated || out.truncated {
-            reset(env)?;
-        }
-    }
-    let wall_s = t0.elapsed().as_secs_f64();
-    Ok(EnvStepsReport {
-        steps: actions.len(),
-        resets,
-        wall_s,
-        steps_per_s: actions.len() as f64 / wall_s.max(1e-9),
     })
 }
