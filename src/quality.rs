@@ -48,18 +48,6 @@ impl Quality {
     }
 }
 
-/// The figures of one view, given the same camera's ID image of the object drawn alone.
-pub fn view_quality(
-    view: &View,
-    alone: &View,
-    interest: usize,
-    noise_ids: &dyn Fn(u32) -> bool,
-) -> ViewQuality {
-    let id = ID_FIRST_BRICK + interest as u32;
-    let mask: Vec<bool> = alone.ids.iter().map(|&i| i == id).collect();
-    view_quality_of_mask(view, &mask, interest, noise_ids)
-}
-
 /// The figures of one view, given the pixels the object covers when nothing hides it
 /// (`mask`, row-major like the view's images).
 fn view_quality_of_mask(

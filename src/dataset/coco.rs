@@ -29,9 +29,9 @@ pub fn rle(mask: &[bool], width: u32, height: u32) -> Vec<u32> {
 }
 
 /// COCO category of the robot (all its parts, one instance per image).
-pub const CATEGORY_ROBOT: u32 = 3;
+pub(crate) const CATEGORY_ROBOT: u32 = 3;
 /// COCO category of the distractors.
-pub const CATEGORY_DISTRACTOR: u32 = 4;
+pub(crate) const CATEGORY_DISTRACTOR: u32 = 4;
 /// Annotation slots per image: `image_id * 1024 + 1 + brick` (bricks 0-999; the scene
 /// format allows 500), the robot `image_id * 1024 + 1023`.
 const ANNOTATIONS_PER_IMAGE: u64 = 1024;
@@ -55,7 +55,7 @@ fn segmentation(mask: &[bool], w: u32, h: u32, format: RleFormat) -> serde_json:
 /// The file of a sample's image of `state` from `camera`, relative to the dataset:
 /// `samples/NNNNNN/<state>-<camera><suffix>` with suffix `.png` (colour), `-ids.png`,
 /// `-depth.png`.
-pub fn image_file(sample: usize, state: &str, camera: &str, suffix: &str) -> String {
+pub(crate) fn image_file(sample: usize, state: &str, camera: &str, suffix: &str) -> String {
     format!("samples/{sample:06}/{state}-{camera}{suffix}")
 }
 
@@ -191,7 +191,7 @@ pub(crate) fn coco_for_view(
 /// COCO's compressed RLE string of uncompressed counts (as pycocotools' `rleToString`):
 /// each count, less the count two before it from the third on, in 5-bit groups, low first,
 /// each group + 48 with bit 0x20 set while more follow.
-pub fn rle_string(counts: &[u32]) -> String {
+pub(crate) fn rle_string(counts: &[u32]) -> String {
     let mut s = String::new();
     for (i, &c) in counts.iter().enumerate() {
         let mut x = i64::from(c);

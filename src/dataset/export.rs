@@ -20,7 +20,7 @@ use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE
 use crate::fsutil::{AtomicFile, OutputDir, Policy, SourceLock};
 
 /// The `format` of the export's `index.json`.
-pub const EXPORT_FORMAT: &str = "isolate-webdataset/1";
+pub(crate) const EXPORT_FORMAT: &str = "isolate-webdataset/1";
 
 /// How an export is written.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

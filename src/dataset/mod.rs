@@ -49,18 +49,18 @@ mod yolo;
 
 pub use bop::export_bop;
 pub use error::{ArgumentError, DatasetError, NotADataset};
-pub use export::{export_webdataset, ExportOptions, ExportSummary, EXPORT_FORMAT};
-pub use pose::box_corners_in_brick;
-pub use yolo::{export_yolo, YoloLabels, YOLO_CLASSES};
+pub use export::{export_webdataset, ExportOptions, ExportSummary};
+pub use yolo::{export_yolo, YoloLabels};
 
 pub(crate) use coco::{coco_for_view, ViewRecord};
-pub use coco::{image_file, image_id, rle, rle_string, CATEGORY_DISTRACTOR, CATEGORY_ROBOT};
-pub use options::{AppearanceMode, RleFormat, Split, States, SPLIT_NAMES};
+pub use coco::{image_id, rle};
+pub(crate) use coco::{CATEGORY_DISTRACTOR, CATEGORY_ROBOT};
+pub(crate) use options::SPLIT_NAMES;
+pub use options::{AppearanceMode, RleFormat, Split, States};
 pub use sample::{sample_spec, SampleSpec};
 
 pub use generate::{generate, GenerateSummary, Progress};
 pub use merge::{merge, MergeError, MergeSummary};
-pub use sample_folder::{Checksums, SAMPLE_RECORD};
 
 /// The format string of `manifest.json`.
 pub(crate) const FORMAT: &str = "isolate-dataset/2";

@@ -161,7 +161,7 @@ pub struct Split {
 }
 
 /// The names of the splits, in order.
-pub const SPLIT_NAMES: [&str; 3] = ["train", "val", "test"];
+pub(crate) const SPLIT_NAMES: [&str; 3] = ["train", "val", "test"];
 
 impl Split {
     /// The split of each of the first `n` samples: sample `k` goes to the split furthest

@@ -8,7 +8,7 @@ use crate::scene::snapshot::BrickPose;
 
 /// The corners of a brick's box (studs included) in its own frame, metres: x and y
 /// +-half its size, z from its bottom (-half its height) to its studs' tops.
-pub fn box_corners_in_brick(size_m: Vec3) -> [Vec3; 8] {
+pub(crate) fn box_corners_in_brick(size_m: Vec3) -> [Vec3; 8] {
     let (hx, hy) = (0.5 * size_m.x, 0.5 * size_m.y);
     let (z0, z1) = (
         -0.5 * size_m.z,

@@ -15,7 +15,7 @@ use crate::fsutil::read::{
 
 /// The checksum record in every sample folder, in `sha256sum` format (`sha256sum -c
 /// files.sha256` inside the folder checks it), written last before the folder is renamed.
-pub const SAMPLE_RECORD: &str = "files.sha256";
+pub(crate) const SAMPLE_RECORD: &str = "files.sha256";
 
 /// The top-level entries of a dataset folder.
 pub(super) const DATASET_FILES: [&str; 6] = [
@@ -28,7 +28,7 @@ pub(super) const DATASET_FILES: [&str; 6] = [
 ];
 
 /// File name -> SHA-256 (hex) of one sample's files.
-pub type Checksums = BTreeMap<String, String>;
+pub(crate) type Checksums = BTreeMap<String, String>;
 
 pub(super) fn sha256_hex(bytes: &[u8]) -> String {
     crate::fsutil::read::hex(&Sha256::digest(bytes))

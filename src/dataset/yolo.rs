@@ -21,7 +21,7 @@ use crate::fsutil::read::{read_own_file, read_own_text, DATASET_METADATA, SAMPLE
 use crate::fsutil::OutputDir;
 
 /// The classes, by YOLO class id (COCO category id less one).
-pub const YOLO_CLASSES: [&str; CATEGORY_DISTRACTOR as usize] =
+pub(crate) const YOLO_CLASSES: [&str; CATEGORY_DISTRACTOR as usize] =
     ["interest", "noise", "robot", "distractor"];
 
 /// Which labels a YOLO export writes.
@@ -371,8 +371,7 @@ mod tests {
         let m = mask(3, &["#..", "##.", "..."]);
         let counts = super::super::rle(&m, 3, 3);
         let plain = serde_json::json!({"counts": counts, "size": [3, 3]});
-        let packed =
-            serde_json::json!({"counts": super::super::rle_string(&counts), "size": [3, 3]});
+        let packed = serde_json::json!({"counts": crate::dataset::coco::rle_string(&counts), "size": [3, 3]});
         assert_eq!(mask_of(&plain, 3, 3).unwrap(), m);
         assert_eq!(mask_of(&packed, 3, 3).unwrap(), m);
         assert!(mask_of(&plain, 4, 3).is_err());

@@ -115,7 +115,7 @@ pub enum EpisodeError {
     /// Rendering failed.
     #[error(transparent)]
     Gpu(#[from] GpuError),
-    /// No perceiver could be made for the episode ([`run_jobs`]' pool).
+    /// No perceiver could be made for the episode (the pool the runners share).
     #[error("setting up perception")]
     Perceiver(#[source] VisionError),
     /// A push could not be executed.
@@ -277,7 +277,7 @@ pub struct EpisodeProfile {
 /// makes as many as it has threads, however many episodes it runs. (rayon's `map_init`
 /// makes one per split of the work, hundreds in a long run, and every one compiles its
 /// pipelines again.)
-pub struct PerceiverPool<'a> {
+pub(crate) struct PerceiverPool<'a> {
     ctx: &'a GpuContext,
     size_px: u32,
     free: std::sync::Mutex<Vec<Perceiver>>,
@@ -342,7 +342,11 @@ pub fn jobs<'s>(
 /// Only what `finish` keeps
 /// outlives an episode: its views, frames and snapshots are dropped when it returns, so
 /// memory does not grow with the number of jobs.
-pub fn run_jobs<T, F>(ctx: &GpuContext, jobs: &[(&Scene, EpisodeConfig)], finish: F) -> Vec<T>
+pub(crate) fn run_jobs<T, F>(
+    ctx: &GpuContext,
+    jobs: &[(&Scene, EpisodeConfig)],
+    finish: F,
+) -> Vec<T>
 where
     T: Send,
     F: Fn(usize, &Scene, &EpisodeConfig, Result<EpisodeResult, EpisodeError>) -> T + Sync,

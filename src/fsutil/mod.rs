@@ -11,8 +11,9 @@ mod source;
 
 pub use json::JsonError;
 pub use outdir::{OutputDir, OutputError, Policy, LOCK_FILE, MANIFEST_FILE};
-pub use read::{read_file, read_own_file, ReadError};
-pub use source::{refuse_overlap, resolve, SourceLock};
+pub use read::{read_file, ReadError};
+pub use source::resolve;
+pub(crate) use source::{refuse_overlap, SourceLock};
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};

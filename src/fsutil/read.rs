@@ -5,7 +5,7 @@
 //! A file is opened non-blocking and checked on the open handle (so nothing can be swapped
 //! in between the check and the read): only regular files are read, at most their kind's
 //! [`Limit`]. [`read_file`] follows a symlink and names its target in errors; files inside
-//! a folder this program wrote (a dataset's samples) are read with [`read_own_file`], which
+//! a folder this program wrote (a dataset's samples) are read with `read_own_file`, which
 //! refuses symlinks, since the program never writes one.
 
 use std::fs::{File, Metadata};
@@ -249,7 +249,7 @@ pub fn read_file(path: &Path, limit: Limit) -> Result<Vec<u8>, ReadError> {
 
 /// Reads a file inside a folder this program wrote: a regular file, not a symlink, of at
 /// most `limit`.
-pub fn read_own_file(path: &Path, limit: Limit) -> Result<Vec<u8>, ReadError> {
+pub(crate) fn read_own_file(path: &Path, limit: Limit) -> Result<Vec<u8>, ReadError> {
     read_open(path, limit, false)
 }
 
@@ -263,7 +263,7 @@ pub(crate) fn read_own_text(path: &Path, limit: Limit) -> Result<String, ReadErr
 }
 
 /// The SHA-256 (lowercase hex) of a file inside a folder this program wrote, read in pieces
-/// (never whole in memory), with the same checks as [`read_own_file`].
+/// (never whole in memory), with the same checks as `read_own_file`.
 pub fn sha256_own_file(path: &Path, limit: Limit) -> Result<String, ReadError> {
     use sha2::Digest;
     let (file, _) = open_regular(path, limit, false)?;

@@ -12,7 +12,7 @@ use super::outdir::{io, Manifest, OutputError, LOCK_FILE, MANIFEST_FILE};
 /// export, a merge): readers share it, and while one holds it a writer is refused; while a
 /// writer holds the folder the reader is refused, told who writes it. A folder that cannot
 /// be written (a read-only copy) is read without a hold, since no writer can change it.
-pub struct SourceLock {
+pub(crate) struct SourceLock {
     lock: Option<(File, PathBuf)>,
 }
 
@@ -111,7 +111,7 @@ pub fn resolve(path: &Path) -> std::io::Result<PathBuf> {
 /// folder a command reads (`source`), lies inside it, or holds it under a name that
 /// `out`'s earlier output lists (which `--force` would remove). `what` names the source
 /// in the message ("the dataset being exported").
-pub fn refuse_overlap(source: &Path, out: &Path, what: &str) -> Result<(), OutputError> {
+pub(crate) fn refuse_overlap(source: &Path, out: &Path, what: &str) -> Result<(), OutputError> {
     let src = resolve(source).map_err(io(source))?;
     let dst = resolve(out).map_err(io(out))?;
     let refuse = |how: &str| {

@@ -320,7 +320,7 @@ impl World {
     /// lowers the gripper, sweeps the line (cut to its reachable part), lifts the gripper,
     /// returns home, and the scene settles. A push with no usable part within the reach is
     /// refused (the outcome says why; so is one whose start and end coincide), and the arm instead moves to above the point of its
-    /// reach nearest the line and back ([`crate::robot::Youbot::plan_reach_toward`]): an
+    /// reach nearest the line and back (`Youbot::plan_reach_toward`): an
     /// attempt that sweeps nothing, with its motion and time; only when even that cannot
     /// be planned does the arm stay home.
     pub fn execute(&mut self, push: &Push) -> Result<PushOutcome, PhysicsError> {

@@ -26,9 +26,10 @@ use glam::Vec3;
 use rapier3d::prelude::*;
 
 pub use arm::{MoveOutcome, PlannedMotion};
+pub(crate) use push::DEFAULT_PUSH_SPEED_M_PER_S;
 pub use push::{
-    ArmMotion, Contact, LeftScene, PhysicsError, Push, PushOutcome, DEFAULT_PUSH_HEIGHT_M,
-    DEFAULT_PUSH_SPEED_M_PER_S, MAX_PUSH_COORDINATE_M, MIN_PUSH_SPEED_M_PER_S, MIN_SWEEP_M,
+    ArmMotion, Contact, LeftScene, PhysicsError, Push, PushOutcome, MAX_PUSH_COORDINATE_M,
+    MIN_PUSH_SPEED_M_PER_S,
 };
 pub use trace::TraceStep;
 

@@ -7,7 +7,7 @@ use crate::robot::Part;
 use crate::scene::Role;
 
 /// Default sweep speed of a push, metres per second.
-pub const DEFAULT_PUSH_SPEED_M_PER_S: f32 = 0.05;
+pub(crate) const DEFAULT_PUSH_SPEED_M_PER_S: f32 = 0.05;
 /// The slowest push: a fifth of the default (slower ones would take minutes of simulation,
 /// and the arm's own motion is timed at its joints' speeds anyway).
 pub const MIN_PUSH_SPEED_M_PER_S: f32 = 0.01;
@@ -15,10 +15,10 @@ pub const MIN_PUSH_SPEED_M_PER_S: f32 = 0.01;
 /// scene format puts a table's centre within 5 m of the origin and its sides within 2 m).
 pub const MAX_PUSH_COORDINATE_M: f32 = 8.0;
 /// A push shorter than this sweeps nothing: the arm reaches towards its start and back.
-pub const MIN_SWEEP_M: f32 = 1e-4;
+pub(crate) const MIN_SWEEP_M: f32 = 1e-4;
 
 /// Default height of the gripper's tip above the table while it sweeps, metres.
-pub const DEFAULT_PUSH_HEIGHT_M: f32 = crate::scene::PUSH_HEIGHT_M as f32;
+pub(crate) const DEFAULT_PUSH_HEIGHT_M: f32 = crate::scene::PUSH_HEIGHT_M as f32;
 
 fn default_push_height_m() -> f32 {
     DEFAULT_PUSH_HEIGHT_M

@@ -11,7 +11,7 @@ mod naive;
 mod paper;
 
 pub use naive::NaivePlanner;
-pub use paper::{paper_rule, PaperPlanner};
+pub(crate) use paper::PaperPlanner;
 
 use glam::Vec2;
 

@@ -8,7 +8,7 @@ use crate::physics::Push;
 use crate::vision::Perception;
 
 /// The paper's rule.
-pub struct PaperPlanner {
+pub(crate) struct PaperPlanner {
     config: PlannerConfig,
     last_interest: Option<Vec2>,
 }
@@ -32,7 +32,7 @@ impl PaperPlanner {
 /// noise object centroid" as: the sweep line passes through the centroid (x = x_region for
 /// a y push). It runs from border to border of the effective workspace, as the paper says;
 /// the arm cuts it to its reachable part.
-pub fn paper_rule(
+pub(crate) fn paper_rule(
     config: &PlannerConfig,
     perception: &Perception,
     target: Vec2,

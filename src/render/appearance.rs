@@ -45,7 +45,7 @@ impl Material {
 
 /// A light without shadows.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct FillLight {
+pub(crate) struct FillLight {
     /// Unit direction from the scene towards the light, world frame.
     pub to_light_in_world: Vec3,
     /// Colour temperature, kelvin.

@@ -26,7 +26,6 @@ pub mod planners;
 pub mod reach;
 
 pub use files::{register_font, RunWriter, RUN_FILES};
-pub use pictures::SHEET_MAX_EPISODES;
 
 /// The `format` of the JSON `isolate run` prints and writes (`results.json`, each line of
 /// `results.jsonl`).

@@ -13,7 +13,7 @@ use crate::scene::camera::Camera;
 
 /// The most episodes the contact sheet `final-views.png` shows (the first by scene, then
 /// planner); every episode's final views are in `episodes/<scene>-<planner>-final.png`.
-pub const SHEET_MAX_EPISODES: usize = 40;
+pub(crate) const SHEET_MAX_EPISODES: usize = 40;
 
 /// The file (in `episodes/`) of push `order`'s picture (1-based) of episode `stem`
 /// (`<scene>-<planner>`): the top view before it with the push drawn.

@@ -361,7 +361,7 @@ impl Placement {
     /// The paper's setup: facing +y, with the centre of the effective workspace at the world
     /// origin ("coordinate 0,0 is located at the center of the effective workspace
     /// corresponding with the 0,0 position for the kuka youbot"). The base position is the
-    /// one [`Youbot::centred_placement`] computes, rounded to 0.1 mm; a test checks
+    /// one `Youbot::centred_placement` (a unit test's) computes, rounded to 0.1 mm; a test checks
     /// that the two agree.
     pub const PAPER: Placement = Placement {
         base_in_world_m: [0.0, -0.4083],

@@ -19,7 +19,9 @@
 use glam::{DVec2, DVec3};
 
 use super::ik::IkError;
-use super::{Placement, Youbot};
+#[cfg(test)]
+use super::Placement;
+use super::Youbot;
 
 /// An axis-aligned rectangle on the table: `[x_min, x_max]`, `[y_min, y_max]`, world frame,
 /// metres.
@@ -178,7 +180,8 @@ impl Youbot {
     /// The placement that puts the centre of the effective workspace (at push height
     /// `height_m`, over the table `table_in_front(placement)` puts in front of it) at the
     /// world origin, for a base facing +y with its mount `mount_height_m` above the table.
-    pub fn centred_placement(
+    #[cfg(test)]
+    pub(crate) fn centred_placement(
         mount_height_m: f64,
         height_m: f64,
         table_in_front: impl Fn(&Placement) -> Rect,

@@ -477,7 +477,8 @@ fn footprint_radius_y(brick: BrickSpec, yaw_deg: f64) -> f64 {
 
 /// Whether two brick footprints (x, y, yaw in degrees) come closer than `gap_m`
 /// (separating-axis test on the two rectangles).
-pub fn footprints_overlap(
+#[cfg(test)]
+pub(crate) fn footprints_overlap(
     brick: BrickSpec,
     a: (f64, f64, f64),
     b: (f64, f64, f64),

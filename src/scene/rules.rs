@@ -51,7 +51,7 @@ fn out_of_limits(
 /// robot); brick `k` of `scene` is `bricks[brick_keys[k]]` in the file (bricks that failed
 /// to parse are missing from the scene); with `bricks_incomplete`, the rule of one object of
 /// interest is not judged (a brick that could not be read may be it).
-pub fn check_scene_keys(
+pub(crate) fn check_scene_keys(
     scene: &Scene,
     table_key: &str,
     brick_keys: &[usize],
@@ -294,13 +294,13 @@ fn check_brick(b: &Brick, i: usize, table: Option<Rect>, problems: &mut Vec<Scen
 }
 
 /// [`check_scene_keys`] for a scene built in code (every brick present, keyed by position).
-pub fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
+pub(crate) fn check_scene(scene: &Scene, table_key: &str) -> Vec<SceneProblem> {
     check_scene_keys(scene, table_key, &[], false)
 }
 
 /// At most [`SHORTEN_CHARS`] characters of `s`, with "..." and the full length past that:
 /// a 10 MB name must not make 10 MB of messages.
-pub fn shorten(s: &str) -> String {
+pub(crate) fn shorten(s: &str) -> String {
     let n = s.chars().count();
     if n <= SHORTEN_CHARS {
         s.to_string()
@@ -311,4 +311,4 @@ pub fn shorten(s: &str) -> String {
 }
 
 /// How much of a value a message quotes.
-pub const SHORTEN_CHARS: usize = 60;
+pub(crate) const SHORTEN_CHARS: usize = 60;

@@ -20,7 +20,8 @@ use crate::robot::{Placement, Youbot};
 use crate::scene::camera::{self, Camera};
 use crate::scene::snapshot::Snapshot;
 use crate::scene::{Rect, Role};
-pub use regions::{footprint_yaw_deg, BrickEstimate, Perception, Region};
+pub(crate) use regions::footprint_yaw_deg;
+pub use regions::{BrickEstimate, Perception, Region};
 
 /// What a pixel shows, by colour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]

@@ -265,7 +265,7 @@ pub(crate) fn convex_hull(pts: &mut [Vec2]) -> Vec<Vec2> {
 
 /// The rotation (degrees in 0-90) of the smallest-area rectangle around `outline`, tried
 /// every degree (as the shape fit does); 0 for fewer than three points.
-pub fn footprint_yaw_deg(outline: &[[f32; 2]]) -> f32 {
+pub(crate) fn footprint_yaw_deg(outline: &[[f32; 2]]) -> f32 {
     super::shapes::min_area_rect(outline).map_or(0.0, |r| r.long_yaw_deg % 90.0)
 }
 

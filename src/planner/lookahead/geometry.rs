@@ -80,7 +80,7 @@ pub(super) fn half_extent_along(size_m: Vec2, yaw_deg: f32, dir: Vec2) -> f32 {
 }
 
 /// Distance from `p` to the segment `a`-`b`.
-pub fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+pub(crate) fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
     let d = b - a;
     let len2 = d.length_squared();
     if len2 < 1e-12 {

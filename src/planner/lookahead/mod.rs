@@ -74,8 +74,6 @@ use geometry::{disc, Estimate, InterestBelief};
 use proxy::{Prediction, Runs, Simulated};
 pub use tuning::LookaheadConfig;
 
-pub use geometry::distance_to_segment;
-
 /// The lookahead planner.
 pub struct LookaheadPlanner {
     config: PlannerConfig,

@@ -1,3 +1,4 @@
+use super::geometry::distance_to_segment;
 use super::*;
 use crate::physics::Push;
 use crate::planner::executable;

@@ -21,15 +21,16 @@
 mod push;
 mod timing;
 
-pub use push::{PushMotion, PushRefusal, PushSettings};
-pub use timing::{
-    joint_segment, line_segment, MotionLimits, PathTiming, Phase, Segment, Trapezoid,
-};
+pub use push::PushSettings;
+pub(crate) use push::{PushMotion, PushRefusal};
+pub(crate) use timing::{joint_segment, line_segment, PathTiming, Segment};
+pub use timing::{MotionLimits, Phase};
 
 #[cfg(test)]
 mod tests {
     use glam::DVec2;
 
+    use super::timing::Trapezoid;
     use super::*;
     use crate::robot::{Placement, Youbot};
 

@@ -35,7 +35,7 @@ impl Default for PushSettings {
 
 /// A push planned for the arm: its segments and the line actually swept.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PushMotion {
+pub(crate) struct PushMotion {
     /// The segments in order, with their phase.
     pub(crate) segments: Vec<(Phase, Segment)>,
     /// The swept line's start and end on the table plane, world frame, metres.
@@ -62,7 +62,7 @@ impl PushMotion {
 
 /// Why a push was refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum PushRefusal {
+pub(crate) enum PushRefusal {
     /// No usable part of the line lies in the reach.
     #[error("no part of the line from ({:.3}, {:.3}) to ({:.3}, {:.3}) m at {height_m:.3} m is within the arm's reach{}", from[0], from[1], to[0], to[1], reason.as_ref().map(|r| format!(" ({r})")).unwrap_or_default())]
     OutOfReach {
@@ -216,7 +216,7 @@ impl Youbot {
     /// reaches at travel height (on the line from joint 1 to the target), the gripper
     /// pointing at it, and back. Nothing is swept: `swept_m` is that point twice, and
     /// `cut_by_reach` is true.
-    pub fn plan_reach_toward(
+    pub(crate) fn plan_reach_toward(
         &self,
         from: JointAngles,
         target: DVec2,

@@ -28,7 +28,7 @@ impl Default for MotionLimits {
 /// A trapezoidal (or, when too short to reach top speed, triangular) velocity profile
 /// over a distance, from rest to rest.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct Trapezoid {
+pub(crate) struct Trapezoid {
     /// Distance covered.
     pub distance: f64,
     /// Top speed.
@@ -104,7 +104,7 @@ impl Phase {
 
 /// One segment of a motion.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Segment {
+pub(crate) enum Segment {
     /// Every joint from one pose to another in proportion.
     Joints {
         /// Start pose.
@@ -131,7 +131,7 @@ pub enum Segment {
 
 /// When a path's equally spaced samples are passed: `times_s[k]` at `s = k / n`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PathTiming {
+pub(crate) struct PathTiming {
     /// Cumulative seconds at each sample, from 0.
     pub(crate) times_s: Vec<f64>,
 }
@@ -240,7 +240,8 @@ impl Segment {
     }
 
     /// The pose at its end.
-    pub fn end_pose(&self, robot: &Youbot) -> JointAngles {
+    #[cfg(test)]
+    pub(crate) fn end_pose(&self, robot: &Youbot) -> JointAngles {
         match self {
             Segment::Joints { to, .. } => *to,
             Segment::Line {
@@ -264,7 +265,7 @@ impl Segment {
 }
 
 /// A joint-space segment between two poses.
-pub fn joint_segment(from: JointAngles, to: JointAngles, limits: &MotionLimits) -> Segment {
+pub(crate) fn joint_segment(from: JointAngles, to: JointAngles, limits: &MotionLimits) -> Segment {
     // Over s in 0..1 joint k moves |dq_k|: the slowest joint sets the pace.
     let mut v = f64::INFINITY;
     let mut a = f64::INFINITY;
@@ -289,7 +290,7 @@ pub fn joint_segment(from: JointAngles, to: JointAngles, limits: &MotionLimits) 
 
 /// A Cartesian segment along `from`-`to` at `speed_m_per_s`, starting from `start_pose`;
 /// fails where a point of the line cannot be reached. Returns the pose at its end too.
-pub fn line_segment(
+pub(crate) fn line_segment(
     robot: &Youbot,
     from: DVec3,
     to: DVec3,

@@ -15,7 +15,8 @@ use serde_json::Value;
 
 use super::{Scene, SceneError, SceneProblem};
 
-pub use super::rules::{check_scene, check_scene_keys, limits, shorten, SHORTEN_CHARS};
+pub use super::rules::limits;
+pub(crate) use super::rules::{check_scene, shorten};
 pub use write::to_json_string;
 
 use read::parse_scene;
