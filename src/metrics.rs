@@ -97,7 +97,7 @@ impl ManipulationEvents {
     /// "Empty manipulation: ... the gripper moves to and successfully comes in contact with
     /// the noise object but fails to remove the/a object from the scene." The raw
     /// condition; the category ([`Self::kind`]) gives way to lost and accidental.
-    pub fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         self.gripper_touched_noise && self.noise_left == 0 && !self.interest_left
     }
 

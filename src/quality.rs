@@ -40,7 +40,7 @@ pub struct Quality {
 
 impl Quality {
     /// The quality of no views: no camera scored, score 0.
-    pub fn none() -> Quality {
+    pub(crate) fn none() -> Quality {
         Quality {
             cameras: Vec::new(),
             score: 0.0,

@@ -175,7 +175,7 @@ impl std::str::FromStr for Shard {
 
 impl Shard {
     /// Whether sample `k` belongs to this shard.
-    pub fn contains(&self, k: usize) -> bool {
+    pub(crate) fn contains(&self, k: usize) -> bool {
         k % self.count == self.index
     }
 }

@@ -458,7 +458,10 @@ where
     }
 
     /// The image quality of the object of interest in `views` of the current state.
-    pub fn quality(&mut self, views: &ViewSet) -> Result<crate::quality::Quality, EpisodeError> {
+    pub(crate) fn quality(
+        &mut self,
+        views: &ViewSet,
+    ) -> Result<crate::quality::Quality, EpisodeError> {
         let e = self.episode.as_ref().ok_or(EpisodeError::NotStarted)?;
         Ok(crate::quality::score(
             &self.ctx,
@@ -476,7 +479,7 @@ where
 
     /// Where the episode's wall time went so far: the physics by phase, and observing (the
     /// perception of every state and the views observed).
-    pub fn profile(&self) -> Result<(crate::physics::PhysicsProfile, f64), EpisodeError> {
+    pub(crate) fn profile(&self) -> Result<(crate::physics::PhysicsProfile, f64), EpisodeError> {
         let e = self.episode()?;
         Ok((e.world.profile(), e.observe_wall_s))
     }
@@ -487,12 +490,12 @@ where
     }
 
     /// Simulated seconds of the episode.
-    pub fn sim_time_s(&self) -> Result<f64, EpisodeError> {
+    pub(crate) fn sim_time_s(&self) -> Result<f64, EpisodeError> {
         Ok(self.episode()?.world.time_s())
     }
 
     /// What is suspicious about the scene, found while settling it.
-    pub fn warnings(&self) -> &[String] {
+    pub(crate) fn warnings(&self) -> &[String] {
         self.episode.as_ref().map_or(&[], |e| &e.warnings)
     }
 

@@ -285,7 +285,7 @@ pub(crate) struct PerceiverPool<'a> {
 
 impl<'a> PerceiverPool<'a> {
     /// A pool of perceivers at `size_px`, with the default lighting and thresholds.
-    pub fn new(ctx: &'a GpuContext, size_px: u32) -> PerceiverPool<'a> {
+    pub(crate) fn new(ctx: &'a GpuContext, size_px: u32) -> PerceiverPool<'a> {
         PerceiverPool {
             ctx,
             size_px,
@@ -294,7 +294,7 @@ impl<'a> PerceiverPool<'a> {
     }
 
     /// Runs `f` with a perceiver of the pool (a new one when none is free).
-    pub fn with<T>(&self, f: impl FnOnce(&mut Perceiver) -> T) -> Result<T, VisionError> {
+    pub(crate) fn with<T>(&self, f: impl FnOnce(&mut Perceiver) -> T) -> Result<T, VisionError> {
         let free = || {
             self.free
                 .lock()

@@ -31,7 +31,10 @@ pub(crate) fn compact<T: serde::Serialize + ?Sized>(
 }
 
 /// On one line, with a final newline (a JSON Lines record, or a file read whole by programs).
-pub fn line<T: serde::Serialize + ?Sized>(what: &'static str, v: &T) -> Result<Vec<u8>, JsonError> {
+pub(crate) fn line<T: serde::Serialize + ?Sized>(
+    what: &'static str,
+    v: &T,
+) -> Result<Vec<u8>, JsonError> {
     let mut bytes = compact(what, v)?;
     bytes.push(b'\n');
     Ok(bytes)

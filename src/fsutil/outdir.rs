@@ -282,7 +282,7 @@ impl OutputDir {
     }
 
     /// Whether this program wrote `name` (a top-level entry) in an earlier run being resumed.
-    pub fn holds(&self, name: &str) -> bool {
+    pub(crate) fn holds(&self, name: &str) -> bool {
         self.lock_state().entries.contains(name)
     }
 
@@ -404,7 +404,7 @@ impl OutputDir {
     }
 
     /// Creates the folder `rel` (and those above it) in the output folder.
-    pub fn create_dir(&self, rel: &Path) -> Result<PathBuf, OutputError> {
+    pub(crate) fn create_dir(&self, rel: &Path) -> Result<PathBuf, OutputError> {
         let path = self.prepare(&rel.join("_"))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Ok(dir)

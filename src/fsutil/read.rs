@@ -96,7 +96,7 @@ pub enum ReadError {
 
 impl ReadError {
     /// What is wrong, without the path (for a message that names the file itself).
-    pub fn reason(&self) -> String {
+    pub(crate) fn reason(&self) -> String {
         match self {
             ReadError::Io { source, .. } => source.to_string(),
             ReadError::NotAFile { what, target, .. } => {
@@ -289,7 +289,7 @@ pub fn sha256_own_file(path: &Path, limit: Limit) -> Result<String, ReadError> {
 }
 
 /// Lowercase hex of `bytes`.
-pub fn hex(bytes: &[u8]) -> String {
+pub(crate) fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 

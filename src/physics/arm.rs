@@ -149,12 +149,12 @@ pub struct PlannedMotion {
 
 impl PlannedMotion {
     /// Robot seconds of the motion (0 when the arm cannot move at all).
-    pub fn duration_s(&self) -> f64 {
+    pub(crate) fn duration_s(&self) -> f64 {
         self.motion.as_ref().map_or(0.0, |m| m.duration_s())
     }
 
     /// Why the push was refused (the motion is then the attempt towards it).
-    pub fn refused(&self) -> Option<&str> {
+    pub(crate) fn refused(&self) -> Option<&str> {
         self.refused.as_deref()
     }
 }

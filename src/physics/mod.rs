@@ -439,7 +439,7 @@ impl World {
     }
 
     /// The parameters in use.
-    pub fn config(&self) -> &PhysicsConfig {
+    pub(crate) fn config(&self) -> &PhysicsConfig {
         &self.config
     }
 

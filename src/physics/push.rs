@@ -73,7 +73,7 @@ impl Push {
     }
 
     /// Unit direction from start to end.
-    pub fn direction(&self) -> Vec2 {
+    pub(crate) fn direction(&self) -> Vec2 {
         (self.end_in_world - self.start_in_world).normalize_or_zero()
     }
 
@@ -191,7 +191,7 @@ impl PushOutcome {
     }
 
     /// The parts that touched anything, each once, in [`crate::robot::PARTS`] order.
-    pub fn touched_by(&self) -> Vec<Part> {
+    pub(crate) fn touched_by(&self) -> Vec<Part> {
         let mut parts: Vec<Part> = self.contacts.iter().map(|c| c.part).collect();
         parts.sort_unstable();
         parts.dedup();

@@ -43,7 +43,7 @@ impl PlannerKind {
     ];
 
     /// Name on the command line and in files.
-    pub fn as_str(self) -> &'static str {
+    pub(crate) fn as_str(self) -> &'static str {
         match self {
             PlannerKind::Paper => "paper",
             PlannerKind::Naive => "naive",

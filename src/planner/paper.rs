@@ -15,7 +15,7 @@ pub(crate) struct PaperPlanner {
 
 impl PaperPlanner {
     /// A paper planner.
-    pub fn new(config: PlannerConfig) -> Self {
+    pub(crate) fn new(config: PlannerConfig) -> Self {
         Self {
             config,
             last_interest: None,

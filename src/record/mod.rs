@@ -90,7 +90,7 @@ impl<'a> EpisodeLog<'a> {
     }
 
     /// Refuses a log without its states, views or traces.
-    pub fn check(&self) -> Result<(), RecordError> {
+    pub(crate) fn check(&self) -> Result<(), RecordError> {
         let incomplete = |what| RecordError::Incomplete {
             episode: self.recording_id(),
             what,

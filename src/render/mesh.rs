@@ -6,7 +6,7 @@ use bytemuck::{Pod, Zeroable};
 /// One vertex: position and outward normal, model frame.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct Vertex {
+pub(crate) struct Vertex {
     /// Position.
     pub(crate) p_in_model: [f32; 3],
     /// Unit normal.
@@ -103,7 +103,7 @@ pub(crate) fn unit_cylinder(segments: usize) -> (Vec<Vertex>, Vec<u32>) {
 /// A Duplo 2x2 brick: the unit box body and four studs on its top face at (+-0.25, +-0.25),
 /// each a prism of `segments` sides (at least 3) with the area of the round stud, so that
 /// a stud covers as many pixels as a round one would.
-pub fn brick(segments: usize) -> (Vec<Vertex>, Vec<u32>) {
+pub(crate) fn brick(segments: usize) -> (Vec<Vertex>, Vec<u32>) {
     let segments = segments.max(3);
     let (mut vertices, mut indices) = unit_box();
     let step = std::f32::consts::TAU / segments as f32;

@@ -177,7 +177,7 @@ impl Renderer {
     }
 
     /// The lighting in use.
-    pub fn lighting(&self) -> &Lighting {
+    pub(crate) fn lighting(&self) -> &Lighting {
         &self.lighting
     }
 

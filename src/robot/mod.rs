@@ -199,7 +199,7 @@ impl Part {
     }
 
     /// Index in [`PARTS`].
-    pub fn index(self) -> usize {
+    pub(crate) fn index(self) -> usize {
         PARTS.iter().position(|p| *p == self).unwrap_or(0)
     }
 
@@ -211,7 +211,7 @@ impl Part {
 
     /// Index into [`Youbot::link_frames`] of the frame the part's shape is given in: 0 the
     /// base, 1 + k arm link k (the palm and fingers: arm link 5's frame, 6).
-    pub fn frame(self) -> usize {
+    pub(crate) fn frame(self) -> usize {
         match self {
             Part::Base => 0,
             Part::ArmLink(k) => 1 + k as usize,
@@ -292,7 +292,7 @@ impl Part {
 
     /// Its colour, linear RGB in 0..1: KUKA orange links, a grey base, a black gripper. No
     /// colour here falls in the segmentation's interest or noise hues.
-    pub fn colour(self) -> [f32; 3] {
+    pub(crate) fn colour(self) -> [f32; 3] {
         match self {
             Part::Base => [0.22, 0.22, 0.23],
             Part::ArmLink(_) => [0.90, 0.36, 0.04],

@@ -70,7 +70,7 @@ impl Camera {
     }
 
     /// Pose as a matrix.
-    pub fn world_from_camera(&self) -> Mat4 {
+    pub(crate) fn world_from_camera(&self) -> Mat4 {
         Mat4::from_cols_array_2d(&self.world_from_camera).transpose()
     }
 
@@ -100,7 +100,7 @@ impl Camera {
     }
 
     /// The ray through pixel coordinates `uv_px`: origin and unit direction, world frame.
-    pub fn ray(&self, uv_px: Vec2) -> (Vec3, Vec3) {
+    pub(crate) fn ray(&self, uv_px: Vec2) -> (Vec3, Vec3) {
         let d_in_camera = self.k_matrix().inverse() * Vec3::new(uv_px.x, uv_px.y, 1.0);
         let m = self.world_from_camera();
         (
@@ -215,7 +215,7 @@ pub enum CameraRig {
 impl CameraRig {
     /// The four cameras for an effective workspace at `size_px` x `size_px` (a fixed rig's
     /// own, whatever the workspace).
-    pub fn cameras(&self, workspace: &Rect, size_px: u32) -> Vec<Camera> {
+    pub(crate) fn cameras(&self, workspace: &Rect, size_px: u32) -> Vec<Camera> {
         match self {
             CameraRig::Standard => rig(workspace, size_px),
             CameraRig::Fixed(cameras) => cameras.clone(),

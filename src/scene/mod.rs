@@ -84,7 +84,7 @@ impl Role {
     }
 
     /// The name used in scene files.
-    pub fn as_str(self) -> &'static str {
+    pub(crate) fn as_str(self) -> &'static str {
         match self {
             Role::Interest => "interest",
             Role::Noise => "noise",
@@ -274,7 +274,7 @@ impl Brick {
     }
 
     /// Its size: the override, else the scene's brick.
-    pub fn size_or(&self, spec: &BrickSpec) -> [f64; 3] {
+    pub(crate) fn size_or(&self, spec: &BrickSpec) -> [f64; 3] {
         self.size_m.unwrap_or(spec.size_m)
     }
 

@@ -85,7 +85,7 @@ impl Thresholds {
     }
 
     /// Checks that every number is in range.
-    pub fn check(&self) -> Result<(), VisionError> {
+    pub(crate) fn check(&self) -> Result<(), VisionError> {
         let hues = self.interest_hue_deg.iter().chain(&self.noise_hue_deg);
         if hues.clone().any(|&h| h >= 360) {
             return Err(VisionError::Thresholds(format!(

@@ -41,7 +41,7 @@ const MAX_UNITS: u32 = 4;
 impl Shapes {
     /// The standard brick alone (every region is fitted with 2x2 footprints).
     #[cfg(test)]
-    pub fn standard(standard_m: [f32; 3]) -> Shapes {
+    pub(crate) fn standard(standard_m: [f32; 3]) -> Shapes {
         Shapes {
             standard_m,
             rows: Vec::new(),

@@ -46,12 +46,12 @@ pub(crate) struct PushMotion {
 
 impl PushMotion {
     /// Robot seconds of the whole motion.
-    pub fn duration_s(&self) -> f64 {
+    pub(crate) fn duration_s(&self) -> f64 {
         self.segments.iter().map(|(_, s)| s.duration_s()).sum()
     }
 
     /// Robot seconds of one phase.
-    pub fn phase_s(&self, phase: Phase) -> f64 {
+    pub(crate) fn phase_s(&self, phase: Phase) -> f64 {
         self.segments
             .iter()
             .filter(|(p, _)| *p == phase)

@@ -44,7 +44,7 @@ impl Trapezoid {
     }
 
     /// Total time, seconds.
-    pub fn duration_s(&self) -> f64 {
+    pub(crate) fn duration_s(&self) -> f64 {
         if self.distance <= 0.0 {
             return 0.0;
         }
@@ -55,7 +55,7 @@ impl Trapezoid {
     }
 
     /// Distance covered at time `t_s` (clamped to the profile).
-    pub fn position(&self, t_s: f64) -> f64 {
+    pub(crate) fn position(&self, t_s: f64) -> f64 {
         if self.distance <= 0.0 {
             return 0.0;
         }
@@ -138,7 +138,7 @@ pub(crate) struct PathTiming {
 
 impl PathTiming {
     /// The same speed all along: `duration_s` over `n` intervals.
-    pub fn uniform(n: usize, duration_s: f64) -> PathTiming {
+    pub(crate) fn uniform(n: usize, duration_s: f64) -> PathTiming {
         let n = n.max(1);
         PathTiming {
             times_s: (0..=n).map(|k| duration_s * k as f64 / n as f64).collect(),
@@ -178,7 +178,7 @@ impl PathTiming {
     }
 
     /// Total seconds.
-    pub fn duration_s(&self) -> f64 {
+    pub(crate) fn duration_s(&self) -> f64 {
         self.times_s.last().copied().unwrap_or(0.0)
     }
 
@@ -200,7 +200,7 @@ impl PathTiming {
 
 impl Segment {
     /// Its duration, seconds.
-    pub fn duration_s(&self) -> f64 {
+    pub(crate) fn duration_s(&self) -> f64 {
         match self {
             Segment::Joints { profile, .. } => profile.duration_s(),
             Segment::Line { timing, .. } => timing.duration_s(),
