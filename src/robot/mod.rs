@@ -199,7 +199,7 @@ impl Part {
     }
 
     /// Index in [`PARTS`].
-    pub(crate) fn index(self) -> usize {
+    pub fn index(self) -> usize {
         PARTS.iter().position(|p| *p == self).unwrap_or(0)
     }
 
