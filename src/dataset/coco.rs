@@ -9,7 +9,7 @@ use crate::scene::snapshot::Snapshot;
 use crate::scene::Role;
 
 /// Uncompressed COCO RLE of a mask (column-major runs, starting with background).
-pub fn rle(mask: &[bool], width: u32, height: u32) -> Vec<u32> {
+pub(crate) fn rle(mask: &[bool], width: u32, height: u32) -> Vec<u32> {
     let mut counts = Vec::new();
     let mut current = false;
     let mut run = 0u32;
@@ -39,7 +39,7 @@ const ROBOT_SLOT: u64 = 1023;
 
 /// COCO image id, from 1 (pycocotools' COCOeval treats id 0 as "no match"): unique per
 /// sample, state and camera.
-pub fn image_id(sample: usize, state: usize, camera: usize) -> u64 {
+pub(crate) fn image_id(sample: usize, state: usize, camera: usize) -> u64 {
     1 + (sample as u64) * 100_000 + (state as u64) * 4 + camera as u64
 }
 

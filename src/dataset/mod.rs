@@ -53,7 +53,6 @@ pub use export::{export_webdataset, ExportOptions, ExportSummary};
 pub use yolo::{export_yolo, YoloLabels};
 
 pub(crate) use coco::{coco_for_view, ViewRecord};
-pub use coco::{image_id, rle};
 pub(crate) use coco::{CATEGORY_DISTRACTOR, CATEGORY_ROBOT};
 pub(crate) use options::SPLIT_NAMES;
 pub use options::{AppearanceMode, RleFormat, Split, States};

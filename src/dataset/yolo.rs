@@ -369,7 +369,7 @@ mod tests {
     #[test]
     fn masks_decode_from_both_rle_forms() {
         let m = mask(3, &["#..", "##.", "..."]);
-        let counts = super::super::rle(&m, 3, 3);
+        let counts = crate::dataset::coco::rle(&m, 3, 3);
         let plain = serde_json::json!({"counts": counts, "size": [3, 3]});
         let packed = serde_json::json!({"counts": crate::dataset::coco::rle_string(&counts), "size": [3, 3]});
         assert_eq!(mask_of(&plain, 3, 3).unwrap(), m);

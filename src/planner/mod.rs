@@ -266,7 +266,7 @@ impl PlannerSpec {
     }
 
     /// The name in reports and files.
-    pub fn name(&self) -> &str {
+    pub(crate) fn name(&self) -> &str {
         &self.name
     }
 

@@ -75,7 +75,7 @@ pub struct EpisodeLog<'a> {
 impl<'a> EpisodeLog<'a> {
     /// The recording of a finished episode ([`RrdWriter::add`] refuses it when the episode
     /// ran without [`crate::episode::EnvConfig::record_trace`]).
-    pub fn of(result: &'a EpisodeResult) -> EpisodeLog<'a> {
+    pub(crate) fn of(result: &'a EpisodeResult) -> EpisodeLog<'a> {
         EpisodeLog {
             scene: &result.scene,
             planner: &result.planner,
@@ -165,7 +165,7 @@ impl<W: std::io::Write + Send> RrdWriter<W> {
 
     /// Marks episode `index` as one that has no recording (it failed), so that those after
     /// it are not held back.
-    pub fn skip(&self, index: usize) -> Result<(), RecordError> {
+    pub(crate) fn skip(&self, index: usize) -> Result<(), RecordError> {
         #[cfg(feature = "rerun")]
         {
             self.inner.skip(index)

@@ -97,7 +97,7 @@ impl Tolerances {
     }
 
     /// The tolerance of `metric`.
-    pub fn of(&self, metric: &str) -> f64 {
+    pub(crate) fn of(&self, metric: &str) -> f64 {
         self.per_metric.get(metric).copied().unwrap_or(self.default)
     }
 }

@@ -107,7 +107,7 @@ impl<'a> RunWriter<'a> {
 
     /// Records a finished episode: its line in `results.jsonl`, its animation and its
     /// final views (`row` is [`EpisodeRow::from_episode`] of it).
-    pub fn episode(&self, e: &EpisodeResult, row: &EpisodeRow) -> Result<(), ReportError> {
+    pub(crate) fn episode(&self, e: &EpisodeResult, row: &EpisodeRow) -> Result<(), ReportError> {
         let mut line = serde_json::Map::new();
         line.insert("format".into(), super::RUN_FORMAT.into());
         if let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(row) {
@@ -151,7 +151,12 @@ impl<'a> RunWriter<'a> {
     }
 
     /// Records an episode that failed, with why, in `results.jsonl`.
-    pub fn failed(&self, scene: &str, planner: &str, error: &str) -> Result<(), ReportError> {
+    pub(crate) fn failed(
+        &self,
+        scene: &str,
+        planner: &str,
+        error: &str,
+    ) -> Result<(), ReportError> {
         self.append_line(&serde_json::json!({
             "format": super::RUN_FORMAT,
             "scene": scene,

@@ -109,7 +109,7 @@ pub(crate) fn quantile(values: &[f64], q: f64) -> f64 {
 }
 
 /// One planner's figures over `episodes` (all of that planner, in `group`).
-pub fn figures(group: &str, planner: &str, episodes: &[&PlannerEpisode]) -> GroupFigures {
+pub(crate) fn figures(group: &str, planner: &str, episodes: &[&PlannerEpisode]) -> GroupFigures {
     let n = episodes.len();
     let mean = |f: &dyn Fn(&EpisodeMetrics) -> f64| {
         episodes

@@ -17,14 +17,14 @@ use super::{Scene, SceneError, SceneProblem};
 
 pub use super::rules::limits;
 pub(crate) use super::rules::{check_scene, shorten};
-pub use write::to_json_string;
+pub(crate) use write::to_json_string;
 
 use read::parse_scene;
 use unique_keys::{Unique, DUPLICATE_KEY};
 
 /// Parses and validates scene JSON. `origin` names the source in error messages. A leading
 /// byte-order mark is skipped; a key given twice in one object is an error.
-pub fn from_json_str(text: &str, origin: &Path) -> Result<Scene, SceneError> {
+pub(crate) fn from_json_str(text: &str, origin: &Path) -> Result<Scene, SceneError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let invalid = |problems| SceneError::Invalid {
         path: origin.to_path_buf(),

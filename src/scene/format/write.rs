@@ -7,7 +7,7 @@ use crate::scene::{Scene, FORMAT};
 /// The scene as JSON text in the file format, pretty-printed, ending in a newline: the
 /// robot, the table and the brick type always written out; `yaw`, `level` and `colour` only
 /// where they differ from their defaults.
-pub fn to_json_string(scene: &Scene) -> String {
+pub(crate) fn to_json_string(scene: &Scene) -> String {
     let mut root = Map::new();
     root.insert("format".into(), Value::from(FORMAT));
     root.insert("name".into(), Value::from(scene.name.clone()));

@@ -121,7 +121,7 @@ impl Family {
     ];
 
     /// Its name in scene names and reports.
-    pub fn as_str(self) -> &'static str {
+    pub(crate) fn as_str(self) -> &'static str {
         match self {
             Family::Dense => "dense",
             Family::ShellBorder => "shell-border",
@@ -174,7 +174,7 @@ pub enum Families {
 
 impl Families {
     /// The families, in suite order.
-    pub fn list(self) -> &'static [Family] {
+    pub(crate) fn list(self) -> &'static [Family] {
         match self {
             Families::Classic => &Family::ALL,
             Families::Grown => &Family::GROWN,
