@@ -28,8 +28,8 @@ pub(crate) fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 pub(crate) fn assert_same_tree(a: &Path, b: &Path) {
     let (mut ta, mut tb) = (tree(a), tree(b));
     let (la, lb) = (
-        ta.remove(isolate::fsutil::MANIFEST_FILE),
-        tb.remove(isolate::fsutil::MANIFEST_FILE),
+        ta.remove(".isolate-output.json"),
+        tb.remove(".isolate-output.json"),
     );
     assert!(la.is_some() && lb.is_some());
     let ka: Vec<&String> = ta.keys().collect();

@@ -293,7 +293,13 @@ fn a_brick_in_a_corner_out_of_reach_is_a_lost_object_removed_by_hand() {
 #[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
 fn distractors_are_unseen_obstacles_and_outside_the_metrics() {
     use isolate::physics::{PhysicsConfig, World};
-    use isolate::scene::{Brick, Role, DISTRACTOR_SHAPES};
+    use isolate::scene::{Brick, Role};
+    // Three of the shapes distractors are drawn in: a 2x4, a 1x2 and a tall 2x2, metres.
+    const SIZES_M: [[f64; 3]; 3] = [
+        [0.0636, 0.0318, 0.0192],
+        [0.0318, 0.0159, 0.0192],
+        [0.0318, 0.0318, 0.0384],
+    ];
     let ctx = gpu();
     let mut scene = paper_config(1, PAPER_SEED).unwrap();
     let noise = scene.noise_count();
@@ -302,7 +308,7 @@ fn distractors_are_unseen_obstacles_and_outside_the_metrics() {
         .enumerate()
     {
         scene.bricks.push(Brick {
-            size_m: Some(DISTRACTOR_SHAPES[k].1),
+            size_m: Some(SIZES_M[k]),
             yaw_deg: 30.0,
             ..Brick::new(Role::Distractor, x, y)
         });
@@ -318,7 +324,7 @@ fn distractors_are_unseen_obstacles_and_outside_the_metrics() {
         .iter()
         .find(|b| b.role == Role::Distractor)
         .unwrap();
-    assert_eq!(big.size_m.unwrap().x, DISTRACTOR_SHAPES[0].1[0] as f32);
+    assert_eq!(big.size_m.unwrap().x, SIZES_M[0][0] as f32);
     let (perception, labels) = perceiver.perceive(&ctx, &snap).unwrap();
     let top = perceiver.top_camera(&snap.workspace_m());
     for b in snap.bricks.iter().filter(|b| b.role == Role::Distractor) {

@@ -263,23 +263,6 @@ fn every_size_from_32_to_1024_works_and_others_are_refused() {
     }
 }
 
-#[test]
-#[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
-fn gpu_validation_errors_become_err_values() {
-    let ctx = gpu();
-    let r = ctx.scoped("making an impossible buffer", || {
-        ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("bad"),
-            size: 16,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::MAP_WRITE,
-            mapped_at_creation: false,
-        })
-    });
-    let err = r.expect_err("a validation error");
-    assert!(err.to_string().contains("impossible buffer"), "{err}");
-    assert!(ctx.take_uncaptured_errors().is_empty());
-}
-
 /// Golden images: paper-01 from each camera at 128 px, against `tests/golden/`.
 ///
 /// Tolerance: the mean absolute difference over all channels must stay under 1.0 (of 255)

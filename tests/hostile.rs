@@ -496,8 +496,13 @@ fn export_reads_nothing_outside_the_dataset() {
     std::fs::write(&path, &bytes).unwrap();
     // The checksum record updated to the new bytes, as a forger would.
     let record = sample.join("files.sha256");
-    let hex =
-        isolate::fsutil::read::sha256_own_file(&path, isolate::fsutil::read::SAMPLE_FILE).unwrap();
+    let hex: String = {
+        use sha2::Digest as _;
+        sha2::Sha256::digest(&bytes)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    };
     let text_before = std::fs::read_to_string(&record).unwrap();
     let updated: String = text_before
         .lines()

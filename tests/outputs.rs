@@ -41,7 +41,7 @@ fn a_second_dataset_writer_on_one_folder_is_refused_naming_the_holder() {
         .spawn()
         .unwrap();
     assert!(wait_for(
-        &dir.path().join("d").join(isolate::fsutil::LOCK_FILE),
+        &dir.path().join("d").join(".isolate.lock"),
         Duration::from_secs(60)
     ));
     let second = isolate(dir.path(), &args);

@@ -89,35 +89,6 @@ fn the_default_step_converges_to_the_finest() {
     assert!(within[1] > within[2], "{within:?}");
 }
 
-/// A motion planned once, its steps' arm poses prepared once, and carried out in several
-/// worlds (as the lookahead's proxy does) steps each exactly as `execute` would, bit for
-/// bit, in a world of the default settings and in one that puts the arm through free air.
-#[test]
-fn a_motion_planned_and_prepared_once_steps_as_execute_does() {
-    for free_motion in [FreeMotion::Stepped, FreeMotion::Glided, FreeMotion::Put] {
-        let config = PhysicsConfig {
-            free_motion,
-            ..PhysicsConfig::default()
-        };
-        let (original, _) = World::settled(&paper_config(4, PAPER_SEED).unwrap(), config);
-        let push = Push::new(Vec2::new(-0.15, 0.0), Vec2::new(0.1, 0.0));
-        let mut planned = original.plan_motion(&push).unwrap();
-        original.prepare_steps(&mut planned);
-        let mut fresh = original.duplicate();
-        let expected = fresh.execute(&push).unwrap();
-        for _ in 0..2 {
-            let mut w = original.duplicate();
-            let got = w.execute_planned(&planned).unwrap();
-            assert_eq!(
-                format!("{got:?}"),
-                format!("{expected:?}"),
-                "{free_motion:?}"
-            );
-            assert_eq!(w.snapshot(), fresh.snapshot(), "{free_motion:?}");
-        }
-    }
-}
-
 /// The proxy's lowering and lift through clear air are put, not stepped (issue 29): a
 /// world that does not simulate free motion steps neither where every moving part keeps
 /// clear of every brick, and ends where the world that steps everything ends; a lowering

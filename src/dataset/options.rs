@@ -137,7 +137,7 @@ pub enum AppearanceMode {
     Plain,
     /// Also plastic highlights, coloured key, ambient and fill lights, and each camera's
     /// response (exposure, white balance, noise, blur) and JPEG re-encoding, drawn per
-    /// sample ([`crate::render::appearance::RANGES`]).
+    /// sample (the ranges are listed in each dataset's card, `README.md`).
     Randomised,
 }
 

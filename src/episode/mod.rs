@@ -213,8 +213,9 @@ pub struct EpisodeResult {
     pub quality_before: Quality,
     /// The same after the last push.
     pub quality_after: Quality,
-    /// What is suspicious about the scene, found while settling it (see
-    /// [`crate::physics::SettleReport::warnings`]).
+    /// What is suspicious about the scene, found while settling it: bricks placed outside
+    /// the effective workspace, bricks the settling threw out (overlapping or stacked too
+    /// high), a scene that did not come to rest.
     pub warnings: Vec<String>,
     /// Where the episode's wall time went.
     pub profile: EpisodeProfile,

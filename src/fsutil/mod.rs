@@ -10,7 +10,7 @@ pub mod read;
 mod source;
 
 pub use json::JsonError;
-pub use outdir::{OutputDir, OutputError, Policy, LOCK_FILE, MANIFEST_FILE};
+pub use outdir::{OutputDir, OutputError, Policy};
 pub use read::{read_file, ReadError};
 pub use source::resolve;
 pub(crate) use source::{refuse_overlap, SourceLock};

@@ -19,9 +19,9 @@ pub use super::error::OutputError;
 use super::lock::{lock_folder, same_file, LockFailure};
 
 /// The lock file in every output folder.
-pub const LOCK_FILE: &str = ".isolate.lock";
+pub(crate) const LOCK_FILE: &str = ".isolate.lock";
 /// The list of what this program wrote in an output folder.
-pub const MANIFEST_FILE: &str = ".isolate-output.json";
+pub(crate) const MANIFEST_FILE: &str = ".isolate-output.json";
 /// The format of [`MANIFEST_FILE`].
 const MANIFEST_FORMAT: &str = "isolate-output/1";
 /// The most bytes [`MANIFEST_FILE`] may hold (it lists top-level names only: a dataset's is

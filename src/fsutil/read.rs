@@ -27,7 +27,7 @@ pub const SCENE_FILE: Limit = Limit {
     max_bytes: 1 << 20,
 };
 /// A `run --json` result read by `isolate compare`: the paper's ten take about 200 kB.
-pub const RESULT_FILE: Limit = Limit {
+pub(crate) const RESULT_FILE: Limit = Limit {
     what: "a run result",
     max_bytes: 64 << 20,
 };
@@ -264,7 +264,7 @@ pub(crate) fn read_own_text(path: &Path, limit: Limit) -> Result<String, ReadErr
 
 /// The SHA-256 (lowercase hex) of a file inside a folder this program wrote, read in pieces
 /// (never whole in memory), with the same checks as `read_own_file`.
-pub fn sha256_own_file(path: &Path, limit: Limit) -> Result<String, ReadError> {
+pub(crate) fn sha256_own_file(path: &Path, limit: Limit) -> Result<String, ReadError> {
     use sha2::Digest;
     let (file, _) = open_regular(path, limit, false)?;
     let mut hasher = sha2::Sha256::new();

@@ -367,7 +367,11 @@ impl GpuContext {
 
     /// Runs `f` inside validation, out-of-memory and internal error scopes and turns any
     /// error they catch into `Err` (as rerun's `WgpuErrorScope` does).
-    pub fn scoped<T>(&self, context: &'static str, f: impl FnOnce() -> T) -> Result<T, GpuError> {
+    pub(crate) fn scoped<T>(
+        &self,
+        context: &'static str,
+        f: impl FnOnce() -> T,
+    ) -> Result<T, GpuError> {
         let internal = self.device.push_error_scope(wgpu::ErrorFilter::Internal);
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -496,5 +500,24 @@ mod tests {
     #[test]
     fn context_is_send_and_sync() {
         assert_send_sync::<GpuContext>();
+    }
+
+    #[test]
+    #[cfg_attr(isolate_skip_gpu, ignore = "needs the GPU")]
+    fn gpu_validation_errors_become_err_values() {
+        let ctx = GpuContext::new(AdapterChoice::Auto).expect(
+            "a GPU adapter (build the tests with ISOLATE_GPU_TESTS=skip to ignore the GPU tests)",
+        );
+        let r = ctx.scoped("making an impossible buffer", || {
+            ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("bad"),
+                size: 16,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::MAP_WRITE,
+                mapped_at_creation: false,
+            })
+        });
+        let err = r.expect_err("a validation error");
+        assert!(err.to_string().contains("impossible buffer"), "{err}");
+        assert!(ctx.take_uncaptured_errors().is_empty());
     }
 }

@@ -3,7 +3,7 @@
 //! step, each part a collider (boxes and cylinders from [`crate::robot::Part::shape`]) whose
 //! contacts with bricks are recorded with the part's name.
 
-use glam::{DAffine3, DQuat, DVec2, DVec3, Quat, Vec3};
+use glam::{DAffine3, DQuat, DVec3, Quat, Vec3};
 use rapier3d::prelude::*;
 
 use super::{Contact, FreeMotion, PhysicsConfig, PhysicsError, Push, PushOutcome, World};
@@ -140,7 +140,7 @@ struct PreparedSteps {
 
 /// A push's arm motion planned from one arm pose ([`World::plan_motion`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct PlannedMotion {
+pub(crate) struct PlannedMotion {
     from: JointAngles,
     motion: Option<PushMotion>,
     refused: Option<String>,
@@ -332,7 +332,7 @@ impl World {
     /// [`World::execute`] would carry out (the push, or a refused push's attempt). It
     /// depends only on the arm's pose and the push, so a planner simulating one push in many
     /// worlds plans it once and hands the plan to [`World::execute_planned`] in each.
-    pub fn plan_motion(&self, push: &Push) -> Result<PlannedMotion, PhysicsError> {
+    pub(crate) fn plan_motion(&self, push: &Push) -> Result<PlannedMotion, PhysicsError> {
         self.plan_motion_given(push, None)
     }
 
@@ -402,7 +402,7 @@ impl World {
     /// Computes every step's arm pose of `planned` as this world would step it (its step
     /// length, its free motion), once: [`World::execute_planned`] then takes them from the
     /// plan in any world of the same settings, which steps exactly as it would have.
-    pub fn prepare_steps(&self, planned: &mut PlannedMotion) {
+    pub(crate) fn prepare_steps(&self, planned: &mut PlannedMotion) {
         let Some(motion) = &planned.motion else {
             return;
         };
@@ -513,7 +513,7 @@ impl World {
     /// Carries out a motion [`World::plan_motion`] planned (in this world or another whose
     /// arm stood where this one stands), then lets the scene settle: what
     /// [`World::execute`] does after planning.
-    pub fn execute_planned(
+    pub(crate) fn execute_planned(
         &mut self,
         planned: &PlannedMotion,
     ) -> Result<PushOutcome, PhysicsError> {
@@ -657,10 +657,5 @@ impl World {
             duration_s: segment.duration_s(),
             steps: self.steps - start_steps,
         }
-    }
-
-    /// The gripper's footprint centre on the table plane, world frame (for reports).
-    pub fn tcp_in_world(&self) -> DVec2 {
-        self.arm.robot.tcp_in_world(&self.arm.pose).truncate()
     }
 }

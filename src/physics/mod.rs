@@ -25,7 +25,8 @@ use std::sync::Mutex;
 use glam::Vec3;
 use rapier3d::prelude::*;
 
-pub use arm::{MoveOutcome, PlannedMotion};
+pub use arm::MoveOutcome;
+pub(crate) use arm::PlannedMotion;
 pub(crate) use push::DEFAULT_PUSH_SPEED_M_PER_S;
 pub use push::{
     ArmMotion, Contact, LeftScene, PhysicsError, Push, PushOutcome, MAX_PUSH_COORDINATE_M,
@@ -118,7 +119,7 @@ impl SettleReport {
     /// What a user should hear about the settling of `scene` (empty when nothing is
     /// suspicious): bricks placed outside the effective workspace, bricks the settling threw
     /// out (overlapping or stacked too high), a scene that did not come to rest.
-    pub fn warnings(&self, scene: &Scene) -> Vec<String> {
+    pub(crate) fn warnings(&self, scene: &Scene) -> Vec<String> {
         let outside: Vec<usize> = scene.outside_workspace();
         let thrown: Vec<usize> = self
             .left

@@ -13,8 +13,8 @@
 //!   camera's [`CameraResponse`] to its colour image where it lies on the GPU, so that the
 //!   planner's segmentation, which reads it there, sees what the files show.
 //!
-//! IDs, depth and amodal masks are never touched. [`Appearance::draw`] draws one from the
-//! ranges stated in [`RANGES`].
+//! IDs, depth and amodal masks are never touched. [`Appearance::draw`] draws one from stated
+//! ranges, which every dataset's card lists.
 
 use glam::Vec3;
 use rand::Rng;
@@ -61,7 +61,8 @@ pub(crate) struct FillLight {
 pub struct CameraResponse {
     /// Exposure, stops (the image times `2^ev`).
     pub exposure_ev: f32,
-    /// Gains on red, green and blue: the camera's white balance ([`white_balance_for`]).
+    /// Gains on red, green and blue: the camera's white balance (a colour
+    /// temperature's gains).
     pub white_balance_gains: [f32; 3],
     /// Shot noise: the variance of a pixel's linear value is `shot_noise * value` (photon
     /// noise of a sensor whose full scale holds `1 / shot_noise` electrons).
@@ -101,8 +102,8 @@ pub struct Appearance {
     pub(crate) ambient_temperature_k: f32,
     /// Lights without shadows, at most [`MAX_FILL_LIGHTS`].
     pub(crate) fill_lights: Vec<FillLight>,
-    /// Brick `i`'s material is `brick_materials[(i % MAX_MATERIALS) % len]` (see
-    /// [`Appearance::brick_material`]); empty: every brick has [`Appearance::DEFAULT_BRICK`].
+    /// Brick `i`'s material is `brick_materials[(i % MAX_MATERIALS) % len]` ; empty:
+    /// every brick has the plain renderer's material.
     pub brick_materials: Vec<Material>,
     /// The table top's material.
     pub(crate) table_material: Material,
@@ -122,7 +123,7 @@ pub(crate) const WHITE_BALANCE_MIRED: f32 = 12.0;
 
 /// The ranges [`Appearance::draw`] draws from, as a table for the dataset card:
 /// (parameter, range, unit).
-pub const RANGES: [(&str, &str, &str); 14] = [
+pub(crate) const RANGES: [(&str, &str, &str); 14] = [
     (
         "brick specular",
         "0.03 to 0.25",
@@ -169,7 +170,7 @@ pub const RANGES: [(&str, &str, &str); 14] = [
 
 impl Appearance {
     /// A brick's material when [`Appearance::brick_materials`] is empty.
-    pub const DEFAULT_BRICK: Material = Material {
+    pub(crate) const DEFAULT_BRICK: Material = Material {
         specular: 0.12,
         roughness: 0.3,
     };
@@ -199,7 +200,7 @@ impl Appearance {
         }
     }
 
-    /// Draws an appearance for `n_bricks` bricks from [`RANGES`].
+    /// Draws an appearance for `n_bricks` bricks from the stated ranges (the dataset card's).
     pub fn draw<R: Rng>(rng: &mut R, n_bricks: usize) -> Appearance {
         let brick_materials = (0..n_bricks.min(MAX_MATERIALS))
             .map(|_| Material {
@@ -270,7 +271,7 @@ impl Appearance {
     }
 
     /// Brick `index`'s material.
-    pub fn brick_material(&self, index: usize) -> Material {
+    pub(crate) fn brick_material(&self, index: usize) -> Material {
         if self.brick_materials.is_empty() {
             Self::DEFAULT_BRICK
         } else {
@@ -303,7 +304,7 @@ impl Appearance {
 
 /// The gains on red, green and blue that make a light of `kelvin` grey (green's gain 1):
 /// a camera's white balance set for that light.
-pub fn white_balance_for(kelvin: f32) -> [f32; 3] {
+pub(crate) fn white_balance_for(kelvin: f32) -> [f32; 3] {
     let c = temperature_rgb(kelvin);
     [c[1] / c[0], 1.0, c[1] / c[2]]
 }

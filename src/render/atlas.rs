@@ -42,6 +42,6 @@ pub(super) fn atlas_texture(
 }
 
 /// Top-left pixel of camera `index`'s quadrant in the 2 x 2 atlas.
-pub fn atlas_origin_px(index: usize, size_px: u32) -> (u32, u32) {
+pub(crate) fn atlas_origin_px(index: usize, size_px: u32) -> (u32, u32) {
     ((index as u32 % 2) * size_px, (index as u32 / 2) * size_px)
 }

@@ -37,7 +37,7 @@ use crate::scene::Rect;
 use crate::scene::SIZE_RANGE_PX;
 pub use amodal::InstanceBits;
 pub use appearance::Appearance;
-pub use atlas::atlas_origin_px;
+pub(crate) use atlas::atlas_origin_px;
 use atlas::atlas_size_px;
 pub use lighting::Lighting;
 pub use view::{
@@ -146,7 +146,7 @@ impl Renderer {
     }
 
     /// As [`Renderer::new`], with targets for the first camera only: for
-    /// [`Renderer::encode`] callers that draw the top view alone (the planner's perception),
+    /// callers that draw the top view alone (the planner's perception),
     /// whose every frame would otherwise clear and bin four views' targets.
     /// [`Renderer::render`] needs four views and refuses.
     pub fn top_only(
@@ -345,9 +345,9 @@ impl Renderer {
     }
 
     /// Records the shadow pass and one camera pass drawing `cameras` (in atlas order; past
-    /// the views this renderer holds, 4 or 1, they are ignored) into `encoder`, after writing this frame's uniforms and instances. The images stay on the GPU (see
-    /// [`Renderer::colour_texture`]) until [`Renderer::render`] reads them back.
-    pub fn encode(
+    /// the views this renderer holds, 4 or 1, they are ignored) into `encoder`, after writing this frame's uniforms and instances. The images stay on the GPU (the colour atlas of the targets)
+    /// until [`Renderer::render`] reads them back.
+    pub(crate) fn encode(
         &mut self,
         ctx: &GpuContext,
         encoder: &mut wgpu::CommandEncoder,
@@ -524,12 +524,6 @@ impl Renderer {
                 pass.draw_indexed(g.studs(), 0, 0..1);
             }
         }
-    }
-
-    /// The colour images as they lie on the GPU (a 2 x 2 atlas, see [`atlas_origin_px`]),
-    /// for passes that read them in the same submission.
-    pub fn colour_texture(&self) -> &wgpu::Texture {
-        &self.targets.colour
     }
 
     /// The depth (metres) atlas as it lies on the GPU, same layout as the colour atlas.

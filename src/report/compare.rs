@@ -218,7 +218,7 @@ fn metric_range(metric: &str, episodes: u64) -> (f64, f64) {
 }
 
 /// Reads the summary of an `isolate run --json` result: a regular file of at most
-/// [`crate::fsutil::read::RESULT_FILE`], every figure finite and in its metric's range.
+/// 64 MiB, every figure finite and in its metric's range.
 pub fn read_summary(path: &Path) -> Result<Summary, CompareError> {
     let not_a_run = |why: String| CompareError::NotARun {
         path: path.to_path_buf(),

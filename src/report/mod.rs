@@ -106,7 +106,7 @@ pub struct RunReport {
 
 impl EpisodeRow {
     /// The row of a finished episode (what is kept of it once its files are written).
-    pub fn from_episode(e: &EpisodeResult) -> EpisodeRow {
+    pub(crate) fn from_episode(e: &EpisodeResult) -> EpisodeRow {
         EpisodeRow {
             scene: e.scene.clone(),
             planner: e.planner.to_string(),

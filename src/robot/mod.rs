@@ -198,8 +198,9 @@ impl Part {
         }
     }
 
-    /// Index in [`PARTS`].
-    pub fn index(self) -> usize {
+    /// Index in [`PARTS`] (the recordings' class IDs; the tests').
+    #[cfg(any(test, feature = "rerun"))]
+    pub(crate) fn index(self) -> usize {
         PARTS.iter().position(|p| *p == self).unwrap_or(0)
     }
 

@@ -205,7 +205,8 @@ impl RigJitter {
 /// Where a renderer's four cameras stand, held by the renderer as it holds its lighting.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub enum CameraRig {
-    /// The standard rig ([`rig`]) around each snapshot's effective workspace.
+    /// The standard rig around each snapshot's effective workspace: the top camera and the
+    /// three evaluation cameras.
     #[default]
     Standard,
     /// These four cameras whatever is drawn: a dataset sample's jittered poses, say.
@@ -224,7 +225,7 @@ impl CameraRig {
 }
 
 /// The four cameras for an effective workspace at `size_px` x `size_px`.
-pub fn rig(workspace: &Rect, size_px: u32) -> Vec<Camera> {
+pub(crate) fn rig(workspace: &Rect, size_px: u32) -> Vec<Camera> {
     rig_jittered(workspace, size_px, &RigJitter::NONE)
 }
 

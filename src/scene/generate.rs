@@ -4,7 +4,7 @@
 //! Every scene is in the paper's setup (the robot where the paper has it, the default
 //! table). Generators place bricks inside the effective workspace and within the gripper's
 //! reach (the whole footprint, with a margin: every brick can be pushed at the start; the
-//! paper's lost objects come from pushing), without overlap (footprints at least [`GAP_M`]
+//! paper's lost objects come from pushing), without overlap (footprints at least 1 mm
 //! apart), and build stacks explicitly with `level`; the physics then settles whatever they
 //! make. Positions are rounded to 0.1 mm and yaws to 0.1 degree so that the committed files
 //! read well and round-trip exactly.
@@ -20,7 +20,7 @@ pub const PAPER_SEED: u64 = 2023;
 /// Number of bricks in each paper configuration (1 interest + 17 noise).
 pub(crate) const PAPER_BRICKS: usize = 18;
 /// Smallest gap between two footprints on the same level, metres.
-pub const GAP_M: f64 = 0.001;
+pub(crate) const GAP_M: f64 = 0.001;
 /// Margin kept between a generated footprint and the workspace border, metres.
 pub(crate) const BORDER_MARGIN_M: f64 = 0.004;
 /// Margin by which a generated footprint lies inside the gripper's reach, metres.

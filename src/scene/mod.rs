@@ -104,7 +104,7 @@ pub(crate) const DISTRACTOR_COLOURS: [(&str, [f64; 3]); 5] = [
 ];
 
 /// Shapes distractors are drawn in: other Duplo bricks, `[x, y, z]` metres.
-pub const DISTRACTOR_SHAPES: [(&str, [f64; 3]); 4] = [
+pub(crate) const DISTRACTOR_SHAPES: [(&str, [f64; 3]); 4] = [
     ("duplo 2x4", [0.0636, 0.0318, 0.0192]),
     ("duplo 1x2", [0.0318, 0.0159, 0.0192]),
     ("duplo 2x2 tall", [0.0318, 0.0318, 0.0384]),

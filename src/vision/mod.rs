@@ -3,7 +3,7 @@
 //! manipulate". The planner sees the scene only through [`Perception`].
 //!
 //! The top camera's colour image is segmented on the GPU by `shaders/segment.wgsl` in the
-//! same submission as the render ([`Perceiver`]); [`classify_rgb`] is the CPU reference of
+//! same submission as the render ([`Perceiver`]); [`segment_cpu`] is the CPU reference of
 //! the same integer classification. Connected components, their table-plane geometry and
 //! the split of multi-brick regions into per-brick estimates (the crate-private `regions`) run on the CPU.
 
@@ -131,7 +131,7 @@ fn hue_in(h: i32, range: [u32; 2]) -> bool {
 }
 
 /// The CPU reference of `cs_segment`: the same integer arithmetic, the same labels.
-pub fn classify_rgb(rgb: [u8; 3], t: &Thresholds) -> Label {
+pub(crate) fn classify_rgb(rgb: [u8; 3], t: &Thresholds) -> Label {
     let [r, g, b] = rgb.map(i32::from);
     let mx = r.max(g).max(b);
     let mn = r.min(g).min(b);

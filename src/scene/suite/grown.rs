@@ -1,4 +1,4 @@
-//! The families issue 31 grew the suite by ([`Family::GROWN`]): two rings around the object
+//! The families issue 31 grew the suite by (`Family::GROWN`): two rings around the object
 //! of interest, the object walled at a border, towers of four beside it, 30-40 bricks over
 //! the whole workspace, the robot moved to either side, 2x4 walls around the object, and
 //! clutter in the far corners of the reach.

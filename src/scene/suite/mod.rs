@@ -110,7 +110,7 @@ impl Family {
 
     /// The families issue 31 grew the suite by, in their own suite order (a suite of
     /// [`Families::Grown`]); [`Family::ALL`]'s suites stay what they were.
-    pub const GROWN: [Family; 7] = [
+    pub(crate) const GROWN: [Family; 7] = [
         Family::DoubleRing,
         Family::WalledBorder,
         Family::TowerFour,
@@ -168,7 +168,7 @@ pub fn family_of(name: &str) -> Option<(Tier, Family)> {
 pub enum Families {
     /// The nine of [`Family::ALL`] (the suites every figure before issue 31 was measured on).
     Classic,
-    /// The seven of [`Family::GROWN`].
+    /// The seven families issue 31 grew the suite by (double-ring to far-corners).
     Grown,
 }
 
