@@ -127,6 +127,24 @@ echo "== cargo test --workspace --features $FEATURES"
 cargo test --workspace --features "$FEATURES"
 disk_free
 
+# The default build's refusals of recordings (tests/feature_off.rs, empty with the feature)
+# need a test build without it, in which about sixty dependencies resolve with other
+# features and are built again (3 min 30 s from a fresh clone here, docs/ci.md): run when
+# ISOLATE_FEATURE_OFF_TESTS=require, as CI's time cannot spare it; said when skipped.
+case "${ISOLATE_FEATURE_OFF_TESTS:-skip}" in
+  require)
+    echo "== cargo test -p isolate --test feature_off (no features)"
+    cargo test -p isolate --test feature_off
+    ;;
+  skip)
+    echo "== skipped: the feature-off tests (cargo test -p isolate --test feature_off; set ISOLATE_FEATURE_OFF_TESTS=require to run them)"
+    ;;
+  *)
+    echo "ISOLATE_FEATURE_OFF_TESTS=${ISOLATE_FEATURE_OFF_TESTS} is neither require nor skip" >&2
+    exit 2
+    ;;
+esac
+
 # The Python package, its Rust side linted above with the workspace: built into its own
 # virtual environment (maturin develop: the dev profile, the dependencies the tests built
 # above reused, with rerun recordings), and its tests.

@@ -1,7 +1,9 @@
 //! A build without the `rerun` feature (the default build) refuses recordings, saying how
 //! to get them, before any work and without writing anything. `cargo test --test
 //! feature_off` (no features) runs these tests; in a build with the feature this crate is
-//! empty, and scripts/test.sh runs it on its own beside the tests with the feature.
+//! empty. scripts/test.sh runs it beside the tests with the feature when
+//! `ISOLATE_FEATURE_OFF_TESTS=require` (it builds about sixty dependencies again) and says
+//! that it skipped it otherwise.
 #![cfg(not(feature = "rerun"))]
 
 use std::path::Path;
