@@ -334,19 +334,15 @@ fn centroid(r: &Region) -> Vec2 {
     Vec2::from(r.centroid_m)
 }
 
-/// Distance from `p` to the nearest border and the outward unit direction to it.
-pub(crate) fn nearest_border(perception: &Perception, p: Vec2) -> (f32, Vec2) {
+/// How far `p` is from each border of the effective workspace, and the way out over it.
+pub(crate) fn border_options(perception: &Perception, p: Vec2) -> [(f32, Vec2); 4] {
     let ws = perception.workspace;
-    let options = [
+    [
         (p.x - ws.x_m[0] as f32, Vec2::NEG_X),
         (ws.x_m[1] as f32 - p.x, Vec2::X),
         (p.y - ws.y_m[0] as f32, Vec2::NEG_Y),
         (ws.y_m[1] as f32 - p.y, Vec2::Y),
-    ];
-    options
-        .into_iter()
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .unwrap_or((0.0, Vec2::X))
+    ]
 }
 
 /// How far behind a brick's centre a push starts: half its diagonal, half the pusher and

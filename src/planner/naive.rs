@@ -3,7 +3,7 @@
 
 use glam::Vec2;
 
-use super::{executable, push_out, PlannedPush, Planner, PlannerConfig};
+use super::{border_options, executable, push_out, PlannedPush, Planner, PlannerConfig};
 use crate::vision::Perception;
 
 /// One object at a time, like the sorting methods the paper compares against.
@@ -22,20 +22,11 @@ impl Planner for NaivePlanner {
     fn plan(&mut self, perception: &Perception) -> Option<PlannedPush> {
         // One object at a time: the noise brick estimate nearest a border it can be pushed
         // straight over (per-brick estimates, borders by distance).
-        let ws = perception.workspace;
         let mut options: Vec<(f32, Vec2, Vec2)> = perception
             .noise
             .iter()
             .flat_map(|r| r.bricks.iter().map(|b| Vec2::from(b.centroid_m)))
-            .flat_map(|p| {
-                [
-                    (p.x - ws.x_m[0] as f32, Vec2::NEG_X),
-                    (ws.x_m[1] as f32 - p.x, Vec2::X),
-                    (p.y - ws.y_m[0] as f32, Vec2::NEG_Y),
-                    (ws.y_m[1] as f32 - p.y, Vec2::Y),
-                ]
-                .map(|(d, dir)| (d, p, dir))
-            })
+            .flat_map(|p| border_options(perception, p).map(|(d, dir)| (d, p, dir)))
             .collect();
         options.sort_by(|a, b| a.0.total_cmp(&b.0));
         let (target, dir, reason) = options

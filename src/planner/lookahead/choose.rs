@@ -9,7 +9,7 @@ use super::geometry::{Estimate, InterestBelief};
 use super::proxy::Runs;
 use super::{similar, LookaheadPlanner, Scored};
 use crate::physics::Push;
-use crate::planner::{nearest_border, push_out, PlannedPush};
+use crate::planner::{border_options, push_out, PlannedPush};
 use crate::robot::Youbot;
 use crate::scene::{Scene, PUSH_HEIGHT_M};
 use crate::vision::Perception;
@@ -161,8 +161,11 @@ impl LookaheadPlanner {
     /// A push when nothing is predicted to help (the caller records it among the
     /// fallbacks, not to be made again): a brick out of reach handed to the experimenter,
     /// else the safe push that reaches most bricks if the proxy does not see it push one out
-    /// of reach, else the nearest-edge brick straight out if that is safe; `None` when none
-    /// of them is left.
+    /// of reach, else a brick near a border straight out over it in the naive rule's order
+    /// that the proxy sees keep the object of interest in place, in its worst case too (up
+    /// to the tuning's
+    /// `simulated_last_resort`), else the nearest-edge brick straight out if that is safe;
+    /// `None` when none of them is left.
     fn fallback(
         &self,
         perception: &Perception,
@@ -223,26 +226,57 @@ impl LookaheadPlanner {
                 reason: format!("{}; no push predicted to help", c.reason),
             });
         }
-        // Else the nearest-edge brick straight out, if that is safe; never a sweep past the
-        // object of interest.
-        let (target, push) = estimates
+        // Else, as the naive rule does, a brick near a border straight out over it: the
+        // bricks in order of their distance to a border (each of the four), the first push
+        // that keeps clear of the object of interest, the arm carries out whole and the
+        // proxy sees keep the object of interest in place and no brick out of reach; this
+        // peels a cluster from its far side, where no candidate opens it.
+        let mut straight_out: Vec<(f32, Vec2, Vec2)> = estimates
             .iter()
-            .map(|e| e.at)
-            .min_by(|a, b| {
-                nearest_border(perception, *a)
-                    .0
-                    .total_cmp(&nearest_border(perception, *b).0)
-            })
-            .and_then(|target| {
-                let (_, dir) = nearest_border(perception, target);
-                let push = push_out(&self.config, perception, target, dir);
-                (self
+            .flat_map(|e| border_options(perception, e.at).map(|(d, dir)| (d, e.at, dir)))
+            .collect();
+        straight_out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut simulated = 0;
+        for &(_, target, dir) in &straight_out {
+            if simulated == self.tuning.simulated_last_resort {
+                break;
+            }
+            let push = push_out(&self.config, perception, target, dir);
+            if made_before(&push)
+                || !self
                     .checks()
                     .is_safe_by(&push, interest, self.tuning.interest_margin_m)
-                    && !made_before(&push))
-                .then_some((target, push))
-            })?;
-        Some(PlannedPush {
+                || !runs.executable(robot, &push)
+            {
+                continue;
+            }
+            simulated += 1;
+            // Kept in place as perceived and in the worst case (the estimates shifted and
+            // turned), as the candidates are.
+            let keeps = runs
+                .simulate(scene, &push)
+                .and_then(|(nominal, _)| self.worst_case(runs, scene, &push, nominal, None))
+                .is_some_and(|worst| worst.gain > 2.0 - self.tuning.out_of_reach_cost);
+            if keeps {
+                return Some(PlannedPush {
+                    push,
+                    target_m: target.to_array(),
+                    reason:
+                        "no push predicted to help: a brick near a border straight out over it, \
+                             the proxy seeing the object of interest kept"
+                            .into(),
+                });
+            }
+        }
+        // Else the nearest-edge brick straight out, if that is safe; never a sweep past the
+        // object of interest.
+        let (_, target, dir) = straight_out.first().copied()?;
+        let push = push_out(&self.config, perception, target, dir);
+        (self
+            .checks()
+            .is_safe_by(&push, interest, self.tuning.interest_margin_m)
+            && !made_before(&push))
+        .then(|| PlannedPush {
             push,
             target_m: target.to_array(),
             reason:

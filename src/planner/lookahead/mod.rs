@@ -266,7 +266,7 @@ impl LookaheadPlanner {
                 break;
             }
             let to_beat = best.as_ref().map(|(s, _, _)| *s);
-            let Some(worst) = self.worst_case(runs, scene, c, nominal, to_beat) else {
+            let Some(worst) = self.worst_case(runs, scene, &c.push, nominal, to_beat) else {
                 continue;
             };
             let score = score_of(&worst, self.tuning.empty_penalty_s);
@@ -285,12 +285,12 @@ impl LookaheadPlanner {
         &self,
         runs: &Runs,
         scene: &Scene,
-        c: &Candidate,
+        push: &Push,
         nominal: Prediction,
         to_beat: Option<f32>,
     ) -> Option<Prediction> {
         use rayon::prelude::*;
-        let side = c.push.direction().perp();
+        let side = push.direction().perp();
         let perturbations = [
             (-1.0, 0.0),
             (1.0, 0.0),
@@ -317,7 +317,7 @@ impl LookaheadPlanner {
                         side * (sign * self.tuning.robust_shift_m),
                         turn,
                     );
-                    runs.simulate(&perturbed, &c.push)
+                    runs.simulate(&perturbed, push)
                 })
                 .collect();
             for simulated in perturbed {

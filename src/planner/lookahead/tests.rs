@@ -410,3 +410,52 @@ fn a_planner_keeps_the_margin_its_tuning_says() {
         "{plan:?}"
     );
 }
+
+/// A block of touching bricks around the object of interest (a 3 x 3 grid, 2 mm apart,
+/// and one more brick out from the middle of each side): no candidate opens it, so without its last resort the planner gives
+/// up; with it, it takes a brick near a border straight out over it, a push that keeps
+/// clear of the object of interest and that the proxy sees leave it in place.
+#[test]
+fn a_block_no_candidate_opens_is_peeled_from_outside_before_the_planner_gives_up() {
+    let g = 0.034; // centre to centre: a 2 mm gap
+    let mut block = Vec::new();
+    for i in -1i32..=1 {
+        for j in -1i32..=1 {
+            if (i, j) != (0, 0) {
+                block.push((i as f32 * g, j as f32 * g));
+            }
+        }
+    }
+    block.extend([
+        (2.0 * g, 0.0),
+        (-2.0 * g, 0.0),
+        (0.0, 2.0 * g),
+        (0.0, -2.0 * g),
+    ]);
+    let p = perception((0.0, 0.0), &block);
+    let mut without =
+        LookaheadPlanner::new(PlannerConfig::default()).with_tuning(LookaheadConfig {
+            simulated_last_resort: 0,
+            ..LookaheadConfig::default()
+        });
+    let plan = without.plan(&p);
+    assert!(
+        plan.is_none(),
+        "a candidate opens the block, so the test tests nothing: {plan:?}"
+    );
+    let mut planner = LookaheadPlanner::new(PlannerConfig::default());
+    let plan = planner.plan(&p).expect("a last-resort push");
+    assert!(plan.reason.contains("straight out over it"), "{plan:?}");
+    let interest = visible_at(Vec2::ZERO);
+    assert!(planner
+        .checks()
+        .is_safe_by(&plan.push, &interest, planner.tuning.interest_margin_m));
+    let estimates = geometry::estimates(&p);
+    let belief = planner.belief(&p, &estimates);
+    let scene = planner.proxy_scene(&p, &belief, &estimates);
+    let runs = Runs::new(&planner, p.workspace);
+    assert!(
+        runs.simulate(&scene, &plan.push).is_some(),
+        "the proxy sees the object of interest move: {plan:?}"
+    );
+}

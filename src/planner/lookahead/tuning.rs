@@ -62,6 +62,9 @@ pub struct LookaheadConfig {
     /// An interest region smaller than this share of a brick's area is a sliver under a stack,
     /// not a place to trust.
     pub sliver_share: f32,
+    /// Most pushes of a brick near a border straight out over it simulated when nothing
+    /// else is left, before the planner gives up.
+    pub simulated_last_resort: usize,
 }
 
 impl Default for LookaheadConfig {
@@ -87,6 +90,7 @@ impl Default for LookaheadConfig {
             plan_beam: 3,
             plan_second: 5,
             sliver_share: 0.4,
+            simulated_last_resort: 8,
         }
     }
 }
