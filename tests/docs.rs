@@ -125,9 +125,10 @@ fn the_readmes_figures_are_those_of_the_benchmarks_page() {
             "README.md's figure block {name} differs from docs/benchmarks.md's: edit the \
              figures there and run scripts/readme-figures.py"
         );
+        // Each block is a table of the lookahead's figures, not an empty pair of markers.
         assert!(
-            original.contains("| lookahead (ours) |"),
-            "{name}: {original}"
+            original.lines().any(|l| l.starts_with("|---")) && original.contains("lookahead"),
+            "{name} holds no table of the lookahead's figures: {original}"
         );
     }
 }
