@@ -6,7 +6,7 @@ use glam::Vec2;
 
 use super::candidates::{Aim, Candidate};
 use super::geometry::{Estimate, InterestBelief};
-use super::proxy::Runs;
+use super::proxy::{Prediction, Runs};
 use super::{similar, LookaheadPlanner, Scored};
 use crate::physics::Push;
 use crate::planner::{border_options, push_out, PlannedPush};
@@ -158,14 +158,19 @@ impl LookaheadPlanner {
         self.best_of(runs, scene, &more)
     }
 
+    /// Whether a prediction leaves no brick out of the gripper's reach: one left there costs
+    /// `out_of_reach_cost`, more than a push's other gains can make up (2 to spare).
+    fn keeps_bricks_in_reach(&self, p: &Prediction) -> bool {
+        p.gain > 2.0 - self.tuning.out_of_reach_cost
+    }
+
     /// A push when nothing is predicted to help (the caller records it among the
     /// fallbacks, not to be made again): a brick out of reach handed to the experimenter,
     /// else the safe push that reaches most bricks if the proxy does not see it push one out
     /// of reach, else a brick near a border straight out over it in the naive rule's order
     /// that the proxy sees keep the object of interest in place, in its worst case too (up
-    /// to the tuning's
-    /// `simulated_last_resort`), else the nearest-edge brick straight out if that is safe;
-    /// `None` when none of them is left.
+    /// to the tuning's `simulated_last_resort`), else the nearest-edge brick straight out
+    /// if that is safe; `None` when none of them is left.
     fn fallback(
         &self,
         perception: &Perception,
@@ -217,7 +222,7 @@ impl LookaheadPlanner {
                 !made_before(&c.push)
                     && runs
                         .simulate(scene, &c.push)
-                        .is_some_and(|(p, _)| p.gain > 2.0 - self.tuning.out_of_reach_cost)
+                        .is_some_and(|(p, _)| self.keeps_bricks_in_reach(&p))
             });
         if let Some(c) = kept_in_reach {
             return Some(PlannedPush {
@@ -256,7 +261,7 @@ impl LookaheadPlanner {
             let keeps = runs
                 .simulate(scene, &push)
                 .and_then(|(nominal, _)| self.worst_case(runs, scene, &push, nominal, None))
-                .is_some_and(|worst| worst.gain > 2.0 - self.tuning.out_of_reach_cost);
+                .is_some_and(|worst| self.keeps_bricks_in_reach(&worst));
             if keeps {
                 return Some(PlannedPush {
                     push,
