@@ -6,7 +6,7 @@ use glam::Vec2;
 
 use super::candidates::{Aim, Candidate};
 use super::geometry::{Estimate, InterestBelief};
-use super::proxy::{Prediction, Runs};
+use super::proxy::{self, Prediction, Runs};
 use super::{similar, LookaheadPlanner, Scored};
 use crate::physics::Push;
 use crate::planner::{border_options, push_out, PlannedPush};
@@ -164,13 +164,40 @@ impl LookaheadPlanner {
         p.gain > 2.0 - self.tuning.out_of_reach_cost
     }
 
+    /// Whether the proxy sees `push` keep no brick in reach pushed out of it and the
+    /// object of interest in place as perceived; if `robust`, in the worst case too (the
+    /// estimates shifted to either side across the push and turned either way, whatever
+    /// the push gains) and at the finer step that confirms a choice ([`Runs::confirms`]);
+    /// else, at the finer step, at least in the workspace ([`Runs::keeps_interest_in`]).
+    /// What a push made with no prediction that it helps must keep.
+    fn kept_in_place(&self, runs: &Runs, scene: &Scene, push: &Push, robust: bool) -> bool {
+        let keeps = |s: &Scene| {
+            runs.simulate(s, push)
+                .is_some_and(|(p, _)| self.keeps_bricks_in_reach(&p))
+        };
+        keeps(scene)
+            && (!robust
+                || !self.worst_case
+                || proxy::perturbations(&self.tuning, push)
+                    .iter()
+                    .all(|&(by, turn)| keeps(&proxy::perturb_noise(scene, by, turn))))
+            && if robust {
+                runs.confirms(scene, push)
+            } else {
+                runs.keeps_interest_in(scene, push)
+            }
+    }
+
     /// A push when nothing is predicted to help (the caller records it among the
     /// fallbacks, not to be made again): a brick out of reach handed to the experimenter,
-    /// else the safe push that reaches most bricks if the proxy does not see it push one out
-    /// of reach, else a brick near a border straight out over it in the naive rule's order
-    /// that the proxy sees keep the object of interest in place, in its worst case too (up
-    /// to the tuning's `simulated_last_resort`), else the nearest-edge brick straight out
-    /// if that is safe; `None` when none of them is left.
+    /// else the safe push that reaches most bricks if the proxy sees it keep the object of
+    /// interest in place in its worst case and at the finer step, and push no brick out of
+    /// reach; else a brick near a border straight out over it in the naive rule's order
+    /// that the proxy sees keep the object of interest in place, in its worst case and at
+    /// the finer step too (up to the tuning's `simulated_last_resort`); else the safe push
+    /// that reaches most bricks if the finer step keeps the object of interest in the
+    /// workspace; else the nearest-edge brick straight out if that is safe; `None` when
+    /// none of them is left.
     fn fallback(
         &self,
         perception: &Perception,
@@ -212,24 +239,26 @@ impl LookaheadPlanner {
             });
         }
         // Else the safe push the arm can carry out that reaches most bricks, if the proxy
-        // does not see it push a brick out of reach.
-        let kept_in_reach = pools
-            .outs
-            .iter()
-            .chain(&pools.repositions)
-            .copied()
-            .find(|c| {
-                !made_before(&c.push)
-                    && runs
-                        .simulate(scene, &c.push)
-                        .is_some_and(|(p, _)| self.keeps_bricks_in_reach(&p))
-            });
-        if let Some(c) = kept_in_reach {
-            return Some(PlannedPush {
+        // sees it keep the object of interest in place and no brick in reach pushed out of
+        // it, in the worst case too (`robust`) or, with no such push left after the last
+        // resort below, as perceived.
+        let kept_in_reach = |robust: bool| {
+            let c = pools
+                .outs
+                .iter()
+                .chain(&pools.repositions)
+                .copied()
+                .find(|c| {
+                    !made_before(&c.push) && self.kept_in_place(runs, scene, &c.push, robust)
+                })?;
+            Some(PlannedPush {
                 push: c.push,
                 target_m: c.target.to_array(),
                 reason: format!("{}; no push predicted to help", c.reason),
-            });
+            })
+        };
+        if let Some(planned) = kept_in_reach(true) {
+            return Some(planned);
         }
         // Else, as the naive rule does, a brick near a border straight out over it: the
         // bricks in order of their distance to a border (each of the four), the first push
@@ -257,11 +286,12 @@ impl LookaheadPlanner {
             }
             simulated += 1;
             // Kept in place as perceived and in the worst case (the estimates shifted and
-            // turned), as the candidates are.
+            // turned), as the candidates are, and at the finer step.
             let keeps = runs
                 .simulate(scene, &push)
                 .and_then(|(nominal, _)| self.worst_case(runs, scene, &push, nominal, None))
-                .is_some_and(|worst| self.keeps_bricks_in_reach(&worst));
+                .is_some_and(|worst| self.keeps_bricks_in_reach(&worst))
+                && runs.confirms(scene, &push);
             if keeps {
                 return Some(PlannedPush {
                     push,
@@ -272,6 +302,9 @@ impl LookaheadPlanner {
                             .into(),
                 });
             }
+        }
+        if let Some(planned) = kept_in_reach(false) {
+            return Some(planned);
         }
         // Else the nearest-edge brick straight out, if that is safe; never a sweep past the
         // object of interest.

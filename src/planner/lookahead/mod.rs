@@ -2,9 +2,12 @@
 //! accuracy by looking before it pushes:
 //!
 //! 1. belief: the object of interest where the top view shows it, its outline and yaw
-//!    from its pixels; when it shows only a sliver or nothing (under a stack), it is
-//!    believed at the bottom of the stack nearest where it was last seen (or the sliver),
-//!    and every stack of two or more is a place it may hide until it is seen again;
+//!    from its pixels (seen only in part, under less than 80 % of a brick's top area, the
+//!    keep-out around it grows by the width hidden: a brick rests on it, and its hidden
+//!    part lies beyond the outline); when it shows only a sliver or nothing (under a
+//!    stack), it is believed at the bottom of the stack nearest where it was last seen (or
+//!    the sliver), and every stack of two or more is a place it may hide until it is seen
+//!    again;
 //! 2. candidates: for every brick estimate, pushes straight out along +-x and +-y, radially
 //!    away from the object of interest and, for bricks within 8 cm of it, across the line
 //!    between them (both ways) and at 16 more angles that do not point at it, each shifted
@@ -30,7 +33,10 @@
 //!    a push predicted to remove nothing charged `empty_penalty_s` more (an empty
 //!    manipulation to come);
 //!    the best few are judged by their worst case over the estimates shifted 3 mm to
-//!    either side across the push and turned 8 degrees either way (the proxy does not
+//!    either side across the push and turned 8 degrees either way, and the one chosen is
+//!    simulated once more at the real world's 1/120 s step (`confirmation_dt_s`), which
+//!    sees chain reactions through touching bricks that 1/60 s misses, and refused if
+//!    the object of interest moves there (the proxy does not
 //!    step the arm's travel above the bricks to and from the push, nor its lowering and
 //!    lift through clear air). The cost to go of a
 //!    noise brick still in the workspace is 1 where one straight push can carry it out, 2
@@ -48,7 +54,11 @@
 //! 7. with nothing predicted to help, a brick out of reach is left to the experimenter (a
 //!    push aimed at it, which the arm attempts to the edge of its reach: the paper's lost
 //!    object, removed by hand), or the safe push that reaches most bricks (never the same
-//!    one twice); with no safe push at all it gives up rather than sweep past the object of
+//!    one twice) that keeps the object of interest in place in the worst case and at the
+//!    finer step, or a brick near a border straight out over it (the naive rule's order)
+//!    that does the same, or, last, the push that reaches most bricks which the finer step
+//!    sees leave the object of interest in the workspace; with no safe push at all it
+//!    gives up rather than sweep past the object of
 //!    interest, and says which bricks remain and why ([`Planner::gave_up_reason`]);
 //! 8. after three pushes in a row that left as many bricks in view as they found, none of
 //!    their approaches is taken again until a brick goes (`empty.rs`): another brick or
@@ -196,16 +206,25 @@ impl LookaheadPlanner {
             let at = Vec2::from(r.centroid_m);
             self.last_interest = Some(at);
             let outline: Vec<Vec2> = r.outline_m.iter().map(|p| Vec2::from(*p)).collect();
+            let mut footprints = if outline.len() >= 3 {
+                vec![outline]
+            } else {
+                vec![disc(at, half_diagonal)]
+            };
+            // Partly under a brick that rests on it: the hidden part is not where the
+            // outline ends. A disc around what is seen, grown by the width hidden (its
+            // centre lies half that width beyond the seen part's).
+            let share = r.area_px as f32 / perception.brick_area_px;
+            if share < self.tuning.partly_hidden_share {
+                let hidden_m = self.config.brick_m * (1.0 - share);
+                footprints.push(disc(at, half_diagonal + 0.5 * hidden_m));
+            }
             return InterestBelief {
                 at,
                 yaw_deg: crate::vision::footprint_yaw_deg(&r.outline_m),
                 visible: true,
                 top_height_m: r.top_height_m.max(self.config.brick_height_m),
-                footprints: if outline.len() >= 3 {
-                    vec![outline]
-                } else {
-                    vec![disc(at, half_diagonal)]
-                },
+                footprints,
             };
         }
         // Hidden, or a sliver: under the stack nearest the sliver or where it was last seen.
@@ -270,7 +289,8 @@ impl LookaheadPlanner {
                 continue;
             };
             let score = score_of(&worst, self.tuning.empty_penalty_s);
-            if best.as_ref().is_none_or(|(s, _, _)| score > *s) {
+            // The best so far is confirmed at the finer step before it is kept.
+            if best.as_ref().is_none_or(|(s, _, _)| score > *s) && runs.confirms(scene, &c.push) {
                 best = Some((score, c, worst));
             }
         }
@@ -290,13 +310,7 @@ impl LookaheadPlanner {
         to_beat: Option<f32>,
     ) -> Option<Prediction> {
         use rayon::prelude::*;
-        let side = push.direction().perp();
-        let perturbations = [
-            (-1.0, 0.0),
-            (1.0, 0.0),
-            (0.0, self.tuning.robust_turn_deg),
-            (0.0, -self.tuning.robust_turn_deg),
-        ];
+        let perturbations = proxy::perturbations(&self.tuning, push);
         // With nothing to beat, all four at once; else two at a time, stopping as soon as
         // the candidate cannot win (its score is at most its lowest gain per robot second).
         let batch = if to_beat.is_some() {
@@ -311,14 +325,7 @@ impl LookaheadPlanner {
         for chunk in perturbations.chunks(batch) {
             let perturbed: Vec<Option<Simulated>> = chunk
                 .par_iter()
-                .map(|&(sign, turn)| {
-                    let perturbed = proxy::perturb_noise(
-                        scene,
-                        side * (sign * self.tuning.robust_shift_m),
-                        turn,
-                    );
-                    runs.simulate(&perturbed, push)
-                })
+                .map(|&(by, turn)| runs.simulate(&proxy::perturb_noise(scene, by, turn), push))
                 .collect();
             for simulated in perturbed {
                 let (p, _) = simulated?;
@@ -457,7 +464,7 @@ impl LookaheadPlanner {
                 proxy::perturb_noise(scene, side * (sign * self.tuning.robust_shift_m), 0.0);
             runs.simulate(&perturbed, &c.push)?;
         }
-        Some((score, c, p))
+        runs.confirms(scene, &c.push).then_some((score, c, p))
     }
 }
 

@@ -8,7 +8,7 @@ use glam::Vec2;
 
 use super::geometry::{Estimate, InterestBelief};
 use super::LookaheadPlanner;
-use crate::physics::{PlannedMotion, Push, World};
+use crate::physics::{PhysicsConfig, PlannedMotion, Push, World};
 use crate::planner::{behind_m, executability, to_border_of};
 use crate::robot::motion::{PushMotion, PushRefusal, PushSettings};
 use crate::robot::Youbot;
@@ -37,6 +37,11 @@ pub(super) type Simulated = (Prediction, Scene);
 pub(super) struct Runs<'p> {
     planner: &'p LookaheadPlanner,
     ws: Rect,
+    /// The physics its worlds step with: the planner's proxy physics, or the finer step
+    /// that confirms a choice.
+    physics: PhysicsConfig,
+    /// The same simulations at the tuning's `confirmation_dt_s` (made when first asked).
+    finer: std::sync::OnceLock<Box<Runs<'p>>>,
     /// Each scene's settled world and its cost to go there.
     settled: Mutex<Vec<(Scene, World, f32)>>,
     /// Each push's arm motion, its steps prepared (`None`: the arm cannot make it): the
@@ -58,9 +63,15 @@ pub(super) type Costs = Mutex<std::collections::HashMap<[u32; 4], f32>>;
 impl<'p> Runs<'p> {
     /// The simulations of one decision in the effective workspace `ws`.
     pub(crate) fn new(planner: &'p LookaheadPlanner, ws: Rect) -> Self {
+        Self::with_physics(planner, ws, planner.proxy_physics.clone())
+    }
+
+    fn with_physics(planner: &'p LookaheadPlanner, ws: Rect, physics: PhysicsConfig) -> Self {
         Self {
             planner,
             ws,
+            physics,
+            finer: std::sync::OnceLock::new(),
             settled: Mutex::default(),
             plans: Mutex::default(),
             costs: Mutex::default(),
@@ -100,6 +111,44 @@ impl<'p> Runs<'p> {
         result
     }
 
+    /// Whether `push` keeps the object of interest in place (as [`Runs::simulate`] judges)
+    /// when simulated again at the tuning's finer `confirmation_dt_s`: the coarse step of
+    /// the ranking misses chain reactions through touching bricks that a finer one sees
+    /// (the brick pushed into its neighbour at 1/60 s stops where at 1/120 s it shoves it
+    /// on). Always true with no finer step configured.
+    pub(crate) fn confirms(&self, scene: &Scene, push: &Push) -> bool {
+        self.finer()
+            .is_none_or(|finer| finer.simulate(scene, push).is_some())
+    }
+
+    /// Whether `push`, simulated at the finer `confirmation_dt_s` (the step of
+    /// [`Runs::confirms`]), leaves the object of interest in the workspace, however far it
+    /// moves it there: the least a push made with no prediction must keep, before the
+    /// planner gives up. Always true with no finer step configured.
+    pub(crate) fn keeps_interest_in(&self, scene: &Scene, push: &Push) -> bool {
+        let Some(finer) = self.finer() else {
+            return true;
+        };
+        let settled = finer.settle(scene);
+        let mut world = lock(&finer.settled)[settled].1.duplicate();
+        let Some(planned) = finer.plan(&world, push) else {
+            return false;
+        };
+        world.execute_planned(&planned).is_ok() && world.is_in_scene(0)
+    }
+
+    /// The same simulations at the tuning's `confirmation_dt_s`, if it names one.
+    fn finer(&self) -> Option<&Runs<'p>> {
+        let dt_s = self.planner.tuning.confirmation_dt_s?;
+        Some(self.finer.get_or_init(|| {
+            let physics = PhysicsConfig {
+                dt_s,
+                ..self.physics.clone()
+            };
+            Box::new(Runs::with_physics(self.planner, self.ws, physics))
+        }))
+    }
+
     /// Each of `pushes` simulated in `scene`'s proxy world, in parallel; the results in
     /// their order.
     pub(crate) fn simulate_each(&self, scene: &Scene, pushes: &[Push]) -> Vec<Option<Simulated>> {
@@ -121,7 +170,7 @@ impl<'p> Runs<'p> {
             return i;
         }
         // Settled outside the lock, so that other scenes' simulations go on meanwhile.
-        let world = self.planner.settled_proxy(scene, &self.ws);
+        let world = self.planner.settled_proxy(scene, &self.ws, &self.physics);
         let cost = self.planner.cost_to_go_of(&world, &self.ws, &self.costs);
         let mut settled = lock(&self.settled);
         settled.push((scene.clone(), world, cost));
@@ -224,8 +273,8 @@ impl LookaheadPlanner {
     /// The proxy world of `scene`, settled: what every simulation of a push in it starts
     /// from (built once and [`World::duplicate`]d for each of many pushes in one scene).
     #[inline(never)] // scripts/instructions.py names it
-    pub(super) fn settled_proxy(&self, scene: &Scene, ws: &Rect) -> World {
-        let mut world = World::new(scene, self.proxy_physics.clone());
+    pub(super) fn settled_proxy(&self, scene: &Scene, ws: &Rect, physics: &PhysicsConfig) -> World {
+        let mut world = World::new(scene, physics.clone());
         let m = self.tuning.proxy_border_margin_m;
         world.set_workspace(Rect {
             x_m: [ws.x_m[0] - m, ws.x_m[1] + m],
@@ -423,6 +472,18 @@ pub(super) fn estimates_of(scene: &Scene) -> Vec<Estimate> {
         }
     }
     out
+}
+
+/// The worst case's perturbations of the noise for `push`: shifted `robust_shift_m` to
+/// either side across it, and turned `robust_turn_deg` either way (see [`perturb_noise`]).
+pub(super) fn perturbations(tuning: &super::LookaheadConfig, push: &Push) -> [(Vec2, f64); 4] {
+    let side = push.direction().perp() * tuning.robust_shift_m;
+    [
+        (-side, 0.0),
+        (side, 0.0),
+        (Vec2::ZERO, tuning.robust_turn_deg),
+        (Vec2::ZERO, -tuning.robust_turn_deg),
+    ]
 }
 
 /// The proxy scene with every noise brick moved by `by` and turned by `turn_deg` (the

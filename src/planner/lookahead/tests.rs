@@ -321,7 +321,12 @@ fn a_push_that_a_two_millimetre_error_turns_into_a_chain_reaction_is_refused() {
             runs.simulate(&shifted, push).is_none()
         })
     };
-    let mut nominal = LookaheadPlanner::new(PlannerConfig::default());
+    // As perceived: no worst case, and no confirmation at the finer step.
+    let mut nominal =
+        LookaheadPlanner::new(PlannerConfig::default()).with_tuning(LookaheadConfig {
+            confirmation_dt_s: None,
+            ..LookaheadConfig::default()
+        });
     nominal.worst_case = false;
     let as_perceived = nominal.plan(&p).expect("a push as perceived");
     assert!(
@@ -354,7 +359,7 @@ fn a_two_by_four_is_one_rigid_brick_in_the_proxy_and_pushes_start_clear_of_its_e
         scene.bricks[1].size_m,
         Some([0.0636f32 as f64, 0.0318f32 as f64, 0.019])
     );
-    let world = planner.settled_proxy(&scene, &p.workspace);
+    let world = planner.settled_proxy(&scene, &p.workspace, &planner.proxy_physics);
     assert_eq!(world.brick_count(), 2);
     // Settled, it is still where it was put and lies along x.
     let after = proxy::estimates_of(&proxy::scene_after(&scene, &world));
@@ -458,4 +463,100 @@ fn a_block_no_candidate_opens_is_peeled_from_outside_before_the_planner_gives_up
         runs.simulate(&scene, &plan.push).is_some(),
         "the proxy sees the object of interest move: {plan:?}"
     );
+}
+
+/// The bricks of a development scene (hard-rows-504) as they lay before the push that
+/// lost its object of interest, those within 6 cm of the push's line: the push carries a
+/// row out past a brick that touches the object of interest. At the ranking's 1/60 s step
+/// the proxy sees the object stay; at 1/120 s, the real world's, it sees the chain shove
+/// it 11 mm, as the real world did (it lost it). The confirmation refuses the push.
+#[test]
+fn a_chain_reaction_the_coarse_step_misses_is_refused_by_the_finer_confirmation() {
+    let bricks: [(f64, f64, f64); 8] = [
+        (-0.0170, 0.0124, -0.4),
+        (0.0162, 0.0124, -0.9),
+        (0.0528, 0.0239, 6.0),
+        (0.1012, 0.0243, 68.1),
+        (0.1338, 0.0092, 76.8),
+        (0.0725, -0.0143, 69.2),
+        (0.0083, 0.0555, 67.2),
+        (-0.0329, 0.0497, 15.1),
+    ];
+    let placement = crate::robot::Placement {
+        base_in_world_m: [0.0, -0.4083],
+        mount_height_m: crate::robot::DEFAULT_MOUNT_HEIGHT_M,
+    };
+    use crate::scene::{Brick, Role, Scene};
+    let mut scene_bricks = vec![Brick {
+        yaw_deg: -0.1,
+        ..Brick::new(Role::Interest, -0.0213, -0.0205)
+    }];
+    scene_bricks.extend(bricks.iter().map(|&(x_m, y_m, yaw_deg)| Brick {
+        yaw_deg,
+        ..Brick::new(Role::Noise, x_m, y_m)
+    }));
+    let scene = Scene {
+        name: "rows-before-the-chain".into(),
+        table: crate::scene::Rect::table_in_front_of(&placement),
+        robot: placement,
+        brick: crate::scene::BrickSpec::default(),
+        bricks: scene_bricks,
+    };
+    let ws = crate::scene::Rect {
+        x_m: [-0.2172, 0.2172],
+        y_m: [-0.0833, 0.0834],
+    };
+    let push = Push::new(Vec2::new(-0.0280, 0.0678), Vec2::new(0.2020, -0.0092)).with_speed(0.05);
+    let planner = LookaheadPlanner::new(PlannerConfig::default());
+    let runs = Runs::new(&planner, ws);
+    assert!(
+        runs.simulate(&scene, &push).is_some(),
+        "the coarse step refuses it already, so the test tests nothing"
+    );
+    assert!(
+        !runs.confirms(&scene, &push),
+        "the finer step lets the chain through"
+    );
+    // With no finer step configured, nothing is refused by it.
+    let unconfirmed =
+        LookaheadPlanner::new(PlannerConfig::default()).with_tuning(LookaheadConfig {
+            confirmation_dt_s: None,
+            ..LookaheadConfig::default()
+        });
+    assert!(Runs::new(&unconfirmed, ws).confirms(&scene, &push));
+}
+
+/// An object of interest seen only in part, a brick resting on its far half, is kept clear
+/// of where the hidden part may lie: a push that passes clear of the part seen but over the
+/// rest is refused; seen whole, the keep-out is its outline alone.
+#[test]
+fn a_partly_hidden_object_of_interest_is_kept_clear_of_where_its_hidden_part_may_lie() {
+    let mut p = perception((0.0, 0.0), &[(0.0, 0.03)]);
+    let mut planner = LookaheadPlanner::new(PlannerConfig::default());
+    let estimates = geometry::estimates(&p);
+    assert_eq!(planner.belief(&p, &estimates).footprints.len(), 1);
+    // 19 of its 32 mm seen: the 13 mm towards the brick on it hidden.
+    let seen = p.interest.as_mut().expect("an interest region");
+    seen.area_px = 89;
+    seen.centroid_m = [0.0, -0.0065];
+    seen.outline_m = vec![
+        [-0.016, -0.016],
+        [0.016, -0.016],
+        [0.016, 0.003],
+        [-0.016, 0.003],
+    ];
+    let belief = planner.belief(&p, &estimates);
+    let outline_only = InterestBelief {
+        footprints: belief.footprints[..1].to_vec(),
+        ..belief.clone()
+    };
+    let checks = planner.checks();
+    let margin = planner.tuning.interest_margin_m;
+    // Along x, the fingers' corridor 2 mm beyond the margin from the part seen: over the
+    // hidden part, which reaches y = 0.016.
+    let y = 0.003 + 0.5 * planner.config.pusher_width_m + margin + 0.002;
+    let push = Push::new(Vec2::new(-0.1, y), Vec2::new(0.1, y));
+    assert!(y - 0.5 * planner.config.pusher_width_m < 0.016);
+    assert!(checks.is_safe_by(&push, &outline_only, margin));
+    assert!(!checks.is_safe_by(&push, &belief, margin));
 }

@@ -65,6 +65,13 @@ pub struct LookaheadConfig {
     /// Most pushes of a brick near a border straight out over it simulated when nothing
     /// else is left, before the planner gives up.
     pub simulated_last_resort: usize,
+    /// A chosen push is simulated once more at this finer step before it is made, and
+    /// refused if the object of interest moves there (`None`: not confirmed), seconds.
+    pub confirmation_dt_s: Option<f32>,
+    /// An object of interest seen with less than this share of a brick's top area (and
+    /// more than `sliver_share`) is taken to lie partly under a brick: the keep-out around
+    /// it grows by the width hidden.
+    pub partly_hidden_share: f32,
 }
 
 impl Default for LookaheadConfig {
@@ -91,6 +98,8 @@ impl Default for LookaheadConfig {
             plan_second: 5,
             sliver_share: 0.4,
             simulated_last_resort: 8,
+            confirmation_dt_s: Some(1.0 / 120.0),
+            partly_hidden_share: 0.8,
         }
     }
 }
