@@ -251,10 +251,15 @@ impl LookaheadPlanner {
                 .find(|c| {
                     !made_before(&c.push) && self.kept_in_place(runs, scene, &c.push, robust)
                 })?;
+            let judged = if robust {
+                "no push predicted to help"
+            } else {
+                "no push predicted to help nor kept safe in the worst case: as perceived"
+            };
             Some(PlannedPush {
                 push: c.push,
                 target_m: c.target.to_array(),
-                reason: format!("{}; no push predicted to help", c.reason),
+                reason: format!("{}; {judged}", c.reason),
             })
         };
         if let Some(planned) = kept_in_reach(true) {
