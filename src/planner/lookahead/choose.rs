@@ -175,17 +175,17 @@ impl LookaheadPlanner {
             runs.simulate(s, push)
                 .is_some_and(|(p, _)| self.keeps_bricks_in_reach(&p))
         };
-        keeps(scene)
-            && (!robust
-                || !self.worst_case
-                || proxy::perturbations(&self.tuning, push)
-                    .iter()
-                    .all(|&(by, turn)| keeps(&proxy::perturb_noise(scene, by, turn))))
-            && if robust {
-                runs.confirms(scene, push)
-            } else {
-                runs.keeps_interest_in(scene, push)
-            }
+        if !keeps(scene) {
+            return false;
+        }
+        if !robust {
+            return runs.keeps_interest_in(scene, push);
+        }
+        let kept_in_worst_case = !self.worst_case
+            || proxy::perturbations(&self.tuning, push)
+                .iter()
+                .all(|&(by, turn)| keeps(&proxy::perturb_noise(scene, by, turn)));
+        kept_in_worst_case && runs.confirms(scene, push)
     }
 
     /// A push when nothing is predicted to help (the caller records it among the

@@ -455,14 +455,11 @@ impl LookaheadPlanner {
                 }
             }
         }
-        // The first push must itself be safe with the estimates shifted across it (its
-        // nominal simulation passed above).
+        // The first push must itself be safe with the estimates shifted across it (the
+        // worst case's first two perturbations; its nominal simulation passed above).
         let (score, c, p) = best?;
-        let side = c.push.direction().perp();
-        for sign in [-1.0, 1.0] {
-            let perturbed =
-                proxy::perturb_noise(scene, side * (sign * self.tuning.robust_shift_m), 0.0);
-            runs.simulate(&perturbed, &c.push)?;
+        for &(by, turn) in &proxy::perturbations(&self.tuning, &c.push)[..2] {
+            runs.simulate(&proxy::perturb_noise(scene, by, turn), &c.push)?;
         }
         runs.confirms(scene, &c.push).then_some((score, c, p))
     }

@@ -98,11 +98,7 @@ impl<'p> Runs<'p> {
         if let Some(result) = known {
             return result;
         }
-        let settled = self.settle(scene);
-        let (world, before) = {
-            let settled = &lock(&self.settled)[settled];
-            (settled.1.duplicate(), settled.2)
-        };
+        let (world, before) = self.settled_copy(scene);
         let result = self.plan(&world, push).and_then(|planned| {
             self.planner
                 .simulate_in(scene, world, &planned, before, self)
@@ -129,8 +125,7 @@ impl<'p> Runs<'p> {
         let Some(finer) = self.finer() else {
             return true;
         };
-        let settled = finer.settle(scene);
-        let mut world = lock(&finer.settled)[settled].1.duplicate();
+        let (mut world, _) = finer.settled_copy(scene);
         let Some(planned) = finer.plan(&world, push) else {
             return false;
         };
@@ -175,6 +170,13 @@ impl<'p> Runs<'p> {
         let mut settled = lock(&self.settled);
         settled.push((scene.clone(), world, cost));
         settled.len() - 1
+    }
+
+    /// A copy of `scene`'s settled proxy world to push in, and its cost to go.
+    fn settled_copy(&self, scene: &Scene) -> (World, f32) {
+        let settled = self.settle(scene);
+        let settled = &lock(&self.settled)[settled];
+        (settled.1.duplicate(), settled.2)
     }
 
     /// `push`'s arm motion planned in `world`, its steps prepared; `None` when the arm
