@@ -402,13 +402,20 @@ fn rpy(r: [f64; 3]) -> DQuat {
     DQuat::from_rotation_z(r[2]) * DQuat::from_rotation_y(r[1]) * DQuat::from_rotation_x(r[0])
 }
 
-/// The pose of link i+1 in link i at joint angle `q`.
-fn joint_transform(joint: &Joint, q: f64) -> DAffine3 {
-    let origin = DAffine3::from_rotation_translation(
-        rpy(joint.origin_rpy_rad),
-        DVec3::from(joint.origin_xyz_m),
-    );
-    origin * DAffine3::from_axis_angle(DVec3::from(joint.axis), q)
+/// Each joint's origin in its parent link (the joint at angle 0), computed once: the
+/// forward kinematics runs at every step of every simulated push.
+static JOINT_ORIGINS: std::sync::LazyLock<[DAffine3; 5]> = std::sync::LazyLock::new(|| {
+    JOINTS.map(|joint| {
+        DAffine3::from_rotation_translation(
+            rpy(joint.origin_rpy_rad),
+            DVec3::from(joint.origin_xyz_m),
+        )
+    })
+});
+
+/// The pose of link k+1 in link k (joint `k`, 0-based) at joint angle `q`.
+fn joint_transform(k: usize, q: f64) -> DAffine3 {
+    JOINT_ORIGINS[k] * DAffine3::from_axis_angle(DVec3::from(JOINTS[k].axis), q)
 }
 
 impl Youbot {
@@ -473,8 +480,8 @@ impl Youbot {
         let mut frames = [DAffine3::IDENTITY; 8];
         frames[0] = self.world_from_base;
         frames[1] = self.world_from_link0;
-        for (k, joint) in JOINTS.iter().enumerate() {
-            frames[k + 2] = frames[k + 1] * joint_transform(joint, q.0[k]);
+        for k in 0..JOINTS.len() {
+            frames[k + 2] = frames[k + 1] * joint_transform(k, q.0[k]);
         }
         frames[7] = frames[6];
         frames
