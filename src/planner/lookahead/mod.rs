@@ -317,7 +317,7 @@ impl LookaheadPlanner {
         }
         // Two at a time (in parallel), stopping as soon as one is refused or gains nothing,
         // or the candidate cannot win (its score is at most its lowest gain per robot
-        // second): the answer is that of all four at once, and on the development seeds
+        // second): the answer is that of all four at once, and on 202 development scenes
         // 43 % of worst cases have a perturbation refused or gaining nothing.
         for chunk in perturbations.chunks(2) {
             let perturbed: Vec<Option<Simulated>> = chunk
