@@ -235,9 +235,15 @@ impl Youbot {
                 let c = c.max(-1.0);
                 let shoulder_to_wrist = ex.atan2(ez);
                 let phi5 = std::f64::consts::FRAC_PI_2 + plane + std::f64::consts::PI - yaw;
+                // The elbow's two solutions mirror each other: the angle, and the shoulder's
+                // offset from the shoulder-wrist line, change sign (sin, atan2 in y and the
+                // negation are odd, cos even: the same values as computing each anew).
+                let elbow_up = c.acos();
+                let (s3, c3) = elbow_up.sin_cos();
+                let beta_up = (LINK_3_M * s3).atan2(LINK_2_M + LINK_3_M * c3);
                 for elbow in [1.0, -1.0] {
-                    let a3 = elbow * c.acos();
-                    let beta = (LINK_3_M * a3.sin()).atan2(LINK_2_M + LINK_3_M * a3.cos());
+                    let a3 = elbow * elbow_up;
+                    let beta = elbow * beta_up;
                     let a2 = shoulder_to_wrist - beta;
                     let a4 = wrap_pi(std::f64::consts::PI - a2 - a3);
                     // Undo each joint's origin rotation: q = angle + offset (joint 1 and 5
@@ -338,6 +344,28 @@ mod tests {
     fn palm_points_down(robot: &Youbot, q: &JointAngles) -> f64 {
         let z = robot.world_from_palm(q).matrix3 * DVec3::Z;
         (z + DVec3::Z).length()
+    }
+
+    /// The elbow's mirrored solution is derived from the other one's angle, sine and
+    /// shoulder offset by negation: that is the same as computing it anew only if sine
+    /// and atan2 (in y) are odd and cosine even bit for bit, as they are here.
+    #[test]
+    fn the_mirrored_elbow_is_the_one_computed_anew() {
+        for k in 0..=20_000 {
+            let c = -1.0 + 2.0 * k as f64 / 20_000.0;
+            let a3 = c.acos();
+            let (s3, c3) = a3.sin_cos();
+            let beta = (LINK_3_M * s3).atan2(LINK_2_M + LINK_3_M * c3);
+            let mirrored = -a3;
+            assert_eq!(mirrored.sin().to_bits(), (-s3).to_bits(), "sin at c = {c}");
+            assert_eq!(mirrored.cos().to_bits(), c3.to_bits(), "cos at c = {c}");
+            let anew = (LINK_3_M * mirrored.sin()).atan2(LINK_2_M + LINK_3_M * mirrored.cos());
+            assert_eq!(
+                anew.to_bits(),
+                (-beta).to_bits(),
+                "the shoulder offset at c = {c}"
+            );
+        }
     }
 
     #[test]
