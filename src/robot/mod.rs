@@ -404,14 +404,15 @@ fn rpy(r: [f64; 3]) -> DQuat {
 
 /// Each joint's origin in its parent link (the joint at angle 0), computed once: the
 /// forward kinematics runs at every step of every simulated push.
-static JOINT_ORIGINS: std::sync::LazyLock<[DAffine3; 5]> = std::sync::LazyLock::new(|| {
-    JOINTS.map(|joint| {
-        DAffine3::from_rotation_translation(
-            rpy(joint.origin_rpy_rad),
-            DVec3::from(joint.origin_xyz_m),
-        )
-    })
-});
+static JOINT_ORIGINS: std::sync::LazyLock<[DAffine3; JOINTS.len()]> =
+    std::sync::LazyLock::new(|| {
+        JOINTS.map(|joint| {
+            DAffine3::from_rotation_translation(
+                rpy(joint.origin_rpy_rad),
+                DVec3::from(joint.origin_xyz_m),
+            )
+        })
+    });
 
 /// The pose of link k+1 in link k (joint `k`, 0-based) at joint angle `q`.
 fn joint_transform(k: usize, q: f64) -> DAffine3 {

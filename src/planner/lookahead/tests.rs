@@ -5,6 +5,14 @@ use crate::planner::executable;
 use crate::planner::tests::{perception, square_outline};
 use crate::scene::PUSH_HEIGHT_M;
 
+/// A lookahead planner with no confirmation at the finer step.
+fn unconfirmed() -> LookaheadPlanner {
+    LookaheadPlanner::new(PlannerConfig::default()).with_tuning(LookaheadConfig {
+        confirmation_dt_s: None,
+        ..LookaheadConfig::default()
+    })
+}
+
 fn visible_at(at: Vec2) -> InterestBelief {
     InterestBelief {
         at,
@@ -322,11 +330,7 @@ fn a_push_that_a_two_millimetre_error_turns_into_a_chain_reaction_is_refused() {
         })
     };
     // As perceived: no worst case, and no confirmation at the finer step.
-    let mut nominal =
-        LookaheadPlanner::new(PlannerConfig::default()).with_tuning(LookaheadConfig {
-            confirmation_dt_s: None,
-            ..LookaheadConfig::default()
-        });
+    let mut nominal = unconfirmed();
     nominal.worst_case = false;
     let as_perceived = nominal.plan(&p).expect("a push as perceived");
     assert!(
@@ -518,12 +522,7 @@ fn a_chain_reaction_the_coarse_step_misses_is_refused_by_the_finer_confirmation(
         "the finer step lets the chain through"
     );
     // With no finer step configured, nothing is refused by it.
-    let unconfirmed =
-        LookaheadPlanner::new(PlannerConfig::default()).with_tuning(LookaheadConfig {
-            confirmation_dt_s: None,
-            ..LookaheadConfig::default()
-        });
-    assert!(Runs::new(&unconfirmed, ws).confirms(&scene, &push));
+    assert!(Runs::new(&unconfirmed(), ws).confirms(&scene, &push));
 }
 
 /// An object of interest seen only in part, a brick resting on its far half, is kept clear
