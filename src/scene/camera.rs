@@ -99,24 +99,21 @@ impl Camera {
         Some(Vec2::new(uvw.x / uvw.z, uvw.y / uvw.z))
     }
 
-    /// The ray through pixel coordinates `uv_px`: origin and unit direction, world frame.
-    pub(crate) fn ray(&self, uv_px: Vec2) -> (Vec3, Vec3) {
-        let d_in_camera = self.k_matrix().inverse() * Vec3::new(uv_px.x, uv_px.y, 1.0);
-        let m = self.world_from_camera();
-        (
-            self.eye_in_world(),
-            m.transform_vector3(d_in_camera).normalize(),
-        )
-    }
-
     /// Where the ray through `uv_px` meets the horizontal plane `z = z_m`.
     pub fn unproject_to_plane(&self, uv_px: Vec2, z_m: f32) -> Option<Vec3> {
-        let (o, d) = self.ray(uv_px);
-        if d.z.abs() < 1e-9 {
-            return None;
+        self.rays().onto_plane(uv_px, z_m)
+    }
+
+    /// This camera's rays with its matrices inverted once, for a caller that unprojects
+    /// many pixels (a region's outline and pixels): the same figures as
+    /// [`Camera::unproject_to_plane`].
+    pub(crate) fn rays(&self) -> Rays {
+        let world_from_camera = self.world_from_camera();
+        Rays {
+            camera_from_pixel: self.k_matrix().inverse(),
+            eye_in_world: world_from_camera.w_axis.truncate(),
+            world_from_camera,
         }
-        let t = (z_m - o.z) / d.z;
-        (t > 0.0).then(|| o + t * d)
     }
 
     /// `clip_from_world` for wgpu (NDC x, y in -1..1 with y up, depth 0..1), built from K
@@ -133,6 +130,39 @@ impl Camera {
             Vec4::new(0.0, 0.0, -f * n / (f - n), 0.0),
         );
         clip_from_camera * self.camera_from_world()
+    }
+}
+
+/// A camera's rays: its intrinsics inverted and its pose, computed once (see
+/// [`Camera::rays`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Rays {
+    /// K inverted: a pixel (u, v, 1) to a direction in the camera frame.
+    camera_from_pixel: Mat3,
+    world_from_camera: Mat4,
+    eye_in_world: Vec3,
+}
+
+impl Rays {
+    /// The ray through pixel coordinates `uv_px`: origin and unit direction, world frame.
+    pub(crate) fn through(&self, uv_px: Vec2) -> (Vec3, Vec3) {
+        let d_in_camera = self.camera_from_pixel * Vec3::new(uv_px.x, uv_px.y, 1.0);
+        (
+            self.eye_in_world,
+            self.world_from_camera
+                .transform_vector3(d_in_camera)
+                .normalize(),
+        )
+    }
+
+    /// Where the ray through `uv_px` meets the horizontal plane `z = z_m`.
+    pub(crate) fn onto_plane(&self, uv_px: Vec2, z_m: f32) -> Option<Vec3> {
+        let (o, d) = self.through(uv_px);
+        if d.z.abs() < 1e-9 {
+            return None;
+        }
+        let t = (z_m - o.z) / d.z;
+        (t > 0.0).then(|| o + t * d)
     }
 }
 
@@ -315,7 +345,7 @@ mod tests {
     fn eval_cameras_look_down_at_forty_degrees_from_three_sides() {
         let cams = rig(&paper_workspace(), 128);
         for cam in &cams[1..] {
-            let (_, d) = cam.ray(Vec2::splat(64.0));
+            let (_, d) = cam.rays().through(Vec2::splat(64.0));
             let elevation = (-d.z).asin().to_degrees();
             assert!((elevation - 40.0).abs() < 0.01, "{}", cam.name);
             // None looks from the robot's side.

@@ -177,6 +177,7 @@ pub(crate) fn find_regions(
     let maker = RegionMaker {
         labels,
         top,
+        rays: top.rays(),
         shapes,
         size,
         plane_z_m: SILHOUETTE_HEIGHT * brick.size_m[2] as f32,
@@ -209,15 +210,24 @@ pub(crate) fn find_regions(
 fn outline_of(pixels: &[usize], size: usize, to_m: &dyn Fn(Vec2) -> [f32; 2]) -> Vec<[f32; 2]> {
     // The hull of the pixel squares is the hull of their corners; corners of interior
     // pixels never lie on it, so only each row's first and last pixel contribute.
-    let mut rows: std::collections::BTreeMap<usize, (usize, usize)> = Default::default();
+    // Each row's first and last pixel, `None` for a row without pixels; rows from the
+    // first pixel's on (a component's pixels are listed in no row order).
+    let Some(y_first) = pixels.iter().map(|&p| p / size).min() else {
+        return Vec::new();
+    };
+    let mut rows: Vec<Option<(usize, usize)>> = Vec::new();
     for &p in pixels {
-        let (x, y) = (p % size, p / size);
-        let e = rows.entry(y).or_insert((x, x));
+        let (x, y) = (p % size, p / size - y_first);
+        if rows.len() <= y {
+            rows.resize(y + 1, None);
+        }
+        let e = rows[y].get_or_insert((x, x));
         e.0 = e.0.min(x);
         e.1 = e.1.max(x);
     }
     let mut pts: Vec<Vec2> = Vec::with_capacity(rows.len() * 4);
-    for (&y, &(x0, x1)) in &rows {
+    let spans = rows.iter().enumerate();
+    for (y, (x0, x1)) in spans.filter_map(|(k, span)| span.map(|s| (y_first + k, s))) {
         for (x, y) in [(x0, y), (x0, y + 1), (x1 + 1, y), (x1 + 1, y + 1)] {
             let m = to_m(Vec2::new(x as f32, y as f32));
             if m[0].is_finite() && m[1].is_finite() {

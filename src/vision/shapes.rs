@@ -190,6 +190,11 @@ impl Rect2 {
     }
 }
 
+/// The sine and cosine of each whole degree from 0 to 89, computed once: every region's
+/// rectangle fit tries them all.
+static WHOLE_DEGREES_SIN_COS: std::sync::LazyLock<[(f32, f32); 90]> =
+    std::sync::LazyLock::new(|| std::array::from_fn(|deg| (deg as f32).to_radians().sin_cos()));
+
 /// The smallest-area rectangle around `outline` (tried every degree), its long side's
 /// direction in 0-180 degrees; `None` for fewer than three points.
 pub(crate) fn min_area_rect(outline: &[[f32; 2]]) -> Option<Rect2> {
@@ -197,8 +202,7 @@ pub(crate) fn min_area_rect(outline: &[[f32; 2]]) -> Option<Rect2> {
         return None;
     }
     let mut best: Option<(f32, f32, [f32; 4])> = None;
-    for deg in 0..90 {
-        let (s, c) = (deg as f32).to_radians().sin_cos();
+    for (deg, &(s, c)) in WHOLE_DEGREES_SIN_COS.iter().enumerate() {
         let mut e = [
             f32::INFINITY,
             f32::NEG_INFINITY,
@@ -216,7 +220,7 @@ pub(crate) fn min_area_rect(outline: &[[f32; 2]]) -> Option<Rect2> {
         }
     }
     let (_, deg, e) = best?;
-    let (s, c) = deg.to_radians().sin_cos();
+    let (s, c) = WHOLE_DEGREES_SIN_COS[deg as usize];
     let (u, v) = (Vec2::new(c, s), Vec2::new(-s, c));
     let centre_m = u * 0.5 * (e[0] + e[1]) + v * 0.5 * (e[2] + e[3]);
     let (eu, ev) = (e[1] - e[0], e[3] - e[2]);

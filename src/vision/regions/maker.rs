@@ -9,7 +9,7 @@ use super::{
     bbox_of, footprint_yaw_deg, mean_px, outline_of, silhouette_px, split_into_bricks,
     BrickEstimate, Region, MIN_REGION_PX,
 };
-use crate::scene::camera::Camera;
+use crate::scene::camera::{Camera, Rays};
 use crate::scene::BrickSpec;
 
 /// The 8-connected components of a label image: the object of interest's pixels (all its
@@ -57,6 +57,8 @@ pub(super) fn components(labels: &LabelImage) -> (Vec<usize>, Vec<Vec<usize>>) {
 pub(super) struct RegionMaker<'a> {
     pub(super) labels: &'a LabelImage,
     pub(super) top: &'a Camera,
+    /// The top camera's rays, its matrices inverted once.
+    pub(super) rays: Rays,
     pub(super) shapes: &'a Shapes,
     /// The standard brick.
     pub(super) brick: BrickSpec,
@@ -73,8 +75,8 @@ pub(super) struct RegionMaker<'a> {
 impl RegionMaker<'_> {
     /// A pixel position on the table plane (the silhouette plane), metres.
     fn to_m(&self, uv: Vec2) -> [f32; 2] {
-        self.top
-            .unproject_to_plane(uv, self.plane_z_m)
+        self.rays
+            .onto_plane(uv, self.plane_z_m)
             .map_or([f32::NAN; 2], |p| [p.x, p.y])
     }
 
