@@ -210,17 +210,15 @@ pub(crate) fn find_regions(
 fn outline_of(pixels: &[usize], size: usize, to_m: &dyn Fn(Vec2) -> [f32; 2]) -> Vec<[f32; 2]> {
     // The hull of the pixel squares is the hull of their corners; corners of interior
     // pixels never lie on it, so only each row's first and last pixel contribute.
-    // Each row's first and last pixel, `None` for a row without pixels; rows from the
-    // first pixel's on (a component's pixels are listed in no row order).
-    let Some(y_first) = pixels.iter().map(|&p| p / size).min() else {
+    // Each row's first and last pixel, `None` for a row without pixels, over the rows of
+    // the pixels' box (a component's pixels are listed in no row order).
+    let Some([_, y_first, _, y_last]) = bbox_of(pixels, size) else {
         return Vec::new();
     };
-    let mut rows: Vec<Option<(usize, usize)>> = Vec::new();
+    let y_first = y_first as usize;
+    let mut rows: Vec<Option<(usize, usize)>> = vec![None; y_last as usize - y_first + 1];
     for &p in pixels {
         let (x, y) = (p % size, p / size - y_first);
-        if rows.len() <= y {
-            rows.resize(y + 1, None);
-        }
         let e = rows[y].get_or_insert((x, x));
         e.0 = e.0.min(x);
         e.1 = e.1.max(x);

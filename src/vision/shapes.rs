@@ -201,7 +201,7 @@ pub(crate) fn min_area_rect(outline: &[[f32; 2]]) -> Option<Rect2> {
     if outline.len() < 3 {
         return None;
     }
-    let mut best: Option<(f32, f32, [f32; 4])> = None;
+    let mut best: Option<(f32, usize, [f32; 4])> = None;
     for (deg, &(s, c)) in WHOLE_DEGREES_SIN_COS.iter().enumerate() {
         let mut e = [
             f32::INFINITY,
@@ -216,11 +216,12 @@ pub(crate) fn min_area_rect(outline: &[[f32; 2]]) -> Option<Rect2> {
         }
         let area = (e[1] - e[0]) * (e[3] - e[2]);
         if best.is_none_or(|b| area < b.0 - 1e-9) {
-            best = Some((area, deg as f32, e));
+            best = Some((area, deg, e));
         }
     }
     let (_, deg, e) = best?;
-    let (s, c) = WHOLE_DEGREES_SIN_COS[deg as usize];
+    let (s, c) = WHOLE_DEGREES_SIN_COS[deg];
+    let deg = deg as f32;
     let (u, v) = (Vec2::new(c, s), Vec2::new(-s, c));
     let centre_m = u * 0.5 * (e[0] + e[1]) + v * 0.5 * (e[2] + e[3]);
     let (eu, ev) = (e[1] - e[0], e[3] - e[2]);
