@@ -465,3 +465,51 @@ fn a_trace_keeps_every_step_of_a_push_and_changes_nothing() {
         "no trace without start_trace"
     );
 }
+
+/// The premise of `scripts/variants.py`: a scene whose bricks are listed in another order is
+/// the same scene. rapier builds its bodies in that order and its rounding follows, so the
+/// settled poses are not bit for bit the same, but every brick settles where it settles in
+/// the scene as listed: its corners within a quarter of a millimetre (0.07 mm at most on
+/// the paper's ten when this was written). What a push then does may differ far more
+/// (through paper-04's middle one order carried out six bricks and the other three): that
+/// is the noise the variants measure.
+#[test]
+fn a_scene_listing_its_bricks_in_another_order_settles_the_same() {
+    let mut differed = false;
+    for kind in 1..=10u8 {
+        let listed = paper_config(kind, PAPER_SEED).unwrap();
+        // Reversed: brick i of `reordered` is brick n - 1 - i of `listed`.
+        let n = listed.bricks.len();
+        let mut reordered = listed.clone();
+        reordered.bricks.reverse();
+        let (sa, sb) = (settled(&listed).snapshot(), settled(&reordered).snapshot());
+        assert_eq!(sa.bricks.len(), sb.bricks.len(), "paper-{kind:02}");
+        for p in &sa.bricks {
+            let q = sb
+                .bricks
+                .iter()
+                .find(|q| q.index == n - 1 - p.index)
+                .unwrap_or_else(|| panic!("paper-{kind:02}: brick {} gone", p.index));
+            // The farthest a corner of the brick lies from the same corner in the other.
+            let corner_in_brick = glam::Vec3::new(0.016, 0.016, 0.0095);
+            let apart_mm = [1.0f32, -1.0]
+                .into_iter()
+                .flat_map(|sx| [1.0f32, -1.0].map(|sy| glam::Vec3::new(sx, sy, 1.0)))
+                .map(|sign| {
+                    let c_in_brick = corner_in_brick * sign;
+                    let c_in_world_p = p.p_in_world + p.world_from_brick * c_in_brick;
+                    let c_in_world_q = q.p_in_world + q.world_from_brick * c_in_brick;
+                    c_in_world_p.distance(c_in_world_q) * 1e3
+                })
+                .fold(0.0f32, f32::max);
+            assert!(
+                apart_mm < 0.25,
+                "paper-{kind:02} brick {}: its corners {apart_mm} mm apart",
+                p.index
+            );
+            differed |= p.p_in_world != q.p_in_world;
+        }
+    }
+    // Otherwise the order would not vary the rounding, and the variants would be copies.
+    assert!(differed, "no settled pose differed in any bit");
+}

@@ -555,3 +555,107 @@ fn scenes_suite_writes_files_that_run_reads_as_a_folder() {
     assert!(stderr.contains("1 to 10000 scenes"), "{stderr}");
     assert!(!dir.path().join("t").exists(), "nothing half-written");
 }
+
+/// `scripts/variants.py`, which judges a change against the physics' own noise: its
+/// variants of a suite are the same scenes (the same bricks, the same names) with the bricks
+/// listed in another order, it writes nothing over an existing folder, and its verdict
+/// compares the builds' means.
+#[test]
+fn scene_variants_list_the_same_bricks_in_another_order_and_compare_by_the_mean() {
+    use crate::util::{isolate_ok, text};
+    let python = std::env::var("ISOLATE_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = root().join("scripts/variants.py");
+    let dir = tempfile::tempdir().unwrap();
+    isolate_ok(
+        dir.path(),
+        &[
+            "scenes", "suite", "--tier", "hard", "--seed", "7", "--count", "3", "--out", "s",
+        ],
+    );
+    let run = |args: &[&str]| {
+        std::process::Command::new(&python)
+            .arg(&script)
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let out = run(&["write", "--variants", "2", "--out", "v", "s"]);
+    assert!(out.status.success(), "{:?}", text(&out));
+    let bricks = |scene: &Scene| {
+        let mut v: Vec<String> = scene.bricks.iter().map(|b| format!("{b:?}")).collect();
+        v.sort();
+        v
+    };
+    let mut reordered = 0;
+    for name in ["hard-dense-7", "hard-shell-border-8", "hard-shell-corner-9"] {
+        let listed = Scene::load(&dir.path().join(format!("s/{name}.json"))).unwrap();
+        for k in [1, 2] {
+            let variant = Scene::load(&dir.path().join(format!("v/v{k}/s/{name}.json"))).unwrap();
+            assert_eq!(variant.name, listed.name);
+            assert_eq!(bricks(&variant), bricks(&listed), "{name}, variant {k}");
+            reordered += usize::from(variant.bricks != listed.bricks);
+        }
+    }
+    assert!(
+        reordered >= 5,
+        "only {reordered} of 6 variants list their bricks in another order"
+    );
+    // An existing folder is refused, and nothing is left beside it.
+    let out = run(&["write", "--variants", "2", "--out", "v", "s"]);
+    let (_, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("v exists"), "{stderr}");
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left.len(), 2, "{left:?}");
+    // Two builds over two variants each: the change isolates one scene more on average
+    // but has more accident episodes, so it is not at least as good.
+    let bench = |file: &str, isolated: [bool; 2], accidental: [bool; 2]| {
+        let episodes: Vec<serde_json::Value> = (0..2)
+            .map(|i| {
+                serde_json::json!({
+                    "scene": format!("hard-dense-{i}"), "planner": "lookahead",
+                    "isolated": isolated[i], "accidental": accidental[i],
+                    "gave_up_reason": null, "success_pct": 90.0,
+                    "manipulations_per_object": 0.5,
+                })
+            })
+            .collect();
+        let report = serde_json::json!({"bench": "planners", "episodes": episodes});
+        std::fs::write(dir.path().join(file), report.to_string()).unwrap();
+    };
+    bench("b0.json", [true, false], [false, false]);
+    bench("b1.json", [false, false], [false, false]);
+    bench("c0.json", [true, true], [false, true]);
+    bench("c1.json", [true, false], [false, false]);
+    let compare = || {
+        let out = run(&[
+            "compare",
+            "--json",
+            "--baseline",
+            "b0.json",
+            "b1.json",
+            "--change",
+            "c0.json",
+            "c1.json",
+        ]);
+        assert!(out.status.success(), "{:?}", text(&out));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let report = compare();
+    assert_eq!(report["baseline"]["mean"]["isolated"], 0.5);
+    assert_eq!(report["change"]["mean"]["isolated"], 1.5);
+    assert_eq!(report["change"]["mean"]["accident_episodes"], 0.5);
+    assert_eq!(
+        report["flipping_in_baseline"],
+        serde_json::json!(["hard-dense-0"])
+    );
+    assert_eq!(report["gained_by_change"], serde_json::json!([]));
+    assert_eq!(report["at_least_as_good"], false);
+    // Without the accident, it is.
+    bench("c0.json", [true, true], [false, false]);
+    assert_eq!(compare()["at_least_as_good"], true);
+}
