@@ -513,3 +513,30 @@ fn a_scene_listing_its_bricks_in_another_order_settles_the_same() {
     // Otherwise the order would not vary the rounding, and the variants would be copies.
     assert!(differed, "no settled pose differed in any bit");
 }
+
+/// `PhysicsConfig::time_until_sleep_s` is how long a brick rests before it sleeps: a brick
+/// dropped onto the table sleeps that much sooner with a shorter time (the lookahead's
+/// proxy world uses a quarter of a second, the real world rapier's half).
+#[test]
+fn a_shorter_time_until_sleep_puts_a_resting_brick_to_sleep_that_much_sooner() {
+    let s = scene(vec![at(Role::Interest, 0.0, 0.0, 1)]);
+    let settle = |time_until_sleep_s: f32| {
+        let config = PhysicsConfig {
+            time_until_sleep_s,
+            ..PhysicsConfig::default()
+        };
+        let (_, report) = World::settled(&s, config);
+        assert!(report.all_asleep, "{report:?}");
+        report.sim_time_s
+    };
+    let (default_s, sooner_s) = (
+        settle(PhysicsConfig::default().time_until_sleep_s),
+        settle(0.25),
+    );
+    assert_eq!(PhysicsConfig::default().time_until_sleep_s, 0.5);
+    let earlier_s = default_s - sooner_s;
+    assert!(
+        (earlier_s - 0.25).abs() < 0.02,
+        "asleep after {default_s} s with 0.5, {sooner_s} s with 0.25"
+    );
+}

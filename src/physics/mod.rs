@@ -62,6 +62,15 @@ pub struct PhysicsConfig {
     /// How the arm moves where it can move nothing ([`FreeMotion`]).
     #[serde(default)]
     pub free_motion: FreeMotion,
+    /// How long a brick must stay below rapier's sleep speed (0.05 `length_unit_m` a
+    /// second, 1.6 mm/s) before it falls asleep, seconds (rapier's default, 0.5, unless a
+    /// planner's proxy world wants its bricks at rest sooner).
+    #[serde(default = "default_time_until_sleep_s")]
+    pub time_until_sleep_s: f32,
+}
+
+fn default_time_until_sleep_s() -> f32 {
+    RigidBodyActivation::default_time_until_sleep()
 }
 
 /// How a world moves the arm through clear air: a segment of a push's motion (the approach,
@@ -97,6 +106,7 @@ impl Default for PhysicsConfig {
             contact_natural_frequency: 240.0,
             push: PushSettings::default(),
             free_motion: FreeMotion::default(),
+            time_until_sleep_s: default_time_until_sleep_s(),
         }
     }
 }
@@ -346,6 +356,9 @@ impl World {
                 .restitution(config.restitution)
                 .user_data(BRICK_TAG + i as u128);
             let (handle, _) = rapier.insert(body, collider);
+            if let Some(body) = rapier.bodies.get_mut(handle) {
+                body.activation_mut().time_until_sleep = config.time_until_sleep_s;
+            }
             bricks.push(BrickBody {
                 role: b.role,
                 colour: b.colour_or_default().map(|c| c as f32),

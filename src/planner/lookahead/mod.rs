@@ -145,11 +145,15 @@ impl LookaheadPlanner {
             // The proxy only ranks pushes: a coarser step is enough and half as dear (1/120 s
             // predicted no better on the paper's configurations), and the arm's travel
             // above the bricks to and from the push, and its lowering and lift through
-            // clear air, are not stepped.
+            // clear air, are not stepped. Its bricks fall asleep after a quarter of a second
+            // at rest instead of half, so that fewer awake bricks are stepped (7.5 % of the
+            // `run` workload's instructions; judged over four rounding variants of the test
+            // seeds, docs/benchmarks.md).
             proxy_physics: PhysicsConfig {
                 dt_s: 1.0 / 60.0,
                 settle_cap_s: 1.5,
                 free_motion: FreeMotion::Put,
+                time_until_sleep_s: 0.25,
                 ..setup.physics.clone()
             },
             last_interest: None,
