@@ -146,7 +146,7 @@ impl LookaheadPlanner {
             // predicted no better on the paper's configurations), and the arm's travel
             // above the bricks to and from the push, and its lowering and lift through
             // clear air, are not stepped. Its bricks fall asleep after a quarter of a second
-            // at rest instead of half, so that fewer awake bricks are stepped (7.5 % of the
+            // at rest instead of half, so that fewer awake bricks are stepped (8 % of the
             // `run` workload's instructions; judged over four rounding variants of the test
             // seeds, docs/benchmarks.md).
             proxy_physics: PhysicsConfig {
